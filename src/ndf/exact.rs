@@ -97,7 +97,7 @@ impl TexelBoxTest for FootprintRegion {
 
 /// Per-query constants of the footprint Gaussian.
 #[derive(Clone, Copy, Debug)]
-struct Gaussian2 {
+pub(crate) struct Gaussian2 {
     cov: DMat2,
     inv: DMat2,
     /// `adj Σ = det Σ · Σ⁻¹`.
@@ -106,7 +106,7 @@ struct Gaussian2 {
 }
 
 impl Gaussian2 {
-    fn new(cov: DMat2) -> Self {
+    pub(crate) fn new(cov: DMat2) -> Self {
         let det = cov.determinant();
         let adj = DMat2::from_cols(
             DVec2::new(cov.y_axis.y, -cov.x_axis.y),
@@ -124,7 +124,7 @@ impl Gaussian2 {
 /// `∫_T N(y; 0, Σ) N(n(y) − s; 0, σr² I) dy` over the triangle with vertices `y` (relative
 /// to the footprint centre) and vertex values `n`; `sr2 = σr²`.
 #[inline]
-fn triangle_integral<K: TriangleMass>(
+pub(crate) fn triangle_integral<K: TriangleMass>(
     y: [DVec2; 3],
     n: [DVec2; 3],
     s: DVec2,
@@ -186,7 +186,7 @@ fn triangle_integral<K: TriangleMass>(
 
 /// Lower and upper corners of the normal box of some vertex values.
 #[inline]
-fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
+pub(crate) fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
     let mut lo = n[0];
     let mut hi = n[0];
     for v in &n[1..] {
@@ -198,13 +198,13 @@ fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
 
 /// Whether the normal box `[lo, hi]` meets `[s_lo, s_hi]`.
 #[inline]
-fn boxes_meet(lo: DVec2, hi: DVec2, s_lo: DVec2, s_hi: DVec2) -> bool {
+pub(crate) fn boxes_meet(lo: DVec2, hi: DVec2, s_lo: DVec2, s_hi: DVec2) -> bool {
     lo.x <= s_hi.x && hi.x >= s_lo.x && lo.y <= s_hi.y && hi.y >= s_lo.y
 }
 
 /// Whether `2π² kᵀΣk ≥ 40` for every non-zero dual-lattice vector of a `w × h` period, so
 /// the periodised footprint is uniform to `e⁻⁴⁰` relative (Poisson summation).
-fn periodised_is_uniform(cov: DMat2, w: usize, h: usize) -> bool {
+pub(crate) fn periodised_is_uniform(cov: DMat2, w: usize, h: usize) -> bool {
     let l_min = PrincipalAxes::of(cov).var_minor;
     let p = w.max(h) as f64;
     2.0 * std::f64::consts::PI.powi(2) * l_min / (p * p) >= 40.0
@@ -212,7 +212,7 @@ fn periodised_is_uniform(cov: DMat2, w: usize, h: usize) -> bool {
 
 /// Radius (texels) of the local Gaussian that stands in for a uniform weight on one triangle
 /// in the periodised-uniform mode; the weight varies by < 2.5e-7 across a texel.
-const UNIFORM_PROXY_RADIUS: f64 = 1024.0;
+pub(crate) const UNIFORM_PROXY_RADIUS: f64 = 1024.0;
 
 /// The standard bivariate normal mass of a (whitened) triangle: the one step in which the
 /// triangle-based methods differ (`exact`: Owen's T; `yan14`: the published approximation).
@@ -291,7 +291,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// Texel-space x (or y) extent of cell `ci` along `axis`, stretching clamp's outer ring
     /// to cover `[box_lo, box_hi]`.
     #[inline]
-    fn cell_extent(&self, axis: usize, ci: i64, box_lo: f64, box_hi: f64) -> (f64, f64) {
+    pub(crate) fn cell_extent(&self, axis: usize, ci: i64, box_lo: f64, box_hi: f64) -> (f64, f64) {
         let (origin, cells) = self.tree.cell_range();
         let (mut lo, mut hi) = (ci as f64 + 0.5, ci as f64 + 1.5);
         if self.mesh.map().addressing() == Addressing::Clamp {
@@ -309,7 +309,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// vertex values `n`. `valid` selects valid (true) or ⊥ (false) triangles; ⊥ triangles
     /// get zero values.
     #[allow(clippy::too_many_arguments)]
-    fn for_each_triangle(
+    pub(crate) fn for_each_triangle(
         &self,
         cv: &mut CellVertices,
         ci: i64,
@@ -385,7 +385,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     }
 
     /// Periodic copies of the map (shifts in texels) whose cells may meet the region.
-    fn copies(
+    pub(crate) fn copies(
         &self,
         region: &FootprintRegion,
     ) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
