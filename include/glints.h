@@ -210,10 +210,16 @@ enum GlintsMethod
      */
     GLINTS_METHOD_SMOOTH = 5,
     /**
-     * Per query, `smooth` where its error bound is under 1% of the footprint's peak `D`,
-     * else `exact`. Allocation-free.
+     * Per query, `smooth` where its error bound is under `tolerance` (relative to the
+     * footprint's peak `D`), else `lod` with its summed error estimate capped at
+     * `tolerance` (`exact` where no patch fits): the default. Allocation-free.
      */
     GLINTS_METHOD_AUTO = 6,
+    /**
+     * `exact` with least-squares linear patches where a node's footprint share ×
+     * (residual/σr)² is at most `lod_threshold` (0 = exact). Allocation-free.
+     */
+    GLINTS_METHOD_LOD = 7,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -393,6 +399,15 @@ typedef struct GlintsMaterialDesc {
      * `y = (1 − v)·H·tiling[1]`.
      */
     double tiling[2];
+    /**
+     * Auto: error tolerance relative to the footprint's peak `D`, in (0.001, 1); default
+     * 0.01.
+     */
+    double tolerance;
+    /**
+     * Lod: threshold `θ` (finite, ≥ 0; 0 is exact); default 0.001.
+     */
+    double lod_threshold;
 } GlintsMaterialDesc;
 
 /**

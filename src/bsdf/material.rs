@@ -102,7 +102,7 @@ pub fn equivalent_alpha(map: &NormalMap, sigma_r: f64) -> f64 {
 
 impl GlintConductor {
     /// The method glint materials use when none is given.
-    pub const DEFAULT_METHOD: Method = Method::Exact;
+    pub const DEFAULT_METHOD: Method = Method::Auto;
 
     /// A glint conductor over `map` with intrinsic roughness `sigma_r` (disk units), its
     /// evaluator built by `method` with `options`; tiling 1, Smith shadowing from the map
@@ -148,6 +148,15 @@ impl GlintConductor {
     pub fn set_tolerance(&mut self, tolerance: f64) -> Result<(), String> {
         self.options.tolerance = tolerance;
         if self.method == Method::Auto {
+            self.evaluator = method::build(self.method, self.map.clone(), &self.options)?;
+        }
+        Ok(())
+    }
+
+    /// Sets `lod`'s threshold `θ`, rebuilding the evaluator when the method is `lod`.
+    pub fn set_lod_threshold(&mut self, threshold: f64) -> Result<(), String> {
+        self.options.lod_threshold = threshold;
+        if self.method == Method::Lod {
             self.evaluator = method::build(self.method, self.map.clone(), &self.options)?;
         }
         Ok(())

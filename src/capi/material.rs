@@ -38,9 +38,13 @@ pub enum GlintsMethod {
     /// One anisotropic Gaussian lobe from the footprint's normal moments (O(1) per query via
     /// a moment pyramid; no glints, right only when the footprint covers many features).
     Smooth = 5,
-    /// Per query, `smooth` where its error bound is under 1% of the footprint's peak `D`,
-    /// else `exact`. Allocation-free.
+    /// Per query, `smooth` where its error bound is under `tolerance` (relative to the
+    /// footprint's peak `D`), else `lod` with its summed error estimate capped at
+    /// `tolerance` (`exact` where no patch fits): the default. Allocation-free.
     Auto = 6,
+    /// `exact` with least-squares linear patches where a node's footprint share ×
+    /// (residual/σr)² is at most `lod_threshold` (0 = exact). Allocation-free.
+    Lod = 7,
 }
 
 impl GlintsMethod {
@@ -52,9 +56,11 @@ impl GlintsMethod {
             v if v == GlintsMethod::Smooth as u32 => Method::Smooth,
             v if v == GlintsMethod::Yan14 as u32 => Method::Yan14,
             v if v == GlintsMethod::Auto as u32 => Method::Auto,
+            v if v == GlintsMethod::Lod as u32 => Method::Lod,
             v => {
                 return Err(Failure::invalid(format!(
-                    "method = {v} is not a GlintsMethod (0 exact, 1 reference, 5 smooth)"
+                    "method = {v} is not a GlintsMethod (0 exact, 1 reference, 2 yan14, \
+                     5 smooth, 6 auto, 7 lod)"
                 )))
             }
         })
@@ -184,13 +190,18 @@ pub struct GlintsMaterialDesc {
     /// footprint and scene rendering place the texel at `x = u·W·tiling[0]`,
     /// `y = (1 − v)·H·tiling[1]`.
     pub tiling: [f64; 2],
+    /// Auto: error tolerance relative to the footprint's peak `D`, in (0.001, 1); default
+    /// 0.01.
+    pub tolerance: f64,
+    /// Lod: threshold `θ` (finite, ≥ 0; 0 is exact); default 0.001.
+    pub lod_threshold: f64,
 }
 
 impl Default for GlintsMaterialDesc {
     fn default() -> Self {
         let config = PndfConfig::default();
         GlintsMaterialDesc {
-            method: GlintsMethod::Exact as u32,
+            method: GlintsMethod::Auto as u32,
             sigma_r: 0.01,
             subdivision: config.subdiv,
             kappa_p: config.kappa_p,
@@ -201,6 +212,8 @@ impl Default for GlintsMaterialDesc {
             shadowing: 1,
             base_albedo: [0.0; 3],
             tiling: [1.0, 1.0],
+            tolerance: crate::ndf::auto::DEFAULT_TOLERANCE,
+            lod_threshold: crate::ndf::DEFAULT_LOD_THRESHOLD,
         }
     }
 }
@@ -239,8 +252,21 @@ fn conductor_for(
         },
         reference_samples,
         seed: desc.seed,
-        ..MethodOptions::default()
+        tolerance: desc.tolerance,
+        lod_threshold: desc.lod_threshold,
     };
+    if !(desc.tolerance > 0.001 && desc.tolerance < 1.0) {
+        return Err(Failure::invalid(format!(
+            "desc->tolerance = {} must be in (0.001, 1)",
+            desc.tolerance
+        )));
+    }
+    if !(desc.lod_threshold.is_finite() && desc.lod_threshold >= 0.0) {
+        return Err(Failure::invalid(format!(
+            "desc->lod_threshold = {} must be finite and >= 0",
+            desc.lod_threshold
+        )));
+    }
     let ior = desc.fresnel.ior().map_err(member("desc->fresnel."))?;
     let base = albedo(desc.base_albedo, "desc->base_albedo")?;
     let tiling = DVec2::new(

@@ -318,14 +318,30 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         region: Option<&FootprintRegion>,
         s_box: Option<(DVec2, DVec2)>,
         valid: bool,
-        mut f: impl FnMut([DVec2; 3], [DVec2; 3]),
+        f: impl FnMut([DVec2; 3], [DVec2; 3]),
     ) {
-        let k = self.mesh.subdiv();
-        let stride = k + 1;
         let any = self.mesh.cell_vertices(ci, cj, cv);
         if valid && !any {
             return;
         }
+        self.for_each_loaded_triangle(cv, ci, cj, shift, region, s_box, valid, f);
+    }
+
+    /// [`Self::for_each_triangle`] over a cell whose vertices `cv` are already loaded.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn for_each_loaded_triangle(
+        &self,
+        cv: &CellVertices,
+        ci: i64,
+        cj: i64,
+        shift: DVec2,
+        region: Option<&FootprintRegion>,
+        s_box: Option<(DVec2, DVec2)>,
+        valid: bool,
+        mut f: impl FnMut([DVec2; 3], [DVec2; 3]),
+    ) {
+        let k = self.mesh.subdiv();
+        let stride = k + 1;
         let (blo, bhi) = match region {
             Some(r) => r.ring_box(),
             None => (DVec2::splat(f64::NEG_INFINITY), DVec2::splat(f64::INFINITY)),

@@ -247,3 +247,113 @@ impl Hierarchy {
         }
     }
 }
+
+/// What a level-of-detail traversal does with a node that passed both tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeAction {
+    /// The caller integrated the node as a whole: skip its children.
+    Taken,
+    /// Descend into the children (cells, at the leaves).
+    Descend,
+}
+
+/// One node as [`Hierarchy::visit_nodes`] reports it: level (0 = leaves), index within the
+/// level and its texel box (shifted; clamp's outer ring reaches ±∞).
+#[derive(Clone, Copy, Debug)]
+pub struct NodeRef {
+    /// Level, 0 for the leaves.
+    pub level: usize,
+    /// Index of the node within its level, row-major.
+    pub index: usize,
+    /// Lower corner of the node's texel box, shifted.
+    pub lo: DVec2,
+    /// Upper corner of the node's texel box, shifted.
+    pub hi: DVec2,
+}
+
+impl Hierarchy {
+    /// Number of levels (leaves are level 0).
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Width and height (nodes) of `level`.
+    pub fn level_size(&self, level: usize) -> (usize, usize) {
+        let l = &self.levels[level];
+        (l.width, l.height)
+    }
+
+    /// Relative cell ranges `i0..i1`, `j0..j1` of node `(x, y)` at `level`.
+    pub fn node_cells(&self, level: usize, x: usize, y: usize) -> ([usize; 2], [usize; 2]) {
+        let span = LEAF << level;
+        let (i0, j0) = (x * span, y * span);
+        (
+            [i0, (i0 + span).min(self.cells[0])],
+            [j0, (j0 + span).min(self.cells[1])],
+        )
+    }
+
+    /// Like [`Hierarchy::visit`], but every node that passes both tests is first offered to
+    /// `node`; when it answers [`NodeAction::Taken`] its subtree is skipped. Cells of leaves
+    /// that were not taken go to `cell(ci, cj)`. Allocation-free.
+    pub fn visit_nodes(
+        &self,
+        shift: DVec2,
+        footprint: &impl TexelBoxTest,
+        s_lo: DVec2,
+        s_hi: DVec2,
+        mut node: impl FnMut(NodeRef) -> NodeAction,
+        mut cell: impl FnMut(i64, i64),
+    ) {
+        let top = self.levels.len() - 1;
+        let mut stack = [(0u8, 0u32, 0u32); 128];
+        stack[0] = (top as u8, 0, 0);
+        let mut len = 1;
+        let (slo, shi) = (s_lo.as_vec2(), s_hi.as_vec2());
+        while len > 0 {
+            len -= 1;
+            let (l, x, y) = stack[len];
+            let level = &self.levels[l as usize];
+            let index = y as usize * level.width + x as usize;
+            let b = level.bounds[index];
+            if b[0] > shi.x || b[2] < slo.x || b[1] > shi.y || b[3] < slo.y {
+                continue;
+            }
+            let ([i0, i1], [j0, j1]) = self.node_cells(l as usize, x as usize, y as usize);
+            let (x0, x1) = self.axis_extent(0, i0, i1);
+            let (y0, y1) = self.axis_extent(1, j0, j1);
+            let (lo, hi) = (DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift);
+            if !footprint.meets(lo, hi) {
+                continue;
+            }
+            let r = NodeRef {
+                level: l as usize,
+                index,
+                lo,
+                hi,
+            };
+            if node(r) == NodeAction::Taken {
+                continue;
+            }
+            if l == 0 {
+                for j in j0..j1 {
+                    for i in i0..i1 {
+                        cell(
+                            self.cell_origin[0] + i as i64,
+                            self.cell_origin[1] + j as i64,
+                        );
+                    }
+                }
+                continue;
+            }
+            let child = &self.levels[l as usize - 1];
+            for (dx, dy) in [(1, 1), (0, 1), (1, 0), (0, 0)] {
+                let (cx, cy) = (2 * x + dx, 2 * y + dy);
+                if (cx as usize) < child.width && (cy as usize) < child.height {
+                    stack[len] = (l - 1, cx, cy);
+                    len += 1;
+                }
+            }
+        }
+    }
+}

@@ -3,6 +3,7 @@
 use super::auto::{AutoEvaluator, DEFAULT_TOLERANCE};
 use super::evaluator::PndfEvaluator;
 use super::exact::{ExactEvaluator, PndfConfig};
+use super::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use super::normal_map::NormalMap;
 use super::reference::ReferenceEvaluator;
 use super::smooth::SmoothEvaluator;
@@ -23,18 +24,23 @@ pub enum Method {
     Yan14,
     /// One anisotropic Gaussian lobe from the footprint's normal moments: the cheapest.
     Smooth,
-    /// Per query, `smooth` where its error bound is under the tolerance, else `exact`.
+    /// Per query, `smooth` where its error bound is under the tolerance, else `lod` with its
+    /// summed error estimate capped at the tolerance (`exact` where no patch fits).
     Auto,
+    /// `exact` with least-squares linear patches for nodes whose residual, weighted by their
+    /// share of the footprint, is under a threshold (level of detail).
+    Lod,
 }
 
 impl Method {
     /// Every method, in the order tables list them.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Reference,
         Method::Exact,
         Method::Yan14,
         Method::Smooth,
         Method::Auto,
+        Method::Lod,
     ];
 
     /// The name used on the command line and in scene files.
@@ -45,6 +51,7 @@ impl Method {
             Method::Yan14 => "yan14",
             Method::Smooth => "smooth",
             Method::Auto => "auto",
+            Method::Lod => "lod",
         }
     }
 }
@@ -82,6 +89,8 @@ pub struct MethodOptions {
     pub seed: u64,
     /// Error tolerance of `auto`, relative to the footprint's peak `D`.
     pub tolerance: f64,
+    /// Threshold `θ` of `lod` (see [`crate::ndf::lod`]).
+    pub lod_threshold: f64,
 }
 
 impl Default for MethodOptions {
@@ -91,6 +100,7 @@ impl Default for MethodOptions {
             reference_samples: 1_000_000,
             seed: 1,
             tolerance: DEFAULT_TOLERANCE,
+            lod_threshold: DEFAULT_LOD_THRESHOLD,
         }
     }
 }
@@ -116,9 +126,15 @@ pub fn build(
         Method::Yan14 => Arc::new(Yan14Evaluator::new(map, options.config).map_err(subdiv_error)?),
         Method::Smooth => Arc::new(SmoothEvaluator::new(map)),
         Method::Auto => {
-            let exact = ExactEvaluator::new(map.clone(), options.config).map_err(subdiv_error)?;
-            Arc::new(AutoEvaluator::new(map, exact, options.tolerance).map_err(|e| e.to_string())?)
+            let lod = LodEvaluator::new(map.clone(), options.config, 0.0)
+                .map_err(|e| e.to_string())?
+                .within_tolerance(options.tolerance);
+            Arc::new(AutoEvaluator::new(map, lod, options.tolerance).map_err(|e| e.to_string())?)
         }
+        Method::Lod => Arc::new(
+            LodEvaluator::new(map, options.config, options.lod_threshold)
+                .map_err(|e| e.to_string())?,
+        ),
     })
 }
 
@@ -135,7 +151,7 @@ mod tests {
         }
         let err = "exakt".parse::<Method>().unwrap_err();
         assert!(
-            err.contains("exakt") && err.contains("exact, yan14, smooth, auto"),
+            err.contains("exakt") && err.contains("exact, yan14, smooth, auto, lod"),
             "{err}"
         );
     }

@@ -11,6 +11,7 @@ pub mod footprint;
 pub mod gauss;
 pub mod height;
 pub mod hierarchy;
+pub mod lod;
 pub mod mesh;
 pub mod method;
 pub mod normal_map;
@@ -26,6 +27,7 @@ pub use exact::{ExactEvaluator, OwensT, PndfConfig, TriangleEvaluator, TriangleM
 pub use flatland::Flatland;
 pub use footprint::{Footprint, FootprintError, PrincipalAxes};
 pub use hierarchy::Hierarchy;
+pub use lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 pub use mesh::MeshView;
 pub use method::{Method, MethodOptions};
 pub use normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};

@@ -32,8 +32,8 @@ pub struct RenderArgs {
     /// per pixel (default 256).
     #[arg(long)]
     pub spp: Option<u32>,
-    /// P-NDF method for every glint material, overriding the scene: `exact` (default),
-    /// `smooth`, ... (an unknown name lists them all). `reference` is the brute-force
+    /// P-NDF method for every glint material, overriding the scene: `auto` (default),
+    /// `exact`, `lod`, `smooth`, ... (an unknown name lists them all). `reference` is the brute-force
     /// reference render: `--spp` jittered sub-pixel rays per pixel, each shading with the
     /// roughness Gaussian at the one interpolated normal it hits.
     #[arg(long)]
@@ -42,6 +42,10 @@ pub struct RenderArgs {
     /// (default 0.01).
     #[arg(long)]
     pub tolerance: Option<f64>,
+    /// Threshold θ of `--method lod` (default 0.001; 0 is exact): a node of the normal map
+    /// is integrated as one linear patch when its footprint share × (residual/σr)² ≤ θ.
+    #[arg(long)]
+    pub lod_threshold: Option<f64>,
     /// Worker threads (default: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -94,6 +98,9 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     };
     if let Some(t) = args.tolerance {
         desc.set_tolerance(t)?;
+    }
+    if let Some(t) = args.lod_threshold {
+        desc.set_lod_threshold(t)?;
     }
     if let Some(m) = args.method {
         desc.set_method(m)?;

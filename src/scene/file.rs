@@ -104,7 +104,7 @@ enum MaterialFile {
     Glint {
         #[serde(flatten)]
         metal: MetalFile,
-        normal_map: Option<Spanned<String>>,
+        normal_map: Option<String>,
         procedural: Option<ProceduralFile>,
         #[serde(default = "default_encoding")]
         encoding: String,
@@ -115,7 +115,9 @@ enum MaterialFile {
         #[serde(default = "default_sigma_r")]
         sigma_r: f64,
         #[serde(default = "default_method")]
-        method: Spanned<String>,
+        method: String,
+        tolerance: Option<f64>,
+        lod_threshold: Option<f64>,
         #[serde(default = "default_subdivision")]
         subdivision: u32,
         #[serde(default = "default_true")]
@@ -208,8 +210,8 @@ fn default_tiling() -> Vec2OrScalar {
 fn default_sigma_r() -> f64 {
     0.01
 }
-fn default_method() -> Spanned<String> {
-    Spanned::new(0..0, GlintConductor::DEFAULT_METHOD.to_string())
+fn default_method() -> String {
+    GlintConductor::DEFAULT_METHOD.to_string()
 }
 fn default_subdivision() -> u32 {
     4
@@ -429,12 +431,14 @@ fn build_material(m: &MaterialFile, base: &Path) -> Result<Material, String> {
             tiling,
             sigma_r,
             method,
+            tolerance,
+            lod_threshold,
             subdivision,
             shadowing,
             base: albedo,
         } => {
             let map = match (normal_map, procedural) {
-                (Some(p), None) => load_map_file(&base.join(p.get_ref()), encoding, *flip_y)?,
+                (Some(p), None) => load_map_file(&base.join(p), encoding, *flip_y)?,
                 (None, Some(p)) => {
                     let kind: SurfaceKind = p.kind.parse()?;
                     if p.size == 0 || p.size > 8192 {
@@ -463,13 +467,16 @@ fn build_material(m: &MaterialFile, base: &Path) -> Result<Material, String> {
                     "subdivision must be in 1..={MAX_SUBDIV}, got {subdivision}"
                 ));
             }
-            let method: Method = method.get_ref().parse()?;
+            let method: Method = method.parse()?;
+            let defaults = MethodOptions::default();
             let options = MethodOptions {
                 config: PndfConfig {
                     subdiv: *subdivision,
                     ..PndfConfig::default()
                 },
-                ..MethodOptions::default()
+                tolerance: tolerance.unwrap_or(defaults.tolerance),
+                lod_threshold: lod_threshold.unwrap_or(defaults.lod_threshold),
+                ..defaults
             };
             let ior = build_ior(metal)?;
             let base = rgb(*albedo, "base")?;

@@ -125,6 +125,16 @@ impl SceneDesc {
         Ok(())
     }
 
+    /// Sets `lod`'s threshold on every glint material.
+    pub fn set_lod_threshold(&mut self, threshold: f64) -> Result<(), String> {
+        for m in &mut self.materials {
+            if let Material::Glint(g) = m {
+                g.set_lod_threshold(threshold)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Whether this scene renders as the brute-force reference (see [`reference_render`]).
     pub fn is_reference_render(&self) -> Result<bool, String> {
         let methods: Vec<(String, Method)> = self

@@ -1,0 +1,692 @@
+//! The level-of-detail P-NDF (`lod`): the exact evaluator's traversal, but a quadtree node or
+//! a cell whose normal field is close to linear is integrated as one linear patch (two
+//! triangles) instead of its `32·cells` sub-triangles.
+//!
+//! **Fits.** Every node of the pruning [`Hierarchy`] (and, on the fly, every cell) carries
+//! the least-squares affine fit `n̂(x) = b + Jx (x − x₀) + Jy (y − y₀)` of the interpolant's
+//! vertex values over its cells (`x₀` the node's centre, texels), the mean squared residual
+//! `ρ̄²` and an upper bound `r` on the largest residual `|n − n̂|`. The vertices of a node form
+//! a product grid symmetric about its centre, so the normal equations are diagonal and the
+//! fits of a parent follow from its children's moments. At the leaves `r` is the exact
+//! maximum over the vertices, which is the maximum over the node (both fields are linear on
+//! the sub-triangles); a parent's `r` is `max_child (r_child + max_corners |n̂_child − n̂|)`.
+//! Nodes holding an invalid vertex or clamp's stretched outer ring are never replaced.
+//!
+//! **Patch integral.** A replaced node contributes `∫_node G_p(x) G_{σ'}(n̂(x) − s) dx` over its
+//! two triangles, computed exactly as in `exact` with the roughness widened by the residual,
+//! `σ'² = σr² + ρ̄²/2` per axis, so the patch keeps the node's mass and the second moment of
+//! its normals.
+//!
+//! **Criterion.** Let `w` bound the footprint mass over the node's box
+//! (`area · exp(−d²/(2λmax)) / (2π √det Σ)`, `d` the box's distance from the footprint
+//! centre, `λmax` the footprint's largest variance; at most 1). The node is replaced when
+//! `w · (r/σr)² ≤ θ`. The allowed residual thus grows as the node's share of the footprint
+//! shrinks (Wu et al. 2025 use `residual < θ·σu·σv`), so wide footprints are answered by a few
+//! large patches and the cost follows pixels rather than texels. `θ = 0` is `exact`.
+//! The realised error for each `θ` is measured in `docs/PERFORMANCE.md` and `auto`
+//! ([`crate::ndf::auto`]) picks `θ` from its tolerance.
+
+use super::evaluator::{PndfEvaluator, PndfQuery};
+use super::exact::{
+    periodised_is_uniform, triangle_integral, ExactEvaluator, FootprintRegion, Gaussian2, OwensT,
+    PndfConfig, UNIFORM_PROXY_RADIUS,
+};
+use super::footprint::{Footprint, PrincipalAxes};
+use super::hierarchy::{Hierarchy, NodeAction, NodeRef, LEAF};
+use super::mesh::{CellVertices, MeshView, SubdivisionError};
+use super::normal_map::{Addressing, NormalMap};
+use glam::{DMat2, DVec2};
+use rayon::prelude::*;
+use std::f64::consts::TAU;
+use std::fmt;
+use std::sync::Arc;
+
+/// The default threshold `θ` of `lod` (see the module docs; measured in
+/// `docs/PERFORMANCE.md`).
+pub const DEFAULT_LOD_THRESHOLD: f64 = 0.001;
+
+/// Realised error (`max_s |ΔD| / max_s D`) per unit of the summed estimate `Σ w·(r/σr)²`,
+/// an upper envelope of what the bench workload shows (measured 0.03–0.15 on the four
+/// procedural maps, σ = 1–16 texels; `docs/PERFORMANCE.md`).
+pub const ESTIMATE_TO_ERROR: f64 = 0.25;
+
+/// The threshold was not finite and `≥ 0`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvalidThreshold(pub f64);
+
+impl fmt::Display for InvalidThreshold {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "lod threshold must be finite and >= 0, got {}", self.0)
+    }
+}
+
+impl std::error::Error for InvalidThreshold {}
+
+/// The affine fit of one node: value `b` at the centre, derivatives `jx`, `jy` (disk units
+/// per texel), mean squared residual and the residual bound (`+∞`: never replace).
+#[derive(Clone, Copy, Debug)]
+struct NodeFit {
+    b: [f32; 2],
+    jx: [f32; 2],
+    jy: [f32; 2],
+    rms2: f32,
+    rmax: f32,
+}
+
+impl NodeFit {
+    const NONE: NodeFit = NodeFit {
+        b: [0.0; 2],
+        jx: [0.0; 2],
+        jy: [0.0; 2],
+        rms2: 0.0,
+        rmax: f32::INFINITY,
+    };
+}
+
+/// An affine field in f64 about a centre.
+#[derive(Clone, Copy, Debug)]
+struct Affine {
+    b: DVec2,
+    jx: DVec2,
+    jy: DVec2,
+}
+
+impl Affine {
+    #[inline]
+    fn at(&self, d: DVec2) -> DVec2 {
+        self.b + self.jx * d.x + self.jy * d.y
+    }
+}
+
+/// Moments of a node's vertex values about the node's centre (`Σx = Σy = Σxy = 0` by
+/// symmetry, so only these are needed).
+#[derive(Clone, Copy, Debug, Default)]
+struct Moments {
+    count: f64,
+    sxx: f64,
+    syy: f64,
+    sn: DVec2,
+    snx: DVec2,
+    sny: DVec2,
+    snn: f64,
+}
+
+impl Moments {
+    fn add(&mut self, d: DVec2, n: DVec2) {
+        self.count += 1.0;
+        self.sxx += d.x * d.x;
+        self.syy += d.y * d.y;
+        self.sn += n;
+        self.snx += n * d.x;
+        self.sny += n * d.y;
+        self.snn += n.length_squared();
+    }
+
+    /// `self` (about its own centre) moved to a centre `delta` away: `d' = d + delta`.
+    fn shifted(&self, delta: DVec2) -> Moments {
+        Moments {
+            count: self.count,
+            sxx: self.sxx + self.count * delta.x * delta.x,
+            syy: self.syy + self.count * delta.y * delta.y,
+            sn: self.sn,
+            snx: self.snx + self.sn * delta.x,
+            sny: self.sny + self.sn * delta.y,
+            snn: self.snn,
+        }
+    }
+
+    fn merge(&mut self, o: &Moments) {
+        self.count += o.count;
+        self.sxx += o.sxx;
+        self.syy += o.syy;
+        self.sn += o.sn;
+        self.snx += o.snx;
+        self.sny += o.sny;
+        self.snn += o.snn;
+    }
+
+    /// The least-squares fit and its mean squared residual.
+    fn fit(&self) -> (Affine, f64) {
+        let b = self.sn / self.count;
+        let jx = if self.sxx > 0.0 {
+            self.snx / self.sxx
+        } else {
+            DVec2::ZERO
+        };
+        let jy = if self.syy > 0.0 {
+            self.sny / self.syy
+        } else {
+            DVec2::ZERO
+        };
+        let explained = self.count * b.length_squared() + jx.dot(self.snx) + jy.dot(self.sny);
+        let rms2 = ((self.snn - explained) / self.count).max(0.0);
+        (Affine { b, jx, jy }, rms2)
+    }
+}
+
+/// The vertices of one loaded cell relative to its centre, visited as `(d, n)`.
+fn cell_vertices_about_centre(cv: &CellVertices, k: usize, mut f: impl FnMut(DVec2, DVec2)) {
+    let stride = k + 1;
+    for b in 0..stride {
+        for a in 0..stride {
+            let d = DVec2::new(a as f64 / k as f64 - 0.5, b as f64 / k as f64 - 0.5);
+            f(d, cv.n[b * stride + a]);
+        }
+    }
+}
+
+/// The fit of one fully valid cell, its mean squared residual and its largest residual.
+fn cell_fit(cv: &CellVertices, k: usize) -> (Affine, f64, f64) {
+    let mut m = Moments::default();
+    cell_vertices_about_centre(cv, k, |d, n| m.add(d, n));
+    let (fit, rms2) = m.fit();
+    let mut rmax = 0.0f64;
+    cell_vertices_about_centre(cv, k, |d, n| rmax = rmax.max((n - fit.at(d)).length()));
+    (fit, rms2, rmax)
+}
+
+/// Upper bound of the footprint mass over texel boxes.
+#[derive(Clone, Copy, Debug)]
+struct MassBound {
+    center: DVec2,
+    pdf_max: f64,
+    inv_var_major: f64,
+}
+
+impl MassBound {
+    fn new(footprint: &Footprint) -> Self {
+        let cov = footprint.cov();
+        let axes = PrincipalAxes::of(cov);
+        MassBound {
+            center: footprint.center(),
+            pdf_max: 1.0 / (TAU * (axes.var_major * axes.var_minor).sqrt()),
+            inv_var_major: 1.0 / axes.var_major,
+        }
+    }
+
+    #[inline]
+    fn of(&self, lo: DVec2, hi: DVec2) -> f64 {
+        let c = self.center;
+        let d = (lo - c).max(c - hi).max(DVec2::ZERO);
+        let area = (hi.x - lo.x) * (hi.y - lo.y);
+        (area * self.pdf_max * (-0.5 * d.length_squared() * self.inv_var_major).exp()).min(1.0)
+    }
+}
+
+/// How a query weights texel space: the footprint Gaussian, or (a footprint far wider than
+/// the map, wrap addressing) the uniform density `1/(W·H)` through a local proxy Gaussian per
+/// patch, as in `exact`.
+#[derive(Clone, Copy, Debug)]
+enum Weighting {
+    Footprint {
+        g: Gaussian2,
+        center: DVec2,
+        bound: MassBound,
+    },
+    Uniform {
+        texels: f64,
+    },
+}
+
+impl Weighting {
+    #[inline]
+    fn mass_bound(&self, lo: DVec2, hi: DVec2) -> f64 {
+        match self {
+            Weighting::Footprint { bound, .. } => bound.of(lo, hi),
+            Weighting::Uniform { texels } => (hi.x - lo.x) * (hi.y - lo.y) / texels,
+        }
+    }
+
+    /// `∫ weight · G_{σ'}(n̂ − s)` over the box `[lo, hi]` with the affine field `fit` about
+    /// the box centre.
+    fn patch(&self, fit: &Affine, lo: DVec2, hi: DVec2, s: DVec2, sr2: f64) -> f64 {
+        let mid = 0.5 * (lo + hi);
+        let corners = [lo, DVec2::new(hi.x, lo.y), DVec2::new(lo.x, hi.y), hi];
+        let n = corners.map(|p| fit.at(p - mid));
+        let tris = [[0usize, 1, 2], [1, 3, 2]];
+        match self {
+            Weighting::Footprint { g, center, .. } => tris
+                .iter()
+                .map(|t| {
+                    triangle_integral::<OwensT>(
+                        t.map(|i| corners[i] - *center),
+                        t.map(|i| n[i]),
+                        s,
+                        g,
+                        sr2,
+                    )
+                })
+                .sum(),
+            Weighting::Uniform { texels } => {
+                let r = UNIFORM_PROXY_RADIUS * (hi - lo).max_element().max(1.0);
+                let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r * r)));
+                let sum: f64 = tris
+                    .iter()
+                    .map(|t| {
+                        triangle_integral::<OwensT>(
+                            t.map(|i| corners[i] - mid),
+                            t.map(|i| n[i]),
+                            s,
+                            &g,
+                            sr2,
+                        )
+                    })
+                    .sum();
+                sum * TAU * r * r / texels
+            }
+        }
+    }
+
+    /// One exact sub-triangle.
+    #[inline]
+    fn triangle(&self, y: [DVec2; 3], n: [DVec2; 3], s: DVec2, sr2: f64) -> f64 {
+        match self {
+            Weighting::Footprint { g, center, .. } => {
+                triangle_integral::<OwensT>(y.map(|p| p - *center), n, s, g, sr2)
+            }
+            Weighting::Uniform { texels } => {
+                let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
+                let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
+                let centroid = (y[0] + y[1] + y[2]) / 3.0;
+                triangle_integral::<OwensT>(y.map(|p| p - centroid), n, s, &g, sr2) * TAU * r2
+                    / texels
+            }
+        }
+    }
+}
+
+/// What one `lod` query did (for benchmarks and the tests of the criterion).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LodStats {
+    /// Quadtree nodes replaced by a patch.
+    pub nodes: u64,
+    /// Cells replaced by a patch.
+    pub cells: u64,
+    /// Cells integrated exactly (sub-triangles).
+    pub exact_cells: u64,
+    /// Sum over replaced nodes and cells of `w · (r/σr)²`.
+    pub estimate: f64,
+}
+
+/// The `lod` evaluator: `exact` with linear patches where the criterion allows.
+#[derive(Clone, Debug)]
+pub struct LodEvaluator {
+    exact: ExactEvaluator,
+    fits: Arc<Vec<Vec<NodeFit>>>,
+    threshold: f64,
+    budget: f64,
+}
+
+impl LodEvaluator {
+    /// Builds the exact evaluator and the fits of every node (parallel over leaf rows).
+    pub fn new(map: Arc<NormalMap>, config: PndfConfig, threshold: f64) -> Result<Self, LodError> {
+        if !(threshold.is_finite() && threshold >= 0.0) {
+            return Err(LodError::Threshold(InvalidThreshold(threshold)));
+        }
+        let exact = ExactEvaluator::new(map, config).map_err(LodError::Subdivision)?;
+        let fits = Arc::new(build_fits(exact.mesh(), exact.hierarchy()));
+        Ok(LodEvaluator {
+            exact,
+            fits,
+            threshold,
+            budget: f64::INFINITY,
+        })
+    }
+
+    /// The same precomputation with another threshold (and no budget).
+    pub fn with_threshold(&self, threshold: f64) -> Result<Self, InvalidThreshold> {
+        if !(threshold.is_finite() && threshold >= 0.0) {
+            return Err(InvalidThreshold(threshold));
+        }
+        Ok(LodEvaluator {
+            threshold,
+            budget: f64::INFINITY,
+            ..self.clone()
+        })
+    }
+
+    /// This evaluator answering within an estimated error `tolerance` (relative to the
+    /// footprint's peak `D`): per query the estimate is capped at
+    /// `tolerance / ESTIMATE_TO_ERROR` and no single patch takes more than a quarter of it
+    /// (how `auto` uses it).
+    pub fn within_tolerance(mut self, tolerance: f64) -> Self {
+        self.budget = tolerance / ESTIMATE_TO_ERROR;
+        self.threshold = 0.25 * self.budget;
+        self
+    }
+
+    /// The per-query cap on the summed estimate (`∞` unless [`Self::within_tolerance`]).
+    pub fn budget(&self) -> f64 {
+        self.budget
+    }
+
+    /// The threshold `θ`.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// The exact evaluator underneath.
+    pub fn exact(&self) -> &ExactEvaluator {
+        &self.exact
+    }
+
+    /// Bytes of the fits (the exact evaluator's hierarchy is on top).
+    pub fn memory_bytes(&self) -> usize {
+        self.fits
+            .iter()
+            .map(|l| l.len() * std::mem::size_of::<NodeFit>())
+            .sum()
+    }
+
+    /// `D(s)` at threshold `theta` with the per-query estimate capped at `budget` (patches
+    /// are taken in traversal order, coarse before fine, while the running sum of their
+    /// `w · (r/σr)²` stays within it), and what the query did.
+    pub fn eval_stats(&self, query: &PndfQuery, theta: f64, budget: f64) -> (f64, LodStats) {
+        let mut stats = LodStats::default();
+        let sr = query.sigma_r;
+        if !(sr > 0.0 && sr.is_finite() && query.s.is_finite()) {
+            return (0.0, stats);
+        }
+        let config = self.exact.config();
+        let sr2 = sr * sr;
+        let s = query.s;
+        let s_box = (
+            s - DVec2::splat(config.kappa_r * sr),
+            s + DVec2::splat(config.kappa_r * sr),
+        );
+        let mesh = self.exact.mesh();
+        let tree = self.exact.hierarchy();
+        let map = mesh.map();
+        let k = mesh.subdiv();
+        let (w, h) = (map.width(), map.height());
+        let cov = query.footprint.cov();
+        let clamp = map.addressing() == Addressing::Clamp;
+        let (origin, cells) = tree.cell_range();
+        let is_ring = |ci: i64, cj: i64| {
+            clamp
+                && (ci == origin[0]
+                    || cj == origin[1]
+                    || ci == origin[0] + cells[0] as i64 - 1
+                    || cj == origin[1] + cells[1] as i64 - 1)
+        };
+        let uniform = !clamp && periodised_is_uniform(cov, w, h);
+        let (weighting, region) = if uniform {
+            (
+                Weighting::Uniform {
+                    texels: (w * h) as f64,
+                },
+                None,
+            )
+        } else {
+            (
+                Weighting::Footprint {
+                    g: Gaussian2::new(cov),
+                    center: query.footprint.center(),
+                    bound: MassBound::new(&query.footprint),
+                },
+                Some(FootprintRegion::new(&query.footprint, config.kappa_p)),
+            )
+        };
+        let open = FootprintRegion::new(
+            &Footprint::isotropic(DVec2::ZERO, 1.0).expect("unit footprint"),
+            f64::INFINITY,
+        );
+        let (px, py) = match &region {
+            Some(r) => self.exact.copies(r),
+            None => (0..=0, 0..=0),
+        };
+        let inv_sr2 = 1.0 / sr2;
+
+        let mut cv = CellVertices::default();
+        let nv = (k + 1) * (k + 1);
+        let mut total = 0.0;
+        for qy in py {
+            for qx in px.clone() {
+                let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
+                let test = region.as_ref().unwrap_or(&open);
+                // Two closures need `total` and `stats`: accumulate through cells.
+                let acc = std::cell::Cell::new((0.0f64, stats));
+                tree.visit_nodes(
+                    shift,
+                    test,
+                    s_box.0,
+                    s_box.1,
+                    |node: NodeRef| {
+                        let f = &self.fits[node.level][node.index];
+                        if !(f.rmax.is_finite()) {
+                            return NodeAction::Descend;
+                        }
+                        let r = f.rmax as f64;
+                        let est = weighting.mass_bound(node.lo, node.hi) * r * r * inv_sr2;
+                        let (t, mut st) = acc.get();
+                        if est > theta || st.estimate + est > budget {
+                            return NodeAction::Descend;
+                        }
+                        let fit = from_node_fit(f);
+                        let v =
+                            weighting.patch(&fit, node.lo, node.hi, s, sr2 + 0.5 * f.rms2 as f64);
+                        st.nodes += 1;
+                        st.estimate += est;
+                        acc.set((t + v, st));
+                        NodeAction::Taken
+                    },
+                    |ci, cj| {
+                        if !mesh.cell_vertices(ci, cj, &mut cv) {
+                            return;
+                        }
+                        let (t, mut st) = acc.get();
+                        let mut add = 0.0;
+                        let all_valid = cv.valid[..nv].iter().all(|&v| v);
+                        if all_valid && !is_ring(ci, cj) {
+                            let lo = DVec2::new(ci as f64 + 0.5, cj as f64 + 0.5) + shift;
+                            let hi = lo + DVec2::ONE;
+                            let (fit, rms2, rmax) = cell_fit(&cv, k);
+                            let est = weighting.mass_bound(lo, hi) * rmax * rmax * inv_sr2;
+                            if est <= theta && st.estimate + est <= budget {
+                                add = weighting.patch(&fit, lo, hi, s, sr2 + 0.5 * rms2);
+                                st.cells += 1;
+                                st.estimate += est;
+                                acc.set((t + add, st));
+                                return;
+                            }
+                        }
+                        st.exact_cells += 1;
+                        self.exact.for_each_loaded_triangle(
+                            &cv,
+                            ci,
+                            cj,
+                            shift,
+                            region.as_ref(),
+                            Some(s_box),
+                            true,
+                            |y, n| add += weighting.triangle(y, n, s, sr2),
+                        );
+                        acc.set((t + add, st));
+                    },
+                );
+                let (t, st) = acc.get();
+                total += t;
+                stats = st;
+            }
+        }
+        let v = total.max(0.0);
+        (if v.is_finite() { v } else { 0.0 }, stats)
+    }
+}
+
+/// Why `lod` could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LodError {
+    /// The mesh subdivision is unsupported.
+    Subdivision(SubdivisionError),
+    /// The threshold is invalid.
+    Threshold(InvalidThreshold),
+}
+
+impl fmt::Display for LodError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LodError::Subdivision(e) => e.fmt(f),
+            LodError::Threshold(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for LodError {}
+
+/// Texel-space centre of the relative cell range `[i0, i1) × [j0, j1)`.
+fn range_centre(origin: [i64; 2], i: [usize; 2], j: [usize; 2]) -> DVec2 {
+    DVec2::new(
+        origin[0] as f64 + 0.5 * (i[0] + i[1]) as f64 + 0.5,
+        origin[1] as f64 + 0.5 * (j[0] + j[1]) as f64 + 0.5,
+    )
+}
+
+/// The fits of every node of `tree`, level by level.
+fn build_fits(mesh: &MeshView<Arc<NormalMap>>, tree: &Hierarchy) -> Vec<Vec<NodeFit>> {
+    let k = mesh.subdiv();
+    let (origin, cells) = tree.cell_range();
+    let clamp = mesh.map().addressing() == Addressing::Clamp;
+    let (lw, lh) = tree.level_size(0);
+    // Leaves: moments (None where a vertex is ⊥ or the node holds clamp's ring) and fits.
+    let leaves: Vec<(Option<Moments>, NodeFit)> = (0..lh)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let mut cv = CellVertices::default();
+            let mut verts: Vec<(DVec2, DVec2)> = Vec::with_capacity(LEAF * LEAF * 81);
+            (0..lw)
+                .map(move |x| {
+                    let (i, j) = tree.node_cells(0, x, y);
+                    let ring =
+                        clamp && (i[0] == 0 || j[0] == 0 || i[1] == cells[0] || j[1] == cells[1]);
+                    if ring {
+                        return (None, NodeFit::NONE);
+                    }
+                    let centre = range_centre(origin, i, j);
+                    verts.clear();
+                    let mut m = Moments::default();
+                    for rj in j[0]..j[1] {
+                        for ri in i[0]..i[1] {
+                            let (ci, cj) = (origin[0] + ri as i64, origin[1] + rj as i64);
+                            mesh.cell_vertices(ci, cj, &mut cv);
+                            let nv = (k + 1) * (k + 1);
+                            if !cv.valid[..nv].iter().all(|&v| v) {
+                                return (None, NodeFit::NONE);
+                            }
+                            let cell_centre = DVec2::new(ci as f64 + 1.0, cj as f64 + 1.0);
+                            cell_vertices_about_centre(&cv, k, |d, n| {
+                                let d = d + cell_centre - centre;
+                                m.add(d, n);
+                                verts.push((d, n));
+                            });
+                        }
+                    }
+                    let (fit, rms2) = m.fit();
+                    let rmax = verts
+                        .iter()
+                        .map(|(d, n)| (*n - fit.at(*d)).length())
+                        .fold(0.0f64, f64::max);
+                    (Some(m), to_node_fit(&fit, rms2, rmax))
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let mut moments: Vec<Option<Moments>> = leaves.iter().map(|l| l.0).collect();
+    let mut fits = vec![leaves.into_iter().map(|l| l.1).collect::<Vec<_>>()];
+    for level in 1..tree.level_count() {
+        let (pw, ph) = tree.level_size(level);
+        let (cw, ch) = tree.level_size(level - 1);
+        let prev_fits = &fits[level - 1];
+        let mut next_m = Vec::with_capacity(pw * ph);
+        let mut next_f = Vec::with_capacity(pw * ph);
+        for y in 0..ph {
+            for x in 0..pw {
+                let (i, j) = tree.node_cells(level, x, y);
+                let centre = range_centre(origin, i, j);
+                let mut m = Some(Moments::default());
+                let mut children = [(0usize, DVec2::ZERO); 4];
+                let mut nc = 0;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let (cx, cy) = (2 * x + dx, 2 * y + dy);
+                    if cx >= cw || cy >= ch {
+                        continue;
+                    }
+                    let idx = cy * cw + cx;
+                    let (ci, cj) = tree.node_cells(level - 1, cx, cy);
+                    let delta = range_centre(origin, ci, cj) - centre;
+                    m = match (m, &moments[idx]) {
+                        (Some(mut acc), Some(c)) => {
+                            acc.merge(&c.shifted(delta));
+                            Some(acc)
+                        }
+                        _ => None,
+                    };
+                    children[nc] = (idx, delta);
+                    nc += 1;
+                }
+                let Some(m) = m else {
+                    next_m.push(None);
+                    next_f.push(NodeFit::NONE);
+                    continue;
+                };
+                let (fit, rms2) = m.fit();
+                // r ≤ max over children of r_child + max over the child's corners of
+                // |n̂_child − n̂| (both affine, so the difference peaks at a corner).
+                let mut rmax = 0.0f64;
+                for &(idx, delta) in &children[..nc] {
+                    let cf = &prev_fits[idx];
+                    let child = from_node_fit(cf);
+                    let (ci, cj) = tree.node_cells(level - 1, idx % cw, idx / cw);
+                    let half =
+                        DVec2::new(0.5 * (ci[1] - ci[0]) as f64, 0.5 * (cj[1] - cj[0]) as f64);
+                    let mut gap = 0.0f64;
+                    for corner in [
+                        DVec2::new(-half.x, -half.y),
+                        DVec2::new(half.x, -half.y),
+                        DVec2::new(-half.x, half.y),
+                        DVec2::new(half.x, half.y),
+                    ] {
+                        gap = gap.max((child.at(corner) - fit.at(corner + delta)).length());
+                    }
+                    rmax = rmax.max(cf.rmax as f64 + gap);
+                }
+                next_m.push(Some(m));
+                next_f.push(to_node_fit(&fit, rms2, rmax));
+            }
+        }
+        moments = next_m;
+        fits.push(next_f);
+    }
+    fits
+}
+
+/// Stored (f32) form of a fit; the residual bound is rounded up to cover the rounding of the
+/// coefficients over the node.
+fn to_node_fit(fit: &Affine, rms2: f64, rmax: f64) -> NodeFit {
+    let f = |v: DVec2| [v.x as f32, v.y as f32];
+    NodeFit {
+        b: f(fit.b),
+        jx: f(fit.jx),
+        jy: f(fit.jy),
+        rms2: rms2 as f32,
+        rmax: (rmax * (1.0 + 1e-5) + 1e-6) as f32,
+    }
+}
+
+fn from_node_fit(f: &NodeFit) -> Affine {
+    Affine {
+        b: DVec2::new(f.b[0] as f64, f.b[1] as f64),
+        jx: DVec2::new(f.jx[0] as f64, f.jx[1] as f64),
+        jy: DVec2::new(f.jy[0] as f64, f.jy[1] as f64),
+    }
+}
+
+impl PndfEvaluator for LodEvaluator {
+    fn name(&self) -> &'static str {
+        "lod"
+    }
+
+    fn eval(&self, query: &PndfQuery) -> f64 {
+        self.eval_stats(query, self.threshold, self.budget).0
+    }
+}
