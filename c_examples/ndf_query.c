@@ -4,7 +4,7 @@
  *   ndf_query [normal-map-file]
  *
  * Without a file, the map is the 64x64 procedural map of common.h, passed as a float
- * buffer. The material uses the default (exact) method. Output (one "key value..." per line):
+ * buffer. The material uses the exact method. Output (one "key value..." per line):
  *   version, map W H invalid N, method, window N half R, checksum S, integral I
  * where S is the sum of D over the N x N cell centres of [-R, R]^2 and I = S * cell area.
  */
@@ -37,7 +37,8 @@ int main(int argc, char **argv) {
            (unsigned long long)info.invalid_texels);
 
     GlintsMaterialDesc mat_desc;
-    CHECK(glints_material_desc_default(&mat_desc));
+    CHECK(glints_material_desc_default(&mat_desc)); /* auto method, aluminium, shadowing on */
+    mat_desc.method = GLINTS_METHOD_EXACT;      /* these examples check exact values bit for bit */
     mat_desc.sigma_r = 0.02;
     GlintsMaterial *material = NULL;
     CHECK(glints_material_new(map, &mat_desc, &material));

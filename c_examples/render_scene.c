@@ -1,5 +1,5 @@
 /* render_scene: builds a small scene with the glints C API -- a glinty aluminium plane (with
- * a dull Lambert base) and a glinty gold sphere (both over the 64x64 procedural map of common.h, exact method), lit
+ * a dull Lambert base) and a glinty gold sphere (both over the 64x64 procedural map of common.h, exact method, set explicitly), lit
  * by one point light -- renders it at 64x48 and writes a PFM.
  *
  *   render_scene [out.pfm]     (default: render_scene.pfm)
@@ -96,7 +96,8 @@ int main(int argc, char **argv) {
     free(normals);
 
     GlintsMaterialDesc desc;
-    CHECK(glints_material_desc_default(&desc)); /* exact method, aluminium, shadowing on */
+    CHECK(glints_material_desc_default(&desc)); /* auto method, aluminium, shadowing on */
+    desc.method = GLINTS_METHOD_EXACT;      /* these examples check exact values bit for bit */
     desc.sigma_r = 0.02;
     desc.tiling[0] = desc.tiling[1] = 3.0;
     desc.base_albedo[0] = desc.base_albedo[1] = desc.base_albedo[2] = 0.05; /* a dull base */

@@ -1,6 +1,6 @@
 /* threads: 8 POSIX threads query one shared material at the same time; every result must
  * equal the single-threaded one bit for bit, and each thread's last-error message must be
- * its own. The material uses the default (exact) method. Prints the single-threaded
+ * its own. The material uses the exact method. Prints the single-threaded
  * checksum and "threads 8 queries Q mismatches M", and exits 0 only when M = 0. */
 #include "common.h"
 #include <pthread.h>
@@ -65,7 +65,8 @@ int main(void) {
     CHECK(glints_normal_map_new_from_buffer(normals, w, h, 3, 0, &map_desc, &map));
     free(normals);
     GlintsMaterialDesc desc;
-    CHECK(glints_material_desc_default(&desc));
+    CHECK(glints_material_desc_default(&desc)); /* auto method, aluminium, shadowing on */
+    desc.method = GLINTS_METHOD_EXACT;      /* these examples check exact values bit for bit */
     desc.sigma_r = 0.03;
     CHECK(glints_material_new(map, &desc, &material));
     glints_normal_map_release(map);

@@ -788,23 +788,36 @@ fn materials_use_the_method_they_name() {
             GlintsError::GLINTS_OK
         )
     };
-    assert_eq!(desc.method, GlintsMethod::Exact as u32);
+    assert_eq!(desc.method, GlintsMethod::Auto as u32);
+    assert_eq!((desc.tolerance, desc.lod_threshold), (0.01, 0.001));
     desc.sigma_r = 0.05;
     desc.reference_samples = 20_000;
     desc.seed = 9;
-    let evaluators: [(GlintsMethod, Box<dyn PndfEvaluator>); 3] = [
+    desc.tolerance = 0.02;
+    desc.lod_threshold = 0.05;
+    let options = glints::ndf::MethodOptions {
+        tolerance: 0.02,
+        lod_threshold: 0.05,
+        ..Default::default()
+    };
+    let built =
+        |m: glints::ndf::Method| glints::ndf::method::build(m, map.clone(), &options).unwrap();
+    let evaluators: [(GlintsMethod, Arc<dyn PndfEvaluator>); 6] = [
         (
             GlintsMethod::Exact,
-            Box::new(ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap()),
+            Arc::new(ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap()),
         ),
         (
             GlintsMethod::Reference,
-            Box::new(ReferenceEvaluator::new(map.clone(), 4, 20_000, 9).unwrap()),
+            Arc::new(ReferenceEvaluator::new(map.clone(), 4, 20_000, 9).unwrap()),
         ),
         (
             GlintsMethod::Smooth,
-            Box::new(SmoothEvaluator::new(map.clone())),
+            Arc::new(SmoothEvaluator::new(map.clone())),
         ),
+        (GlintsMethod::Yan14, (built(glints::ndf::Method::Yan14))),
+        (GlintsMethod::Auto, (built(glints::ndf::Method::Auto))),
+        (GlintsMethod::Lod, (built(glints::ndf::Method::Lod))),
     ];
     let mut exact = 0.0;
     for (method, eval) in evaluators {
@@ -843,8 +856,23 @@ fn materials_use_the_method_they_name() {
     );
 
     // Bad descriptions are refused with the field named.
-    let bad: [(GlintsMaterialDesc, &str); 8] = [
+    let bad: [(GlintsMaterialDesc, &str); 11] = [
         (GlintsMaterialDesc { method: 3, ..desc }, "method = 3"),
+        (GlintsMaterialDesc { method: 8, ..desc }, "7 lod"),
+        (
+            GlintsMaterialDesc {
+                tolerance: 1.5,
+                ..desc
+            },
+            "tolerance = 1.5",
+        ),
+        (
+            GlintsMaterialDesc {
+                lod_threshold: f64::NAN,
+                ..desc
+            },
+            "lod_threshold = NaN",
+        ),
         (
             GlintsMaterialDesc {
                 sigma_r: 0.0,

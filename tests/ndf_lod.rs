@@ -256,3 +256,44 @@ fn auto_realised_error_is_within_tolerance_and_a_loose_estimate_is_not() {
         "the loose estimate passes too ({bad}): the check has no teeth"
     );
 }
+
+#[test]
+fn auto_caps_huge_footprints_with_smooth_and_counts_them() {
+    let map = Arc::new(generate(SurfaceKind::Bumps, 64, 64, 2));
+    let clamp = Arc::new(
+        NormalMap::from_normals(
+            64,
+            64,
+            &glints::ndf::procedural::generate_normals(SurfaceKind::Bumps, 64, 64, 2),
+            Addressing::Clamp,
+        )
+        .unwrap(),
+    );
+    let smooth = glints::ndf::smooth::SmoothEvaluator::new(clamp.clone());
+    let lod = LodEvaluator::new(clamp.clone(), PndfConfig::default(), 0.0).unwrap();
+    let auto = AutoEvaluator::new(clamp, lod.within_tolerance(0.01), 0.01).unwrap();
+    let huge = rotated(DVec2::new(30.0, 20.0), 5000.0, 3.0, 0.3).unwrap();
+    let q = PndfQuery {
+        footprint: huge,
+        sigma_r: 0.01,
+        s: DVec2::new(0.01, 0.0),
+    };
+    assert_eq!(auto.capped_queries(), 0);
+    assert_eq!(auto.eval(&q), smooth.eval(&q));
+    assert_eq!(PndfEvaluator::capped_queries(&auto), 1);
+    // Below the cap nothing is counted.
+    let small = PndfQuery {
+        footprint: Footprint::isotropic(DVec2::new(30.0, 20.0), 2.0).unwrap(),
+        ..q
+    };
+    auto.eval(&small);
+    assert_eq!(auto.capped_queries(), 1);
+    // A wrap map's periodised-uniform footprints are answered exactly, not capped.
+    let lod = LodEvaluator::new(map.clone(), PndfConfig::default(), 0.0).unwrap();
+    let auto = AutoEvaluator::new(map, lod.within_tolerance(0.01), 0.01).unwrap();
+    auto.eval(&PndfQuery {
+        footprint: Footprint::isotropic(DVec2::ZERO, 5000.0).unwrap(),
+        ..q
+    });
+    assert_eq!(auto.capped_queries(), 0);
+}

@@ -15,6 +15,7 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         spp: None,
         method: None,
         tolerance: None,
+        lod_threshold: None,
         threads: 0,
         quiet: true,
         compare_smooth: false,

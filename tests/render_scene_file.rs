@@ -106,3 +106,89 @@ fn load_prefixes_the_path() {
     let e = load(&dir.path().join("none.toml")).err().unwrap();
     assert!(e.contains("cannot read scene"), "{e}");
 }
+
+#[test]
+fn glint_method_keys_parse_as_documented() {
+    use glints::ndf::Method;
+    let with = |extra: &str| GOOD.replace("tiling = [2, 1]", &format!("tiling = [2, 1]\n{extra}"));
+    let method_of = |text: &str| {
+        let desc = parse(text, Path::new(".")).unwrap();
+        desc.materials
+            .iter()
+            .find_map(|m| match m {
+                Material::Glint(g) => Some((g.method, g.options)),
+                _ => None,
+            })
+            .unwrap()
+    };
+    // The default is auto at 1 %.
+    let (m, o) = method_of(GOOD);
+    assert_eq!((m, o.tolerance), (Method::Auto, 0.01));
+    for (key, want) in [
+        ("method = \"smooth\"", Method::Smooth),
+        ("method = \"exact\"", Method::Exact),
+        ("method = \"lod\"\nlod_threshold = 0.02", Method::Lod),
+        ("method = \"auto\"\ntolerance = 0.05", Method::Auto),
+    ] {
+        let (m, o) = method_of(&with(key));
+        assert_eq!(m, want, "{key}");
+        if key.contains("lod_threshold") {
+            assert_eq!(o.lod_threshold, 0.02);
+        }
+        if key.contains("tolerance") {
+            assert_eq!(o.tolerance, 0.05);
+        }
+    }
+    let err = parse(&with("method = \"exakt\""), Path::new("."))
+        .err()
+        .expect("unknown method rejected");
+    assert!(err.contains("exakt") && err.contains("lod"), "{err}");
+    let err = parse(&with("lod_threshold = -1"), Path::new("."))
+        .err()
+        .expect("negative threshold rejected");
+    assert!(err.contains("lod threshold"), "{err}");
+    let err = parse(&with("method = \"auto\"\ntolerance = 2"), Path::new("."))
+        .err()
+        .expect("tolerance out of range rejected");
+    assert!(err.contains("tolerance"), "{err}");
+}
+
+#[test]
+fn normal_map_key_loads_a_file_relative_to_the_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 4×4 signed float map tilted along +x: every texel (0.1, 0, 0.995).
+    let px: Vec<f32> = (0..16).flat_map(|_| [0.1f32, 0.0, 0.995]).collect();
+    std::fs::create_dir_all(dir.path().join("maps")).unwrap();
+    glints::io::write_exr_rgb(&dir.path().join("maps/tilt.exr"), 4, 4, &px).unwrap();
+    let text = GOOD.replace(
+        "procedural = { kind = \"scratches\", size = 32, seed = 2 }",
+        "normal_map = \"maps/tilt.exr\"\nmethod = \"smooth\"",
+    );
+    let desc = parse(&text, dir.path()).unwrap();
+    let g = desc
+        .materials
+        .iter()
+        .find_map(|m| match m {
+            Material::Glint(g) => Some(g),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!((g.map.width(), g.map.height()), (4, 4));
+    match g.map.texel(1, 2) {
+        glints::ndf::Texel::Valid([s, t]) => {
+            assert!((s as f64 - 0.1 / (0.01f64 + 0.995 * 0.995).sqrt()).abs() < 1e-3);
+            assert!(t.abs() < 1e-6);
+        }
+        other => panic!("{other:?}"),
+    }
+    let err = parse(
+        &GOOD.replace(
+            "procedural = { kind = \"scratches\", size = 32, seed = 2 }",
+            "normal_map = \"maps/missing.exr\"",
+        ),
+        dir.path(),
+    )
+    .err()
+    .expect("missing map rejected");
+    assert!(err.contains("missing.exr"), "{err}");
+}

@@ -34,12 +34,19 @@
 //! ([`NormalBounds`]).
 
 use super::evaluator::{PndfEvaluator, PndfQuery};
+use super::exact::periodised_is_uniform;
 use super::footprint::PrincipalAxes;
 use super::normal_map::{Addressing, NormalMap, Texel};
 use super::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
 use std::fmt;
 use std::sync::Arc;
+
+/// Work cap: a footprint whose major standard deviation exceeds this many texels (and which
+/// the accurate method does not already answer as periodised-uniform) is answered by
+/// `smooth` and counted ([`AutoEvaluator::capped_queries`]); the peers clamp footprints at
+/// 128 texels silently instead.
+pub const MAX_FOOTPRINT_SIGMA: f64 = 1024.0;
 
 /// The default tolerance (1 % of the footprint's peak `D`).
 pub const DEFAULT_TOLERANCE: f64 = 0.01;
@@ -63,8 +70,11 @@ const STENCIL_REACH: i64 = 2;
 pub enum AutoChoice {
     /// The moment-matched Gaussian (`smooth`).
     Smooth,
-    /// The accurate method (`exact`).
+    /// The accurate method (`lod` within the tolerance budget, which is `exact` where no
+    /// patch fits).
     Accurate,
+    /// `smooth` because the footprint is beyond the work cap ([`MAX_FOOTPRINT_SIGMA`]).
+    Capped,
 }
 
 /// The tolerance was not in `(0.001, 1)` (below 0.1 % the footprint tail alone exceeds it).
@@ -221,6 +231,9 @@ pub struct AutoEvaluator<E> {
     /// Largest normal-box diagonal, in units of `σr`, for which `smooth` is used.
     max_spread: f64,
     power_of_two: bool,
+    size: (usize, usize),
+    wrap: bool,
+    capped: Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl<E: PndfEvaluator> AutoEvaluator<E> {
@@ -233,10 +246,13 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         let power_of_two = map.width().is_power_of_two() && map.height().is_power_of_two();
         Ok(AutoEvaluator {
             bounds: NormalBounds::new(&map),
-            smooth: SmoothEvaluator::new(map),
+            smooth: SmoothEvaluator::new(map.clone()),
             accurate,
             max_spread: 0.9 * (tolerance - REGION_TAIL) / 0.91,
             power_of_two,
+            size: (map.width(), map.height()),
+            wrap: map.addressing() == Addressing::Wrap,
+            capped: Arc::default(),
         })
     }
 
@@ -251,11 +267,20 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         self.smooth.memory_bytes() + self.bounds.memory_bytes()
     }
 
+    /// Queries answered by `smooth` because of the work cap ([`MAX_FOOTPRINT_SIGMA`]) since
+    /// this evaluator was built (shared by its clones).
+    pub fn capped_queries(&self) -> u64 {
+        self.capped.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
     /// The method `auto` uses for `query`.
     pub fn choose(&self, query: &PndfQuery) -> AutoChoice {
         let sr = query.sigma_r;
         if !(sr > 0.0 && sr.is_finite()) {
             return AutoChoice::Accurate;
+        }
+        if self.over_cap(query) {
+            return AutoChoice::Capped;
         }
         let (x, y) = self.reach(query.footprint.center(), query.footprint.cov());
         let b = self.bounds.range(x, y);
@@ -269,6 +294,14 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         } else {
             AutoChoice::Accurate
         }
+    }
+
+    /// Whether the footprint is beyond the work cap.
+    fn over_cap(&self, query: &PndfQuery) -> bool {
+        let cov = query.footprint.cov();
+        let axes = PrincipalAxes::of(cov);
+        let uniform = self.wrap && periodised_is_uniform(cov, self.size.0, self.size.1);
+        !uniform && !(axes.var_major <= MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA)
     }
 
     /// Inclusive texel index ranges `(x, y)` holding every texel the query's normals (the
@@ -312,9 +345,18 @@ impl<E: PndfEvaluator> PndfEvaluator for AutoEvaluator<E> {
         "auto"
     }
 
+    fn capped_queries(&self) -> u64 {
+        AutoEvaluator::capped_queries(self)
+    }
+
     fn eval(&self, query: &PndfQuery) -> f64 {
         match self.choose(query) {
             AutoChoice::Smooth => self.smooth.eval(query),
+            AutoChoice::Capped => {
+                self.capped
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                self.smooth.eval(query)
+            }
             AutoChoice::Accurate => self.accurate.eval(query),
         }
     }

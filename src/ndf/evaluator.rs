@@ -26,6 +26,12 @@ pub trait PndfEvaluator: Send + Sync {
     /// `D(s)` for one query. Always finite and non-negative.
     fn eval(&self, query: &PndfQuery) -> f64;
 
+    /// Queries this evaluator (and its clones) answered by a coarser method because they
+    /// were beyond its work cap, since it was built; 0 for methods without a cap.
+    fn capped_queries(&self) -> u64 {
+        0
+    }
+
     /// `D` at many points for one footprint and roughness; `out[i] = D(points[i])`.
     ///
     /// The default calls [`PndfEvaluator::eval`] per point; methods that can share work

@@ -175,13 +175,24 @@ fn cell_vertices_about_centre(cv: &CellVertices, k: usize, mut f: impl FnMut(DVe
     }
 }
 
-/// The fit of one fully valid cell, its mean squared residual and its largest residual.
+/// The fit of one fully valid loaded cell about its centre, its mean squared residual and
+/// its largest residual.
 fn cell_fit(cv: &CellVertices, k: usize) -> (Affine, f64, f64) {
+    let stride = k + 1;
+    let kf = k as f64;
+    let each = |f: &mut dyn FnMut(DVec2, DVec2)| {
+        for b in 0..stride {
+            for a in 0..stride {
+                let d = DVec2::new(a as f64 / kf - 0.5, b as f64 / kf - 0.5);
+                f(d, cv.n[b * stride + a]);
+            }
+        }
+    };
     let mut m = Moments::default();
-    cell_vertices_about_centre(cv, k, |d, n| m.add(d, n));
+    each(&mut |d, n| m.add(d, n));
     let (fit, rms2) = m.fit();
     let mut rmax = 0.0f64;
-    cell_vertices_about_centre(cv, k, |d, n| rmax = rmax.max((n - fit.at(d)).length()));
+    each(&mut |d, n| rmax = rmax.max((n - fit.at(d)).length()));
     (fit, rms2, rmax)
 }
 
@@ -293,6 +304,36 @@ impl Weighting {
             }
         }
     }
+}
+
+/// A patch's integral, or 0 when `s` is beyond `κr·σ'` of every normal of the patch (its
+/// corners bound it: the field is affine), as `exact` prunes triangles.
+fn patch_pruned(
+    weighting: &Weighting,
+    fit: &Affine,
+    lo: DVec2,
+    hi: DVec2,
+    s: DVec2,
+    sr2: f64,
+    kr: f64,
+) -> f64 {
+    let h = 0.5 * (hi - lo);
+    let (mut nlo, mut nhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for c in [
+        DVec2::new(-h.x, -h.y),
+        DVec2::new(h.x, -h.y),
+        DVec2::new(-h.x, h.y),
+        h,
+    ] {
+        let n = fit.at(c);
+        nlo = nlo.min(n);
+        nhi = nhi.max(n);
+    }
+    let reach = kr * sr2.sqrt();
+    if s.x < nlo.x - reach || s.x > nhi.x + reach || s.y < nlo.y - reach || s.y > nhi.y + reach {
+        return 0.0;
+    }
+    weighting.patch(fit, lo, hi, s, sr2)
 }
 
 /// What one `lod` query did (for benchmarks and the tests of the criterion).
@@ -436,6 +477,7 @@ impl LodEvaluator {
             None => (0..=0, 0..=0),
         };
         let inv_sr2 = 1.0 / sr2;
+        let kr = config.kappa_r;
 
         let mut cv = CellVertices::default();
         let nv = (k + 1) * (k + 1);
@@ -476,17 +518,18 @@ impl LodEvaluator {
                         }
                         let (t, mut st) = acc.get();
                         let mut add = 0.0;
-                        let all_valid = cv.valid[..nv].iter().all(|&v| v);
-                        if all_valid && !is_ring(ci, cj) {
+                        let patchable = cv.valid[..nv].iter().all(|&v| v) && !is_ring(ci, cj);
+                        if patchable {
                             let lo = DVec2::new(ci as f64 + 0.5, cj as f64 + 0.5) + shift;
                             let hi = lo + DVec2::ONE;
                             let (fit, rms2, rmax) = cell_fit(&cv, k);
                             let est = weighting.mass_bound(lo, hi) * rmax * rmax * inv_sr2;
                             if est <= theta && st.estimate + est <= budget {
-                                add = weighting.patch(&fit, lo, hi, s, sr2 + 0.5 * rms2);
+                                let v =
+                                    patch_pruned(&weighting, &fit, lo, hi, s, sr2 + 0.5 * rms2, kr);
                                 st.cells += 1;
                                 st.estimate += est;
-                                acc.set((t + add, st));
+                                acc.set((t + v, st));
                                 return;
                             }
                         }

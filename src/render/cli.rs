@@ -133,6 +133,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let device = Device::new().map_err(|e| format!("Embree: {e}"))?;
     let setup = start.elapsed().as_secs_f64();
     let (mut film, mut summary) = render(&desc.build(&device)?, &camera, &settings)?;
+    let capped = desc.capped_queries();
     if args.compare_smooth {
         let smooth = desc.with_smooth_baseline();
         let (right, s2) = render(&smooth.build(&device)?, &camera, &settings)?;
@@ -149,6 +150,14 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         let memory =
             peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
         eprintln!("scene setup (maps, evaluators) {setup:.2} s; render {summary}{memory}");
+    }
+    if capped > 0 {
+        // Reported even with --quiet: these pixels were not computed at the asked accuracy.
+        eprintln!(
+            "glints: warning: {capped} P-NDF queries had footprints wider than {} texels and \
+             fell back to smooth (auto's work cap)",
+            crate::ndf::auto::MAX_FOOTPRINT_SIGMA
+        );
     }
     Ok(summary)
 }

@@ -468,6 +468,16 @@ fn build_material(m: &MaterialFile, base: &Path) -> Result<Material, String> {
                 ));
             }
             let method: Method = method.parse()?;
+            if let Some(t) = tolerance {
+                if !(*t > 0.001 && *t < 1.0) {
+                    return Err(format!("tolerance must be in (0.001, 1), got {t}"));
+                }
+            }
+            if let Some(t) = lod_threshold {
+                if !(t.is_finite() && *t >= 0.0) {
+                    return Err(format!("lod threshold must be finite and >= 0, got {t}"));
+                }
+            }
             let defaults = MethodOptions::default();
             let options = MethodOptions {
                 config: PndfConfig {

@@ -125,6 +125,18 @@ impl SceneDesc {
         Ok(())
     }
 
+    /// P-NDF queries of every glint material answered by a coarser method because of a work
+    /// cap (see [`crate::ndf::auto::MAX_FOOTPRINT_SIGMA`]).
+    pub fn capped_queries(&self) -> u64 {
+        self.materials
+            .iter()
+            .map(|m| match m {
+                Material::Glint(g) => g.evaluator.capped_queries(),
+                _ => 0,
+            })
+            .sum()
+    }
+
     /// Sets `lod`'s threshold on every glint material.
     pub fn set_lod_threshold(&mut self, threshold: f64) -> Result<(), String> {
         for m in &mut self.materials {
