@@ -7,18 +7,16 @@
 //! - [`bsdf`]: Fresnel, microfacet terms, glint/smooth/diffuse materials.
 //! - [`scene`]: camera, lights, meshes, scene files, the built-in demo.
 //! - [`render`]: the direct-lighting renderer and its CLI entry points.
-//! - [`scene_bench`]: scene-level speed against accuracy (`glints chart --scene`).
+//! - [`bench`]: `glints bench` and `glints chart`: P-NDF and scene-level speed against accuracy.
 
 pub mod bench;
 pub mod bsdf;
 pub mod capi;
-pub mod chart;
 pub mod cli;
 pub mod io;
 pub mod ndf;
 pub mod render;
 pub mod scene;
-pub mod scene_bench;
 pub mod trace;
 
 /// The crate version, as in Cargo.toml.

@@ -1,0 +1,354 @@
+//! `glints chart`: speed–accuracy charts as PNG (plotters, bitmap backend, DejaVu Sans), at
+//! the P-NDF level (from [`super::workload`]) and the scene level (from [`super::scene`]).
+
+use super::scene::{equal_error, equal_error_table, measure, scene_table, time_at_spp};
+use super::workload::{
+    build_cases, footprint_timings, run, table, write_csv, Row, Sweep, Workload,
+};
+use crate::ndf::Method;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::{Path, PathBuf};
+
+/// Where the chart font is read from (Debian package `fonts-dejavu-core`).
+pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+fn load_font() -> Result<(), String> {
+    let bytes = std::fs::read(FONT_PATH).map_err(|e| format!("chart font {FONT_PATH}: {e}"))?;
+    register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        Box::leak(bytes.into_boxed_slice()),
+    )
+    .map_err(|_| format!("chart font {FONT_PATH}: not a usable TrueType font"))
+}
+
+const COLORS: [RGBColor; 7] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(120, 120, 120),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+];
+
+/// One named curve of `(x, y)` points.
+pub struct Curve {
+    /// Legend label.
+    pub label: String,
+    /// Points, drawn in order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A log–log line chart of `curves`, written to `path` (PNG, through a temporary file).
+pub fn log_log_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+) -> Result<(), String> {
+    load_font()?;
+    let pts = curves
+        .iter()
+        .flat_map(|c| c.points.iter())
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+    for &(x, y) in pts {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0 < x1 && y0 <= y1) {
+        return Err(format!("chart {title}: nothing to plot"));
+    }
+    let tmp = path.with_extension("tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, (1000, 700)).into_drawing_area();
+        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 26))
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(
+                (x0 / 2.0..x1 * 2.0).log_scale(),
+                (y0 / 3.0..y1 * 3.0).log_scale(),
+            )
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 16))
+            .x_label_formatter(&|v| format!("{v:.0e}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(err)?;
+        for (i, c) in curves.iter().enumerate() {
+            let color = COLORS[i % COLORS.len()];
+            let p: Vec<(f64, f64)> = c
+                .points
+                .iter()
+                .cloned()
+                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+                .collect();
+            chart
+                .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
+                .map_err(err)?
+                .label(c.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            chart
+                .draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 18))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Speed–accuracy curves from benchmark rows: per method, mean over maps of the time per
+/// query against the mean error, one point per parameter.
+pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
+    let mut curves = Vec::new();
+    for method in ["exact", "yan14", "smooth", "auto", "reference"] {
+        let mut params: Vec<&str> = Vec::new();
+        for r in rows.iter().filter(|r| r.method == method) {
+            if !params.contains(&r.param.as_str()) {
+                params.push(&r.param);
+            }
+        }
+        let points = params
+            .iter()
+            .map(|p| {
+                let sel: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.method == method && r.param == *p)
+                    .collect();
+                let n = sel.len() as f64;
+                (
+                    sel.iter().map(|r| r.secs_per_query).sum::<f64>() / n,
+                    sel.iter().map(|r| r.err_mean).sum::<f64>() / n,
+                )
+            })
+            .collect();
+        let label = match method {
+            "exact" | "yan14" => format!("{method} (κ = 2…5)"),
+            "auto" => "auto (tol 0.5 %…20 %)".to_string(),
+            "reference" => "reference MC (N = 1e3…1e5)".to_string(),
+            _ => method.to_string(),
+        };
+        curves.push(Curve { label, points });
+    }
+    curves
+}
+
+/// `glints chart` options.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ChartArgs {
+    /// The quick workload (see `glints bench --quick`).
+    #[arg(long)]
+    pub quick: bool,
+    /// Output directory of the PNGs.
+    #[arg(long, default_value = "docs/images")]
+    pub out: PathBuf,
+    /// Cache directory of the converged reference.
+    #[arg(long, default_value = "target/glints-cache")]
+    pub cache: PathBuf,
+    /// Also write the curve rows as CSV here.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Scene level instead: a window of the demo scene rendered by brute force and by the
+    /// P-NDF methods, against a converged brute-force render (`speed-accuracy-scene.png`).
+    #[arg(long)]
+    pub scene: bool,
+    /// `--scene` window width, pixels (at the 800×600 demo's pixel scale).
+    #[arg(long, default_value_t = 160)]
+    pub width: usize,
+    /// `--scene` window height, pixels.
+    #[arg(long, default_value_t = 120)]
+    pub height: usize,
+    /// `--scene` rays per pixel of the converged reference (cached).
+    #[arg(long, default_value_t = 16384)]
+    pub reference_spp: u32,
+}
+
+/// Runs `glints chart`: `speed-accuracy.png` and `time-vs-footprint.png` in `args.out`;
+/// with `--scene`, [`run_scene_chart`] instead.
+pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
+    if args.scene {
+        return run_scene_chart(
+            args.width,
+            args.height,
+            args.reference_spp,
+            &args.out,
+            &args.cache,
+        );
+    }
+    let w = if args.quick {
+        Workload::quick()
+    } else {
+        Workload::full()
+    };
+    let maps = build_cases(&w, &args.cache)?;
+    let rows = run(&maps, Sweep::Curves)?;
+    print!("{}", table(&rows));
+    if let Some(p) = &args.csv {
+        write_csv(&rows, p)?;
+    }
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    log_log_chart(
+        &args.out.join("speed-accuracy.png"),
+        "P-NDF: error against time per query",
+        "seconds per query (1 thread)",
+        "mean of max|ΔD| / max D",
+        &speed_accuracy_curves(&rows),
+    )?;
+    let size = if args.quick { 128 } else { 512 };
+    let sigmas: &[f64] = if args.quick {
+        &[0.5, 1.0, 2.0, 4.0, 8.0]
+    } else {
+        &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
+    };
+    let timings = footprint_timings(size, sigmas, if args.quick { 200 } else { 50 })?;
+    let curves: Vec<Curve> = ["exact", "yan14", "smooth", "auto"]
+        .iter()
+        .map(|m| Curve {
+            label: m.to_string(),
+            points: timings
+                .iter()
+                .filter(|t| t.0 == *m)
+                .map(|t| (t.1, t.2))
+                .collect(),
+        })
+        .collect();
+    for c in &curves {
+        println!("{}: {:?}", c.label, c.points);
+    }
+    log_log_chart(
+        &args.out.join("time-vs-footprint.png"),
+        &format!("Time per query against footprint size (scratches {size}², σr = 0.005)"),
+        "footprint σ (texels)",
+        "seconds per query (1 thread)",
+        &curves,
+    )
+}
+
+/// Brute-force rays per pixel of the chart.
+pub const BRUTE_SPP: [u32; 6] = [4, 16, 64, 256, 1024, 4096];
+
+/// `glints chart --scene`: measures, prints the table and the equal-error ratios, writes
+/// `speed-accuracy-scene.png` in `out`.
+pub fn run_scene_chart(
+    width: usize,
+    height: usize,
+    reference_spp: u32,
+    out: &Path,
+    cache_dir: &Path,
+) -> Result<(), String> {
+    if width == 0 || height == 0 || width > 4096 || height > 4096 {
+        return Err(format!(
+            "scene chart: window {width}×{height} must be in 1..=4096 per side"
+        ));
+    }
+    if reference_spp < 4 * BRUTE_SPP[BRUTE_SPP.len() - 1] {
+        return Err(format!(
+            "scene chart: --reference-spp {reference_spp} must be at least {}",
+            4 * BRUTE_SPP[BRUTE_SPP.len() - 1]
+        ));
+    }
+    let pndf = [
+        (Method::Exact, 1),
+        (Method::Yan14, 1),
+        (Method::Smooth, 1),
+        (Method::Auto, 1),
+        (Method::Exact, 4),
+    ];
+    let rows = measure(width, height, reference_spp, &BRUTE_SPP, &pndf, cache_dir)?;
+    println!("demo window {width}×{height}, converged reference {reference_spp} rays/pixel");
+    print!("{}", scene_table(&rows));
+    let brute_times: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.method == "reference")
+        .map(|r| (r.spp as f64, r.render_seconds))
+        .collect();
+    let (c, eq) = equal_error(&rows, reference_spp)
+        .ok_or_else(|| "scene chart: no brute-force rows".to_string())?;
+    println!(
+        "brute-force noise constant c = {c:.1} (true rel. RMSE = c/√N); the reference's own \
+         noise c/√{reference_spp} = {:.3}",
+        c / (reference_spp as f64).sqrt()
+    );
+    let brute_setup = rows
+        .iter()
+        .filter(|r| r.method == "reference")
+        .map(|r| r.setup_seconds)
+        .sum::<f64>()
+        / brute_times.len() as f64;
+    print!("{}", equal_error_table(&eq, c, &brute_times, brute_setup));
+    let mut curves = vec![Curve {
+        label: format!("brute force ({}…{} rays/px)", BRUTE_SPP[0], BRUTE_SPP[5]),
+        points: rows
+            .iter()
+            .filter(|r| r.method == "reference")
+            .map(|r| (r.render_seconds, r.rel_rmse))
+            .collect(),
+    }];
+    for m in ["exact", "yan14", "smooth", "auto"] {
+        curves.push(Curve {
+            label: format!("{m} (1, 4 spp)"),
+            points: rows
+                .iter()
+                .filter(|r| r.method == m)
+                .map(|r| (r.render_seconds, r.rel_rmse))
+                .collect(),
+        });
+    }
+    let (t0, t1) = (
+        rows.iter()
+            .map(|r| r.render_seconds)
+            .fold(f64::INFINITY, f64::min),
+        time_at_spp(&brute_times, 65536.0).unwrap_or(f64::NAN),
+    );
+    curves.push(Curve {
+        label: "brute force c/√N, N = 4096…65536 (model)".to_string(),
+        points: [4096.0, 16384.0, 65536.0]
+            .iter()
+            .map(|&n: &f64| {
+                (
+                    time_at_spp(&brute_times, n).unwrap_or(f64::NAN),
+                    c / n.sqrt(),
+                )
+            })
+            .collect(),
+    });
+    curves.push(Curve {
+        label: format!("the reference's own noise c/√{reference_spp}"),
+        points: vec![
+            (t0, c / (reference_spp as f64).sqrt()),
+            (t1, c / (reference_spp as f64).sqrt()),
+        ],
+    });
+    for curve in &mut curves {
+        if curve.points.len() == 1 {
+            curve.label = curve.label.replace("(1, 4 spp)", "(1 spp)");
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    log_log_chart(
+        &out.join("speed-accuracy-scene.png"),
+        &format!("Demo window {width}×{height}: error against render time"),
+        "render seconds (2 threads)",
+        &format!("relative RMSE vs brute force at {reference_spp} rays/px"),
+        &curves,
+    )
+}
