@@ -1,6 +1,7 @@
 //! Atomic file replacement: write a temporary file beside the target, then rename it.
 
 use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use super::IoError;
@@ -72,4 +73,18 @@ impl Drop for TempTarget {
             let _ = fs::remove_file(&self.temp);
         }
     }
+}
+
+/// Writes `text` to `path` atomically (see [`TempTarget`]); the directory must exist.
+pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), IoError> {
+    let target = TempTarget::new(path)?;
+    let mut file = target.create()?;
+    file.write_all(text.as_bytes())
+        .and_then(|()| file.sync_all())
+        .map_err(|e| IoError::Write {
+            path: path.to_path_buf(),
+            message: format!("cannot write {}: {e}", target.temp_path().display()),
+        })?;
+    drop(file);
+    target.commit()
 }

@@ -14,6 +14,7 @@ pub mod normal_map;
 pub mod oiio;
 pub mod output;
 
+pub(crate) use atomic::write_text;
 pub use error::IoError;
 pub use normal_map::{load_height_map_as_normals, load_normal_map, Encoding, NormalMapOptions};
 pub use oiio::{oiio_version, read_image, write_image, Image, ImageView, PixelFormat};

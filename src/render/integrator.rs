@@ -272,6 +272,38 @@ fn render_pixel(
     (mean.as_vec3().to_array(), var.as_vec3().to_array())
 }
 
+/// The ray Embree traces for a camera ray (its differentials dropped).
+fn camera_ray(ray: &RayDifferential) -> Ray {
+    Ray {
+        origin: ray.origin.as_vec3(),
+        dir: ray.dir.as_vec3(),
+        tnear: 0.0,
+        tfar: f32::INFINITY,
+    }
+}
+
+/// The material (index into `scene.materials`) of each pixel's primary hit, `None` where
+/// the ray misses every object; `width × height`, row-major from the top row. The ray is the
+/// one a one-sample render shades: through the pixel centre (and the lens centre of a thin
+/// lens). Pixels are traced in parallel on rayon's global pool.
+pub fn primary_materials(
+    scene: &RenderScene,
+    camera: &Camera,
+    width: usize,
+    height: usize,
+) -> Vec<Option<usize>> {
+    (0..width * height)
+        .into_par_iter()
+        .with_min_len(width.max(1))
+        .map(|k| {
+            let (x, y) = ((k % width) as f64 + 0.5, (k / width) as f64 + 0.5);
+            let ray = camera.generate_ray(x, y, [0.0, 0.0]);
+            let hit = scene.trace.intersect(&camera_ray(&ray))?;
+            scene.geometry_material.get(hit.geom_id as usize).copied()
+        })
+        .collect()
+}
+
 /// Radiance along one camera ray: direct light from every light source.
 fn shade(
     scene: &RenderScene,
@@ -281,12 +313,7 @@ fn shade(
     counters: &mut Counters,
 ) -> DVec3 {
     counters.camera_rays += 1;
-    let Some(hit) = scene.trace.intersect(&Ray {
-        origin: ray.origin.as_vec3(),
-        dir: ray.dir.as_vec3(),
-        tnear: 0.0,
-        tfar: f32::INFINITY,
-    }) else {
+    let Some(hit) = scene.trace.intersect(&camera_ray(ray)) else {
         return scene.background;
     };
     let Some(mesh) = scene.trace.mesh(hit.geom_id) else {

@@ -237,15 +237,30 @@ fn line_of(text: &str, pos: usize) -> usize {
 
 /// Reads and checks a scene file; every error names the file and, where it can, the line.
 pub fn load(path: &Path) -> Result<SceneDesc, String> {
+    load_with_method(path, None)
+}
+
+/// [`load`], with every glint material built with `method` instead of its own when given
+/// (so each evaluator is built once, for the method that renders).
+pub fn load_with_method(path: &Path, method: Option<Method>) -> Result<SceneDesc, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    parse(&text, base).map_err(|e| format!("{}:{e}", path.display()))
+    parse_with_method(&text, base, method).map_err(|e| format!("{}:{e}", path.display()))
 }
 
 /// Parses scene text; relative asset paths are resolved against `base`. Errors start with
 /// the line number (`"12: ..."`) when one is known.
 pub fn parse(text: &str, base: &Path) -> Result<SceneDesc, String> {
+    parse_with_method(text, base, None)
+}
+
+/// [`parse`], with every glint material's method replaced by `method` when given.
+pub fn parse_with_method(
+    text: &str,
+    base: &Path,
+    method: Option<Method>,
+) -> Result<SceneDesc, String> {
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
         let msg = e.message().to_string();
@@ -289,7 +304,7 @@ pub fn parse(text: &str, base: &Path) -> Result<SceneDesc, String> {
     let mut names = Vec::new();
     let mut materials = Vec::new();
     for (name, m) in &spec.materials {
-        let material = build_material(m.get_ref(), base)
+        let material = build_material(m.get_ref(), base, method)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
         names.push(name.clone());
         materials.push(material);
@@ -397,7 +412,12 @@ fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
     }
 }
 
-fn build_material(m: &MaterialFile, base: &Path) -> Result<Material, String> {
+/// Builds one material; `method_override` replaces a glint material's own method.
+fn build_material(
+    m: &MaterialFile,
+    base: &Path,
+    method_override: Option<Method>,
+) -> Result<Material, String> {
     match m {
         MaterialFile::Diffuse { albedo } => {
             Ok(Material::Diffuse(rgb(albedo.vec().to_array(), "albedo")?))
@@ -463,7 +483,9 @@ fn build_material(m: &MaterialFile, base: &Path) -> Result<Material, String> {
                     "subdivision must be in 1..={MAX_SUBDIV}, got {subdivision}"
                 ));
             }
-            let method: Method = method.get_ref().parse()?;
+            // The file's own method is checked even when overridden.
+            let own: Method = method.get_ref().parse()?;
+            let method = method_override.unwrap_or(own);
             let options = MethodOptions {
                 config: PndfConfig {
                     subdiv: *subdivision,
