@@ -2,7 +2,9 @@
 //!
 //! - [`workload`]: P-NDF queries/s, error against a converged Monte Carlo reference and
 //!   memory per method over a fixed, seeded workload; the stability table.
-//! - [`scene`]: scene-level measurements: rendered images against a converged reference.
+//! - [`scene`]: scene-level measurements: a scene file at several film sizes and methods
+//!   against `exact` (`glints bench --scene`); the demo window against a converged
+//!   brute-force render (`glints chart --scene`).
 //! - [`chart`]: the speed–accuracy charts (PNG), drawn from what the other two measure.
 //!
 //! Imports go one way: `chart` uses `workload` and `scene`; those two use neither.
@@ -13,6 +15,11 @@ pub mod workload;
 
 pub use chart::{run_chart, ChartArgs};
 
+use crate::ndf::Method;
+use scene::{
+    default_methods, parse_sizes, run_scene_bench, scene_bench_csv, scene_bench_table, FilmSize,
+    DEFAULT_SIZES,
+};
 use std::path::PathBuf;
 use workload::{build_cases, run, stability, stability_table, table, write_csv, Sweep, Workload};
 
@@ -22,12 +29,30 @@ pub struct BenchArgs {
     /// Small maps (128²), footprints up to 8 texels, fewer footprints.
     #[arg(long)]
     pub quick: bool,
-    /// Also write the table as CSV here.
+    /// Also write the table as CSV here (atomically).
     #[arg(long)]
     pub csv: Option<PathBuf>,
     /// Run the stability table (DESIGN.md §4 failure cases) instead.
     #[arg(long)]
     pub stability: bool,
+    /// Scene level instead: render this scene file at each of `--sizes` with each of
+    /// `--methods`; time, P-NDF queries/s and the error against the `exact` render at the
+    /// same size over the pixels whose primary hit is a glint material.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "stability"])]
+    pub scene: Option<PathBuf>,
+    /// `--scene` film sizes, WIDTHxHEIGHT, comma-separated (default 800x600,400x300,200x150);
+    /// they override the file's [film] size and keep the camera's field of view.
+    #[arg(
+        long,
+        value_name = "WxH,...",
+        value_delimiter = ',',
+        requires = "scene"
+    )]
+    pub sizes: Vec<FilmSize>,
+    /// `--scene` P-NDF methods, comma-separated (default: every method but `reference`);
+    /// `exact` is always rendered as the reference.
+    #[arg(long, value_name = "M,...", value_delimiter = ',', requires = "scene")]
+    pub methods: Vec<Method>,
     /// Cache directory of the converged reference.
     #[arg(long, default_value = "target/glints-cache")]
     pub cache: PathBuf,
@@ -35,6 +60,29 @@ pub struct BenchArgs {
 
 /// Runs `glints bench`.
 pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
+    if let Some(path) = &args.scene {
+        let sizes = if args.sizes.is_empty() {
+            parse_sizes(DEFAULT_SIZES)?
+        } else {
+            args.sizes.clone()
+        };
+        let methods = if args.methods.is_empty() {
+            default_methods()
+        } else {
+            args.methods.clone()
+        };
+        let rows = run_scene_bench(path, &sizes, &methods)?;
+        println!(
+            "{}: error against exact at the same size, over the pixels whose primary hit is a \
+             glint material",
+            path.display()
+        );
+        print!("{}", scene_bench_table(&rows));
+        if let Some(p) = &args.csv {
+            crate::io::write_text(p, &scene_bench_csv(&rows)).map_err(|e| e.to_string())?;
+        }
+        return Ok(());
+    }
     if args.stability {
         let rows = stability()?;
         print!("{}", stability_table(&rows));

@@ -1,21 +1,35 @@
-//! Scene-level speed against accuracy (`glints chart --scene`): the demo scene rendered by
-//! the brute-force reference at increasing rays per pixel and by the P-NDF methods, each
-//! compared with a converged brute-force render (computed once, cached as EXR).
+//! Scene-level measurements: rendered images against a reference render.
 //!
-//! The image is a `width × height` window at the centre of the 800×600 demo at its pixel
-//! scale (the camera's field of view narrowed by `height / 600`), so footprints are the
-//! demo's (σ ≈ 0.5–1.5 texels). Error: relative RMSE over all pixels and channels,
+//! **`glints bench --scene FILE`** ([`run_scene_bench`]): a scene file rendered at several
+//! film sizes with several P-NDF methods, each against the `exact` render at the same size.
+//! The film size overrides the file's `[film]` width and height and keeps the camera's
+//! vertical field of view, so smaller films see the same view through fewer, larger pixels
+//! (wider P-NDF footprints): cost follows pixels. Per size and method: setup seconds (the
+//! scene file loaded with the method: maps, evaluators; and the Embree build; once per
+//! method, shared by its sizes), render-call wall seconds, P-NDF queries and queries per
+//! second of render time, and [`MaskedError`] over the pixels whose primary hit
+//! ([`primary_materials`]) is a glint material.
+//!
+//! **`glints chart --scene`** ([`measure`] and the equal-error helpers): the demo scene
+//! rendered by the brute-force reference at increasing rays per pixel and by the P-NDF
+//! methods, each compared with a converged brute-force render (computed once, cached as
+//! EXR). The image is a `width × height` window at the centre of the 800×600 demo at its
+//! pixel scale (the camera's field of view narrowed by `height / 600`), so footprints are
+//! the demo's (σ ≈ 0.5–1.5 texels). Error: relative RMSE over all pixels and channels,
 //! `√(mean (x − ref)²) / mean(ref)`. Time: wall time of the render call (tracing and
 //! shading, all threads), and separately with scene setup (procedural maps, the method's
 //! evaluators, Embree build).
 
+use crate::bsdf::Material;
 use crate::io::{read_image, write_exr_rgb, write_png_srgb};
 use crate::ndf::Method;
 use crate::render::film::Film;
-use crate::render::integrator::{render, Mode, RenderSettings};
-use crate::scene::{demo, SceneDesc};
+use crate::render::integrator::{primary_materials, render, Mode, RenderSettings, RenderSummary};
+use crate::scene::{demo, file, RenderScene, SceneDesc};
 use crate::trace::Device;
+use std::fmt::{self, Write as _};
 use std::path::Path;
+use std::str::FromStr;
 use std::time::Instant;
 
 /// Film height of the full demo whose pixel scale the window keeps.
@@ -347,6 +361,312 @@ pub fn equal_error_table(
     s
 }
 
+/// Largest film side `glints bench --scene` accepts, pixels (as `glints render`).
+pub const MAX_FILM_SIDE: usize = 1 << 15;
+
+/// Film sizes of `glints bench --scene` when `--sizes` is not given.
+pub const DEFAULT_SIZES: &str = "800x600,400x300,200x150";
+
+/// A film size, written `WIDTHxHEIGHT` (e.g. `800x600`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FilmSize {
+    pub width: usize,
+    pub height: usize,
+}
+
+impl FromStr for FilmSize {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("film size '{s}': expected WIDTHxHEIGHT, e.g. 800x600");
+        let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+        let (width, height): (usize, usize) = (
+            w.trim().parse().map_err(|_| bad())?,
+            h.trim().parse().map_err(|_| bad())?,
+        );
+        if width == 0 || height == 0 || width > MAX_FILM_SIDE || height > MAX_FILM_SIDE {
+            return Err(format!(
+                "film size '{s}': each side must be in 1..={MAX_FILM_SIDE}"
+            ));
+        }
+        Ok(FilmSize { width, height })
+    }
+}
+
+impl fmt::Display for FilmSize {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
+/// Parses a comma-separated list of film sizes (`800x600,400x300`).
+pub fn parse_sizes(list: &str) -> Result<Vec<FilmSize>, String> {
+    list.split(',').map(str::parse).collect()
+}
+
+/// The methods `glints bench --scene` runs when `--methods` is not given: every P-NDF
+/// method of the registry ([`Method::ALL`]) except the brute-force `reference`.
+pub fn default_methods() -> Vec<Method> {
+    Method::ALL
+        .into_iter()
+        .filter(|&m| m != Method::Reference)
+        .collect()
+}
+
+/// An image's error against a reference over the pixels of a mask, every channel counted:
+/// with `d = x − ref`, `rel_l1 = Σ|d| / Σ|ref|`, `rel_rmse = √(mean d²) / mean |ref|` and
+/// `mean_ratio = mean x / mean ref`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaskedError {
+    /// Relative L1 error.
+    pub rel_l1: f64,
+    /// Relative RMSE.
+    pub rel_rmse: f64,
+    /// Mean of the image over mean of the reference.
+    pub mean_ratio: f64,
+}
+
+/// [`MaskedError`] of `image` against `reference` over the pixels where `mask` is true.
+/// Errors for mismatched lengths, an empty mask or a reference that is black there (the
+/// relative errors are then undefined).
+pub fn masked_error(
+    image: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    mask: &[bool],
+) -> Result<MaskedError, String> {
+    if image.len() != reference.len() || mask.len() != reference.len() {
+        return Err(format!(
+            "image error: {} image pixels, {} reference pixels, {} mask entries",
+            image.len(),
+            reference.len(),
+            mask.len()
+        ));
+    }
+    let (mut l1, mut l2, mut sum, mut sum_abs, mut sum_ref, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0);
+    for ((a, b), _) in image.iter().zip(reference).zip(mask).filter(|(_, &m)| m) {
+        for c in 0..3 {
+            let (x, r) = (a[c] as f64, b[c] as f64);
+            let d = x - r;
+            l1 += d.abs();
+            l2 += d * d;
+            sum += x;
+            sum_abs += r.abs();
+            sum_ref += r;
+        }
+        n += 3;
+    }
+    if n == 0 {
+        return Err("image error: no pixel is in the mask".into());
+    }
+    if sum_abs == 0.0 || sum_ref == 0.0 {
+        return Err("image error: the reference is black over the masked pixels".into());
+    }
+    let n = n as f64;
+    Ok(MaskedError {
+        rel_l1: l1 / sum_abs,
+        rel_rmse: (l2 / n).sqrt() / (sum_abs / n),
+        mean_ratio: sum / sum_ref,
+    })
+}
+
+/// One size × method measurement of `glints bench --scene`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneBenchRow {
+    pub size: FilmSize,
+    pub method: Method,
+    /// Seconds to load the scene file with `method` (maps, evaluators) and build Embree's
+    /// scene; the same for every size of a method.
+    pub setup_seconds: f64,
+    /// The render call: wall seconds, rays and P-NDF queries.
+    pub render: RenderSummary,
+    /// Pixels whose primary hit is a glint material (the error's mask).
+    pub glint_pixels: usize,
+    /// Error against the `exact` render at the same size over those pixels.
+    pub error: MaskedError,
+}
+
+/// A scene file loaded with `method` and built, with the seconds that took.
+fn setup(
+    path: &Path,
+    method: Method,
+    device: &Device,
+) -> Result<(SceneDesc, RenderScene, f64), String> {
+    let start = Instant::now();
+    let desc = file::load_with_method(path, Some(method))?;
+    let scene = desc.build(device)?;
+    Ok((desc, scene, start.elapsed().as_secs_f64()))
+}
+
+/// Renders `desc`'s built `scene` at `size` (the file's spp and filter, the camera's field
+/// of view kept).
+fn render_at(
+    desc: &SceneDesc,
+    scene: &RenderScene,
+    size: FilmSize,
+) -> Result<(Film, RenderSummary), String> {
+    let camera = desc.camera.camera(size.width, size.height)?;
+    let settings = RenderSettings {
+        width: size.width,
+        height: size.height,
+        spp: desc.film.spp,
+        filter_sigma: desc.film.filter_sigma,
+        mode: Mode::Pndf,
+        threads: 0,
+        progress: true,
+        tile_size: 16,
+    };
+    render(scene, &camera, &settings)
+}
+
+/// `glints bench --scene`: renders the scene file at `path` at every size in `sizes` with
+/// every method in `methods` (duplicates dropped; `reference` is refused: it is the
+/// brute-force render, see `glints chart --scene`), and with `exact` as the reference
+/// (rendered once per size, reused for an `exact` row). Rows are ordered by size, then
+/// method. Progress goes to stderr.
+pub fn run_scene_bench(
+    path: &Path,
+    sizes: &[FilmSize],
+    methods: &[Method],
+) -> Result<Vec<SceneBenchRow>, String> {
+    if sizes.is_empty() || methods.is_empty() {
+        return Err("bench --scene: needs at least one size and one method".into());
+    }
+    if methods.contains(&Method::Reference) {
+        return Err(
+            "bench --scene: method 'reference' is the brute-force render, not a P-NDF method \
+             (it is measured by glints chart --scene); leave it out of --methods"
+                .into(),
+        );
+    }
+    let mut unique: Vec<Method> = Vec::new();
+    for &m in methods {
+        if !unique.contains(&m) {
+            unique.push(m);
+        }
+    }
+    let device = Device::new().map_err(|e| format!("Embree: {e}"))?;
+    let (desc, scene, exact_setup) = setup(path, Method::Exact, &device)?;
+    if !desc
+        .objects
+        .iter()
+        .any(|o| matches!(desc.materials[o.material], Material::Glint(_)))
+    {
+        return Err(format!(
+            "bench --scene: {} has no object with a glint material, so there is nothing to \
+             measure",
+            path.display()
+        ));
+    }
+    eprintln!("setup exact: {exact_setup:.2} s");
+    // Per size: the exact render (the reference), its summary, and the glint-pixel mask.
+    let mut references = Vec::new();
+    for &size in sizes {
+        let (film, summary) = render_at(&desc, &scene, size)?;
+        let camera = desc.camera.camera(size.width, size.height)?;
+        let mask: Vec<bool> = primary_materials(&scene, &camera, size.width, size.height)
+            .into_iter()
+            .map(|m| m.is_some_and(|i| matches!(scene.materials[i], Material::Glint(_))))
+            .collect();
+        // Checks now, before the other methods run, that the error is defined at this size.
+        let glint = mask.iter().filter(|&&m| m).count();
+        if glint == 0 {
+            return Err(format!(
+                "bench --scene at {size}: no pixel's primary hit is a glint material"
+            ));
+        }
+        masked_error(&film.rgb, &film.rgb, &mask).map_err(|e| {
+            format!("bench --scene at {size}, the exact render over its {glint} glint pixels: {e}")
+        })?;
+        eprintln!("exact {size}: {summary}");
+        references.push((film, summary, mask));
+    }
+    drop(scene);
+    // rows[size][method]
+    let mut rows: Vec<Vec<SceneBenchRow>> = vec![Vec::new(); sizes.len()];
+    for &method in &unique {
+        let run = if method == Method::Exact {
+            None
+        } else {
+            let (desc, scene, secs) = setup(path, method, &device)?;
+            eprintln!("setup {method}: {secs:.2} s");
+            Some((desc, scene, secs))
+        };
+        for (k, &size) in sizes.iter().enumerate() {
+            let (reference, reference_summary, mask) = &references[k];
+            let rendered: (Film, RenderSummary);
+            let (image, summary, setup_seconds) = match &run {
+                None => (&reference.rgb, *reference_summary, exact_setup),
+                Some((desc, scene, secs)) => {
+                    rendered = render_at(desc, scene, size)?;
+                    eprintln!("{method} {size}: {}", rendered.1);
+                    (&rendered.0.rgb, rendered.1, *secs)
+                }
+            };
+            let error = masked_error(image, &reference.rgb, mask)
+                .map_err(|e| format!("bench --scene {method} at {size}: {e}"))?;
+            rows[k].push(SceneBenchRow {
+                size,
+                method,
+                setup_seconds,
+                render: summary,
+                glint_pixels: mask.iter().filter(|&&m| m).count(),
+                error,
+            });
+        }
+    }
+    Ok(rows.concat())
+}
+
+/// The scene-bench rows as a Markdown table.
+pub fn scene_bench_table(rows: &[SceneBenchRow]) -> String {
+    let mut s = String::from(
+        "| size | method | setup s | render s | P-NDF queries | queries/s | glint px | rel. L1 | \
+         rel. RMSE | mean / exact mean |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.2} | {:.3} | {} | {:.0} | {} | {:.3e} | {:.3e} | {:.4} |",
+            r.size,
+            r.method,
+            r.setup_seconds,
+            r.render.seconds,
+            r.render.pndf_queries,
+            r.render.queries_per_second(),
+            r.glint_pixels,
+            r.error.rel_l1,
+            r.error.rel_rmse,
+            r.error.mean_ratio
+        );
+    }
+    s
+}
+
+/// The scene-bench rows as CSV, one line per size × method after the header.
+pub fn scene_bench_csv(rows: &[SceneBenchRow]) -> String {
+    let mut s = String::from(
+        "width,height,method,setup_seconds,render_seconds,pndf_queries,queries_per_second,\
+         glint_pixels,rel_l1,rel_rmse,mean_ratio\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{:e},{:e},{},{:e},{},{:e},{:e},{:e}",
+            r.size.width,
+            r.size.height,
+            r.method,
+            r.setup_seconds,
+            r.render.seconds,
+            r.render.pndf_queries,
+            r.render.queries_per_second(),
+            r.glint_pixels,
+            r.error.rel_l1,
+            r.error.rel_rmse,
+            r.error.mean_ratio
+        );
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -391,5 +711,71 @@ mod tests {
         let got = noise_constant(&pts, m).unwrap();
         assert!((got - c).abs() < 1e-9, "{got}");
         assert_eq!(noise_constant(&pts[3..], m), None);
+    }
+
+    #[test]
+    fn masked_error_matches_hand_computed_values() {
+        // Pixel 0 (masked): ref (1, 2, 3), image (2, 2, 1): d = (1, 0, −2).
+        // Pixel 1 (masked): ref (0, 0, 2), image (0, 1, 2): d = (0, 1, 0).
+        // Pixel 2 (not masked) is wildly off and must not count.
+        let reference = [[1.0, 2.0, 3.0], [0.0, 0.0, 2.0], [1.0, 1.0, 1.0]];
+        let image = [[2.0, 2.0, 1.0], [0.0, 1.0, 2.0], [100.0, 0.0, -5.0]];
+        let mask = [true, true, false];
+        let e = masked_error(&image, &reference, &mask).unwrap();
+        // Σ|d| = 4, Σ|ref| = 8; mean d² = 6/6 = 1, mean |ref| = 8/6; means 8/6 and 8/6.
+        assert!((e.rel_l1 - 0.5).abs() < 1e-12, "{e:?}");
+        assert!((e.rel_rmse - 0.75).abs() < 1e-12, "{e:?}");
+        assert!((e.mean_ratio - 1.0).abs() < 1e-12, "{e:?}");
+        let half = masked_error(&image, &reference, &[true, false, false]).unwrap();
+        // Σ|d| = 3 over Σ|ref| = 6; √(5/3) / 2; mean ratio 5/6.
+        assert!((half.rel_l1 - 0.5).abs() < 1e-12, "{half:?}");
+        assert!((half.rel_rmse - (5.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-12);
+        assert!((half.mean_ratio - 5.0 / 6.0).abs() < 1e-12);
+        let same = masked_error(&reference, &reference, &mask).unwrap();
+        assert_eq!(
+            (same.rel_l1, same.rel_rmse, same.mean_ratio),
+            (0.0, 0.0, 1.0)
+        );
+    }
+
+    #[test]
+    fn masked_error_refuses_undefined_cases() {
+        let px = [[1.0f32, 1.0, 1.0]; 2];
+        let err = masked_error(&px, &px, &[false, false]).unwrap_err();
+        assert!(err.contains("no pixel"), "{err}");
+        let black = [[0.0f32; 3]; 2];
+        let err = masked_error(&px, &black, &[true, true]).unwrap_err();
+        assert!(err.contains("black"), "{err}");
+        let err = masked_error(&px[..1], &px, &[true, true]).unwrap_err();
+        assert!(err.contains("1 image pixels"), "{err}");
+    }
+
+    #[test]
+    fn film_sizes_parse_and_bad_ones_are_named() {
+        assert_eq!(
+            parse_sizes(DEFAULT_SIZES).unwrap(),
+            [(800, 600), (400, 300), (200, 150)].map(|(width, height)| FilmSize { width, height })
+        );
+        assert_eq!(
+            FilmSize {
+                width: 48,
+                height: 36
+            }
+            .to_string(),
+            "48x36"
+        );
+        for bad in ["48by36", "48x", "x36", "0x10", "40000x10", "-4x3"] {
+            let err = bad.parse::<FilmSize>().unwrap_err();
+            assert!(err.contains(bad), "{bad}: {err}");
+        }
+        assert!(parse_sizes("48x36,oops").unwrap_err().contains("oops"));
+    }
+
+    #[test]
+    fn default_methods_are_the_registry_without_reference() {
+        let m = default_methods();
+        assert!(!m.contains(&Method::Reference));
+        assert_eq!(m.len(), Method::ALL.len() - 1);
+        assert!(m.contains(&Method::Exact) && m.contains(&Method::Smooth));
     }
 }

@@ -26,7 +26,8 @@ enum Command {
     GenNormalmap(GenNormalMapArgs),
     /// Evaluate one P-NDF over a window of the disk and write it as an EXR.
     Ndf(NdfArgs),
-    /// P-NDF queries/s, error and memory per method; `--stability` for the failure cases.
+    /// P-NDF queries/s, error and memory per method; `--stability` for the failure cases;
+    /// `--scene FILE` for render time and image error per film size and method.
     Bench(glints::bench::BenchArgs),
     /// Speed–accuracy charts (PNG).
     Chart(glints::bench::ChartArgs),
