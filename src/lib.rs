@@ -7,7 +7,8 @@
 //! - [`bsdf`]: Fresnel, microfacet terms, glint/smooth/diffuse materials.
 //! - [`scene`]: camera, lights, meshes, scene files, the built-in demo.
 //! - [`render`]: the direct-lighting renderer and its CLI entry points.
-//! - [`bench`]: `glints bench` and `glints chart`: P-NDF and scene-level speed against accuracy.
+//! - [`bench`](mod@bench): `glints bench` and `glints chart`, P-NDF and scene-level speed
+//!   against accuracy.
 
 pub mod bench;
 pub mod bsdf;

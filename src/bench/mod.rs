@@ -41,7 +41,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "stability"])]
     pub scene: Option<PathBuf>,
     /// `--scene` film sizes, WIDTHxHEIGHT, comma-separated (default 800x600,400x300,200x150);
-    /// they override the file's [film] size and keep the camera's field of view.
+    /// they override the file's `[film]` size and keep the camera's field of view.
     #[arg(
         long,
         value_name = "WxH,...",
