@@ -1,5 +1,6 @@
-//! `glints bench`: P-NDF queries per second, error against a converged reference and memory
-//! per method over a fixed, seeded workload; `--stability`: the failure cases of DESIGN.md §4.
+//! The P-NDF workload of `glints bench` and `glints chart`: queries per second, error
+//! against a converged reference and memory per method over a fixed, seeded workload; the
+//! stability table (`--stability`): the failure cases of DESIGN.md §4.
 //!
 //! **Workload.** For each map (`scratches`, `brushed`, `bumps`, `flakes`, each at every size
 //! asked for, seed 1) `footprints` footprints: centre uniform on the map, major standard
@@ -227,14 +228,12 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
     Ok(out)
 }
 
-/// Writes `text` to `path` through a temporary file and a rename.
+/// Writes `text` to `path` through a temporary file and a rename, creating the directory.
 fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
-    if let Some(dir) = path.parent() {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    crate::io::write_text(path, text).map_err(|e| e.to_string())
 }
 
 /// One row of the benchmark table.
@@ -685,134 +684,4 @@ pub fn footprint_timings(
         }
     }
     Ok(out)
-}
-
-/// `glints bench` options.
-#[derive(clap::Args, Debug, Clone)]
-pub struct BenchArgs {
-    /// Small maps (128²), footprints up to 8 texels, fewer footprints.
-    #[arg(long)]
-    pub quick: bool,
-    /// Also write the table as CSV here.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// Run the stability table (DESIGN.md §4 failure cases) instead.
-    #[arg(long)]
-    pub stability: bool,
-    /// Cache directory of the converged reference.
-    #[arg(long, default_value = "target/glints-cache")]
-    pub cache: PathBuf,
-}
-
-/// `glints chart` options.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ChartArgs {
-    /// The quick workload (see `glints bench --quick`).
-    #[arg(long)]
-    pub quick: bool,
-    /// Output directory of the PNGs.
-    #[arg(long, default_value = "docs/images")]
-    pub out: PathBuf,
-    /// Cache directory of the converged reference.
-    #[arg(long, default_value = "target/glints-cache")]
-    pub cache: PathBuf,
-    /// Also write the curve rows as CSV here.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// Scene level instead: a window of the demo scene rendered by brute force and by the
-    /// P-NDF methods, against a converged brute-force render (`speed-accuracy-scene.png`).
-    #[arg(long)]
-    pub scene: bool,
-    /// `--scene` window width, pixels (at the 800×600 demo's pixel scale).
-    #[arg(long, default_value_t = 160)]
-    pub width: usize,
-    /// `--scene` window height, pixels.
-    #[arg(long, default_value_t = 120)]
-    pub height: usize,
-    /// `--scene` rays per pixel of the converged reference (cached).
-    #[arg(long, default_value_t = 16384)]
-    pub reference_spp: u32,
-}
-
-/// Runs `glints bench`.
-pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
-    if args.stability {
-        let rows = stability()?;
-        print!("{}", stability_table(&rows));
-        return Ok(());
-    }
-    let w = if args.quick {
-        Workload::quick()
-    } else {
-        Workload::full()
-    };
-    let maps = build_cases(&w, &args.cache)?;
-    let rows = run(&maps, Sweep::Defaults)?;
-    print!("{}", table(&rows));
-    if let Some(p) = &args.csv {
-        write_csv(&rows, p)?;
-    }
-    Ok(())
-}
-
-/// Runs `glints chart`: `speed-accuracy.png` and `time-vs-footprint.png` in `args.out`;
-/// with `--scene`, [`crate::scene_bench::run_scene_chart`] instead.
-pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
-    use crate::chart::{log_log_chart, speed_accuracy_curves, Curve};
-    if args.scene {
-        return crate::scene_bench::run_scene_chart(
-            args.width,
-            args.height,
-            args.reference_spp,
-            &args.out,
-            &args.cache,
-        );
-    }
-    let w = if args.quick {
-        Workload::quick()
-    } else {
-        Workload::full()
-    };
-    let maps = build_cases(&w, &args.cache)?;
-    let rows = run(&maps, Sweep::Curves)?;
-    print!("{}", table(&rows));
-    if let Some(p) = &args.csv {
-        write_csv(&rows, p)?;
-    }
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
-    log_log_chart(
-        &args.out.join("speed-accuracy.png"),
-        "P-NDF: error against time per query",
-        "seconds per query (1 thread)",
-        "mean of max|ΔD| / max D",
-        &speed_accuracy_curves(&rows),
-    )?;
-    let size = if args.quick { 128 } else { 512 };
-    let sigmas: &[f64] = if args.quick {
-        &[0.5, 1.0, 2.0, 4.0, 8.0]
-    } else {
-        &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
-    };
-    let timings = footprint_timings(size, sigmas, if args.quick { 200 } else { 50 })?;
-    let curves: Vec<Curve> = ["exact", "yan14", "smooth", "auto"]
-        .iter()
-        .map(|m| Curve {
-            label: m.to_string(),
-            points: timings
-                .iter()
-                .filter(|t| t.0 == *m)
-                .map(|t| (t.1, t.2))
-                .collect(),
-        })
-        .collect();
-    for c in &curves {
-        println!("{}: {:?}", c.label, c.points);
-    }
-    log_log_chart(
-        &args.out.join("time-vs-footprint.png"),
-        &format!("Time per query against footprint size (scratches {size}², σr = 0.005)"),
-        "footprint σ (texels)",
-        "seconds per query (1 thread)",
-        &curves,
-    )
 }
