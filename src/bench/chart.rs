@@ -120,7 +120,7 @@ pub fn log_log_chart(
 /// query against the mean error, one point per parameter.
 pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
     let mut curves = Vec::new();
-    for method in ["exact", "yan14", "smooth", "auto", "reference"] {
+    for method in ["exact", "yan14", "lod", "smooth", "auto", "reference"] {
         let mut params: Vec<&str> = Vec::new();
         for r in rows.iter().filter(|r| r.method == method) {
             if !params.contains(&r.param.as_str()) {
@@ -144,6 +144,7 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
         let label = match method {
             "exact" | "yan14" => format!("{method} (κ = 2…5)"),
             "auto" => "auto (tol 0.5 %…20 %)".to_string(),
+            "lod" => "lod (θ = 1e-4…3e-2)".to_string(),
             "reference" => "reference MC (N = 1e3…1e5)".to_string(),
             _ => method.to_string(),
         };
@@ -220,7 +221,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
         &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
     };
     let timings = footprint_timings(size, sigmas, if args.quick { 200 } else { 50 })?;
-    let curves: Vec<Curve> = ["exact", "yan14", "smooth", "auto"]
+    let curves: Vec<Curve> = ["exact", "yan14", "lod", "smooth", "auto"]
         .iter()
         .map(|m| Curve {
             label: m.to_string(),
@@ -303,7 +304,7 @@ pub fn run_scene_chart(
             .map(|r| (r.render_seconds, r.rel_rmse))
             .collect(),
     }];
-    for m in ["exact", "yan14", "smooth", "auto"] {
+    for m in ["exact", "yan14", "lod", "smooth", "auto"] {
         curves.push(Curve {
             label: format!("{m} (1, 4 spp)"),
             points: rows

@@ -19,6 +19,7 @@
 //! **Time.** Every method's queries run on one thread (a one-thread rayon pool).
 
 use crate::ndf::auto::{AutoChoice, AutoEvaluator};
+use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::rng::Pcg32;
 use crate::ndf::smooth::SmoothEvaluator;
@@ -326,6 +327,10 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         Sweep::Defaults => &[0.01],
         Sweep::Curves => &[0.005, 0.01, 0.05, 0.2],
     };
+    let thresholds: &[f64] = match sweep {
+        Sweep::Defaults => &[DEFAULT_LOD_THRESHOLD],
+        Sweep::Curves => &[1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2],
+    };
     let samples: &[usize] = match sweep {
         Sweep::Defaults => &[100_000],
         Sweep::Curves => &[1_000, 10_000, 100_000],
@@ -357,12 +362,17 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
                 yan.eval(q)
             }));
         }
-        let exact =
-            ExactEvaluator::new(m.map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
+        let lod = LodEvaluator::new(m.map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
+            .map_err(|e| e.to_string())?;
+        let lod_mem = lod.memory_bytes() + lod.exact().hierarchy().memory_bytes();
+        for &theta in thresholds {
+            let ev = lod.with_threshold(theta).map_err(|e| e.to_string())?;
+            rows.push(measure(m, "lod", format!("θ={theta}"), lod_mem, &|q| ev.eval(q)));
+        }
         for &tol in tolerances {
-            let auto =
-                AutoEvaluator::new(m.map.clone(), exact.clone(), tol).map_err(|e| e.to_string())?;
-            let mem = auto.memory_bytes() + exact.hierarchy().memory_bytes();
+            let auto = AutoEvaluator::new(m.map.clone(), lod.clone().within_tolerance(tol), tol)
+                .map_err(|e| e.to_string())?;
+            let mem = auto.memory_bytes() + lod_mem;
             let mut row = measure(m, "auto", format!("tol={tol}"), mem, &|q| auto.eval(q));
             let picks = m
                 .cases
@@ -558,12 +568,15 @@ pub fn stability() -> Result<Vec<StabilityRow>, String> {
         let yan =
             Yan14Evaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
         let smooth = SmoothEvaluator::new(map.clone());
-        let auto =
-            AutoEvaluator::new(map.clone(), exact.clone(), 0.01).map_err(|e| e.to_string())?;
-        let methods: [(&'static str, &dyn PndfEvaluator); 4] = [
+        let lod = LodEvaluator::new(map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
+            .map_err(|e| e.to_string())?;
+        let auto = AutoEvaluator::new(map.clone(), lod.clone().within_tolerance(0.01), 0.01)
+            .map_err(|e| e.to_string())?;
+        let methods: [(&'static str, &dyn PndfEvaluator); 5] = [
             ("exact", &exact),
             ("yan14", &yan),
             ("smooth", &smooth),
+            ("lod", &lod),
             ("auto", &auto),
         ];
         let eval = |e: &dyn PndfEvaluator| -> Vec<f64> {
@@ -648,11 +661,15 @@ pub fn footprint_timings(
         ExactEvaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
     let yan = Yan14Evaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
     let smooth = SmoothEvaluator::new(map.clone());
-    let auto = AutoEvaluator::new(map.clone(), exact.clone(), 0.01).map_err(|e| e.to_string())?;
-    let methods: [(&'static str, &dyn PndfEvaluator); 4] = [
+    let lod = LodEvaluator::new(map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
+        .map_err(|e| e.to_string())?;
+    let auto = AutoEvaluator::new(map.clone(), lod.clone().within_tolerance(0.01), 0.01)
+        .map_err(|e| e.to_string())?;
+    let methods: [(&'static str, &dyn PndfEvaluator); 5] = [
         ("exact", &exact),
         ("yan14", &yan),
         ("smooth", &smooth),
+        ("lod", &lod),
         ("auto", &auto),
     ];
     let pool = rayon::ThreadPoolBuilder::new()
