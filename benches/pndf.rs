@@ -4,7 +4,8 @@
 //! drawn from the footprint's own normals (inside its normal range) and half uniform on the
 //! disk (mostly outside it). Also the hierarchy's build time and memory. Environment:
 //! `PNDF_BENCH_SIZE` (map side, default 2048), `PNDF_BENCH_QUERIES` (queries at σ = 1 and 4,
-//! default 20000; a tenth at σ = 16).
+//! default 20000; a tenth at σ = 16), `PNDF_BENCH_DUMP` (a file to write every answer to,
+//! one `σ index D` line per query with `D` in full precision, to compare two builds).
 
 use glam::DVec2;
 use glints::ndf::procedural::{generate, SurfaceKind};
@@ -38,6 +39,9 @@ fn main() {
         ev.hierarchy().memory_bytes() as f64 / 1e6
     );
     let sr = 0.005;
+    let mut dump = std::env::var("PNDF_BENCH_DUMP")
+        .ok()
+        .map(|p| std::io::BufWriter::new(std::fs::File::create(p).expect("PNDF_BENCH_DUMP")));
     println!("| σ (texels) | queries | queries/s (1 core) | µs/query | mean D |");
     println!("|---|---|---|---|---|");
     for sigma in [1.0, 4.0, 16.0] {
@@ -71,12 +75,19 @@ fn main() {
                 }
             })
             .collect();
+        let mut answers = vec![0.0; queries.len()];
         let t = Instant::now();
-        let mut sum = 0.0;
-        for q in &queries {
-            sum += ev.eval(q);
+        for (q, a) in queries.iter().zip(answers.iter_mut()) {
+            *a = ev.eval(q);
         }
         let secs = t.elapsed().as_secs_f64();
+        let sum: f64 = answers.iter().sum();
+        if let Some(f) = dump.as_mut() {
+            use std::io::Write;
+            for (i, a) in answers.iter().enumerate() {
+                writeln!(f, "{sigma} {i} {a:e}").expect("PNDF_BENCH_DUMP write");
+            }
+        }
         println!(
             "| {sigma} | {n} | {:.0} | {:.1} | {:.3e} |",
             n as f64 / secs,
