@@ -516,3 +516,93 @@ fn subdivision_matters_only_for_texel_scale_features() {
     assert!(smooth_l1 < 0.02, "smooth map: {smooth_l1}");
     assert!(flakes_l1 > 0.1, "flakes: {flakes_l1}");
 }
+
+/// `eval_many` shares one traversal and each triangle's constants between nearby points;
+/// every answer must equal `eval` at that point (bit for bit by construction; asserted to
+/// 1e-12 relative), on wrap maps with periodic copies, clamp maps, maps with ⊥ texels, the
+/// periodised-uniform mode, and with non-finite and far-apart points mixed in.
+#[test]
+fn eval_many_equals_eval_per_point() {
+    use glints::ndf::rng::Pcg32;
+    let maps: Vec<(&str, Arc<NormalMap>)> = vec![
+        (
+            "scratches wrap",
+            Arc::new(generate(SurfaceKind::Scratches, 48, 40, 2)),
+        ),
+        (
+            "bumps clamp",
+            Arc::new(generate(SurfaceKind::Bumps, 32, 32, 4).with_addressing(Addressing::Clamp)),
+        ),
+        (
+            "flakes wrap",
+            Arc::new(generate(SurfaceKind::Flakes, 32, 48, 6)),
+        ),
+        ("holed wrap", holed_map(40, 36, Addressing::Wrap)),
+        ("holed clamp", holed_map(40, 36, Addressing::Clamp)),
+    ];
+    let mut rng = Pcg32::new(9, 12);
+    let (mut compared, mut nonzero, mut worst) = (0usize, 0usize, 0.0f64);
+    for (name, map) in &maps {
+        let ev = exact(map);
+        let (w, h) = (map.width() as f64, map.height() as f64);
+        for k in 0..14 {
+            // Centres anywhere, also near and beyond the map edges (periodic copies / the
+            // clamp ring); σ from sub-texel to periodised-uniform (k = 13 on wrap maps).
+            let c = DVec2::new(
+                (1.4 * rng.next_f64() - 0.2) * w,
+                (1.4 * rng.next_f64() - 0.2) * h,
+            );
+            let sigma = match k {
+                13 => 400.0,
+                _ => 0.3 * 40f64.powf(rng.next_f64()),
+            };
+            let fp = if k % 3 == 0 {
+                Footprint::rotated(c, sigma, 0.2 * sigma, 360.0 * rng.next_f64()).unwrap()
+            } else {
+                Footprint::isotropic(c, sigma).unwrap()
+            };
+            let sr = [0.003, 0.01, 0.05][k % 3];
+            // Clusters of points around normals the footprint sees (so groups form), a few
+            // uniform ones, one outside the disk and a NaN.
+            let mut points = Vec::new();
+            for _ in 0..5 {
+                let (z1, z2) = rng.normal_pair();
+                let base = ev
+                    .mesh()
+                    .normal_at(c + DVec2::new(z1, z2) * sigma.min(8.0))
+                    .unwrap_or(DVec2::ZERO);
+                for _ in 0..1 + rng.next_u32() % 5 {
+                    let (a, b) = rng.normal_pair();
+                    points.push(base + DVec2::new(a, b) * (3.0 * sr));
+                }
+                points.push(DVec2::new(
+                    2.0 * rng.next_f64() - 1.0,
+                    2.0 * rng.next_f64() - 1.0,
+                ));
+            }
+            points.push(DVec2::new(1.3, -0.4));
+            points.insert(points.len() / 2, DVec2::new(f64::NAN, 0.1));
+            let mut many = vec![-1.0; points.len()];
+            ev.eval_many(&fp, sr, &points, &mut many);
+            for (s, m) in points.iter().zip(&many) {
+                let one = ev.eval(&q(fp, sr, *s));
+                let rel = (m - one).abs() / one.abs().max(f64::MIN_POSITIVE);
+                worst = worst.max(rel);
+                assert!(
+                    m.to_bits() == one.to_bits() || rel <= 1e-12,
+                    "{name} k={k} σ={sigma} s={s}: eval_many {m:e} vs eval {one:e}"
+                );
+                compared += 1;
+                nonzero += (one > 0.0) as usize;
+            }
+        }
+    }
+    assert!(nonzero > compared / 3, "{nonzero} of {compared} non-zero");
+    assert_eq!(worst, 0.0, "eval_many is bit-for-bit eval");
+    // Bad roughness gives zeros, like eval.
+    let ev = exact(&maps[0].1);
+    let fp = Footprint::isotropic(DVec2::new(3.0, 4.0), 2.0).unwrap();
+    let mut out = [1.0; 2];
+    ev.eval_many(&fp, f64::NAN, &[DVec2::ZERO, DVec2::ONE * 0.1], &mut out);
+    assert_eq!(out, [0.0, 0.0]);
+}

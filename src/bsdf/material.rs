@@ -191,11 +191,10 @@ impl GlintConductor {
         light: LightSpread,
         queries: &mut u64,
     ) -> DVec3 {
-        let diffuse = self.base / PI;
         let Some(h) = half_vector(wo, wi) else {
             return DVec3::ZERO;
         };
-        let sigma = (self.sigma_r * self.sigma_r + light.sigma * light.sigma).sqrt();
+        let sigma = self.lookup_sigma(light);
         let s = DVec2::new(h.x, h.y);
         let d = match lookup {
             NdfLookup::Pndf(footprint) => {
@@ -209,6 +208,92 @@ impl GlintConductor {
             NdfLookup::PointNormal(Some(n)) => roughness_gaussian(s - *n, sigma),
             NdfLookup::PointNormal(None) => 0.0,
         };
+        self.brdf_with_d(wo, wi, h, d)
+    }
+
+    /// `out[k] = f(wo, wis[k])` for several lights at one shading point (`spreads[k]` the
+    /// lights' spreads), each equal to [`GlintConductor::eval`] bit for bit; `queries`
+    /// counts P-NDF evaluations. With a P-NDF lookup the lights whose effective roughness
+    /// `√(σr² + σlight²)` is equal are evaluated together through
+    /// [`PndfEvaluator::eval_many`] (one traversal of the footprint for their half vectors).
+    /// Lights with `wi.z ≤ 0` (or `wo.z ≤ 0`) get 0, like [`Material::eval`].
+    pub fn eval_lights(
+        &self,
+        wo: DVec3,
+        wis: &[DVec3],
+        spreads: &[LightSpread],
+        lookup: &NdfLookup,
+        queries: &mut u64,
+        out: &mut [DVec3],
+    ) {
+        let NdfLookup::Pndf(footprint) = lookup else {
+            for ((wi, spread), o) in wis.iter().zip(spreads).zip(out.iter_mut()) {
+                *o = if wo.z <= 0.0 || wi.z <= 0.0 {
+                    DVec3::ZERO
+                } else {
+                    self.eval(wo, *wi, lookup, *spread, queries)
+                };
+            }
+            return;
+        };
+        const CHUNK: usize = 8;
+        let n = wis.len().min(spreads.len()).min(out.len());
+        for start in (0..n).step_by(CHUNK) {
+            let len = (n - start).min(CHUNK);
+            let mut hs = [None; CHUNK];
+            let mut sigma = [0.0; CHUNK];
+            let mut d = [0.0; CHUNK];
+            for k in 0..len {
+                let wi = wis[start + k];
+                if wo.z > 0.0 && wi.z > 0.0 {
+                    hs[k] = half_vector(wo, wi);
+                }
+                sigma[k] = self.lookup_sigma(spreads[start + k]);
+            }
+            // Group the lights by effective roughness; one eval_many per group.
+            let mut done = [false; CHUNK];
+            for k in 0..len {
+                if done[k] || hs[k].is_none() {
+                    continue;
+                }
+                let (mut points, mut idx, mut m) = ([DVec2::ZERO; CHUNK], [0; CHUNK], 0);
+                for j in k..len {
+                    if let (false, Some(h)) = (done[j], hs[j]) {
+                        if sigma[j] == sigma[k] {
+                            points[m] = DVec2::new(h.x, h.y);
+                            idx[m] = j;
+                            m += 1;
+                            done[j] = true;
+                        }
+                    }
+                }
+                let mut vals = [0.0; CHUNK];
+                *queries += m as u64;
+                self.evaluator
+                    .eval_many(footprint, sigma[k], &points[..m], &mut vals[..m]);
+                for i in 0..m {
+                    d[idx[i]] = vals[i];
+                }
+            }
+            for k in 0..len {
+                out[start + k] = match hs[k] {
+                    Some(h) => self.brdf_with_d(wo, wis[start + k], h, d[k]),
+                    None => DVec3::ZERO,
+                };
+            }
+        }
+    }
+
+    /// The NDF lookup's roughness for one light: `√(σr² + σlight²)`.
+    #[inline]
+    fn lookup_sigma(&self, light: LightSpread) -> f64 {
+        (self.sigma_r * self.sigma_r + light.sigma * light.sigma).sqrt()
+    }
+
+    /// `F G D / (4 (n·i)(n·o))` plus the Lambert base, given the half vector and `D(h)`.
+    #[inline]
+    fn brdf_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
+        let diffuse = self.base / PI;
         let g = self.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
         let f = self.ior.fresnel(wi.dot(h)) * (g * d / (4.0 * wi.z * wo.z));
         f + diffuse
@@ -250,6 +335,30 @@ impl Material {
             (Material::Glint(g), None) => g.base / PI,
             (Material::Smooth(s), _) => s.eval(wo, wi, light),
             (Material::Diffuse(albedo), _) => *albedo / PI,
+        }
+    }
+
+    /// `out[k] = f(wo, wis[k])` for several lights at one shading point, each equal to
+    /// [`Material::eval`] with `spreads[k]` bit for bit; the glint material evaluates the
+    /// lights that share a roughness together ([`GlintConductor::eval_lights`]).
+    pub fn eval_lights(
+        &self,
+        wo: DVec3,
+        wis: &[DVec3],
+        spreads: &[LightSpread],
+        lookup: Option<&NdfLookup>,
+        queries: &mut u64,
+        out: &mut [DVec3],
+    ) {
+        match (self, lookup) {
+            (Material::Glint(g), Some(lookup)) => {
+                g.eval_lights(wo, wis, spreads, lookup, queries, out)
+            }
+            _ => {
+                for ((wi, spread), o) in wis.iter().zip(spreads).zip(out.iter_mut()) {
+                    *o = self.eval(wo, *wi, lookup, *spread, queries);
+                }
+            }
         }
     }
 

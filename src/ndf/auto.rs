@@ -34,7 +34,7 @@
 //! ([`NormalBounds`]).
 
 use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::footprint::PrincipalAxes;
+use super::footprint::{Footprint, PrincipalAxes};
 use super::normal_map::{Addressing, NormalMap, Texel};
 use super::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
@@ -316,6 +316,20 @@ impl<E: PndfEvaluator> PndfEvaluator for AutoEvaluator<E> {
         match self.choose(query) {
             AutoChoice::Smooth => self.smooth.eval(query),
             AutoChoice::Accurate => self.accurate.eval(query),
+        }
+    }
+
+    /// The choice depends on the footprint and roughness only, so all the points go to
+    /// one method's `eval_many` (equal to `eval` per point).
+    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        let probe = PndfQuery {
+            footprint: *footprint,
+            sigma_r,
+            s: DVec2::ZERO,
+        };
+        match self.choose(&probe) {
+            AutoChoice::Smooth => self.smooth.eval_many(footprint, sigma_r, points, out),
+            AutoChoice::Accurate => self.accurate.eval_many(footprint, sigma_r, points, out),
         }
     }
 }

@@ -44,6 +44,9 @@ pub struct FootprintRegion {
     kappa: f64,
 }
 
+/// Most evaluation points that share one traversal in [`TriangleEvaluator::eval_many_with`].
+pub const GROUP_MAX: usize = 8;
+
 /// Cut-off of clamp's stretched outer ring, in footprint standard deviations.
 const RING_KAPPA: f64 = 40.0;
 
@@ -124,6 +127,7 @@ impl Gaussian2 {
 /// `∫_T N(y; 0, Σ) N(n(y) − s; 0, σr² I) dy` over the triangle with vertices `y` (relative
 /// to the footprint centre) and vertex values `n`; `sr2 = σr²`.
 #[inline]
+#[allow(dead_code)] // The level-of-detail evaluator (src/ndf/lod.rs, another branch) calls it.
 pub(crate) fn triangle_integral<K: TriangleMass>(
     y: [DVec2; 3],
     n: [DVec2; 3],
@@ -131,56 +135,113 @@ pub(crate) fn triangle_integral<K: TriangleMass>(
     g: &Gaussian2,
     sr2: f64,
 ) -> f64 {
-    let e1 = y[1] - y[0];
-    let e2 = y[2] - y[0];
-    let det_e = e1.perp_dot(e2);
-    if det_e == 0.0 || !det_e.is_finite() {
-        return 0.0;
+    match TrianglePrep::new(y, n, g, sr2) {
+        Some(t) => t.integral::<K>(s, g),
+        None => 0.0,
     }
-    // J = [n1−n0, n2−n0] · [e1, e2]⁻¹.
-    let dn = DMat2::from_cols(n[1] - n[0], n[2] - n[0]);
-    let e_inv = DMat2::from_cols(DVec2::new(e2.y, -e1.y), DVec2::new(-e2.x, e1.x)) * (1.0 / det_e);
-    let j = dn * e_inv;
-    // e = n(c) − s with n extended affinely.
-    let e = n[0] - s - j * y[0];
-    // M = σr² I + J Σ Jᵀ; det M = σr⁴ + σr² tr(JΣJᵀ) + det(J)² det Σ (no cancellation).
-    let jsjt = j * g.cov * j.transpose();
-    let det_j = j.determinant();
-    let det_m = sr2 * sr2 + sr2 * (jsjt.x_axis.x + jsjt.y_axis.y) + det_j * det_j * g.det;
-    // eᵀ adj(M) e = σr²|e|² + wᵀ adj(Σ) w with w = adj(J) e.
-    let adj_j = DMat2::from_cols(
-        DVec2::new(j.y_axis.y, -j.x_axis.y),
-        DVec2::new(-j.y_axis.x, j.x_axis.x),
-    );
-    let w = adj_j * e;
-    let q0 = (sr2 * e.length_squared() + w.dot(g.adj * w)).max(0.0) / det_m;
-    let whole = (-0.5 * q0).exp() / (TAU * det_m.sqrt());
-    // Also catches NaN.
-    if whole.is_nan() || whole <= 0.0 {
-        return 0.0;
+}
+
+/// The part of [`triangle_integral`] that does not depend on the evaluation point `s`:
+/// the normal field's gradient `J`, `M = σr² I + J Σ Jᵀ` and the whitening of
+/// `A = Σ⁻¹ + JᵀJ/σr²`. Computed once per triangle and footprint, it serves every `s`
+/// ([`TrianglePrep::integral`] gives bit-for-bit the value [`triangle_integral`] gives).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TrianglePrep {
+    y: [DVec2; 3],
+    n0: DVec2,
+    /// `J y₀`.
+    jy0: DVec2,
+    /// `adj J`, `Jᵀ`, `adj M`.
+    adj_j: DMat2,
+    jt: DMat2,
+    adj_m: DMat2,
+    sr2: f64,
+    det_m: f64,
+    /// `2π √det M`.
+    norm: f64,
+    /// Cholesky factor of `A`: `l11, l21, l22`.
+    l: [f64; 3],
+}
+
+impl TrianglePrep {
+    /// `None` for a degenerate or non-finite triangle (whose integral is 0).
+    #[inline]
+    pub(crate) fn new(y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2, sr2: f64) -> Option<Self> {
+        let e1 = y[1] - y[0];
+        let e2 = y[2] - y[0];
+        let det_e = e1.perp_dot(e2);
+        if det_e == 0.0 || !det_e.is_finite() {
+            return None;
+        }
+        // J = [n1−n0, n2−n0] · [e1, e2]⁻¹.
+        let dn = DMat2::from_cols(n[1] - n[0], n[2] - n[0]);
+        let e_inv =
+            DMat2::from_cols(DVec2::new(e2.y, -e1.y), DVec2::new(-e2.x, e1.x)) * (1.0 / det_e);
+        let j = dn * e_inv;
+        // M = σr² I + J Σ Jᵀ; det M = σr⁴ + σr² tr(JΣJᵀ) + det(J)² det Σ (no cancellation).
+        let jsjt = j * g.cov * j.transpose();
+        let det_j = j.determinant();
+        let det_m = sr2 * sr2 + sr2 * (jsjt.x_axis.x + jsjt.y_axis.y) + det_j * det_j * g.det;
+        let adj_j = DMat2::from_cols(
+            DVec2::new(j.y_axis.y, -j.x_axis.y),
+            DVec2::new(-j.y_axis.x, j.x_axis.x),
+        );
+        let adj_m = DMat2::from_cols(
+            DVec2::new(jsjt.y_axis.y + sr2, -jsjt.x_axis.y),
+            DVec2::new(-jsjt.y_axis.x, jsjt.x_axis.x + sr2),
+        );
+        // A = Σ⁻¹ + JᵀJ/σr² = L Lᵀ.
+        let a11 = g.inv.x_axis.x + j.x_axis.length_squared() / sr2;
+        let a21 = g.inv.x_axis.y + j.x_axis.dot(j.y_axis) / sr2;
+        let det_a = det_m / (g.det * sr2 * sr2);
+        let l11 = a11.sqrt();
+        let l21 = a21 / l11;
+        let l22 = (det_a / a11).sqrt();
+        Some(TrianglePrep {
+            y,
+            n0: n[0],
+            jy0: j * y[0],
+            adj_j,
+            jt: j.transpose(),
+            adj_m,
+            sr2,
+            det_m,
+            norm: TAU * det_m.sqrt(),
+            l: [l11, l21, l22],
+        })
     }
-    // μ = −Σ Jᵀ M⁻¹ e; A = Σ⁻¹ + JᵀJ/σr² = L Lᵀ; z = Lᵀ (y − μ).
-    let adj_m = DMat2::from_cols(
-        DVec2::new(jsjt.y_axis.y + sr2, -jsjt.x_axis.y),
-        DVec2::new(-jsjt.y_axis.x, jsjt.x_axis.x + sr2),
-    );
-    let mu = -(g.cov * (j.transpose() * (adj_m * e))) / det_m;
-    let a11 = g.inv.x_axis.x + j.x_axis.length_squared() / sr2;
-    let a21 = g.inv.x_axis.y + j.x_axis.dot(j.y_axis) / sr2;
-    let det_a = det_m / (g.det * sr2 * sr2);
-    let l11 = a11.sqrt();
-    let l21 = a21 / l11;
-    let l22 = (det_a / a11).sqrt();
-    let whiten = |p: DVec2| {
-        let d = p - mu;
-        DVec2::new(l11 * d.x + l21 * d.y, l22 * d.y)
-    };
-    let p = K::mass(whiten(y[0]), whiten(y[1]), whiten(y[2]));
-    let v = whole * p;
-    if v.is_finite() {
-        v
-    } else {
-        0.0
+
+    /// The triangle's integral at the evaluation point `s` (`g`: the footprint Gaussian the
+    /// triangle was prepared with).
+    #[inline]
+    pub(crate) fn integral<K: TriangleMass>(&self, s: DVec2, g: &Gaussian2) -> f64 {
+        let sr2 = self.sr2;
+        let det_m = self.det_m;
+        // e = n(c) − s with n extended affinely.
+        let e = self.n0 - s - self.jy0;
+        // eᵀ adj(M) e = σr²|e|² + wᵀ adj(Σ) w with w = adj(J) e.
+        let w = self.adj_j * e;
+        let q0 = (sr2 * e.length_squared() + w.dot(g.adj * w)).max(0.0) / det_m;
+        let whole = (-0.5 * q0).exp() / self.norm;
+        // Also catches NaN.
+        if whole.is_nan() || whole <= 0.0 {
+            return 0.0;
+        }
+        // μ = −Σ Jᵀ M⁻¹ e; z = Lᵀ (y − μ).
+        let mu = -(g.cov * (self.jt * (self.adj_m * e))) / det_m;
+        let [l11, l21, l22] = self.l;
+        let whiten = |p: DVec2| {
+            let d = p - mu;
+            DVec2::new(l11 * d.x + l21 * d.y, l22 * d.y)
+        };
+        let y = &self.y;
+        let p = K::mass(whiten(y[0]), whiten(y[1]), whiten(y[2]));
+        let v = whole * p;
+        if v.is_finite() {
+            v
+        } else {
+            0.0
+        }
     }
 }
 
@@ -403,21 +464,119 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
 
     /// `D(s)` with explicit cut-offs (used by the tests of the pruning bound).
     pub fn eval_with(&self, query: &PndfQuery, kappa_p: f64, kappa_r: f64) -> f64 {
-        let sr = query.sigma_r;
-        if !(sr > 0.0 && sr.is_finite() && query.s.is_finite()) {
-            return 0.0;
+        let mut out = [0.0];
+        self.eval_group(
+            &query.footprint,
+            query.sigma_r,
+            kappa_p,
+            kappa_r,
+            &[query.s],
+            &mut out,
+        );
+        out[0]
+    }
+
+    /// [`PndfEvaluator::eval_many`] with explicit cut-offs: `out[i] = D(points[i])`, each
+    /// bit for bit equal to [`TriangleEvaluator::eval_with`] at that point. Consecutive
+    /// points whose roughness boxes lie close together (at most [`GROUP_MAX`] of them) share
+    /// one traversal of the hierarchy with the union of their boxes, and each triangle's
+    /// point-independent constants ([`TrianglePrep`]) are computed once for all the points
+    /// whose box its normal box meets. Allocation-free.
+    pub fn eval_many_with(
+        &self,
+        footprint: &Footprint,
+        sigma_r: f64,
+        kappa_p: f64,
+        kappa_r: f64,
+        points: &[DVec2],
+        out: &mut [f64],
+    ) {
+        let n = points.len().min(out.len());
+        let (points, out) = (&points[..n], &mut out[..n]);
+        // A point joins the current group while the group's union box stays within two
+        // box widths per axis (beyond that, separate traversals prune better).
+        let reach = 2.0 * (2.0 * kappa_r * sigma_r);
+        let mut start = 0;
+        while start < n {
+            let mut end = start + 1;
+            let (mut lo, mut hi) = (points[start], points[start]);
+            while end < n && end - start < GROUP_MAX {
+                let p = points[end];
+                let (l, h) = (lo.min(p), hi.max(p));
+                if !p.is_finite() || (h - l).max_element() > reach {
+                    break;
+                }
+                (lo, hi) = (l, h);
+                end += 1;
+            }
+            self.eval_group(
+                footprint,
+                sigma_r,
+                kappa_p,
+                kappa_r,
+                &points[start..end],
+                &mut out[start..end],
+            );
+            start = end;
+        }
+    }
+
+    /// `out[i] = D(points[i])` with one traversal for all the points (at most
+    /// [`GROUP_MAX`]; the union of their roughness boxes prunes the hierarchy, each point's
+    /// own box selects its triangles, so every point sees the triangles and the summation
+    /// order [`TriangleEvaluator::eval_with`] gives it alone).
+    fn eval_group(
+        &self,
+        footprint: &Footprint,
+        sr: f64,
+        kappa_p: f64,
+        kappa_r: f64,
+        points: &[DVec2],
+        out: &mut [f64],
+    ) {
+        debug_assert!(points.len() <= GROUP_MAX && points.len() == out.len());
+        out.fill(0.0);
+        if !(sr > 0.0 && sr.is_finite()) {
+            return;
         }
         let sr2 = sr * sr;
-        let s = query.s;
-        let s_box = (
-            s - DVec2::splat(kappa_r * sr),
-            s + DVec2::splat(kappa_r * sr),
-        );
+        let mut boxes = [(DVec2::ZERO, DVec2::ZERO); GROUP_MAX];
+        let mut live = [false; GROUP_MAX];
+        let mut union = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for (i, s) in points.iter().enumerate() {
+            if !s.is_finite() {
+                continue;
+            }
+            let b = (
+                *s - DVec2::splat(kappa_r * sr),
+                *s + DVec2::splat(kappa_r * sr),
+            );
+            boxes[i] = b;
+            live[i] = true;
+            union = (union.0.min(b.0), union.1.max(b.1));
+        }
+        if !live.iter().any(|&l| l) {
+            return;
+        }
+        let m = points.len();
+        // Adds one triangle's integral to every point whose box its normal box meets.
+        let add = |out: &mut [f64], y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2| {
+            let (lo, hi) = normal_box(&n);
+            let mut prep: Option<Option<TrianglePrep>> = None;
+            for i in 0..m {
+                if !live[i] || !boxes_meet(lo, hi, boxes[i].0, boxes[i].1) {
+                    continue;
+                }
+                let t = prep.get_or_insert_with(|| TrianglePrep::new(y, n, g, sr2));
+                if let Some(t) = t {
+                    out[i] += t.integral::<K>(points[i], g);
+                }
+            }
+        };
         let map = self.mesh.map();
         let (w, h) = (map.width(), map.height());
         let mut cv = CellVertices::default();
-        let mut total = 0.0;
-        let cov = query.footprint.cov();
+        let cov = footprint.cov();
         if map.addressing() == Addressing::Wrap && periodised_is_uniform(cov, w, h) {
             let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
             let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
@@ -426,59 +585,55 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 f64::INFINITY,
             );
             self.tree
-                .visit(DVec2::ZERO, &open, s_box.0, s_box.1, |ci, cj| {
+                .visit(DVec2::ZERO, &open, union.0, union.1, |ci, cj| {
                     self.for_each_triangle(
                         &mut cv,
                         ci,
                         cj,
                         DVec2::ZERO,
                         None,
-                        Some(s_box),
+                        Some(union),
                         true,
                         |y, n| {
                             let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                            total += triangle_integral::<K>(
+                            add(
+                                out,
                                 [y[0] - centroid, y[1] - centroid, y[2] - centroid],
                                 n,
-                                s,
                                 &g,
-                                sr2,
                             );
                         },
                     );
                 });
-            return (total * TAU * r2 / (w * h) as f64).max(0.0);
+            for o in out.iter_mut() {
+                *o = (*o * TAU * r2 / (w * h) as f64).max(0.0);
+            }
+            return;
         }
-        let region = FootprintRegion::new(&query.footprint, kappa_p);
+        let region = FootprintRegion::new(footprint, kappa_p);
         let g = Gaussian2::new(cov);
-        let c = query.footprint.center();
+        let c = footprint.center();
         let (px, py) = self.copies(&region);
         for qy in py {
             for qx in px.clone() {
                 let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
-                self.tree.visit(shift, &region, s_box.0, s_box.1, |ci, cj| {
+                self.tree.visit(shift, &region, union.0, union.1, |ci, cj| {
                     self.for_each_triangle(
                         &mut cv,
                         ci,
                         cj,
                         shift,
                         Some(&region),
-                        Some(s_box),
+                        Some(union),
                         true,
-                        |y, n| {
-                            total += triangle_integral::<K>(
-                                [y[0] - c, y[1] - c, y[2] - c],
-                                n,
-                                s,
-                                &g,
-                                sr2,
-                            );
-                        },
+                        |y, n| add(out, [y[0] - c, y[1] - c, y[2] - c], n, &g),
                     );
                 });
             }
         }
-        total.max(0.0)
+        for o in out.iter_mut() {
+            *o = o.max(0.0);
+        }
     }
 
     /// Footprint mass over ⊥ triangles (`mass(⊥)`), integrated exactly per triangle; visits
@@ -556,5 +711,12 @@ impl<K: TriangleMass> PndfEvaluator for TriangleEvaluator<K> {
 
     fn eval(&self, query: &PndfQuery) -> f64 {
         self.eval_with(query, self.config.kappa_p, self.config.kappa_r)
+    }
+
+    /// One traversal per group of nearby points (see [`TriangleEvaluator::eval_many_with`]);
+    /// every value equals [`PndfEvaluator::eval`] at its point bit for bit.
+    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        let c = self.config;
+        self.eval_many_with(footprint, sigma_r, c.kappa_p, c.kappa_r, points, out);
     }
 }

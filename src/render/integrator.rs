@@ -13,7 +13,7 @@ use super::film::Film;
 use super::footprint::{
     surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
 };
-use crate::bsdf::{Material, NdfLookup};
+use crate::bsdf::{LightSpread, Material, NdfLookup};
 use crate::ndf::rng::Pcg32;
 use crate::scene::camera::{Camera, RayDifferential};
 use crate::scene::RenderScene;
@@ -338,42 +338,55 @@ fn shade(
 
     let eps = 1e-4 * p.abs().max_element().max(1.0);
     let origin = (p + ng * eps).as_vec3();
+    // The unoccluded lights are shaded in batches, so that a glint material evaluates the
+    // lights sharing a roughness with one P-NDF traversal; the sum keeps the light order.
+    const BATCH: usize = 8;
+    let mut wis = [DVec3::ZERO; BATCH];
+    let mut spreads = [LightSpread::default(); BATCH];
+    let mut irradiance = [DVec3::ZERO; BATCH];
+    let mut len = 0;
     let mut radiance = DVec3::ZERO;
-    for light in &scene.lights {
-        let Some(ls) = light.sample(p) else {
-            continue;
-        };
-        if ls.wi.dot(ng) <= 0.0 {
-            continue;
+    for (i, light) in scene.lights.iter().enumerate() {
+        let last = i + 1 == scene.lights.len();
+        if let Some(ls) = light.sample(p) {
+            let wi = to_local(ls.wi);
+            if ls.wi.dot(ng) > 0.0 && wi.z > 0.0 {
+                // Shadow ray first: it is far cheaper than a P-NDF query.
+                counters.shadow_rays += 1;
+                let tfar = if ls.distance.is_finite() {
+                    (ls.distance * (1.0 - 1e-4)) as f32
+                } else {
+                    f32::INFINITY
+                };
+                let shadow = Ray {
+                    origin,
+                    dir: ls.wi.as_vec3(),
+                    tnear: 0.0,
+                    tfar,
+                };
+                if !scene.trace.occluded(&shadow) {
+                    wis[len] = wi;
+                    spreads[len] = ls.spread;
+                    irradiance[len] = ls.irradiance;
+                    len += 1;
+                }
+            }
         }
-        let wi = to_local(ls.wi);
-        if wi.z <= 0.0 {
-            continue;
+        if len == BATCH || (last && len > 0) {
+            let mut fs = [DVec3::ZERO; BATCH];
+            material.eval_lights(
+                wo,
+                &wis[..len],
+                &spreads[..len],
+                lookup.as_ref(),
+                &mut counters.pndf_queries,
+                &mut fs[..len],
+            );
+            for k in 0..len {
+                radiance += fs[k] * irradiance[k] * wis[k].z;
+            }
+            len = 0;
         }
-        // Shadow ray first: it is far cheaper than a P-NDF query.
-        counters.shadow_rays += 1;
-        let tfar = if ls.distance.is_finite() {
-            (ls.distance * (1.0 - 1e-4)) as f32
-        } else {
-            f32::INFINITY
-        };
-        let shadow = Ray {
-            origin,
-            dir: ls.wi.as_vec3(),
-            tnear: 0.0,
-            tfar,
-        };
-        if scene.trace.occluded(&shadow) {
-            continue;
-        }
-        let f = material.eval(
-            wo,
-            wi,
-            lookup.as_ref(),
-            ls.spread,
-            &mut counters.pndf_queries,
-        );
-        radiance += f * ls.irradiance * wi.z;
     }
     radiance
 }
