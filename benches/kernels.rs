@@ -4,7 +4,9 @@
 //! and one full P-NDF query per method on a 256² scratched map (σ = 2 texels, σr = 0.005).
 
 use glam::DVec2;
-use glints::ndf::gauss::{bvn_triangle_probability, owens_t};
+use glints::ndf::gauss::{
+    bvn_triangle_probability, bvn_triangle_probability_fast, bvn_triangle_probability_with, owens_t,
+};
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::smooth::SmoothEvaluator;
@@ -46,6 +48,18 @@ fn main() {
     time("triangle mass, exact (Owen's T)", 1_000_000, |i| {
         let t = tris[i % 4096];
         bvn_triangle_probability(t[0], t[1], t[2])
+    });
+    time(
+        "triangle mass, exact fast (AVX2 exp if detected)",
+        1_000_000,
+        |i| {
+            let t = tris[i % 4096];
+            bvn_triangle_probability_fast(t[0], t[1], t[2])
+        },
+    );
+    time("triangle mass, exact fast, scalar exp", 1_000_000, |i| {
+        let t = tris[i % 4096];
+        bvn_triangle_probability_with(t[0], t[1], t[2], false)
     });
     time("triangle mass, yan14", 1_000_000, |i| {
         let t = tris[i % 4096];

@@ -2,7 +2,9 @@
 //!
 //! A 2048² scratched map, footprints σ = 1, 4, 16 texels, σr = 0.005, half vectors half
 //! drawn from the footprint's own normals (inside its normal range) and half uniform on the
-//! disk (mostly outside it). Also the hierarchy's build time and memory. Environment:
+//! disk (mostly outside it). Also the hierarchy's build time and memory. Queries per
+//! CPU-second (the query thread's own run time, Linux) is the column to compare on a loaded
+//! machine. Environment:
 //! `PNDF_BENCH_SIZE` (map side, default 2048), `PNDF_BENCH_QUERIES` (queries at σ = 1 and 4,
 //! default 20000; a tenth at σ = 16), `PNDF_BENCH_DUMP` (a file to write every answer to,
 //! one `σ index D` line per query with `D` in full precision, to compare two builds).
@@ -42,8 +44,8 @@ fn main() {
     let mut dump = std::env::var("PNDF_BENCH_DUMP")
         .ok()
         .map(|p| std::io::BufWriter::new(std::fs::File::create(p).expect("PNDF_BENCH_DUMP")));
-    println!("| σ (texels) | queries | queries/s (1 core) | µs/query | mean D |");
-    println!("|---|---|---|---|---|");
+    println!("| σ (texels) | queries | queries/s (1 core) | µs/query | queries/CPU-s | mean D |");
+    println!("|---|---|---|---|---|---|");
     for sigma in [1.0, 4.0, 16.0] {
         let mut rng = Pcg32::new(42, sigma as u64);
         let n = if sigma > 8.0 {
@@ -77,10 +79,12 @@ fn main() {
             .collect();
         let mut answers = vec![0.0; queries.len()];
         let t = Instant::now();
+        let cpu0 = thread_cpu_seconds();
         for (q, a) in queries.iter().zip(answers.iter_mut()) {
             *a = ev.eval(q);
         }
         let secs = t.elapsed().as_secs_f64();
+        let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
         let sum: f64 = answers.iter().sum();
         if let Some(f) = dump.as_mut() {
             use std::io::Write;
@@ -89,10 +93,19 @@ fn main() {
             }
         }
         println!(
-            "| {sigma} | {n} | {:.0} | {:.1} | {:.3e} |",
+            "| {sigma} | {n} | {:.0} | {:.1} | {} | {:.3e} |",
             n as f64 / secs,
             secs * 1e6 / n as f64,
+            cpu.map_or("-".to_string(), |c| format!("{:.0}", n as f64 / c)),
             sum / n as f64
         );
     }
+}
+
+/// This thread's CPU time (Linux `/proc/thread-self/schedstat`), which the other loads of a
+/// shared machine disturb less than wall time; `None` elsewhere.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }

@@ -3,7 +3,7 @@
 
 use super::evaluator::{PndfEvaluator, PndfQuery};
 use super::footprint::{Footprint, PrincipalAxes};
-use super::gauss::bvn_triangle_probability;
+use super::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast};
 use super::hierarchy::{Hierarchy, TexelBoxTest};
 use super::mesh::{CellVertices, MeshView, SubdivisionError};
 use super::normal_map::{Addressing, NormalMap};
@@ -284,7 +284,8 @@ pub trait TriangleMass: Send + Sync + 'static {
     fn mass(p0: DVec2, p1: DVec2, p2: DVec2) -> f64;
 }
 
-/// Exact triangle mass through Owen's T ([`bvn_triangle_probability`]).
+/// Exact triangle mass through Owen's T ([`bvn_triangle_probability_fast`]: the scalar
+/// [`bvn_triangle_probability`]'s decomposition with a vectorised exponential).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct OwensT;
 
@@ -292,7 +293,7 @@ impl TriangleMass for OwensT {
     const NAME: &'static str = "exact";
     #[inline]
     fn mass(p0: DVec2, p1: DVec2, p2: DVec2) -> f64 {
-        bvn_triangle_probability(p0, p1, p2)
+        bvn_triangle_probability_fast(p0, p1, p2)
     }
 }
 

@@ -295,6 +295,273 @@ fn edge_far_mass(p: DVec2, q: DVec2) -> (f64, f64) {
     (cross, f.max(0.0))
 }
 
+/// Most Gauss–Legendre nodes one edge needs: 2 ends × 12 nodes.
+const EDGE_NODES: usize = 24;
+
+/// The Gauss–Legendre nodes of one edge's Owen's T terms, flattened: the edge's far-side
+/// mass is `constant + Σₖ cₖ exp(hhₖ (1 + xₖ²)) / (1 + xₖ²)`.
+struct EdgeNodes {
+    hh: [f64; EDGE_NODES],
+    x: [f64; EDGE_NODES],
+    c: [f64; EDGE_NODES],
+    len: usize,
+    constant: f64,
+}
+
+impl EdgeNodes {
+    #[inline(always)]
+    fn push_rule<const N: usize>(&mut self, hh: f64, a: f64, m: f64, xs: &[f64; N], ws: &[f64; N]) {
+        let k = self.len;
+        let c = m * a / TAU;
+        for i in 0..N {
+            self.hh[k + i] = hh;
+            self.x[k + i] = a * xs[i];
+            self.c[k + i] = c * ws[i];
+        }
+        self.len = k + N;
+    }
+
+    /// Adds `m · T(h, a)` for `h ≥ 0`, `0 ≤ a ≤ 1` (the nodes of [`owens_t_small_a`]).
+    #[inline(always)]
+    fn push_small_a(&mut self, h: f64, a: f64, m: f64) {
+        if h > OWENS_T_NEGLIGIBLE_H {
+            return;
+        }
+        let hh = -0.5 * h * h;
+        if a <= 0.1 {
+            self.push_rule(hh, a, m, &GL5_X, &GL5_W);
+        } else if a <= 0.3 {
+            self.push_rule(hh, a, m, &GL7_X, &GL7_W);
+        } else if a <= 0.5 {
+            self.push_rule(hh, a, m, &GL10_X, &GL10_W);
+        } else {
+            self.push_rule(hh, a, m, &GL12_X, &GL12_W);
+        }
+    }
+}
+
+/// `Σₖ cₖ exp(hhₖ (1 + xₖ²)) / (1 + xₖ²)` with the scalar `exp`.
+fn sum_nodes_scalar(n: &EdgeNodes) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..n.len {
+        let x = n.x[k];
+        let q = 1.0 + x * x;
+        sum += n.c[k] * (n.hh[k] * q).exp() / q;
+    }
+    sum
+}
+
+/// [`edge_far_mass`] with the Gauss–Legendre exponentials of both Owen's T terms evaluated
+/// together (four at a time with AVX2 when `simd`).
+#[inline(always)]
+fn edge_far_mass_batched(p: DVec2, q: DVec2, simd: bool) -> (f64, f64) {
+    let d = q - p;
+    let len = d.length();
+    let cross = p.perp_dot(q);
+    let h = cross.abs() / len;
+    let dir = d / len;
+    let (ap, aq) = (p.dot(dir), q.dot(dir));
+    let dist = if ap > 0.0 {
+        p.length()
+    } else if aq < 0.0 {
+        q.length()
+    } else {
+        h
+    };
+    if dist.is_nan() || dist > EDGE_NEGLIGIBLE_DISTANCE {
+        return (cross, 0.0);
+    }
+    if h == 0.0 {
+        let f = if ap < 0.0 && aq > 0.0 { 0.5 } else { 0.0 };
+        return (cross, f);
+    }
+    // F = t_along(aq) − t_along(ap) as in owens_t_difference.
+    let q_h = if ap.abs() > h || aq.abs() > h {
+        std_normal_sf(h)
+    } else {
+        0.0
+    };
+    let mut nodes = EdgeNodes {
+        hh: [0.0; EDGE_NODES],
+        x: [0.0; EDGE_NODES],
+        c: [0.0; EDGE_NODES],
+        len: 0,
+        constant: 0.0,
+    };
+    for (t, m) in [(aq, 1.0), (ap, -1.0)] {
+        let at = t.abs();
+        let m = if t < 0.0 { -m } else { m };
+        if at <= h {
+            nodes.push_small_a(h, at / h, m);
+        } else {
+            let q_t = std_normal_sf(at);
+            nodes.constant += m * (0.5 * (q_h + q_t) - q_h * q_t);
+            nodes.push_small_a(at, h / at, -m);
+        }
+    }
+    let f = nodes.constant + sum_nodes(&nodes, simd);
+    (cross, f.max(0.0))
+}
+
+/// Standard bivariate normal mass `P[Z ∈ triangle(p0, p1, p2)]`, the fast path of
+/// [`bvn_triangle_probability`]: the same edge decomposition, rules, cut-offs and clamps,
+/// but per edge the Gauss–Legendre nodes of its two Owen's T terms are collected first and
+/// their exponentials evaluated four at a time with AVX2 + FMA when the CPU has them
+/// (checked at run time; otherwise one at a time with the scalar `exp`). Agrees with
+/// [`bvn_triangle_probability`] to rounding (≤ 1e-15 absolute; tested).
+pub fn bvn_triangle_probability_fast(p0: DVec2, p1: DVec2, p2: DVec2) -> f64 {
+    bvn_triangle_probability_with(p0, p1, p2, simd_available())
+}
+
+/// Whether [`bvn_triangle_probability_fast`] uses the AVX2 + FMA kernel on this CPU.
+#[inline]
+pub fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`bvn_triangle_probability_fast`] with the kernel chosen by the caller (`simd` is only
+/// honoured when [`simd_available`]).
+#[inline]
+pub fn bvn_triangle_probability_with(p0: DVec2, p1: DVec2, p2: DVec2, simd: bool) -> f64 {
+    let simd = simd && simd_available();
+    let area2 = (p1 - p0).perp_dot(p2 - p0);
+    if !area2.is_finite() || area2 == 0.0 {
+        return 0.0;
+    }
+    let (a, b, c) = if area2 > 0.0 {
+        (p0, p1, p2)
+    } else {
+        (p0, p2, p1)
+    };
+    let (a, b, c) = if a == DVec2::ZERO || b == DVec2::ZERO || c == DVec2::ZERO {
+        let d = DVec2::new(1.0e-13, 0.618e-13);
+        (a + d, b + d, c + d)
+    } else {
+        (a, b, c)
+    };
+    let mut inside = true;
+    let mut far = 0.0;
+    for (p, q) in [(a, b), (b, c), (c, a)] {
+        let (cross, f) = edge_far_mass_batched(p, q, simd);
+        inside &= cross >= 0.0;
+        far += if cross >= 0.0 { f } else { -f };
+    }
+    let p = if inside { 1.0 - far } else { -far };
+    p.clamp(0.0, 1.0)
+}
+
+#[inline(always)]
+fn sum_nodes(n: &EdgeNodes, simd: bool) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd {
+            // SAFETY: `simd` is only true when `simd_available()` confirmed AVX2 and FMA
+            // (bvn_triangle_probability_with), the only requirement of `sum_nodes_avx2`.
+            return unsafe { simd::sum_nodes_avx2(n) };
+        }
+    }
+    let _ = simd;
+    sum_nodes_scalar(n)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    //! AVX2 + FMA kernels. Every function here is `#[target_feature(enable = "avx2,fma")]`
+    //! and must only be called after `is_x86_feature_detected!` confirmed both features.
+    use super::{EdgeNodes, EDGE_NODES};
+    use std::arch::x86_64::*;
+
+    /// `exp(x)` for four lanes with `x ∈ [−700, 700]` (inputs are clamped to it): Cody–Waite
+    /// reduction `x = n ln 2 + r`, `|r| ≤ ln2/2`, degree-13 Taylor polynomial (truncation
+    /// < 1e-17 relative) by Horner with FMA, times `2ⁿ` built in the exponent bits. Error
+    /// ≤ 2 ulp (tested against `f64::exp`).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn exp4(x: __m256d) -> __m256d {
+        const LOG2E: f64 = std::f64::consts::LOG2_E;
+        // ln 2 split so that n·LN2_HI is exact for |n| < 2²¹.
+        const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+        const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+        let x = _mm256_min_pd(
+            _mm256_max_pd(x, _mm256_set1_pd(-700.0)),
+            _mm256_set1_pd(700.0),
+        );
+        let n = _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(
+            _mm256_mul_pd(x, _mm256_set1_pd(LOG2E)),
+        );
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(LN2_HI), x);
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(LN2_LO), r);
+        // 1/k! for k = 13 down to 2.
+        const C: [f64; 12] = [
+            1.605_904_383_682_161_3e-10,
+            2.087_675_698_786_81e-9,
+            2.505_210_838_544_172e-8,
+            2.755_731_922_398_589e-7,
+            2.755_731_922_398_589e-6,
+            2.480_158_730_158_73e-5,
+            1.984_126_984_126_984e-4,
+            1.388_888_888_888_889e-3,
+            8.333_333_333_333_333e-3,
+            4.166_666_666_666_666_4e-2,
+            0.166_666_666_666_666_66,
+            0.5,
+        ];
+        let mut p = _mm256_set1_pd(C[0]);
+        for c in &C[1..] {
+            p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(*c));
+        }
+        let one = _mm256_set1_pd(1.0);
+        p = _mm256_fmadd_pd(p, r, one);
+        p = _mm256_fmadd_pd(p, r, one);
+        // 2ⁿ: n ∈ [−1010, 1010], so n + 1023 is a normal biased exponent.
+        let ni = _mm256_cvtepi32_epi64(_mm256_cvtpd_epi32(n));
+        let bits = _mm256_slli_epi64::<52>(_mm256_add_epi64(ni, _mm256_set1_epi64x(1023)));
+        _mm256_mul_pd(p, _mm256_castsi256_pd(bits))
+    }
+
+    /// [`super::sum_nodes_scalar`] four nodes at a time (lanes past `len` are zero-weighted).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn sum_nodes_avx2(n: &EdgeNodes) -> f64 {
+        const _: () = assert!(EDGE_NODES % 4 == 0);
+        let one = _mm256_set1_pd(1.0);
+        let mut acc = _mm256_setzero_pd();
+        let mut k = 0;
+        while k < n.len {
+            // In bounds: k + 4 ≤ EDGE_NODES because k < len ≤ EDGE_NODES and both k and
+            // EDGE_NODES are multiples of 4. Lanes ≥ len hold stale or zero
+            // values; their weight is masked to 0 below.
+            let hh = _mm256_loadu_pd(n.hh.as_ptr().add(k));
+            let x = _mm256_loadu_pd(n.x.as_ptr().add(k));
+            let mut c = _mm256_loadu_pd(n.c.as_ptr().add(k));
+            if k + 4 > n.len {
+                let live = (n.len - k) as i64;
+                let idx = _mm256_set_epi64x(3, 2, 1, 0);
+                let mask = _mm256_cmpgt_epi64(_mm256_set1_epi64x(live), idx);
+                c = _mm256_and_pd(c, _mm256_castsi256_pd(mask));
+            }
+            let q = _mm256_fmadd_pd(x, x, one);
+            let e = exp4(_mm256_mul_pd(hh, q));
+            acc = _mm256_add_pd(acc, _mm256_div_pd(_mm256_mul_pd(c, e), q));
+            k += 4;
+        }
+        let mut lanes = [0.0; 4];
+        _mm256_storeu_pd(lanes.as_mut_ptr(), acc);
+        (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -483,5 +750,113 @@ mod tests {
         let at_vertex =
             bvn_triangle_probability(DVec2::ZERO, DVec2::new(50.0, 0.0), DVec2::new(0.0, 50.0));
         assert!((at_vertex - 0.25).abs() < 1e-12, "{at_vertex}");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_exp_matches_scalar_exp() {
+        if !simd_available() {
+            return;
+        }
+        use std::arch::x86_64::*;
+        let mut rng = Pcg32::new(5, 8);
+        let mut worst: f64 = 0.0;
+        let mut xs: Vec<f64> = (0..40_000)
+            .map(|_| -80.0 * rng.next_f64().powi(2))
+            .collect();
+        xs.extend((0..4000).map(|_| 1400.0 * rng.next_f64() - 700.0));
+        xs.extend([
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-20,
+            0.5 * std::f64::consts::LN_2,
+            -700.0,
+            700.0,
+        ]);
+        for c in xs.chunks_exact(4) {
+            let mut out = [0.0; 4];
+            // SAFETY: AVX2 and FMA are available (checked above).
+            unsafe {
+                let v = simd::exp4(_mm256_loadu_pd(c.as_ptr()));
+                _mm256_storeu_pd(out.as_mut_ptr(), v);
+            }
+            for (x, e) in c.iter().zip(out) {
+                worst = worst.max((e / x.exp() - 1.0).abs());
+            }
+        }
+        assert!(worst <= 4.5e-16, "worst relative error {worst:e}");
+    }
+
+    /// The fast triangle mass (both kernels) against the scalar one on random triangles of
+    /// every scale, far ones, ones through or at the origin and slivers: ≤ 1e-15 absolute
+    /// and 1e-12 relative where the mass exceeds 1e-3.
+    #[test]
+    fn fast_triangle_mass_matches_scalar() {
+        let mut rng = Pcg32::new(21, 4);
+        let mut tris = Vec::new();
+        for i in 0..60_000 {
+            let scale = [0.05, 0.5, 1.5, 4.0, 12.0, 1e3][i % 6];
+            let off = if i % 7 == 0 {
+                DVec2::new(8.0 * rng.next_f64() - 4.0, 8.0 * rng.next_f64() - 4.0)
+            } else {
+                DVec2::ZERO
+            };
+            let mut v =
+                || off + DVec2::new(2.0 * rng.next_f64() - 1.0, 2.0 * rng.next_f64() - 1.0) * scale;
+            let t = [v(), v(), v()];
+            tris.push(t);
+            // Slivers, vertex at the origin, edge through the origin.
+            tris.push([
+                t[0],
+                t[1],
+                t[0] + (t[1] - t[0]) * 0.5 + (t[2] - t[0]) * 1e-9,
+            ]);
+            tris.push([DVec2::ZERO, t[1], t[2]]);
+            tris.push([-t[1], t[1], t[2]]);
+        }
+        let (mut worst_abs, mut worst_rel) = (0.0f64, 0.0f64);
+        for t in &tris {
+            let p = bvn_triangle_probability(t[0], t[1], t[2]);
+            for simd in [false, true] {
+                let f = bvn_triangle_probability_with(t[0], t[1], t[2], simd);
+                let d = (f - p).abs();
+                worst_abs = worst_abs.max(d);
+                if p > 1e-3 {
+                    worst_rel = worst_rel.max(d / p);
+                }
+                assert!(d <= 1e-15, "{t:?} simd={simd}: {f:e} vs {p:e}");
+            }
+        }
+        assert!(worst_rel <= 1e-12, "worst relative {worst_rel:e}");
+        // Owen's T itself through one-edge wedges: the wedge (O, P, Q) beyond the line at
+        // distance h between ap and aq is T(h, aq/h) − T(h, ap/h), for extreme h and a.
+        for h in [1e-6, 0.01, 0.3, 1.0, 2.5, 5.0, 8.0, 8.5] {
+            for (ap, aq) in [
+                (-1e4, 1e4),
+                (0.0, 1e-5),
+                (-3.0, 0.2),
+                (0.5 * h, 1e3 * h),
+                (2.0, 40.0),
+            ] {
+                // Triangle (O, P, Q) with P, Q on the line y = −h: its mass is the wedge mass
+                // minus the far part, i.e. atan-angle/2π − F; compare both paths.
+                let (p, q) = (DVec2::new(ap, -h), DVec2::new(aq, -h));
+                let s = bvn_triangle_probability(DVec2::ZERO, p, q);
+                let f = bvn_triangle_probability_fast(DVec2::ZERO, p, q);
+                assert!(
+                    (s - f).abs() <= 1e-15,
+                    "h={h} ap={ap} aq={aq}: {f:e} vs {s:e}"
+                );
+                let wedge = (q.y.atan2(q.x) - p.y.atan2(p.x)).abs() / TAU;
+                let far = owens_t(h, aq / h) - owens_t(h, ap / h);
+                // The vertex at the origin is nudged by 1e-13 (≤ 1.2e-13 change, see above).
+                assert!(
+                    (f - (wedge - far)).abs() <= 2e-13,
+                    "h={h}: {f:e} vs {:e}",
+                    wedge - far
+                );
+            }
+        }
     }
 }
