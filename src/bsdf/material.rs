@@ -376,3 +376,62 @@ fn half_vector(wo: DVec3, wi: DVec3) -> Option<DVec3> {
     let h = (wo + wi).normalize_or_zero();
     (h.z > 0.0).then_some(h)
 }
+
+#[cfg(test)]
+mod light_batch_tests {
+    use super::*;
+    use crate::bsdf::Metal;
+    use crate::ndf::procedural::{generate, SurfaceKind};
+
+    /// Shading several lights at once gives each light's `eval` bit for bit (lights with
+    /// equal spreads share one `eval_many`; unequal ones, below-horizon ones and the
+    /// reference lookup go their own way).
+    #[test]
+    fn eval_lights_equals_eval_per_light() {
+        let map = Arc::new(generate(SurfaceKind::Scratches, 64, 64, 3));
+        let mut g = GlintConductor::new(
+            Metal::Silver.ior(),
+            map,
+            0.02,
+            Method::Exact,
+            &MethodOptions::default(),
+        )
+        .unwrap();
+        g.base = DVec3::splat(0.1);
+        let wo = DVec3::new(0.1, -0.05, 1.0).normalize();
+        // Eleven lights (more than one batch of 8), clustered around the mirror direction
+        // so that their half vectors fall on the footprint's normals.
+        let spreads = [0.0, 0.0, 0.01, 0.0, 0.01, 0.0, 0.03, 0.0, 0.0, 0.01, 0.0];
+        let wis: Vec<DVec3> = (0..spreads.len())
+            .map(|k| {
+                let t = k as f64;
+                let v = DVec3::new(-0.1 + 0.01 * t.sin(), 0.05 + 0.012 * t.cos(), 1.0);
+                if k == 5 {
+                    DVec3::new(0.3, 0.1, -1.0).normalize()
+                } else {
+                    v.normalize()
+                }
+            })
+            .collect();
+        let spreads: Vec<LightSpread> =
+            spreads.iter().map(|&sigma| LightSpread { sigma }).collect();
+        let fp = Footprint::isotropic(DVec2::new(20.5, 30.25), 3.0).unwrap();
+        let mut nonzero = 0;
+        for lookup in [
+            NdfLookup::Pndf(fp),
+            NdfLookup::PointNormal(Some(DVec2::new(0.05, 0.0))),
+        ] {
+            let material = Material::Glint(g.clone());
+            let (mut q1, mut q2) = (0, 0);
+            let mut batch = vec![DVec3::ZERO; wis.len()];
+            material.eval_lights(wo, &wis, &spreads, Some(&lookup), &mut q1, &mut batch);
+            for (k, (wi, spread)) in wis.iter().zip(&spreads).enumerate() {
+                let one = material.eval(wo, *wi, Some(&lookup), *spread, &mut q2);
+                assert_eq!(batch[k], one, "light {k}");
+                nonzero += (one.x > 0.11 / PI) as usize;
+            }
+            assert_eq!(q1, q2);
+        }
+        assert!(nonzero >= 4, "{nonzero} lights see a glint");
+    }
+}
