@@ -5,8 +5,18 @@
 //! `max_s |D_method(s) − D(s)| / max_s D(s)`: the worst absolute deviation over all half
 //! vectors, relative to the footprint's peak `D`. The default tolerance is 1 %.
 //!
-//! **Criterion.** `smooth` (O(1)) is used when it is provably within the tolerance, else the
-//! accurate method (`exact`). Let `B` be the axis box of every normal the query can see: the
+//! **Levels.** Per query, the cheapest of three: `smooth` (O(1)) when it is provably within
+//! the tolerance (below); else `lod` ([`crate::ndf::lod`]) with its per-query error estimate
+//! capped — patches are taken, coarse nodes before fine ones, while
+//! `0.25 · Σ w·(r/σr)² ≤ tolerance` (the factor is [`crate::ndf::lod::ESTIMATE_TO_ERROR`],
+//! an upper envelope of realised error per unit estimate on the bench workload) and no
+//! patch takes more than a quarter of that budget; where no patch fits this is `exact`.
+//! The estimate is validated in `tests/ndf_lod.rs`: realised error within the tolerance on
+//! ≥ 95 % of a workload's queries over the four procedural maps, and a 100× looser budget
+//! fails the same check. Footprints wider than [`MAX_FOOTPRINT_SIGMA`] texels (and not
+//! periodised-uniform) fall back to `smooth`, counted in [`AutoEvaluator::capped_queries`].
+//!
+//! **Smooth's criterion.** Let `B` be the axis box of every normal the query can see: the
 //! interpolated field over the footprint's `κ = 3.5` axis box (outside it the footprint holds
 //! at most `4 Q(3.5) = 9.4e-4` of its mass, which can move `D` by that much of its peak) and
 //! every texel the smooth pyramid reads, and let `R` be
@@ -35,7 +45,7 @@
 
 use super::evaluator::{PndfEvaluator, PndfQuery};
 use super::exact::periodised_is_uniform;
-use super::footprint::PrincipalAxes;
+use super::footprint::{Footprint, PrincipalAxes};
 use super::normal_map::{Addressing, NormalMap, Texel};
 use super::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
@@ -358,6 +368,25 @@ impl<E: PndfEvaluator> PndfEvaluator for AutoEvaluator<E> {
                 self.smooth.eval(query)
             }
             AutoChoice::Accurate => self.accurate.eval(query),
+        }
+    }
+
+    /// The choice depends on the footprint and roughness only, so all the points go to
+    /// one method's `eval_many` (equal to `eval` per point).
+    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        let probe = PndfQuery {
+            footprint: *footprint,
+            sigma_r,
+            s: DVec2::ZERO,
+        };
+        match self.choose(&probe) {
+            AutoChoice::Smooth => self.smooth.eval_many(footprint, sigma_r, points, out),
+            AutoChoice::Capped => {
+                self.capped
+                    .fetch_add(points.len() as u64, std::sync::atomic::Ordering::Relaxed);
+                self.smooth.eval_many(footprint, sigma_r, points, out)
+            }
+            AutoChoice::Accurate => self.accurate.eval_many(footprint, sigma_r, points, out),
         }
     }
 }
