@@ -367,7 +367,9 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         let lod_mem = lod.memory_bytes() + lod.exact().hierarchy().memory_bytes();
         for &theta in thresholds {
             let ev = lod.with_threshold(theta).map_err(|e| e.to_string())?;
-            rows.push(measure(m, "lod", format!("θ={theta}"), lod_mem, &|q| ev.eval(q)));
+            rows.push(measure(m, "lod", format!("θ={theta}"), lod_mem, &|q| {
+                ev.eval(q)
+            }));
         }
         for &tol in tolerances {
             let auto = AutoEvaluator::new(m.map.clone(), lod.clone().within_tolerance(tol), tol)

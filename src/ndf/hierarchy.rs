@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use std::ops::Deref;
 
 /// Cells per leaf side.
-pub const LEAF: usize = 2;
+pub const LEAF: usize = 1;
 
 /// Normal-space bounds `[s_min, t_min, s_max, t_max]`.
 type Bounds = [f32; 4];

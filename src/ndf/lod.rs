@@ -494,7 +494,9 @@ impl LodEvaluator {
                     s_box.0,
                     s_box.1,
                     |node: NodeRef| {
-                        let f = &self.fits[node.level][node.index];
+                        let Some(f) = self.fits[node.level].get(node.index) else {
+                            return NodeAction::Descend;
+                        };
                         if !(f.rmax.is_finite()) {
                             return NodeAction::Descend;
                         }
@@ -590,16 +592,19 @@ fn build_fits(mesh: &MeshView<Arc<NormalMap>>, tree: &Hierarchy) -> Vec<Vec<Node
     let k = mesh.subdiv();
     let (origin, cells) = tree.cell_range();
     let clamp = mesh.map().addressing() == Addressing::Clamp;
-    let (lw, lh) = tree.level_size(0);
-    // Leaves: moments (None where a vertex is ⊥ or the node holds clamp's ring) and fits.
+    // Level-0 nodes are single cells, whose fits are computed on the fly (storing them
+    // would cost 32 bytes per texel): the pyramid of fits starts at the 2×2-cell level.
+    let base = usize::from(LEAF == 1 && tree.level_count() > 1);
+    let (lw, lh) = tree.level_size(base);
+    // Base nodes: moments (None where a vertex is ⊥ or the node holds clamp's ring) and fits.
     let leaves: Vec<(Option<Moments>, NodeFit)> = (0..lh)
         .into_par_iter()
         .flat_map_iter(|y| {
             let mut cv = CellVertices::default();
-            let mut verts: Vec<(DVec2, DVec2)> = Vec::with_capacity(LEAF * LEAF * 81);
+            let mut verts: Vec<(DVec2, DVec2)> = Vec::with_capacity(4 * LEAF * LEAF * 81);
             (0..lw)
                 .map(move |x| {
-                    let (i, j) = tree.node_cells(0, x, y);
+                    let (i, j) = tree.node_cells(base, x, y);
                     let ring =
                         clamp && (i[0] == 0 || j[0] == 0 || i[1] == cells[0] || j[1] == cells[1]);
                     if ring {
@@ -635,8 +640,9 @@ fn build_fits(mesh: &MeshView<Arc<NormalMap>>, tree: &Hierarchy) -> Vec<Vec<Node
         })
         .collect();
     let mut moments: Vec<Option<Moments>> = leaves.iter().map(|l| l.0).collect();
-    let mut fits = vec![leaves.into_iter().map(|l| l.1).collect::<Vec<_>>()];
-    for level in 1..tree.level_count() {
+    let mut fits = vec![Vec::new(); base];
+    fits.push(leaves.into_iter().map(|l| l.1).collect::<Vec<_>>());
+    for level in base + 1..tree.level_count() {
         let (pw, ph) = tree.level_size(level);
         let (cw, ch) = tree.level_size(level - 1);
         let prev_fits = &fits[level - 1];
@@ -731,5 +737,65 @@ impl PndfEvaluator for LodEvaluator {
 
     fn eval(&self, query: &PndfQuery) -> f64 {
         self.eval_stats(query, self.threshold, self.budget).0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ndf::procedural::{generate, SurfaceKind};
+
+    /// Every stored fit's residual bound holds at every vertex of its node, and its mean
+    /// squared residual is the vertices' (the moments merged up the pyramid are right).
+    #[test]
+    fn residual_bounds_hold_at_every_vertex() {
+        for kind in [SurfaceKind::Bumps, SurfaceKind::Scratches] {
+            let map = Arc::new(generate(kind, 40, 24, 3));
+            let lod = LodEvaluator::new(map, PndfConfig::default(), 0.0).unwrap();
+            let (mesh, tree) = (lod.exact.mesh(), lod.exact.hierarchy());
+            let (origin, _) = tree.cell_range();
+            let k = mesh.subdiv();
+            let mut cv = CellVertices::default();
+            let mut checked = 0;
+            for level in 1..tree.level_count() {
+                let (w, _) = tree.level_size(level);
+                for (index, f) in lod.fits[level].iter().enumerate() {
+                    assert!(
+                        f.rmax.is_finite(),
+                        "wrap map without ⊥: every node patchable"
+                    );
+                    let (i, j) = tree.node_cells(level, index % w, index / w);
+                    let centre = range_centre(origin, i, j);
+                    let fit = from_node_fit(f);
+                    let (mut worst, mut sum2, mut count) = (0.0f64, 0.0, 0.0);
+                    for cj in j[0]..j[1] {
+                        for ci in i[0]..i[1] {
+                            let (ci, cj) = (origin[0] + ci as i64, origin[1] + cj as i64);
+                            assert!(mesh.cell_vertices(ci, cj, &mut cv));
+                            let c = DVec2::new(ci as f64 + 1.0, cj as f64 + 1.0);
+                            cell_vertices_about_centre(&cv, k, |d, n| {
+                                let r = (n - fit.at(d + c - centre)).length();
+                                worst = worst.max(r);
+                                sum2 += r * r;
+                                count += 1.0;
+                            });
+                        }
+                    }
+                    assert!(
+                        worst <= f.rmax as f64 * (1.0 + 1e-6) + 1e-7,
+                        "{kind} level {level} node {index}: residual {worst} > bound {}",
+                        f.rmax
+                    );
+                    let rms2 = sum2 / count;
+                    assert!(
+                        (rms2 - f.rms2 as f64).abs() <= 1e-4 * rms2 + 1e-9,
+                        "{kind} level {level} node {index}: rms² {rms2} vs {}",
+                        f.rms2
+                    );
+                    checked += 1;
+                }
+            }
+            assert!(checked > 300, "{checked}");
+        }
     }
 }

@@ -93,7 +93,8 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     }
     let start = std::time::Instant::now();
     let mut desc: SceneDesc = match &args.scene {
-        Some(path) => file::load(path)?,
+        // Glint materials are built once, with the overriding method if one is given.
+        Some(path) => file::load_with_method(path, args.method)?,
         None => demo::demo_scene(800, 600)?,
     };
     if let Some(t) = args.tolerance {
