@@ -275,3 +275,37 @@ fn seed_plate_scene_parses_and_renders() {
         .count();
     assert!(plate > 100 && plate < 40 * 30, "{plate}");
 }
+
+#[test]
+fn cli_benches_the_built_in_demo() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = glints()
+        .current_dir(dir.path())
+        .args([
+            "bench",
+            "--scene",
+            "demo",
+            "--sizes",
+            "16x12",
+            "--methods",
+            "smooth,exact",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.starts_with("| 16x12 |"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{stdout}");
+    assert!(rows
+        .iter()
+        .any(|r| r.contains("| exact |") && r.contains("| 0.000e0 |")));
+    let smooth = rows.iter().find(|r| r.contains("| smooth |")).unwrap();
+    assert!(!smooth.contains("| 0.000e0 | 0.000e0 |"), "{smooth}");
+}

@@ -987,6 +987,7 @@ fn brdf_queries_equal_the_rust_glint_conductor() {
     use glints::bsdf::{GlintConductor, LightSpread, Metal, NdfLookup};
     use glints::ndf::method::{Method, MethodOptions};
     let desc = GlintsMaterialDesc {
+        method: GlintsMethod::Exact as u32,
         sigma_r: 0.05,
         fresnel: GlintsFresnel {
             metal: GlintsMetal::Gold as u32,

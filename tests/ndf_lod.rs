@@ -104,8 +104,11 @@ fn exact_values(exact: &ExactEvaluator, cases: &[Case]) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// A map's kind, its `lod` evaluator (θ = 0), workload and exact values.
+type MapCase = (SurfaceKind, LodEvaluator, Vec<Case>, Vec<Vec<f64>>);
+
 /// The four procedural maps at 128², their exact evaluators, workloads and exact values.
-fn maps() -> Vec<(SurfaceKind, LodEvaluator, Vec<Case>, Vec<Vec<f64>>)> {
+fn maps() -> Vec<MapCase> {
     SurfaceKind::ALL
         .iter()
         .map(|&kind| {

@@ -69,3 +69,70 @@ fn obj_scene_renders() {
     let mean = exr_mean(&out);
     assert!(mean > 1e-3 && mean.is_finite(), "image mean {mean}");
 }
+
+/// All pixels of an EXR written by `glints render`.
+fn exr_pixels(path: &Path) -> Vec<f32> {
+    glints::io::read_image(path).unwrap().pixels
+}
+
+#[test]
+fn lod_threshold_flag_reaches_the_materials() {
+    use glints::ndf::Method;
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("plate.toml");
+    std::fs::write(
+        &scene,
+        r#"
+[camera]
+position = [0.0, 2.2, 3.2]
+look_at = [0.0, 0.0, 0.0]
+fov = 40
+[materials.plate]
+type = "glint"
+metal = "aluminium"
+procedural = { kind = "bumps", size = 64, seed = 7 }
+sigma_r = 0.02
+[[objects]]
+mesh = "plane"
+material = "plate"
+scale = 2
+[[lights]]
+type = "point"
+position = [0.0, 2.0, -2.0]
+intensity = 30
+"#,
+    )
+    .unwrap();
+    let render = |name: &str, method: Method, lod_threshold: Option<f64>| {
+        let out = dir.path().join(format!("{name}.exr"));
+        let a = RenderArgs {
+            method: Some(method),
+            lod_threshold,
+            width: Some(24),
+            height: Some(18),
+            ..args(scene.clone(), out.clone())
+        };
+        run_render(&a).unwrap();
+        exr_pixels(&out)
+    };
+    let exact = render("exact", Method::Exact, None);
+    // θ = 0 is exact, pixel for pixel.
+    assert_eq!(render("lod0", Method::Lod, Some(0.0)), exact);
+    // A huge θ patches everything it can: a different image, finite and ≥ 0, whose energy
+    // (patches keep each node's footprint mass) stays near exact's.
+    let coarse = render("lod-coarse", Method::Lod, Some(1e6));
+    assert_ne!(coarse, exact);
+    assert!(coarse.iter().all(|v| v.is_finite() && *v >= 0.0));
+    let sum = |v: &[f32]| v.iter().map(|&x| x as f64).sum::<f64>();
+    let ratio = sum(&coarse) / sum(&exact);
+    eprintln!("coarse/exact energy {ratio}");
+    assert!((ratio - 1.0).abs() < 0.25, "energy ratio {ratio}");
+    // An invalid threshold is an error naming it.
+    let a = RenderArgs {
+        method: Some(Method::Lod),
+        lod_threshold: Some(-1.0),
+        ..args(scene.clone(), dir.path().join("bad.exr"))
+    };
+    let err = run_render(&a).unwrap_err();
+    assert!(err.contains("lod threshold"), "{err}");
+}

@@ -35,9 +35,9 @@ pub struct BenchArgs {
     /// Run the stability table (DESIGN.md §4 failure cases) instead.
     #[arg(long)]
     pub stability: bool,
-    /// Scene level instead: render this scene file at each of `--sizes` with each of
-    /// `--methods`; time, P-NDF queries/s and the error against the `exact` render at the
-    /// same size over the pixels whose primary hit is a glint material.
+    /// Scene level instead: render this scene file (`demo`: the built-in demo) at each of
+    /// `--sizes` with each of `--methods`; time, P-NDF queries/s and the error against the
+    /// `exact` render at the same size over the pixels whose primary hit is a glint material.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "stability"])]
     pub scene: Option<PathBuf>,
     /// `--scene` film sizes, WIDTHxHEIGHT, comma-separated (default 800x600,400x300,200x150);

@@ -484,14 +484,24 @@ pub struct SceneBenchRow {
     pub error: MaskedError,
 }
 
-/// A scene file loaded with `method` and built, with the seconds that took.
+/// The `--scene` name of the built-in demo (the scene `glints render` renders without a file).
+pub const DEMO_SCENE: &str = "demo";
+
+/// A scene file (or, for [`DEMO_SCENE`], the built-in demo) loaded with `method` and built,
+/// with the seconds that took.
 fn setup(
     path: &Path,
     method: Method,
     device: &Device,
 ) -> Result<(SceneDesc, RenderScene, f64), String> {
     let start = Instant::now();
-    let desc = file::load_with_method(path, Some(method))?;
+    let desc = if path == Path::new(DEMO_SCENE) && !path.exists() {
+        let mut d = demo::demo_scene(800, 600)?;
+        d.set_method(method)?;
+        d
+    } else {
+        file::load_with_method(path, Some(method))?
+    };
     let scene = desc.build(device)?;
     Ok((desc, scene, start.elapsed().as_secs_f64()))
 }

@@ -23,6 +23,7 @@ use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::rng::Pcg32;
 use crate::ndf::smooth::SmoothEvaluator;
+use crate::ndf::{method, Method, MethodOptions};
 use crate::ndf::{
     ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery, ReferenceEvaluator,
     Yan14Evaluator,
@@ -561,26 +562,28 @@ fn stability_cases() -> Vec<StabilityCase> {
     out
 }
 
+/// A method's name and its evaluator.
+type NamedEvaluator = (&'static str, Arc<dyn PndfEvaluator>);
+
+/// Every P-NDF method of the registry but `reference`, with default options, by name.
+fn registry_methods(map: &Arc<NormalMap>) -> Result<Vec<NamedEvaluator>, String> {
+    Method::ALL
+        .into_iter()
+        .filter(|&m| m != Method::Reference)
+        .map(|m| {
+            Ok((
+                m.name(),
+                method::build(m, map.clone(), &MethodOptions::default())?,
+            ))
+        })
+        .collect()
+}
+
 /// Runs every method on every failure case of DESIGN.md §4.
 pub fn stability() -> Result<Vec<StabilityRow>, String> {
     let mut rows = Vec::new();
     for (case, map, footprint, sigma_r, points, step) in stability_cases() {
-        let exact =
-            ExactEvaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
-        let yan =
-            Yan14Evaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
-        let smooth = SmoothEvaluator::new(map.clone());
-        let lod = LodEvaluator::new(map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
-            .map_err(|e| e.to_string())?;
-        let auto = AutoEvaluator::new(map.clone(), lod.clone().within_tolerance(0.01), 0.01)
-            .map_err(|e| e.to_string())?;
-        let methods: [(&'static str, &dyn PndfEvaluator); 5] = [
-            ("exact", &exact),
-            ("yan14", &yan),
-            ("smooth", &smooth),
-            ("lod", &lod),
-            ("auto", &auto),
-        ];
+        let methods = registry_methods(&map)?;
         let eval = |e: &dyn PndfEvaluator| -> Vec<f64> {
             use rayon::prelude::*;
             points
@@ -594,13 +597,15 @@ pub fn stability() -> Result<Vec<StabilityRow>, String> {
                 })
                 .collect()
         };
-        let truth = eval(&exact);
+        let exact = &methods.iter().find(|m| m.0 == "exact").expect("exact").1;
+        let truth = eval(exact.as_ref());
         let peak = truth.iter().cloned().fold(0.0, f64::max);
-        for (method, e) in methods {
+        for (method, e) in &methods {
+            let method = *method;
             let v = if method == "exact" {
                 truth.clone()
             } else {
-                eval(e)
+                eval(e.as_ref())
             };
             let finite = v.iter().all(|x| x.is_finite() && *x >= 0.0);
             let resolved = step.is_finite() && step <= 1.5 * sigma_r;
@@ -659,21 +664,8 @@ pub fn footprint_timings(
     queries: usize,
 ) -> Result<Vec<(&'static str, f64, f64)>, String> {
     let map = Arc::new(generate(SurfaceKind::Scratches, size, size, 1));
-    let exact =
-        ExactEvaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
-    let yan = Yan14Evaluator::new(map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
+    let methods = registry_methods(&map)?;
     let smooth = SmoothEvaluator::new(map.clone());
-    let lod = LodEvaluator::new(map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
-        .map_err(|e| e.to_string())?;
-    let auto = AutoEvaluator::new(map.clone(), lod.clone().within_tolerance(0.01), 0.01)
-        .map_err(|e| e.to_string())?;
-    let methods: [(&'static str, &dyn PndfEvaluator); 5] = [
-        ("exact", &exact),
-        ("yan14", &yan),
-        ("smooth", &smooth),
-        ("lod", &lod),
-        ("auto", &auto),
-    ];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -694,12 +686,12 @@ pub fn footprint_timings(
                 }
             })
             .collect();
-        for (name, e) in methods {
+        for (name, e) in &methods {
             let t = Instant::now();
             let sum: f64 = pool.install(|| qs.iter().map(|q| e.eval(q)).sum());
             let secs = t.elapsed().as_secs_f64() / queries as f64;
             std::hint::black_box(sum);
-            out.push((name, sigma, secs));
+            out.push((*name, sigma, secs));
         }
     }
     Ok(out)

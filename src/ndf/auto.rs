@@ -311,7 +311,8 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         let cov = query.footprint.cov();
         let axes = PrincipalAxes::of(cov);
         let uniform = self.wrap && periodised_is_uniform(cov, self.size.0, self.size.1);
-        !uniform && !(axes.var_major <= MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA)
+        let cap = MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA;
+        !uniform && (axes.var_major.is_nan() || axes.var_major > cap)
     }
 
     /// Inclusive texel index ranges `(x, y)` holding every texel the query's normals (the

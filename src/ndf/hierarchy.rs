@@ -199,52 +199,9 @@ impl Hierarchy {
         footprint: &impl TexelBoxTest,
         s_lo: DVec2,
         s_hi: DVec2,
-        mut visit: impl FnMut(i64, i64),
+        visit: impl FnMut(i64, i64),
     ) {
-        let top = self.levels.len() - 1;
-        let mut stack = [(0u8, 0u32, 0u32); 128];
-        stack[0] = (top as u8, 0, 0);
-        let mut len = 1;
-        let (slo, shi) = (s_lo.as_vec2(), s_hi.as_vec2());
-        while len > 0 {
-            len -= 1;
-            let (l, x, y) = stack[len];
-            let level = &self.levels[l as usize];
-            let b = level.bounds[y as usize * level.width + x as usize];
-            if b[0] > shi.x || b[2] < slo.x || b[1] > shi.y || b[3] < slo.y {
-                continue;
-            }
-            let span = LEAF << l;
-            let (i0, j0) = (x as usize * span, y as usize * span);
-            let (i1, j1) = (
-                (i0 + span).min(self.cells[0]),
-                (j0 + span).min(self.cells[1]),
-            );
-            let (x0, x1) = self.axis_extent(0, i0, i1);
-            let (y0, y1) = self.axis_extent(1, j0, j1);
-            if !footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
-                continue;
-            }
-            if l == 0 {
-                for j in j0..j1 {
-                    for i in i0..i1 {
-                        visit(
-                            self.cell_origin[0] + i as i64,
-                            self.cell_origin[1] + j as i64,
-                        );
-                    }
-                }
-                continue;
-            }
-            let child = &self.levels[l as usize - 1];
-            for (dx, dy) in [(1, 1), (0, 1), (1, 0), (0, 0)] {
-                let (cx, cy) = (2 * x + dx, 2 * y + dy);
-                if (cx as usize) < child.width && (cy as usize) < child.height {
-                    stack[len] = (l - 1, cx, cy);
-                    len += 1;
-                }
-            }
-        }
+        self.visit_nodes(shift, footprint, s_lo, s_hi, |_| NodeAction::Descend, visit);
     }
 }
 
