@@ -133,8 +133,8 @@ fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size:
     let auto = method::build(Method::Auto, map.clone(), &options).unwrap();
     println!("auto: build {:.2} s", t.elapsed().as_secs_f64());
     let sr = 0.005;
-    println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (sigma, div) in [(1.0, 1), (4.0, 1), (16.0, 10), (64.0, 100)] {
         let mut rng = Pcg32::new(7, sigma as u64);
         let n = (footprints / div).max(3);
@@ -184,27 +184,30 @@ fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size:
             if name == "exact" {
                 reference = answers.clone();
             }
-            let errs: Vec<f64> = answers
+            // Per query |ΔD| / max D of its footprint.
+            let per_query: Vec<Vec<f64>> = answers
                 .iter()
                 .zip(&reference)
                 .map(|(a, r)| {
                     let peak = r.iter().cloned().fold(0.0, f64::max).max(1e-300);
-                    a.iter()
-                        .zip(r)
-                        .map(|(x, y)| (x - y).abs())
-                        .fold(0.0, f64::max)
-                        / peak
+                    a.iter().zip(r).map(|(x, y)| (x - y).abs() / peak).collect()
                 })
                 .collect();
+            let errs: Vec<f64> = per_query
+                .iter()
+                .map(|e| e.iter().cloned().fold(0.0, f64::max))
+                .collect();
+            let within = per_query.iter().flatten().filter(|&&e| e <= 0.01).count();
             let q = (n * 8) as f64;
             println!(
-                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {:.2e} | {:.2e} |",
+                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {:.2e} | {:.2e} | {:.1} % |",
                 n * 8,
                 q / secs,
                 secs * 1e6 / q,
                 cpu.map_or("-".to_string(), |c| format!("{:.0}", q / c)),
                 errs.iter().sum::<f64>() / errs.len() as f64,
-                errs.iter().cloned().fold(0.0, f64::max)
+                errs.iter().cloned().fold(0.0, f64::max),
+                100.0 * within as f64 / q
             );
         }
     }

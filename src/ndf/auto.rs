@@ -8,9 +8,10 @@
 //! **Levels.** Per query, the cheapest of three: `smooth` (O(1)) when it is provably within
 //! the tolerance (below); else `lod` ([`crate::ndf::lod`]) with its per-query error estimate
 //! capped — patches are taken, coarse nodes before fine ones, while
-//! `0.25 · Σ w·(r/σr)² ≤ tolerance` (the factor is [`crate::ndf::lod::ESTIMATE_TO_ERROR`],
-//! an upper envelope of realised error per unit estimate on the bench workload) and no
-//! patch takes more than a quarter of that budget; where no patch fits this is `exact`.
+//! `3 · √Σ (w·(r/σr)²)² ≤ tolerance` (the factor is [`crate::ndf::lod::ESTIMATE_TO_ERROR`],
+//! an upper envelope of realised error per unit estimate on the bench workloads; the
+//! patches' errors add like independent ones) and no patch's estimate exceeds a quarter of
+//! the budget; where no patch fits this is `exact`.
 //! The estimate is validated in `tests/ndf_lod.rs`: realised error within the tolerance on
 //! ≥ 95 % of a workload's queries over the four procedural maps, and a 100× looser budget
 //! fails the same check. Footprints wider than [`MAX_FOOTPRINT_SIGMA`] texels (and not

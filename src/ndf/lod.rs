@@ -45,10 +45,12 @@ use std::sync::Arc;
 /// `docs/PERFORMANCE.md`).
 pub const DEFAULT_LOD_THRESHOLD: f64 = 0.001;
 
-/// Realised error (`max_s |ΔD| / max_s D`) per unit of the summed estimate `Σ w·(r/σr)²`,
-/// an upper envelope of what the bench workload shows (measured 0.03–0.15 on the four
-/// procedural maps, σ = 1–16 texels; `docs/PERFORMANCE.md`).
-pub const ESTIMATE_TO_ERROR: f64 = 0.25;
+/// Realised error (`max_s |ΔD| / max_s D`) per unit of the root-sum-square estimate
+/// `√Σ (w·(r/σr)²)²` over a query's patches: an upper envelope of what the bench workloads
+/// show (0.3–2.2 on 512² and 2048² scratches, σ = 1–64 texels, `docs/PERFORMANCE.md`). The
+/// patches' errors fall at different normals and partly cancel, so they add up like
+/// independent errors (the plain sum over-predicts by 10–100× at σ ≥ 16).
+pub const ESTIMATE_TO_ERROR: f64 = 3.0;
 
 /// The threshold was not finite and `≥ 0`.
 #[derive(Clone, Debug, PartialEq)]
@@ -347,6 +349,9 @@ pub struct LodStats {
     pub exact_cells: u64,
     /// Sum over replaced nodes and cells of `w · (r/σr)²`.
     pub estimate: f64,
+    /// Sum over replaced nodes and cells of `(w · (r/σr)²)²` (its root is the estimate
+    /// `auto` budgets).
+    pub estimate_sq: f64,
 }
 
 /// The `lod` evaluator: `exact` with linear patches where the criterion allows.
@@ -387,7 +392,7 @@ impl LodEvaluator {
     }
 
     /// This evaluator answering within an estimated error `tolerance` (relative to the
-    /// footprint's peak `D`): per query the estimate is capped at
+    /// footprint's peak `D`): per query the root-sum-square estimate is capped at
     /// `tolerance / ESTIMATE_TO_ERROR` and no single patch takes more than a quarter of it
     /// (how `auto` uses it).
     pub fn within_tolerance(mut self, tolerance: f64) -> Self {
@@ -396,7 +401,8 @@ impl LodEvaluator {
         self
     }
 
-    /// The per-query cap on the summed estimate (`∞` unless [`Self::within_tolerance`]).
+    /// The per-query cap on the root-sum-square estimate (`∞` unless
+    /// [`Self::within_tolerance`]).
     pub fn budget(&self) -> f64 {
         self.budget
     }
@@ -420,8 +426,8 @@ impl LodEvaluator {
     }
 
     /// `D(s)` at threshold `theta` with the per-query estimate capped at `budget` (patches
-    /// are taken in traversal order, coarse before fine, while the running sum of their
-    /// `w · (r/σr)²` stays within it), and what the query did.
+    /// are taken in traversal order, coarse before fine, while the root of the running sum
+    /// of their `(w · (r/σr)²)²` stays within it), and what the query did.
     pub fn eval_stats(&self, query: &PndfQuery, theta: f64, budget: f64) -> (f64, LodStats) {
         let mut stats = LodStats::default();
         let sr = query.sigma_r;
@@ -477,6 +483,7 @@ impl LodEvaluator {
             None => (0..=0, 0..=0),
         };
         let inv_sr2 = 1.0 / sr2;
+        let budget2 = budget * budget;
         let kr = config.kappa_r;
 
         let mut cv = CellVertices::default();
@@ -503,7 +510,7 @@ impl LodEvaluator {
                         let r = f.rmax as f64;
                         let est = weighting.mass_bound(node.lo, node.hi) * r * r * inv_sr2;
                         let (t, mut st) = acc.get();
-                        if est > theta || st.estimate + est > budget {
+                        if est > theta || st.estimate_sq + est * est > budget2 {
                             return NodeAction::Descend;
                         }
                         let fit = from_node_fit(f);
@@ -511,6 +518,7 @@ impl LodEvaluator {
                             weighting.patch(&fit, node.lo, node.hi, s, sr2 + 0.5 * f.rms2 as f64);
                         st.nodes += 1;
                         st.estimate += est;
+                        st.estimate_sq += est * est;
                         acc.set((t + v, st));
                         NodeAction::Taken
                     },
@@ -526,11 +534,13 @@ impl LodEvaluator {
                             let hi = lo + DVec2::ONE;
                             let (fit, rms2, rmax) = cell_fit(&cv, k);
                             let est = weighting.mass_bound(lo, hi) * rmax * rmax * inv_sr2;
-                            if est <= theta && st.estimate + est <= budget {
+                            if est <= theta && st.estimate_sq + est * est <= budget2 {
                                 let v =
                                     patch_pruned(&weighting, &fit, lo, hi, s, sr2 + 0.5 * rms2, kr);
                                 st.cells += 1;
                                 st.estimate += est;
+                                st.estimate_sq += est * est;
+                                st.estimate_sq += est * est;
                                 acc.set((t + v, st));
                                 return;
                             }
