@@ -393,12 +393,36 @@ impl LodEvaluator {
 
     /// This evaluator answering within an estimated error `tolerance` (relative to the
     /// footprint's peak `D`): per query the root-sum-square estimate is capped at
-    /// `tolerance / ESTIMATE_TO_ERROR` and no single patch takes more than a quarter of it
-    /// (how `auto` uses it).
+    /// `tolerance / ESTIMATE_TO_ERROR` and no single patch takes more than its share of it
+    /// ([`Self::patch_cap`]; how `auto` uses it).
     pub fn within_tolerance(mut self, tolerance: f64) -> Self {
         self.budget = tolerance / ESTIMATE_TO_ERROR;
         self.threshold = 0.25 * self.budget;
         self
+    }
+
+    /// The per-patch threshold for `query`: `θ`, or under a budget `B` the smaller
+    /// `B / (4·√N)` with `N = max(1, √det Σ)` (texels², at most the map's) the cells the
+    /// footprint spans, so that the `≈ N` patches it may take fit the root-sum-square budget
+    /// together instead of the first few exhausting it (measured on the pndf bench: the
+    /// fixed cap `B/4` left `auto` at `exact`'s speed for σ ≥ 4 texels).
+    fn patch_cap(&self, query: &PndfQuery) -> f64 {
+        if !self.budget.is_finite() {
+            return self.threshold;
+        }
+        let map = self.exact.mesh().map();
+        let cells = query
+            .footprint
+            .cov()
+            .determinant()
+            .sqrt()
+            .min((map.width() * map.height()) as f64);
+        let n = if cells.is_finite() {
+            cells.max(1.0)
+        } else {
+            1.0
+        };
+        self.threshold.min(self.budget / (4.0 * n.sqrt()))
     }
 
     /// The per-query cap on the root-sum-square estimate (`∞` unless
@@ -746,7 +770,7 @@ impl PndfEvaluator for LodEvaluator {
     }
 
     fn eval(&self, query: &PndfQuery) -> f64 {
-        self.eval_stats(query, self.threshold, self.budget).0
+        self.eval_stats(query, self.patch_cap(query), self.budget).0
     }
 }
 
