@@ -394,7 +394,7 @@ impl LodEvaluator {
     /// This evaluator answering within an estimated error `tolerance` (relative to the
     /// footprint's peak `D`): per query the root-sum-square estimate is capped at
     /// `tolerance / ESTIMATE_TO_ERROR` and no single patch takes more than its share of it
-    /// ([`Self::patch_cap`]; how `auto` uses it).
+    /// (see `patch_cap`; how `auto` uses it).
     pub fn within_tolerance(mut self, tolerance: f64) -> Self {
         self.budget = tolerance / ESTIMATE_TO_ERROR;
         self.threshold = 0.25 * self.budget;
