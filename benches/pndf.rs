@@ -65,19 +65,7 @@ fn main() {
             .map(|i| {
                 let c = DVec2::new(rng.next_f64(), rng.next_f64()) * size as f64;
                 let footprint = Footprint::isotropic(c, sigma).unwrap();
-                let s = if i % 2 == 0 {
-                    // A normal the footprint sees.
-                    let (z1, z2) = rng.normal_pair();
-                    ev.mesh()
-                        .normal_at(c + DVec2::new(z1, z2) * sigma)
-                        .unwrap_or(DVec2::ZERO)
-                } else {
-                    let (r, a) = (
-                        rng.next_f64().sqrt() * 0.95,
-                        rng.next_f64() * std::f64::consts::TAU,
-                    );
-                    DVec2::new(r * a.cos(), r * a.sin())
-                };
+                let s = half_vector(&mut rng, &ev, c, sigma, i % 2 == 0);
                 PndfQuery {
                     footprint,
                     sigma_r: sr,
@@ -119,6 +107,23 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// A half vector for a footprint at `c` of width `sigma`: a normal the footprint sees (the
+/// interpolant at a point drawn from it) when `own`, else uniform on the disk of radius 0.95.
+fn half_vector(rng: &mut Pcg32, ev: &ExactEvaluator, c: DVec2, sigma: f64, own: bool) -> DVec2 {
+    if own {
+        let (z1, z2) = rng.normal_pair();
+        ev.mesh()
+            .normal_at(c + DVec2::new(z1, z2) * sigma)
+            .unwrap_or(DVec2::ZERO)
+    } else {
+        let (r, a) = (
+            rng.next_f64().sqrt() * 0.95,
+            rng.next_f64() * std::f64::consts::TAU,
+        );
+        DVec2::new(r * a.cos(), r * a.sin())
+    }
+}
+
 /// `lod` and `auto` against `exact` on groups of 8 half vectors per footprint.
 fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size: usize) {
     let footprints: usize = std::env::var("PNDF_BENCH_FOOTPRINTS")
@@ -144,19 +149,7 @@ fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size:
                 let footprint = Footprint::isotropic(c, sigma).unwrap();
                 (0..8)
                     .map(|i| {
-                        let s = if i < 4 {
-                            let (z1, z2) = rng.normal_pair();
-                            exact
-                                .mesh()
-                                .normal_at(c + DVec2::new(z1, z2) * sigma)
-                                .unwrap_or(DVec2::ZERO)
-                        } else {
-                            let (r, a) = (
-                                rng.next_f64().sqrt() * 0.95,
-                                rng.next_f64() * std::f64::consts::TAU,
-                            );
-                            DVec2::new(r * a.cos(), r * a.sin())
-                        };
+                        let s = half_vector(&mut rng, exact, c, sigma, i < 4);
                         PndfQuery {
                             footprint,
                             sigma_r: sr,

@@ -537,6 +537,31 @@ fn bad_queries_are_error_codes_and_leave_outputs_untouched() {
             glints_material_eval_pndf_batch(m, null(), 0, null_mut()),
             GLINTS_OK
         );
+        // Counts whose byte size overflows are refused before any read (issue 10).
+        for count in [
+            usize::MAX,
+            usize::MAX / 8 + 1,
+            (isize::MAX as usize) / 16 + 1,
+        ] {
+            assert_eq!(
+                glints_material_eval_pndf_batch(m, qs.as_ptr(), count, out.as_mut_ptr()),
+                GLINTS_ERROR_INVALID_ARGUMENT,
+                "count {count}"
+            );
+            assert!(last_message().contains("overflow"), "{}", last_message());
+            assert_eq!(
+                glints_material_eval_pndf_points(
+                    m,
+                    &good,
+                    [0.0; 2].as_ptr(),
+                    count,
+                    out.as_mut_ptr()
+                ),
+                GLINTS_ERROR_INVALID_ARGUMENT,
+                "count {count}"
+            );
+        }
+        assert!(out.iter().all(|&v| v == -1.0));
 
         let pts = [0.0, f64::INFINITY];
         assert_eq!(

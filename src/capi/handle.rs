@@ -71,7 +71,20 @@ pub(crate) fn check_out<T>(out: *mut T, argument: &str) -> Result<(), Failure> {
     }
 }
 
-/// The C slice `[ptr, ptr + len)` as a Rust slice; null is allowed only when `len` is 0.
+/// `len` elements of `T` must span at most `isize::MAX` bytes (what a slice can address; a
+/// larger count from C is an overflow, never a read past the buffer).
+fn check_extent<T>(len: usize, argument: &str) -> Result<(), Failure> {
+    match len.checked_mul(std::mem::size_of::<T>()) {
+        Some(bytes) if bytes <= isize::MAX as usize => Ok(()),
+        _ => Err(Failure::invalid(format!(
+            "`{argument}`: {len} elements of {} bytes overflow the address space",
+            std::mem::size_of::<T>()
+        ))),
+    }
+}
+
+/// The C slice `[ptr, ptr + len)` as a Rust slice; null is allowed only when `len` is 0, and
+/// a `len` whose byte size overflows is an error.
 ///
 /// # Safety
 /// A non-null `ptr` is valid for reads of `len` elements of `T` for the call.
@@ -86,6 +99,7 @@ pub(crate) unsafe fn slice<'a, T>(
     if ptr.is_null() {
         return Err(Failure::null(argument));
     }
+    check_extent::<T>(len, argument)?;
     if !ptr.is_aligned() {
         return Err(Failure::invalid(format!(
             "`{argument}` is not aligned for its element type"
@@ -111,6 +125,7 @@ pub(crate) unsafe fn slice_mut<'a, T>(
     if ptr.is_null() {
         return Err(Failure::null(argument));
     }
+    check_extent::<T>(len, argument)?;
     if !ptr.is_aligned() {
         return Err(Failure::invalid(format!(
             "`{argument}` is not aligned for its element type"
