@@ -358,7 +358,7 @@ impl<E: PndfEvaluator> PndfEvaluator for AutoEvaluator<E> {
     }
 
     fn capped_queries(&self) -> u64 {
-        AutoEvaluator::capped_queries(self)
+        AutoEvaluator::capped_queries(self) + self.accurate.capped_queries()
     }
 
     fn eval(&self, query: &PndfQuery) -> f64 {

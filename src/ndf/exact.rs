@@ -10,6 +10,7 @@ use super::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
 use std::f64::consts::TAU;
 use std::marker::PhantomData;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 /// Mesh and pruning parameters shared by the triangle-based evaluators.
@@ -305,8 +306,17 @@ pub struct TriangleEvaluator<K: TriangleMass> {
     mesh: MeshView<Arc<NormalMap>>,
     tree: Hierarchy,
     config: PndfConfig,
+    /// Queries narrowed by the work cap ([`MAX_PERIODS`]), shared by clones.
+    capped: Arc<AtomicU64>,
     kernel: PhantomData<fn() -> K>,
 }
+
+/// Work cap of the triangle methods on wrap maps: the most map periods a footprint's
+/// truncation box may span along an axis. Beyond it a footprint is first replaced by an
+/// equivalent one where that is exact (see [`TriangleEvaluator::bounded_footprint`]), else
+/// its major axis is narrowed to fit and the query is counted
+/// ([`PndfEvaluator::capped_queries`]): a coarser answer, reported, never a hang.
+pub const MAX_PERIODS: f64 = 16.0;
 
 impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
     fn clone(&self) -> Self {
@@ -314,6 +324,7 @@ impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
             mesh: self.mesh.clone(),
             tree: self.tree.clone(),
             config: self.config,
+            capped: self.capped.clone(),
             kernel: PhantomData,
         }
     }
@@ -331,8 +342,70 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             mesh,
             tree,
             config,
+            capped: Arc::default(),
             kernel: PhantomData,
         })
+    }
+
+    /// The footprint a query is evaluated with: `footprint` itself unless, on a wrap map, its
+    /// truncation box (at `kappa`) spans more than [`MAX_PERIODS`] periods along an axis.
+    /// Then, along each such axis whose conditional variance (x given y, or y given x) is at
+    /// least `2.03·P²` — where the periodised footprint is uniform along that axis to
+    /// `e⁻⁴⁰` by Poisson summation — the footprint is replaced by one with the same other
+    /// marginal and variance `2.13·P²` along it: the same periodised density, so the same
+    /// answer. If a box still spans too many periods (a long footprint along a direction
+    /// that is not a lattice axis), its major axis is narrowed until it fits and the query is
+    /// counted in `capped_queries`. Non-finite covariances come back unchanged (the
+    /// evaluators answer 0 for them).
+    pub fn bounded_footprint(&self, footprint: &Footprint, kappa: f64) -> Footprint {
+        let map = self.mesh.map();
+        let cov = footprint.cov();
+        if map.addressing() != Addressing::Wrap
+            || !cov.is_finite()
+            || !kappa.is_finite()
+            || periodised_is_uniform(cov, map.width(), map.height())
+        {
+            return *footprint;
+        }
+        let (w, h) = (map.width() as f64, map.height() as f64);
+        let spans = |c: DMat2| {
+            (
+                2.0 * kappa * c.x_axis.x.sqrt() / w,
+                2.0 * kappa * c.y_axis.y.sqrt() / h,
+            )
+        };
+        let (sx, sy) = spans(cov);
+        if sx <= MAX_PERIODS && sy <= MAX_PERIODS {
+            return *footprint;
+        }
+        let (a, d) = (cov.x_axis.x, cov.y_axis.y);
+        let det = cov.determinant();
+        let uniform = 40.0 / (2.0 * std::f64::consts::PI.powi(2));
+        let p = w.max(h);
+        let (ux, uy) = (
+            sx > MAX_PERIODS && det / d >= uniform * w * w,
+            sy > MAX_PERIODS && det / a >= uniform * h * h,
+        );
+        let replaced = match (ux, uy) {
+            (true, true) => DMat2::from_diagonal(DVec2::splat(2.13 * p * p)),
+            (true, false) => DMat2::from_diagonal(DVec2::new(2.13 * w * w, d)),
+            (false, true) => DMat2::from_diagonal(DVec2::new(a, 2.13 * h * h)),
+            (false, false) => cov,
+        };
+        let (sx, sy) = spans(replaced);
+        let out = if sx <= MAX_PERIODS && sy <= MAX_PERIODS {
+            replaced
+        } else {
+            // Narrow the major axis: its variance at most what keeps both spans in bounds.
+            self.capped.fetch_add(1, Ordering::Relaxed);
+            let axes = PrincipalAxes::of(replaced);
+            let limit = (MAX_PERIODS * w.min(h) / (2.0 * kappa)).powi(2);
+            let major = axes.var_major.min(limit).max(axes.var_minor);
+            let (u, v) = (axes.major, axes.major.perp());
+            let m = |x: DVec2, y: DVec2| DMat2::from_cols(x * y.x, x * y.y);
+            m(u, u) * major + m(v, v) * axes.var_minor
+        };
+        Footprint::new(footprint.center(), out).unwrap_or(*footprint)
     }
 
     /// The configuration.
@@ -483,7 +556,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     pub fn eval_with(&self, query: &PndfQuery, kappa_p: f64, kappa_r: f64) -> f64 {
         let mut out = [0.0];
         self.eval_group(
-            &query.footprint,
+            &self.bounded_footprint(&query.footprint, kappa_p),
             query.sigma_r,
             kappa_p,
             kappa_r,
@@ -510,6 +583,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     ) {
         let n = points.len().min(out.len());
         let (points, out) = (&points[..n], &mut out[..n]);
+        let footprint = &self.bounded_footprint(footprint, kappa_p);
         // A point joins the current group while the group's union box stays within two
         // box widths per axis (beyond that, separate traversals prune better).
         let reach = 2.0 * (2.0 * kappa_r * sigma_r);
@@ -661,6 +735,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         if map.invalid_count() == 0 {
             return 0.0;
         }
+        let footprint = &self.bounded_footprint(footprint, self.config.kappa_p);
         let (w, h) = (map.width(), map.height());
         let mut cv = CellVertices::default();
         let mut total = 0.0;
@@ -728,6 +803,10 @@ impl<K: TriangleMass> PndfEvaluator for TriangleEvaluator<K> {
 
     fn eval(&self, query: &PndfQuery) -> f64 {
         self.eval_with(query, self.config.kappa_p, self.config.kappa_r)
+    }
+
+    fn capped_queries(&self) -> u64 {
+        self.capped.load(Ordering::Relaxed)
     }
 
     /// One traversal per group of nearby points (see [`TriangleEvaluator::eval_many_with`]);

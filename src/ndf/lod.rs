@@ -459,6 +459,9 @@ impl LodEvaluator {
             return (0.0, stats);
         }
         let config = self.exact.config();
+        let footprint = self
+            .exact
+            .bounded_footprint(&query.footprint, config.kappa_p);
         let sr2 = sr * sr;
         let s = query.s;
         let s_box = (
@@ -470,7 +473,7 @@ impl LodEvaluator {
         let map = mesh.map();
         let k = mesh.subdiv();
         let (w, h) = (map.width(), map.height());
-        let cov = query.footprint.cov();
+        let cov = footprint.cov();
         let clamp = map.addressing() == Addressing::Clamp;
         let (origin, cells) = tree.cell_range();
         let is_ring = |ci: i64, cj: i64| {
@@ -492,10 +495,10 @@ impl LodEvaluator {
             (
                 Weighting::Footprint {
                     g: Gaussian2::new(cov),
-                    center: query.footprint.center(),
-                    bound: MassBound::new(&query.footprint),
+                    center: footprint.center(),
+                    bound: MassBound::new(&footprint),
                 },
-                Some(FootprintRegion::new(&query.footprint, config.kappa_p)),
+                Some(FootprintRegion::new(&footprint, config.kappa_p)),
             )
         };
         let open = FootprintRegion::new(
@@ -771,6 +774,10 @@ impl PndfEvaluator for LodEvaluator {
 
     fn eval(&self, query: &PndfQuery) -> f64 {
         self.eval_stats(query, self.patch_cap(query), self.budget).0
+    }
+
+    fn capped_queries(&self) -> u64 {
+        self.exact.capped_queries()
     }
 }
 

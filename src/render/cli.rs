@@ -155,9 +155,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     if capped > 0 {
         // Reported even with --quiet: these pixels were not computed at the asked accuracy.
         eprintln!(
-            "glints: warning: {capped} P-NDF queries had footprints wider than {} texels and \
-             fell back to smooth (auto's work cap)",
-            crate::ndf::auto::MAX_FOOTPRINT_SIGMA
+            "glints: warning: {capped} P-NDF queries exceeded a work cap and were answered \
+             coarser (auto: footprints wider than {} texels use smooth; exact, yan14, lod: \
+             footprints longer than {} map periods along a direction that is not a map axis \
+             are narrowed)",
+            crate::ndf::auto::MAX_FOOTPRINT_SIGMA,
+            crate::ndf::exact::MAX_PERIODS
         );
     }
     Ok(summary)
