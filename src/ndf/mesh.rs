@@ -120,10 +120,17 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
     /// `None` if any is ⊥.
     #[inline]
     fn stencil(&self, ci: i64, cj: i64) -> Option<[[DVec2; 4]; 4]> {
+        let map = &self.map;
+        // Addresses per column and row once (8 instead of 32 wrap computations).
+        let cols = [0, 1, 2, 3].map(|l| map.column(ci - 1 + l));
+        let rows = [0, 1, 2, 3].map(|m| map.row(cj - 1 + m));
         let mut st = [[DVec2::ZERO; 4]; 4];
-        for (m, row) in st.iter_mut().enumerate() {
-            for (l, v) in row.iter_mut().enumerate() {
-                *v = self.texel_value(ci - 1 + l as i64, cj - 1 + m as i64)?;
+        for (row, &j) in st.iter_mut().zip(&rows) {
+            for (v, &i) in row.iter_mut().zip(&cols) {
+                *v = match map.texel_at(i, j) {
+                    Texel::Valid([s, t]) => DVec2::new(s as f64, t as f64),
+                    Texel::Invalid => return None,
+                };
             }
         }
         Some(st)

@@ -181,11 +181,35 @@ impl NormalMap {
     /// clamped by the addressing mode.
     #[inline]
     pub fn texel(&self, i: i64, j: i64) -> Texel {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let (i, j) = match self.addressing {
-            Addressing::Wrap => (i.rem_euclid(w), j.rem_euclid(h)),
-            Addressing::Clamp => (i.clamp(0, w - 1), j.clamp(0, h - 1)),
-        };
-        self.texels[(j * w + i) as usize]
+        self.texels[self.row(j) * self.width + self.column(i)]
+    }
+
+    /// The in-map column of integer index `i` under the addressing mode.
+    #[inline]
+    pub fn column(&self, i: i64) -> usize {
+        Self::address(i, self.width, self.addressing)
+    }
+
+    /// The in-map row of integer index `j` under the addressing mode.
+    #[inline]
+    pub fn row(&self, j: i64) -> usize {
+        Self::address(j, self.height, self.addressing)
+    }
+
+    /// The texel at in-map column `i` and row `j` (from [`Self::column`], [`Self::row`]).
+    #[inline]
+    pub fn texel_at(&self, i: usize, j: usize) -> Texel {
+        self.texels[j * self.width + i]
+    }
+
+    #[inline]
+    fn address(i: i64, n: usize, addressing: Addressing) -> usize {
+        let n = n as i64;
+        (match addressing {
+            // Most lookups are inside the map: skip the division there.
+            Addressing::Wrap if (0..n).contains(&i) => i,
+            Addressing::Wrap => i.rem_euclid(n),
+            Addressing::Clamp => i.clamp(0, n - 1),
+        }) as usize
     }
 }
