@@ -1,0 +1,94 @@
+//! Image-level check of `auto`'s error estimate (issue 9): on a small version of the seed
+//! plate (scratched aluminium, σr = 0.005, point light), `auto` at 1 % renders within 1 %
+//! of `exact` in relative L1 over the plate, and the same `lod` with a budget 10⁴× looser
+//! (a deliberately optimistic estimate) does not — so the check has teeth.
+
+use glints::bsdf::Material;
+use glints::ndf::{AutoEvaluator, LodEvaluator, Method, PndfConfig};
+use glints::render::integrator::{render, Mode, RenderSettings};
+use glints::scene::file::parse_with_method;
+use glints::scene::SceneDesc;
+use glints::trace::Device;
+use std::path::Path;
+use std::sync::Arc;
+
+const PLATE: &str = r#"
+[camera]
+position = [0.0, 2.2, 3.2]
+look_at = [0.0, 0.0, 0.0]
+fov = 40
+[materials.plate]
+type = "glint"
+metal = "aluminium"
+procedural = { kind = "scratches", size = 256, seed = 7 }
+sigma_r = 0.005
+[[objects]]
+mesh = "plane"
+material = "plate"
+scale = 2
+[[lights]]
+type = "point"
+position = [0.0, 2.0, -2.0]
+intensity = 30
+"#;
+
+/// The plate rendered at 80×60 (footprints of ≈ 1–4 texels).
+fn render_plate(desc: &SceneDesc, device: &Device) -> Vec<f64> {
+    let (w, h) = (80, 60);
+    let scene = desc.build(device).unwrap();
+    let camera = desc.camera.camera(w, h).unwrap();
+    let settings = RenderSettings {
+        width: w,
+        height: h,
+        spp: 1,
+        filter_sigma: 0.5,
+        mode: Mode::Pndf,
+        threads: 0,
+        progress: false,
+        tile_size: 16,
+    };
+    let (film, _) = render(&scene, &camera, &settings).unwrap();
+    film.rgb
+        .iter()
+        .flat_map(|p| p.iter().map(|&v| v as f64))
+        .collect()
+}
+
+/// `Σ |a − b| / Σ |b|` (the background is black, so this is over the plate's pixels).
+fn rel_l1(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum();
+    d / b.iter().map(|y| y.abs()).sum::<f64>()
+}
+
+#[test]
+fn auto_image_is_within_its_tolerance_and_a_loose_budget_is_not() {
+    let device = Device::new().unwrap();
+    let base = Path::new(".");
+    let exact = render_plate(
+        &parse_with_method(PLATE, base, Some(Method::Exact)).unwrap(),
+        &device,
+    );
+    assert!(exact.iter().any(|&v| v > 0.0), "the plate is lit");
+    let auto_desc = parse_with_method(PLATE, base, Some(Method::Auto)).unwrap();
+    let auto = render_plate(&auto_desc, &device);
+    let err = rel_l1(&auto, &exact);
+    eprintln!("auto: relative L1 {err:e}");
+    assert!(err <= 0.01, "auto at 1 %: relative L1 {err}");
+    // The same auto with a 10⁴× looser budget.
+    let mut loose_desc = auto_desc;
+    for m in &mut loose_desc.materials {
+        if let Material::Glint(g) = m {
+            let lod = LodEvaluator::new(g.map.clone(), PndfConfig::default(), 0.0).unwrap();
+            g.evaluator = Arc::new(
+                AutoEvaluator::new(g.map.clone(), lod.within_tolerance(1e4 * 0.01), 0.01).unwrap(),
+            );
+        }
+    }
+    let loose = render_plate(&loose_desc, &device);
+    let err = rel_l1(&loose, &exact);
+    eprintln!("loose: relative L1 {err:e}");
+    assert!(
+        err > 0.01,
+        "the loose budget passes too ({err}): the check has no teeth"
+    );
+}
