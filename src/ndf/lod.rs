@@ -2,12 +2,13 @@
 //! a cell whose normal field is close to linear is integrated as one linear patch (two
 //! triangles) instead of its `32·cells` sub-triangles.
 //!
-//! **Fits.** Every node of the pruning [`Hierarchy`] (and, on the fly, every cell) carries
+//! **Fits.** Every node of the pruning [`Hierarchy`] from 2×2 cells up (and, on the fly,
+//! every cell) carries
 //! the least-squares affine fit `n̂(x) = b + Jx (x − x₀) + Jy (y − y₀)` of the interpolant's
 //! vertex values over its cells (`x₀` the node's centre, texels), the mean squared residual
 //! `ρ̄²` and an upper bound `r` on the largest residual `|n − n̂|`. The vertices of a node form
 //! a product grid symmetric about its centre, so the normal equations are diagonal and the
-//! fits of a parent follow from its children's moments. At the leaves `r` is the exact
+//! fits of a parent follow from its children's moments. At the 2×2-cell level `r` is the exact
 //! maximum over the vertices, which is the maximum over the node (both fields are linear on
 //! the sub-triangles); a parent's `r` is `max_child (r_child + max_corners |n̂_child − n̂|)`.
 //! Nodes holding an invalid vertex or clamp's stretched outer ring are never replaced.
@@ -17,14 +18,17 @@
 //! `σ'² = σr² + ρ̄²/2` per axis, so the patch keeps the node's mass and the second moment of
 //! its normals.
 //!
+//! A patch is pruned by its own normal box (corners ± `κr σ'`) as triangles are.
+//!
 //! **Criterion.** Let `w` bound the footprint mass over the node's box
 //! (`area · exp(−d²/(2λmax)) / (2π √det Σ)`, `d` the box's distance from the footprint
-//! centre, `λmax` the footprint's largest variance; at most 1). The node is replaced when
-//! `w · (r/σr)² ≤ θ`. The allowed residual thus grows as the node's share of the footprint
-//! shrinks (Wu et al. 2025 use `residual < θ·σu·σv`), so wide footprints are answered by a few
-//! large patches and the cost follows pixels rather than texels. `θ = 0` is `exact`.
-//! The realised error for each `θ` is measured in `docs/PERFORMANCE.md` and `auto`
-//! ([`crate::ndf::auto`]) picks `θ` from its tolerance.
+//! centre, `λmax` the footprint's largest variance; at most 1). The node is replaced when its
+//! estimate `w · (r/σr)² ≤ θ`. The allowed residual thus grows as the node's share of the
+//! footprint shrinks (Wu et al. 2025 use `residual < θ·σu·σv`). `θ = 0` is `exact`. The
+//! realised error for each `θ` is measured in `docs/PERFORMANCE.md`; it grows with the
+//! footprint, since more patches add their errors. `auto` ([`crate::ndf::auto`]) uses this
+//! evaluator under a per-query budget on the root-sum-square of the estimates
+//! ([`LodEvaluator::within_tolerance`]).
 
 use super::evaluator::{PndfEvaluator, PndfQuery};
 use super::exact::{
