@@ -78,3 +78,17 @@ fn huge_footprints_return_finite_answers_and_caps_are_counted() {
     ));
     assert_eq!(ev.capped_queries(), 0);
 }
+
+#[test]
+fn smooth_takes_astronomical_footprints() {
+    // Found by fuzz/pndf_query: the tap count of a 1e150-texel footprint overflowed usize.
+    let map = Arc::new(generate(SurfaceKind::Flakes, 8, 8, 1));
+    let ev = method::build(Method::Smooth, map, &MethodOptions::default()).unwrap();
+    for cov in [
+        DMat2::from_diagonal(DVec2::new(1e300, 1e-3)),
+        DMat2::from_diagonal(DVec2::new(1e-3, 1e300)),
+    ] {
+        let v = ev.eval(&query(cov, DVec2::new(0.01, 0.0)));
+        assert!(v.is_finite() && v >= 0.0, "{v}");
+    }
+}

@@ -136,7 +136,9 @@ impl SmoothEvaluator {
         let rest = (var_major - box_var).max(0.0);
         let sigma_rest = rest.sqrt();
         let step = (4f64.powf(level) / 12.0).sqrt().max(0.5);
-        let taps = ((2.0 * sigma_rest / step).ceil() as usize * 2 + 1).clamp(1, MAX_TAPS);
+        // In f64 first: a huge footprint's tap count would overflow the usize arithmetic.
+        let half_taps = (2.0 * sigma_rest / step).ceil().min(MAX_TAPS as f64);
+        let taps = (half_taps as usize * 2 + 1).clamp(1, MAX_TAPS);
         let mut acc = [0.0; 6];
         let mut wsum = 0.0;
         for k in 0..taps {
