@@ -91,4 +91,25 @@ fn smooth_takes_astronomical_footprints() {
         let v = ev.eval(&query(cov, DVec2::new(0.01, 0.0)));
         assert!(v.is_finite() && v >= 0.0, "{v}");
     }
+    // Also found by the fuzzer: a centre far outside the map overflowed the texel indices.
+    for addressing in [
+        glints::ndf::Addressing::Wrap,
+        glints::ndf::Addressing::Clamp,
+    ] {
+        let normals = glints::ndf::procedural::generate_normals(SurfaceKind::Flakes, 8, 8, 1);
+        let map =
+            Arc::new(glints::ndf::NormalMap::from_normals(8, 8, &normals, addressing).unwrap());
+        let ev = method::build(Method::Smooth, map, &MethodOptions::default()).unwrap();
+        let q = PndfQuery {
+            footprint: Footprint::new(
+                DVec2::new(1e200, -1e200),
+                DMat2::from_diagonal(DVec2::new(2.0, 1.0)),
+            )
+            .unwrap(),
+            sigma_r: 0.05,
+            s: DVec2::ZERO,
+        };
+        let v = ev.eval(&q);
+        assert!(v.is_finite() && v >= 0.0, "{addressing:?}: {v}");
+    }
 }

@@ -107,7 +107,19 @@ impl SmoothEvaluator {
     fn bilinear(&self, level: usize, x: DVec2) -> Moments {
         let lv = &self.levels[level];
         let scale = (1u64 << level) as f64;
-        let p = x / scale - DVec2::splat(0.5);
+        let mut p = x / scale - DVec2::splat(0.5);
+        if !(p.abs().max_element() <= 1e9) {
+            // Far outside the map (huge footprints): bring the point back first, so the
+            // integer texel indices below cannot overflow.
+            let size = DVec2::new(lv.width as f64, lv.height as f64);
+            p = match self.addressing {
+                Addressing::Wrap => p.rem_euclid(size),
+                Addressing::Clamp => p.clamp(DVec2::splat(-1.0), size),
+            };
+            if !p.is_finite() {
+                p = DVec2::ZERO;
+            }
+        }
         let (i, j) = (p.x.floor(), p.y.floor());
         let (fx, fy) = (p.x - i, p.y - j);
         let (i, j) = (i as i64, j as i64);
