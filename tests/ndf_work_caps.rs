@@ -111,5 +111,15 @@ fn smooth_takes_astronomical_footprints() {
         };
         let v = ev.eval(&q);
         assert!(v.is_finite() && v >= 0.0, "{addressing:?}: {v}");
+        // And the interpolant (which the reference and the renderer read) there.
+        let mesh = glints::ndf::MeshView::new(
+            Arc::new(glints::ndf::NormalMap::from_normals(8, 8, &normals, addressing).unwrap()),
+            4,
+        )
+        .unwrap();
+        assert!(
+            mesh.normal_at(DVec2::new(1e200, -3e19)).is_some(),
+            "{addressing:?}"
+        );
     }
 }

@@ -189,6 +189,17 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         if !x.is_finite() {
             return None;
         }
+        // Far outside the map: bring the point back first, so the texel indices below
+        // cannot overflow (found by fuzz/pndf_query; the field repeats or is constant there).
+        let x = if x.abs().max_element() <= 1e9 {
+            x
+        } else {
+            let size = DVec2::new(self.map.width() as f64, self.map.height() as f64);
+            match self.map.addressing() {
+                super::normal_map::Addressing::Wrap => x.rem_euclid(size),
+                super::normal_map::Addressing::Clamp => x.clamp(DVec2::splat(-2.0), size + 2.0),
+            }
+        };
         let k = self.k as f64;
         let (ci, cj) = ((x.x - 0.5).floor(), (x.y - 0.5).floor());
         let (ux, uy) = ((x.x - 0.5 - ci) * k, (x.y - 0.5 - cj) * k);
