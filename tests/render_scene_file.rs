@@ -192,3 +192,148 @@ fn normal_map_key_loads_a_file_relative_to_the_scene() {
     .expect("missing map rejected");
     assert!(err.contains("missing.exr"), "{err}");
 }
+
+#[test]
+fn syntax_errors_say_what_is_wrong() {
+    // Both gave "<line>: " and nothing else (issue 10).
+    for text in ["\r[camera]\n", "[camera]\nposition ="] {
+        let e = err(text);
+        let what = e.split_once(": ").map_or("", |(_, w)| w.trim());
+        assert!(what.len() > 8, "no explanation in {e:?}");
+    }
+    let e = err("\r[camera]\n");
+    assert!(e.starts_with("1: ") && e.contains("carriage return"), "{e}");
+    let e = err("[camera]\nposition =");
+    assert!(e.starts_with("2: ") && e.contains("column 11"), "{e}");
+}
+
+#[test]
+fn positions_beyond_the_f32_bound_are_refused() {
+    let camera = "position = [0, 1, 3]";
+    for (from, to, key) in [
+        (camera, "position = [0, 1.4, 1e20]", "position"),
+        (camera, "position = [0, 1, 2e7]", "position"),
+        ("look_at = [0, 0, 0]", "look_at = [0, 0, -1e300]", "look_at"),
+        // Equal once rounded to f32.
+        (
+            "look_at = [0, 0, 0]",
+            "look_at = [0, 1, 3.0000000001]",
+            "differ",
+        ),
+        (
+            "look_at = [0, 0, 0]",
+            "look_at = [0, 0, 0]\nup = [0, 1, 3.00000001]",
+            "parallel",
+        ),
+        (
+            "translate = [0, -2, 0]",
+            "translate = [0, -2, 1e8]",
+            "translate",
+        ),
+        ("scale = 2", "scale = 1e30", "vertex"),
+        ("center = [0, 3, 0]", "center = [0, 3e9, 0]", "center"),
+        ("radius = 0.1", "radius = 1e300", "radius"),
+    ] {
+        let text = GOOD.replace(from, to);
+        assert_ne!(text, GOOD, "{from}");
+        let e = err(&text);
+        assert!(e.contains(key), "{to}: {e}");
+    }
+    let e = err(&GOOD.replace("position = [0, 1, 3]", "position = [0, 1.4, 1e20]"));
+    assert!(e.contains("1e7"), "the bound is named: {e}");
+}
+
+#[test]
+fn radiometric_inputs_are_bounded_and_named() {
+    for (from, to, key) in [
+        ("albedo = 0.5", "albedo = 1e39", "albedo"),
+        ("albedo = 0.5", "albedo = 1.5", "albedo"),
+        ("albedo = 0.5", "albedo = -0.1", "albedo"),
+        ("intensity = 5", "intensity = 1e300", "intensity"),
+        ("intensity = 5", "intensity = nan", "intensity"),
+        (
+            "height = 48",
+            "height = 48\nbackground = [0, -1, 0]",
+            "background",
+        ),
+        (
+            "height = 48",
+            "height = 48\nbackground = [0, inf, 0]",
+            "background",
+        ),
+        (
+            "height = 48",
+            "height = 48\nbackground = [0, 2e12, 0]",
+            "background",
+        ),
+        (
+            "tiling = [2, 1]",
+            "tiling = [2, 1]\nbase = [0, 2, 0]",
+            "base",
+        ),
+    ] {
+        let e = err(&GOOD.replace(from, to));
+        assert!(e.contains(key), "{to}: {e}");
+    }
+    let s = parse(
+        &GOOD.replace("height = 48", "height = 48\nbackground = [0.1, 0.2, 1e12]"),
+        Path::new("."),
+    )
+    .unwrap();
+    assert_eq!(s.film.background.to_array(), [0.1, 0.2, 1e12]);
+}
+
+#[test]
+fn counts_and_tiling_are_capped() {
+    let sphere = GOOD.replace("mesh = \"cube\"", "mesh = \"sphere\"\nsegments = 20000");
+    let e = err(&sphere);
+    assert!(e.contains("segments") && e.contains("4096"), "{e}");
+    let e = err(&sphere.replace("20000", "4294967295"));
+    assert!(e.contains("segments"), "{e}");
+    let ok = parse(&sphere.replace("20000", "64"), Path::new(".")).unwrap();
+    assert_eq!(ok.objects.len(), 2);
+    for t in ["[1, 3.4e38]", "[1, nan]", "1e5"] {
+        let e = err(&GOOD.replace("tiling = [2, 1]", &format!("tiling = {t}")));
+        assert!(e.contains("tiling"), "{t}: {e}");
+    }
+}
+
+#[test]
+fn non_regular_and_huge_files_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // A device: a scene and a mesh.
+    let e = load(Path::new("/dev/zero")).err().unwrap();
+    assert!(e.contains("not a regular file"), "{e}");
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        GOOD.replace("mesh = \"cube\"", "mesh = \"/dev/zero\""),
+    )
+    .unwrap();
+    let e = load(&scene).err().unwrap();
+    assert!(
+        e.contains("/dev/zero") && e.contains("not a regular file"),
+        "{e}"
+    );
+    // A FIFO (nobody writes to it: opening it would block forever).
+    let fifo = dir.path().join("fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let e = load(&fifo).err().unwrap();
+    assert!(e.contains("not a regular file"), "{e}");
+    std::fs::write(&scene, GOOD.replace("mesh = \"cube\"", "mesh = \"fifo\"")).unwrap();
+    let e = load(&scene).err().unwrap();
+    assert!(
+        e.contains("fifo") && e.contains("not a regular file"),
+        "{e}"
+    );
+    // Larger than the cap: refused before reading.
+    let big = dir.path().join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(glints::scene::file::MAX_SCENE_BYTES + 1).unwrap();
+    let e = load(&big).err().unwrap();
+    assert!(e.contains("more than"), "{e}");
+}

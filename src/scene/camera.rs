@@ -34,6 +34,9 @@ pub struct RayDifferential {
     pub dy_dir: DVec3,
 }
 
+/// Smallest sine of the angle between `up` and the viewing direction [`Camera::new`] takes.
+pub const MIN_UP_SINE: f64 = 1e-6;
+
 impl Camera {
     /// A pinhole camera for a `width × height` pixel film. Errors name the bad parameter.
     pub fn new(
@@ -44,14 +47,29 @@ impl Camera {
         width: usize,
         height: usize,
     ) -> Result<Camera, String> {
-        let forward = (look_at - position).normalize_or_zero();
-        if forward == DVec3::ZERO || !forward.is_finite() {
-            return Err("camera: position and look_at must differ and be finite".into());
+        for (v, what) in [(position, "position"), (look_at, "look_at")] {
+            if !super::within_coord_bound(v) {
+                return Err(format!(
+                    "camera: {what} {v} must be finite with every coordinate within ±{:e} \
+                     scene units (rays are traced in f32)",
+                    super::MAX_COORD
+                ));
+            }
         }
-        let right = forward.cross(up).normalize_or_zero();
-        if right == DVec3::ZERO || !right.is_finite() {
-            return Err("camera: up must not be parallel to the viewing direction".into());
+        // Distinct and not parallel to `up` as the f32 tracer sees them, not only in f64.
+        let forward = (look_at.as_vec3() - position.as_vec3())
+            .as_dvec3()
+            .normalize_or_zero();
+        if forward == DVec3::ZERO {
+            return Err("camera: position and look_at must differ (in f32)".into());
         }
+        let right = forward.cross(up.normalize_or_zero());
+        if !right.is_finite() || right.length() < MIN_UP_SINE {
+            return Err(
+                "camera: up must be a finite vector not parallel to the viewing direction".into(),
+            );
+        }
+        let right = right.normalize();
         if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
             return Err(format!(
                 "camera: fov must be in (0, 180) degrees, got {fov_y_deg}"

@@ -232,6 +232,64 @@ fn default_segments() -> u32 {
     96
 }
 
+/// Largest scene file read, in bytes (16 MiB).
+pub const MAX_SCENE_BYTES: u64 = 16 << 20;
+/// Largest sphere `segments` (longitude divisions; 4096 gives ≈ 16.8 M triangles).
+pub const MAX_SEGMENTS: u32 = 4096;
+/// Largest `tiling` (map repeats per UV unit): keeps texel coordinates exact in f32/f64
+/// for maps up to 8192 texels wide.
+pub const MAX_TILING: f64 = 1e4;
+/// Largest light intensity, irradiance and background radiance (per channel): keeps every
+/// pixel finite in f32.
+pub const MAX_RADIANCE: f64 = 1e12;
+/// Largest complex index of refraction component (`eta`, `k`).
+pub const MAX_IOR: f64 = 1e3;
+
+/// Reads a file of at most `max` bytes as UTF-8, refusing anything but a regular file (a
+/// FIFO or device would block or never end). `what` names it in errors.
+pub(crate) fn read_regular_file(path: &Path, max: u64, what: &str) -> Result<String, String> {
+    use std::io::Read;
+    let fail = |m: String| format!("cannot read {what} '{}': {m}", path.display());
+    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(fail("it is not a regular file".into()));
+    }
+    if meta.len() > max {
+        return Err(fail(format!(
+            "it is {} bytes, more than the {max} allowed",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(max + 1).read_to_string(&mut text))
+        .map_err(|e| fail(e.to_string()))?;
+    if text.len() as u64 > max {
+        return Err(fail(format!("it grew past the {max} bytes allowed")));
+    }
+    Ok(text)
+}
+
+/// What a toml error says about `text`: its message or, where toml gives none (as for a
+/// stray carriage return or a missing value), the column and what stands there.
+fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let msg = e.message().trim();
+    if !msg.is_empty() {
+        return msg.to_string();
+    }
+    let Some(at) = e.span().map(|s| s.start.min(text.len())) else {
+        return "invalid TOML syntax".to_string();
+    };
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let column = text[line_start..at].chars().count() + 1;
+    let found = match text[at..].chars().next() {
+        None => "the file ends where a value or key is expected".to_string(),
+        Some('\r') => "a carriage return (\\r) not followed by a newline".to_string(),
+        Some(c) => format!("unexpected {c:?}"),
+    };
+    format!("invalid TOML syntax at column {column}: {found}")
+}
+
 /// The 1-based line of byte offset `pos` in `text`.
 fn line_of(text: &str, pos: usize) -> usize {
     text[..pos.min(text.len())].matches('\n').count() + 1
@@ -245,8 +303,7 @@ pub fn load(path: &Path) -> Result<SceneDesc, String> {
 /// [`load`], with every glint material built with `method` instead of its own when given
 /// (so each evaluator is built once, for the method that renders).
 pub fn load_with_method(path: &Path, method: Option<Method>) -> Result<SceneDesc, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
+    let text = read_regular_file(path, MAX_SCENE_BYTES, "scene")?;
     let base = path.parent().unwrap_or(Path::new("."));
     parse_with_method(&text, base, method).map_err(|e| format!("{}:{e}", path.display()))
 }
@@ -265,7 +322,7 @@ pub fn parse_with_method(
 ) -> Result<SceneDesc, String> {
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
-        let msg = e.message().to_string();
+        let msg = toml_message(&e, text);
         match line {
             Some(l) => format!("{l}: {msg}"),
             None => format!(" {msg}"),
@@ -297,7 +354,7 @@ pub fn parse_with_method(
         height: f.height,
         filter_sigma: f.filter_sigma,
         spp: f.spp,
-        background: DVec3::from_array(f.background),
+        background: radiance(f.background, "[film] background").map_err(|e| format!(" {e}"))?,
     };
     camera
         .camera(film.width, film.height)
@@ -342,6 +399,15 @@ pub fn parse_with_method(
                     ),
                 )
             })?;
+        if o.segments > MAX_SEGMENTS {
+            return Err(at(
+                span,
+                format!(
+                    "{name}: segments must be at most {MAX_SEGMENTS}, got {}",
+                    o.segments
+                ),
+            ));
+        }
         let mut m = match o.mesh.get_ref().as_str() {
             "plane" => mesh::plane(),
             "sphere" => mesh::sphere(o.segments),
@@ -355,11 +421,24 @@ pub fn parse_with_method(
             ));
         }
         let scale = o.scale.vec();
-        if scale.min_element().abs() == 0.0 || !scale.is_finite() {
+        if scale.abs().min_element() == 0.0 || !scale.is_finite() {
             return Err(at(
                 span,
                 format!("{name}: scale must be finite and non-zero"),
             ));
+        }
+        let translate = DVec3::from_array(o.translate);
+        if !crate::scene::within_coord_bound(translate) {
+            return Err(at(
+                span,
+                format!(
+                    "{name}: translate must be finite and within ±{:e}",
+                    crate::scene::MAX_COORD
+                ),
+            ));
+        }
+        if !DVec3::from_array(o.rotate).is_finite() {
+            return Err(at(span, format!("{name}: rotate must be finite")));
         }
         let t = mesh::transform_matrix(
             DVec3::from_array(o.translate),
@@ -367,6 +446,20 @@ pub fn parse_with_method(
             scale,
         );
         mesh::transform_mesh(&mut m, t);
+        if let Some(p) = m
+            .positions
+            .iter()
+            .find(|p| !crate::scene::within_coord_bound(p.as_dvec3()))
+        {
+            return Err(at(
+                span,
+                format!(
+                    "{name}: vertex {p} (after scale, rotate, translate) is not finite or \
+                     outside ±{:e} scene units",
+                    crate::scene::MAX_COORD
+                ),
+            ));
+        }
         objects.push(Object {
             name,
             mesh: m,
@@ -393,21 +486,34 @@ pub fn parse_with_method(
     })
 }
 
-fn rgb(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+/// An RGB triple with every channel in `[0, max]`; errors name `what`.
+fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
     let v = DVec3::from_array(v);
-    if v.is_finite() && v.min_element() >= 0.0 {
+    if v.is_finite() && v.min_element() >= 0.0 && v.max_element() <= max {
         Ok(v)
     } else {
-        Err(format!("{what} must be finite and ≥ 0, got {v}"))
+        Err(format!(
+            "{what} must be finite and in [0, {max:e}], got {v}"
+        ))
     }
+}
+
+/// A reflectance (albedo, base): every channel in `[0, 1]`.
+fn reflectance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+    rgb_in(v, 1.0, what)
+}
+
+/// A radiometric quantity (intensity, irradiance, background): in `[0, MAX_RADIANCE]`.
+fn radiance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+    rgb_in(v, MAX_RADIANCE, what)
 }
 
 fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
     match (&m.metal, m.eta, m.k) {
         (Some(name), None, None) => Ok(name.parse::<Metal>()?.ior()),
         (None, Some(eta), Some(k)) => Ok(ComplexIor {
-            eta: rgb(eta, "eta")?,
-            k: rgb(k, "k")?,
+            eta: rgb_in(eta, MAX_IOR, "eta")?,
+            k: rgb_in(k, MAX_IOR, "k")?,
         }),
         (None, None, None) => Err("needs metal = \"<preset>\" or eta = [..] and k = [..]".into()),
         _ => Err("give either metal = \"<preset>\" or both eta and k, not a mix".into()),
@@ -421,9 +527,10 @@ fn build_material(
     method_override: Option<Method>,
 ) -> Result<Material, String> {
     match m {
-        MaterialFile::Diffuse { albedo } => {
-            Ok(Material::Diffuse(rgb(albedo.vec().to_array(), "albedo")?))
-        }
+        MaterialFile::Diffuse { albedo } => Ok(Material::Diffuse(reflectance(
+            albedo.vec().to_array(),
+            "albedo",
+        )?)),
         MaterialFile::Smooth {
             metal,
             roughness,
@@ -439,7 +546,7 @@ fn build_material(
                     distribution: distribution.parse::<Distribution>()?,
                     alpha: *roughness,
                 },
-                base: rgb(*albedo, "base")?,
+                base: reflectance(*albedo, "base")?,
             }))
         }
         MaterialFile::Glint {
@@ -479,8 +586,13 @@ fn build_material(
                 Vec2OrScalar::Scalar(s) => DVec2::splat(s),
                 Vec2OrScalar::Vec(v) => DVec2::from_array(v),
             };
-            if !(tiling.min_element() > 0.0 && tiling.is_finite()) {
-                return Err(format!("tiling must be > 0, got {tiling}"));
+            if !(tiling.is_finite()
+                && tiling.min_element() > 0.0
+                && tiling.max_element() <= MAX_TILING)
+            {
+                return Err(format!(
+                    "tiling must be in (0, {MAX_TILING:e}], got {tiling}"
+                ));
             }
             if *subdivision == 0 || *subdivision as usize > MAX_SUBDIV {
                 return Err(format!(
@@ -511,7 +623,7 @@ fn build_material(
                 ..defaults
             };
             let ior = build_ior(metal)?;
-            let base = rgb(*albedo, "base")?;
+            let base = reflectance(*albedo, "base")?;
             let mut g = GlintConductor::new(ior, Arc::new(map), *sigma_r, method, &options)?;
             g.tiling = tiling;
             g.base = base;
@@ -546,10 +658,13 @@ fn load_map_file(path: &Path, encoding: &str, flip_y: bool) -> Result<NormalMap,
 fn build_light(l: &LightFile) -> Result<Light, String> {
     let pos = |v: [f64; 3], what: &str| {
         let v = DVec3::from_array(v);
-        if v.is_finite() {
+        if crate::scene::within_coord_bound(v) {
             Ok(v)
         } else {
-            Err(format!("{what} must be finite"))
+            Err(format!(
+                "{what} must be finite and within ±{:e} scene units, got {v}",
+                crate::scene::MAX_COORD
+            ))
         }
     };
     Ok(match l {
@@ -558,7 +673,7 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             intensity,
         } => Light::Point {
             position: pos(*position, "position")?,
-            intensity: rgb(intensity.vec().to_array(), "intensity")?,
+            intensity: radiance(intensity.vec().to_array(), "intensity")?,
         },
         LightFile::Directional {
             direction,
@@ -576,7 +691,7 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             }
             Light::Directional {
                 direction: d,
-                irradiance: rgb(irradiance.vec().to_array(), "irradiance")?,
+                irradiance: radiance(irradiance.vec().to_array(), "irradiance")?,
                 angular_radius: angular_radius.to_radians(),
             }
         }
@@ -585,13 +700,16 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             radius,
             intensity,
         } => {
-            if !(*radius > 0.0 && radius.is_finite()) {
-                return Err(format!("radius must be > 0, got {radius}"));
+            if !(*radius > 0.0 && *radius <= crate::scene::MAX_COORD) {
+                return Err(format!(
+                    "radius must be in (0, {:e}], got {radius}",
+                    crate::scene::MAX_COORD
+                ));
             }
             Light::Sphere {
                 center: pos(*center, "center")?,
                 radius: *radius,
-                intensity: rgb(intensity.vec().to_array(), "intensity")?,
+                intensity: radiance(intensity.vec().to_array(), "intensity")?,
             }
         }
     })

@@ -109,8 +109,12 @@ pub fn cube() -> TriangleMesh {
     mesh
 }
 
+/// Largest OBJ file [`load_obj`] reads, in bytes (1 GiB).
+pub const MAX_OBJ_BYTES: u64 = 1 << 30;
+
 /// Loads every model of a Wavefront OBJ file into one triangle mesh (triangulated, one
-/// index per vertex). UVs and normals are kept when every model has them.
+/// index per vertex). UVs and normals are kept when every model has them. Only regular
+/// files of at most [`MAX_OBJ_BYTES`] are read.
 pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
     let options = tobj::LoadOptions {
         single_index: true,
@@ -118,6 +122,21 @@ pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
         ignore_points: true,
         ignore_lines: true,
     };
+    let meta = std::fs::metadata(path)
+        .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!(
+            "cannot load OBJ '{}': it is not a regular file",
+            path.display()
+        ));
+    }
+    if meta.len() > MAX_OBJ_BYTES {
+        return Err(format!(
+            "cannot load OBJ '{}': it is {} bytes, more than the {MAX_OBJ_BYTES} allowed",
+            path.display(),
+            meta.len()
+        ));
+    }
     let (models, _) = tobj::load_obj(path, &options)
         .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
     if models.is_empty() {

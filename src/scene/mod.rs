@@ -17,6 +17,16 @@ use camera::Camera;
 use glam::DVec3;
 use light::Light;
 
+/// Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
+/// look_at, lights, mesh vertices after their transform): Embree traces in f32, and beyond
+/// this rays lose the precision to hit anything (and at 1e20 Embree aborts).
+pub const MAX_COORD: f64 = 1e7;
+
+/// Whether every coordinate of `v` is finite and within ±[`MAX_COORD`].
+pub fn within_coord_bound(v: DVec3) -> bool {
+    v.is_finite() && v.abs().max_element() <= MAX_COORD
+}
+
 /// Where the camera is and what it sees; the film size gives the aspect ratio.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraSpec {
