@@ -177,3 +177,52 @@ fn write_image_rejects_mismatched_buffers_and_unknown_formats() {
         dir_names(dir.path())
     );
 }
+
+#[test]
+fn huge_header_is_refused_before_reading_pixels() {
+    // A 73-byte PNG whose IHDR claims 30000×30000 RGB: it cost 10.4 GB before its error.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.png");
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&30_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&30_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    let mut bytes = b"\x89PNG\r\n\x1a\n".to_vec();
+    bytes.extend(chunk(b"IHDR", &ihdr));
+    bytes.extend(chunk(
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    ));
+    bytes.extend(chunk(b"IEND", &[]));
+    std::fs::write(&path, &bytes).unwrap();
+    let err = read_image(&path).unwrap_err();
+    assert!(matches!(err, IoError::Unsupported { .. }), "{err:?}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("30000×30000×3") && msg.contains("exceed the limit"),
+        "{msg}"
+    );
+    assert!(load_err(&path).to_string().contains("exceed the limit"));
+}
+
+#[test]
+fn devices_and_fifos_are_refused_without_blocking() {
+    let err = load_err(Path::new("/dev/zero"));
+    assert!(
+        err.to_string()
+            .contains("/dev/zero is not a readable image: it is not a regular file"),
+        "{err}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("map.exr");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    // Nobody writes to the FIFO: opening it would block this test forever.
+    let err = read_image(&fifo).unwrap_err();
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+    let err = load_height_map_as_normals(&fifo, 1.0, Addressing::Wrap).unwrap_err();
+    assert!(err.to_string().contains("not a regular file"), "{err}");
+}

@@ -192,18 +192,28 @@ fn c_path(path: &Path) -> Result<CString, String> {
     CString::new(s).map_err(|_| "the path contains a NUL byte".to_string())
 }
 
+/// Largest image [`read_image`] reads, in values (width × height × channels): 2^28, i.e.
+/// 1 GiB of `f32`, e.g. 8192×8192 RGBA.
+pub const MAX_IMAGE_VALUES: usize = 1 << 28;
+
 /// Reads subimage 0, miplevel 0 of any image OpenImageIO can read, all channels converted to
-/// `f32`. Straight (unassociated) alpha is kept as stored: colour is never premultiplied.
+/// `f32`. Only regular files of at most [`MAX_IMAGE_VALUES`] values are read (checked on the
+/// header, before pixels). Straight (unassociated) alpha is kept as stored: colour is never
+/// premultiplied.
 pub fn read_image(path: &Path) -> Result<Image, IoError> {
     let not_readable = |message: String| IoError::NotReadable {
         path: path.to_path_buf(),
         message,
     };
-    if !path.exists() {
-        return Err(not_readable("no such file".into()));
-    }
-    if path.is_dir() {
-        return Err(not_readable("it is a directory".into()));
+    // A FIFO or device would block or stream forever inside OpenImageIO: regular files only.
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(not_readable("no such file".into()))
+        }
+        Err(e) => return Err(not_readable(e.to_string())),
+        Ok(m) if m.is_dir() => return Err(not_readable("it is a directory".into())),
+        Ok(m) if !m.is_file() => return Err(not_readable("it is not a regular file".into())),
+        Ok(_) => {}
     }
     let cpath = c_path(path).map_err(not_readable)?;
     let mut err = [0u8; ERR_CAP];
@@ -237,6 +247,16 @@ pub fn read_image(path: &Path) -> Result<Image, IoError> {
     // The shim validated these as positive and w·h·c as not overflowing (in bytes).
     let (width, height, channels) = (width as usize, height as usize, channels as usize);
     let len = width * height * channels;
+    // Checked on the header, before any pixel memory is taken.
+    if len > MAX_IMAGE_VALUES {
+        return Err(IoError::Unsupported {
+            path: path.to_path_buf(),
+            message: format!(
+                "{width}×{height}×{channels} values exceed the limit of {MAX_IMAGE_VALUES} \
+                 (2^28, e.g. 8192×8192 RGBA)"
+            ),
+        });
+    }
     let mut pixels: Vec<f32> = Vec::new();
     pixels
         .try_reserve_exact(len)

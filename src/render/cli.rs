@@ -175,8 +175,9 @@ fn peak_memory_mb() -> Option<f64> {
 /// Writes a procedural normal map as a float EXR holding signed `(nx, ny, nz)`.
 pub fn run_gen_normalmap(args: &GenNormalMapArgs) -> Result<(), String> {
     let kind: SurfaceKind = args.kind.parse()?;
-    if args.size == 0 || args.size > 16384 {
-        return Err(format!("--size must be in 1..=16384, got {}", args.size));
+    // 8192² RGB stays within what the image reader accepts (MAX_IMAGE_VALUES).
+    if args.size == 0 || args.size > 8192 {
+        return Err(format!("--size must be in 1..=8192, got {}", args.size));
     }
     let normals = generate_normals(kind, args.size, args.size, args.seed);
     let rgb: Vec<f32> = normals.iter().flatten().copied().collect();
