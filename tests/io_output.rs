@@ -179,12 +179,13 @@ fn failed_writes_leave_the_old_target_untouched() {
     assert!(err.to_string().contains("needs 12 values, got 5"), "{err}");
     let err = write_exr_rgb(&path, 0, 2, &[]).unwrap_err();
     assert!(err.to_string().contains("zero-size image (0×2)"), "{err}");
-    // The target is a directory: the rename fails after the temporary file was written.
+    // The target is a directory: refused before a temporary is made (only regular files
+    // are replaced).
     let sub = dir.path().join("sub.exr");
     std::fs::create_dir(&sub).unwrap();
     std::fs::write(sub.join("inside"), "x").unwrap();
     let err = write_exr_luminance(&sub, 1, 1, &[1.0]).unwrap_err();
-    assert!(err.to_string().contains("cannot rename"), "{err}");
+    assert!(err.to_string().contains("not a regular file"), "{err}");
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "old contents");
     assert_eq!(dir_names(dir.path()), vec!["keep.png", "sub.exr"]);
 }

@@ -29,8 +29,9 @@ pub struct BenchArgs {
     /// Small maps (128²), footprints up to 8 texels, fewer footprints.
     #[arg(long)]
     pub quick: bool,
-    /// Also write the table as CSV here (atomically).
-    #[arg(long)]
+    /// Also write the table as CSV here (atomically); not with `--stability`, whose table
+    /// has no CSV form.
+    #[arg(long, conflicts_with = "stability")]
     pub csv: Option<PathBuf>,
     /// Run the stability table (DESIGN.md §4 failure cases) instead.
     #[arg(long)]

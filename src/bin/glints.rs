@@ -46,6 +46,8 @@ fn info() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
+    // Ctrl-C or a kill while an output is being written removes its temporary file.
+    glints::io::remove_temporaries_on_signal();
     let result = match Cli::parse().command {
         None | Some(Command::Info) => info(),
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),

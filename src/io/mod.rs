@@ -15,9 +15,11 @@ pub mod oiio;
 pub mod output;
 
 pub(crate) use atomic::write_text;
+pub use atomic::{check_writable, remove_temporaries_on_signal};
 pub use error::IoError;
 pub use normal_map::{load_height_map_as_normals, load_normal_map, Encoding, NormalMapOptions};
 pub use oiio::{oiio_version, read_image, write_image, Image, ImageView, PixelFormat};
 pub use output::{
-    write_exr_luminance, write_exr_rgb, write_png_false_color, write_png_srgb, FalseColorRange,
+    stage_exr_rgb, stage_png_srgb, write_exr_luminance, write_exr_rgb, write_png_false_color,
+    write_png_srgb, FalseColorRange, StagedFile,
 };

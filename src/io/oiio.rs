@@ -329,7 +329,8 @@ pub fn write_image(path: &Path, image: ImageView<'_>) -> Result<(), IoError> {
     let ci = i32::try_from(c).map_err(|_| too_big())?;
     let format_name = c_path(path.file_name().map(Path::new).unwrap_or(path)).map_err(invalid)?;
 
-    let target = TempTarget::new(path)?;
+    let mut target = TempTarget::new(path)?;
+    target.track();
     let ctemp = c_path(target.temp_path()).map_err(invalid)?;
     let mut err = [0u8; ERR_CAP];
     // SAFETY: strings are NUL-terminated and live; `pixels` holds `expected` floats; `err`

@@ -35,12 +35,24 @@ fn check_size(path: &Path, w: usize, h: usize, channels: usize, len: usize) -> R
     Ok(())
 }
 
-/// Writes through a temporary file: `write` fills it, then it is flushed, synced and renamed.
-fn write_atomically(
+/// A finished image in its temporary file beside the target, not yet in place: commit it,
+/// or drop it to remove it. Staging several outputs and committing them together keeps a
+/// late failure from leaving some outputs new and others old.
+pub struct StagedFile(TempTarget);
+
+impl StagedFile {
+    /// Renames the temporary over the target.
+    pub fn commit(self) -> Result<(), IoError> {
+        self.0.commit()
+    }
+}
+
+/// Writes a temporary file: `write` fills it, then it is flushed and synced.
+fn stage(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<(), String>,
-) -> Result<(), IoError> {
-    let target = TempTarget::new(path)?;
+) -> Result<StagedFile, IoError> {
+    let mut target = TempTarget::new(path)?;
     let fail = |message: String| IoError::Write {
         path: path.to_path_buf(),
         message,
@@ -53,16 +65,16 @@ fn write_atomically(
     file.sync_all()
         .map_err(|e| fail(format!("cannot sync: {e}")))?;
     drop(file);
-    target.commit()
+    Ok(StagedFile(target))
 }
 
 /// Writes a float32 EXR with the given named channels (each `w·h` values), ZIP compressed.
-fn write_exr_channels(
+fn stage_exr_channels(
     path: &Path,
     w: usize,
     h: usize,
     channels: Vec<(&str, Vec<f32>)>,
-) -> Result<(), IoError> {
+) -> Result<StagedFile, IoError> {
     let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = channels
         .into_iter()
         .map(|(name, data)| AnyChannel::new(name, FlatSamples::F32(data)))
@@ -74,7 +86,7 @@ fn write_exr_channels(
         AnyChannels::sort(list),
     );
     let image = ExrImage::from_layer(layer);
-    write_atomically(path, |out| {
+    stage(path, |out| {
         image
             .write()
             .to_buffered(out)
@@ -84,9 +96,14 @@ fn write_exr_channels(
 
 /// Writes linear RGB (`3·w·h` values) as a float32 EXR with channels `R`, `G`, `B`.
 pub fn write_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<(), IoError> {
+    stage_exr_rgb(path, w, h, rgb)?.commit()
+}
+
+/// [`write_exr_rgb`] up to the rename: the EXR waits in its temporary file.
+pub fn stage_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 3, rgb.len())?;
     let plane = |c: usize| rgb.iter().skip(c).step_by(3).copied().collect::<Vec<f32>>();
-    write_exr_channels(
+    stage_exr_channels(
         path,
         w,
         h,
@@ -97,7 +114,7 @@ pub fn write_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<(),
 /// Writes one scalar per pixel (`w·h` values) as a float32 EXR with a single channel `Y`.
 pub fn write_exr_luminance(path: &Path, w: usize, h: usize, y: &[f32]) -> Result<(), IoError> {
     check_size(path, w, h, 1, y.len())?;
-    write_exr_channels(path, w, h, vec![("Y", y.to_vec())])
+    stage_exr_channels(path, w, h, vec![("Y", y.to_vec())])?.commit()
 }
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value, clamped to `[0, 1]` first;
@@ -116,7 +133,7 @@ fn to_u8(v: f32) -> u8 {
     (v.clamp(0.0, 1.0) * 255.0).round() as u8
 }
 
-fn write_png_rgb8(path: &Path, w: usize, h: usize, bytes: &[u8]) -> Result<(), IoError> {
+fn stage_png_rgb8(path: &Path, w: usize, h: usize, bytes: &[u8]) -> Result<StagedFile, IoError> {
     let too_big = || IoError::InvalidImage {
         path: path.to_path_buf(),
         message: format!("{w}×{h} is too large for PNG"),
@@ -125,7 +142,7 @@ fn write_png_rgb8(path: &Path, w: usize, h: usize, bytes: &[u8]) -> Result<(), I
         u32::try_from(w).map_err(|_| too_big())?,
         u32::try_from(h).map_err(|_| too_big())?,
     );
-    write_atomically(path, |out| {
+    stage(path, |out| {
         let mut encoder = png::Encoder::new(out, w32, h32);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
@@ -143,9 +160,14 @@ fn write_png_rgb8(path: &Path, w: usize, h: usize, bytes: &[u8]) -> Result<(), I
 /// Writes linear RGB (`3·w·h` values) as an 8-bit sRGB PNG: each value clamped to `[0, 1]`
 /// (NaN → 0), encoded with the sRGB transfer function, rounded; tagged with an `sRGB` chunk.
 pub fn write_png_srgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<(), IoError> {
+    stage_png_srgb(path, w, h, rgb)?.commit()
+}
+
+/// [`write_png_srgb`] up to the rename: the PNG waits in its temporary file.
+pub fn stage_png_srgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 3, rgb.len())?;
     let bytes: Vec<u8> = rgb.iter().map(|&v| to_u8(linear_to_srgb(v))).collect();
-    write_png_rgb8(path, w, h, &bytes)
+    stage_png_rgb8(path, w, h, &bytes)
 }
 
 /// How [`write_png_false_color`] maps a scalar to the colour map's `[0, 1]`.
@@ -233,7 +255,7 @@ pub fn write_png_false_color(
         .iter()
         .flat_map(|&v| inferno(range.position(v)))
         .collect();
-    write_png_rgb8(path, w, h, &bytes)
+    stage_png_rgb8(path, w, h, &bytes)?.commit()
 }
 
 #[cfg(test)]

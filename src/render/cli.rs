@@ -3,13 +3,13 @@
 
 use super::film::Film;
 use super::integrator::{render, Mode, RenderSettings, RenderSummary};
-use crate::io::{write_exr_rgb, write_png_srgb};
+use crate::io::{check_writable, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
 use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use crate::ndf::Method;
 use crate::scene::{demo, file, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `glints render [SCENE] ...`
 #[derive(Args, Debug, Clone)]
@@ -46,7 +46,7 @@ pub struct RenderArgs {
     /// is integrated as one linear patch when its footprint share × (residual/σr)² ≤ θ.
     #[arg(long)]
     pub lod_threshold: Option<f64>,
-    /// Worker threads (default: one per core).
+    /// Worker threads, at most 256 (default 0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// No progress bar or summary.
@@ -57,6 +57,9 @@ pub struct RenderArgs {
     #[arg(long)]
     pub compare_smooth: bool,
 }
+
+/// Largest `--threads`.
+pub const MAX_THREADS: usize = 256;
 
 /// Sub-pixel rays per pixel of the brute-force reference render when `--spp` is not given.
 pub const REFERENCE_SPP: u32 = 256;
@@ -84,12 +87,24 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         .png
         .clone()
         .unwrap_or_else(|| args.output.with_extension("png"));
-    if png == args.output {
+    if same_file(&png, &args.output) {
         return Err(format!(
-            "the EXR and PNG outputs are the same file '{}'; give -o a .exr name or --png \
-             another path",
+            "the EXR and PNG outputs '{}' and '{}' are the same file; give -o a .exr name or \
+             --png another path",
+            args.output.display(),
             png.display()
         ));
+    }
+    if args.threads > MAX_THREADS {
+        return Err(format!(
+            "--threads must be at most {MAX_THREADS}, got {}",
+            args.threads
+        ));
+    }
+    // Before any work: both outputs must be writable, so a bad --png cannot fail after
+    // the render (and after the EXR was replaced).
+    for p in [&args.output, &png] {
+        check_writable(p).map_err(|e| e.to_string())?;
     }
     let start = std::time::Instant::now();
     let mut desc: SceneDesc = match &args.scene {
@@ -145,8 +160,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         summary.pndf_queries += s2.pndf_queries;
     }
     let rgb = film.interleaved();
-    write_exr_rgb(&args.output, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
-    write_png_srgb(&png, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    // Both encoded before either replaces its target.
+    let exr =
+        stage_exr_rgb(&args.output, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    let png = stage_png_srgb(&png, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    exr.commit().map_err(|e| e.to_string())?;
+    png.commit().map_err(|e| e.to_string())?;
     if !args.quiet {
         let memory =
             peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
@@ -161,6 +180,27 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         );
     }
     Ok(summary)
+}
+
+/// Whether `a` and `b` name one file: the same existing file (also through links), or the
+/// same name in the same directory once the directory is resolved (`./n.exr` and `n.exr`).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+        return (ma.dev(), ma.ino()) == (mb.dev(), mb.ino());
+    }
+    let resolved = |p: &Path| {
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+        p.file_name().map(|n| dir.join(n))
+    };
+    match (resolved(a), resolved(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
 }
 
 /// The process's peak resident memory in MB (`VmHWM` of `/proc/self/status`; `None` where
