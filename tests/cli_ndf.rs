@@ -168,3 +168,80 @@ fn bad_arguments_fail_with_a_clear_message() {
     }
     assert!(!out.exists(), "no output on error");
 }
+
+#[test]
+fn devices_fifos_huge_inputs_and_clashing_outputs_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("m.exr");
+    write_map(
+        &map,
+        &generate_normals(SurfaceKind::Bumps, 16, 16, 1),
+        16,
+        16,
+    );
+    let fifo = dir.path().join("fifo.exr");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let out = dir.path().join("d.exr");
+    let run = |map: &Path, extra: &[&str]| {
+        let mut all = vec![
+            "ndf",
+            map.to_str().unwrap(),
+            "--center",
+            "1,2",
+            "--sigma",
+            "1,1",
+            "--roughness",
+            "0.05",
+            "--res",
+            "4",
+        ];
+        all.extend_from_slice(extra);
+        let o = glints(&all);
+        assert!(!o.status.success(), "{extra:?} succeeded");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let o = out.to_str().unwrap();
+    // These blocked forever (the FIFO) or streamed without end (/dev/zero).
+    let e = run(Path::new("/dev/zero"), &["-o", o]);
+    assert!(e.contains("not a regular file"), "{e}");
+    let e = run(&fifo, &["-o", o]);
+    assert!(e.contains("not a regular file"), "{e}");
+    // A centre so far out that every value came out 0.
+    let e = run(&map, &["-o", o, "--center", "1e300,1"]);
+    assert!(e.contains("--center"), "{e}");
+    let e = run(
+        &map,
+        &[
+            "-o",
+            o,
+            "--method",
+            "reference",
+            "--samples",
+            "100000000000000",
+        ],
+    );
+    assert!(e.contains("--samples"), "{e}");
+    // The PNG clashes with the EXR, or cannot be written: nothing is computed or written.
+    let e = run(
+        &map,
+        &[
+            "-o",
+            o,
+            "--png",
+            &format!("{}/./d.exr", dir.path().display()),
+        ],
+    );
+    assert!(e.contains("same file"), "{e}");
+    let e = run(&map, &["-o", o, "--png", "/nonexistent-dir/d.png"]);
+    assert!(e.contains("does not exist"), "{e}");
+    let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["fifo.exr", "m.exr"]);
+}

@@ -201,3 +201,21 @@ fn a_signal_during_the_write_removes_the_temporary() {
     assert_eq!(status.signal(), Some(15), "ended by the signal: {status:?}");
     assert_eq!(names(dir.path()), ["s.toml"]);
 }
+
+#[test]
+fn film_and_sample_overrides_are_capped() {
+    let dir = tempfile::tempdir().unwrap();
+    scene(dir.path(), 8, 6);
+    for (args, needle) in [
+        (&["--spp", "4294967295"][..], "spp must be in 1..=65536"),
+        (&["--width", "32768", "--height", "32768"][..], "pixels"),
+        (&["--method", "reference", "--spp", "70000"][..], "spp"),
+    ] {
+        let mut all = vec!["render", "s.toml", "-q"];
+        all.extend_from_slice(args);
+        let o = glints(dir.path(), &all);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+    assert_eq!(names(dir.path()), ["s.toml"]);
+}

@@ -292,6 +292,19 @@ fn counts_and_tiling_are_capped() {
     assert!(e.contains("segments"), "{e}");
     let ok = parse(&sphere.replace("20000", "64"), Path::new(".")).unwrap();
     assert_eq!(ok.objects.len(), 2);
+    for (film, key) in [
+        ("width = 64\nheight = 48\nspp = 4294967295", "spp"),
+        ("width = 64\nheight = 48\nspp = 65537", "spp"),
+        ("width = 32769\nheight = 48", "32768"),
+        ("width = 32768\nheight = 32768", "pixels"),
+        (
+            "width = 64\nheight = 48\nfilter_sigma = inf",
+            "filter_sigma",
+        ),
+    ] {
+        let e = err(&GOOD.replace("width = 64\nheight = 48", film));
+        assert!(e.contains("[film]") && e.contains(key), "{film}: {e}");
+    }
     for t in ["[1, 3.4e38]", "[1, nan]", "1e5"] {
         let e = err(&GOOD.replace("tiling = [2, 1]", &format!("tiling = {t}")));
         assert!(e.contains("tiling"), "{t}: {e}");

@@ -112,6 +112,11 @@ pub struct NdfImage {
     pub seconds: f64,
 }
 
+/// Largest `--center` coordinate, texels: beyond it f64 texel positions lose their fraction.
+pub const MAX_CENTER: f64 = 1e8;
+/// Largest `--samples` of the reference method.
+pub const MAX_SAMPLES: usize = 1_000_000_000;
+
 /// Evaluates the P-NDF image `args` describes.
 pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
     let encoding = match args.encoding.as_str() {
@@ -135,6 +140,18 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
     }
     let deg = args.sigma.0.get(2).copied().unwrap_or(0.0);
     let center = DVec2::new(args.center.0[0], args.center.0[1]);
+    if center.abs().max_element() > MAX_CENTER || s0.abs().max(t0.abs()) + half > 1e6 {
+        return Err(format!(
+            "--center must be within ±{MAX_CENTER:e} texels and --window within ±1e6, got \
+             {center} and {s0},{t0},{half}"
+        ));
+    }
+    if args.method == Method::Reference && (args.samples == 0 || args.samples > MAX_SAMPLES) {
+        return Err(format!(
+            "--samples must be in 1..={MAX_SAMPLES}, got {}",
+            args.samples
+        ));
+    }
     let footprint = Footprint::rotated(center, args.sigma.0[0], args.sigma.0[1], deg)
         .map_err(|e| format!("--sigma: {e} (standard deviations must be positive)"))?;
     let options = NormalMapOptions {
@@ -203,13 +220,35 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
 
 /// Runs `glints ndf`: computes, writes the EXR (and PNG), prints the integral and the time.
 pub fn run(args: &NdfArgs) -> Result<(), String> {
-    let img = compute(args)?;
-    output::write_exr_luminance(&args.output, img.res, img.res, &img.values)
-        .map_err(|e| e.to_string())?;
+    // Outputs are checked before the work and replaced together after it.
     if let Some(png) = &args.png {
-        let range = output::FalseColorRange::auto_log(&img.values, 4.0);
-        output::write_png_false_color(png, img.res, img.res, &img.values, range)
-            .map_err(|e| e.to_string())?;
+        if crate::io::same_file(png, &args.output) {
+            return Err(format!(
+                "-o '{}' and --png '{}' are the same file",
+                args.output.display(),
+                png.display()
+            ));
+        }
+    }
+    for p in std::iter::once(&args.output).chain(&args.png) {
+        crate::io::check_writable(p).map_err(|e| e.to_string())?;
+    }
+    let img = compute(args)?;
+    let exr = output::stage_exr_luminance(&args.output, img.res, img.res, &img.values)
+        .map_err(|e| e.to_string())?;
+    let png = match &args.png {
+        Some(png) => {
+            let range = output::FalseColorRange::auto_log(&img.values, 4.0);
+            Some(
+                output::stage_png_false_color(png, img.res, img.res, &img.values, range)
+                    .map_err(|e| e.to_string())?,
+            )
+        }
+        None => None,
+    };
+    exr.commit().map_err(|e| e.to_string())?;
+    if let Some(png) = png {
+        png.commit().map_err(|e| e.to_string())?;
     }
     let queries = img.res * img.res;
     println!(

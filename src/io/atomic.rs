@@ -111,6 +111,27 @@ pub fn check_writable(target: &Path) -> Result<(), IoError> {
     probe.create().map(drop)
 }
 
+/// Whether `a` and `b` name one file: the same existing file (also through links), or the
+/// same name in the same directory once the directory is resolved (`./n.exr` and `n.exr`).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+        return (ma.dev(), ma.ino()) == (mb.dev(), mb.ino());
+    }
+    let resolved = |p: &Path| {
+        let dir = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+        p.file_name().map(|n| dir.join(n))
+    };
+    match (resolved(a), resolved(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
 /// Installs handlers for SIGINT, SIGTERM and SIGHUP that remove every temporary file being
 /// written, then let the signal end the process (default action). For programs (the CLI);
 /// a library caller keeps its own handlers. Until it is called nothing is registered.

@@ -113,8 +113,18 @@ pub fn stage_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<Sta
 
 /// Writes one scalar per pixel (`w·h` values) as a float32 EXR with a single channel `Y`.
 pub fn write_exr_luminance(path: &Path, w: usize, h: usize, y: &[f32]) -> Result<(), IoError> {
+    stage_exr_luminance(path, w, h, y)?.commit()
+}
+
+/// [`write_exr_luminance`] up to the rename: the EXR waits in its temporary file.
+pub fn stage_exr_luminance(
+    path: &Path,
+    w: usize,
+    h: usize,
+    y: &[f32],
+) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 1, y.len())?;
-    stage_exr_channels(path, w, h, vec![("Y", y.to_vec())])?.commit()
+    stage_exr_channels(path, w, h, vec![("Y", y.to_vec())])
 }
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value, clamped to `[0, 1]` first;
@@ -250,12 +260,23 @@ pub fn write_png_false_color(
     values: &[f32],
     range: FalseColorRange,
 ) -> Result<(), IoError> {
+    stage_png_false_color(path, w, h, values, range)?.commit()
+}
+
+/// [`write_png_false_color`] up to the rename: the PNG waits in its temporary file.
+pub fn stage_png_false_color(
+    path: &Path,
+    w: usize,
+    h: usize,
+    values: &[f32],
+    range: FalseColorRange,
+) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 1, values.len())?;
     let bytes: Vec<u8> = values
         .iter()
         .flat_map(|&v| inferno(range.position(v)))
         .collect();
-    stage_png_rgb8(path, w, h, &bytes)?.commit()
+    stage_png_rgb8(path, w, h, &bytes)
 }
 
 #[cfg(test)]

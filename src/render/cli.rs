@@ -3,13 +3,13 @@
 
 use super::film::Film;
 use super::integrator::{render, Mode, RenderSettings, RenderSummary};
-use crate::io::{check_writable, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
+use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
 use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use crate::ndf::Method;
 use crate::scene::{demo, file, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `glints render [SCENE] ...`
 #[derive(Args, Debug, Clone)]
@@ -124,11 +124,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let reference = desc.is_reference_render()?;
     let width = args.width.unwrap_or(desc.film.width);
     let height = args.height.unwrap_or(desc.film.height);
-    if width == 0 || height == 0 || width > 1 << 15 || height > 1 << 15 {
-        return Err(format!(
-            "film size {width}×{height} must be in 1..=32768 per side"
-        ));
-    }
+    let spp = args.spp.unwrap_or(if reference {
+        REFERENCE_SPP
+    } else {
+        desc.film.spp
+    });
+    crate::scene::check_film(width, height, spp)?;
     let settings = RenderSettings {
         width,
         height,
@@ -136,7 +137,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         filter_sigma: desc.film.filter_sigma,
         mode: if reference {
             Mode::Reference {
-                rays_per_pixel: args.spp.unwrap_or(REFERENCE_SPP),
+                rays_per_pixel: spp,
             }
         } else {
             Mode::Pndf
@@ -180,27 +181,6 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         );
     }
     Ok(summary)
-}
-
-/// Whether `a` and `b` name one file: the same existing file (also through links), or the
-/// same name in the same directory once the directory is resolved (`./n.exr` and `n.exr`).
-fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
-        return (ma.dev(), ma.ino()) == (mb.dev(), mb.ino());
-    }
-    let resolved = |p: &Path| {
-        let dir = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let dir = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
-        p.file_name().map(|n| dir.join(n))
-    };
-    match (resolved(a), resolved(b)) {
-        (Some(x), Some(y)) => x == y,
-        _ => a == b,
-    }
 }
 
 /// The process's peak resident memory in MB (`VmHWM` of `/proc/self/status`; `None` where

@@ -341,14 +341,13 @@ pub fn parse_with_method(
         focus_distance: c.focus_distance,
     };
     let f = &spec.film;
-    if f.width == 0
-        || f.height == 0
-        || f.spp == 0
-        || f.filter_sigma.is_nan()
-        || f.filter_sigma <= 0.0
-    {
-        return Err(" [film]: width, height and spp must be ≥ 1 and filter_sigma > 0".into());
+    if !(f.filter_sigma > 0.0 && f.filter_sigma <= 1e3) {
+        return Err(format!(
+            " [film]: filter_sigma must be in (0, 1e3] pixels, got {}",
+            f.filter_sigma
+        ));
     }
+    crate::scene::check_film(f.width, f.height, f.spp).map_err(|e| format!(" [film]: {e}"))?;
     let film = FilmSpec {
         width: f.width,
         height: f.height,

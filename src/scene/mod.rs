@@ -59,6 +59,33 @@ impl CameraSpec {
     }
 }
 
+/// Largest film side, pixels.
+pub const MAX_FILM_SIDE: usize = 1 << 15;
+/// Largest film area, pixels (2^25, e.g. 8192×4096): the film and its outputs take about
+/// 100 bytes a pixel.
+pub const MAX_FILM_PIXELS: usize = 1 << 25;
+/// Largest samples (or reference rays) per pixel.
+pub const MAX_SPP: u32 = 1 << 16;
+
+/// Checks a film size and sample count against [`MAX_FILM_SIDE`], [`MAX_FILM_PIXELS`] and
+/// [`MAX_SPP`].
+pub fn check_film(width: usize, height: usize, spp: u32) -> Result<(), String> {
+    if width == 0 || height == 0 || width > MAX_FILM_SIDE || height > MAX_FILM_SIDE {
+        return Err(format!(
+            "film size {width}×{height} must be in 1..={MAX_FILM_SIDE} per side"
+        ));
+    }
+    if width * height > MAX_FILM_PIXELS {
+        return Err(format!(
+            "film size {width}×{height} exceeds {MAX_FILM_PIXELS} pixels"
+        ));
+    }
+    if spp == 0 || spp > MAX_SPP {
+        return Err(format!("spp must be in 1..={MAX_SPP}, got {spp}"));
+    }
+    Ok(())
+}
+
 /// Film settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilmSpec {
