@@ -219,3 +219,41 @@ fn film_and_sample_overrides_are_capped() {
     }
     assert_eq!(names(dir.path()), ["s.toml"]);
 }
+
+#[test]
+fn extreme_valid_inputs_give_finite_non_negative_pixels() {
+    let dir = tempfile::tempdir().unwrap();
+    // The largest allowed intensity and background, the sharpest allowed lobes, the light
+    // in the mirror direction of the image centre.
+    for material in [
+        "type = \"smooth\"\nmetal = \"silver\"\nroughness = ROUGH",
+        "type = \"glint\"\nmetal = \"silver\"\nsigma_r = ROUGH\nprocedural = { kind = \"bumps\", size = 16 }",
+    ] {
+        for rough in ["1e-300", "1e-12", "0.001"] {
+            let text = SCENE
+                .replace("WIDTH", "16")
+                .replace("HEIGHT", "16")
+                .replace("type = \"diffuse\"\nalbedo = 0.5", &material.replace("ROUGH", rough))
+                .replace("position = [0, 3, 0]", "position = [0, 2, -3]")
+                .replace("intensity = 5", "intensity = 1e12")
+                .replace("height = 16", "height = 16\nbackground = [1e12, 0, 1e12]");
+            std::fs::write(dir.path().join("s.toml"), &text).unwrap();
+            let o = glints(dir.path(), &["render", "s.toml", "-q", "-o", "x.exr"]);
+            if !o.status.success() {
+                assert_ne!(rough, "0.001", "{}", stderr(&o));
+                // Refusing an input is fine as long as the message names it.
+                assert!(
+                    stderr(&o).contains("roughness") || stderr(&o).contains("sigma_r"),
+                    "{rough}: {}",
+                    stderr(&o)
+                );
+                continue;
+            }
+            let img = glints::io::read_image(&dir.path().join("x.exr")).unwrap();
+            let bad = img.pixels.iter().filter(|v| !(v.is_finite() && **v >= 0.0)).count();
+            assert_eq!(bad, 0, "{material} {rough}: {bad} bad values");
+            let peak = img.pixels.iter().copied().fold(0.0f32, f32::max);
+            assert!(peak >= 1e12, "the background shows: {peak}");
+        }
+    }
+}

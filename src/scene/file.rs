@@ -242,6 +242,11 @@ pub const MAX_TILING: f64 = 1e4;
 /// Largest light intensity, irradiance and background radiance (per channel): keeps every
 /// pixel finite in f32.
 pub const MAX_RADIANCE: f64 = 1e12;
+/// Smallest smooth `roughness` α and glint `sigma_r`: sharper lobes overflow to Inf/NaN
+/// pixels under bright lights.
+pub const MIN_ROUGHNESS: f64 = 1e-4;
+/// Largest smooth `roughness` α.
+pub const MAX_ROUGHNESS: f64 = 10.0;
 /// Largest complex index of refraction component (`eta`, `k`).
 pub const MAX_IOR: f64 = 1e3;
 
@@ -536,8 +541,10 @@ fn build_material(
             distribution,
             base: albedo,
         } => {
-            if !(*roughness > 0.0 && roughness.is_finite()) {
-                return Err(format!("roughness must be > 0, got {roughness}"));
+            if !(MIN_ROUGHNESS..=MAX_ROUGHNESS).contains(roughness) {
+                return Err(format!(
+                    "roughness must be in [{MIN_ROUGHNESS:e}, {MAX_ROUGHNESS}], got {roughness}"
+                ));
             }
             Ok(Material::Smooth(SmoothConductor {
                 ior: build_ior(metal)?,
@@ -563,6 +570,11 @@ fn build_material(
             shadowing,
             base: albedo,
         } => {
+            if !(MIN_ROUGHNESS..1.0).contains(sigma_r) {
+                return Err(format!(
+                    "sigma_r must be in [{MIN_ROUGHNESS:e}, 1), got {sigma_r}"
+                ));
+            }
             let map = match (normal_map, procedural) {
                 (Some(p), None) => load_map_file(&base.join(p), encoding, *flip_y)?,
                 (None, Some(p)) => {
