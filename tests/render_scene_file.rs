@@ -350,3 +350,37 @@ fn non_regular_and_huge_files_are_refused() {
     let e = load(&big).err().unwrap();
     assert!(e.contains("more than"), "{e}");
 }
+
+#[test]
+fn scene_totals_and_the_lens_are_bounded() {
+    // 5 spheres of 4096 segments: each within its cap, together over 2^26 triangles;
+    // refused before any is built.
+    let sphere = "[[objects]]\nmesh = \"sphere\"\nmaterial = \"floor\"\nsegments = 4096\n";
+    let e = err(&format!("{GOOD}{}", sphere.repeat(5)));
+    assert!(
+        e.contains("triangles together") && e.contains("objects[6]"),
+        "{e}"
+    );
+    // Five 8192² procedural maps: over 2^28 texels together.
+    let maps: String = (0..5)
+        .map(|i| {
+            format!(
+                "[materials.m{i}]\ntype = \"glint\"\nmetal = \"gold\"\n\
+                 procedural = {{ kind = \"bumps\", size = 8192 }}\n"
+            )
+        })
+        .collect();
+    let e = err(&format!("{GOOD}{maps}"));
+    assert!(e.contains("texels together"), "{e}");
+    // An aperture of 1e20 aborted in Embree.
+    let e = err(&GOOD.replace(
+        "look_at = [0, 0, 0]",
+        "look_at = [0, 0, 0]\naperture = 1e20",
+    ));
+    assert!(e.contains("aperture"), "{e}");
+    let e = err(&GOOD.replace(
+        "look_at = [0, 0, 0]",
+        "look_at = [0, 0, 0]\naperture = 0.1\nfocus_distance = 1e300",
+    ));
+    assert!(e.contains("focus distance"), "{e}");
+}

@@ -94,9 +94,11 @@ impl Camera {
 
     /// The same camera with a thin lens of aperture radius `radius` focused at `distance`.
     pub fn with_thin_lens(mut self, radius: f64, distance: f64) -> Result<Camera, String> {
-        if !radius.is_finite() || radius < 0.0 || !distance.is_finite() || distance <= 0.0 {
+        let max = super::MAX_COORD;
+        if !((0.0..=max).contains(&radius) && distance > 0.0 && distance <= max) {
             return Err(format!(
-                "camera: aperture radius must be ≥ 0 and focus distance > 0 (got {radius}, {distance})"
+                "camera: aperture radius must be in [0, {max:e}] and focus distance in \
+                 (0, {max:e}] (got {radius}, {distance})"
             ));
         }
         self.lens_radius = radius;

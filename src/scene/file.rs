@@ -247,6 +247,10 @@ pub const MAX_RADIANCE: f64 = 1e12;
 pub const MIN_ROUGHNESS: f64 = 1e-4;
 /// Largest smooth `roughness` α.
 pub const MAX_ROUGHNESS: f64 = 10.0;
+/// Largest number of triangles of all objects together (2^26, ≈ 67 M).
+pub const MAX_SCENE_TRIANGLES: usize = 1 << 26;
+/// Largest number of normal-map texels of all glint materials together (2^28).
+pub const MAX_SCENE_TEXELS: usize = 1 << 28;
 /// Largest complex index of refraction component (`eta`, `k`).
 pub const MAX_IOR: f64 = 1e3;
 
@@ -364,11 +368,43 @@ pub fn parse_with_method(
         .camera(film.width, film.height)
         .map_err(|e| format!(" [{e}"))?;
 
+    // Procedural maps are counted before any is generated; map files as they load.
+    let mut texels = 0usize;
+    let too_many_texels = |name: &str, span| {
+        at(
+            span,
+            format!("material '{name}': the normal maps exceed {MAX_SCENE_TEXELS} texels together"),
+        )
+    };
+    for (name, m) in &spec.materials {
+        if let MaterialFile::Glint {
+            procedural: Some(p),
+            ..
+        } = m.get_ref()
+        {
+            texels = texels.saturating_add(p.size.saturating_mul(p.size));
+            if texels > MAX_SCENE_TEXELS {
+                return Err(too_many_texels(name, m.span()));
+            }
+        }
+    }
     let mut names = Vec::new();
     let mut materials = Vec::new();
     for (name, m) in &spec.materials {
         let material = build_material(m.get_ref(), base, method)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
+        if let (
+            Material::Glint(g),
+            MaterialFile::Glint {
+                procedural: None, ..
+            },
+        ) = (&material, m.get_ref())
+        {
+            texels += g.map.width() * g.map.height();
+            if texels > MAX_SCENE_TEXELS {
+                return Err(too_many_texels(name, m.span()));
+            }
+        }
         names.push(name.clone());
         materials.push(material);
     }
@@ -382,6 +418,33 @@ pub fn parse_with_method(
         .collect();
     reference_render(&glint_methods).map_err(|e| format!(" {e}"))?;
 
+    // Built-in meshes are counted before any is built; OBJ meshes as they load.
+    let mut triangles = 0usize;
+    for (i, o) in spec.objects.iter().enumerate() {
+        let o_ref = o.get_ref();
+        if o_ref.segments > MAX_SEGMENTS {
+            return Err(at(
+                o.span(),
+                format!(
+                    "objects[{i}] ({}): segments must be at most {MAX_SEGMENTS}, got {}",
+                    o_ref.mesh.get_ref(),
+                    o_ref.segments
+                ),
+            ));
+        }
+        if o_ref.mesh.get_ref() == "sphere" {
+            triangles += mesh::sphere_triangles(o_ref.segments);
+            if triangles > MAX_SCENE_TRIANGLES {
+                return Err(at(
+                    o.span(),
+                    format!(
+                        "objects[{i}] (sphere): the objects exceed {MAX_SCENE_TRIANGLES} \
+                         triangles together"
+                    ),
+                ));
+            }
+        }
+    }
     let mut objects = Vec::new();
     for (i, o) in spec.objects.iter().enumerate() {
         let (span, o) = (o.span(), o.get_ref());
@@ -403,21 +466,21 @@ pub fn parse_with_method(
                     ),
                 )
             })?;
-        if o.segments > MAX_SEGMENTS {
-            return Err(at(
-                span,
-                format!(
-                    "{name}: segments must be at most {MAX_SEGMENTS}, got {}",
-                    o.segments
-                ),
-            ));
-        }
         let mut m = match o.mesh.get_ref().as_str() {
             "plane" => mesh::plane(),
             "sphere" => mesh::sphere(o.segments),
             "cube" => mesh::cube(),
             file => mesh::load_obj(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?,
         };
+        if o.mesh.get_ref() != "sphere" {
+            triangles += m.indices.len();
+        }
+        if triangles > MAX_SCENE_TRIANGLES {
+            return Err(at(
+                span,
+                format!("{name}: the objects exceed {MAX_SCENE_TRIANGLES} triangles together"),
+            ));
+        }
         if matches!(materials[material], Material::Glint(_)) && m.uvs.is_none() {
             return Err(at(
                 span,

@@ -29,6 +29,13 @@ pub fn plane() -> TriangleMesh {
     }
 }
 
+/// The number of triangles of [`sphere`]`(segments)`, without building it.
+pub fn sphere_triangles(segments: u32) -> usize {
+    let n_phi = segments.max(3) as usize;
+    let n_theta = (segments / 2).max(2) as usize;
+    n_phi * (2 * n_theta - 2)
+}
+
 /// The unit sphere with `segments` divisions in longitude and `segments / 2` in latitude
 /// (at least 3 and 2). `u = φ / 2π` around the `y` axis, `v` from 0 at the south pole to 1
 /// at the north pole; the seam has duplicated vertices.
