@@ -309,3 +309,36 @@ fn cli_benches_the_built_in_demo() {
     let smooth = rows.iter().find(|r| r.contains("| smooth |")).unwrap();
     assert!(!smooth.contains("| 0.000e0 | 0.000e0 |"), "{smooth}");
 }
+
+#[test]
+fn charts_never_replace_a_non_regular_file_or_leave_a_temporary() {
+    use glints::bench::chart::{log_log_chart, Curve};
+    let dir = tempfile::tempdir().unwrap();
+    let curves = [Curve {
+        label: "a".into(),
+        points: vec![(1.0, 1.0), (10.0, 0.1)],
+    }];
+    let fifo = dir.path().join("c.png");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let e = log_log_chart(&fifo, "t", "x", "y", &curves).unwrap_err();
+    assert!(e.contains("not a regular file"), "{e}");
+    let e = log_log_chart(&dir.path().join("no/c.png"), "t", "x", "y", &curves).unwrap_err();
+    assert!(e.contains("does not exist"), "{e}");
+    let good = dir.path().join("good.png");
+    log_log_chart(&good, "t", "x", "y", &curves).unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["c.png", "good.png"]);
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo());
+}

@@ -61,8 +61,10 @@ pub fn log_log_chart(
     if !(x0 < x1 && y0 <= y1) {
         return Err(format!("chart {title}: nothing to plot"));
     }
+    // Refuses a missing directory or a non-regular target before drawing.
+    crate::io::check_writable(path).map_err(|e| e.to_string())?;
     let tmp = path.with_extension("tmp.png");
-    {
+    let drawn = (|| {
         let root = BitMapBackend::new(&tmp, (1000, 700)).into_drawing_area();
         let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
         root.fill(&WHITE).map_err(err)?;
@@ -111,9 +113,14 @@ pub fn log_log_chart(
             .label_font(("sans-serif", 18))
             .draw()
             .map_err(err)?;
-        root.present().map_err(err)?;
+        root.present().map_err(err)
+    })()
+    .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));
+    if drawn.is_err() {
+        // The temporary may not exist; nothing more to report.
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+    drawn
 }
 
 /// Speed–accuracy curves from benchmark rows: per method, mean over maps of the time per
