@@ -342,3 +342,12 @@ fn charts_never_replace_a_non_regular_file_or_leave_a_temporary() {
         .file_type()
         .is_fifo());
 }
+
+#[test]
+fn bench_film_sizes_share_the_render_caps() {
+    assert_eq!("64x48".parse::<FilmSize>().unwrap(), size(64, 48));
+    let e = "32768x32768".parse::<FilmSize>().unwrap_err();
+    assert!(e.contains("pixels"), "{e}");
+    let e = "40000x10".parse::<FilmSize>().unwrap_err();
+    assert!(e.contains("32768"), "{e}");
+}

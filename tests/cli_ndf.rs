@@ -186,19 +186,15 @@ fn devices_fifos_huge_inputs_and_clashing_outputs_are_refused() {
         .unwrap()
         .success());
     let out = dir.path().join("d.exr");
+    // `extra` may replace the default centre and roughness.
     let run = |map: &Path, extra: &[&str]| {
-        let mut all = vec![
-            "ndf",
-            map.to_str().unwrap(),
-            "--center",
-            "1,2",
-            "--sigma",
-            "1,1",
-            "--roughness",
-            "0.05",
-            "--res",
-            "4",
-        ];
+        let mut all = vec!["ndf", map.to_str().unwrap(), "--sigma", "1,1", "--res", "4"];
+        if !extra.contains(&"--center") {
+            all.extend_from_slice(&["--center", "1,2"]);
+        }
+        if !extra.contains(&"--roughness") {
+            all.extend_from_slice(&["--roughness", "0.05"]);
+        }
         all.extend_from_slice(extra);
         let o = glints(&all);
         assert!(!o.status.success(), "{extra:?} succeeded");
@@ -212,7 +208,7 @@ fn devices_fifos_huge_inputs_and_clashing_outputs_are_refused() {
     assert!(e.contains("not a regular file"), "{e}");
     // A centre so far out that every value came out 0.
     let e = run(&map, &["-o", o, "--center", "1e300,1"]);
-    assert!(e.contains("--center"), "{e}");
+    assert!(e.contains("--center must be within ±1e8 texels"), "{e}");
     let e = run(
         &map,
         &[
@@ -224,7 +220,10 @@ fn devices_fifos_huge_inputs_and_clashing_outputs_are_refused() {
             "100000000000000",
         ],
     );
-    assert!(e.contains("--samples"), "{e}");
+    assert!(e.contains("--samples must be in 1..=1000000000"), "{e}");
+    // A roughness so small that every value came out 0.
+    let e = run(&map, &["-o", o, "--roughness", "1e-300"]);
+    assert!(e.contains("--roughness must be in [1e-4, 1)"), "{e}");
     // The PNG clashes with the EXR, or cannot be written: nothing is computed or written.
     let e = run(
         &map,

@@ -361,9 +361,6 @@ pub fn equal_error_table(
     s
 }
 
-/// Largest film side `glints bench --scene` accepts, pixels (as `glints render`).
-pub const MAX_FILM_SIDE: usize = 1 << 15;
-
 /// Film sizes of `glints bench --scene` when `--sizes` is not given.
 pub const DEFAULT_SIZES: &str = "800x600,400x300,200x150";
 
@@ -383,11 +380,8 @@ impl FromStr for FilmSize {
             w.trim().parse().map_err(|_| bad())?,
             h.trim().parse().map_err(|_| bad())?,
         );
-        if width == 0 || height == 0 || width > MAX_FILM_SIDE || height > MAX_FILM_SIDE {
-            return Err(format!(
-                "film size '{s}': each side must be in 1..={MAX_FILM_SIDE}"
-            ));
-        }
+        crate::scene::check_film(width, height, 1)
+            .map_err(|e| format!("film size '{s}' refused: {e}"))?;
         Ok(FilmSize { width, height })
     }
 }

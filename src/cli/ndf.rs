@@ -125,9 +125,10 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         "signed" => Encoding::Signed,
         e => return Err(format!("--encoding: '{e}' is not auto, unorm or signed")),
     };
-    if !(args.roughness > 0.0 && args.roughness.is_finite()) {
+    let min = crate::scene::file::MIN_ROUGHNESS;
+    if !(min..1.0).contains(&args.roughness) {
         return Err(format!(
-            "--roughness must be a positive number, got {}",
+            "--roughness must be in [{min:e}, 1), got {}",
             args.roughness
         ));
     }
