@@ -66,7 +66,8 @@ impl Camera {
         let right = forward.cross(up.normalize_or_zero());
         if !right.is_finite() || right.length() < MIN_UP_SINE {
             return Err(
-                "camera: up must be a finite vector not parallel to the viewing direction".into(),
+                "camera: up must not be parallel to the viewing direction (and must be finite)"
+                    .into(),
             );
         }
         let right = right.normalize();
