@@ -3,7 +3,7 @@
 
 use super::film::Film;
 use super::integrator::{render, Mode, RenderSettings, RenderSummary};
-use crate::io::{write_exr_rgb, write_png_srgb};
+use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
 use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use crate::ndf::Method;
 use crate::scene::{demo, file, SceneDesc};
@@ -46,7 +46,7 @@ pub struct RenderArgs {
     /// is integrated as one linear patch when its footprint share × (residual/σr)² ≤ θ.
     #[arg(long)]
     pub lod_threshold: Option<f64>,
-    /// Worker threads (default: one per core).
+    /// Worker threads, at most 256 (default 0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// No progress bar or summary.
@@ -57,6 +57,9 @@ pub struct RenderArgs {
     #[arg(long)]
     pub compare_smooth: bool,
 }
+
+/// Largest `--threads`.
+pub const MAX_THREADS: usize = 256;
 
 /// Sub-pixel rays per pixel of the brute-force reference render when `--spp` is not given.
 pub const REFERENCE_SPP: u32 = 256;
@@ -84,12 +87,24 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         .png
         .clone()
         .unwrap_or_else(|| args.output.with_extension("png"));
-    if png == args.output {
+    if same_file(&png, &args.output) {
         return Err(format!(
-            "the EXR and PNG outputs are the same file '{}'; give -o a .exr name or --png \
-             another path",
+            "the EXR and PNG outputs '{}' and '{}' are the same file; give -o a .exr name or \
+             --png another path",
+            args.output.display(),
             png.display()
         ));
+    }
+    if args.threads > MAX_THREADS {
+        return Err(format!(
+            "--threads must be at most {MAX_THREADS}, got {}",
+            args.threads
+        ));
+    }
+    // Before any work: both outputs must be writable, so a bad --png cannot fail after
+    // the render (and after the EXR was replaced).
+    for p in [&args.output, &png] {
+        check_writable(p).map_err(|e| e.to_string())?;
     }
     let start = std::time::Instant::now();
     let mut desc: SceneDesc = match &args.scene {
@@ -109,11 +124,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let reference = desc.is_reference_render()?;
     let width = args.width.unwrap_or(desc.film.width);
     let height = args.height.unwrap_or(desc.film.height);
-    if width == 0 || height == 0 || width > 1 << 15 || height > 1 << 15 {
-        return Err(format!(
-            "film size {width}×{height} must be in 1..=32768 per side"
-        ));
-    }
+    let spp = args.spp.unwrap_or(if reference {
+        REFERENCE_SPP
+    } else {
+        desc.film.spp
+    });
+    crate::scene::check_film(width, height, spp)?;
     let settings = RenderSettings {
         width,
         height,
@@ -121,7 +137,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         filter_sigma: desc.film.filter_sigma,
         mode: if reference {
             Mode::Reference {
-                rays_per_pixel: args.spp.unwrap_or(REFERENCE_SPP),
+                rays_per_pixel: spp,
             }
         } else {
             Mode::Pndf
@@ -145,8 +161,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         summary.pndf_queries += s2.pndf_queries;
     }
     let rgb = film.interleaved();
-    write_exr_rgb(&args.output, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
-    write_png_srgb(&png, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    // Both encoded before either replaces its target.
+    let exr =
+        stage_exr_rgb(&args.output, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    let png = stage_png_srgb(&png, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
+    exr.commit().map_err(|e| e.to_string())?;
+    png.commit().map_err(|e| e.to_string())?;
     if !args.quiet {
         let memory =
             peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
@@ -178,8 +198,9 @@ fn peak_memory_mb() -> Option<f64> {
 /// Writes a procedural normal map as a float EXR holding signed `(nx, ny, nz)`.
 pub fn run_gen_normalmap(args: &GenNormalMapArgs) -> Result<(), String> {
     let kind: SurfaceKind = args.kind.parse()?;
-    if args.size == 0 || args.size > 16384 {
-        return Err(format!("--size must be in 1..=16384, got {}", args.size));
+    // 8192² RGB stays within what the image reader accepts (MAX_IMAGE_VALUES).
+    if args.size == 0 || args.size > 8192 {
+        return Err(format!("--size must be in 1..=8192, got {}", args.size));
     }
     let normals = generate_normals(kind, args.size, args.size, args.seed);
     let rgb: Vec<f32> = normals.iter().flatten().copied().collect();

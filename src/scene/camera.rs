@@ -34,6 +34,9 @@ pub struct RayDifferential {
     pub dy_dir: DVec3,
 }
 
+/// Smallest sine of the angle between `up` and the viewing direction [`Camera::new`] takes.
+pub const MIN_UP_SINE: f64 = 1e-6;
+
 impl Camera {
     /// A pinhole camera for a `width × height` pixel film. Errors name the bad parameter.
     pub fn new(
@@ -44,14 +47,30 @@ impl Camera {
         width: usize,
         height: usize,
     ) -> Result<Camera, String> {
-        let forward = (look_at - position).normalize_or_zero();
-        if forward == DVec3::ZERO || !forward.is_finite() {
-            return Err("camera: position and look_at must differ and be finite".into());
+        for (v, what) in [(position, "position"), (look_at, "look_at")] {
+            if !super::within_coord_bound(v) {
+                return Err(format!(
+                    "camera: {what} {v} must be finite with every coordinate within ±{:e} \
+                     scene units (rays are traced in f32)",
+                    super::MAX_COORD
+                ));
+            }
         }
-        let right = forward.cross(up).normalize_or_zero();
-        if right == DVec3::ZERO || !right.is_finite() {
-            return Err("camera: up must not be parallel to the viewing direction".into());
+        // Distinct and not parallel to `up` as the f32 tracer sees them, not only in f64.
+        let forward = (look_at.as_vec3() - position.as_vec3())
+            .as_dvec3()
+            .normalize_or_zero();
+        if forward == DVec3::ZERO {
+            return Err("camera: position and look_at must differ (in f32)".into());
         }
+        let right = forward.cross(up.normalize_or_zero());
+        if !right.is_finite() || right.length() < MIN_UP_SINE {
+            return Err(
+                "camera: up must not be parallel to the viewing direction (and must be finite)"
+                    .into(),
+            );
+        }
+        let right = right.normalize();
         if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
             return Err(format!(
                 "camera: fov must be in (0, 180) degrees, got {fov_y_deg}"
@@ -76,9 +95,11 @@ impl Camera {
 
     /// The same camera with a thin lens of aperture radius `radius` focused at `distance`.
     pub fn with_thin_lens(mut self, radius: f64, distance: f64) -> Result<Camera, String> {
-        if !radius.is_finite() || radius < 0.0 || !distance.is_finite() || distance <= 0.0 {
+        let max = super::MAX_COORD;
+        if !((0.0..=max).contains(&radius) && distance > 0.0 && distance <= max) {
             return Err(format!(
-                "camera: aperture radius must be ≥ 0 and focus distance > 0 (got {radius}, {distance})"
+                "camera: aperture radius must be in [0, {max:e}] and focus distance in \
+                 (0, {max:e}] (got {radius}, {distance})"
             ));
         }
         self.lens_radius = radius;

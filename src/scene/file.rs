@@ -232,6 +232,73 @@ fn default_segments() -> u32 {
     96
 }
 
+/// Largest scene file read, in bytes (16 MiB).
+pub const MAX_SCENE_BYTES: u64 = 16 << 20;
+/// Largest sphere `segments` (longitude divisions; 4096 gives ≈ 16.8 M triangles).
+pub const MAX_SEGMENTS: u32 = 4096;
+/// Largest `tiling` (map repeats per UV unit): keeps texel coordinates exact in f32/f64
+/// for maps up to 8192 texels wide.
+pub const MAX_TILING: f64 = 1e4;
+/// Largest light intensity, irradiance and background radiance (per channel): keeps every
+/// pixel finite in f32.
+pub const MAX_RADIANCE: f64 = 1e12;
+/// Smallest smooth `roughness` α and glint `sigma_r`: sharper lobes overflow to Inf/NaN
+/// pixels under bright lights.
+pub const MIN_ROUGHNESS: f64 = 1e-4;
+/// Largest smooth `roughness` α.
+pub const MAX_ROUGHNESS: f64 = 10.0;
+/// Largest number of triangles of all objects together (2^26, ≈ 67 M).
+pub const MAX_SCENE_TRIANGLES: usize = 1 << 26;
+/// Largest number of normal-map texels of all glint materials together (2^28).
+pub const MAX_SCENE_TEXELS: usize = 1 << 28;
+/// Largest complex index of refraction component (`eta`, `k`).
+pub const MAX_IOR: f64 = 1e3;
+
+/// Reads a file of at most `max` bytes as UTF-8, refusing anything but a regular file (a
+/// FIFO or device would block or never end). `what` names it in errors.
+pub(crate) fn read_regular_file(path: &Path, max: u64, what: &str) -> Result<String, String> {
+    use std::io::Read;
+    let fail = |m: String| format!("cannot read {what} '{}': {m}", path.display());
+    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(fail("it is not a regular file".into()));
+    }
+    if meta.len() > max {
+        return Err(fail(format!(
+            "it is {} bytes, more than the {max} allowed",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(max + 1).read_to_string(&mut text))
+        .map_err(|e| fail(e.to_string()))?;
+    if text.len() as u64 > max {
+        return Err(fail(format!("it grew past the {max} bytes allowed")));
+    }
+    Ok(text)
+}
+
+/// What a toml error says about `text`: its message or, where toml gives none (as for a
+/// stray carriage return or a missing value), the column and what stands there.
+fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let msg = e.message().trim();
+    if !msg.is_empty() {
+        return msg.to_string();
+    }
+    let Some(at) = e.span().map(|s| s.start.min(text.len())) else {
+        return "invalid TOML syntax".to_string();
+    };
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let column = text[line_start..at].chars().count() + 1;
+    let found = match text[at..].chars().next() {
+        None => "the file ends where a value or key is expected".to_string(),
+        Some('\r') => "a carriage return (\\r) not followed by a newline".to_string(),
+        Some(c) => format!("unexpected {c:?}"),
+    };
+    format!("invalid TOML syntax at column {column}: {found}")
+}
+
 /// The 1-based line of byte offset `pos` in `text`.
 fn line_of(text: &str, pos: usize) -> usize {
     text[..pos.min(text.len())].matches('\n').count() + 1
@@ -245,8 +312,7 @@ pub fn load(path: &Path) -> Result<SceneDesc, String> {
 /// [`load`], with every glint material built with `method` instead of its own when given
 /// (so each evaluator is built once, for the method that renders).
 pub fn load_with_method(path: &Path, method: Option<Method>) -> Result<SceneDesc, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read scene '{}': {e}", path.display()))?;
+    let text = read_regular_file(path, MAX_SCENE_BYTES, "scene")?;
     let base = path.parent().unwrap_or(Path::new("."));
     parse_with_method(&text, base, method).map_err(|e| format!("{}:{e}", path.display()))
 }
@@ -265,7 +331,7 @@ pub fn parse_with_method(
 ) -> Result<SceneDesc, String> {
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
-        let msg = e.message().to_string();
+        let msg = toml_message(&e, text);
         match line {
             Some(l) => format!("{l}: {msg}"),
             None => format!(" {msg}"),
@@ -284,30 +350,61 @@ pub fn parse_with_method(
         focus_distance: c.focus_distance,
     };
     let f = &spec.film;
-    if f.width == 0
-        || f.height == 0
-        || f.spp == 0
-        || f.filter_sigma.is_nan()
-        || f.filter_sigma <= 0.0
-    {
-        return Err(" [film]: width, height and spp must be ≥ 1 and filter_sigma > 0".into());
+    if !(f.filter_sigma > 0.0 && f.filter_sigma <= 1e3) {
+        return Err(format!(
+            " [film]: filter_sigma must be in (0, 1e3] pixels, got {}",
+            f.filter_sigma
+        ));
     }
+    crate::scene::check_film(f.width, f.height, f.spp).map_err(|e| format!(" [film]: {e}"))?;
     let film = FilmSpec {
         width: f.width,
         height: f.height,
         filter_sigma: f.filter_sigma,
         spp: f.spp,
-        background: DVec3::from_array(f.background),
+        background: radiance(f.background, "[film] background").map_err(|e| format!(" {e}"))?,
     };
     camera
         .camera(film.width, film.height)
         .map_err(|e| format!(" [{e}"))?;
 
+    // Procedural maps are counted before any is generated; map files as they load.
+    let mut texels = 0usize;
+    let too_many_texels = |name: &str, span| {
+        at(
+            span,
+            format!("material '{name}': the normal maps exceed {MAX_SCENE_TEXELS} texels together"),
+        )
+    };
+    for (name, m) in &spec.materials {
+        if let MaterialFile::Glint {
+            procedural: Some(p),
+            ..
+        } = m.get_ref()
+        {
+            texels = texels.saturating_add(p.size.saturating_mul(p.size));
+            if texels > MAX_SCENE_TEXELS {
+                return Err(too_many_texels(name, m.span()));
+            }
+        }
+    }
     let mut names = Vec::new();
     let mut materials = Vec::new();
     for (name, m) in &spec.materials {
         let material = build_material(m.get_ref(), base, method)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
+        if let (
+            Material::Glint(g),
+            MaterialFile::Glint {
+                procedural: None, ..
+            },
+        ) = (&material, m.get_ref())
+        {
+            texels += g.map.width() * g.map.height();
+            if texels > MAX_SCENE_TEXELS {
+                return Err(too_many_texels(name, m.span()));
+            }
+        }
         names.push(name.clone());
         materials.push(material);
     }
@@ -321,6 +418,33 @@ pub fn parse_with_method(
         .collect();
     reference_render(&glint_methods).map_err(|e| format!(" {e}"))?;
 
+    // Built-in meshes are counted before any is built; OBJ meshes as they load.
+    let mut triangles = 0usize;
+    for (i, o) in spec.objects.iter().enumerate() {
+        let o_ref = o.get_ref();
+        if o_ref.segments > MAX_SEGMENTS {
+            return Err(at(
+                o.span(),
+                format!(
+                    "objects[{i}] ({}): segments must be at most {MAX_SEGMENTS}, got {}",
+                    o_ref.mesh.get_ref(),
+                    o_ref.segments
+                ),
+            ));
+        }
+        if o_ref.mesh.get_ref() == "sphere" {
+            triangles += mesh::sphere_triangles(o_ref.segments);
+            if triangles > MAX_SCENE_TRIANGLES {
+                return Err(at(
+                    o.span(),
+                    format!(
+                        "objects[{i}] (sphere): the objects exceed {MAX_SCENE_TRIANGLES} \
+                         triangles together"
+                    ),
+                ));
+            }
+        }
+    }
     let mut objects = Vec::new();
     for (i, o) in spec.objects.iter().enumerate() {
         let (span, o) = (o.span(), o.get_ref());
@@ -348,6 +472,15 @@ pub fn parse_with_method(
             "cube" => mesh::cube(),
             file => mesh::load_obj(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?,
         };
+        if o.mesh.get_ref() != "sphere" {
+            triangles += m.indices.len();
+        }
+        if triangles > MAX_SCENE_TRIANGLES {
+            return Err(at(
+                span,
+                format!("{name}: the objects exceed {MAX_SCENE_TRIANGLES} triangles together"),
+            ));
+        }
         if matches!(materials[material], Material::Glint(_)) && m.uvs.is_none() {
             return Err(at(
                 span,
@@ -355,11 +488,24 @@ pub fn parse_with_method(
             ));
         }
         let scale = o.scale.vec();
-        if scale.min_element().abs() == 0.0 || !scale.is_finite() {
+        if scale.abs().min_element() == 0.0 || !scale.is_finite() {
             return Err(at(
                 span,
                 format!("{name}: scale must be finite and non-zero"),
             ));
+        }
+        let translate = DVec3::from_array(o.translate);
+        if !crate::scene::within_coord_bound(translate) {
+            return Err(at(
+                span,
+                format!(
+                    "{name}: translate must be finite and within ±{:e}",
+                    crate::scene::MAX_COORD
+                ),
+            ));
+        }
+        if !DVec3::from_array(o.rotate).is_finite() {
+            return Err(at(span, format!("{name}: rotate must be finite")));
         }
         let t = mesh::transform_matrix(
             DVec3::from_array(o.translate),
@@ -367,6 +513,20 @@ pub fn parse_with_method(
             scale,
         );
         mesh::transform_mesh(&mut m, t);
+        if let Some(p) = m
+            .positions
+            .iter()
+            .find(|p| !crate::scene::within_coord_bound(p.as_dvec3()))
+        {
+            return Err(at(
+                span,
+                format!(
+                    "{name}: vertex {p} (after scale, rotate, translate) is not finite or \
+                     outside ±{:e} scene units",
+                    crate::scene::MAX_COORD
+                ),
+            ));
+        }
         objects.push(Object {
             name,
             mesh: m,
@@ -393,21 +553,34 @@ pub fn parse_with_method(
     })
 }
 
-fn rgb(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+/// An RGB triple with every channel in `[0, max]`; errors name `what`.
+fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
     let v = DVec3::from_array(v);
-    if v.is_finite() && v.min_element() >= 0.0 {
+    if v.is_finite() && v.min_element() >= 0.0 && v.max_element() <= max {
         Ok(v)
     } else {
-        Err(format!("{what} must be finite and ≥ 0, got {v}"))
+        Err(format!(
+            "{what} must be finite and in [0, {max:e}], got {v}"
+        ))
     }
+}
+
+/// A reflectance (albedo, base): every channel in `[0, 1]`.
+fn reflectance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+    rgb_in(v, 1.0, what)
+}
+
+/// A radiometric quantity (intensity, irradiance, background): in `[0, MAX_RADIANCE]`.
+fn radiance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+    rgb_in(v, MAX_RADIANCE, what)
 }
 
 fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
     match (&m.metal, m.eta, m.k) {
         (Some(name), None, None) => Ok(name.parse::<Metal>()?.ior()),
         (None, Some(eta), Some(k)) => Ok(ComplexIor {
-            eta: rgb(eta, "eta")?,
-            k: rgb(k, "k")?,
+            eta: rgb_in(eta, MAX_IOR, "eta")?,
+            k: rgb_in(k, MAX_IOR, "k")?,
         }),
         (None, None, None) => Err("needs metal = \"<preset>\" or eta = [..] and k = [..]".into()),
         _ => Err("give either metal = \"<preset>\" or both eta and k, not a mix".into()),
@@ -421,17 +594,20 @@ fn build_material(
     method_override: Option<Method>,
 ) -> Result<Material, String> {
     match m {
-        MaterialFile::Diffuse { albedo } => {
-            Ok(Material::Diffuse(rgb(albedo.vec().to_array(), "albedo")?))
-        }
+        MaterialFile::Diffuse { albedo } => Ok(Material::Diffuse(reflectance(
+            albedo.vec().to_array(),
+            "albedo",
+        )?)),
         MaterialFile::Smooth {
             metal,
             roughness,
             distribution,
             base: albedo,
         } => {
-            if !(*roughness > 0.0 && roughness.is_finite()) {
-                return Err(format!("roughness must be > 0, got {roughness}"));
+            if !(MIN_ROUGHNESS..=MAX_ROUGHNESS).contains(roughness) {
+                return Err(format!(
+                    "roughness must be in [{MIN_ROUGHNESS:e}, {MAX_ROUGHNESS}], got {roughness}"
+                ));
             }
             Ok(Material::Smooth(SmoothConductor {
                 ior: build_ior(metal)?,
@@ -439,7 +615,7 @@ fn build_material(
                     distribution: distribution.parse::<Distribution>()?,
                     alpha: *roughness,
                 },
-                base: rgb(*albedo, "base")?,
+                base: reflectance(*albedo, "base")?,
             }))
         }
         MaterialFile::Glint {
@@ -457,6 +633,11 @@ fn build_material(
             shadowing,
             base: albedo,
         } => {
+            if !(MIN_ROUGHNESS..1.0).contains(sigma_r) {
+                return Err(format!(
+                    "sigma_r must be in [{MIN_ROUGHNESS:e}, 1), got {sigma_r}"
+                ));
+            }
             let map = match (normal_map, procedural) {
                 (Some(p), None) => load_map_file(&base.join(p), encoding, *flip_y)?,
                 (None, Some(p)) => {
@@ -479,8 +660,13 @@ fn build_material(
                 Vec2OrScalar::Scalar(s) => DVec2::splat(s),
                 Vec2OrScalar::Vec(v) => DVec2::from_array(v),
             };
-            if !(tiling.min_element() > 0.0 && tiling.is_finite()) {
-                return Err(format!("tiling must be > 0, got {tiling}"));
+            if !(tiling.is_finite()
+                && tiling.min_element() > 0.0
+                && tiling.max_element() <= MAX_TILING)
+            {
+                return Err(format!(
+                    "tiling must be in (0, {MAX_TILING:e}], got {tiling}"
+                ));
             }
             if *subdivision == 0 || *subdivision as usize > MAX_SUBDIV {
                 return Err(format!(
@@ -511,7 +697,7 @@ fn build_material(
                 ..defaults
             };
             let ior = build_ior(metal)?;
-            let base = rgb(*albedo, "base")?;
+            let base = reflectance(*albedo, "base")?;
             let mut g = GlintConductor::new(ior, Arc::new(map), *sigma_r, method, &options)?;
             g.tiling = tiling;
             g.base = base;
@@ -546,10 +732,13 @@ fn load_map_file(path: &Path, encoding: &str, flip_y: bool) -> Result<NormalMap,
 fn build_light(l: &LightFile) -> Result<Light, String> {
     let pos = |v: [f64; 3], what: &str| {
         let v = DVec3::from_array(v);
-        if v.is_finite() {
+        if crate::scene::within_coord_bound(v) {
             Ok(v)
         } else {
-            Err(format!("{what} must be finite"))
+            Err(format!(
+                "{what} must be finite and within ±{:e} scene units, got {v}",
+                crate::scene::MAX_COORD
+            ))
         }
     };
     Ok(match l {
@@ -558,7 +747,7 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             intensity,
         } => Light::Point {
             position: pos(*position, "position")?,
-            intensity: rgb(intensity.vec().to_array(), "intensity")?,
+            intensity: radiance(intensity.vec().to_array(), "intensity")?,
         },
         LightFile::Directional {
             direction,
@@ -576,7 +765,7 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             }
             Light::Directional {
                 direction: d,
-                irradiance: rgb(irradiance.vec().to_array(), "irradiance")?,
+                irradiance: radiance(irradiance.vec().to_array(), "irradiance")?,
                 angular_radius: angular_radius.to_radians(),
             }
         }
@@ -585,13 +774,16 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
             radius,
             intensity,
         } => {
-            if !(*radius > 0.0 && radius.is_finite()) {
-                return Err(format!("radius must be > 0, got {radius}"));
+            if !(*radius > 0.0 && *radius <= crate::scene::MAX_COORD) {
+                return Err(format!(
+                    "radius must be in (0, {:e}], got {radius}",
+                    crate::scene::MAX_COORD
+                ));
             }
             Light::Sphere {
                 center: pos(*center, "center")?,
                 radius: *radius,
-                intensity: rgb(intensity.vec().to_array(), "intensity")?,
+                intensity: radiance(intensity.vec().to_array(), "intensity")?,
             }
         }
     })
