@@ -478,7 +478,11 @@ fn bad_queries_are_error_codes_and_leave_outputs_untouched() {
             );
             assert!(msg.contains(needle), "{msg:?} lacks {needle:?}");
         }
-        for hv in [[0.0, 0.0, 0.0], [f64::NAN, 0.0, 1.0], [1e308, 1e308, 1e308]] {
+        for hv in [
+            [0.0, 0.0, 0.0],
+            [f64::NAN, 0.0, 1.0],
+            [f64::INFINITY, 0.0, 1.0],
+        ] {
             assert_eq!(
                 glints_material_eval_pndf(m, &good, hv.as_ptr(), &mut d),
                 GLINTS_ERROR_INVALID_ARGUMENT
@@ -615,7 +619,15 @@ fn panics_are_caught_reported_and_sent_to_the_callback() {
     let code = unsafe { glints_material_eval_pndf(m, &fp, [0.0, 0.0, 1.0].as_ptr(), &mut d) };
     glints_set_error_callback(None, null_mut());
     assert_eq!(code, GlintsError::GLINTS_ERROR_INTERNAL);
-    assert!(last_message().contains("internal error (panic): deliberate test panic"));
+    let msg = last_message();
+    assert!(
+        msg.contains("internal error (panic): deliberate test panic (at "),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("capi_ndf.rs:"),
+        "the message says where: {msg}"
+    );
     assert_eq!(CALLS.load(Ordering::SeqCst), 1);
     // The last error is per thread: another thread sees none.
     let other = std::thread::spawn(|| (glints_last_error(), last_message()))
@@ -1284,4 +1296,166 @@ fn bad_brdf_descriptions_and_queries_are_named() {
         );
         glints_material_release(m);
     }
+}
+
+/// Issue 10: a panic caught by the library must not reach the host's stderr (the default
+/// hook prints it). Re-runs the panic test in a child process and reads its stderr.
+#[test]
+fn caught_panics_print_nothing_to_stderr() {
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "panics_are_caught_reported_and_sent_to_the_callback",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("1 passed"),
+        "the child ran the test: {stdout}"
+    );
+    assert!(
+        !stderr.contains("deliberate test panic") && !stderr.contains("panicked"),
+        "the caught panic was printed: {stderr}"
+    );
+}
+
+/// Issue 10: numbers in messages are short, `sigma_r` must be in (0, 1) as documented,
+/// `reference_samples` is read (and bounded) only by the reference method.
+#[test]
+fn material_bounds_are_documented_and_messages_short() {
+    let normals = [[0.0f32, 0.0, 1.0]; 16];
+    let m = map_from(normals.as_flattened(), 4, 4, 3, 0, None).unwrap();
+    let mut desc = GlintsMaterialDesc {
+        method: GlintsMethod::Exact as u32,
+        sigma_r: 0.0,
+        subdivision: 0,
+        kappa_p: 0.0,
+        kappa_r: 0.0,
+        reference_samples: 0,
+        seed: 0,
+        fresnel: GlintsFresnel::default(),
+        shadowing: 0,
+        base_albedo: [0.0; 3],
+        tiling: [0.0; 2],
+        tolerance: 0.0,
+        lod_threshold: 0.0,
+    };
+    // SAFETY: valid out-pointer.
+    assert_eq!(
+        unsafe { glints_material_desc_default(&mut desc) },
+        GlintsError::GLINTS_OK
+    );
+    let new = |d: &GlintsMaterialDesc| {
+        let mut mat = null_mut();
+        // SAFETY: live map, valid pointers.
+        let code = unsafe { glints_material_new(m, d, &mut mat) };
+        if code == GlintsError::GLINTS_OK {
+            // SAFETY: the reference just created.
+            unsafe { glints_material_release(mat) };
+            Ok(())
+        } else {
+            assert!(mat.is_null());
+            Err((code, last_message()))
+        }
+    };
+    for sigma_r in [1e300, 1.0, 0.0, -1e-300] {
+        let (code, msg) = new(&GlintsMaterialDesc { sigma_r, ..desc }).unwrap_err();
+        assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+        assert!(
+            msg.contains("desc->sigma_r = ") && msg.contains("must be in (0, 1)"),
+            "{msg}"
+        );
+        assert!(msg.len() < 120, "{msg}");
+    }
+    let (_, msg) = new(&GlintsMaterialDesc {
+        sigma_r: 1e300,
+        ..desc
+    })
+    .unwrap_err();
+    assert!(msg.contains("= 1e300 must"), "{msg}");
+    new(&GlintsMaterialDesc {
+        sigma_r: 0.5,
+        ..desc
+    })
+    .unwrap();
+    // Non-reference methods ignore reference_samples, whatever its value.
+    for method in [
+        GlintsMethod::Exact,
+        GlintsMethod::Smooth,
+        GlintsMethod::Auto,
+    ] {
+        for reference_samples in [0, u64::MAX] {
+            new(&GlintsMaterialDesc {
+                method: method as u32,
+                reference_samples,
+                ..desc
+            })
+            .unwrap_or_else(|e| panic!("{method:?} {reference_samples}: {e:?}"));
+        }
+    }
+    for reference_samples in [0, u64::MAX, GLINTS_MAX_REFERENCE_SAMPLES + 1] {
+        let (code, msg) = new(&GlintsMaterialDesc {
+            method: GlintsMethod::Reference as u32,
+            reference_samples,
+            ..desc
+        })
+        .unwrap_err();
+        assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+        assert!(
+            msg.contains(&format!(
+                "desc->reference_samples = {reference_samples} must be in 1..=100000000"
+            )),
+            "{msg}"
+        );
+    }
+    new(&GlintsMaterialDesc {
+        method: GlintsMethod::Reference as u32,
+        reference_samples: GLINTS_MAX_REFERENCE_SAMPLES,
+        ..desc
+    })
+    .unwrap();
+    // SAFETY: releasing the reference this test owns.
+    unsafe { glints_normal_map_release(m) };
+}
+
+/// Issue 10: "any nonzero length" holds for half vectors and directions of length 1e-200
+/// and 1e200 (their squared length under- or overflows): the same values as unit length.
+#[test]
+fn half_vectors_and_directions_of_extreme_length_are_normalised() {
+    let (w, h, sr) = (16usize, 16usize, 0.05);
+    let m = probe_material(w, h, sr);
+    let fp = GlintsFootprint {
+        center: [5.5, 6.25],
+        cov: [4.0, 1.0, 2.0],
+        space: GlintsSpace::Texels as u32,
+    };
+    let dir = [0.3, -0.4, 2.0];
+    let pndf = |v: [f64; 3]| {
+        let mut d = f64::NAN;
+        // SAFETY: live handle and valid pointers.
+        let code = unsafe { glints_material_eval_pndf(m, &fp, v.as_ptr(), &mut d) };
+        assert_eq!(code, GlintsError::GLINTS_OK, "{v:?}: {}", last_message());
+        d
+    };
+    let want = pndf(dir);
+    assert!(want > 0.0);
+    for scale in [1e-200, 1e200, 1e-300, 1e300] {
+        let got = pndf(dir.map(|x| x * scale));
+        assert!(
+            (got - want).abs() <= 1e-12 * want,
+            "scale {scale}: {got} vs {want}"
+        );
+    }
+    let mut d = 7.0;
+    // SAFETY: live handle and valid pointers.
+    let code = unsafe { glints_material_eval_pndf(m, &fp, [0.0; 3].as_ptr(), &mut d) };
+    assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+    assert_eq!(d, 7.0);
+    // SAFETY: releasing the reference this test owns.
+    unsafe { glints_material_release(m) };
 }

@@ -371,7 +371,7 @@ fn bad_scene_arguments_are_named() {
         expect(
             glints_scene_add_diffuse_material(scene, [0.5, f64::NAN, 0.5].as_ptr(), &mut id),
             invalid,
-            "albedo_rgb = [0.5, NaN, 0.5] must be finite and ≥ 0",
+            "albedo_rgb = [0.5, NaN, 0.5] must be finite, ≥ 0 and ≤ 1e12",
         );
         let bad_tri = TriangleMesh {
             indices: vec![[0, 1, 7]],
@@ -433,7 +433,7 @@ fn bad_scene_arguments_are_named() {
         expect(
             glints_scene_add_smooth_conductor(scene, &smooth, &mut id),
             invalid,
-            "desc->alpha = 0 must be finite and > 0",
+            "desc->alpha = 0.0 must be finite and > 0",
         );
 
         expect(
@@ -444,22 +444,22 @@ fn bad_scene_arguments_are_named() {
         expect(
             glints_scene_add_point_light(scene, v.as_ptr(), [1.0, -1.0, 1.0].as_ptr()),
             invalid,
-            "`intensity` = [1, -1, 1] must be ≥ 0",
+            "`intensity` = [1.0, -1.0, 1.0] must be finite, ≥ 0 and ≤ 1e12",
         );
         expect(
             glints_scene_add_directional_light(scene, [0.0; 3].as_ptr(), v.as_ptr(), 0.0),
             invalid,
-            "`direction` = [0, 0, 0] must be nonzero",
+            "`direction` = [0.0, 0.0, 0.0] must be nonzero",
         );
         expect(
             glints_scene_add_directional_light(scene, v.as_ptr(), v.as_ptr(), 2.0),
             invalid,
-            "angular_radius = 2 must be in [0, π/2)",
+            "angular_radius = 2.0 must be in [0, π/2)",
         );
         expect(
             glints_scene_add_sphere_light(scene, v.as_ptr(), 0.0, v.as_ptr()),
             invalid,
-            "radius = 0 must be finite and > 0",
+            "radius = 0.0 must be finite and > 0",
         );
         expect(
             glints_scene_add_sphere_light(scene, v.as_ptr(), 1.0, null()),
@@ -476,7 +476,7 @@ fn bad_scene_arguments_are_named() {
                 40.0,
             ),
             invalid,
-            "up must not be parallel",
+            "is parallel to the viewing direction",
         );
         expect(
             glints_scene_set_camera(scene, eye.as_ptr(), [0.0; 3].as_ptr(), v.as_ptr(), 180.0),
@@ -496,14 +496,14 @@ fn bad_scene_arguments_are_named() {
                     width: 0,
                     ..settings
                 },
-                "settings->width, height and spp must be ≥ 1 (got 0, 2, 1)",
+                "settings->width = 0 must be in 1..=32768",
             ),
             (
                 GlintsRenderSettings {
                     filter_sigma: -1.0,
                     ..settings
                 },
-                "settings->filter_sigma = -1",
+                "settings->filter_sigma = -1.0",
             ),
             (
                 GlintsRenderSettings {
@@ -543,6 +543,317 @@ fn bad_scene_arguments_are_named() {
             .all(|v| *v == 0.0 || *v == 0.05 || *v == 0.06 || *v == 0.07));
         glints_scene_retain(scene);
         glints_scene_release(scene);
+        glints_scene_release(scene);
+    }
+}
+
+/// Runs `f` on its own thread and fails the test if it takes longer than `seconds` (a
+/// deadlock), instead of hanging the suite.
+fn within_seconds<T: Send + 'static>(seconds: u64, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || tx.send(f()).unwrap());
+    rx.recv_timeout(std::time::Duration::from_secs(seconds))
+        .expect("deadlock: the call did not return")
+}
+
+static CALLBACK_CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Removes itself: re-enters glints from inside the error callback.
+unsafe extern "C" fn remove_myself(_: *mut c_void, _: GlintsError, _: *const std::ffi::c_char) {
+    CALLBACK_CALLS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    glints_set_error_callback(None, null_mut());
+}
+
+/// Issue 10: the error callback may call `glints_set_error_callback` (it used to deadlock
+/// on the callback's lock). Only this test of this file sets a callback.
+#[test]
+fn the_error_callback_may_remove_itself() {
+    use std::sync::atomic::Ordering::SeqCst;
+    within_seconds(60, || {
+        glints_set_error_callback(Some(remove_myself), null_mut());
+        // SAFETY: deliberately null out-pointer.
+        let code = unsafe { glints_scene_new(null_mut()) };
+        assert_eq!(code, GlintsError::GLINTS_ERROR_NULL_ARGUMENT);
+        let calls = CALLBACK_CALLS.load(SeqCst);
+        assert!(calls >= 1);
+        // Removed: the next failure does not call it.
+        // SAFETY: as above.
+        unsafe { glints_scene_new(null_mut()) };
+        assert_eq!(CALLBACK_CALLS.load(SeqCst), calls);
+    });
+}
+
+struct Nested {
+    inner: usize,
+    renders: Mutex<Vec<GlintsError>>,
+    fractions: Mutex<Vec<f64>>,
+}
+
+/// Renders another scene from inside the progress callback (the docs allow it).
+unsafe extern "C" fn render_inner(user: *mut c_void, fraction: f64) -> i32 {
+    // SAFETY: the test passes a `Nested` that outlives the render.
+    let n = unsafe { &*(user as *const Nested) };
+    n.fractions.lock().unwrap().push(fraction);
+    let settings = c_settings(16, 16, 1);
+    let mut rgb = vec![-1.0f32; 16 * 16 * 3];
+    // SAFETY: a live scene handle and a buffer of 16·16·3 floats.
+    let code = unsafe {
+        glints_scene_render(
+            n.inner as *mut GlintsScene,
+            &settings,
+            rgb.as_mut_ptr(),
+            None,
+            null_mut(),
+        )
+    };
+    assert!(rgb.iter().all(|v| v.is_finite() && *v >= 0.0));
+    n.renders.lock().unwrap().push(code);
+    0
+}
+
+/// Issue 10: a render from a progress callback used to deadlock (the tile lock was held
+/// while the nested render's wait let the worker run another outer tile).
+#[test]
+fn a_progress_callback_may_render_another_scene() {
+    let (outer, _) = both_scenes(128, 96, 1);
+    let (inner, _) = both_scenes(16, 16, 1);
+    let (outer, inner) = (outer as usize, inner as usize);
+    let (code, renders, fractions) = within_seconds(300, move || {
+        let nested = Nested {
+            inner,
+            renders: Mutex::new(Vec::new()),
+            fractions: Mutex::new(Vec::new()),
+        };
+        let settings = c_settings(128, 96, 1); // 8 × 6 tiles, 2 threads
+        let mut rgb = vec![-1.0f32; 128 * 96 * 3];
+        // SAFETY: live scene, a buffer of the right size, `nested` outlives the render.
+        let code = unsafe {
+            glints_scene_render(
+                outer as *mut GlintsScene,
+                &settings,
+                rgb.as_mut_ptr(),
+                Some(render_inner),
+                &nested as *const Nested as *mut c_void,
+            )
+        };
+        assert!(rgb.iter().all(|v| v.is_finite() && *v >= 0.0));
+        (
+            code,
+            nested.renders.into_inner().unwrap(),
+            nested.fractions.into_inner().unwrap(),
+        )
+    });
+    ok(code);
+    assert!(!renders.is_empty() && renders.iter().all(|c| *c == GlintsError::GLINTS_OK));
+    assert!(fractions.windows(2).all(|p| p[0] < p[1]), "{fractions:?}");
+    assert_eq!(fractions.last(), Some(&1.0));
+    // SAFETY: releasing the references this test owns.
+    unsafe {
+        glints_scene_release(outer as *mut GlintsScene);
+        glints_scene_release(inner as *mut GlintsScene);
+    }
+}
+
+/// Issue 10: counts are checked (32-bit ids) before any array is read or copied: these
+/// used to read far past the 3-vertex buffers or abort on allocation.
+#[test]
+fn mesh_counts_are_checked_before_copying() {
+    let mut scene = null_mut();
+    let mut id = 0;
+    let pos = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let idx = [0u32, 1, 2];
+    // SAFETY: the arrays hold 3 vertices and 1 triangle; the counts lie on purpose and
+    // must be refused before anything is read.
+    unsafe {
+        ok(glints_scene_new(&mut scene));
+        ok(glints_scene_add_diffuse_material(
+            scene,
+            [0.5; 3].as_ptr(),
+            &mut id,
+        ));
+        for (v, t, needle) in [
+            (
+                1usize << 33,
+                1usize,
+                "vertex_count = 8589934592 exceeds 4294967295",
+            ),
+            (usize::MAX / 12 + 1, 1, "vertex_count = "),
+            (usize::MAX, 1, "vertex_count = "),
+            (3, 1 << 33, "triangle_count = 8589934592 exceeds 4294967295"),
+            (3, usize::MAX / 12 + 1, "triangle_count = "),
+        ] {
+            let code = glints_scene_add_mesh(
+                scene,
+                pos.as_ptr(),
+                v,
+                pos.as_ptr(),
+                pos.as_ptr(),
+                idx.as_ptr(),
+                t,
+                0,
+            );
+            assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT, "{needle}");
+            let msg = last_message();
+            assert!(msg.contains(needle) && msg.contains("32-bit ids"), "{msg}");
+        }
+        ok(glints_scene_add_mesh(
+            scene,
+            pos.as_ptr(),
+            3,
+            null(),
+            null(),
+            idx.as_ptr(),
+            1,
+            0,
+        ));
+        glints_scene_release(scene);
+    }
+}
+
+/// Issue 10: sizes, samples, threads and radiances are bounded (no unbounded threads,
+/// tile lists or Inf in the image), with messages naming the field.
+#[test]
+fn render_settings_and_radiances_are_bounded() {
+    let (scene, _) = both_scenes(8, 8, 1);
+    let mut rgb = vec![-1.0f32; 8 * 8 * 3];
+    let invalid = GlintsError::GLINTS_ERROR_INVALID_ARGUMENT;
+    let base = c_settings(8, 8, 1);
+    let cases = [
+        (
+            GlintsRenderSettings {
+                threads: u32::MAX,
+                ..base
+            },
+            "settings->threads = 4294967295 must be ≤ 256",
+        ),
+        (
+            GlintsRenderSettings {
+                threads: GLINTS_MAX_THREADS + 1,
+                ..base
+            },
+            "settings->threads = 257",
+        ),
+        (
+            GlintsRenderSettings {
+                width: 1 << 31,
+                height: 1 << 31,
+                ..base
+            },
+            "settings->width = 2147483648 must be in 1..=32768",
+        ),
+        (
+            GlintsRenderSettings {
+                height: 32769,
+                ..base
+            },
+            "settings->height = 32769",
+        ),
+        (
+            GlintsRenderSettings {
+                spp: u32::MAX,
+                ..base
+            },
+            "settings->spp = 4294967295 must be in 1..=65536",
+        ),
+        (
+            GlintsRenderSettings {
+                background: [1e300, 0.0, 0.0],
+                ..base
+            },
+            "settings->background = [1e300, 0.0, 0.0] must be finite, ≥ 0 and ≤ 1e12",
+        ),
+        (
+            GlintsRenderSettings {
+                filter_sigma: 1e300,
+                ..base
+            },
+            "settings->filter_sigma = 1e300",
+        ),
+    ];
+    // SAFETY: live scene; `rgb` holds 8·8·3 floats (the calls must fail before writing).
+    unsafe {
+        for (settings, needle) in cases {
+            let code = glints_scene_render(scene, &settings, rgb.as_mut_ptr(), None, null_mut());
+            assert_eq!(code, invalid, "{needle}");
+            let msg = last_message();
+            assert!(msg.contains(needle), "{msg} (wanted {needle:?})");
+            assert!(msg.len() < 200, "{msg}");
+        }
+        assert!(rgb.iter().all(|v| *v == -1.0));
+        let p = [0.0, 1.0, 0.0];
+        let check = |code: GlintsError, needle: &str| {
+            assert_eq!(code, invalid, "{needle}");
+            let msg = last_message();
+            assert!(msg.contains(needle), "{msg} (wanted {needle:?})");
+        };
+        check(
+            glints_scene_add_point_light(scene, p.as_ptr(), [1e300, 1.0, 1.0].as_ptr()),
+            "`intensity` = [1e300, 1.0, 1.0] must be finite, ≥ 0 and ≤ 1e12",
+        );
+        check(
+            glints_scene_add_sphere_light(scene, p.as_ptr(), 0.1, [0.0, 2e12, 0.0].as_ptr()),
+            "`intensity` = [0.0, 2000000000000.0, 0.0]",
+        );
+        check(
+            glints_scene_add_directional_light(scene, p.as_ptr(), [1e17; 3].as_ptr(), 0.0),
+            "`irradiance` = [1e17, 1e17, 1e17]",
+        );
+        // The largest accepted values render finite.
+        let settings = GlintsRenderSettings {
+            background: [GLINTS_MAX_RADIANCE; 3],
+            spp: 2,
+            ..base
+        };
+        ok(glints_scene_add_directional_light(
+            scene,
+            [1e-200, 1e-200, 1e-200].as_ptr(),
+            [GLINTS_MAX_RADIANCE; 3].as_ptr(),
+            0.0,
+        ));
+        ok(glints_scene_render(
+            scene,
+            &settings,
+            rgb.as_mut_ptr(),
+            None,
+            null_mut(),
+        ));
+        assert!(rgb.iter().all(|v| v.is_finite() && *v >= 0.0));
+        assert!(
+            rgb.iter().any(|v| *v > 1e11),
+            "the bright values reached the image"
+        );
+        glints_scene_release(scene);
+    }
+}
+
+/// Issue 10: `up` parallel to the view after rounding is refused; `up` of any finite
+/// nonzero length is accepted.
+#[test]
+fn camera_up_is_checked_after_normalisation() {
+    let mut scene = null_mut();
+    let eye = [0.0, 0.0, 5.0];
+    let at = [0.0, 0.0, 0.0];
+    // SAFETY: live scene and 3-double arrays.
+    unsafe {
+        ok(glints_scene_new(&mut scene));
+        for up in [[1e-12, 0.0, 1.0], [0.0, 1e-300, -1e300], [0.0, 0.0, 1e-300]] {
+            let code = glints_scene_set_camera(scene, eye.as_ptr(), at.as_ptr(), up.as_ptr(), 40.0);
+            assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT, "{up:?}");
+            let msg = last_message();
+            assert!(
+                msg.contains("is parallel to the viewing direction"),
+                "{msg}"
+            );
+        }
+        for up in [[0.0, 1e-200, 0.0], [0.0, 1e200, 0.0], [0.0, 1.0, 0.0]] {
+            ok(glints_scene_set_camera(
+                scene,
+                eye.as_ptr(),
+                at.as_ptr(),
+                up.as_ptr(),
+                40.0,
+            ));
+        }
         glints_scene_release(scene);
     }
 }

@@ -2,10 +2,11 @@
 //! guard every `extern "C"` body runs inside.
 
 use std::any::Any;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::RwLock;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Once, RwLock};
 
 /// The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value
 /// means the call did nothing observable except write the per-thread error message
@@ -90,11 +91,13 @@ impl Failure {
 
 /// Called on every failing call, on the failing thread, after the per-thread message is
 /// set. `user` is the pointer given to `glints_set_error_callback`; `message` is borrowed
-/// for the duration of the call (UTF-8, NUL-terminated). The callback must not call back
-/// into glints functions that can fail.
+/// for the duration of the call (UTF-8, NUL-terminated). The callback may call
+/// `glints_set_error_callback` (e.g. to remove itself) but no other glints function that can
+/// fail, and must return normally: no C++ exception or `longjmp` may leave it.
 pub type GlintsErrorCallback =
     Option<unsafe extern "C" fn(user: *mut c_void, code: GlintsError, message: *const c_char)>;
 
+#[derive(Clone, Copy)]
 struct Callback {
     func: unsafe extern "C" fn(*mut c_void, GlintsError, *const c_char),
     user: usize,
@@ -135,8 +138,10 @@ fn record(function: &str, failure: Failure) -> GlintsError {
         *e = (code, message);
         e.1.as_ptr()
     });
-    let slot = CALLBACK.read().unwrap_or_else(|e| e.into_inner());
-    if let Some(cb) = slot.as_ref() {
+    // Copied out so the lock is not held during the call: the callback may set or remove
+    // the callback itself (a write lock) without deadlocking.
+    let callback = *CALLBACK.read().unwrap_or_else(|e| e.into_inner());
+    if let Some(cb) = callback {
         // SAFETY: the caller registered `func` with `user` and promised it may be called
         // from any thread; `ptr` stays valid for the call (only a later failure on this
         // thread replaces it, and the callback must not fail).
@@ -155,18 +160,71 @@ fn panic_text(payload: &(dyn Any + Send)) -> String {
     }
 }
 
+thread_local! {
+    /// How many guards are running on this thread (nested calls count twice).
+    static GUARD_DEPTH: Cell<usize> = const { Cell::new(0) };
+    /// Where the last panic caught by a guard on this thread happened (`file:line`).
+    static PANIC_LOCATION: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+/// Guards running on any thread; a panic on a rayon worker while one runs is one of ours
+/// (a render's worker threads run no guard of their own).
+static ACTIVE_GUARDS: AtomicUsize = AtomicUsize::new(0);
+
+/// Installs, once per process, a panic hook that keeps the panics glints catches off the
+/// host's stderr (it records where they happened for the message instead) and passes every
+/// other panic to the hook that was installed before.
+fn install_panic_hook() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let ours = GUARD_DEPTH.with(|d| d.get()) > 0
+                || (rayon::current_thread_index().is_some()
+                    && ACTIVE_GUARDS.load(Ordering::SeqCst) > 0);
+            if ours {
+                if let Some(at) = info.location() {
+                    let text = format!("{}:{}", at.file(), at.line());
+                    PANIC_LOCATION.with(|l| *l.borrow_mut() = text);
+                }
+            } else {
+                previous(info);
+            }
+        }));
+    });
+}
+
+/// Runs `body` under `catch_unwind`, counted as a guard for the panic hook; `Err` holds the
+/// panic's text (with its location when the hook saw it on this thread).
+fn run_guarded<T>(body: impl FnOnce() -> T) -> Result<T, String> {
+    install_panic_hook();
+    GUARD_DEPTH.with(|d| d.set(d.get() + 1));
+    ACTIVE_GUARDS.fetch_add(1, Ordering::SeqCst);
+    PANIC_LOCATION.with(|l| l.borrow_mut().clear());
+    let result = catch_unwind(AssertUnwindSafe(body));
+    ACTIVE_GUARDS.fetch_sub(1, Ordering::SeqCst);
+    GUARD_DEPTH.with(|d| d.set(d.get() - 1));
+    result.map_err(|payload| {
+        let text = panic_text(payload.as_ref());
+        let at = PANIC_LOCATION.with(|l| std::mem::take(&mut *l.borrow_mut()));
+        if at.is_empty() {
+            format!("internal error (panic): {text}")
+        } else {
+            format!("internal error (panic): {text} (at {at})")
+        }
+    })
+}
+
 /// Runs the body of the fallible C function `function`: catches panics (reported as
-/// `GLINTS_ERROR_INTERNAL`), records failures, and returns the code.
+/// `GLINTS_ERROR_INTERNAL`, never printed to stderr), records failures, and returns the
+/// code.
 pub(crate) fn guard(function: &str, body: impl FnOnce() -> Result<(), Failure>) -> GlintsError {
-    match catch_unwind(AssertUnwindSafe(body)) {
+    match run_guarded(body) {
         Ok(Ok(())) => GlintsError::GLINTS_OK,
         Ok(Err(failure)) => record(function, failure),
-        Err(payload) => record(
+        Err(message) => record(
             function,
-            Failure::new(
-                GlintsError::GLINTS_ERROR_INTERNAL,
-                format!("internal error (panic): {}", panic_text(payload.as_ref())),
-            ),
+            Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, message),
         ),
     }
 }
@@ -174,17 +232,26 @@ pub(crate) fn guard(function: &str, body: impl FnOnce() -> Result<(), Failure>) 
 /// Runs the body of an infallible C function (getters, retain/release): a panic is recorded
 /// like a failure and `fallback` is returned instead.
 pub(crate) fn guard_value<T>(function: &str, fallback: T, body: impl FnOnce() -> T) -> T {
-    match catch_unwind(AssertUnwindSafe(body)) {
+    match run_guarded(body) {
         Ok(v) => v,
-        Err(payload) => {
+        Err(message) => {
             record(
                 function,
-                Failure::new(
-                    GlintsError::GLINTS_ERROR_INTERNAL,
-                    format!("internal error (panic): {}", panic_text(payload.as_ref())),
-                ),
+                Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, message),
             );
             fallback
         }
     }
+}
+
+/// `x` for a message: plain (`0.5`, `250.0`) when that is short, else in exponent form
+/// (`1e300`, `1e-200`) — never hundreds of digits (`Display` of `1e300` has 301).
+pub(crate) fn num(x: f64) -> String {
+    format!("{x:?}")
+}
+
+/// The doubles `v` for a message, each as [`num`] writes it: `[0.5, NaN, 1e300]`.
+pub(crate) fn nums(v: &[f64]) -> String {
+    let parts: Vec<String> = v.iter().map(|&x| num(x)).collect();
+    format!("[{}]", parts.join(", "))
 }

@@ -1,7 +1,7 @@
 //! Glint materials: a normal map, an intrinsic roughness and a P-NDF method, queried per
 //! shading point by host integrators.
 
-use super::error::{guard, guard_value, Failure, GlintsError};
+use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::normal_map::GlintsNormalMap;
 use crate::bsdf::{ComplexIor, GlintConductor, LightSpread, Metal, NdfLookup};
@@ -147,15 +147,10 @@ impl GlintsFresnel {
     }
 }
 
-/// The RGB triple `v` if every entry is finite and ≥ 0. Messages name the field.
+/// The RGB triple `v` if every entry is finite, ≥ 0 and ≤ `GLINTS_MAX_RADIANCE` (so
+/// products with light values stay representable). Messages name the field.
 pub(crate) fn albedo(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
-    if v.iter().all(|x| x.is_finite() && *x >= 0.0) {
-        Ok(DVec3::from_array(v))
-    } else {
-        Err(Failure::invalid(format!(
-            "{name} = {v:?} must be finite and ≥ 0"
-        )))
-    }
+    super::scene::radiance(v, name)
 }
 
 /// How to build a glint material. Fill with `glints_material_desc_default`, then change
@@ -165,7 +160,7 @@ pub(crate) fn albedo(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
 pub struct GlintsMaterialDesc {
     /// A `GlintsMethod` value.
     pub method: u32,
-    /// Intrinsic roughness `σr` in disk units (finite, > 0): the standard deviation of the
+    /// Intrinsic roughness `σr` in disk units, in (0, 1): the standard deviation of the
     /// Gaussian every microfacet normal is blurred by.
     pub sigma_r: f64,
     /// Exact and reference: sub-cells per texel side of the interpolated mesh, 1..=8.
@@ -174,7 +169,8 @@ pub struct GlintsMaterialDesc {
     pub kappa_p: f64,
     /// Exact: roughness cut-off in multiples of `sigma_r` (finite, > 0).
     pub kappa_r: f64,
-    /// Reference: footprint samples per query (≥ 1).
+    /// Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
+    /// ignored by the other methods.
     pub reference_samples: u64,
     /// Reference: random seed (the same seed gives the same values).
     pub seed: u64,
@@ -183,8 +179,8 @@ pub struct GlintsMaterialDesc {
     /// BRDF: nonzero for Smith shadowing–masking (Beckmann at the map's RMS slope widened by
     /// `sigma_r`), 0 for `G = 1`.
     pub shadowing: u32,
-    /// BRDF: albedo of a Lambert base added to the specular lobe (RGB, finite, ≥ 0; 0 for a
-    /// bare metal).
+    /// BRDF: albedo of a Lambert base added to the specular lobe (RGB, finite, in
+    /// [0, `GLINTS_MAX_RADIANCE`]; 0 for a bare metal).
     pub base_albedo: [f64; 3],
     /// Map repeats per unit of texture coordinate along `u` and `v` (finite, > 0): a UV
     /// footprint and scene rendering place the texel at `x = u·W·tiling[0]`,
@@ -218,6 +214,9 @@ impl Default for GlintsMaterialDesc {
     }
 }
 
+/// Most footprint samples per query the reference method accepts.
+pub const GLINTS_MAX_REFERENCE_SAMPLES: u64 = 100_000_000;
+
 /// The glint conductor `desc` asks for over `map`, after checking its parameters (the
 /// method's precomputation included). Messages name the field.
 fn conductor_for(
@@ -229,21 +228,32 @@ fn conductor_for(
             Ok(v)
         } else {
             Err(Failure::invalid(format!(
-                "desc->{name} = {v} must be finite and > 0"
+                "desc->{name} = {} must be finite and > 0",
+                num(v)
             )))
         }
     };
-    let sigma_r = positive(desc.sigma_r, "sigma_r")?;
+    if !(desc.sigma_r > 0.0 && desc.sigma_r < 1.0) {
+        return Err(Failure::invalid(format!(
+            "desc->sigma_r = {} must be in (0, 1)",
+            num(desc.sigma_r)
+        )));
+    }
+    let sigma_r = desc.sigma_r;
     let method = GlintsMethod::from_c(desc.method).map_err(member("desc->"))?;
-    let reference_samples = usize::try_from(desc.reference_samples)
-        .ok()
-        .filter(|&n| n >= 1)
-        .ok_or_else(|| {
-            Failure::invalid(format!(
-                "desc->reference_samples = {} must be ≥ 1",
+    // Read by the reference method only; the others ignore it (any value).
+    let reference_samples = if method == Method::Reference {
+        if !(1..=GLINTS_MAX_REFERENCE_SAMPLES).contains(&desc.reference_samples) {
+            return Err(Failure::invalid(format!(
+                "desc->reference_samples = {} must be in 1..={GLINTS_MAX_REFERENCE_SAMPLES} \
+                 for the reference method",
                 desc.reference_samples
-            ))
-        })?;
+            )));
+        }
+        desc.reference_samples as usize
+    } else {
+        MethodOptions::default().reference_samples
+    };
     let options = MethodOptions {
         config: PndfConfig {
             subdiv: desc.subdivision,
@@ -258,13 +268,13 @@ fn conductor_for(
     if !(desc.tolerance > 0.001 && desc.tolerance < 1.0) {
         return Err(Failure::invalid(format!(
             "desc->tolerance = {} must be in (0.001, 1)",
-            desc.tolerance
+            num(desc.tolerance)
         )));
     }
     if !(desc.lod_threshold.is_finite() && desc.lod_threshold >= 0.0) {
         return Err(Failure::invalid(format!(
-            "desc->lod_threshold = {} must be finite and >= 0",
-            desc.lod_threshold
+            "desc->lod_threshold = {} must be finite and ≥ 0",
+            num(desc.lod_threshold)
         )));
     }
     let ior = desc.fresnel.ior().map_err(member("desc->fresnel."))?;
@@ -445,14 +455,18 @@ fn disk_point(h: &[f64; 3]) -> Result<Option<DVec2>, Failure> {
 
 /// The direction `v` normalised; it must be finite and nonzero.
 fn unit(v: &[f64; 3]) -> Result<DVec3, Failure> {
-    let d = DVec3::from_array(*v);
-    let len = d.length();
-    if !(len.is_finite() && len > 0.0) {
-        return Err(Failure::invalid(format!(
-            "{v:?} must be finite and nonzero"
-        )));
+    unit_vector(DVec3::from_array(*v))
+        .ok_or_else(|| Failure::invalid(format!("{} must be finite and nonzero", nums(v))))
+}
+
+/// `d` scaled to length 1, for any finite nonzero length (even 1e-300 or 1e300, whose
+/// squared length under- or overflows): divided by its largest component first.
+pub(crate) fn unit_vector(d: DVec3) -> Option<DVec3> {
+    let m = d.abs().max_element();
+    if !(d.is_finite() && m > 0.0) {
+        return None;
     }
-    Ok(d / len)
+    Some((d / m).normalize())
 }
 
 /// Fills `out_desc` with the defaults: method exact, `sigma_r` = 0.01, subdivision 4,

@@ -1,9 +1,9 @@
 //! Scenes for simple hosts: triangle meshes from caller buffers, materials, lights and a
 //! pinhole camera, rendered with glints' direct-lighting integrator into a caller buffer.
 
-use super::error::{guard, guard_value, Failure, GlintsError};
+use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
-use super::material::{albedo, member, GlintsFresnel, GlintsMaterial};
+use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial};
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
@@ -35,7 +35,7 @@ pub struct GlintsSmoothConductorDesc {
     pub distribution: u32,
     /// Roughness `α` (finite, > 0).
     pub alpha: f64,
-    /// Albedo of the Lambert base (RGB, finite, ≥ 0).
+    /// Albedo of the Lambert base (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
     pub base_albedo: [f64; 3],
 }
 
@@ -43,18 +43,18 @@ pub struct GlintsSmoothConductorDesc {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintsRenderSettings {
-    /// Image width in pixels (≥ 1).
+    /// Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub width: u32,
-    /// Image height in pixels (≥ 1).
+    /// Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub height: u32,
-    /// Samples per pixel (≥ 1). With 1, each pixel's P-NDF footprint carries the whole
+    /// Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
     /// pixel filter; with more, jittered samples and footprints share it.
     pub spp: u32,
-    /// Worker threads; 0 means one per core.
+    /// Worker threads, ≤ `GLINTS_MAX_THREADS` (256); 0 means one per core.
     pub threads: u32,
-    /// Standard deviation of the Gaussian pixel filter, pixels (finite, > 0).
+    /// Standard deviation of the Gaussian pixel filter, pixels (finite, in (0, 1000]).
     pub filter_sigma: f64,
-    /// Radiance of rays that hit nothing (RGB, finite, ≥ 0).
+    /// Radiance of rays that hit nothing (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
     pub background: [f64; 3],
 }
 
@@ -102,6 +102,38 @@ impl GlintsScene {
     }
 }
 
+/// Largest image side `glints_scene_render` accepts, pixels (as the CLI).
+pub const GLINTS_MAX_IMAGE_SIDE: u32 = 32768;
+/// Most samples per pixel `glints_scene_render` accepts.
+pub const GLINTS_MAX_SPP: u32 = 65536;
+/// Most worker threads `glints_scene_render` accepts.
+pub const GLINTS_MAX_THREADS: u32 = 256;
+/// Largest light intensity, irradiance, background radiance or albedo component accepted:
+/// far below where products of them overflow the `float` image.
+pub const GLINTS_MAX_RADIANCE: f64 = 1e12;
+
+const MAX_IMAGE_SIDE: usize = GLINTS_MAX_IMAGE_SIDE as usize;
+const MAX_SPP: u32 = GLINTS_MAX_SPP;
+const MAX_THREADS: u32 = GLINTS_MAX_THREADS;
+/// The Gaussian pixel filter's σ is at most this many pixels (wider is not a pixel filter).
+const MAX_FILTER_SIGMA: f64 = 1e3;
+/// Bytes a render allocates per pixel (film and tile results).
+const RENDER_BYTES_PER_PIXEL: usize = 48;
+
+/// `v` (named `name`) if every entry is finite, ≥ 0 and ≤ [`GLINTS_MAX_RADIANCE`].
+pub(crate) fn radiance(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
+    if v.iter()
+        .all(|x| x.is_finite() && (0.0..=GLINTS_MAX_RADIANCE).contains(x))
+    {
+        Ok(DVec3::from_array(v))
+    } else {
+        Err(Failure::invalid(format!(
+            "{name} = {} must be finite, ≥ 0 and ≤ {GLINTS_MAX_RADIANCE:e}",
+            nums(&v)
+        )))
+    }
+}
+
 /// The 3 doubles at `v` (named `argument`), all finite.
 ///
 /// # Safety
@@ -118,18 +150,14 @@ unsafe fn vec3(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     }
 }
 
-/// The 3 doubles at `v`, finite and ≥ 0 (a light's power).
+/// The 3 doubles at `v`, finite, ≥ 0 and ≤ [`GLINTS_MAX_RADIANCE`] (a light's power).
 ///
 /// # Safety
 /// As for [`vec3`].
 unsafe fn power(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     // SAFETY: the caller's contract.
-    let p = unsafe { vec3(v, argument) }?;
-    if p.min_element() >= 0.0 {
-        Ok(p)
-    } else {
-        Err(Failure::invalid(format!("`{argument}` = {p} must be ≥ 0")))
-    }
+    let p = *unsafe { borrow(v.cast::<[f64; 3]>(), argument) }?;
+    radiance(p, &format!("`{argument}`"))
 }
 
 /// Creates an empty scene (with its own Embree device).
@@ -216,7 +244,7 @@ pub unsafe extern "C" fn glints_scene_add_glint_material(
     })
 }
 
-/// Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, ≥ 0) to `scene` and writes
+/// Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
 /// its material index to `out_index`.
 ///
 /// `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
@@ -267,7 +295,7 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
         if !(desc.alpha.is_finite() && desc.alpha > 0.0) {
             return Err(Failure::invalid(format!(
                 "desc->alpha = {} must be finite and > 0",
-                desc.alpha
+                num(desc.alpha)
             )));
         }
         let material = Material::Smooth(SmoothConductor {
@@ -287,7 +315,9 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
 /// space), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
 /// the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
 /// flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
-/// is copied; indices are checked to be `< vertex_count`.
+/// is copied; indices are checked to be `< vertex_count`. `vertex_count` and
+/// `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
+/// fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
 ///
 /// `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
 /// or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
@@ -304,20 +334,24 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
     material: u32,
 ) -> GlintsError {
     guard("glints_scene_add_mesh", || {
-        let times = |n: usize, k: usize, what: &str| {
-            n.checked_mul(k)
-                .ok_or_else(|| Failure::invalid(format!("{what} = {n} is too large")))
-        };
-        let (n3, n2) = (
-            times(vertex_count, 3, "vertex_count")?,
-            times(vertex_count, 2, "vertex_count")?,
-        );
-        let t3 = times(triangle_count, 3, "triangle_count")?;
         if vertex_count == 0 || triangle_count == 0 {
             return Err(Failure::invalid(format!(
                 "the mesh is empty ({vertex_count} vertices, {triangle_count} triangles)"
             )));
         }
+        // Counts first, before any array is read or copied: ids are 32-bit (Embree's), so a
+        // larger count cannot be a mesh, and a valid one never overflows a byte size.
+        for (count, name) in [
+            (vertex_count, "vertex_count"),
+            (triangle_count, "triangle_count"),
+        ] {
+            if count > MAX_MESH_ELEMENTS {
+                return Err(Failure::invalid(format!(
+                    "{name} = {count} exceeds {MAX_MESH_ELEMENTS} (32-bit ids)"
+                )));
+            }
+        }
+        let (n3, n2, t3) = (vertex_count * 3, vertex_count * 2, triangle_count * 3);
         // SAFETY: `scene` is null or live; each array null or readable for its length
         // (contract); optional arrays are read only when non-null.
         let (scene, positions, indices, uvs, normals) = unsafe {
@@ -337,19 +371,15 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
                 },
             )
         };
-        let to_vec3 = |v: &[f32]| -> Vec<Vec3> {
-            v.chunks_exact(3)
-                .map(|p| Vec3::new(p[0], p[1], p[2]))
-                .collect()
-        };
         let mesh = TriangleMesh {
-            positions: to_vec3(positions),
-            indices: indices
-                .chunks_exact(3)
-                .map(|t| [t[0], t[1], t[2]])
-                .collect(),
-            uvs: uvs.map(|uv| uv.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])).collect()),
-            normals: normals.map(to_vec3),
+            positions: copy_chunks(positions, Vec3::from_array, "positions")?,
+            indices: copy_chunks(indices, |t: [u32; 3]| t, "indices")?,
+            uvs: uvs
+                .map(|uv| copy_chunks(uv, Vec2::from_array, "uvs"))
+                .transpose()?,
+            normals: normals
+                .map(|n| copy_chunks(n, Vec3::from_array, "normals"))
+                .transpose()?,
         };
         let mut contents = scene.contents();
         match contents.materials.get(material as usize) {
@@ -379,6 +409,27 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
     })
 }
 
+/// The most vertices or triangles one mesh may have: ids are 32-bit.
+const MAX_MESH_ELEMENTS: usize = u32::MAX as usize;
+
+/// Copies the C array `v` (a whole number of `N`-element chunks) into a new vector, one
+/// `convert`ed element per chunk; an allocation failure is `GLINTS_ERROR_OUT_OF_MEMORY`,
+/// never an abort.
+fn copy_chunks<T: Copy, U, const N: usize>(
+    v: &[T],
+    convert: impl Fn([T; N]) -> U,
+    argument: &str,
+) -> Result<Vec<U>, Failure> {
+    let chunks = v.chunks_exact(N);
+    debug_assert!(chunks.remainder().is_empty());
+    let mut out = Vec::new();
+    out.try_reserve_exact(chunks.len()).map_err(|_| {
+        Failure::out_of_memory(&format!("a copy of `{argument}` ({} values)", v.len()))
+    })?;
+    out.extend(chunks.map(|c| convert(std::array::from_fn(|i| c[i]))));
+    Ok(out)
+}
+
 /// Adds `light` to the scene.
 fn add_light(scene: &GlintsScene, light: Light) -> Result<(), Failure> {
     scene.contents().lights.push(light);
@@ -386,7 +437,7 @@ fn add_light(scene: &GlintsScene, light: Light) -> Result<(), Failure> {
 }
 
 /// Adds an isotropic point light at `position` (world space) of radiant intensity
-/// `intensity` (W/sr, RGB, ≥ 0).
+/// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
 ///
 /// `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
 #[no_mangle]
@@ -415,7 +466,7 @@ pub unsafe extern "C" fn glints_scene_add_point_light(
 }
 
 /// Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
-/// nonzero length), irradiance `irradiance` (W/m², RGB, ≥ 0) on a surface facing it, and
+/// nonzero length), irradiance `irradiance` (W/m², RGB, in [0, `GLINTS_MAX_RADIANCE`]) on a surface facing it, and
 /// angular radius `angular_radius` (radians, 0 ≤ r < π/2; 0 for an ideal direction, the
 /// sun is about 0.0047) which widens the P-NDF lookup.
 ///
@@ -436,12 +487,16 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
                 power(irradiance, "irradiance")?,
             )
         };
-        let direction = direction.try_normalize().ok_or_else(|| {
-            Failure::invalid(format!("`direction` = {direction} must be nonzero"))
+        let direction = unit_vector(direction).ok_or_else(|| {
+            Failure::invalid(format!(
+                "`direction` = {} must be nonzero",
+                nums(&direction.to_array())
+            ))
         })?;
         if !(0.0..std::f64::consts::FRAC_PI_2).contains(&angular_radius) {
             return Err(Failure::invalid(format!(
-                "angular_radius = {angular_radius} must be in [0, π/2)"
+                "angular_radius = {} must be in [0, π/2)",
+                num(angular_radius)
             )));
         }
         add_light(
@@ -456,7 +511,7 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
 }
 
 /// Adds a small spherical light of radius `radius` (> 0) at `center`, radiant intensity
-/// `intensity` (W/sr, RGB, ≥ 0, as a point light at its centre); its angular size widens
+/// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`], as a point light at its centre); its angular size widens
 /// the P-NDF lookup.
 ///
 /// `scene`: borrowed. `center`, `intensity`: borrowed, 3 doubles each.
@@ -478,7 +533,8 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
         };
         if !(radius.is_finite() && radius > 0.0) {
             return Err(Failure::invalid(format!(
-                "radius = {radius} must be finite and > 0"
+                "radius = {} must be finite and > 0",
+                num(radius)
             )));
         }
         add_light(
@@ -492,8 +548,8 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
     })
 }
 
-/// Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (not
-/// parallel to the viewing direction), vertical field of view `fov_y_deg` degrees in
+/// Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (any
+/// nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
 /// (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
 /// camera.
 ///
@@ -516,6 +572,22 @@ pub unsafe extern "C" fn glints_scene_set_camera(
                 vec3(up, "up")?,
             )
         };
+        // Directions of any finite nonzero length; `up` must stay clear of the viewing
+        // direction after rounding (relative test on the unit vectors: |forward × up| ≥ 1e-6,
+        // about 0.2 arc seconds).
+        let forward = unit_vector(look_at - position).ok_or_else(|| {
+            Failure::invalid("`position` and `look_at` must differ (by a finite amount)")
+        })?;
+        let up = unit_vector(up).ok_or_else(|| {
+            Failure::invalid(format!("`up` = {} must be nonzero", nums(&up.to_array())))
+        })?;
+        if forward.cross(up).length() < 1e-6 {
+            return Err(Failure::invalid(format!(
+                "`up` = {} is parallel to the viewing direction {}",
+                nums(&up.to_array()),
+                nums(&forward.to_array())
+            )));
+        }
         let spec = CameraSpec {
             position,
             look_at,
@@ -552,7 +624,10 @@ pub unsafe extern "C" fn glints_render_settings_default(
 /// 3 floats each. Glint materials evaluate their P-NDF over each sample's pixel footprint
 /// (from ray differentials and the mesh's UVs). The scene needs a camera. Runs on
 /// `settings->threads` worker threads and returns when the image is done, or cancelled by
-/// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success.
+/// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
+/// then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with
+/// `GLINTS_ERROR_INVALID_ARGUMENT`); buffers that cannot be allocated give
+/// `GLINTS_ERROR_OUT_OF_MEMORY`.
 /// Rendering one scene from several threads at once is safe (each render takes a snapshot).
 ///
 /// `scene`: borrowed. `settings`: borrowed; null means the defaults
@@ -577,23 +652,47 @@ pub unsafe extern "C" fn glints_scene_render(
             *unsafe { borrow(settings, "settings") }?
         };
         let (w, h) = (settings.width as usize, settings.height as usize);
-        if w == 0 || h == 0 || settings.spp == 0 {
+        for (v, name) in [(w, "width"), (h, "height")] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&v) {
+                return Err(Failure::invalid(format!(
+                    "settings->{name} = {v} must be in 1..={MAX_IMAGE_SIDE}"
+                )));
+            }
+        }
+        if !(1..=MAX_SPP).contains(&settings.spp) {
             return Err(Failure::invalid(format!(
-                "settings->width, height and spp must be ≥ 1 (got {w}, {h}, {})",
+                "settings->spp = {} must be in 1..={MAX_SPP}",
                 settings.spp
+            )));
+        }
+        if settings.threads > MAX_THREADS {
+            return Err(Failure::invalid(format!(
+                "settings->threads = {} must be ≤ {MAX_THREADS} (0 for one per core)",
+                settings.threads
             )));
         }
         if !(settings.filter_sigma.is_finite() && settings.filter_sigma > 0.0) {
             return Err(Failure::invalid(format!(
                 "settings->filter_sigma = {} must be finite and > 0",
-                settings.filter_sigma
+                num(settings.filter_sigma)
             )));
         }
-        let background = albedo(settings.background, "settings->background")?;
-        let len = w
-            .checked_mul(h)
-            .and_then(|n| n.checked_mul(3))
-            .ok_or_else(|| Failure::invalid(format!("settings: {w} × {h} is too large")))?;
+        if settings.filter_sigma > MAX_FILTER_SIGMA {
+            return Err(Failure::invalid(format!(
+                "settings->filter_sigma = {} must be ≤ {MAX_FILTER_SIGMA} pixels",
+                num(settings.filter_sigma)
+            )));
+        }
+        let background = radiance(settings.background, "settings->background")?;
+        // ≤ 32768² pixels: no overflow.
+        let len = w * h * 3;
+        // The render's own buffers (the film and the tiles' results, 48 bytes a pixel): refused
+        // with OUT_OF_MEMORY now rather than aborting the host later.
+        let mut probe: Vec<u8> = Vec::new();
+        probe
+            .try_reserve_exact(w * h * RENDER_BYTES_PER_PIXEL)
+            .map_err(|_| Failure::out_of_memory(&format!("the buffers of a {w} × {h} render")))?;
+        drop(probe);
         // SAFETY: the caller passes `3·width·height` writable floats (contract).
         let out = unsafe { slice_mut(rgb_out, len, "rgb_out") }?;
 
@@ -645,6 +744,19 @@ pub unsafe extern "C" fn glints_scene_render(
                 RenderError::Invalid(m) => Failure::invalid(m),
             },
         )?;
+        if let Some(i) = film
+            .rgb
+            .iter()
+            .position(|p| !p.iter().all(|v| v.is_finite() && *v >= 0.0))
+        {
+            return Err(Failure::invalid(format!(
+                "pixel ({}, {}) = {:?} is not a finite radiance ≥ 0: the scene's values \
+                 overflow the float image (rgb_out is untouched)",
+                i % w,
+                i / w,
+                film.rgb[i]
+            )));
+        }
         for (o, p) in out.chunks_exact_mut(3).zip(&film.rgb) {
             o.copy_from_slice(p);
         }

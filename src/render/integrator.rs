@@ -22,7 +22,7 @@ use glam::{DVec2, DVec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -177,14 +177,30 @@ pub fn render_with_progress(
     };
     let start = Instant::now();
     let cancelled = AtomicBool::new(false);
-    // Tiles done; the lock makes the progress calls one at a time and their fractions
-    // increasing (taken once per tile, never per pixel).
-    let done = Mutex::new(0usize);
+    // Tiles done, and the last count reported. The report lock makes the progress calls one
+    // at a time and their fractions increasing, but it is only ever *tried*: a thread that
+    // finds it taken leaves its tile to the holder, which re-checks the count after each
+    // call. So no thread waits on it while a callback runs — a callback may do anything, even
+    // a nested render whose waiting lets this same thread run (and finish) another tile.
+    let done = AtomicUsize::new(0);
+    let reported = Mutex::new(0usize);
     let finished_tile = || {
-        let mut done = done.lock().unwrap_or_else(|e| e.into_inner());
-        *done += 1;
-        if !progress(*done as f64 / tiles.len() as f64) {
-            cancelled.store(true, Ordering::Relaxed);
+        done.fetch_add(1, Ordering::SeqCst);
+        while let Ok(mut last) = reported.try_lock() {
+            let now = done.load(Ordering::SeqCst);
+            if now > *last {
+                *last = now;
+                if !progress(now as f64 / tiles.len() as f64) {
+                    cancelled.store(true, Ordering::Relaxed);
+                }
+                continue;
+            }
+            drop(last);
+            // A tile finished while the lock was held was left to this thread; look again
+            // now the lock is free.
+            if done.load(Ordering::SeqCst) == now {
+                break;
+            }
         }
     };
     let results: Vec<TileResult> = pool.install(|| {
