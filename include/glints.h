@@ -60,6 +60,32 @@
 #define GLINTS_VERSION_PATCH 0
 
 /**
+ * Most footprint samples per query the reference method accepts.
+ */
+#define GLINTS_MAX_REFERENCE_SAMPLES 100000000
+
+/**
+ * Largest image side `glints_scene_render` accepts, pixels (as the CLI).
+ */
+#define GLINTS_MAX_IMAGE_SIDE 32768
+
+/**
+ * Most samples per pixel `glints_scene_render` accepts.
+ */
+#define GLINTS_MAX_SPP 65536
+
+/**
+ * Most worker threads `glints_scene_render` accepts.
+ */
+#define GLINTS_MAX_THREADS 256
+
+/**
+ * Largest light intensity, irradiance, background radiance or albedo component accepted:
+ * far below where products of them overflow the `float` image.
+ */
+#define GLINTS_MAX_RADIANCE 1e12
+
+/**
  * The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value
  * means the call did nothing observable except write the per-thread error message
  * (`glints_last_error_message`) and invoke the error callback, if one is set.
@@ -321,8 +347,9 @@ typedef struct GlintsScene GlintsScene;
 /**
  * Called on every failing call, on the failing thread, after the per-thread message is
  * set. `user` is the pointer given to `glints_set_error_callback`; `message` is borrowed
- * for the duration of the call (UTF-8, NUL-terminated). The callback must not call back
- * into glints functions that can fail.
+ * for the duration of the call (UTF-8, NUL-terminated). The callback may call
+ * `glints_set_error_callback` (e.g. to remove itself) but no other glints function that can
+ * fail, and must return normally: no C++ exception or `longjmp` may leave it.
  */
 typedef void (*GlintsErrorCallback)(void *user, enum GlintsError code, const char *message);
 
@@ -355,7 +382,7 @@ typedef struct GlintsMaterialDesc {
      */
     uint32_t method;
     /**
-     * Intrinsic roughness `σr` in disk units (finite, > 0): the standard deviation of the
+     * Intrinsic roughness `σr` in disk units, in (0, 1): the standard deviation of the
      * Gaussian every microfacet normal is blurred by.
      */
     double sigma_r;
@@ -372,7 +399,8 @@ typedef struct GlintsMaterialDesc {
      */
     double kappa_r;
     /**
-     * Reference: footprint samples per query (≥ 1).
+     * Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
+     * ignored by the other methods.
      */
     uint64_t reference_samples;
     /**
@@ -389,8 +417,8 @@ typedef struct GlintsMaterialDesc {
      */
     uint32_t shadowing;
     /**
-     * BRDF: albedo of a Lambert base added to the specular lobe (RGB, finite, ≥ 0; 0 for a
-     * bare metal).
+     * BRDF: albedo of a Lambert base added to the specular lobe (RGB, finite, in
+     * [0, `GLINTS_MAX_RADIANCE`]; 0 for a bare metal).
      */
     double base_albedo[3];
     /**
@@ -523,7 +551,7 @@ typedef struct GlintsSmoothConductorDesc {
      */
     double alpha;
     /**
-     * Albedo of the Lambert base (RGB, finite, ≥ 0).
+     * Albedo of the Lambert base (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
      */
     double base_albedo[3];
 } GlintsSmoothConductorDesc;
@@ -533,28 +561,28 @@ typedef struct GlintsSmoothConductorDesc {
  */
 typedef struct GlintsRenderSettings {
     /**
-     * Image width in pixels (≥ 1).
+     * Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
      */
     uint32_t width;
     /**
-     * Image height in pixels (≥ 1).
+     * Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
      */
     uint32_t height;
     /**
-     * Samples per pixel (≥ 1). With 1, each pixel's P-NDF footprint carries the whole
+     * Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
      * pixel filter; with more, jittered samples and footprints share it.
      */
     uint32_t spp;
     /**
-     * Worker threads; 0 means one per core.
+     * Worker threads, ≤ `GLINTS_MAX_THREADS` (256); 0 means one per core.
      */
     uint32_t threads;
     /**
-     * Standard deviation of the Gaussian pixel filter, pixels (finite, > 0).
+     * Standard deviation of the Gaussian pixel filter, pixels (finite, in (0, 1000]).
      */
     double filter_sigma;
     /**
-     * Radiance of rays that hit nothing (RGB, finite, ≥ 0).
+     * Radiance of rays that hit nothing (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
      */
     double background[3];
 } GlintsRenderSettings;
@@ -564,7 +592,9 @@ typedef struct GlintsRenderSettings {
  * fraction of the image done (increasing, 1 after the last tile). Calls come from the
  * render's worker threads, one at a time. Return 0 to continue; any other value cancels the
  * render (it then returns `GLINTS_ERROR_CANCELLED`). The callback must not call glints
- * functions on the scene being rendered.
+ * functions on the scene being rendered, but may render other scenes. It must return
+ * normally: a C++ exception or `longjmp` out of it is undefined behaviour (an exception
+ * aborts the process).
  */
 typedef int32_t (*GlintsProgressCallback)(void *user, double fraction);
 
@@ -777,7 +807,8 @@ enum GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
  * `GlintsNormalMapInfo.invalid_texels`), not an error. An unreadable or unusable file is
  * `GLINTS_ERROR_IO`.
  *
- * `path`: borrowed, NUL-terminated file name. `desc`: borrowed; null means the defaults.
+ * `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+ * recommended). `desc`: borrowed; null means the defaults.
  * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns;
  * untouched on failure.
  */
@@ -791,7 +822,8 @@ enum GlintsError glints_normal_map_load(const char *path,
  * widths, of one unit of stored height (finite; 0 gives a flat map). Non-finite heights
  * give ⊥ texels. An unreadable file is `GLINTS_ERROR_IO`.
  *
- * `path`: borrowed, NUL-terminated file name. `addressing`: a `GlintsAddressing` value,
+ * `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+ * recommended). `addressing`: a `GlintsAddressing` value,
  * also used for the differences at the edges. `out_map`: borrowed, written with a new
  * handle that the caller owns; untouched on failure.
  */
@@ -833,7 +865,8 @@ void glints_scene_retain(struct GlintsScene *scene);
 /**
  * Drops a reference to `scene`, freeing it (meshes, its references to materials) with the
  * last one (null is ignored). Thread-safe, but no call may be using `scene` through this
- * reference at the same time.
+ * reference at the same time. Releasing more often than retaining is undefined behaviour
+ * (as in Embree).
  *
  * `scene`: taken (this reference).
  */
@@ -851,7 +884,7 @@ enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
                                                  uint32_t *out_index);
 
 /**
- * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, ≥ 0) to `scene` and writes
+ * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
  * its material index to `out_index`.
  *
  * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
@@ -877,7 +910,9 @@ enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
  * space), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
  * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
  * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
- * is copied; indices are checked to be `< vertex_count`.
+ * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
+ * `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
+ * fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
  *
  * `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
  * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
@@ -894,7 +929,7 @@ enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
 
 /**
  * Adds an isotropic point light at `position` (world space) of radiant intensity
- * `intensity` (W/sr, RGB, ≥ 0).
+ * `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
  *
  * `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
  */
@@ -904,7 +939,7 @@ enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
 
 /**
  * Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
- * nonzero length), irradiance `irradiance` (W/m², RGB, ≥ 0) on a surface facing it, and
+ * nonzero length), irradiance `irradiance` (W/m², RGB, in [0, `GLINTS_MAX_RADIANCE`]) on a surface facing it, and
  * angular radius `angular_radius` (radians, 0 ≤ r < π/2; 0 for an ideal direction, the
  * sun is about 0.0047) which widens the P-NDF lookup.
  *
@@ -917,7 +952,7 @@ enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
 
 /**
  * Adds a small spherical light of radius `radius` (> 0) at `center`, radiant intensity
- * `intensity` (W/sr, RGB, ≥ 0, as a point light at its centre); its angular size widens
+ * `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`], as a point light at its centre); its angular size widens
  * the P-NDF lookup.
  *
  * `scene`: borrowed. `center`, `intensity`: borrowed, 3 doubles each.
@@ -928,8 +963,8 @@ enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
                                                const double *intensity);
 
 /**
- * Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (not
- * parallel to the viewing direction), vertical field of view `fov_y_deg` degrees in
+ * Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (any
+ * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
  * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
  * camera.
  *
@@ -955,7 +990,10 @@ enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out
  * 3 floats each. Glint materials evaluate their P-NDF over each sample's pixel footprint
  * (from ray differentials and the mesh's UVs). The scene needs a camera. Runs on
  * `settings->threads` worker threads and returns when the image is done, or cancelled by
- * `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success.
+ * `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
+ * then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with
+ * `GLINTS_ERROR_INVALID_ARGUMENT`); buffers that cannot be allocated give
+ * `GLINTS_ERROR_OUT_OF_MEMORY`.
  * Rendering one scene from several threads at once is safe (each render takes a snapshot).
  *
  * `scene`: borrowed. `settings`: borrowed; null means the defaults

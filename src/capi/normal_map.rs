@@ -340,7 +340,8 @@ unsafe fn publish(map: NormalMap, out_map: *mut *mut GlintsNormalMap) {
 /// `GlintsNormalMapInfo.invalid_texels`), not an error. An unreadable or unusable file is
 /// `GLINTS_ERROR_IO`.
 ///
-/// `path`: borrowed, NUL-terminated file name. `desc`: borrowed; null means the defaults.
+/// `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+/// recommended). `desc`: borrowed; null means the defaults.
 /// `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns;
 /// untouched on failure.
 #[no_mangle]
@@ -381,7 +382,8 @@ pub unsafe extern "C" fn glints_normal_map_load(
 /// widths, of one unit of stored height (finite; 0 gives a flat map). Non-finite heights
 /// give ⊥ texels. An unreadable file is `GLINTS_ERROR_IO`.
 ///
-/// `path`: borrowed, NUL-terminated file name. `addressing`: a `GlintsAddressing` value,
+/// `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+/// recommended). `addressing`: a `GlintsAddressing` value,
 /// also used for the differences at the edges. `out_map`: borrowed, written with a new
 /// handle that the caller owns; untouched on failure.
 #[no_mangle]

@@ -75,7 +75,9 @@ impl Default for GlintsRenderSettings {
 /// fraction of the image done (increasing, 1 after the last tile). Calls come from the
 /// render's worker threads, one at a time. Return 0 to continue; any other value cancels the
 /// render (it then returns `GLINTS_ERROR_CANCELLED`). The callback must not call glints
-/// functions on the scene being rendered.
+/// functions on the scene being rendered, but may render other scenes. It must return
+/// normally: a C++ exception or `longjmp` out of it is undefined behaviour (an exception
+/// aborts the process).
 pub type GlintsProgressCallback =
     Option<unsafe extern "C" fn(user: *mut c_void, fraction: f64) -> i32>;
 
@@ -197,7 +199,8 @@ pub unsafe extern "C" fn glints_scene_retain(scene: *mut GlintsScene) {
 
 /// Drops a reference to `scene`, freeing it (meshes, its references to materials) with the
 /// last one (null is ignored). Thread-safe, but no call may be using `scene` through this
-/// reference at the same time.
+/// reference at the same time. Releasing more often than retaining is undefined behaviour
+/// (as in Embree).
 ///
 /// `scene`: taken (this reference).
 #[no_mangle]
