@@ -247,6 +247,11 @@ fn a_c_scene_renders_exactly_like_the_rust_api() {
     let settings = c_settings(w as u32, h as u32, spp);
     // SAFETY: live scene; `rgb` holds width·height·3 floats.
     ok(unsafe { glints_scene_render(scene, &settings, rgb.as_mut_ptr(), None, null_mut()) });
+    // The render leaves the scene as it was (its meshes are lent to the build, not lost).
+    let mut again = vec![f32::NAN; w * h * 3];
+    // SAFETY: as above.
+    ok(unsafe { glints_scene_render(scene, &settings, again.as_mut_ptr(), None, null_mut()) });
+    assert!(rgb == again, "a second render differs");
     // SAFETY: releasing the reference this test owns.
     unsafe { glints_scene_release(scene) };
 

@@ -11,6 +11,7 @@ use crate::scene::{CameraSpec, FilmSpec, Object, SceneDesc};
 use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, MutexGuard};
 
 /// An analytic microfacet distribution. Values are stable across versions.
@@ -699,12 +700,31 @@ pub unsafe extern "C" fn glints_scene_render(
         // SAFETY: the caller passes `3·width·height` writable floats (contract).
         let out = unsafe { slice_mut(rgb_out, len, "rgb_out") }?;
 
-        let desc = {
-            let contents = scene.contents();
+        // Built under the scene's lock from the scene's own meshes (moved out and back, not
+        // cloned): the only copy is the one the trace scene keeps, and its size is probed
+        // first so a scene too large to copy is OUT_OF_MEMORY rather than an abort.
+        let (camera, built) = {
+            let mut contents = scene.contents();
             let camera = contents.camera.ok_or_else(|| {
                 Failure::invalid("the scene has no camera (call glints_scene_set_camera)")
             })?;
-            SceneDesc {
+            let camera_for_film = camera.camera(w, h).map_err(Failure::invalid)?;
+            let mesh_bytes = contents.objects.iter().fold(0usize, |sum, o| {
+                let m = &o.mesh;
+                let bytes = m.positions.len() * 12
+                    + m.indices.len() * 12
+                    + m.uvs.as_ref().map_or(0, |u| u.len() * 8)
+                    + m.normals.as_ref().map_or(0, |n| n.len() * 12);
+                sum.saturating_add(bytes)
+            });
+            let mut probe: Vec<u8> = Vec::new();
+            probe.try_reserve_exact(mesh_bytes).map_err(|_| {
+                Failure::out_of_memory(&format!(
+                    "the render's copy of the meshes ({mesh_bytes} bytes)"
+                ))
+            })?;
+            drop(probe);
+            let mut desc = SceneDesc {
                 camera,
                 film: FilmSpec {
                     width: w,
@@ -713,15 +733,21 @@ pub unsafe extern "C" fn glints_scene_render(
                     spp: settings.spp,
                     background,
                 },
-                objects: contents.objects.clone(),
+                objects: std::mem::take(&mut contents.objects),
                 materials: contents.materials.clone(),
                 lights: contents.lights.clone(),
-            }
+            };
+            let built = catch_unwind(AssertUnwindSafe(|| desc.build(&scene.device)));
+            // The meshes go back before anything else can happen, panic or not.
+            contents.objects = std::mem::take(&mut desc.objects);
+            let built = match built {
+                Ok(built) => {
+                    built.map_err(|e| Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, e))?
+                }
+                Err(payload) => resume_unwind(payload),
+            };
+            (camera_for_film, built)
         };
-        let camera = desc.camera.camera(w, h).map_err(Failure::invalid)?;
-        let built = desc
-            .build(&scene.device)
-            .map_err(|e| Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, e))?;
         let render_settings = RenderSettings {
             width: w,
             height: h,
