@@ -25,12 +25,12 @@ typedef struct {
 } Progress;
 
 /* Counts the progress calls (they come one at a time) and checks they increase. */
-static int on_progress(void *user, double fraction) {
+static bool on_progress(void *user, double fraction) {
     Progress *p = (Progress *)user;
     if (fraction < p->last || fraction > 1.0) p->monotonic = 0;
     p->last = fraction;
     p->calls++;
-    return 0; /* continue */
+    return true; /* continue (false cancels) */
 }
 
 /* A UV sphere of radius r at c: u = phi / 2pi around +y, v from 0 (south) to 1 (north). */

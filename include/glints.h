@@ -590,13 +590,14 @@ typedef struct GlintsRenderSettings {
 /**
  * Called by `glints_scene_render` after each finished image tile with `user` and the
  * fraction of the image done (increasing, 1 after the last tile). Calls come from the
- * render's worker threads, one at a time. Return 0 to continue; any other value cancels the
- * render (it then returns `GLINTS_ERROR_CANCELLED`). The callback must not call glints
+ * render's worker threads, one at a time. Return `true` to continue, `false` to cancel the
+ * render (it then returns `GLINTS_ERROR_CANCELLED`), as Embree's and OpenImageDenoise's
+ * progress callbacks. The callback must not call glints
  * functions on the scene being rendered, but may render other scenes. It must return
  * normally: a C++ exception or `longjmp` out of it is undefined behaviour (an exception
  * aborts the process).
  */
-typedef int32_t (*GlintsProgressCallback)(void *user, double fraction);
+typedef bool (*GlintsProgressCallback)(void *user, double fraction);
 
 #ifdef __cplusplus
 extern "C" {
@@ -1001,7 +1002,7 @@ enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out
  * written on success. `progress`: may be null (no progress reports). `user`: passed to
  * `progress` untouched.
  */
-enum GlintsError glints_scene_render(struct GlintsScene *scene,
+enum GlintsError glints_scene_render(const struct GlintsScene *scene,
                                      const struct GlintsRenderSettings *settings,
                                      float *rgb_out,
                                      GlintsProgressCallback progress,

@@ -284,12 +284,12 @@ fn a_c_scene_renders_exactly_like_the_rust_api() {
 }
 
 /// `user` is a `Mutex<(Vec<f64>, usize)>`: fractions seen, and the call that cancels.
-unsafe extern "C" fn record(user: *mut c_void, fraction: f64) -> i32 {
+unsafe extern "C" fn record(user: *mut c_void, fraction: f64) -> bool {
     // SAFETY: the tests pass a pointer to this mutex, alive for the render.
     let state = unsafe { &*(user as *const Mutex<(Vec<f64>, usize)>) };
     let mut s = state.lock().unwrap();
     s.0.push(fraction);
-    i32::from(s.0.len() >= s.1)
+    s.0.len() < s.1 // true continues
 }
 
 #[test]
@@ -595,7 +595,7 @@ struct Nested {
 }
 
 /// Renders another scene from inside the progress callback (the docs allow it).
-unsafe extern "C" fn render_inner(user: *mut c_void, fraction: f64) -> i32 {
+unsafe extern "C" fn render_inner(user: *mut c_void, fraction: f64) -> bool {
     // SAFETY: the test passes a `Nested` that outlives the render.
     let n = unsafe { &*(user as *const Nested) };
     n.fractions.lock().unwrap().push(fraction);
@@ -613,7 +613,7 @@ unsafe extern "C" fn render_inner(user: *mut c_void, fraction: f64) -> i32 {
     };
     assert!(rgb.iter().all(|v| v.is_finite() && *v >= 0.0));
     n.renders.lock().unwrap().push(code);
-    0
+    true
 }
 
 /// Issue 10: a render from a progress callback used to deadlock (the tile lock was held

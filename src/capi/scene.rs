@@ -74,13 +74,14 @@ impl Default for GlintsRenderSettings {
 
 /// Called by `glints_scene_render` after each finished image tile with `user` and the
 /// fraction of the image done (increasing, 1 after the last tile). Calls come from the
-/// render's worker threads, one at a time. Return 0 to continue; any other value cancels the
-/// render (it then returns `GLINTS_ERROR_CANCELLED`). The callback must not call glints
+/// render's worker threads, one at a time. Return `true` to continue, `false` to cancel the
+/// render (it then returns `GLINTS_ERROR_CANCELLED`), as Embree's and OpenImageDenoise's
+/// progress callbacks. The callback must not call glints
 /// functions on the scene being rendered, but may render other scenes. It must return
 /// normally: a C++ exception or `longjmp` out of it is undefined behaviour (an exception
 /// aborts the process).
 pub type GlintsProgressCallback =
-    Option<unsafe extern "C" fn(user: *mut c_void, fraction: f64) -> i32>;
+    Option<unsafe extern "C" fn(user: *mut c_void, fraction: f64) -> bool>;
 
 /// What a scene holds until it is rendered.
 #[derive(Default)]
@@ -640,7 +641,7 @@ pub unsafe extern "C" fn glints_render_settings_default(
 /// `progress` untouched.
 #[no_mangle]
 pub unsafe extern "C" fn glints_scene_render(
-    scene: *mut GlintsScene,
+    scene: *const GlintsScene,
     settings: *const GlintsRenderSettings,
     rgb_out: *mut f32,
     progress: GlintsProgressCallback,
@@ -761,7 +762,7 @@ pub unsafe extern "C" fn glints_scene_render(
         let user = user as usize;
         let report = |fraction: f64| match progress {
             // SAFETY: the caller's callback with its own `user`, called one at a time.
-            Some(cb) => (unsafe { cb(user as *mut c_void, fraction) }) == 0,
+            Some(cb) => unsafe { cb(user as *mut c_void, fraction) },
             None => true,
         };
         let (film, _) = render_with_progress(&built, &camera, &render_settings, &report).map_err(
