@@ -378,6 +378,11 @@ typedef struct GlintsFresnel {
  */
 typedef struct GlintsMaterialDesc {
     /**
+     * `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; checked, so a
+     * header/library mismatch is an error instead of a misread struct.
+     */
+    uint32_t struct_size;
+    /**
      * A `GlintsMethod` value.
      */
     uint32_t method;
@@ -497,6 +502,11 @@ typedef struct GlintsBrdfQuery {
  */
 typedef struct GlintsNormalMapDesc {
     /**
+     * `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; checked, so a
+     * header/library mismatch is an error instead of a misread struct.
+     */
+    uint32_t struct_size;
+    /**
      * A `GlintsEncoding` value.
      */
     uint32_t encoding;
@@ -534,10 +544,15 @@ typedef struct GlintsNormalMapInfo {
 
 /**
  * A conductor with an analytic microfacet NDF (no glints: the smooth baseline), plus an
- * optional Lambert base. A zero-initialised struct is aluminium, Beckmann, no base; set
- * `alpha`.
+ * optional Lambert base. Fill with `glints_smooth_conductor_desc_default` (aluminium,
+ * Beckmann, `alpha` = 0.1, no base), then change fields.
  */
 typedef struct GlintsSmoothConductorDesc {
+    /**
+     * `sizeof(GlintsSmoothConductorDesc)`, set by `glints_smooth_conductor_desc_default`;
+     * checked, so a header/library mismatch is an error instead of a misread struct.
+     */
+    uint32_t struct_size;
     /**
      * The Fresnel term.
      */
@@ -560,6 +575,11 @@ typedef struct GlintsSmoothConductorDesc {
  * How to render a scene. Fill with `glints_render_settings_default`, then change fields.
  */
 typedef struct GlintsRenderSettings {
+    /**
+     * `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; checked, so
+     * a header/library mismatch is an error instead of a misread struct.
+     */
+    uint32_t struct_size;
     /**
      * Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
      */
@@ -976,6 +996,14 @@ enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
                                          const double *look_at,
                                          const double *up,
                                          double fov_y_deg);
+
+/**
+ * Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
+ * `struct_size`.
+ *
+ * `out_desc`: borrowed, written.
+ */
+enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
 
 /**
  * Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per

@@ -99,6 +99,7 @@ fn buffer_maps_decode_like_the_rust_api() {
         encoding: GlintsEncoding::Unorm as u32,
         flip_y: 1,
         addressing: GlintsAddressing::Clamp as u32,
+        ..Default::default()
     };
     let m2 = map_from(&unorm_data, w as u32, h as u32, 4, 0, Some(unorm)).unwrap();
     assert_eq!(info(m2).addressing, GlintsAddressing::Clamp as u32);
@@ -1331,6 +1332,7 @@ fn material_bounds_are_documented_and_messages_short() {
     let normals = [[0.0f32, 0.0, 1.0]; 16];
     let m = map_from(normals.as_flattened(), 4, 4, 3, 0, None).unwrap();
     let mut desc = GlintsMaterialDesc {
+        struct_size: 0,
         method: GlintsMethod::Exact as u32,
         sigma_r: 0.0,
         subdivision: 0,

@@ -83,6 +83,7 @@ fn both_scenes(w: usize, h: usize, spp: u32) -> (*mut GlintsScene, SceneDesc) {
         distribution: GlintsDistribution::Ggx as u32,
         alpha: 0.2,
         base_albedo: [0.0; 3],
+        ..Default::default()
     };
     let materials = vec![
         Material::Diffuse(DVec3::new(0.5, 0.4, 0.3)),
@@ -434,7 +435,10 @@ fn bad_scene_arguments_are_named() {
             invalid,
             "desc->distribution = 2 is not a GlintsDistribution",
         );
-        let smooth = GlintsSmoothConductorDesc::default();
+        let smooth = GlintsSmoothConductorDesc {
+            alpha: 0.0,
+            ..Default::default()
+        };
         expect(
             glints_scene_add_smooth_conductor(scene, &smooth, &mut id),
             invalid,
@@ -859,6 +863,118 @@ fn camera_up_is_checked_after_normalisation() {
                 40.0,
             ));
         }
+        glints_scene_release(scene);
+    }
+}
+
+/// Desc structs carry `struct_size` first, set by their `_default` function and checked: a
+/// struct from another header version is an error naming the field, not a misread.
+#[test]
+fn desc_struct_sizes_are_checked() {
+    let mut scene = null_mut();
+    let mut id = 0;
+    let mut smooth = GlintsSmoothConductorDesc {
+        struct_size: 0,
+        fresnel: GlintsFresnel::default(),
+        distribution: 7,
+        alpha: -1.0,
+        base_albedo: [0.0; 3],
+    };
+    let mut settings = GlintsRenderSettings::default();
+    let mut rgb = [-1.0f32; 3];
+    // SAFETY: live scene and valid pointers.
+    unsafe {
+        ok(glints_scene_new(&mut scene));
+        ok(glints_smooth_conductor_desc_default(&mut smooth));
+        assert_eq!(
+            smooth.struct_size as usize,
+            std::mem::size_of::<GlintsSmoothConductorDesc>()
+        );
+        assert_eq!(smooth.distribution, GlintsDistribution::Beckmann as u32);
+        ok(glints_scene_add_smooth_conductor(scene, &smooth, &mut id));
+        ok(glints_render_settings_default(&mut settings));
+        assert_eq!(
+            settings.struct_size as usize,
+            std::mem::size_of::<GlintsRenderSettings>()
+        );
+        for size in [0u32, settings.struct_size - 8, settings.struct_size + 8] {
+            let bad = GlintsSmoothConductorDesc {
+                struct_size: size,
+                ..smooth
+            };
+            assert_eq!(
+                glints_scene_add_smooth_conductor(scene, &bad, &mut id),
+                GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+            );
+            let msg = last_message();
+            assert!(
+                msg.contains(&format!("desc->struct_size = {size}, but"))
+                    && msg.contains("glints_smooth_conductor_desc_default"),
+                "{msg}"
+            );
+            let bad = GlintsRenderSettings {
+                struct_size: size,
+                width: 1,
+                height: 1,
+                ..settings
+            };
+            assert_eq!(
+                glints_scene_render(scene, &bad, rgb.as_mut_ptr(), None, null_mut()),
+                GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+            );
+            let msg = last_message();
+            assert!(
+                msg.contains(&format!("settings->struct_size = {size}, but")),
+                "{msg}"
+            );
+        }
+        assert_eq!(rgb, [-1.0; 3]);
+        let mut map = null_mut();
+        let mut desc = GlintsNormalMapDesc::default();
+        ok(glints_normal_map_desc_default(&mut desc));
+        desc.struct_size += 4;
+        assert_eq!(
+            glints_normal_map_new_from_buffer(
+                [0.0f32, 0.0, 1.0].as_ptr(),
+                1,
+                1,
+                3,
+                0,
+                &desc,
+                &mut map
+            ),
+            GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+        );
+        assert!(
+            last_message().contains("desc->struct_size = "),
+            "{}",
+            last_message()
+        );
+        desc.struct_size -= 4;
+        ok(glints_normal_map_new_from_buffer(
+            [0.0f32, 0.0, 1.0].as_ptr(),
+            1,
+            1,
+            3,
+            0,
+            &desc,
+            &mut map,
+        ));
+        let mut mdesc = GlintsMaterialDesc::default();
+        ok(glints_material_desc_default(&mut mdesc));
+        mdesc.struct_size = 0;
+        let mut mat = null_mut();
+        assert_eq!(
+            glints_material_new(map, &mdesc, &mut mat),
+            GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+        );
+        assert!(mat.is_null());
+        assert!(
+            last_message().contains("desc->struct_size = 0, but"),
+            "{}",
+            last_message()
+        );
+        glints_normal_map_release(map);
         glints_scene_release(scene);
     }
 }

@@ -134,3 +134,18 @@ pub(crate) unsafe fn slice_mut<'a, T>(
     // SAFETY: caller's contract above; non-null and aligned checked.
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
 }
+
+/// A desc struct's `struct_size` member (named `field`, e.g. `desc->struct_size`) must be
+/// `sizeof` the struct this library was built with: a caller compiled against another
+/// header gets an error instead of a misread struct. `fill` names the function that sets it.
+pub(crate) fn check_struct_size<T>(size: u32, field: &str, fill: &str) -> Result<(), Failure> {
+    let want = std::mem::size_of::<T>();
+    if size as usize == want {
+        Ok(())
+    } else {
+        Err(Failure::invalid(format!(
+            "{field} = {size}, but this library's struct is {want} bytes (fill it with {fill}, \
+             or compile against the library's own glints.h)"
+        )))
+    }
+}

@@ -158,6 +158,9 @@ pub(crate) fn albedo(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsMaterialDesc {
+    /// `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; checked, so a
+    /// header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// A `GlintsMethod` value.
     pub method: u32,
     /// Intrinsic roughness `σr` in disk units, in (0, 1): the standard deviation of the
@@ -197,6 +200,7 @@ impl Default for GlintsMaterialDesc {
     fn default() -> Self {
         let config = PndfConfig::default();
         GlintsMaterialDesc {
+            struct_size: std::mem::size_of::<GlintsMaterialDesc>() as u32,
             method: GlintsMethod::Auto as u32,
             sigma_r: 0.01,
             subdivision: config.subdiv,
@@ -223,6 +227,11 @@ fn conductor_for(
     map: &Arc<NormalMap>,
     desc: &GlintsMaterialDesc,
 ) -> Result<GlintConductor, Failure> {
+    handle::check_struct_size::<GlintsMaterialDesc>(
+        desc.struct_size,
+        "desc->struct_size",
+        "glints_material_desc_default",
+    )?;
     let positive = |v: f64, name: &str| {
         if v.is_finite() && v > 0.0 {
             Ok(v)

@@ -37,6 +37,9 @@ pub enum GlintsAddressing {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsNormalMapDesc {
+    /// `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; checked, so a
+    /// header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// A `GlintsEncoding` value.
     pub encoding: u32,
     /// Nonzero: negate `ny` after decoding (for maps made for the DirectX convention).
@@ -48,6 +51,7 @@ pub struct GlintsNormalMapDesc {
 impl Default for GlintsNormalMapDesc {
     fn default() -> Self {
         GlintsNormalMapDesc {
+            struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
             encoding: GlintsEncoding::Auto as u32,
             flip_y: 0,
             addressing: GlintsAddressing::Wrap as u32,
@@ -101,6 +105,11 @@ pub(crate) struct Decoding {
 
 impl Decoding {
     pub(crate) fn from_desc(desc: &GlintsNormalMapDesc) -> Result<Self, Failure> {
+        handle::check_struct_size::<GlintsNormalMapDesc>(
+            desc.struct_size,
+            "desc->struct_size",
+            "glints_normal_map_desc_default",
+        )?;
         let encoding = match desc.encoding {
             0 => GlintsEncoding::Auto,
             1 => GlintsEncoding::Unorm,

@@ -25,11 +25,14 @@ pub enum GlintsDistribution {
 }
 
 /// A conductor with an analytic microfacet NDF (no glints: the smooth baseline), plus an
-/// optional Lambert base. A zero-initialised struct is aluminium, Beckmann, no base; set
-/// `alpha`.
+/// optional Lambert base. Fill with `glints_smooth_conductor_desc_default` (aluminium,
+/// Beckmann, `alpha` = 0.1, no base), then change fields.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct GlintsSmoothConductorDesc {
+    /// `sizeof(GlintsSmoothConductorDesc)`, set by `glints_smooth_conductor_desc_default`;
+    /// checked, so a header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// The Fresnel term.
     pub fresnel: GlintsFresnel,
     /// A `GlintsDistribution` value.
@@ -40,10 +43,25 @@ pub struct GlintsSmoothConductorDesc {
     pub base_albedo: [f64; 3],
 }
 
+impl Default for GlintsSmoothConductorDesc {
+    fn default() -> Self {
+        GlintsSmoothConductorDesc {
+            struct_size: std::mem::size_of::<GlintsSmoothConductorDesc>() as u32,
+            fresnel: GlintsFresnel::default(),
+            distribution: GlintsDistribution::Beckmann as u32,
+            alpha: 0.1,
+            base_albedo: [0.0; 3],
+        }
+    }
+}
+
 /// How to render a scene. Fill with `glints_render_settings_default`, then change fields.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintsRenderSettings {
+    /// `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; checked, so
+    /// a header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub width: u32,
     /// Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
@@ -62,6 +80,7 @@ pub struct GlintsRenderSettings {
 impl Default for GlintsRenderSettings {
     fn default() -> Self {
         GlintsRenderSettings {
+            struct_size: std::mem::size_of::<GlintsRenderSettings>() as u32,
             width: 640,
             height: 480,
             spp: 1,
@@ -288,6 +307,11 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
         check_out(out_index, "out_index")?;
         // SAFETY: `scene` is null or live; `desc` null or readable (contract).
         let (scene, desc) = unsafe { (borrow(scene, "scene")?, *borrow(desc, "desc")?) };
+        handle::check_struct_size::<GlintsSmoothConductorDesc>(
+            desc.struct_size,
+            "desc->struct_size",
+            "glints_smooth_conductor_desc_default",
+        )?;
         let distribution = match desc.distribution {
             0 => Distribution::Beckmann,
             1 => Distribution::Ggx,
@@ -608,6 +632,22 @@ pub unsafe extern "C" fn glints_scene_set_camera(
     })
 }
 
+/// Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
+/// `struct_size`.
+///
+/// `out_desc`: borrowed, written.
+#[no_mangle]
+pub unsafe extern "C" fn glints_smooth_conductor_desc_default(
+    out_desc: *mut GlintsSmoothConductorDesc,
+) -> GlintsError {
+    guard("glints_smooth_conductor_desc_default", || {
+        check_out(out_desc, "out_desc")?;
+        // SAFETY: checked non-null; the caller passes a writable struct.
+        unsafe { write_out(out_desc, GlintsSmoothConductorDesc::default()) };
+        Ok(())
+    })
+}
+
 /// Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per
 /// core, filter σ = 0.5 pixel, black background.
 ///
@@ -656,6 +696,11 @@ pub unsafe extern "C" fn glints_scene_render(
             // SAFETY: as above.
             *unsafe { borrow(settings, "settings") }?
         };
+        handle::check_struct_size::<GlintsRenderSettings>(
+            settings.struct_size,
+            "settings->struct_size",
+            "glints_render_settings_default",
+        )?;
         let (w, h) = (settings.width as usize, settings.height as usize);
         for (v, name) in [(w, "width"), (h, "height")] {
             if !(1..=MAX_IMAGE_SIDE).contains(&v) {
