@@ -15,6 +15,12 @@
  *   - Each pointer parameter's documentation says its ownership: "borrowed" (read or written
  *     during the call only), "copied" (glints keeps its own copy) or "taken" (glints takes
  *     over the caller's reference).
+ *   - Releasing more often than retaining is undefined behaviour (as in Embree).
+ *   - The error state is per thread; a successful call does not clear it.
+ *   - Desc structs start with struct_size: fill them with their _default function.
+ *   - Callbacks must return normally (no C++ exception, no longjmp); the progress callback
+ *     returns true to continue, false to cancel. Paths are NUL-terminated bytes (UTF-8
+ *     recommended). Limits: the GLINTS_MAX_* macros.
  *   - Tangent space: x along +u, y along +v, z the shading normal; wi points towards the
  *     light, wo towards the viewer. BRDF values are per steradian, not multiplied by cos.
  *     Normal maps are stored top row first; texel coordinates x in [0, W), y in [0, H)

@@ -367,10 +367,10 @@ impl GlintsMaterial {
     pub fn new(conductor: GlintConductor) -> Result<Self, String> {
         let c = &conductor;
         if !(c.sigma_r.is_finite() && c.sigma_r > 0.0) {
-            return Err(format!("sigma_r = {} must be finite and > 0", c.sigma_r));
+            return Err(format!("sigma_r = {:?} must be finite and > 0", c.sigma_r));
         }
         if !(c.tiling.is_finite() && c.tiling.min_element() > 0.0) {
-            return Err(format!("tiling = {} must be finite and > 0", c.tiling));
+            return Err(format!("tiling = {:?} must be finite and > 0", c.tiling));
         }
         Ok(GlintsMaterial { conductor })
     }
