@@ -1307,6 +1307,7 @@ fn caught_panics_print_nothing_to_stderr() {
         .args([
             "--exact",
             "panics_are_caught_reported_and_sent_to_the_callback",
+            "a_panic_on_a_render_worker_is_internal",
             "--nocapture",
             "--test-threads=1",
         ])
@@ -1316,8 +1317,8 @@ fn caught_panics_print_nothing_to_stderr() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stdout}\n{stderr}");
     assert!(
-        stdout.contains("1 passed"),
-        "the child ran the test: {stdout}"
+        stdout.contains("2 passed"),
+        "the child ran both tests: {stdout}"
     );
     assert!(
         !stderr.contains("deliberate test panic") && !stderr.contains("panicked"),
@@ -1460,4 +1461,80 @@ fn half_vectors_and_directions_of_extreme_length_are_normalised() {
     assert_eq!(d, 7.0);
     // SAFETY: releasing the reference this test owns.
     unsafe { glints_material_release(m) };
+}
+
+/// A panic on one of a render's worker threads (not the caller's) is caught, reported as
+/// INTERNAL, and (see `caught_panics_print_nothing_to_stderr`) not printed.
+#[test]
+fn a_panic_on_a_render_worker_is_internal() {
+    let mat = material_with(Arc::new(Panics), 4, 4, 0.1);
+    let mut scene = null_mut();
+    let mut id = 0;
+    let pos = [
+        -1.0f32, -1.0, 0.0, 1.0, -1.0, 0.0, 1.0, 1.0, 0.0, -1.0, 1.0, 0.0,
+    ];
+    let uv = [0.0f32, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
+    let idx = [0u32, 1, 2, 0, 2, 3];
+    let mut settings = GlintsRenderSettings::default();
+    let mut rgb = vec![-1.0f32; 16 * 16 * 3];
+    // SAFETY: live handles and arrays of the documented sizes.
+    unsafe {
+        assert_eq!(glints_scene_new(&mut scene), GlintsError::GLINTS_OK);
+        assert_eq!(
+            glints_scene_add_glint_material(scene, mat, &mut id),
+            GlintsError::GLINTS_OK
+        );
+        assert_eq!(
+            glints_scene_add_mesh(
+                scene,
+                pos.as_ptr(),
+                4,
+                uv.as_ptr(),
+                null(),
+                idx.as_ptr(),
+                2,
+                id
+            ),
+            GlintsError::GLINTS_OK,
+            "{}",
+            last_message()
+        );
+        let light = [0.0, 0.0, 1.0];
+        assert_eq!(
+            glints_scene_add_directional_light(scene, light.as_ptr(), [1.0; 3].as_ptr(), 0.0),
+            GlintsError::GLINTS_OK
+        );
+        assert_eq!(
+            glints_scene_set_camera(
+                scene,
+                [0.0, 0.0, 3.0].as_ptr(),
+                [0.0; 3].as_ptr(),
+                [0.0, 1.0, 0.0].as_ptr(),
+                40.0
+            ),
+            GlintsError::GLINTS_OK
+        );
+        assert_eq!(
+            glints_render_settings_default(&mut settings),
+            GlintsError::GLINTS_OK
+        );
+        settings.width = 16;
+        settings.height = 16;
+        settings.threads = 2;
+        let code = glints_scene_render(scene, &settings, rgb.as_mut_ptr(), None, null_mut());
+        assert_eq!(
+            code,
+            GlintsError::GLINTS_ERROR_INTERNAL,
+            "{}",
+            last_message()
+        );
+        assert!(
+            last_message().contains("deliberate test panic"),
+            "{}",
+            last_message()
+        );
+        assert!(rgb.iter().all(|v| *v == -1.0));
+        glints_scene_release(scene);
+        glints_material_release(mat);
+    }
 }

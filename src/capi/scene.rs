@@ -380,7 +380,15 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
                 )));
             }
         }
-        let (n3, n2, t3) = (vertex_count * 3, vertex_count * 2, triangle_count * 3);
+        let times = |n: usize, k: usize, what: &str| {
+            n.checked_mul(k)
+                .ok_or_else(|| Failure::invalid(format!("{what} = {n} is too large")))
+        };
+        let (n3, n2, t3) = (
+            times(vertex_count, 3, "vertex_count")?,
+            times(vertex_count, 2, "vertex_count")?,
+            times(triangle_count, 3, "triangle_count")?,
+        );
         // SAFETY: `scene` is null or live; each array null or readable for its length
         // (contract); optional arrays are read only when non-null.
         let (scene, positions, indices, uvs, normals) = unsafe {
