@@ -37,6 +37,9 @@ pub enum GlintsAddressing {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsNormalMapDesc {
+    /// `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; checked, so a
+    /// header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// A `GlintsEncoding` value.
     pub encoding: u32,
     /// Nonzero: negate `ny` after decoding (for maps made for the DirectX convention).
@@ -48,6 +51,7 @@ pub struct GlintsNormalMapDesc {
 impl Default for GlintsNormalMapDesc {
     fn default() -> Self {
         GlintsNormalMapDesc {
+            struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
             encoding: GlintsEncoding::Auto as u32,
             flip_y: 0,
             addressing: GlintsAddressing::Wrap as u32,
@@ -101,6 +105,11 @@ pub(crate) struct Decoding {
 
 impl Decoding {
     pub(crate) fn from_desc(desc: &GlintsNormalMapDesc) -> Result<Self, Failure> {
+        handle::check_struct_size::<GlintsNormalMapDesc>(
+            desc.struct_size,
+            "desc->struct_size",
+            "glints_normal_map_desc_default",
+        )?;
         let encoding = match desc.encoding {
             0 => GlintsEncoding::Auto,
             1 => GlintsEncoding::Unorm,
@@ -340,7 +349,8 @@ unsafe fn publish(map: NormalMap, out_map: *mut *mut GlintsNormalMap) {
 /// `GlintsNormalMapInfo.invalid_texels`), not an error. An unreadable or unusable file is
 /// `GLINTS_ERROR_IO`.
 ///
-/// `path`: borrowed, NUL-terminated file name. `desc`: borrowed; null means the defaults.
+/// `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+/// recommended). `desc`: borrowed; null means the defaults.
 /// `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns;
 /// untouched on failure.
 #[no_mangle]
@@ -381,7 +391,8 @@ pub unsafe extern "C" fn glints_normal_map_load(
 /// widths, of one unit of stored height (finite; 0 gives a flat map). Non-finite heights
 /// give ⊥ texels. An unreadable file is `GLINTS_ERROR_IO`.
 ///
-/// `path`: borrowed, NUL-terminated file name. `addressing`: a `GlintsAddressing` value,
+/// `path`: borrowed, NUL-terminated file name (bytes given to the OS as is; UTF-8
+/// recommended). `addressing`: a `GlintsAddressing` value,
 /// also used for the differences at the edges. `out_map`: borrowed, written with a new
 /// handle that the caller owns; untouched on failure.
 #[no_mangle]

@@ -1,9 +1,9 @@
 //! Scenes for simple hosts: triangle meshes from caller buffers, materials, lights and a
 //! pinhole camera, rendered with glints' direct-lighting integrator into a caller buffer.
 
-use super::error::{guard, guard_value, Failure, GlintsError};
+use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
-use super::material::{albedo, member, GlintsFresnel, GlintsMaterial};
+use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial};
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
@@ -11,6 +11,7 @@ use crate::scene::{CameraSpec, FilmSpec, Object, SceneDesc};
 use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::{Mutex, MutexGuard};
 
 /// An analytic microfacet distribution. Values are stable across versions.
@@ -24,43 +25,62 @@ pub enum GlintsDistribution {
 }
 
 /// A conductor with an analytic microfacet NDF (no glints: the smooth baseline), plus an
-/// optional Lambert base. A zero-initialised struct is aluminium, Beckmann, no base; set
-/// `alpha`.
+/// optional Lambert base. Fill with `glints_smooth_conductor_desc_default` (aluminium,
+/// Beckmann, `alpha` = 0.1, no base), then change fields.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct GlintsSmoothConductorDesc {
+    /// `sizeof(GlintsSmoothConductorDesc)`, set by `glints_smooth_conductor_desc_default`;
+    /// checked, so a header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
     /// The Fresnel term.
     pub fresnel: GlintsFresnel,
     /// A `GlintsDistribution` value.
     pub distribution: u32,
     /// Roughness `α` (finite, > 0).
     pub alpha: f64,
-    /// Albedo of the Lambert base (RGB, finite, ≥ 0).
+    /// Albedo of the Lambert base (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
     pub base_albedo: [f64; 3],
+}
+
+impl Default for GlintsSmoothConductorDesc {
+    fn default() -> Self {
+        GlintsSmoothConductorDesc {
+            struct_size: std::mem::size_of::<GlintsSmoothConductorDesc>() as u32,
+            fresnel: GlintsFresnel::default(),
+            distribution: GlintsDistribution::Beckmann as u32,
+            alpha: 0.1,
+            base_albedo: [0.0; 3],
+        }
+    }
 }
 
 /// How to render a scene. Fill with `glints_render_settings_default`, then change fields.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintsRenderSettings {
-    /// Image width in pixels (≥ 1).
+    /// `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; checked, so
+    /// a header/library mismatch is an error instead of a misread struct.
+    pub struct_size: u32,
+    /// Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub width: u32,
-    /// Image height in pixels (≥ 1).
+    /// Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub height: u32,
-    /// Samples per pixel (≥ 1). With 1, each pixel's P-NDF footprint carries the whole
+    /// Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
     /// pixel filter; with more, jittered samples and footprints share it.
     pub spp: u32,
-    /// Worker threads; 0 means one per core.
+    /// Worker threads, ≤ `GLINTS_MAX_THREADS` (256); 0 means one per core.
     pub threads: u32,
-    /// Standard deviation of the Gaussian pixel filter, pixels (finite, > 0).
+    /// Standard deviation of the Gaussian pixel filter, pixels (finite, in (0, 1000]).
     pub filter_sigma: f64,
-    /// Radiance of rays that hit nothing (RGB, finite, ≥ 0).
+    /// Radiance of rays that hit nothing (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
     pub background: [f64; 3],
 }
 
 impl Default for GlintsRenderSettings {
     fn default() -> Self {
         GlintsRenderSettings {
+            struct_size: std::mem::size_of::<GlintsRenderSettings>() as u32,
             width: 640,
             height: 480,
             spp: 1,
@@ -73,11 +93,14 @@ impl Default for GlintsRenderSettings {
 
 /// Called by `glints_scene_render` after each finished image tile with `user` and the
 /// fraction of the image done (increasing, 1 after the last tile). Calls come from the
-/// render's worker threads, one at a time. Return 0 to continue; any other value cancels the
-/// render (it then returns `GLINTS_ERROR_CANCELLED`). The callback must not call glints
-/// functions on the scene being rendered.
+/// render's worker threads, one at a time. Return `true` to continue, `false` to cancel the
+/// render (it then returns `GLINTS_ERROR_CANCELLED`), as Embree's and OpenImageDenoise's
+/// progress callbacks. The callback must not call glints
+/// functions on the scene being rendered, but may render other scenes. It must return
+/// normally: a C++ exception or `longjmp` out of it is undefined behaviour (an exception
+/// aborts the process).
 pub type GlintsProgressCallback =
-    Option<unsafe extern "C" fn(user: *mut c_void, fraction: f64) -> i32>;
+    Option<unsafe extern "C" fn(user: *mut c_void, fraction: f64) -> bool>;
 
 /// What a scene holds until it is rendered.
 #[derive(Default)]
@@ -102,6 +125,38 @@ impl GlintsScene {
     }
 }
 
+/// Largest image side `glints_scene_render` accepts, pixels (as the CLI).
+pub const GLINTS_MAX_IMAGE_SIDE: u32 = 32768;
+/// Most samples per pixel `glints_scene_render` accepts.
+pub const GLINTS_MAX_SPP: u32 = 65536;
+/// Most worker threads `glints_scene_render` accepts.
+pub const GLINTS_MAX_THREADS: u32 = 256;
+/// Largest light intensity, irradiance, background radiance or albedo component accepted:
+/// far below where products of them overflow the `float` image.
+pub const GLINTS_MAX_RADIANCE: f64 = 1e12;
+
+const MAX_IMAGE_SIDE: usize = GLINTS_MAX_IMAGE_SIDE as usize;
+const MAX_SPP: u32 = GLINTS_MAX_SPP;
+const MAX_THREADS: u32 = GLINTS_MAX_THREADS;
+/// The Gaussian pixel filter's σ is at most this many pixels (wider is not a pixel filter).
+const MAX_FILTER_SIGMA: f64 = 1e3;
+/// Bytes a render allocates per pixel (film and tile results).
+const RENDER_BYTES_PER_PIXEL: usize = 48;
+
+/// `v` (named `name`) if every entry is finite, ≥ 0 and ≤ [`GLINTS_MAX_RADIANCE`].
+pub(crate) fn radiance(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
+    if v.iter()
+        .all(|x| x.is_finite() && (0.0..=GLINTS_MAX_RADIANCE).contains(x))
+    {
+        Ok(DVec3::from_array(v))
+    } else {
+        Err(Failure::invalid(format!(
+            "{name} = {} must be finite, ≥ 0 and ≤ {GLINTS_MAX_RADIANCE:e}",
+            nums(&v)
+        )))
+    }
+}
+
 /// The 3 doubles at `v` (named `argument`), all finite.
 ///
 /// # Safety
@@ -118,18 +173,14 @@ unsafe fn vec3(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     }
 }
 
-/// The 3 doubles at `v`, finite and ≥ 0 (a light's power).
+/// The 3 doubles at `v`, finite, ≥ 0 and ≤ [`GLINTS_MAX_RADIANCE`] (a light's power).
 ///
 /// # Safety
 /// As for [`vec3`].
 unsafe fn power(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     // SAFETY: the caller's contract.
-    let p = unsafe { vec3(v, argument) }?;
-    if p.min_element() >= 0.0 {
-        Ok(p)
-    } else {
-        Err(Failure::invalid(format!("`{argument}` = {p} must be ≥ 0")))
-    }
+    let p = *unsafe { borrow(v.cast::<[f64; 3]>(), argument) }?;
+    radiance(p, &format!("`{argument}`"))
 }
 
 /// Creates an empty scene (with its own Embree device).
@@ -169,7 +220,8 @@ pub unsafe extern "C" fn glints_scene_retain(scene: *mut GlintsScene) {
 
 /// Drops a reference to `scene`, freeing it (meshes, its references to materials) with the
 /// last one (null is ignored). Thread-safe, but no call may be using `scene` through this
-/// reference at the same time.
+/// reference at the same time. Releasing more often than retaining is undefined behaviour
+/// (as in Embree).
 ///
 /// `scene`: taken (this reference).
 #[no_mangle]
@@ -216,7 +268,7 @@ pub unsafe extern "C" fn glints_scene_add_glint_material(
     })
 }
 
-/// Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, ≥ 0) to `scene` and writes
+/// Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
 /// its material index to `out_index`.
 ///
 /// `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
@@ -255,6 +307,11 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
         check_out(out_index, "out_index")?;
         // SAFETY: `scene` is null or live; `desc` null or readable (contract).
         let (scene, desc) = unsafe { (borrow(scene, "scene")?, *borrow(desc, "desc")?) };
+        handle::check_struct_size::<GlintsSmoothConductorDesc>(
+            desc.struct_size,
+            "desc->struct_size",
+            "glints_smooth_conductor_desc_default",
+        )?;
         let distribution = match desc.distribution {
             0 => Distribution::Beckmann,
             1 => Distribution::Ggx,
@@ -267,7 +324,7 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
         if !(desc.alpha.is_finite() && desc.alpha > 0.0) {
             return Err(Failure::invalid(format!(
                 "desc->alpha = {} must be finite and > 0",
-                desc.alpha
+                num(desc.alpha)
             )));
         }
         let material = Material::Smooth(SmoothConductor {
@@ -287,7 +344,9 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
 /// space), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
 /// the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
 /// flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
-/// is copied; indices are checked to be `< vertex_count`.
+/// is copied; indices are checked to be `< vertex_count`. `vertex_count` and
+/// `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
+/// fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
 ///
 /// `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
 /// or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
@@ -304,20 +363,32 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
     material: u32,
 ) -> GlintsError {
     guard("glints_scene_add_mesh", || {
-        let times = |n: usize, k: usize, what: &str| {
-            n.checked_mul(k)
-                .ok_or_else(|| Failure::invalid(format!("{what} = {n} is too large")))
-        };
-        let (n3, n2) = (
-            times(vertex_count, 3, "vertex_count")?,
-            times(vertex_count, 2, "vertex_count")?,
-        );
-        let t3 = times(triangle_count, 3, "triangle_count")?;
         if vertex_count == 0 || triangle_count == 0 {
             return Err(Failure::invalid(format!(
                 "the mesh is empty ({vertex_count} vertices, {triangle_count} triangles)"
             )));
         }
+        // Counts first, before any array is read or copied: ids are 32-bit (Embree's), so a
+        // larger count cannot be a mesh, and a valid one never overflows a byte size.
+        for (count, name) in [
+            (vertex_count, "vertex_count"),
+            (triangle_count, "triangle_count"),
+        ] {
+            if count > MAX_MESH_ELEMENTS {
+                return Err(Failure::invalid(format!(
+                    "{name} = {count} exceeds {MAX_MESH_ELEMENTS} (32-bit ids)"
+                )));
+            }
+        }
+        let times = |n: usize, k: usize, what: &str| {
+            n.checked_mul(k)
+                .ok_or_else(|| Failure::invalid(format!("{what} = {n} is too large")))
+        };
+        let (n3, n2, t3) = (
+            times(vertex_count, 3, "vertex_count")?,
+            times(vertex_count, 2, "vertex_count")?,
+            times(triangle_count, 3, "triangle_count")?,
+        );
         // SAFETY: `scene` is null or live; each array null or readable for its length
         // (contract); optional arrays are read only when non-null.
         let (scene, positions, indices, uvs, normals) = unsafe {
@@ -337,19 +408,15 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
                 },
             )
         };
-        let to_vec3 = |v: &[f32]| -> Vec<Vec3> {
-            v.chunks_exact(3)
-                .map(|p| Vec3::new(p[0], p[1], p[2]))
-                .collect()
-        };
         let mesh = TriangleMesh {
-            positions: to_vec3(positions),
-            indices: indices
-                .chunks_exact(3)
-                .map(|t| [t[0], t[1], t[2]])
-                .collect(),
-            uvs: uvs.map(|uv| uv.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])).collect()),
-            normals: normals.map(to_vec3),
+            positions: copy_chunks(positions, Vec3::from_array, "positions")?,
+            indices: copy_chunks(indices, |t: [u32; 3]| t, "indices")?,
+            uvs: uvs
+                .map(|uv| copy_chunks(uv, Vec2::from_array, "uvs"))
+                .transpose()?,
+            normals: normals
+                .map(|n| copy_chunks(n, Vec3::from_array, "normals"))
+                .transpose()?,
         };
         let mut contents = scene.contents();
         match contents.materials.get(material as usize) {
@@ -379,6 +446,27 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
     })
 }
 
+/// The most vertices or triangles one mesh may have: ids are 32-bit.
+const MAX_MESH_ELEMENTS: usize = u32::MAX as usize;
+
+/// Copies the C array `v` (a whole number of `N`-element chunks) into a new vector, one
+/// `convert`ed element per chunk; an allocation failure is `GLINTS_ERROR_OUT_OF_MEMORY`,
+/// never an abort.
+fn copy_chunks<T: Copy, U, const N: usize>(
+    v: &[T],
+    convert: impl Fn([T; N]) -> U,
+    argument: &str,
+) -> Result<Vec<U>, Failure> {
+    let chunks = v.chunks_exact(N);
+    debug_assert!(chunks.remainder().is_empty());
+    let mut out = Vec::new();
+    out.try_reserve_exact(chunks.len()).map_err(|_| {
+        Failure::out_of_memory(&format!("a copy of `{argument}` ({} values)", v.len()))
+    })?;
+    out.extend(chunks.map(|c| convert(std::array::from_fn(|i| c[i]))));
+    Ok(out)
+}
+
 /// Adds `light` to the scene.
 fn add_light(scene: &GlintsScene, light: Light) -> Result<(), Failure> {
     scene.contents().lights.push(light);
@@ -386,7 +474,7 @@ fn add_light(scene: &GlintsScene, light: Light) -> Result<(), Failure> {
 }
 
 /// Adds an isotropic point light at `position` (world space) of radiant intensity
-/// `intensity` (W/sr, RGB, ≥ 0).
+/// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
 ///
 /// `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
 #[no_mangle]
@@ -415,7 +503,7 @@ pub unsafe extern "C" fn glints_scene_add_point_light(
 }
 
 /// Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
-/// nonzero length), irradiance `irradiance` (W/m², RGB, ≥ 0) on a surface facing it, and
+/// nonzero length), irradiance `irradiance` (W/m², RGB, in [0, `GLINTS_MAX_RADIANCE`]) on a surface facing it, and
 /// angular radius `angular_radius` (radians, 0 ≤ r < π/2; 0 for an ideal direction, the
 /// sun is about 0.0047) which widens the P-NDF lookup.
 ///
@@ -436,12 +524,16 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
                 power(irradiance, "irradiance")?,
             )
         };
-        let direction = direction.try_normalize().ok_or_else(|| {
-            Failure::invalid(format!("`direction` = {direction} must be nonzero"))
+        let direction = unit_vector(direction).ok_or_else(|| {
+            Failure::invalid(format!(
+                "`direction` = {} must be nonzero",
+                nums(&direction.to_array())
+            ))
         })?;
         if !(0.0..std::f64::consts::FRAC_PI_2).contains(&angular_radius) {
             return Err(Failure::invalid(format!(
-                "angular_radius = {angular_radius} must be in [0, π/2)"
+                "angular_radius = {} must be in [0, π/2)",
+                num(angular_radius)
             )));
         }
         add_light(
@@ -456,7 +548,7 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
 }
 
 /// Adds a small spherical light of radius `radius` (> 0) at `center`, radiant intensity
-/// `intensity` (W/sr, RGB, ≥ 0, as a point light at its centre); its angular size widens
+/// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`], as a point light at its centre); its angular size widens
 /// the P-NDF lookup.
 ///
 /// `scene`: borrowed. `center`, `intensity`: borrowed, 3 doubles each.
@@ -478,7 +570,8 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
         };
         if !(radius.is_finite() && radius > 0.0) {
             return Err(Failure::invalid(format!(
-                "radius = {radius} must be finite and > 0"
+                "radius = {} must be finite and > 0",
+                num(radius)
             )));
         }
         add_light(
@@ -492,8 +585,8 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
     })
 }
 
-/// Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (not
-/// parallel to the viewing direction), vertical field of view `fov_y_deg` degrees in
+/// Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (any
+/// nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
 /// (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
 /// camera.
 ///
@@ -516,6 +609,22 @@ pub unsafe extern "C" fn glints_scene_set_camera(
                 vec3(up, "up")?,
             )
         };
+        // Directions of any finite nonzero length; `up` must stay clear of the viewing
+        // direction after rounding (relative test on the unit vectors: |forward × up| ≥ 1e-6,
+        // about 0.2 arc seconds).
+        let forward = unit_vector(look_at - position).ok_or_else(|| {
+            Failure::invalid("`position` and `look_at` must differ (by a finite amount)")
+        })?;
+        let up = unit_vector(up).ok_or_else(|| {
+            Failure::invalid(format!("`up` = {} must be nonzero", nums(&up.to_array())))
+        })?;
+        if forward.cross(up).length() < 1e-6 {
+            return Err(Failure::invalid(format!(
+                "`up` = {} is parallel to the viewing direction {}",
+                nums(&up.to_array()),
+                nums(&forward.to_array())
+            )));
+        }
         let spec = CameraSpec {
             position,
             look_at,
@@ -527,6 +636,22 @@ pub unsafe extern "C" fn glints_scene_set_camera(
         // Checked now so the error names the call that caused it.
         spec.camera(1, 1).map_err(Failure::invalid)?;
         scene.contents().camera = Some(spec);
+        Ok(())
+    })
+}
+
+/// Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
+/// `struct_size`.
+///
+/// `out_desc`: borrowed, written.
+#[no_mangle]
+pub unsafe extern "C" fn glints_smooth_conductor_desc_default(
+    out_desc: *mut GlintsSmoothConductorDesc,
+) -> GlintsError {
+    guard("glints_smooth_conductor_desc_default", || {
+        check_out(out_desc, "out_desc")?;
+        // SAFETY: checked non-null; the caller passes a writable struct.
+        unsafe { write_out(out_desc, GlintsSmoothConductorDesc::default()) };
         Ok(())
     })
 }
@@ -552,7 +677,10 @@ pub unsafe extern "C" fn glints_render_settings_default(
 /// 3 floats each. Glint materials evaluate their P-NDF over each sample's pixel footprint
 /// (from ray differentials and the mesh's UVs). The scene needs a camera. Runs on
 /// `settings->threads` worker threads and returns when the image is done, or cancelled by
-/// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success.
+/// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
+/// then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with
+/// `GLINTS_ERROR_INVALID_ARGUMENT`); buffers that cannot be allocated give
+/// `GLINTS_ERROR_OUT_OF_MEMORY`.
 /// Rendering one scene from several threads at once is safe (each render takes a snapshot).
 ///
 /// `scene`: borrowed. `settings`: borrowed; null means the defaults
@@ -561,7 +689,7 @@ pub unsafe extern "C" fn glints_render_settings_default(
 /// `progress` untouched.
 #[no_mangle]
 pub unsafe extern "C" fn glints_scene_render(
-    scene: *mut GlintsScene,
+    scene: *const GlintsScene,
     settings: *const GlintsRenderSettings,
     rgb_out: *mut f32,
     progress: GlintsProgressCallback,
@@ -576,33 +704,81 @@ pub unsafe extern "C" fn glints_scene_render(
             // SAFETY: as above.
             *unsafe { borrow(settings, "settings") }?
         };
+        handle::check_struct_size::<GlintsRenderSettings>(
+            settings.struct_size,
+            "settings->struct_size",
+            "glints_render_settings_default",
+        )?;
         let (w, h) = (settings.width as usize, settings.height as usize);
-        if w == 0 || h == 0 || settings.spp == 0 {
+        for (v, name) in [(w, "width"), (h, "height")] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&v) {
+                return Err(Failure::invalid(format!(
+                    "settings->{name} = {v} must be in 1..={MAX_IMAGE_SIDE}"
+                )));
+            }
+        }
+        if !(1..=MAX_SPP).contains(&settings.spp) {
             return Err(Failure::invalid(format!(
-                "settings->width, height and spp must be ≥ 1 (got {w}, {h}, {})",
+                "settings->spp = {} must be in 1..={MAX_SPP}",
                 settings.spp
+            )));
+        }
+        if settings.threads > MAX_THREADS {
+            return Err(Failure::invalid(format!(
+                "settings->threads = {} must be ≤ {MAX_THREADS} (0 for one per core)",
+                settings.threads
             )));
         }
         if !(settings.filter_sigma.is_finite() && settings.filter_sigma > 0.0) {
             return Err(Failure::invalid(format!(
                 "settings->filter_sigma = {} must be finite and > 0",
-                settings.filter_sigma
+                num(settings.filter_sigma)
             )));
         }
-        let background = albedo(settings.background, "settings->background")?;
-        let len = w
-            .checked_mul(h)
-            .and_then(|n| n.checked_mul(3))
-            .ok_or_else(|| Failure::invalid(format!("settings: {w} × {h} is too large")))?;
+        if settings.filter_sigma > MAX_FILTER_SIGMA {
+            return Err(Failure::invalid(format!(
+                "settings->filter_sigma = {} must be ≤ {MAX_FILTER_SIGMA} pixels",
+                num(settings.filter_sigma)
+            )));
+        }
+        let background = radiance(settings.background, "settings->background")?;
+        // ≤ 32768² pixels: no overflow.
+        let len = w * h * 3;
+        // The render's own buffers (the film and the tiles' results, 48 bytes a pixel): refused
+        // with OUT_OF_MEMORY now rather than aborting the host later.
+        let mut probe: Vec<u8> = Vec::new();
+        probe
+            .try_reserve_exact(w * h * RENDER_BYTES_PER_PIXEL)
+            .map_err(|_| Failure::out_of_memory(&format!("the buffers of a {w} × {h} render")))?;
+        drop(probe);
         // SAFETY: the caller passes `3·width·height` writable floats (contract).
         let out = unsafe { slice_mut(rgb_out, len, "rgb_out") }?;
 
-        let desc = {
-            let contents = scene.contents();
+        // Built under the scene's lock from the scene's own meshes (moved out and back, not
+        // cloned): the only copy is the one the trace scene keeps, and its size is probed
+        // first so a scene too large to copy is OUT_OF_MEMORY rather than an abort.
+        let (camera, built) = {
+            let mut contents = scene.contents();
             let camera = contents.camera.ok_or_else(|| {
                 Failure::invalid("the scene has no camera (call glints_scene_set_camera)")
             })?;
-            SceneDesc {
+            let camera_for_film = camera.camera(w, h).map_err(Failure::invalid)?;
+            let mesh_bytes = contents.objects.iter().fold(0usize, |sum, o| {
+                let m = &o.mesh;
+                let bytes = m.positions.len() * 12
+                    + m.indices.len() * 12
+                    + m.uvs.as_ref().map_or(0, |u| u.len() * 8)
+                    + m.normals.as_ref().map_or(0, |n| n.len() * 12);
+                sum.saturating_add(bytes)
+            });
+            let mut probe: Vec<u8> = Vec::new();
+            probe.try_reserve_exact(mesh_bytes).map_err(|_| {
+                Failure::out_of_memory(&format!(
+                    "the render's copy of the meshes ({mesh_bytes} bytes)"
+                ))
+            })?;
+            drop(probe);
+            let mut desc = SceneDesc {
                 camera,
                 film: FilmSpec {
                     width: w,
@@ -611,15 +787,21 @@ pub unsafe extern "C" fn glints_scene_render(
                     spp: settings.spp,
                     background,
                 },
-                objects: contents.objects.clone(),
+                objects: std::mem::take(&mut contents.objects),
                 materials: contents.materials.clone(),
                 lights: contents.lights.clone(),
-            }
+            };
+            let built = catch_unwind(AssertUnwindSafe(|| desc.build(&scene.device)));
+            // The meshes go back before anything else can happen, panic or not.
+            contents.objects = std::mem::take(&mut desc.objects);
+            let built = match built {
+                Ok(built) => {
+                    built.map_err(|e| Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, e))?
+                }
+                Err(payload) => resume_unwind(payload),
+            };
+            (camera_for_film, built)
         };
-        let camera = desc.camera.camera(w, h).map_err(Failure::invalid)?;
-        let built = desc
-            .build(&scene.device)
-            .map_err(|e| Failure::new(GlintsError::GLINTS_ERROR_INTERNAL, e))?;
         let render_settings = RenderSettings {
             width: w,
             height: h,
@@ -633,7 +815,7 @@ pub unsafe extern "C" fn glints_scene_render(
         let user = user as usize;
         let report = |fraction: f64| match progress {
             // SAFETY: the caller's callback with its own `user`, called one at a time.
-            Some(cb) => (unsafe { cb(user as *mut c_void, fraction) }) == 0,
+            Some(cb) => unsafe { cb(user as *mut c_void, fraction) },
             None => true,
         };
         let (film, _) = render_with_progress(&built, &camera, &render_settings, &report).map_err(
@@ -645,6 +827,19 @@ pub unsafe extern "C" fn glints_scene_render(
                 RenderError::Invalid(m) => Failure::invalid(m),
             },
         )?;
+        if let Some(i) = film
+            .rgb
+            .iter()
+            .position(|p| !p.iter().all(|v| v.is_finite() && *v >= 0.0))
+        {
+            return Err(Failure::invalid(format!(
+                "pixel ({}, {}) = {:?} is not a finite radiance ≥ 0: the scene's values \
+                 overflow the float image (rgb_out is untouched)",
+                i % w,
+                i / w,
+                film.rgb[i]
+            )));
+        }
         for (o, p) in out.chunks_exact_mut(3).zip(&film.rgb) {
             o.copy_from_slice(p);
         }
