@@ -123,3 +123,20 @@ fn smooth_takes_astronomical_footprints() {
         );
     }
 }
+
+#[test]
+fn every_method_answers_finite_at_denormal_roughness() {
+    // Found by fuzz/pndf_query: the reference gave NaN at σr = 1.4e-309 (inf · 0).
+    let map = Arc::new(generate(SurfaceKind::Bumps, 4, 4, 1));
+    for m in Method::ALL {
+        let ev = method::build(m, map.clone(), &MethodOptions::default()).unwrap();
+        for sigma_r in [1.39e-309, 1e-200, 1e-160] {
+            let q = PndfQuery {
+                sigma_r,
+                ..query(DMat2::IDENTITY, DVec2::ZERO)
+            };
+            let v = ev.eval(&q);
+            assert!(v.is_finite() && v >= 0.0, "{m} at σr = {sigma_r}: {v}");
+        }
+    }
+}

@@ -157,7 +157,8 @@ impl ReferenceEvaluator {
         seed: u64,
     ) -> WindowEstimate {
         let npts = window.nx * window.ny;
-        if !(sigma_r > 0.0 && sigma_r.is_finite()) || npts == 0 || samples == 0 {
+        // Below 1e-150 `G_r`'s peak 1/(2πσr²) is not representable: no finite estimate.
+        if !(sigma_r > 1e-150 && sigma_r.is_finite()) || npts == 0 || samples == 0 {
             return WindowEstimate {
                 values: vec![0.0; npts],
                 std_errors: vec![0.0; npts],
@@ -259,6 +260,10 @@ impl PndfEvaluator for ReferenceEvaluator {
         // One shared sample set for all points (common random numbers).
         let mut normals = Vec::new();
         let mut acc = vec![0.0; points.len()];
+        if !(sigma_r > 1e-150 && sigma_r.is_finite()) {
+            out.iter_mut().for_each(|o| *o = 0.0);
+            return;
+        }
         let norm = 1.0 / (TAU * sigma_r * sigma_r);
         let chunks = self.samples.div_ceil(CHUNK);
         for chunk in 0..chunks {
