@@ -108,7 +108,7 @@ impl SmoothEvaluator {
         let lv = &self.levels[level];
         let scale = (1u64 << level) as f64;
         let mut p = x / scale - DVec2::splat(0.5);
-        if !(p.abs().max_element() <= 1e9) {
+        if p.abs().max_element() > 1e9 || p.is_nan() {
             // Far outside the map (huge footprints): bring the point back first, so the
             // integer texel indices below cannot overflow.
             let size = DVec2::new(lv.width as f64, lv.height as f64);
