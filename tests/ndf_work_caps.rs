@@ -99,7 +99,8 @@ fn smooth_takes_astronomical_footprints() {
         let normals = glints::ndf::procedural::generate_normals(SurfaceKind::Flakes, 8, 8, 1);
         let map =
             Arc::new(glints::ndf::NormalMap::from_normals(8, 8, &normals, addressing).unwrap());
-        let ev = method::build(Method::Smooth, map, &MethodOptions::default()).unwrap();
+        let ev = method::build(Method::Smooth, map.clone(), &MethodOptions::default()).unwrap();
+        let auto = method::build(Method::Auto, map, &MethodOptions::default()).unwrap();
         let q = PndfQuery {
             footprint: Footprint::new(
                 DVec2::new(1e200, -1e200),
@@ -111,6 +112,9 @@ fn smooth_takes_astronomical_footprints() {
         };
         let v = ev.eval(&q);
         assert!(v.is_finite() && v >= 0.0, "{addressing:?}: {v}");
+        // auto's choice reads the same far texels.
+        let v = auto.eval(&q);
+        assert!(v.is_finite() && v >= 0.0, "auto {addressing:?}: {v}");
         // And the interpolant (which the reference and the renderer read) there.
         let mesh = glints::ndf::MeshView::new(
             Arc::new(glints::ndf::NormalMap::from_normals(8, 8, &normals, addressing).unwrap()),

@@ -343,7 +343,9 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         let range = |c: f64, h: f64| {
             let lo = (c - h - 0.5).floor();
             let hi = (c + h - 0.5).floor();
-            if !(lo.is_finite() && hi.is_finite()) || hi - lo > 1e12 {
+            // Non-finite, huge or far from the origin (the integer indices below would
+            // overflow; found by fuzz/pndf_query): every texel, which is conservative.
+            if !(lo.abs().max(hi.abs()) <= 1e15) || hi - lo > 1e12 {
                 return (0, i64::MAX / 4);
             }
             (lo as i64 - STENCIL_REACH + 1, hi as i64 + STENCIL_REACH)
