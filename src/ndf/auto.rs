@@ -345,7 +345,7 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
             let hi = (c + h - 0.5).floor();
             // Non-finite, huge or far from the origin (the integer indices below would
             // overflow; found by fuzz/pndf_query): every texel, which is conservative.
-            if !(lo.abs().max(hi.abs()) <= 1e15) || hi - lo > 1e12 {
+            if lo.is_nan() || hi.is_nan() || lo.abs().max(hi.abs()) > 1e15 || hi - lo > 1e12 {
                 return (0, i64::MAX / 4);
             }
             (lo as i64 - STENCIL_REACH + 1, hi as i64 + STENCIL_REACH)
