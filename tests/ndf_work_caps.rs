@@ -144,3 +144,18 @@ fn every_method_answers_finite_at_denormal_roughness() {
         }
     }
 }
+
+#[test]
+fn footprints_whose_determinant_overflows_are_refused() {
+    // Found by fuzz/pndf_query as a hang: det = 1e82·6e228 − (3e247)² is inf − inf = NaN,
+    // which the positivity test let through.
+    let cov = DMat2::from_cols(
+        DVec2::new(1.47e82, -2.85e247),
+        DVec2::new(-2.85e247, 5.9e228),
+    );
+    assert!(Footprint::new(DVec2::ZERO, cov).is_err());
+    // Positive definite but with an unrepresentable determinant.
+    assert!(Footprint::new(DVec2::ZERO, DMat2::from_diagonal(DVec2::new(1e200, 1e200))).is_err());
+    // Still accepted: wide, thin and 1e300-anisotropic ones with a finite determinant.
+    assert!(Footprint::new(DVec2::ZERO, DMat2::from_diagonal(DVec2::new(1e300, 1.0))).is_ok());
+}

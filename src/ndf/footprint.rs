@@ -55,7 +55,8 @@ impl PrincipalAxes {
 pub enum FootprintError {
     /// The centre has a non-finite component.
     NonFiniteCenter,
-    /// The covariance is not finite, not symmetric, or not positive definite.
+    /// The covariance is not finite, not symmetric, or not positive definite with a finite
+    /// determinant.
     NotPositiveDefinite,
 }
 
@@ -65,7 +66,8 @@ impl fmt::Display for FootprintError {
             FootprintError::NonFiniteCenter => write!(f, "footprint centre is not finite"),
             FootprintError::NotPositiveDefinite => write!(
                 f,
-                "footprint covariance must be finite, symmetric and positive definite"
+                "footprint covariance must be finite, symmetric and positive definite with a \
+                 finite determinant"
             ),
         }
     }
@@ -82,7 +84,10 @@ impl Footprint {
         let (a, b, c, d) = (cov.x_axis.x, cov.y_axis.x, cov.x_axis.y, cov.y_axis.y);
         let finite = [a, b, c, d].iter().all(|v| v.is_finite());
         let sym = (b - c).abs() <= 1e-12 * (a.abs() + d.abs()).max(f64::MIN_POSITIVE);
-        if !finite || !sym || a <= 0.0 || d <= 0.0 || a * d - b * c <= 0.0 {
+        // The determinant must be a positive, finite f64 (an overflowing one compares false
+        // as NaN and used to pass; found by fuzz/pndf_query as a hang).
+        let det = a * d - b * c;
+        if !finite || !sym || a <= 0.0 || d <= 0.0 || !(det > 0.0 && det.is_finite()) {
             return Err(FootprintError::NotPositiveDefinite);
         }
         let off = 0.5 * (b + c);
