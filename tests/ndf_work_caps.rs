@@ -142,6 +142,9 @@ fn every_method_answers_finite_at_denormal_roughness() {
             let v = ev.eval(&q);
             assert!(v.is_finite() && v >= 0.0, "{m} at σr = {sigma_r}: {v}");
         }
+        // A NaN half vector (the reference gave NaN) answers 0.
+        let v = ev.eval(&query(DMat2::IDENTITY, DVec2::new(f64::NAN, 0.0)));
+        assert_eq!(v, 0.0, "{m}");
     }
 }
 

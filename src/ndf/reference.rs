@@ -125,6 +125,13 @@ impl ReferenceEvaluator {
 
     /// `D̂(s)` with its standard error for one query (parallel over chunks).
     pub fn estimate(&self, query: &PndfQuery) -> Estimate {
+        // A non-finite half vector sees no normal (found by fuzz/pndf_query: it gave NaN).
+        if !query.s.is_finite() {
+            return Estimate {
+                value: 0.0,
+                std_error: 0.0,
+            };
+        }
         let window = ReferenceWindow {
             origin: query.s,
             step: 1.0,
