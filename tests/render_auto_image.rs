@@ -1,5 +1,5 @@
-//! Image-level check of `auto`'s error estimate (issue 9): on a small version of the seed
-//! plate (scratched aluminium, σr = 0.005, point light), `auto` at 1 % renders within 1 %
+//! Image-level check of `auto`'s error estimate (issue 9): on the seed plate with a 256² map
+//! (scratched aluminium, σr = 0.005, point light), `auto` at 1 % renders within 1 %
 //! of `exact` in relative L1 over the plate, and the same `lod` with a budget 10⁴× looser
 //! (a deliberately optimistic estimate) does not — so the check has teeth.
 
@@ -12,25 +12,16 @@ use glints::trace::Device;
 use std::path::Path;
 use std::sync::Arc;
 
-const PLATE: &str = r#"
-[camera]
-position = [0.0, 2.2, 3.2]
-look_at = [0.0, 0.0, 0.0]
-fov = 40
-[materials.plate]
-type = "glint"
-metal = "aluminium"
-procedural = { kind = "scratches", size = 256, seed = 7 }
-sigma_r = 0.005
-[[objects]]
-mesh = "plane"
-material = "plate"
-scale = 2
-[[lights]]
-type = "point"
-position = [0.0, 2.0, -2.0]
-intensity = 30
-"#;
+/// `scenes/seed-plate.toml` with its 2048² map at 256² (same scratches, seed, σr, light).
+fn plate() -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/seed-plate.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.contains("size = 2048"),
+        "the seed plate's map size moved"
+    );
+    text.replace("size = 2048", "size = 256")
+}
 
 /// The plate rendered at 80×60 (footprints of ≈ 1–4 texels).
 fn render_plate(desc: &SceneDesc, device: &Device) -> Vec<f64> {
@@ -65,11 +56,11 @@ fn auto_image_is_within_its_tolerance_and_a_loose_budget_is_not() {
     let device = Device::new().unwrap();
     let base = Path::new(".");
     let exact = render_plate(
-        &parse_with_method(PLATE, base, Some(Method::Exact)).unwrap(),
+        &parse_with_method(&plate(), base, Some(Method::Exact)).unwrap(),
         &device,
     );
     assert!(exact.iter().any(|&v| v > 0.0), "the plate is lit");
-    let auto_desc = parse_with_method(PLATE, base, Some(Method::Auto)).unwrap();
+    let auto_desc = parse_with_method(&plate(), base, Some(Method::Auto)).unwrap();
     let auto = render_plate(&auto_desc, &device);
     let err = rel_l1(&auto, &exact);
     eprintln!("auto: relative L1 {err:e}");
