@@ -242,6 +242,9 @@ enum Weighting {
     },
     Uniform {
         texels: f64,
+        /// The local Gaussian of radius `UNIFORM_PROXY_RADIUS` that stands in for the uniform
+        /// weight on one sub-triangle (built once per query).
+        proxy: Gaussian2,
     },
 }
 
@@ -250,7 +253,7 @@ impl Weighting {
     fn mass_bound(&self, lo: DVec2, hi: DVec2) -> f64 {
         match self {
             Weighting::Footprint { bound, .. } => bound.of(lo, hi),
-            Weighting::Uniform { texels } => (hi.x - lo.x) * (hi.y - lo.y) / texels,
+            Weighting::Uniform { texels, .. } => (hi.x - lo.x) * (hi.y - lo.y) / texels,
         }
     }
 
@@ -274,7 +277,7 @@ impl Weighting {
                     )
                 })
                 .sum(),
-            Weighting::Uniform { texels } => {
+            Weighting::Uniform { texels, .. } => {
                 let r = UNIFORM_PROXY_RADIUS * (hi - lo).max_element().max(1.0);
                 let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r * r)));
                 let sum: f64 = tris
@@ -301,11 +304,10 @@ impl Weighting {
             Weighting::Footprint { g, center, .. } => {
                 triangle_integral::<OwensT>(y.map(|p| p - *center), n, s, g, sr2)
             }
-            Weighting::Uniform { texels } => {
+            Weighting::Uniform { texels, proxy } => {
                 let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
-                let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
                 let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                triangle_integral::<OwensT>(y.map(|p| p - centroid), n, s, &g, sr2) * TAU * r2
+                triangle_integral::<OwensT>(y.map(|p| p - centroid), n, s, proxy, sr2) * TAU * r2
                     / texels
             }
         }
@@ -492,6 +494,9 @@ impl LodEvaluator {
             (
                 Weighting::Uniform {
                     texels: (w * h) as f64,
+                    proxy: Gaussian2::new(DMat2::from_diagonal(DVec2::splat(
+                        UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS,
+                    ))),
                 },
                 None,
             )
