@@ -5,7 +5,9 @@
 //! - [`trace`]: Embree ray tracing behind a safe wrapper.
 //! - [`io`]: image loading through OpenImageIO, EXR/PNG output.
 //! - [`bsdf`]: Fresnel, microfacet terms, glint/smooth/diffuse materials.
-//! - [`scene`]: camera, lights, meshes, scene files, the built-in demo.
+//! - [`lights`]: point, directional, sphere, environment, rectangle and mesh lights and
+//!   their sampling.
+//! - [`scene`]: camera, meshes, scene files, the built-in demo.
 //! - [`render`]: the direct-lighting renderer and its CLI entry points.
 //! - [`bench`](mod@bench): `glints bench` and `glints chart`, P-NDF and scene-level speed
 //!   against accuracy.
@@ -15,6 +17,7 @@ pub mod bsdf;
 pub mod capi;
 pub mod cli;
 pub mod io;
+pub mod lights;
 pub mod ndf;
 pub mod render;
 pub mod scene;

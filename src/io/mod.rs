@@ -2,6 +2,7 @@
 //!
 //! - [`oiio`]: the safe wrapper over the OpenImageIO shim (`oiio_shim.cpp`): read any image
 //!   OIIO reads as float pixels, write images (TIFF and friends).
+//! - [`environment_map`]: lat-long environment images as linear RGB.
 //! - [`normal_map`]: normal and height maps from image files, decoded as DESIGN.md §2 states.
 //! - [`output`]: linear EXR, sRGB PNG and false-colour PNG output.
 //!
@@ -9,6 +10,7 @@
 //! renames it over the target, removing the temporary file on error.
 
 mod atomic;
+pub mod environment_map;
 mod error;
 pub mod normal_map;
 pub mod oiio;
@@ -16,9 +18,12 @@ pub mod output;
 
 pub(crate) use atomic::write_text;
 pub use atomic::{check_writable, remove_temporaries_on_signal, same_file};
+pub use environment_map::load_environment_map;
 pub use error::IoError;
 pub use normal_map::{load_height_map_as_normals, load_normal_map, Encoding, NormalMapOptions};
-pub use oiio::{oiio_version, read_image, write_image, Image, ImageView, PixelFormat};
+pub use oiio::{
+    oiio_version, read_image, read_image_limited, write_image, Image, ImageView, PixelFormat,
+};
 pub use output::{
     stage_exr_luminance, stage_exr_rgb, stage_png_false_color, stage_png_srgb, write_exr_luminance,
     write_exr_rgb, write_png_false_color, write_png_srgb, FalseColorRange, StagedFile,

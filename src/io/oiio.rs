@@ -201,6 +201,13 @@ pub const MAX_IMAGE_VALUES: usize = 1 << 28;
 /// header, before pixels). Straight (unassociated) alpha is kept as stored: colour is never
 /// premultiplied.
 pub fn read_image(path: &Path) -> Result<Image, IoError> {
+    read_image_limited(path, MAX_IMAGE_VALUES)
+}
+
+/// [`read_image`] with a smaller cap: images of more than `max_values` values
+/// (`min(max_values, MAX_IMAGE_VALUES)`) are refused on the header.
+pub fn read_image_limited(path: &Path, max_values: usize) -> Result<Image, IoError> {
+    let max_values = max_values.min(MAX_IMAGE_VALUES);
     let not_readable = |message: String| IoError::NotReadable {
         path: path.to_path_buf(),
         message,
@@ -248,13 +255,17 @@ pub fn read_image(path: &Path) -> Result<Image, IoError> {
     let (width, height, channels) = (width as usize, height as usize, channels as usize);
     let len = width * height * channels;
     // Checked on the header, before any pixel memory is taken.
-    if len > MAX_IMAGE_VALUES {
+    if len > max_values {
         return Err(IoError::Unsupported {
             path: path.to_path_buf(),
-            message: format!(
-                "{width}×{height}×{channels} values exceed the limit of {MAX_IMAGE_VALUES} \
-                 (2^28, e.g. 8192×8192 RGBA)"
-            ),
+            message: if max_values == MAX_IMAGE_VALUES {
+                format!(
+                    "{width}×{height}×{channels} values exceed the limit of {MAX_IMAGE_VALUES} \
+                     (2^28, e.g. 8192×8192 RGBA)"
+                )
+            } else {
+                format!("{width}×{height}×{channels} values exceed the limit of {max_values}")
+            },
         });
     }
     let mut pixels: Vec<f32> = Vec::new();

@@ -1,4 +1,4 @@
-//! Direct lighting: one bounce from every light, shadow rays through Embree's occlusion
+//! Direct lighting: one bounce from every light (one sample per light with area), shadow rays through Embree's occlusion
 //! query, tiles in parallel with rayon.
 //!
 //! Pixel filter: a Gaussian of standard deviation `σf` (pixels). With one sample per pixel
@@ -274,7 +274,7 @@ fn render_pixel(
             y as f64 + 0.5 + jy * jitter,
             lens,
         );
-        let l = shade(scene, &ray, footprint_sigma, reference, counters);
+        let l = shade(scene, &ray, footprint_sigma, reference, &mut rng, counters);
         sum += l;
         sum2 += l * l;
     }
@@ -320,22 +320,37 @@ pub fn primary_materials(
         .collect()
 }
 
-/// Radiance along one camera ray: direct light from every light source.
+/// Radiance along one camera ray: what an emitter it hits sends back, plus direct light
+/// from every light source, one sample each (lights with area draw their `u` from `rng`;
+/// delta lights draw nothing, so their images do not depend on the other lights).
 fn shade(
     scene: &RenderScene,
     ray: &RayDifferential,
     footprint_sigma: f64,
     reference: bool,
+    rng: &mut Pcg32,
     counters: &mut Counters,
 ) -> DVec3 {
     counters.camera_rays += 1;
     let Some(hit) = scene.trace.intersect(&camera_ray(ray)) else {
-        return scene.background;
+        return scene.escaped(ray.dir.normalize());
     };
     let Some(mesh) = scene.trace.mesh(hit.geom_id) else {
         return DVec3::ZERO;
     };
+    let tri = mesh.indices[hit.prim_id as usize];
+    let emitted = match scene.geometry_light.get(hit.geom_id as usize) {
+        Some(&Some(k)) => {
+            let [a, b, c] = tri.map(|i| mesh.positions[i as usize].as_dvec3());
+            let n = (b - a).cross(c - a).normalize_or_zero();
+            scene.lights[k].emitted(n, -ray.dir.normalize())
+        }
+        _ => DVec3::ZERO,
+    };
     let material = &scene.materials[scene.geometry_material[hit.geom_id as usize]];
+    if matches!(material, Material::Diffuse(a) if *a == DVec3::ZERO) {
+        return emitted;
+    }
     let p = hit.position.as_dvec3();
     let wo_world = -ray.dir;
     // Geometric and shading normals, both facing the viewer (two-sided surfaces).
@@ -353,7 +368,6 @@ fn shade(
     if ns.dot(ng) < 0.0 {
         ns = -ns;
     }
-    let tri = mesh.indices[hit.prim_id as usize];
     let tangents = mesh.uvs.as_ref().and_then(|uvs| {
         let pos = tri.map(|i| mesh.positions[i as usize].as_dvec3());
         let uv = tri.map(|i| uvs[i as usize].as_dvec2());
@@ -386,12 +400,18 @@ fn shade(
     const BATCH: usize = 8;
     let mut wis = [DVec3::ZERO; BATCH];
     let mut spreads = [LightSpread::default(); BATCH];
+    // Delta lights: irradiance; lights with area: Li / pdf.
     let mut irradiance = [DVec3::ZERO; BATCH];
     let mut len = 0;
-    let mut radiance = DVec3::ZERO;
+    let mut radiance = emitted;
     for (i, light) in scene.lights.iter().enumerate() {
         let last = i + 1 == scene.lights.len();
-        if let Some(ls) = light.sample(p) {
+        let u = if light.is_delta() {
+            [0.0; 2]
+        } else {
+            [rng.next_f64(), rng.next_f64()]
+        };
+        if let Some(ls) = light.sample(p, u) {
             let wi = to_local(ls.wi);
             if ls.wi.dot(ng) > 0.0 && wi.z > 0.0 {
                 // Shadow ray first: it is far cheaper than a P-NDF query.
@@ -410,7 +430,7 @@ fn shade(
                 if !scene.trace.occluded(&shadow) {
                     wis[len] = wi;
                     spreads[len] = ls.spread;
-                    irradiance[len] = ls.irradiance;
+                    irradiance[len] = ls.value;
                     len += 1;
                 }
             }

@@ -5,17 +5,17 @@
 //! loads assets, naming the file, line and field of anything wrong. Paths are relative to
 //! the scene file.
 
-use super::light::Light;
 use super::mesh;
 use super::{reference_render, CameraSpec, FilmSpec, Object, SceneDesc};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
 };
 use crate::io::{load_normal_map, Encoding, NormalMapOptions};
+use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter, Rectangle, Sky};
 use crate::ndf::mesh::MAX_SUBDIV;
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -33,7 +33,7 @@ struct FileSpec {
     #[serde(default)]
     objects: Vec<Spanned<ObjectFile>>,
     #[serde(default)]
-    lights: Vec<LightFile>,
+    lights: Vec<Spanned<LightFile>>,
 }
 
 #[derive(Deserialize)]
@@ -58,7 +58,7 @@ struct FilmFile {
     height: usize,
     filter_sigma: f64,
     spp: u32,
-    background: [f64; 3],
+    background: Option<[f64; 3]>,
 }
 
 impl Default for FilmFile {
@@ -68,7 +68,7 @@ impl Default for FilmFile {
             height: 600,
             filter_sigma: 0.5,
             spp: 1,
-            background: [0.0; 3],
+            background: None,
         }
     }
 }
@@ -161,7 +161,9 @@ struct ProceduralFile {
 #[serde(deny_unknown_fields)]
 struct ObjectFile {
     mesh: Spanned<String>,
-    material: Spanned<String>,
+    /// Optional only for an emitter (which is black diffuse without one).
+    material: Option<Spanned<String>>,
+    emission: Option<Vec3OrScalar>,
     #[serde(default)]
     translate: [f64; 3],
     #[serde(default)]
@@ -189,6 +191,38 @@ enum LightFile {
         center: [f64; 3],
         radius: f64,
         intensity: Vec3OrScalar,
+    },
+    Constant {
+        radiance: Vec3OrScalar,
+    },
+    Envmap {
+        file: String,
+        #[serde(default = "default_one")]
+        scale: f64,
+        #[serde(default = "default_rotation")]
+        rotation: Vec3OrScalar,
+    },
+    Sky {
+        #[serde(default = "default_zenith")]
+        zenith: Vec3OrScalar,
+        #[serde(default = "default_horizon")]
+        horizon: Vec3OrScalar,
+        #[serde(default = "default_ground")]
+        ground: Vec3OrScalar,
+        #[serde(default = "default_sun_direction")]
+        sun_direction: [f64; 3],
+        #[serde(default = "default_sun_radius")]
+        sun_radius: f64,
+        #[serde(default = "default_sun_radiance")]
+        sun_radiance: Vec3OrScalar,
+    },
+    Rectangle {
+        center: [f64; 3],
+        edge_u: [f64; 3],
+        edge_v: [f64; 3],
+        radiance: Vec3OrScalar,
+        #[serde(default)]
+        two_sided: bool,
     },
 }
 
@@ -231,6 +265,27 @@ fn default_scale() -> Vec3OrScalar {
 fn default_segments() -> u32 {
     96
 }
+fn default_rotation() -> Vec3OrScalar {
+    Vec3OrScalar::Scalar(0.0)
+}
+fn default_zenith() -> Vec3OrScalar {
+    Vec3OrScalar::Vec([0.15, 0.3, 0.8])
+}
+fn default_horizon() -> Vec3OrScalar {
+    Vec3OrScalar::Vec([0.8, 0.85, 0.9])
+}
+fn default_ground() -> Vec3OrScalar {
+    Vec3OrScalar::Vec([0.2, 0.18, 0.15])
+}
+fn default_sun_direction() -> [f64; 3] {
+    [0.5, 0.6, 0.3]
+}
+fn default_sun_radius() -> f64 {
+    1.0
+}
+fn default_sun_radiance() -> Vec3OrScalar {
+    Vec3OrScalar::Scalar(0.0)
+}
 
 /// Largest scene file read, in bytes (16 MiB).
 pub const MAX_SCENE_BYTES: u64 = 16 << 20;
@@ -253,6 +308,11 @@ pub const MAX_SCENE_TRIANGLES: usize = 1 << 26;
 pub const MAX_SCENE_TEXELS: usize = 1 << 28;
 /// Largest complex index of refraction component (`eta`, `k`).
 pub const MAX_IOR: f64 = 1e3;
+/// Sky `sun_radius` range, degrees: below 0.5° the disk falls between the pixels of the
+/// table the sky is sampled from ([`crate::lights::environment::SKY_ROWS`]).
+pub const SUN_RADIUS_DEG: std::ops::RangeInclusive<f64> = 0.5..=30.0;
+/// Largest environment-map `scale`.
+pub const MAX_ENV_SCALE: f64 = 1e6;
 
 /// Reads a file of at most `max` bytes as UTF-8, refusing anything but a regular file (a
 /// FIFO or device would block or never end). `what` names it in errors.
@@ -362,7 +422,8 @@ pub fn parse_with_method(
         height: f.height,
         filter_sigma: f.filter_sigma,
         spp: f.spp,
-        background: radiance(f.background, "[film] background").map_err(|e| format!(" {e}"))?,
+        background: radiance(f.background.unwrap_or_default(), "[film] background")
+            .map_err(|e| format!(" {e}"))?,
     };
     camera
         .camera(film.width, film.height)
@@ -446,26 +507,45 @@ pub fn parse_with_method(
         }
     }
     let mut objects = Vec::new();
+    let mut emitters = Vec::new();
+    let mut black_material = None;
     for (i, o) in spec.objects.iter().enumerate() {
         let (span, o) = (o.span(), o.get_ref());
         let name = format!("objects[{i}] ({})", o.mesh.get_ref());
-        let material = names
-            .iter()
-            .position(|n| n == o.material.get_ref())
-            .ok_or_else(|| {
-                at(
-                    o.material.span(),
-                    format!(
-                        "{name}: unknown material '{}' (defined: {})",
-                        o.material.get_ref(),
-                        if names.is_empty() {
-                            "none".to_string()
-                        } else {
-                            names.join(", ")
-                        }
-                    ),
-                )
-            })?;
+        let material = match &o.material {
+            Some(mat) => names
+                .iter()
+                .position(|n| n == mat.get_ref())
+                .ok_or_else(|| {
+                    at(
+                        mat.span(),
+                        format!(
+                            "{name}: unknown material '{}' (defined: {})",
+                            mat.get_ref(),
+                            if names.is_empty() {
+                                "none".to_string()
+                            } else {
+                                names.join(", ")
+                            }
+                        ),
+                    )
+                })?,
+            None if o.emission.is_some() => *black_material.get_or_insert_with(|| {
+                materials.push(Material::Diffuse(DVec3::ZERO));
+                materials.len() - 1
+            }),
+            None => {
+                return Err(at(
+                    span.clone(),
+                    format!("{name}: needs a material (only an emitter may omit it)"),
+                ))
+            }
+        };
+        let emission = o
+            .emission
+            .map(|e| radiance(e.vec().to_array(), "emission"))
+            .transpose()
+            .map_err(|e| at(span.clone(), format!("{name}: {e}")))?;
         let mut m = match o.mesh.get_ref().as_str() {
             "plane" => mesh::plane(),
             "sphere" => mesh::sphere(o.segments),
@@ -527,6 +607,16 @@ pub fn parse_with_method(
                 ),
             ));
         }
+        if let Some(radiance) = emission {
+            let triangles = m
+                .indices
+                .iter()
+                .map(|t| t.map(|v| m.positions[v as usize].as_dvec3()))
+                .collect();
+            let emitter = MeshEmitter::new(objects.len(), triangles, radiance)
+                .map_err(|e| at(span.clone(), format!("{name}: emission: {e}")))?;
+            emitters.push(Light::Mesh(Arc::new(emitter)));
+        }
         objects.push(Object {
             name,
             mesh: m,
@@ -538,11 +628,35 @@ pub fn parse_with_method(
     }
 
     let mut lights = Vec::new();
+    let mut environment = None;
     for (i, l) in spec.lights.iter().enumerate() {
-        lights.push(build_light(l).map_err(|e| format!(" lights[{i}]: {e}"))?);
+        let light = build_light(l.get_ref(), base)
+            .map_err(|e| at(l.span(), format!("lights[{i}]: {e}")))?;
+        if let Light::Environment(_) = light {
+            if let Some(first) = environment.replace(i) {
+                return Err(at(
+                    l.span(),
+                    format!(
+                        "lights[{i}]: a scene has at most one environment light \
+                         (lights[{first}] is one)"
+                    ),
+                ));
+            }
+            if f.background.is_some() {
+                return Err(at(
+                    l.span(),
+                    format!(
+                        "lights[{i}]: [film] background and an environment light both say \
+                         what rays that miss see; give one of them"
+                    ),
+                ));
+            }
+        }
+        lights.push(light);
     }
+    lights.extend(emitters);
     if lights.is_empty() {
-        return Err(" the scene has no [[lights]]".into());
+        return Err(" the scene has no [[lights]] and no emitting object".into());
     }
     Ok(SceneDesc {
         camera,
@@ -729,7 +843,7 @@ fn load_map_file(path: &Path, encoding: &str, flip_y: bool) -> Result<NormalMap,
     load_normal_map(path, &options).map_err(|e| format!("normal_map: {e}"))
 }
 
-fn build_light(l: &LightFile) -> Result<Light, String> {
+fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
     let pos = |v: [f64; 3], what: &str| {
         let v = DVec3::from_array(v);
         if crate::scene::within_coord_bound(v) {
@@ -785,6 +899,100 @@ fn build_light(l: &LightFile) -> Result<Light, String> {
                 radius: *radius,
                 intensity: radiance(intensity.vec().to_array(), "intensity")?,
             }
+        }
+        LightFile::Constant { radiance: l } => {
+            Light::Environment(Arc::new(Environment::Constant {
+                radiance: radiance(l.vec().to_array(), "radiance")?,
+            }))
+        }
+        LightFile::Envmap {
+            file,
+            scale,
+            rotation,
+        } => {
+            if !(*scale >= 0.0 && *scale <= MAX_ENV_SCALE) {
+                return Err(format!(
+                    "scale must be in [0, {MAX_ENV_SCALE:e}], got {scale}"
+                ));
+            }
+            let rotation = match *rotation {
+                Vec3OrScalar::Scalar(y) => DVec3::new(0.0, y, 0.0),
+                Vec3OrScalar::Vec(v) => DVec3::from_array(v),
+            };
+            if !(rotation.is_finite() && rotation.abs().max_element() <= 360.0) {
+                return Err(format!(
+                    "rotation must be degrees in [-360, 360], got {rotation}"
+                ));
+            }
+            let to_world = DMat3::from_rotation_z(rotation.z.to_radians())
+                * DMat3::from_rotation_y(rotation.y.to_radians())
+                * DMat3::from_rotation_x(rotation.x.to_radians());
+            let (w, h, pixels) = crate::io::load_environment_map(&base.join(file))
+                .map_err(|e| format!("file: {e}"))?;
+            let pixels = pixels.into_iter().map(|p| p.as_dvec3()).collect();
+            let map = EnvironmentMap::new(w, h, pixels, *scale, to_world)
+                .map_err(|e| format!("file '{file}': {e}"))?;
+            if map.max_radiance() > MAX_RADIANCE {
+                return Err(format!(
+                    "file '{file}': radiance times scale exceeds {MAX_RADIANCE:e}"
+                ));
+            }
+            Light::Environment(Arc::new(Environment::Map(map)))
+        }
+        LightFile::Sky {
+            zenith,
+            horizon,
+            ground,
+            sun_direction,
+            sun_radius,
+            sun_radiance,
+        } => {
+            let d = DVec3::from_array(*sun_direction).normalize_or_zero();
+            if d == DVec3::ZERO || !d.is_finite() {
+                return Err("sun_direction must be a non-zero vector".into());
+            }
+            if !SUN_RADIUS_DEG.contains(sun_radius) {
+                return Err(format!(
+                    "sun_radius must be in [{}, {}] degrees, got {sun_radius}",
+                    SUN_RADIUS_DEG.start(),
+                    SUN_RADIUS_DEG.end()
+                ));
+            }
+            let sky = Sky {
+                zenith: radiance(zenith.vec().to_array(), "zenith")?,
+                horizon: radiance(horizon.vec().to_array(), "horizon")?,
+                ground: radiance(ground.vec().to_array(), "ground")?,
+                sun_direction: d,
+                sun_radius: sun_radius.to_radians(),
+                sun_radiance: radiance(sun_radiance.vec().to_array(), "sun_radiance")?,
+            };
+            Light::Environment(Arc::new(Environment::Map(EnvironmentMap::sky(&sky)?)))
+        }
+        LightFile::Rectangle {
+            center,
+            edge_u,
+            edge_v,
+            radiance: l,
+            two_sided,
+        } => {
+            let (eu, ev) = (pos(*edge_u, "edge_u")?, pos(*edge_v, "edge_v")?);
+            let rect = Rectangle {
+                center: pos(*center, "center")?,
+                edge_u: eu,
+                edge_v: ev,
+                radiance: radiance(l.vec().to_array(), "radiance")?,
+                two_sided: *two_sided,
+            };
+            // Degenerate: the edges parallel (or one of them zero) to f64 precision.
+            if !(rect.area() > 1e-12 * eu.length() * ev.length()) || rect.area() == 0.0 {
+                return Err(format!(
+                    "edge_u {eu} and edge_v {ev} must span a non-degenerate rectangle"
+                ));
+            }
+            for c in rect.corners() {
+                pos(c.to_array(), "corner (center ± edges / 2)")?;
+            }
+            Light::Rectangle(rect)
         }
     })
 }

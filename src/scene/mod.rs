@@ -7,15 +7,16 @@
 pub mod camera;
 pub mod demo;
 pub mod file;
-pub mod light;
 pub mod mesh;
+/// The light sources, re-exported from [`crate::lights`] under their former path.
+pub use crate::lights as light;
 
 use crate::bsdf::Material;
+use crate::lights::Light;
 use crate::ndf::Method;
 use crate::trace::{Device, Scene as TraceScene, TriangleMesh};
 use camera::Camera;
 use glam::DVec3;
-use light::Light;
 
 /// Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
 /// look_at, lights, mesh vertices after their transform): Embree traces in f32, and beyond
@@ -95,7 +96,8 @@ pub struct FilmSpec {
     pub filter_sigma: f64,
     /// Samples per pixel.
     pub spp: u32,
-    /// Radiance of rays that hit nothing (RGB).
+    /// Radiance of rays that hit nothing (RGB), when the scene has no environment light
+    /// (an environment's radiance replaces it).
     pub background: DVec3,
 }
 
@@ -123,8 +125,27 @@ pub struct RenderScene {
     /// Material index per Embree geometry id.
     pub geometry_material: Vec<usize>,
     pub materials: Vec<Material>,
+    /// The scene's lights, in order. Every emitter is also traced geometry (see
+    /// [`Self::geometry_light`]).
     pub lights: Vec<Light>,
+    /// Light index (into [`Self::lights`]) per Embree geometry id, `None` for geometry that
+    /// does not emit.
+    pub geometry_light: Vec<Option<usize>>,
+    /// Index of the environment light, whose `le` rays that miss everything see.
+    pub environment: Option<usize>,
+    /// Radiance of rays that miss everything when there is no environment light.
     pub background: DVec3,
+}
+
+impl RenderScene {
+    /// Radiance seen by a ray travelling along unit `d` that hits nothing: the environment
+    /// light's `le(d)` if the scene has one, else the background.
+    pub fn escaped(&self, d: DVec3) -> DVec3 {
+        match self.environment {
+            Some(k) => self.lights[k].le(d),
+            None => self.background,
+        }
+    }
 }
 
 impl SceneDesc {
@@ -198,28 +219,89 @@ impl SceneDesc {
         reference_render(&methods)
     }
 
-    /// Builds the Embree scene.
+    /// Builds the Embree scene. Rectangle lights add their two triangles (material: black
+    /// diffuse, appended to the materials); a mesh light marks its object's geometry as
+    /// emitting. Refused: more than one environment light, a mesh light naming an object
+    /// that does not exist.
     pub fn build(&self, device: &Device) -> Result<RenderScene, String> {
         let mut builder = device.scene_builder();
         let mut geometry_material = Vec::new();
+        let mut object_geometry = Vec::new();
+        let mut materials = self.materials.clone();
+        let set = |table: &mut Vec<usize>, id: usize, m: usize| {
+            if table.len() <= id {
+                table.resize(id + 1, 0);
+            }
+            table[id] = m;
+        };
         for obj in &self.objects {
             let id = builder
                 .add_mesh(obj.mesh.clone())
                 .map_err(|e| format!("object '{}': {e}", obj.name))?;
-            let id = id as usize;
-            if geometry_material.len() <= id {
-                geometry_material.resize(id + 1, 0);
-            }
-            geometry_material[id] = obj.material;
+            set(&mut geometry_material, id as usize, obj.material);
+            object_geometry.push(id as usize);
         }
+        let mut geometry_light = vec![None; geometry_material.len()];
+        let mark = |table: &mut Vec<Option<usize>>, id: usize, k: usize| {
+            if table.len() <= id {
+                table.resize(id + 1, None);
+            }
+            table[id] = Some(k);
+        };
+        let mut environment = None;
+        let mut black = None;
+        for (k, light) in self.lights.iter().enumerate() {
+            match light {
+                Light::Environment(_) => {
+                    if environment.replace(k).is_some() {
+                        return Err(format!(
+                            "lights[{k}]: a scene has at most one environment light"
+                        ));
+                    }
+                }
+                Light::Rectangle(r) => {
+                    let m = *black.get_or_insert_with(|| {
+                        materials.push(Material::Diffuse(DVec3::ZERO));
+                        materials.len() - 1
+                    });
+                    let corners = r.corners().map(|c| c.as_vec3());
+                    let mesh = TriangleMesh {
+                        positions: corners.to_vec(),
+                        indices: vec![[0, 1, 2], [0, 2, 3]],
+                        uvs: None,
+                        normals: Some(vec![r.normal().as_vec3(); 4]),
+                    };
+                    let id = builder
+                        .add_mesh(mesh)
+                        .map_err(|e| format!("lights[{k}] (rectangle): {e}"))?
+                        as usize;
+                    set(&mut geometry_material, id, m);
+                    mark(&mut geometry_light, id, k);
+                }
+                Light::Mesh(m) => {
+                    let id = *object_geometry.get(m.object).ok_or_else(|| {
+                        format!(
+                            "lights[{k}]: the emitting mesh names object {} of {}",
+                            m.object,
+                            self.objects.len()
+                        )
+                    })?;
+                    mark(&mut geometry_light, id, k);
+                }
+                _ => {}
+            }
+        }
+        geometry_light.resize(geometry_material.len(), None);
         let trace = builder
             .build()
             .map_err(|e| format!("building the scene: {e}"))?;
         Ok(RenderScene {
             trace,
             geometry_material,
-            materials: self.materials.clone(),
+            materials,
             lights: self.lights.clone(),
+            geometry_light,
+            environment,
             background: self.film.background,
         })
     }
