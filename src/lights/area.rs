@@ -288,13 +288,13 @@ mod tests {
         let tris = vec![
             [
                 DVec3::new(0.0, 1.0, 0.0),
-                DVec3::new(0.0, 1.0, 1.0),
                 DVec3::new(1.0, 1.0, 0.0),
+                DVec3::new(0.0, 1.0, 1.0),
             ],
             [
                 DVec3::new(2.0, 1.0, 0.0),
-                DVec3::new(2.0, 1.0, 2.0),
                 DVec3::new(4.0, 1.0, 0.0),
+                DVec3::new(2.0, 1.0, 2.0),
             ],
         ];
         let mesh = MeshEmitter::new(0, tris, DVec3::ONE).unwrap();

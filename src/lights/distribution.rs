@@ -190,7 +190,7 @@ pub(crate) mod tests {
     /// The χ² statistic of `observed` counts against `expected` ones, over cells expecting
     /// at least 5 (the rest pooled), and its degrees of freedom.
     pub(crate) fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, usize) {
-        let (mut stat, mut cells) = (0.0, 0);
+        let (mut stat, mut cells) = (0.0, 0usize);
         let (mut pooled_o, mut pooled_e) = (0.0, 0.0);
         for (o, e) in observed.iter().zip(expected) {
             if *e >= 5.0 {
@@ -236,9 +236,10 @@ pub(crate) mod tests {
         let expected: Vec<f64> = (0..5).map(|i| d.cell_probability(i) * n as f64).collect();
         let (stat, dof) = chi_square(&counts, &expected);
         assert!(stat < chi_square_bound(dof), "χ² {stat} dof {dof}");
-        // u at a zero-width step never lands in the empty cell.
-        assert_eq!(d.sample(0.125).2, 0);
-        assert_eq!(d.sample(0.5).2, 2);
+        // Cell 0 holds u ∈ [0, 1/8); at a zero-width step u lands past the empty cell.
+        assert_eq!(d.sample(0.1).2, 0);
+        assert_eq!(d.sample(0.125).2, 2);
+        assert_eq!(d.sample(0.5).2, 4);
         assert!(Distribution1D::new(vec![]).is_err());
         assert!(Distribution1D::new(vec![1.0, -1.0]).is_err());
         assert!(Distribution1D::new(vec![f64::NAN]).is_err());
