@@ -16,6 +16,7 @@ pub mod bench;
 pub mod bsdf;
 pub mod capi;
 pub mod cli;
+pub mod integrators;
 pub mod io;
 pub mod lights;
 pub mod ndf;

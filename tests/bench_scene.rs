@@ -261,6 +261,7 @@ fn seed_plate_scene_parses_and_renders() {
         spp: 1,
         filter_sigma: desc.film.filter_sigma,
         mode: Mode::Pndf,
+        integrator: glints::scene::Integrator::Direct,
         threads: 0,
         progress: false,
         tile_size: 16,

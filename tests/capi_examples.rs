@@ -349,6 +349,7 @@ fn render_scene_image() -> Vec<f32> {
     }
     let (w, h) = (64, 48);
     let desc = SceneDesc {
+        integrator: glints::scene::Integrator::Direct,
         camera: CameraSpec {
             position: DVec3::new(0.0, 1.6, 4.0),
             look_at: DVec3::new(0.0, 0.4, 0.0),
@@ -394,6 +395,7 @@ fn render_scene_image() -> Vec<f32> {
         spp: 1,
         filter_sigma: 0.5,
         mode: Mode::Pndf,
+        integrator: glints::scene::Integrator::Direct,
         threads: 2,
         progress: false,
         tile_size: 16,

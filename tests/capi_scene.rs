@@ -203,6 +203,7 @@ fn both_scenes(w: usize, h: usize, spp: u32) -> (*mut GlintsScene, SceneDesc) {
         ));
     }
     let desc = SceneDesc {
+        integrator: glints::scene::Integrator::Direct,
         camera,
         film: FilmSpec {
             width: w,
@@ -268,6 +269,7 @@ fn a_c_scene_renders_exactly_like_the_rust_api() {
             spp,
             filter_sigma: 0.5,
             mode: Mode::Pndf,
+            integrator: glints::scene::Integrator::Direct,
             threads: 1,
             progress: false,
             tile_size: 8,

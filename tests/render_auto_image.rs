@@ -34,6 +34,7 @@ fn render_plate(desc: &SceneDesc, device: &Device) -> Vec<f64> {
         spp: 1,
         filter_sigma: 0.5,
         mode: Mode::Pndf,
+        integrator: glints::scene::Integrator::Direct,
         threads: 0,
         progress: false,
         tile_size: 16,

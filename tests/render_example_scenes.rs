@@ -16,6 +16,8 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         method: None,
         tolerance: None,
         lod_threshold: None,
+        integrator: None,
+        max_depth: None,
         threads: 0,
         quiet: true,
         compare_smooth: false,

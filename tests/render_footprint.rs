@@ -2,7 +2,7 @@
 //! UVs, traced with Embree on a tilted, non-uniformly scaled plane.
 
 use glam::{DVec2, DVec3};
-use glints::render::footprint::{surface_differentials, texel_jacobian, triangle_uv_tangents};
+use glints::integrators::footprint::{surface_differentials, texel_jacobian, triangle_uv_tangents};
 use glints::scene::camera::Camera;
 use glints::scene::mesh;
 use glints::trace::{Device, Ray};

@@ -34,6 +34,7 @@ fn pndf_render_matches_brute_force_reference() {
     );
     let (w, h) = (32, 24);
     let desc = SceneDesc {
+        integrator: glints::scene::Integrator::Direct,
         camera: CameraSpec {
             position: DVec3::new(0.0, 1.2, 1.6),
             look_at: DVec3::ZERO,
@@ -69,6 +70,7 @@ fn pndf_render_matches_brute_force_reference() {
         spp: 1,
         filter_sigma: 0.5,
         mode: Mode::Pndf,
+        integrator: glints::scene::Integrator::Direct,
         threads: 0,
         progress: false,
         tile_size: 8,

@@ -149,6 +149,7 @@ pub fn render_window(
         } else {
             Mode::Pndf
         },
+        integrator: desc.integrator,
         threads: 0,
         progress: true,
         tile_size: 16,
@@ -514,6 +515,7 @@ fn render_at(
         spp: desc.film.spp,
         filter_sigma: desc.film.filter_sigma,
         mode: Mode::Pndf,
+        integrator: desc.integrator,
         threads: 0,
         progress: true,
         tile_size: 16,

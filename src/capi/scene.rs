@@ -7,7 +7,7 @@ use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
-use crate::scene::{CameraSpec, FilmSpec, Object, SceneDesc};
+use crate::scene::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
@@ -780,6 +780,7 @@ pub unsafe extern "C" fn glints_scene_render(
             drop(probe);
             let mut desc = SceneDesc {
                 camera,
+                integrator: Integrator::Direct,
                 film: FilmSpec {
                     width: w,
                     height: h,
@@ -808,6 +809,7 @@ pub unsafe extern "C" fn glints_scene_render(
             spp: settings.spp,
             filter_sigma: settings.filter_sigma,
             mode: Mode::Pndf,
+            integrator: Integrator::Direct,
             threads: settings.threads as usize,
             progress: false,
             tile_size: 16,

@@ -6,7 +6,7 @@ use super::integrator::{render, Mode, RenderSettings, RenderSummary};
 use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
 use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use crate::ndf::Method;
-use crate::scene::{demo, file, SceneDesc};
+use crate::scene::{demo, file, Integrator, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
 use std::path::PathBuf;
@@ -46,6 +46,15 @@ pub struct RenderArgs {
     /// is integrated as one linear patch when its footprint share × (residual/σr)² ≤ θ.
     #[arg(long)]
     pub lod_threshold: Option<f64>,
+    /// Integrator, overriding the scene: `direct` (lights at the first hit, MIS for lights
+    /// with area) or `path` (path tracing, see `--max-depth`).
+    #[arg(long)]
+    pub integrator: Option<String>,
+    /// Longest path of `--integrator path`, in segments (1: emitters only, 2: direct
+    /// lighting; default 8, at most 1024). Implies `--integrator path` when the scene
+    /// asks for `direct`.
+    #[arg(long)]
+    pub max_depth: Option<u32>,
     /// Worker threads, at most 256 (default 0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -121,6 +130,15 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     if let Some(m) = args.method {
         desc.set_method(m)?;
     }
+    if args.integrator.is_some() || args.max_depth.is_some() {
+        let name = args.integrator.as_deref().unwrap_or("path");
+        let depth = args.max_depth.or(match desc.integrator {
+            Integrator::Path { max_depth } if name == "path" => Some(max_depth),
+            _ => None,
+        });
+        desc.integrator =
+            Integrator::from_name(name, depth).map_err(|e| format!("--integrator: {e}"))?;
+    }
     let reference = desc.is_reference_render()?;
     let width = args.width.unwrap_or(desc.film.width);
     let height = args.height.unwrap_or(desc.film.height);
@@ -142,6 +160,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         } else {
             Mode::Pndf
         },
+        integrator: desc.integrator,
         threads: args.threads,
         progress: !args.quiet,
         tile_size: 16,
@@ -158,6 +177,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         summary.seconds += s2.seconds;
         summary.camera_rays += s2.camera_rays;
         summary.shadow_rays += s2.shadow_rays;
+        summary.bounce_rays += s2.bounce_rays;
         summary.pndf_queries += s2.pndf_queries;
     }
     let rgb = film.interleaved();

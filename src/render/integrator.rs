@@ -1,5 +1,5 @@
-//! Direct lighting: one bounce from every light (one sample per light with area), shadow rays through Embree's occlusion
-//! query, tiles in parallel with rayon.
+//! The renderer: camera rays per pixel, their radiance from an [`Integrator`], tiles in
+//! parallel with rayon.
 //!
 //! Pixel filter: a Gaussian of standard deviation `σf` (pixels). With one sample per pixel
 //! the ray goes through the pixel centre and the P-NDF footprint carries the whole filter
@@ -10,15 +10,12 @@
 //! and shades each with `G_r` around the one interpolated normal it hits.
 
 use super::film::Film;
-use super::footprint::{
-    surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
-};
-use crate::bsdf::{LightSpread, Material, NdfLookup};
+use crate::integrators::{self, Counters, Integrator, LookupKind};
 use crate::ndf::rng::Pcg32;
 use crate::scene::camera::{Camera, RayDifferential};
 use crate::scene::RenderScene;
 use crate::trace::{self, Ray};
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt;
@@ -46,6 +43,8 @@ pub struct RenderSettings {
     /// Gaussian pixel filter standard deviation `σf`, pixels.
     pub filter_sigma: f64,
     pub mode: Mode,
+    /// How light is gathered along each camera ray.
+    pub integrator: Integrator,
     /// Worker threads (0: rayon's default, one per core).
     pub threads: usize,
     /// Show a progress bar (only drawn when stderr is a terminal).
@@ -61,13 +60,15 @@ pub struct RenderSummary {
     pub pixels: u64,
     pub camera_rays: u64,
     pub shadow_rays: u64,
+    /// Rays along BSDF samples (MIS and path bounces).
+    pub bounce_rays: u64,
     pub pndf_queries: u64,
 }
 
 impl RenderSummary {
-    /// Camera plus shadow rays per second.
+    /// Camera, shadow and bounce rays per second.
     pub fn rays_per_second(&self) -> f64 {
-        (self.camera_rays + self.shadow_rays) as f64 / self.seconds.max(1e-9)
+        (self.camera_rays + self.shadow_rays + self.bounce_rays) as f64 / self.seconds.max(1e-9)
     }
 
     /// P-NDF queries per second (of the whole render's wall time).
@@ -78,6 +79,7 @@ impl RenderSummary {
     fn add(&mut self, o: &Counters) {
         self.camera_rays += o.camera_rays;
         self.shadow_rays += o.shadow_rays;
+        self.bounce_rays += o.bounce_rays;
         self.pndf_queries += o.pndf_queries;
     }
 }
@@ -86,24 +88,17 @@ impl fmt::Display for RenderSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} px in {:.2} s: {} camera + {} shadow rays ({:.2} Mrays/s), {} P-NDF queries ({:.2} M/s)",
+            "{} px in {:.2} s: {} camera + {} shadow + {} bounce rays ({:.2} Mrays/s), {} P-NDF queries ({:.2} M/s)",
             self.pixels,
             self.seconds,
             self.camera_rays,
             self.shadow_rays,
+            self.bounce_rays,
             self.rays_per_second() * 1e-6,
             self.pndf_queries,
             self.queries_per_second() * 1e-6
         )
     }
-}
-
-/// Per-tile work counters (summed after the tile, never shared while rendering).
-#[derive(Clone, Copy, Debug, Default)]
-struct Counters {
-    camera_rays: u64,
-    shadow_rays: u64,
-    pndf_queries: u64,
 }
 
 /// A tile's origin, its pixels' (mean, variance of the mean) row by row, and its counters.
@@ -274,7 +269,15 @@ fn render_pixel(
             y as f64 + 0.5 + jy * jitter,
             lens,
         );
-        let l = shade(scene, &ray, footprint_sigma, reference, &mut rng, counters);
+        let kind = if reference {
+            LookupKind::PointNormal
+        } else {
+            LookupKind::Footprint {
+                ray: &ray,
+                filter_sigma: footprint_sigma,
+            }
+        };
+        let l = integrators::radiance(settings.integrator, scene, &ray, kind, &mut rng, counters);
         sum += l;
         sum2 += l * l;
     }
@@ -318,153 +321,4 @@ pub fn primary_materials(
             scene.geometry_material.get(hit.geom_id as usize).copied()
         })
         .collect()
-}
-
-/// Radiance along one camera ray: what an emitter it hits sends back, plus direct light
-/// from every light source, one sample each (lights with area draw their `u` from `rng`;
-/// delta lights draw nothing, so their images do not depend on the other lights).
-fn shade(
-    scene: &RenderScene,
-    ray: &RayDifferential,
-    footprint_sigma: f64,
-    reference: bool,
-    rng: &mut Pcg32,
-    counters: &mut Counters,
-) -> DVec3 {
-    counters.camera_rays += 1;
-    let Some(hit) = scene.trace.intersect(&camera_ray(ray)) else {
-        return scene.escaped(ray.dir.normalize());
-    };
-    let Some(mesh) = scene.trace.mesh(hit.geom_id) else {
-        return DVec3::ZERO;
-    };
-    let tri = mesh.indices[hit.prim_id as usize];
-    let emitted = match scene.geometry_light.get(hit.geom_id as usize) {
-        Some(&Some(k)) => {
-            let [a, b, c] = tri.map(|i| mesh.positions[i as usize].as_dvec3());
-            let n = (b - a).cross(c - a).normalize_or_zero();
-            scene.lights[k].emitted(n, -ray.dir.normalize())
-        }
-        _ => DVec3::ZERO,
-    };
-    let material = &scene.materials[scene.geometry_material[hit.geom_id as usize]];
-    if matches!(material, Material::Diffuse(a) if *a == DVec3::ZERO) {
-        return emitted;
-    }
-    let p = hit.position.as_dvec3();
-    let wo_world = -ray.dir;
-    // Geometric and shading normals, both facing the viewer (two-sided surfaces).
-    let mut ng = hit.ng.as_dvec3().normalize_or_zero();
-    if ng == DVec3::ZERO {
-        return DVec3::ZERO;
-    }
-    if ng.dot(wo_world) < 0.0 {
-        ng = -ng;
-    }
-    let mut ns = hit.normal.map_or(ng, |n| n.as_dvec3().normalize_or_zero());
-    if ns == DVec3::ZERO {
-        ns = ng;
-    }
-    if ns.dot(ng) < 0.0 {
-        ns = -ns;
-    }
-    let tangents = mesh.uvs.as_ref().and_then(|uvs| {
-        let pos = tri.map(|i| mesh.positions[i as usize].as_dvec3());
-        let uv = tri.map(|i| uvs[i as usize].as_dvec2());
-        triangle_uv_tangents(pos, uv)
-    });
-    // Shading frame: x along ∂p/∂u projected on the tangent plane, y towards ∂p/∂v.
-    let (tx, ty) = frame(ns, tangents);
-    let to_local = |v: DVec3| DVec3::new(v.dot(tx), v.dot(ty), v.dot(ns));
-    let wo = to_local(wo_world);
-
-    let lookup = match material {
-        Material::Glint(g) => {
-            let uv = hit.uv.map_or(DVec2::ZERO, |uv| uv.as_dvec2());
-            let center = g.texel_position(uv);
-            Some(if reference {
-                NdfLookup::PointNormal(g.interpolant.normal_at(center))
-            } else {
-                let diff = surface_differentials(p, ng, ray, tangents);
-                let juv = texel_jacobian(&diff, g.texels_per_uv());
-                NdfLookup::Pndf(texel_footprint(center, juv, footprint_sigma))
-            })
-        }
-        _ => None,
-    };
-
-    let eps = 1e-4 * p.abs().max_element().max(1.0);
-    let origin = (p + ng * eps).as_vec3();
-    // The unoccluded lights are shaded in batches, so that a glint material evaluates the
-    // lights sharing a roughness with one P-NDF traversal; the sum keeps the light order.
-    const BATCH: usize = 8;
-    let mut wis = [DVec3::ZERO; BATCH];
-    let mut spreads = [LightSpread::default(); BATCH];
-    // Delta lights: irradiance; lights with area: Li / pdf.
-    let mut irradiance = [DVec3::ZERO; BATCH];
-    let mut len = 0;
-    let mut radiance = emitted;
-    for (i, light) in scene.lights.iter().enumerate() {
-        let last = i + 1 == scene.lights.len();
-        let u = if light.is_delta() {
-            [0.0; 2]
-        } else {
-            [rng.next_f64(), rng.next_f64()]
-        };
-        if let Some(ls) = light.sample(p, u) {
-            let wi = to_local(ls.wi);
-            if ls.wi.dot(ng) > 0.0 && wi.z > 0.0 {
-                // Shadow ray first: it is far cheaper than a P-NDF query.
-                counters.shadow_rays += 1;
-                let tfar = if ls.distance.is_finite() {
-                    (ls.distance * (1.0 - 1e-4)) as f32
-                } else {
-                    f32::INFINITY
-                };
-                let shadow = Ray {
-                    origin,
-                    dir: ls.wi.as_vec3(),
-                    tnear: 0.0,
-                    tfar,
-                };
-                if !scene.trace.occluded(&shadow) {
-                    wis[len] = wi;
-                    spreads[len] = ls.spread;
-                    irradiance[len] = ls.value;
-                    len += 1;
-                }
-            }
-        }
-        if len == BATCH || (last && len > 0) {
-            let mut fs = [DVec3::ZERO; BATCH];
-            material.eval_lights(
-                wo,
-                &wis[..len],
-                &spreads[..len],
-                lookup.as_ref(),
-                &mut counters.pndf_queries,
-                &mut fs[..len],
-            );
-            for k in 0..len {
-                radiance += fs[k] * irradiance[k] * wis[k].z;
-            }
-            len = 0;
-        }
-    }
-    radiance
-}
-
-/// An orthonormal tangent frame `(x, y)` around `n`: `x` along `∂p/∂u` projected on the
-/// tangent plane, `y = ±n × x` pointing to the same side as `∂p/∂v`.
-fn frame(n: DVec3, tangents: Option<(DVec3, DVec3)>) -> (DVec3, DVec3) {
-    if let Some((dpdu, dpdv)) = tangents {
-        let x = (dpdu - n * n.dot(dpdu)).normalize_or_zero();
-        if x != DVec3::ZERO {
-            let y = n.cross(x);
-            return (x, if y.dot(dpdv) < 0.0 { -y } else { y });
-        }
-    }
-    let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
-    let x = n.cross(helper).normalize();
-    (x, n.cross(x))
 }

@@ -1,8 +1,8 @@
-//! The direct-lighting renderer: footprints, integrator, film, CLI entry points.
+//! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]), and
+//! the CLI entry points.
 
 pub mod cli;
 pub mod film;
-pub mod footprint;
 pub mod integrator;
 
 pub use film::Film;

@@ -5,7 +5,7 @@
 
 use super::light::Light;
 use super::mesh;
-use super::{CameraSpec, FilmSpec, Object, SceneDesc};
+use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::bsdf::{GlintConductor, Material, Metal};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::MethodOptions;
@@ -139,6 +139,7 @@ pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
             spp: 1,
             background: DVec3::new(0.03, 0.035, 0.045),
         },
+        integrator: Integrator::Direct,
         objects,
         materials,
         lights,

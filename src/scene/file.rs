@@ -6,7 +6,7 @@
 //! the scene file.
 
 use super::mesh;
-use super::{reference_render, CameraSpec, FilmSpec, Object, SceneDesc};
+use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
 };
@@ -34,6 +34,29 @@ struct FileSpec {
     objects: Vec<Spanned<ObjectFile>>,
     #[serde(default)]
     lights: Vec<Spanned<LightFile>>,
+    #[serde(default)]
+    integrator: IntegratorFile,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IntegratorFile {
+    #[serde(rename = "type", default = "default_integrator")]
+    kind: String,
+    max_depth: Option<u32>,
+}
+
+impl Default for IntegratorFile {
+    fn default() -> Self {
+        IntegratorFile {
+            kind: default_integrator(),
+            max_depth: None,
+        }
+    }
+}
+
+fn default_integrator() -> String {
+    "direct".into()
 }
 
 #[derive(Deserialize)]
@@ -428,6 +451,8 @@ pub fn parse_with_method(
     camera
         .camera(film.width, film.height)
         .map_err(|e| format!(" [{e}"))?;
+    let integrator = Integrator::from_name(&spec.integrator.kind, spec.integrator.max_depth)
+        .map_err(|e| format!(" [integrator]: {e}"))?;
 
     // Procedural maps are counted before any is generated; map files as they load.
     let mut texels = 0usize;
@@ -661,6 +686,7 @@ pub fn parse_with_method(
     Ok(SceneDesc {
         camera,
         film,
+        integrator,
         objects,
         materials,
         lights,

@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod demo;
 pub mod file;
+pub mod integrator;
 pub mod mesh;
 /// The light sources, re-exported from [`crate::lights`] under their former path.
 pub use crate::lights as light;
@@ -17,6 +18,7 @@ use crate::ndf::Method;
 use crate::trace::{Device, Scene as TraceScene, TriangleMesh};
 use camera::Camera;
 use glam::DVec3;
+pub use integrator::Integrator;
 
 /// Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
 /// look_at, lights, mesh vertices after their transform): Embree traces in f32, and beyond
@@ -114,6 +116,8 @@ pub struct Object {
 pub struct SceneDesc {
     pub camera: CameraSpec,
     pub film: FilmSpec,
+    /// How light is gathered (`[integrator]` in scene files).
+    pub integrator: Integrator,
     pub objects: Vec<Object>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
@@ -125,6 +129,9 @@ pub struct RenderScene {
     /// Material index per Embree geometry id.
     pub geometry_material: Vec<usize>,
     pub materials: Vec<Material>,
+    /// `materials` as seen after a bounce, where rays carry no differentials: glint
+    /// materials replaced by their smooth baseline ([`Material::smooth_baseline`]).
+    pub secondary_materials: Vec<Material>,
     /// The scene's lights, in order. Every emitter is also traced geometry (see
     /// [`Self::geometry_light`]).
     pub lights: Vec<Light>,
@@ -145,6 +152,11 @@ impl RenderScene {
             Some(k) => self.lights[k].le(d),
             None => self.background,
         }
+    }
+
+    /// Material `index` as shaded after a bounce (see [`Self::secondary_materials`]).
+    pub fn secondary_material(&self, index: usize) -> &Material {
+        &self.secondary_materials[index]
     }
 }
 
@@ -295,10 +307,12 @@ impl SceneDesc {
         let trace = builder
             .build()
             .map_err(|e| format!("building the scene: {e}"))?;
+        let secondary_materials = materials.iter().map(Material::smooth_baseline).collect();
         Ok(RenderScene {
             trace,
             geometry_material,
             materials,
+            secondary_materials,
             lights: self.lights.clone(),
             geometry_light,
             environment,
