@@ -416,16 +416,29 @@ fn shade(
             if ls.wi.dot(ng) > 0.0 && wi.z > 0.0 {
                 // Shadow ray first: it is far cheaper than a P-NDF query.
                 counters.shadow_rays += 1;
-                let tfar = if ls.distance.is_finite() {
-                    (ls.distance * (1.0 - 1e-4)) as f32
+                let shadow = if light.is_delta() || !ls.distance.is_finite() {
+                    let tfar = if ls.distance.is_finite() {
+                        (ls.distance * (1.0 - 1e-4)) as f32
+                    } else {
+                        f32::INFINITY
+                    };
+                    Ray {
+                        origin,
+                        dir: ls.wi.as_vec3(),
+                        tnear: 0.0,
+                        tfar,
+                    }
                 } else {
-                    f32::INFINITY
-                };
-                let shadow = Ray {
-                    origin,
-                    dir: ls.wi.as_vec3(),
-                    tnear: 0.0,
-                    tfar,
+                    // Aimed from the offset origin at the sampled point, stopping short of
+                    // it: the emitter is traced geometry and must not shadow itself.
+                    let to_light = p + ls.wi * ls.distance - origin.as_dvec3();
+                    let len = to_light.length();
+                    Ray {
+                        origin,
+                        dir: (to_light / len).as_vec3(),
+                        tnear: 0.0,
+                        tfar: (len * (1.0 - 1e-4)) as f32,
+                    }
                 };
                 if !scene.trace.occluded(&shadow) {
                     wis[len] = wi;
