@@ -442,3 +442,39 @@ fn emitter_and_rectangle_inputs_are_checked_and_named() {
     // An emitter alone lights a scene.
     assert!(parse(&format!("{FLOOR}{EMITTER}"), base).is_ok());
 }
+
+#[test]
+fn build_maps_emitting_geometry_to_lights_and_refuses_bad_light_lists() {
+    let device = Device::new().unwrap();
+    let rect = parse(&format!("{FLOOR}{RECTANGLE}"), Path::new(".")).unwrap();
+    let scene = rect.build(&device).unwrap();
+    // The floor, then the rectangle's two triangles (black diffuse, appended).
+    assert_eq!(scene.geometry_light, vec![None, Some(0)]);
+    assert_eq!(scene.environment, None);
+    assert_eq!(scene.materials.len(), rect.materials.len() + 1);
+    let mesh = parse(&format!("{FLOOR}{EMITTER}"), Path::new(".")).unwrap();
+    assert_eq!(
+        mesh.build(&device).unwrap().geometry_light,
+        vec![None, Some(0)]
+    );
+
+    let mut two = parse(
+        &format!("{LOOK_DOWN}\n[[lights]]\ntype = \"constant\"\nradiance = 1\n"),
+        Path::new("."),
+    )
+    .unwrap();
+    assert_eq!(two.build(&device).unwrap().environment, Some(0));
+    two.lights.push(two.lights[0].clone());
+    let e = two.build(&device).err().unwrap();
+    assert!(e.contains("at most one environment"), "{e}");
+
+    let mut stray = mesh.clone();
+    let Light::Mesh(m) = &stray.lights[0] else {
+        panic!("a mesh light")
+    };
+    let mut m = (**m).clone();
+    m.object = 7;
+    stray.lights[0] = Light::Mesh(std::sync::Arc::new(m));
+    let e = stray.build(&device).err().unwrap();
+    assert!(e.contains("object 7"), "{e}");
+}

@@ -121,7 +121,7 @@ pub(super) fn solid_angle(
 ) -> Option<(DVec3, f64, f64)> {
     let d = q - p;
     let dist2 = d.length_squared();
-    if !(dist2 > 0.0) {
+    if !dist2.is_finite() || dist2 <= 0.0 {
         return None;
     }
     let dist = dist2.sqrt();

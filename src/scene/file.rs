@@ -984,7 +984,7 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
                 two_sided: *two_sided,
             };
             // Degenerate: the edges parallel (or one of them zero) to f64 precision.
-            if !(rect.area() > 1e-12 * eu.length() * ev.length()) || rect.area() == 0.0 {
+            if rect.area() <= 1e-12 * eu.length() * ev.length() {
                 return Err(format!(
                     "edge_u {eu} and edge_v {ev} must span a non-degenerate rectangle"
                 ));

@@ -253,11 +253,13 @@ impl SceneDesc {
         for (k, light) in self.lights.iter().enumerate() {
             match light {
                 Light::Environment(_) => {
-                    if environment.replace(k).is_some() {
+                    if let Some(first) = environment {
                         return Err(format!(
-                            "lights[{k}]: a scene has at most one environment light"
+                            "lights[{k}]: a scene has at most one environment light \
+                             (lights[{first}] is one)"
                         ));
                     }
+                    environment = Some(k);
                 }
                 Light::Rectangle(r) => {
                     let m = *black.get_or_insert_with(|| {
