@@ -64,16 +64,29 @@ pub fn sample_lights(
             if ls.wi.dot(sp.ng) > 0.0 && wi.z > 0.0 {
                 // Shadow ray first: it is far cheaper than a P-NDF query.
                 counters.shadow_rays += 1;
-                let tfar = if ls.distance.is_finite() {
-                    (ls.distance * (1.0 - 1e-4)) as f32
+                let shadow = if is_delta || !ls.distance.is_finite() {
+                    let tfar = if ls.distance.is_finite() {
+                        (ls.distance * (1.0 - 1e-4)) as f32
+                    } else {
+                        f32::INFINITY
+                    };
+                    Ray {
+                        origin,
+                        dir: ls.wi.as_vec3(),
+                        tnear: 0.0,
+                        tfar,
+                    }
                 } else {
-                    f32::INFINITY
-                };
-                let shadow = Ray {
-                    origin,
-                    dir: ls.wi.as_vec3(),
-                    tnear: 0.0,
-                    tfar,
+                    // Aimed from the offset origin at the sampled point, stopping short of
+                    // it: the emitter is traced geometry and must not shadow itself.
+                    let to_light = sp.p + ls.wi * ls.distance - sp.origin;
+                    let len = to_light.length();
+                    Ray {
+                        origin,
+                        dir: (to_light / len).as_vec3(),
+                        tnear: 0.0,
+                        tfar: (len * (1.0 - 1e-4)) as f32,
+                    }
                 };
                 if !scene.trace.occluded(&shadow) {
                     if is_delta {
