@@ -203,9 +203,15 @@ impl GlintConductor {
         let Some(h) = half_vector(wo, wi) else {
             return DVec3::ZERO;
         };
-        let sigma = self.lookup_sigma(light);
+        let d = self.ndf(h, lookup, self.lookup_sigma(light), queries);
+        self.brdf_with_d(wo, wi, h, d)
+    }
+
+    /// `D(h)` (solid-angle convention, per unit disk area) through `lookup` with roughness
+    /// `sigma` (disk units); `queries` counts P-NDF evaluations.
+    pub(super) fn ndf(&self, h: DVec3, lookup: &NdfLookup, sigma: f64, queries: &mut u64) -> f64 {
         let s = DVec2::new(h.x, h.y);
-        let d = match lookup {
+        match lookup {
             NdfLookup::Pndf(footprint) => {
                 *queries += 1;
                 self.evaluator.eval(&PndfQuery {
@@ -216,8 +222,7 @@ impl GlintConductor {
             }
             NdfLookup::PointNormal(Some(n)) => roughness_gaussian(s - *n, sigma),
             NdfLookup::PointNormal(None) => 0.0,
-        };
-        self.brdf_with_d(wo, wi, h, d)
+        }
     }
 
     /// `out[k] = f(wo, wis[k])` for several lights at one shading point (`spreads[k]` the
@@ -295,13 +300,13 @@ impl GlintConductor {
 
     /// The NDF lookup's roughness for one light: `√(σr² + σlight²)`.
     #[inline]
-    fn lookup_sigma(&self, light: LightSpread) -> f64 {
+    pub(super) fn lookup_sigma(&self, light: LightSpread) -> f64 {
         (self.sigma_r * self.sigma_r + light.sigma * light.sigma).sqrt()
     }
 
     /// `F G D / (4 (n·i)(n·o))` plus the Lambert base, given the half vector and `D(h)`.
     #[inline]
-    fn brdf_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
+    pub(super) fn brdf_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
         let diffuse = self.base / PI;
         let g = self.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
         let f = self.ior.fresnel(wi.dot(h)) * (g * d / (4.0 * wi.z * wo.z));
@@ -381,7 +386,7 @@ impl Material {
 }
 
 /// The unit half vector of two directions above the surface, `None` if degenerate.
-fn half_vector(wo: DVec3, wi: DVec3) -> Option<DVec3> {
+pub(super) fn half_vector(wo: DVec3, wi: DVec3) -> Option<DVec3> {
     let h = (wo + wi).normalize_or_zero();
     (h.z > 0.0).then_some(h)
 }

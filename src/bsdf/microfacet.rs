@@ -108,6 +108,151 @@ impl Microfacet {
     }
 }
 
+/// Most safeguarded Newton steps of the Beckmann visible-slope inversion (it converges in
+/// about 5; the cap bounds the work).
+const MAX_NEWTON_STEPS: usize = 64;
+
+impl Microfacet {
+    /// A microfacet normal distributed as the visible normals seen from `wo`,
+    /// `D_wo(m) = G1(wo, m) max(0, wo·m) D(m) / wo.z` per solid angle, from two uniforms in
+    /// `[0, 1)`. GGX: Heitz 2018, "Sampling the GGX Distribution of Visible Normals".
+    /// Beckmann: the stretched slope `x̃` along the projected view is drawn by inverting its
+    /// CDF `(1 + erf x̃ + tanθ e^{−x̃²}/√π) / (1 + erf(cotθ) + tanθ e^{−cot²θ}/√π)` with
+    /// safeguarded Newton steps (Jakob 2014's formulation, at most 64 steps, `|Δx̃| < 1e-12`),
+    /// the orthogonal slope `ỹ = erf⁻¹(2u₂ − 1)`. `wo.z > 0` required.
+    pub fn sample_visible(&self, wo: DVec3, u1: f64, u2: f64) -> DVec3 {
+        let a = self.alpha;
+        let v = DVec3::new(a * wo.x, a * wo.y, wo.z).normalize();
+        match self.distribution {
+            Distribution::Ggx => {
+                let len2 = v.x * v.x + v.y * v.y;
+                let t1 = if len2 > 0.0 {
+                    DVec3::new(-v.y, v.x, 0.0) / len2.sqrt()
+                } else {
+                    DVec3::X
+                };
+                let t2 = v.cross(t1);
+                let r = u1.sqrt();
+                let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
+                let p1 = r * cos;
+                let s = 0.5 * (1.0 + v.z);
+                let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin;
+                let n = t1 * p1 + t2 * p2 + v * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+                DVec3::new(a * n.x, a * n.y, n.z.max(0.0)).normalize()
+            }
+            Distribution::Beckmann => {
+                let sin_t = (v.x * v.x + v.y * v.y).sqrt();
+                let (cos_p, sin_p) = if sin_t > 0.0 {
+                    (v.x / sin_t, v.y / sin_t)
+                } else {
+                    (1.0, 0.0)
+                };
+                let x = beckmann_visible_slope(sin_t / v.z, u1);
+                let y = erf_inv(2.0 * u2 - 1.0);
+                // Slopes p with m ∝ (−p, 1): rotate to the view's azimuth, unstretch.
+                let (px, py) = (a * (cos_p * x - sin_p * y), a * (sin_p * x + cos_p * y));
+                DVec3::new(-px, -py, 1.0).normalize()
+            }
+        }
+    }
+
+    /// The density of [`Microfacet::sample_visible`] per solid angle of `m`:
+    /// `G1(wo, m) max(0, wo·m) D(m) / wo.z`.
+    pub fn pdf_visible(&self, wo: DVec3, m: DVec3) -> f64 {
+        if wo.z <= 0.0 {
+            return 0.0;
+        }
+        self.g1(wo, m) * wo.dot(m).max(0.0) * self.d(m) / wo.z
+    }
+}
+
+/// The `α = 1` Beckmann slope along the projected view direction, visible from a view of
+/// `tanθ = tan_t`: the `x̃ ≤ cotθ` with CDF `u` (see [`Microfacet::sample_visible`]).
+fn beckmann_visible_slope(tan_t: f64, u: f64) -> f64 {
+    const INV_SQRT_PI: f64 = 0.564_189_583_547_756_3;
+    if tan_t < 1e-8 {
+        return erf_inv(2.0 * u - 1.0);
+    }
+    let cot = 1.0 / tan_t;
+    let unnormalised = |x: f64| 1.0 + erf(x) + tan_t * INV_SQRT_PI * (-x * x).exp();
+    let (mut lo, mut hi) = (-6.0, cot.min(6.0));
+    let target = u * unnormalised(cot);
+    let mut x = 0.5 * (lo + hi);
+    for _ in 0..MAX_NEWTON_STEPS {
+        let value = unnormalised(x) - target;
+        if value > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let slope = 2.0 * INV_SQRT_PI * (1.0 - x * tan_t) * (-x * x).exp();
+        let mut next = x - value / slope;
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        if (next - x).abs() < 1e-12 {
+            return next;
+        }
+        x = next;
+    }
+    x
+}
+
+/// The inverse of [`erf`] on `(−1, 1)`, clamped to `[−6, 6]`: Giles' single-precision
+/// approximation refined by Newton steps on [`erf`] itself (so `erf(erf_inv(y)) ≈ y` to
+/// the accuracy of [`erf`]).
+pub fn erf_inv(y: f64) -> f64 {
+    if !(y > -1.0) {
+        return -6.0;
+    }
+    if !(y < 1.0) {
+        return 6.0;
+    }
+    let w = -((1.0 - y) * (1.0 + y)).ln();
+    let mut x = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_36e-08;
+        for c in [
+            3.432_739_39e-07,
+            -3.523_387_7e-06,
+            -4.391_506_54e-06,
+            0.000_218_580_87,
+            -0.001_253_725_03,
+            -0.004_177_681_64,
+            0.246_640_727,
+            1.501_409_41,
+        ] {
+            p = c + p * w;
+        }
+        p * y
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_257;
+        for c in [
+            0.000_100_950_558,
+            0.001_349_343_22,
+            -0.003_673_428_44,
+            0.005_739_507_73,
+            -0.007_622_461_3,
+            0.009_438_870_47,
+            1.001_674_06,
+            2.832_976_82,
+        ] {
+            p = c + p * w;
+        }
+        p * y
+    };
+    const TWO_OVER_SQRT_PI: f64 = 1.128_379_167_095_512_6;
+    for _ in 0..3 {
+        let d = TWO_OVER_SQRT_PI * (-x * x).exp();
+        if d < 1e-300 {
+            break;
+        }
+        x -= (erf(x) - y) / d;
+    }
+    x.clamp(-6.0, 6.0)
+}
+
 /// The error function, |error| < 1.2e-7 (Numerical Recipes' `erfc` Chebyshev fit).
 pub fn erf(x: f64) -> f64 {
     let z = x.abs();
@@ -148,6 +293,17 @@ mod tests {
             }
         }
         sum
+    }
+
+    #[test]
+    fn erf_inv_inverts_erf() {
+        for x in [-3.5, -2.0, -0.7, -1e-3, 0.0, 0.4, 1.3, 2.9] {
+            let back = erf_inv(erf(x));
+            assert!((back - x).abs() < 1e-6 * (1.0 + x.abs()), "{x}: {back}");
+        }
+        assert_eq!(erf_inv(1.0), 6.0);
+        assert_eq!(erf_inv(-1.0), -6.0);
+        assert_eq!(erf_inv(f64::NAN), -6.0);
     }
 
     #[test]

@@ -1,13 +1,15 @@
 //! BRDFs: conductor Fresnel, analytic microfacet terms, and the glint, smooth and diffuse
-//! materials the renderer shades with.
+//! materials the renderer shades with, and their sampling.
 
 pub mod fresnel;
 pub mod material;
 pub mod microfacet;
+pub mod sample;
 
 pub use fresnel::{fresnel_conductor, ComplexIor, Metal};
 pub use material::{
     equivalent_alpha, roughness_gaussian, GlintConductor, LightSpread, Material, NdfLookup,
     SmoothConductor,
 };
-pub use microfacet::{Distribution, Microfacet};
+pub use microfacet::{erf_inv, Distribution, Microfacet};
+pub use sample::{BsdfSample, Lobe, ALBEDO_POINTS, MIN_LOBE_PROBABILITY};

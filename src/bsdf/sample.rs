@@ -1,0 +1,304 @@
+//! Sampling every material's BRDF: a direction `wi` with its weight `f·cosθi/pdf`, the
+//! density `pdf(wi)` for multiple importance sampling, and the directional albedo
+//! (`docs/sampling.md` states the densities).
+//!
+//! Directions are unit vectors in the local shading frame (`z` = shading normal), `wo` to
+//! the viewer, `wi` to the light; densities are per steradian of `wi`. Sampling uses the
+//! material's own roughness (`LightSpread::default()`, i.e. `σr` for the glint conductor).
+//!
+//! Specular lobes:
+//! - glint conductor: the half vector `h` is drawn from the footprint's P-NDF exactly —
+//!   `x ~ G_p`, `s = n(x) + σr·z` (`z` standard normal, disk units), `h = (s, √(1−|s|²))` —
+//!   so its density is `D(h) cosθh` per solid angle of `h` and
+//!   `pdf(wi) = D(h) cosθh / (4 |wo·h|)` (with `dωi = 4 |wo·h| dωh`). The lookup
+//!   [`NdfLookup::PointNormal`] draws `s` around the single normal the same way.
+//! - smooth conductor: visible normals ([`crate::bsdf::Microfacet::sample_visible`]), so
+//!   `pdf(wi) = G1(wo) D(h) / (4 wo.z)`.
+//!
+//! Lambert: cosine-weighted, `pdf = cosθi/π`. A material with both lobes picks the specular
+//! one with probability [`Material::specular_probability`]; `pdf` is the mixture's density
+//! and the weight is the whole `f` (every lobe) times `cosθi` over it.
+
+use super::material::{half_vector, GlintConductor, LightSpread, Material, NdfLookup};
+use crate::ndf::rng::Pcg32;
+use crate::ndf::Footprint;
+use glam::{DVec2, DVec3};
+use std::f64::consts::{PI, TAU};
+
+/// The lobe a sample came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lobe {
+    /// The microfacet (P-NDF or analytic) conductor lobe.
+    Specular,
+    /// The Lambert lobe (the conductors' `base`, or [`Material::Diffuse`]).
+    Diffuse,
+}
+
+/// One sampled direction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    /// The sampled direction to the light, unit, `wi.z > 0`.
+    pub wi: DVec3,
+    /// `f(wo, wi)·cosθi / pdf`, RGB (all lobes of `f`).
+    pub weight: DVec3,
+    /// The solid-angle density with which `wi` was drawn (`> 0`), equal to
+    /// [`Material::pdf`] for `wi`.
+    pub pdf: f64,
+    /// Which lobe produced `wi`.
+    pub lobe: Lobe,
+}
+
+/// The specular lobe's probability is clamped into `[MIN_LOBE_PROBABILITY,
+/// 1 − MIN_LOBE_PROBABILITY]` when a material has both lobes.
+pub const MIN_LOBE_PROBABILITY: f64 = 0.05;
+
+/// Points of the deterministic Halton rule [`Material::albedo`] integrates with.
+pub const ALBEDO_POINTS: usize = 4096;
+
+impl Material {
+    /// The probability that [`Material::sample`] draws from the specular lobe: 0 for Lambert
+    /// (and a glint conductor without a lookup, which reflects its base only), 1 for a
+    /// conductor without base, else `F̄ / (F̄ + b̄)` clamped into `[0.05, 0.95]`, with `F̄` the
+    /// RGB mean of the Fresnel reflectance at `cosθo` and `b̄` that of the base albedo.
+    pub fn specular_probability(&self, wo: DVec3, lookup: Option<&NdfLookup>) -> f64 {
+        let (ior, base) = match (self, lookup) {
+            (Material::Glint(g), Some(_)) => (g.ior, g.base),
+            (Material::Smooth(s), _) => (s.ior, s.base),
+            _ => return 0.0,
+        };
+        let b = base.element_sum() / 3.0;
+        if b <= 0.0 {
+            return 1.0;
+        }
+        let f = ior.fresnel(wo.z.clamp(0.0, 1.0)).element_sum() / 3.0;
+        (f / (f + b)).clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY)
+    }
+
+    /// Draws `wi` for `wo`; `None` when the sample is lost: `wo.z ≤ 0`, a footprint
+    /// position on a ⊥ texel, a half vector outside the disk (`|s| ≥ 1`) or facing away
+    /// from `wo`, `wi` below the horizon, or a glint conductor whose evaluator answers
+    /// `D = 0` where the sampler landed (its truncation, `κ = 5`). A lost sample contributes
+    /// 0; the returned directions' density integrates to 1 − the lost probability.
+    ///
+    /// `lookup` is used by the glint conductor only. `queries` counts P-NDF evaluations:
+    /// one per returned glint sample (for its `pdf`; the weight of a base-free glint
+    /// conductor, `F(wi·h) G |wo·h| / (wo.z cosθh)`, does not depend on `D`, so it is
+    /// unbiased for the exact P-NDF whatever the method). Allocation-free, bounded work.
+    pub fn sample(
+        &self,
+        wo: DVec3,
+        lookup: Option<&NdfLookup>,
+        rng: &mut Pcg32,
+        queries: &mut u64,
+    ) -> Option<BsdfSample> {
+        if !(wo.z > 0.0) {
+            return None;
+        }
+        let p_spec = self.specular_probability(wo, lookup);
+        let (wi, lobe) = if rng.next_f64() < p_spec {
+            let m = match (self, lookup) {
+                (Material::Glint(g), Some(lookup)) => {
+                    let (z1, z2) = rng.normal_pair();
+                    let (z3, z4) = rng.normal_pair();
+                    g.sample_half_vector(lookup, [z1, z2, z3, z4])?
+                }
+                (Material::Smooth(s), _) => {
+                    let (u1, u2) = (rng.next_f64(), rng.next_f64());
+                    s.microfacet.sample_visible(wo, u1, u2)
+                }
+                _ => return None,
+            };
+            (reflect(wo, m)?, Lobe::Specular)
+        } else {
+            (
+                cosine_hemisphere(rng.next_f64(), rng.next_f64()),
+                Lobe::Diffuse,
+            )
+        };
+        let (f, pdf) = self.eval_and_pdf(wo, wi, lookup, p_spec, queries);
+        if !(pdf > 0.0 && pdf.is_finite()) {
+            return None;
+        }
+        Some(BsdfSample {
+            wi,
+            weight: f * (wi.z / pdf),
+            pdf,
+            lobe,
+        })
+    }
+
+    /// The solid-angle density with which [`Material::sample`] returns `wi` (0 if never,
+    /// e.g. `wi.z ≤ 0`). For a glint conductor it uses `D` from the material's evaluator
+    /// (one P-NDF query, counted in `queries`): the true sampling density for `exact` (to
+    /// its truncation), the method's approximation of it for the approximate methods.
+    pub fn pdf(&self, wo: DVec3, wi: DVec3, lookup: Option<&NdfLookup>, queries: &mut u64) -> f64 {
+        let p_spec = self.specular_probability(wo, lookup);
+        self.eval_and_pdf(wo, wi, lookup, p_spec, queries).1
+    }
+
+    /// The directional albedo `∫ f(wo, wi) cosθi dωi` (RGB). Lambert and the conductors'
+    /// base: closed form (the base albedo). Specular lobes: the mean of the sampler's
+    /// specular weight (which needs no `D`, so no P-NDF query) over the first
+    /// [`ALBEDO_POINTS`] points of a Halton sequence — bases 2, 3 for the visible normal of
+    /// a smooth conductor; 2, 3 for the footprint position and 5, 7 for the roughness offset
+    /// of a glint conductor (mapped to normals by Box–Muller). Deterministic; it measures
+    /// within 2e-3 of Monte Carlo and of brute-force quadrature in `tests/bsdf_sampling.rs`.
+    /// 0 for `wo.z ≤ 0`.
+    pub fn albedo(&self, wo: DVec3, lookup: Option<&NdfLookup>) -> DVec3 {
+        if !(wo.z > 0.0) {
+            return DVec3::ZERO;
+        }
+        match (self, lookup) {
+            (Material::Diffuse(albedo), _) => *albedo,
+            (Material::Glint(g), None) => g.base,
+            (Material::Glint(g), Some(lookup)) => {
+                let mut sum = DVec3::ZERO;
+                for i in 0..ALBEDO_POINTS {
+                    let (z1, z2) = box_muller(radical_inverse(2, i), radical_inverse(3, i));
+                    let (z3, z4) = box_muller(radical_inverse(5, i), radical_inverse(7, i));
+                    if let Some(h) = g.sample_half_vector(lookup, [z1, z2, z3, z4]) {
+                        if let Some(wi) = reflect(wo, h) {
+                            let shadow = g.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
+                            sum += g.ior.fresnel(wi.dot(h)) * (shadow * wo.dot(h) / (wo.z * h.z));
+                        }
+                    }
+                }
+                g.base + sum / ALBEDO_POINTS as f64
+            }
+            (Material::Smooth(s), _) => {
+                let mf = s.microfacet;
+                let g1 = 1.0 / (1.0 + mf.lambda(wo));
+                let mut sum = DVec3::ZERO;
+                for i in 0..ALBEDO_POINTS {
+                    let m = mf.sample_visible(wo, radical_inverse(2, i), radical_inverse(3, i));
+                    if let Some(wi) = reflect(wo, m) {
+                        sum += s.ior.fresnel(wi.dot(m)) * (mf.g(wi, wo, m) / g1);
+                    }
+                }
+                s.base + sum / ALBEDO_POINTS as f64
+            }
+        }
+    }
+
+    /// `f(wo, wi)` and the mixture density of `wi` with specular probability `p_spec`, from
+    /// one `D` lookup; `(0, 0)` unless both directions are above the surface.
+    fn eval_and_pdf(
+        &self,
+        wo: DVec3,
+        wi: DVec3,
+        lookup: Option<&NdfLookup>,
+        p_spec: f64,
+        queries: &mut u64,
+    ) -> (DVec3, f64) {
+        if !(wo.z > 0.0 && wi.z > 0.0) {
+            return (DVec3::ZERO, 0.0);
+        }
+        let (f, pdf_spec) = match (self, lookup) {
+            (Material::Glint(g), Some(lookup)) => {
+                let Some(h) = half_vector(wo, wi) else {
+                    return (DVec3::ZERO, 0.0);
+                };
+                let d = g.ndf(h, lookup, g.lookup_sigma(LightSpread::default()), queries);
+                (g.brdf_with_d(wo, wi, h, d), d * h.z / (4.0 * wo.dot(h)))
+            }
+            (Material::Smooth(s), _) => {
+                let f = s.eval(wo, wi, LightSpread::default());
+                let pdf = half_vector(wo, wi)
+                    .map_or(0.0, |h| s.microfacet.pdf_visible(wo, h) / (4.0 * wo.dot(h)));
+                (f, pdf)
+            }
+            (Material::Glint(g), None) => (g.base / PI, 0.0),
+            (Material::Diffuse(albedo), _) => (*albedo / PI, 0.0),
+        };
+        (f, p_spec * pdf_spec + (1.0 - p_spec) * wi.z / PI)
+    }
+}
+
+impl GlintConductor {
+    /// The half vector the sampler draws for `lookup` from four standard normal variates:
+    /// `z[0..2]` place the footprint position `x = c + L z` (`Σ = L Lᵀ`, Cholesky), whose
+    /// interpolated normal `n(x)` is offset by `σr·z[2..4]`; `None` for a ⊥ position (or
+    /// a ⊥ point normal) and for `|s| ≥ 1`. Positions anywhere on the plane are valid:
+    /// [`crate::ndf::MeshView::normal_at`] applies the map's wrap or clamp addressing.
+    fn sample_half_vector(&self, lookup: &NdfLookup, z: [f64; 4]) -> Option<DVec3> {
+        let normal = match lookup {
+            NdfLookup::Pndf(footprint) => self
+                .interpolant
+                .normal_at(footprint_point(footprint, z[0], z[1]))?,
+            NdfLookup::PointNormal(n) => (*n)?,
+        };
+        let s = normal + DVec2::new(z[2], z[3]) * self.lookup_sigma(LightSpread::default());
+        let r2 = s.length_squared();
+        (r2 < 1.0).then(|| DVec3::new(s.x, s.y, (1.0 - r2).sqrt()))
+    }
+}
+
+/// The mirror of `wo` about the unit normal `m`, `None` unless `wo·m > 0` and the result is
+/// above the surface.
+fn reflect(wo: DVec3, m: DVec3) -> Option<DVec3> {
+    let c = wo.dot(m);
+    let wi = m * (2.0 * c) - wo;
+    (c > 0.0 && wi.z > 0.0).then_some(wi)
+}
+
+/// The footprint position `c + L (z1, z2)` with `L` the Cholesky factor of `Σ` (texels).
+fn footprint_point(footprint: &Footprint, z1: f64, z2: f64) -> DVec2 {
+    let cov = footprint.cov();
+    let l11 = cov.x_axis.x.sqrt();
+    let l21 = cov.x_axis.y / l11;
+    let l22 = (cov.y_axis.y - l21 * l21).max(0.0).sqrt();
+    footprint.center() + DVec2::new(l11 * z1, l21 * z1 + l22 * z2)
+}
+
+/// A cosine-weighted direction on the upper hemisphere from two uniforms in `[0, 1)`
+/// (`pdf = cosθ/π`, `z > 0`).
+fn cosine_hemisphere(u1: f64, u2: f64) -> DVec3 {
+    let r = u1.sqrt();
+    let (sin, cos) = (TAU * u2).sin_cos();
+    DVec3::new(r * cos, r * sin, (1.0 - u1).sqrt())
+}
+
+/// Two standard normal variates from two numbers in `[0, 1)` (Box–Muller).
+fn box_muller(u1: f64, u2: f64) -> (f64, f64) {
+    let r = (-2.0 * (1.0 - u1).ln()).sqrt();
+    let (sin, cos) = (TAU * u2).sin_cos();
+    (r * cos, r * sin)
+}
+
+/// The radical inverse of `i` in `base`: the `i`-th Halton coordinate, in `[0, 1)`.
+fn radical_inverse(base: usize, mut i: usize) -> f64 {
+    let inv = 1.0 / base as f64;
+    let (mut x, mut scale) = (0.0, inv);
+    while i > 0 {
+        x += (i % base) as f64 * scale;
+        i /= base;
+        scale *= inv;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn halton_points_are_the_radical_inverses() {
+        assert_eq!(radical_inverse(2, 0), 0.0);
+        assert_eq!(radical_inverse(2, 1), 0.5);
+        assert_eq!(radical_inverse(2, 6), 0.375); // 110₂ → 0.011₂
+        assert!((radical_inverse(3, 5) - (2.0 / 3.0 + 1.0 / 9.0)).abs() < 1e-15);
+        // 12₃
+    }
+
+    #[test]
+    fn reflect_mirrors_and_refuses_back_facing_normals() {
+        let wo = DVec3::new(0.6, 0.0, 0.8);
+        assert!((reflect(wo, DVec3::Z).unwrap() - DVec3::new(-0.6, 0.0, 0.8)).length() < 1e-15);
+        assert!(reflect(wo, DVec3::new(-0.8, 0.0, 0.6)).is_none()); // wo·m = 0
+                                                                    // Grazing wo, a normal tilted slightly away: wo·m > 0 but wi below the horizon.
+        let (sin, cos) = 80f64.to_radians().sin_cos();
+        let m = DVec3::new(-0.1, 0.0, 0.99f64.sqrt());
+        assert!(reflect(DVec3::new(sin, 0.0, cos), m).is_none());
+        assert!(reflect(DVec3::new(sin, 0.0, cos), DVec3::Z).is_some());
+    }
+}
