@@ -169,7 +169,7 @@ impl Microfacet {
 /// The `α = 1` Beckmann slope along the projected view direction, visible from a view of
 /// `tanθ = tan_t`: the `x̃ ≤ cotθ` with CDF `u` (see [`Microfacet::sample_visible`]).
 fn beckmann_visible_slope(tan_t: f64, u: f64) -> f64 {
-    const INV_SQRT_PI: f64 = 0.564_189_583_547_756_3;
+    const INV_SQRT_PI: f64 = 0.5 * std::f64::consts::FRAC_2_SQRT_PI;
     if tan_t < 1e-8 {
         return erf_inv(2.0 * u - 1.0);
     }
@@ -202,10 +202,10 @@ fn beckmann_visible_slope(tan_t: f64, u: f64) -> f64 {
 /// approximation refined by Newton steps on [`erf`] itself (so `erf(erf_inv(y)) ≈ y` to
 /// the accuracy of [`erf`]).
 pub fn erf_inv(y: f64) -> f64 {
-    if !(y > -1.0) {
+    if y.is_nan() || y <= -1.0 {
         return -6.0;
     }
-    if !(y < 1.0) {
+    if y >= 1.0 {
         return 6.0;
     }
     let w = -((1.0 - y) * (1.0 + y)).ln();
@@ -242,9 +242,8 @@ pub fn erf_inv(y: f64) -> f64 {
         }
         p * y
     };
-    const TWO_OVER_SQRT_PI: f64 = 1.128_379_167_095_512_6;
     for _ in 0..3 {
-        let d = TWO_OVER_SQRT_PI * (-x * x).exp();
+        let d = std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp();
         if d < 1e-300 {
             break;
         }

@@ -91,7 +91,7 @@ impl Material {
         rng: &mut Pcg32,
         queries: &mut u64,
     ) -> Option<BsdfSample> {
-        if !(wo.z > 0.0) {
+        if wo.z.is_nan() || wo.z <= 0.0 {
             return None;
         }
         let p_spec = self.specular_probability(wo, lookup);
@@ -145,7 +145,7 @@ impl Material {
     /// within 2e-3 of Monte Carlo and of brute-force quadrature in `tests/bsdf_sampling.rs`.
     /// 0 for `wo.z ≤ 0`.
     pub fn albedo(&self, wo: DVec3, lookup: Option<&NdfLookup>) -> DVec3 {
-        if !(wo.z > 0.0) {
+        if wo.z.is_nan() || wo.z <= 0.0 {
             return DVec3::ZERO;
         }
         match (self, lookup) {
