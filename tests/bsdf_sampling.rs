@@ -235,7 +235,7 @@ fn chi2_fit(
 fn mean_direction(material: &Material, wo: DVec3, lookup: Option<&NdfLookup>) -> DVec3 {
     let mut rng = Pcg32::new(99, 7);
     let (mut sum, mut q) = (DVec3::ZERO, 0);
-    for _ in 0..300 {
+    for _ in 0..2000 {
         if let Some(s) = material.sample(wo, lookup, &mut rng, &mut q) {
             sum += s.wi;
         }
