@@ -115,7 +115,7 @@ impl Material {
                 Lobe::Diffuse,
             )
         };
-        let (f, pdf) = self.eval_and_pdf(wo, wi, lookup, p_spec, queries);
+        let (f, pdf) = self.eval_and_pdf_with(wo, wi, lookup, p_spec, queries);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
@@ -133,7 +133,7 @@ impl Material {
     /// its truncation), the method's approximation of it for the approximate methods.
     pub fn pdf(&self, wo: DVec3, wi: DVec3, lookup: Option<&NdfLookup>, queries: &mut u64) -> f64 {
         let p_spec = self.specular_probability(wo, lookup);
-        self.eval_and_pdf(wo, wi, lookup, p_spec, queries).1
+        self.eval_and_pdf_with(wo, wi, lookup, p_spec, queries).1
     }
 
     /// The directional albedo `∫ f(wo, wi) cosθi dωi` (RGB). Lambert and the conductors'
@@ -180,9 +180,23 @@ impl Material {
         }
     }
 
+    /// `f(wo, wi)` and [`Material::pdf`] of `wi` together, with one P-NDF query for a
+    /// glint conductor (what next-event estimation with MIS needs); `(0, 0)` below the
+    /// horizon.
+    pub fn eval_and_pdf(
+        &self,
+        wo: DVec3,
+        wi: DVec3,
+        lookup: Option<&NdfLookup>,
+        queries: &mut u64,
+    ) -> (DVec3, f64) {
+        let p_spec = self.specular_probability(wo, lookup);
+        self.eval_and_pdf_with(wo, wi, lookup, p_spec, queries)
+    }
+
     /// `f(wo, wi)` and the mixture density of `wi` with specular probability `p_spec`, from
     /// one `D` lookup; `(0, 0)` unless both directions are above the surface.
-    fn eval_and_pdf(
+    fn eval_and_pdf_with(
         &self,
         wo: DVec3,
         wi: DVec3,
