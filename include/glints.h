@@ -252,6 +252,16 @@ enum GlintsMethod
      * (residual/σr)² is at most `lod_threshold` (0 = exact). Allocation-free.
      */
     GLINTS_METHOD_LOD = 7,
+    /**
+     * Yan et al. 2016's position-normal Gaussian elements, 4×4 per texel (a peer's
+     * method; footprints beyond 3σ = 128 texels fall back to `smooth`).
+     */
+    GLINTS_METHOD_YAN16 = 8,
+    /**
+     * Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
+     * method; ignores `sigma_r`, drops the delta of flat regions).
+     */
+    GLINTS_METHOD_WU25 = 9,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L

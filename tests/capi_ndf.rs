@@ -840,7 +840,7 @@ fn materials_use_the_method_they_name() {
     };
     let built =
         |m: glints::ndf::Method| glints::ndf::method::build(m, map.clone(), &options).unwrap();
-    let evaluators: [(GlintsMethod, Arc<dyn PndfEvaluator>); 6] = [
+    let evaluators: [(GlintsMethod, Arc<dyn PndfEvaluator>); 8] = [
         (
             GlintsMethod::Exact,
             Arc::new(ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap()),
@@ -856,6 +856,8 @@ fn materials_use_the_method_they_name() {
         (GlintsMethod::Yan14, (built(glints::ndf::Method::Yan14))),
         (GlintsMethod::Auto, (built(glints::ndf::Method::Auto))),
         (GlintsMethod::Lod, (built(glints::ndf::Method::Lod))),
+        (GlintsMethod::Yan16, (built(glints::ndf::Method::Yan16))),
+        (GlintsMethod::Wu25, (built(glints::ndf::Method::Wu25))),
     ];
     let mut exact = 0.0;
     for (method, eval) in evaluators {
@@ -896,7 +898,7 @@ fn materials_use_the_method_they_name() {
     // Bad descriptions are refused with the field named.
     let bad: [(GlintsMaterialDesc, &str); 11] = [
         (GlintsMaterialDesc { method: 3, ..desc }, "method = 3"),
-        (GlintsMaterialDesc { method: 8, ..desc }, "7 lod"),
+        (GlintsMaterialDesc { method: 10, ..desc }, "8 yan16, 9 wu25"),
         (
             GlintsMaterialDesc {
                 tolerance: 1.5,

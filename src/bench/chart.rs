@@ -127,7 +127,16 @@ pub fn log_log_chart(
 /// query against the mean error, one point per parameter.
 pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
     let mut curves = Vec::new();
-    for method in ["exact", "yan14", "lod", "smooth", "auto", "reference"] {
+    for method in [
+        "exact",
+        "yan14",
+        "lod",
+        "smooth",
+        "auto",
+        "yan16",
+        "wu25",
+        "reference",
+    ] {
         let mut params: Vec<&str> = Vec::new();
         for r in rows.iter().filter(|r| r.method == method) {
             if !params.contains(&r.param.as_str()) {
@@ -152,6 +161,8 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
             "exact" | "yan14" => format!("{method} (κ = 2…5)"),
             "auto" => "auto (tol 0.5 %…20 %)".to_string(),
             "lod" => "lod (θ = 1e-4…3e-2)".to_string(),
+            "yan16" => "yan16 (rate 1, 2, 4)".to_string(),
+            "wu25" => "wu25 (σr = 0; G_r 5×5)".to_string(),
             "reference" => "reference MC (N = 1e3…1e5)".to_string(),
             _ => method.to_string(),
         };
@@ -228,7 +239,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
         &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
     };
     let timings = footprint_timings(size, sigmas, if args.quick { 200 } else { 50 })?;
-    let curves: Vec<Curve> = ["exact", "yan14", "lod", "smooth", "auto"]
+    let curves: Vec<Curve> = ["exact", "yan14", "lod", "smooth", "auto", "yan16", "wu25"]
         .iter()
         .map(|m| Curve {
             label: m.to_string(),

@@ -33,6 +33,10 @@ pub struct BenchArgs {
     /// has no CSV form.
     #[arg(long, conflicts_with = "stability")]
     pub csv: Option<PathBuf>,
+    /// The peers' table (issue 13) instead: `smooth`, `exact`, `yan16` (rates 1, 2, 4) and
+    /// `wu25` (without and with roughness) at 512² and 2048², errors against `exact`.
+    #[arg(long, conflicts_with_all = ["quick", "stability"])]
+    pub peers: bool,
     /// Run the stability table (DESIGN.md §4 failure cases) instead.
     #[arg(long)]
     pub stability: bool,
@@ -89,13 +93,15 @@ pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
         print!("{}", stability_table(&rows));
         return Ok(());
     }
-    let w = if args.quick {
-        Workload::quick()
+    let (w, sweep) = if args.peers {
+        (Workload::peers(), Sweep::Peers)
+    } else if args.quick {
+        (Workload::quick(), Sweep::Defaults)
     } else {
-        Workload::full()
+        (Workload::full(), Sweep::Defaults)
     };
     let maps = build_cases(&w, &args.cache)?;
-    let rows = run(&maps, Sweep::Defaults)?;
+    let rows = run(&maps, sweep)?;
     print!("{}", table(&rows));
     if let Some(p) = &args.csv {
         write_csv(&rows, p)?;

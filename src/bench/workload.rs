@@ -23,6 +23,8 @@ use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::rng::Pcg32;
 use crate::ndf::smooth::SmoothEvaluator;
+use crate::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
+use crate::ndf::Wu25Evaluator;
 use crate::ndf::{method, Method, MethodOptions};
 use crate::ndf::{
     ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery, ReferenceEvaluator,
@@ -48,7 +50,8 @@ pub struct Workload {
     pub sigma_range: (f64, f64),
     /// Smallest and largest `σr`.
     pub sigma_r_range: (f64, f64),
-    /// Samples of the converged reference per footprint.
+    /// Samples of the converged reference per footprint; 0 takes `exact` (κ = 5) as the
+    /// reference instead (not cached).
     pub reference_samples: usize,
     /// Seed of the footprints.
     pub seed: u64,
@@ -73,6 +76,16 @@ impl Workload {
             sizes: vec![128],
             footprints: 6,
             sigma_range: (0.5, 8.0),
+            ..Workload::full()
+        }
+    }
+
+    /// The peers' workload (issue 13): 512² and 2048², 8 footprints 0.5–64 texels, errors
+    /// against `exact`.
+    pub fn peers() -> Self {
+        Workload {
+            footprints: 8,
+            reference_samples: 0,
             ..Workload::full()
         }
     }
@@ -174,6 +187,26 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                     reference: Vec::new(),
                 });
             }
+            if w.reference_samples == 0 {
+                let exact = ExactEvaluator::new(map.clone(), PndfConfig::default())
+                    .map_err(|e| e.to_string())?;
+                for case in &mut cases {
+                    case.reference = vec![0.0; case.points.len()];
+                    exact.eval_many(
+                        &case.footprint,
+                        case.sigma_r,
+                        &case.points,
+                        &mut case.reference,
+                    );
+                }
+                out.push(MapCases {
+                    kind,
+                    size,
+                    map,
+                    cases,
+                });
+                continue;
+            }
             let path = cache_dir.join(format!("ref-{}.txt", w.key(kind, size)));
             let cached = std::fs::read_to_string(&path).ok().and_then(|text| {
                 let v: Vec<f64> = text.lines().filter_map(|l| l.parse().ok()).collect();
@@ -259,6 +292,10 @@ pub struct Row {
     pub memory: usize,
     /// Fraction of queries answered by `smooth` (auto only, else NaN).
     pub smooth_fraction: f64,
+    /// Wall-clock seconds of the precomputation (all threads), NaN where not timed.
+    pub setup_secs: f64,
+    /// Queries answered by the method's coarser fallback (beyond its work cap).
+    pub capped: u64,
 }
 
 /// Times `eval` over every case and computes its error against the reference.
@@ -306,6 +343,8 @@ fn measure(
         err_max: errs.iter().cloned().fold(0.0, f64::max),
         memory,
         smooth_fraction: f64::NAN,
+        setup_secs: f64::NAN,
+        capped: 0,
     }
 }
 
@@ -316,52 +355,71 @@ pub enum Sweep {
     Defaults,
     /// κ 2–5 for exact/yan14, tolerances for auto, sample counts for the reference (the chart).
     Curves,
+    /// The peers (issue 13) against `smooth` and `exact` only: `yan16` at rates 2 and 4,
+    /// `wu25` without and with its roughness quadrature.
+    Peers,
 }
 
 /// Runs every method over the workload.
 pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
     let kappas: &[f64] = match sweep {
-        Sweep::Defaults => &[5.0],
+        Sweep::Defaults | Sweep::Peers => &[5.0],
         Sweep::Curves => &[2.0, 3.0, 4.0, 5.0],
     };
     let tolerances: &[f64] = match sweep {
         Sweep::Defaults => &[0.01],
         Sweep::Curves => &[0.005, 0.01, 0.05, 0.2],
+        Sweep::Peers => &[],
     };
     let thresholds: &[f64] = match sweep {
         Sweep::Defaults => &[DEFAULT_LOD_THRESHOLD],
         Sweep::Curves => &[1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2],
+        Sweep::Peers => &[],
     };
     let samples: &[usize] = match sweep {
         Sweep::Defaults => &[100_000],
         Sweep::Curves => &[1_000, 10_000, 100_000],
+        Sweep::Peers => &[],
+    };
+    let rates: &[u32] = match sweep {
+        Sweep::Defaults => &[DEFAULT_RATE],
+        Sweep::Curves | Sweep::Peers => &[1, 2, 4],
     };
     let mut rows = Vec::new();
     for m in maps {
         eprintln!("bench {} {}² ...", m.kind, m.size);
+        let start = Instant::now();
         let smooth = SmoothEvaluator::new(m.map.clone());
-        rows.push(measure(
-            m,
-            "smooth",
-            "-".into(),
-            smooth.memory_bytes(),
-            &|q| smooth.eval(q),
-        ));
+        let setup = start.elapsed().as_secs_f64();
+        let mut row = measure(m, "smooth", "-".into(), smooth.memory_bytes(), &|q| {
+            smooth.eval(q)
+        });
+        row.setup_secs = setup;
+        rows.push(row);
         for &kappa in kappas {
             let config = PndfConfig {
                 kappa_p: kappa,
                 kappa_r: kappa,
                 ..PndfConfig::default()
             };
+            let start = Instant::now();
             let exact = ExactEvaluator::new(m.map.clone(), config).map_err(|e| e.to_string())?;
+            let setup = start.elapsed().as_secs_f64();
             let mem = exact.hierarchy().memory_bytes();
-            rows.push(measure(m, "exact", format!("κ={kappa}"), mem, &|q| {
-                exact.eval(q)
-            }));
+            let mut row = measure(m, "exact", format!("κ={kappa}"), mem, &|q| exact.eval(q));
+            row.setup_secs = setup;
+            rows.push(row);
+            if sweep == Sweep::Peers {
+                continue;
+            }
             let yan = Yan14Evaluator::new(m.map.clone(), config).map_err(|e| e.to_string())?;
             rows.push(measure(m, "yan14", format!("κ={kappa}"), mem, &|q| {
                 yan.eval(q)
             }));
+        }
+        peer_rows(m, rates, &mut rows)?;
+        if sweep == Sweep::Peers {
+            continue;
         }
         let lod = LodEvaluator::new(m.map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
             .map_err(|e| e.to_string())?;
@@ -402,15 +460,52 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
     Ok(rows)
 }
 
+/// Rows of the peers' methods on one map: `yan16` at each rate (a rate whose elements exceed
+/// the storage cap gives a row with the refusal as its parameter and no queries), `wu25`
+/// (`σr` ignored) and `wu25` with its `G_r` quadrature.
+fn peer_rows(m: &MapCases, rates: &[u32], rows: &mut Vec<Row>) -> Result<(), String> {
+    for &rate in rates {
+        let start = Instant::now();
+        match Yan16Evaluator::new(m.map.clone(), rate) {
+            Ok(yan) => {
+                let setup = start.elapsed().as_secs_f64();
+                let mut row = measure(
+                    m,
+                    "yan16",
+                    format!("rate={rate}"),
+                    yan.memory_bytes(),
+                    &|q| yan.eval(q),
+                );
+                row.setup_secs = setup;
+                row.capped = yan.capped_queries();
+                rows.push(row);
+            }
+            Err(e) => eprintln!("bench {} {}²: {e}", m.kind, m.size),
+        }
+    }
+    for roughness in [false, true] {
+        let start = Instant::now();
+        let wu = Wu25Evaluator::new(m.map.clone(), PndfConfig::default(), roughness)
+            .map_err(|e| e.to_string())?;
+        let setup = start.elapsed().as_secs_f64();
+        let param = if roughness { "G_r 5×5" } else { "σr=0" };
+        let mut row = measure(m, "wu25", param.into(), wu.memory_bytes(), &|q| wu.eval(q));
+        row.setup_secs = setup;
+        row.capped = wu.capped_queries();
+        rows.push(row);
+    }
+    Ok(())
+}
+
 /// The rows as a Markdown table.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| map | method | param | queries | queries/s | µs/query | err mean | err max | memory MB | smooth picks |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| map | method | param | queries | queries/s | µs/query | err mean | err max | memory MB | setup s | capped | smooth picks |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.0} | {:.1} | {:.2e} | {:.2e} | {:.2} | {} |",
+            "| {} | {} | {} | {} | {:.0} | {:.1} | {:.2e} | {:.2e} | {:.2} | {} | {} | {} |",
             r.map,
             r.method,
             r.param,
@@ -420,6 +515,12 @@ pub fn table(rows: &[Row]) -> String {
             r.err_mean,
             r.err_max,
             r.memory as f64 / 1e6,
+            if r.setup_secs.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{:.2}", r.setup_secs)
+            },
+            r.capped,
             if r.smooth_fraction.is_nan() {
                 "-".to_string()
             } else {
@@ -433,12 +534,12 @@ pub fn table(rows: &[Row]) -> String {
 /// The rows as CSV.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "map,method,param,queries,secs_per_query,err_mean,err_max,memory_bytes,smooth_fraction\n",
+        "map,method,param,queries,secs_per_query,err_mean,err_max,memory_bytes,smooth_fraction,setup_secs,capped\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{:e},{:e},{:e},{},{}",
+            "{},{},{},{},{:e},{:e},{:e},{},{},{:e},{}",
             r.map,
             r.method,
             r.param,
@@ -447,7 +548,9 @@ pub fn csv(rows: &[Row]) -> String {
             r.err_mean,
             r.err_max,
             r.memory,
-            r.smooth_fraction
+            r.smooth_fraction,
+            r.setup_secs,
+            r.capped
         );
     }
     s

@@ -45,6 +45,12 @@ pub enum GlintsMethod {
     /// `exact` with least-squares linear patches where a node's footprint share ×
     /// (residual/σr)² is at most `lod_threshold` (0 = exact). Allocation-free.
     Lod = 7,
+    /// Yan et al. 2016's position-normal Gaussian elements, 4×4 per texel (a peer's
+    /// method; footprints beyond 3σ = 128 texels fall back to `smooth`).
+    Yan16 = 8,
+    /// Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
+    /// method; ignores `sigma_r`, drops the delta of flat regions).
+    Wu25 = 9,
 }
 
 impl GlintsMethod {
@@ -57,10 +63,12 @@ impl GlintsMethod {
             v if v == GlintsMethod::Yan14 as u32 => Method::Yan14,
             v if v == GlintsMethod::Auto as u32 => Method::Auto,
             v if v == GlintsMethod::Lod as u32 => Method::Lod,
+            v if v == GlintsMethod::Yan16 as u32 => Method::Yan16,
+            v if v == GlintsMethod::Wu25 as u32 => Method::Wu25,
             v => {
                 return Err(Failure::invalid(format!(
                     "method = {v} is not a GlintsMethod (0 exact, 1 reference, 2 yan14, \
-                     5 smooth, 6 auto, 7 lod)"
+                     5 smooth, 6 auto, 7 lod, 8 yan16, 9 wu25)"
                 )))
             }
         })
@@ -273,6 +281,7 @@ fn conductor_for(
         seed: desc.seed,
         tolerance: desc.tolerance,
         lod_threshold: desc.lod_threshold,
+        ..MethodOptions::default()
     };
     if !(desc.tolerance > 0.001 && desc.tolerance < 1.0) {
         return Err(Failure::invalid(format!(

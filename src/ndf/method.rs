@@ -7,7 +7,9 @@ use super::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use super::normal_map::NormalMap;
 use super::reference::ReferenceEvaluator;
 use super::smooth::SmoothEvaluator;
+use super::wu25::Wu25Evaluator;
 use super::yan14::Yan14Evaluator;
+use super::yan16::{Yan16Evaluator, DEFAULT_RATE};
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
@@ -30,17 +32,24 @@ pub enum Method {
     /// `exact` with least-squares linear patches for nodes whose residual, weighted by their
     /// share of the footprint, is under a threshold (level of detail).
     Lod,
+    /// Yan et al. 2016's position-normal Gaussian elements (a peer's method, issue 13).
+    Yan16,
+    /// Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
+    /// method, issue 13).
+    Wu25,
 }
 
 impl Method {
     /// Every method, in the order tables list them.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 8] = [
         Method::Reference,
         Method::Exact,
         Method::Yan14,
         Method::Smooth,
         Method::Auto,
         Method::Lod,
+        Method::Yan16,
+        Method::Wu25,
     ];
 
     /// The name used on the command line and in scene files.
@@ -52,6 +61,8 @@ impl Method {
             Method::Smooth => "smooth",
             Method::Auto => "auto",
             Method::Lod => "lod",
+            Method::Yan16 => "yan16",
+            Method::Wu25 => "wu25",
         }
     }
 }
@@ -91,6 +102,11 @@ pub struct MethodOptions {
     pub tolerance: f64,
     /// Threshold `θ` of `lod` (see [`crate::ndf::lod`]).
     pub lod_threshold: f64,
+    /// Elements per texel side of `yan16` (see [`crate::ndf::yan16`]); default 4.
+    pub yan16_rate: u32,
+    /// Whether `wu25` convolves its manifold density with `G_r` (see [`crate::ndf::wu25`]);
+    /// default false (the paper's `σr → 0`).
+    pub wu25_roughness: bool,
 }
 
 impl Default for MethodOptions {
@@ -101,6 +117,8 @@ impl Default for MethodOptions {
             seed: 1,
             tolerance: DEFAULT_TOLERANCE,
             lod_threshold: DEFAULT_LOD_THRESHOLD,
+            yan16_rate: DEFAULT_RATE,
+            wu25_roughness: false,
         }
     }
 }
@@ -135,6 +153,13 @@ pub fn build(
             LodEvaluator::new(map, options.config, options.lod_threshold)
                 .map_err(|e| e.to_string())?,
         ),
+        Method::Yan16 => {
+            Arc::new(Yan16Evaluator::new(map, options.yan16_rate).map_err(|e| e.to_string())?)
+        }
+        Method::Wu25 => Arc::new(
+            Wu25Evaluator::new(map, options.config, options.wu25_roughness)
+                .map_err(subdiv_error)?,
+        ),
     })
 }
 
@@ -151,7 +176,7 @@ mod tests {
         }
         let err = "exakt".parse::<Method>().unwrap_err();
         assert!(
-            err.contains("exakt") && err.contains("exact, yan14, smooth, auto, lod"),
+            err.contains("exakt") && err.contains("exact, yan14, smooth, auto, lod, yan16, wu25"),
             "{err}"
         );
     }
@@ -170,8 +195,19 @@ mod tests {
             let ev = build(m, map.clone(), &MethodOptions::default()).unwrap();
             assert_eq!(ev.name(), m.name());
             let got = ev.eval(&q);
+            if m == Method::Wu25 {
+                // No roughness: the constant map's P-NDF is a delta, which wu25 drops
+                // (its documented failure, tests/ndf_peers.rs).
+                assert_eq!(got, 0.0);
+                continue;
+            }
             // yan14's approximate erf is good to about 1e-2 (DESIGN.md §5: the baseline).
-            let tol = if m == Method::Yan14 { 2e-2 } else { 1e-6 };
+            // yan16's ±3σ footprint box drops up to 1 − erf(3/√2)² = 0.54 % of the mass.
+            let tol = match m {
+                Method::Yan14 => 2e-2,
+                Method::Yan16 => 5.4e-3,
+                _ => 1e-6,
+            };
             assert!((got / want - 1.0).abs() < tol, "{m}: {got} vs {want}");
         }
     }

@@ -19,7 +19,9 @@ pub mod procedural;
 pub mod reference;
 pub mod rng;
 pub mod smooth;
+pub mod wu25;
 pub mod yan14;
+pub mod yan16;
 
 pub use auto::AutoEvaluator;
 pub use evaluator::{PndfEvaluator, PndfQuery};
@@ -32,4 +34,6 @@ pub use mesh::MeshView;
 pub use method::{Method, MethodOptions};
 pub use normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};
 pub use reference::{ReferenceEvaluator, ReferenceWindow};
+pub use wu25::Wu25Evaluator;
 pub use yan14::Yan14Evaluator;
+pub use yan16::{Yan16Error, Yan16Evaluator};
