@@ -147,7 +147,7 @@ fn yan16_constant_map_sizes_and_invalid_texels() {
             "{got} vs {want}"
         );
     }
-    assert_eq!(yan.memory_bytes() > 8 * 8 * 16 * 24, true);
+    assert!(yan.memory_bytes() > 8 * 8 * 16 * 24);
     // Storage cap: 600² texels at rate 16 is 2.2 GB of elements.
     let big =
         Arc::new(NormalMap::from_fn(600, 600, Addressing::Wrap, |_, _| [0.0, 0.0, 1.0]).unwrap());

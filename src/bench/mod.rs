@@ -93,9 +93,25 @@ pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
         print!("{}", stability_table(&rows));
         return Ok(());
     }
-    let (w, sweep) = if args.peers {
-        (Workload::peers(), Sweep::Peers)
-    } else if args.quick {
+    if args.peers {
+        // One size at a time, each table printed as soon as it is measured.
+        let w = Workload::peers();
+        let mut all = Vec::new();
+        for &size in &w.sizes {
+            let one = Workload {
+                sizes: vec![size],
+                ..w.clone()
+            };
+            let rows = run(&build_cases(&one, &args.cache)?, Sweep::Peers)?;
+            print!("{}", table(&rows));
+            all.extend(rows);
+        }
+        if let Some(p) = &args.csv {
+            write_csv(&all, p)?;
+        }
+        return Ok(());
+    }
+    let (w, sweep) = if args.quick {
         (Workload::quick(), Sweep::Defaults)
     } else {
         (Workload::full(), Sweep::Defaults)

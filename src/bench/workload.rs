@@ -80,11 +80,11 @@ impl Workload {
         }
     }
 
-    /// The peers' workload (issue 13): 512² and 2048², 8 footprints 0.5–64 texels, errors
+    /// The peers' workload (issue 13): 512² and 2048², 6 footprints 0.5–64 texels, errors
     /// against `exact`.
     pub fn peers() -> Self {
         Workload {
-            footprints: 8,
+            footprints: 6,
             reference_samples: 0,
             ..Workload::full()
         }
