@@ -199,7 +199,7 @@ pub fn measure(
     pndf: &[(Method, u32)],
     cache_dir: &Path,
 ) -> Result<Vec<SceneRow>, String> {
-    let device = Device::new().map_err(|e| format!("Embree: {e}"))?;
+    let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let (reference, ref_secs) =
         converged_reference(width, height, reference_spp, cache_dir, &device)?;
     if ref_secs > 0.0 {
@@ -547,7 +547,7 @@ pub fn run_scene_bench(
             unique.push(m);
         }
     }
-    let device = Device::new().map_err(|e| format!("Embree: {e}"))?;
+    let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let (desc, scene, exact_setup) = setup(path, Method::Exact, &device)?;
     if !desc
         .objects

@@ -34,7 +34,7 @@ enum Command {
 }
 
 fn info() -> Result<(), String> {
-    let device = glints::trace::Device::new().map_err(|e| e.to_string())?;
+    let device = glints::trace::Device::shared().map_err(|e| e.to_string())?;
     println!("glints {}", glints::VERSION);
     println!("OpenImageIO {}", glints::io::oiio::oiio_version());
     println!(

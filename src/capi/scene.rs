@@ -183,7 +183,9 @@ unsafe fn power(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     radiance(p, &format!("`{argument}`"))
 }
 
-/// Creates an empty scene (with its own Embree device).
+/// Creates an empty scene. Every scene shares the process's one Embree device, created by
+/// the first `glints_scene_new` (`GLINTS_ERROR_UNSUPPORTED` if that fails; the next call
+/// tries again).
 ///
 /// `out_scene`: borrowed, written with a new handle (reference count 1) that the caller
 /// owns and frees with `glints_scene_release`; untouched on failure.
@@ -191,7 +193,7 @@ unsafe fn power(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
 pub unsafe extern "C" fn glints_scene_new(out_scene: *mut *mut GlintsScene) -> GlintsError {
     guard("glints_scene_new", || {
         check_out(out_scene, "out_scene")?;
-        let device = Device::new().map_err(|e| {
+        let device = Device::shared().map_err(|e| {
             Failure::new(
                 GlintsError::GLINTS_ERROR_UNSUPPORTED,
                 format!("cannot create the Embree device: {e}"),

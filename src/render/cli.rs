@@ -147,7 +147,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         tile_size: 16,
     };
     let camera = desc.camera.camera(width, height)?;
-    let device = Device::new().map_err(|e| format!("Embree: {e}"))?;
+    let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let setup = start.elapsed().as_secs_f64();
     let (mut film, mut summary) = render(&desc.build(&device)?, &camera, &settings)?;
     let capped = desc.capped_queries();

@@ -23,7 +23,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// How glint materials find their NDF.
@@ -46,7 +46,8 @@ pub struct RenderSettings {
     /// Gaussian pixel filter standard deviation `σf`, pixels.
     pub filter_sigma: f64,
     pub mode: Mode,
-    /// Worker threads (0: rayon's default, one per core).
+    /// Worker threads, at most [`MAX_RENDER_THREADS`] (0: one per core). Renders with the
+    /// same count share one pool that outlives them.
     pub threads: usize,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
@@ -120,6 +121,38 @@ pub enum RenderError {
     Cancelled,
 }
 
+/// Most worker threads a render accepts ([`RenderSettings::threads`]).
+pub const MAX_RENDER_THREADS: usize = 256;
+
+/// How many worker pools (one per distinct thread count) are kept for later renders.
+const CACHED_POOLS: usize = 4;
+
+/// The worker pool for renders on `threads` threads (0: one per core): made once and reused,
+/// so a render leaves no threads exiting behind it. The [`CACHED_POOLS`] most recently used
+/// counts are kept; an older pool is dropped (its threads exit once no render uses it).
+fn worker_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, RenderError> {
+    static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
+    let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(i) = pools.iter().position(|(n, _)| *n == threads) {
+        let entry = pools.remove(i);
+        let pool = Arc::clone(&entry.1);
+        pools.push(entry);
+        return Ok(pool);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("glints-render-{i}"))
+        .start_handler(|_| trace::set_flush_denormals())
+        .build()
+        .map_err(|e| RenderError::Invalid(format!("render: cannot start worker threads: {e}")))?;
+    let pool = Arc::new(pool);
+    if pools.len() == CACHED_POOLS {
+        pools.remove(0);
+    }
+    pools.push((threads, Arc::clone(&pool)));
+    Ok(pool)
+}
+
 /// Renders `scene` through `camera`. Errors only for bad settings or a thread pool that
 /// cannot start.
 pub fn render(
@@ -151,6 +184,12 @@ pub fn render_with_progress(
             "render: width, height and spp must be ≥ 1 and the filter σ > 0".into(),
         ));
     }
+    if settings.threads > MAX_RENDER_THREADS {
+        return Err(RenderError::Invalid(format!(
+            "render: threads = {} must be at most {MAX_RENDER_THREADS} (0 for one per core)",
+            settings.threads
+        )));
+    }
     if let Mode::Reference { rays_per_pixel: 0 } = settings.mode {
         return Err(RenderError::Invalid(
             "render: the reference needs at least one ray per pixel".into(),
@@ -160,11 +199,7 @@ pub fn render_with_progress(
     let tiles: Vec<(usize, usize)> = (0..h.div_ceil(tile))
         .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .start_handler(|_| trace::set_flush_denormals())
-        .build()
-        .map_err(|e| RenderError::Invalid(format!("render: cannot start worker threads: {e}")))?;
+    let pool = worker_pool(settings.threads)?;
     let bar = if settings.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let bar = ProgressBar::new(tiles.len() as u64);
         bar.set_style(

@@ -1,6 +1,6 @@
 //! The Embree device and per-thread floating-point setup.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use super::ffi::{self, property, DeviceHandle};
 use super::{SceneBuilder, TraceError};
@@ -20,6 +20,31 @@ impl Device {
         Ok(Device {
             handle: Arc::new(DeviceHandle::new()?),
         })
+    }
+
+    /// The process-wide device, created on first use and then shared by every caller (an
+    /// Embree device owns a thread pool and per-ISA state, so one per process is what Embree
+    /// recommends). A creation error is returned and not kept: the next call tries again.
+    /// Sets FTZ/DAZ on the calling thread, as [`Device::new`].
+    pub fn shared() -> Result<Device, TraceError> {
+        static SHARED: Mutex<Option<Device>> = Mutex::new(None);
+        let mut slot = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+        match &*slot {
+            Some(device) => {
+                set_flush_denormals();
+                Ok(device.clone())
+            }
+            None => {
+                let device = Device::new()?;
+                *slot = Some(device.clone());
+                Ok(device)
+            }
+        }
+    }
+
+    /// Whether `self` and `other` are the same Embree device.
+    pub fn same_as(&self, other: &Device) -> bool {
+        Arc::ptr_eq(&self.handle, &other.handle)
     }
 
     /// Embree's version, "major.minor.patch" (e.g. "3.13.5").

@@ -21,6 +21,7 @@
 use std::ffi::{c_char, c_void, CStr};
 use std::ptr::{self, NonNull};
 use std::sync::{Arc, Mutex};
+use std::thread::ThreadId;
 
 use glam::Vec3;
 
@@ -67,12 +68,13 @@ fn error_name(code: raw::RTCError) -> &'static str {
     }
 }
 
-/// First error Embree reported through the device's error callback since the last `take`.
-/// Written from whichever thread made the failing call; only touched on errors and by the
-/// build-time checks, never on the query path.
+/// Per thread, the first error Embree reported through the device's error callback since
+/// that thread's last check. Embree calls the callback on the thread whose call failed, so a
+/// device shared by concurrent builds hands each thread its own errors. Only touched on
+/// errors and by the build-time checks, never on the query path.
 #[derive(Default)]
 struct ErrorSink {
-    first: Mutex<Option<(&'static str, String)>>,
+    first: Mutex<Vec<(ThreadId, &'static str, String)>>,
 }
 
 /// Embree's error callback. `user` is the `ErrorSink` owned by the `DeviceHandle` (boxed, so
@@ -90,8 +92,11 @@ unsafe extern "C" fn record_error(user: *mut c_void, code: raw::RTCError, messag
             .into_owned()
     };
     // Never panic across the FFI boundary: a poisoned lock still holds usable data.
-    let mut slot = sink.first.lock().unwrap_or_else(|e| e.into_inner());
-    slot.get_or_insert((error_name(code), text));
+    let mut pending = sink.first.lock().unwrap_or_else(|e| e.into_inner());
+    let me = std::thread::current().id();
+    if !pending.iter().any(|(thread, _, _)| *thread == me) {
+        pending.push((me, error_name(code), text));
+    }
 }
 
 /// One reference to an `RTCDevice` and the sink its error callback writes to.
@@ -135,16 +140,21 @@ impl DeviceHandle {
         unsafe { raw::rtcGetDeviceProperty(self.ptr.as_ptr(), prop) }
     }
 
-    /// Turns an error recorded since the last check into `Err`, naming `during`.
+    /// Turns an error recorded on this thread since its last check into `Err`, naming
+    /// `during`.
     pub fn check(&self, during: &'static str) -> Result<(), TraceError> {
-        let mut slot = self.sink.first.lock().unwrap_or_else(|e| e.into_inner());
-        match slot.take() {
+        let mut pending = self.sink.first.lock().unwrap_or_else(|e| e.into_inner());
+        let me = std::thread::current().id();
+        match pending.iter().position(|(thread, _, _)| *thread == me) {
             None => Ok(()),
-            Some((code, message)) => Err(TraceError::Embree {
-                during,
-                code,
-                message,
-            }),
+            Some(i) => {
+                let (_, code, message) = pending.swap_remove(i);
+                Err(TraceError::Embree {
+                    during,
+                    code,
+                    message,
+                })
+            }
         }
     }
 }
