@@ -5,6 +5,7 @@
 #   make -C c_examples GLINTS_LIB_DIR=$PWD/target/release OUT=/tmp/glints-examples
 #   /tmp/glints-examples/ndf_query
 #   /tmp/glints-examples/render_scene /tmp/scene.pfm
+#   ASAN_OPTIONS=detect_leaks=1 /tmp/glints-examples/hostile_asan
 #
 # Variables:
 #   GLINTS_LIB_DIR      directory with libglints.so and libglints.a (default ../target/release)
@@ -31,11 +32,13 @@ GLINTS_STATIC_LIBS := -l$(EMBREE_LIB) -lOpenImageIO -lOpenImageIO_Util -lstdc++ 
 SHARED_LINK := -L$(GLINTS_LIB_DIR) -lglints -Wl,-rpath,$(GLINTS_LIB_DIR) -lpthread -lm
 STATIC_LINK := $(GLINTS_LIB_DIR)/libglints.a $(GLINTS_STATIC_LIBS)
 ASAN := -fsanitize=address -fno-omit-frame-pointer
+# The hostile host also traps undefined behaviour on its side of the calls.
+ASAN_UBSAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 
 C_EXAMPLES := ndf_query threads render_scene
 SHARED := $(addprefix $(OUT)/,$(C_EXAMPLES) cpp_include)
 STATIC := $(addprefix $(OUT)/,$(addsuffix _static,$(C_EXAMPLES)))
-ASANS := $(addprefix $(OUT)/,$(addsuffix _asan,$(C_EXAMPLES)))
+ASANS := $(addprefix $(OUT)/,$(addsuffix _asan,$(C_EXAMPLES))) $(OUT)/hostile_asan
 
 .PHONY: all shared static asan clean install
 all: shared static asan
@@ -54,6 +57,9 @@ $(OUT)/%_static: $(HERE)%.c $(HERE)common.h $(GLINTS_INCLUDE_DIR)/glints.h | $(O
 
 $(OUT)/%_asan: $(HERE)%.c $(HERE)common.h $(GLINTS_INCLUDE_DIR)/glints.h | $(OUT)
 	$(CC) $(CPPFLAGS) -std=c11 $(CFLAGS) $(ASAN) $< -o $@ $(SHARED_LINK)
+
+$(OUT)/hostile_asan: $(HERE)hostile.c $(HERE)common.h $(GLINTS_INCLUDE_DIR)/glints.h | $(OUT)
+	$(CC) $(CPPFLAGS) -std=c11 $(CFLAGS) $(ASAN_UBSAN) $< -o $@ $(SHARED_LINK)
 
 $(OUT)/cpp_include: $(HERE)cpp_include.cpp $(GLINTS_INCLUDE_DIR)/glints.h | $(OUT)
 	$(CXX) $(CPPFLAGS) -std=c++17 $(CXXFLAGS) $< -o $@ $(SHARED_LINK)

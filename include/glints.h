@@ -17,7 +17,11 @@
  *     over the caller's reference).
  *   - Releasing more often than retaining is undefined behaviour (as in Embree).
  *   - The error state is per thread; a successful call does not clear it.
- *   - Desc structs start with struct_size: fill them with their _default function.
+ *   - Desc structs start with struct_size, the sizeof the caller's header declares: fill
+ *     them with their _default function (which sets it). A smaller struct_size than the
+ *     library's struct is refused (nothing past it read); a larger one (a newer header, at
+ *     most 4096) is accepted only if the bytes past the library's struct are zero.
+ *     _default writes the library's sizeof: pass a struct at least that large.
  *   - Callbacks must return normally (no C++ exception, no longjmp); the progress callback
  *     returns true to continue, false to cancel. Paths are NUL-terminated bytes (UTF-8
  *     recommended). Limits: the GLINTS_MAX_* macros.
@@ -384,8 +388,9 @@ typedef struct GlintsFresnel {
  */
 typedef struct GlintsMaterialDesc {
     /**
-     * `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; checked, so a
-     * header/library mismatch is an error instead of a misread struct.
+     * `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; a smaller size is
+     * refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+     * the conventions).
      */
     uint32_t struct_size;
     /**
@@ -508,8 +513,9 @@ typedef struct GlintsBrdfQuery {
  */
 typedef struct GlintsNormalMapDesc {
     /**
-     * `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; checked, so a
-     * header/library mismatch is an error instead of a misread struct.
+     * `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; a smaller size is
+     * refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+     * the conventions).
      */
     uint32_t struct_size;
     /**
@@ -556,7 +562,8 @@ typedef struct GlintsNormalMapInfo {
 typedef struct GlintsSmoothConductorDesc {
     /**
      * `sizeof(GlintsSmoothConductorDesc)`, set by `glints_smooth_conductor_desc_default`;
-     * checked, so a header/library mismatch is an error instead of a misread struct.
+     * a smaller size is refused, a larger one (newer header) accepted only if its extra bytes
+     * are zero (see the conventions).
      */
     uint32_t struct_size;
     /**
@@ -582,8 +589,9 @@ typedef struct GlintsSmoothConductorDesc {
  */
 typedef struct GlintsRenderSettings {
     /**
-     * `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; checked, so
-     * a header/library mismatch is an error instead of a misread struct.
+     * `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; a smaller size is
+     * refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+     * the conventions).
      */
     uint32_t struct_size;
     /**
@@ -875,7 +883,9 @@ void glints_normal_map_retain(struct GlintsNormalMap *map);
 void glints_normal_map_release(struct GlintsNormalMap *map);
 
 /**
- * Creates an empty scene (with its own Embree device).
+ * Creates an empty scene. Every scene shares the process's one Embree device, created by
+ * the first `glints_scene_new` (`GLINTS_ERROR_UNSUPPORTED` if that fails; the next call
+ * tries again).
  *
  * `out_scene`: borrowed, written with a new handle (reference count 1) that the caller
  * owns and frees with `glints_scene_release`; untouched on failure.
@@ -934,7 +944,7 @@ enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
 /**
  * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
  * `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
- * space), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
+ * space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
  * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
  * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
  * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
@@ -955,7 +965,7 @@ enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
                                        uint32_t material);
 
 /**
- * Adds an isotropic point light at `position` (world space) of radiant intensity
+ * Adds an isotropic point light at `position` (world space, within ±`GLINTS_MAX_COORD`) of radiant intensity
  * `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
  *
  * `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
@@ -978,7 +988,7 @@ enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
                                                     double angular_radius);
 
 /**
- * Adds a small spherical light of radius `radius` (> 0) at `center`, radiant intensity
+ * Adds a small spherical light of radius `radius` (> 0) at `center` (within ±`GLINTS_MAX_COORD`), radiant intensity
  * `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`], as a point light at its centre); its angular size widens
  * the P-NDF lookup.
  *
@@ -990,7 +1000,8 @@ enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
                                                const double *intensity);
 
 /**
- * Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (any
+ * Sets the pinhole camera: at `position`, looking at `look_at` (both within
+ * ±`GLINTS_MAX_COORD`), `up` roughly up (any
  * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
  * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
  * camera.

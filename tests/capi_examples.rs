@@ -193,6 +193,22 @@ fn ndf_query_matches_the_rust_api_shared_static_and_under_asan() {
 }
 
 #[test]
+fn hostile_host_under_asan_gets_an_error_for_every_misuse() {
+    // c_examples/hostile.c: every C function with nulls, bad enums, NaN/Inf/huge numbers,
+    // overflowing counts, zero sizes and wrong struct_size (each code, glints_last_error and
+    // the message's mention of the argument checked), retain/release orders, an error
+    // callback removing itself, cancelling and a nested render from progress callbacks.
+    // Under AddressSanitizer + UBSan with LeakSanitizer on; any report fails the run.
+    let out = run_example("hostile_asan");
+    let f = fields(&out);
+    let line: Vec<&str> = f["hostile"].iter().map(String::as_str).collect();
+    assert_eq!(line[0], "checks", "{out}");
+    assert_eq!(line[2..], ["failures", "0"], "{out}");
+    let checks: usize = line[1].parse().unwrap();
+    assert!(checks >= 190, "{out}");
+}
+
+#[test]
 fn ndf_query_loads_a_file_like_the_rust_api() {
     use glints::io::{load_normal_map, write_exr_rgb, NormalMapOptions};
     let dir = tempfile::tempdir().unwrap();

@@ -1538,3 +1538,50 @@ fn a_panic_on_a_render_worker_is_internal() {
         glints_material_release(mat);
     }
 }
+
+/// Grazing directions whose cosines' product underflows (z = 1e-300 after normalising) gave
+/// `GLINTS_OK` with a NaN BRDF (found by fuzz/capi_sequence); now finite and ≥ 0, for the
+/// glint and the smooth conductor's shared formula, with and without shadowing.
+#[test]
+fn grazing_brdf_is_finite() {
+    let normals = [[0.0f32, 0.0, 1.0]; 16];
+    let m = map_from(normals.as_flattened(), 4, 4, 3, 0, None).unwrap();
+    let fp = GlintsFootprint {
+        center: [2.0, 2.0],
+        cov: [1.0, 0.0, 1.0],
+        space: GlintsSpace::Texels as u32,
+    };
+    for shadowing in [0, 1] {
+        let mut desc = GlintsMaterialDesc::default();
+        // SAFETY: valid pointers throughout.
+        unsafe {
+            assert_eq!(
+                glints_material_desc_default(&mut desc),
+                GlintsError::GLINTS_OK
+            );
+            desc.shadowing = shadowing;
+            let mut mat = null_mut();
+            assert_eq!(
+                glints_material_new(m, &desc, &mut mat),
+                GlintsError::GLINTS_OK
+            );
+            for (wi, wo) in [
+                ([1.0, 0.0, 1e-300], [1.0, 0.0, 1e-300]),
+                ([1.0, 0.0, 1e-300], [-1.0, 0.0, 1e-300]),
+                ([0.0, 1.0, 1e-200], [0.3, 0.0, 1.0]),
+            ] {
+                let mut rgb = [-1.0; 3];
+                let code =
+                    glints_material_eval_brdf(mat, &fp, wi.as_ptr(), wo.as_ptr(), rgb.as_mut_ptr());
+                assert_eq!(code, GlintsError::GLINTS_OK, "{}", last_message());
+                assert!(
+                    rgb.iter().all(|v| v.is_finite() && *v >= 0.0),
+                    "{rgb:?} for {wi:?} {wo:?}, shadowing {shadowing}"
+                );
+            }
+            glints_material_release(mat);
+        }
+    }
+    // SAFETY: the map handle from map_from.
+    unsafe { glints_normal_map_release(m) };
+}

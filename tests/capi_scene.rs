@@ -395,7 +395,7 @@ fn bad_scene_arguments_are_named() {
         expect(
             add_mesh(scene, &empty, 0),
             invalid,
-            "the mesh is empty (3 vertices, 0 triangles)",
+            "`vertex_count` = 3, `triangle_count` = 0: the mesh is empty",
         );
         expect(
             glints_scene_add_mesh(scene, null(), 3, null(), null(), [0, 1, 2].as_ptr(), 1, 0),
@@ -868,7 +868,8 @@ fn camera_up_is_checked_after_normalisation() {
 }
 
 /// Desc structs carry `struct_size` first, set by their `_default` function and checked: a
-/// struct from another header version is an error naming the field, not a misread.
+/// smaller struct is an error naming the field (nothing past it read), a larger one is
+/// accepted only when its extra bytes are zero.
 #[test]
 fn desc_struct_sizes_are_checked() {
     let mut scene = null_mut();
@@ -897,7 +898,8 @@ fn desc_struct_sizes_are_checked() {
             settings.struct_size as usize,
             std::mem::size_of::<GlintsRenderSettings>()
         );
-        for size in [0u32, settings.struct_size - 8, settings.struct_size + 8] {
+        // Smaller sizes (older or foreign headers) are refused without reading past them.
+        for size in [0u32, 4, settings.struct_size - 8] {
             let bad = GlintsSmoothConductorDesc {
                 struct_size: size,
                 ..smooth
@@ -929,10 +931,80 @@ fn desc_struct_sizes_are_checked() {
             );
         }
         assert_eq!(rgb, [-1.0; 3]);
+        // Larger sizes (a newer header): accepted when the bytes past this library's struct
+        // are zero, refused naming the first that is not.
+        #[repr(C)]
+        struct Newer<T> {
+            known: T,
+            tail: [u8; 8],
+        }
+        let mut newer = Newer {
+            known: GlintsRenderSettings {
+                struct_size: settings.struct_size + 8,
+                width: 1,
+                height: 1,
+                ..settings
+            },
+            tail: [0; 8],
+        };
+        let mut cam_scene = null_mut();
+        ok(glints_scene_new(&mut cam_scene));
+        let v = |x: f64, y: f64, z: f64| [x, y, z];
+        ok(glints_scene_set_camera(
+            cam_scene,
+            v(0.0, 0.0, 3.0).as_ptr(),
+            v(0.0, 0.0, 0.0).as_ptr(),
+            v(0.0, 1.0, 0.0).as_ptr(),
+            40.0,
+        ));
+        ok(glints_scene_render(
+            cam_scene,
+            &newer.known,
+            rgb.as_mut_ptr(),
+            None,
+            null_mut(),
+        ));
+        newer.tail[3] = 1;
+        assert_eq!(
+            glints_scene_render(cam_scene, &newer.known, rgb.as_mut_ptr(), None, null_mut()),
+            GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+        );
+        let byte = std::mem::size_of::<GlintsRenderSettings>() + 3;
+        assert!(
+            last_message().contains(&format!("byte {byte} is not zero")),
+            "{}",
+            last_message()
+        );
+        glints_scene_release(cam_scene);
+        let newer_smooth = Newer {
+            known: GlintsSmoothConductorDesc {
+                struct_size: smooth.struct_size + 8,
+                ..smooth
+            },
+            tail: [0; 8],
+        };
+        ok(glints_scene_add_smooth_conductor(
+            scene,
+            &newer_smooth.known,
+            &mut id,
+        ));
+        let huge = GlintsSmoothConductorDesc {
+            struct_size: u32::MAX,
+            ..smooth
+        };
+        assert_eq!(
+            glints_scene_add_smooth_conductor(scene, &huge, &mut id),
+            GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
+        );
+        assert!(
+            last_message().contains("sizes above 4096"),
+            "{}",
+            last_message()
+        );
         let mut map = null_mut();
         let mut desc = GlintsNormalMapDesc::default();
         ok(glints_normal_map_desc_default(&mut desc));
-        desc.struct_size += 4;
+        desc.struct_size -= 4;
         assert_eq!(
             glints_normal_map_new_from_buffer(
                 [0.0f32, 0.0, 1.0].as_ptr(),
@@ -946,11 +1018,12 @@ fn desc_struct_sizes_are_checked() {
             GlintsError::GLINTS_ERROR_INVALID_ARGUMENT
         );
         assert!(
-            last_message().contains("desc->struct_size = "),
+            last_message().contains("desc->struct_size = 12, but")
+                && last_message().contains("older header"),
             "{}",
             last_message()
         );
-        desc.struct_size -= 4;
+        desc.struct_size += 4;
         ok(glints_normal_map_new_from_buffer(
             [0.0f32, 0.0, 1.0].as_ptr(),
             1,

@@ -304,9 +304,17 @@ impl GlintConductor {
     fn brdf_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
         let diffuse = self.base / PI;
         let g = self.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
-        let f = self.ior.fresnel(wi.dot(h)) * (g * d / (4.0 * wi.z * wo.z));
+        let f = self.ior.fresnel(wi.dot(h)) * (g * d / brdf_denominator(wi, wo));
         f + diffuse
     }
+}
+
+/// The microfacet BRDF's `4 (n·i)(n·o)`, at least `4e-12`: for grazing directions whose
+/// cosines' product underflows, `G D / 0` was NaN or infinite (found by fuzz/capi_sequence);
+/// the clamp keeps `f` finite and changes nothing above cosines of ~1e-6.
+#[inline]
+fn brdf_denominator(wi: DVec3, wo: DVec3) -> f64 {
+    (4.0 * wi.z * wo.z).max(4e-12)
 }
 
 impl SmoothConductor {
@@ -320,7 +328,8 @@ impl SmoothConductor {
             alpha: (self.microfacet.alpha.powi(2) + 2.0 * light.sigma * light.sigma).sqrt(),
             ..self.microfacet
         };
-        let f = self.ior.fresnel(wi.dot(h)) * (mf.g(wi, wo, h) * mf.d(h) / (4.0 * wi.z * wo.z));
+        let f =
+            self.ior.fresnel(wi.dot(h)) * (mf.g(wi, wo, h) * mf.d(h) / brdf_denominator(wi, wo));
         f + diffuse
     }
 }

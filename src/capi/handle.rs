@@ -135,17 +135,58 @@ pub(crate) unsafe fn slice_mut<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
 }
 
-/// A desc struct's `struct_size` member (named `field`, e.g. `desc->struct_size`) must be
-/// `sizeof` the struct this library was built with: a caller compiled against another
-/// header gets an error instead of a misread struct. `fill` names the function that sets it.
-pub(crate) fn check_struct_size<T>(size: u32, field: &str, fill: &str) -> Result<(), Failure> {
-    let want = std::mem::size_of::<T>();
-    if size as usize == want {
-        Ok(())
-    } else {
-        Err(Failure::invalid(format!(
-            "{field} = {size}, but this library's struct is {want} bytes (fill it with {fill}, \
-             or compile against the library's own glints.h)"
-        )))
+/// Largest `struct_size` [`read_desc`] accepts: far above any glints desc struct, so a
+/// garbage size is refused without reading that far.
+const MAX_STRUCT_SIZE: u32 = 4096;
+
+/// Reads the caller's desc struct `T` at `ptr` (named `argument`) by the `struct_size` rule.
+/// Its first field, a `u32`, is the size of the struct the caller compiled against (set by
+/// the `_default` function `fill`). Equal to this library's `size_of::<T>()`: read as is.
+/// Smaller (an older or foreign header): refused, nothing past `struct_size` read. Larger (a
+/// newer header, at most [`MAX_STRUCT_SIZE`]): accepted when every byte past this library's
+/// struct is zero — newer fields left at zero, their "not used" value — else refused.
+///
+/// # Safety
+/// `ptr` is null or readable for `struct_size` bytes (the caller's contract).
+pub(crate) unsafe fn read_desc<T: Copy>(
+    ptr: *const T,
+    argument: &str,
+    fill: &str,
+) -> Result<T, Failure> {
+    if ptr.is_null() {
+        return Err(Failure::null(argument));
     }
+    if !ptr.is_aligned() {
+        return Err(Failure::invalid(format!(
+            "`{argument}` is not aligned for its type"
+        )));
+    }
+    // SAFETY: non-null, aligned, and every desc struct starts with its `u32` size.
+    let size = unsafe { ptr.cast::<u32>().read() };
+    let want = std::mem::size_of::<T>();
+    let refuse = |why: String| {
+        Failure::invalid(format!(
+            "{argument}->struct_size = {size}, but this library's struct is {want} bytes: \
+             {why} (fill it with {fill}, or compile against the library's own glints.h)"
+        ))
+    };
+    if (size as usize) < want {
+        return Err(refuse(
+            "a smaller struct (an older header) is refused".into(),
+        ));
+    }
+    if size > MAX_STRUCT_SIZE {
+        return Err(refuse(format!("sizes above {MAX_STRUCT_SIZE} are refused")));
+    }
+    // SAFETY: the caller's struct is `size` readable bytes (contract), `want` of them ours.
+    let tail =
+        unsafe { std::slice::from_raw_parts(ptr.cast::<u8>().add(want), size as usize - want) };
+    if let Some(i) = tail.iter().position(|&b| b != 0) {
+        return Err(refuse(format!(
+            "byte {} is not zero, a field of a newer header this library cannot honour",
+            want + i
+        )));
+    }
+    // SAFETY: at least `size_of::<T>()` readable bytes, aligned; `T` is plain data.
+    Ok(unsafe { ptr.read() })
 }

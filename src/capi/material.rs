@@ -158,8 +158,9 @@ pub(crate) fn albedo(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsMaterialDesc {
-    /// `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; checked, so a
-    /// header/library mismatch is an error instead of a misread struct.
+    /// `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; a smaller size is
+    /// refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+    /// the conventions).
     pub struct_size: u32,
     /// A `GlintsMethod` value.
     pub method: u32,
@@ -227,11 +228,6 @@ fn conductor_for(
     map: &Arc<NormalMap>,
     desc: &GlintsMaterialDesc,
 ) -> Result<GlintConductor, Failure> {
-    handle::check_struct_size::<GlintsMaterialDesc>(
-        desc.struct_size,
-        "desc->struct_size",
-        "glints_material_desc_default",
-    )?;
     let positive = |v: f64, name: &str| {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -517,7 +513,7 @@ pub unsafe extern "C" fn glints_material_new(
             GlintsMaterialDesc::default()
         } else {
             // SAFETY: as above.
-            *unsafe { borrow(desc, "desc") }?
+            unsafe { handle::read_desc(desc, "desc", "glints_material_desc_default") }?
         };
         let material = GlintsMaterial::new(conductor_for(&map, &desc)?)
             .map_err(|e| Failure::invalid(format!("desc->{e}")))?;

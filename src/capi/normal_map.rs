@@ -37,8 +37,9 @@ pub enum GlintsAddressing {
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsNormalMapDesc {
-    /// `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; checked, so a
-    /// header/library mismatch is an error instead of a misread struct.
+    /// `sizeof(GlintsNormalMapDesc)`, set by `glints_normal_map_desc_default`; a smaller size is
+    /// refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+    /// the conventions).
     pub struct_size: u32,
     /// A `GlintsEncoding` value.
     pub encoding: u32,
@@ -105,11 +106,6 @@ pub(crate) struct Decoding {
 
 impl Decoding {
     pub(crate) fn from_desc(desc: &GlintsNormalMapDesc) -> Result<Self, Failure> {
-        handle::check_struct_size::<GlintsNormalMapDesc>(
-            desc.struct_size,
-            "desc->struct_size",
-            "glints_normal_map_desc_default",
-        )?;
         let encoding = match desc.encoding {
             0 => GlintsEncoding::Auto,
             1 => GlintsEncoding::Unorm,
@@ -171,7 +167,7 @@ unsafe fn map_from_buffer(
 ) -> Result<NormalMap, Failure> {
     if width == 0 || height == 0 {
         return Err(Failure::invalid(format!(
-            "map size {width}×{height} is empty"
+            "`width` = {width}, `height` = {height}: the map is empty (both must be ≥ 1)"
         )));
     }
     if !(2..=4).contains(&channels) {
@@ -268,7 +264,7 @@ pub unsafe extern "C" fn glints_normal_map_new_from_buffer(
             GlintsNormalMapDesc::default()
         } else {
             // SAFETY: non-null `desc` points to a readable struct (contract).
-            *unsafe { borrow(desc, "desc") }?
+            unsafe { handle::read_desc(desc, "desc", "glints_normal_map_desc_default") }?
         };
         let decoding = Decoding::from_desc(&desc)?;
         // SAFETY: the caller guarantees the extent of `data` (documented above).
@@ -367,7 +363,7 @@ pub unsafe extern "C" fn glints_normal_map_load(
             GlintsNormalMapDesc::default()
         } else {
             // SAFETY: as above.
-            *unsafe { borrow(desc, "desc") }?
+            unsafe { handle::read_desc(desc, "desc", "glints_normal_map_desc_default") }?
         };
         let d = Decoding::from_desc(&desc)?;
         let options = NormalMapOptions {

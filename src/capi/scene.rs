@@ -7,7 +7,7 @@ use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
-use crate::scene::{CameraSpec, FilmSpec, Object, SceneDesc};
+use crate::scene::{within_coord_bound, CameraSpec, FilmSpec, Object, SceneDesc};
 use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
@@ -31,7 +31,8 @@ pub enum GlintsDistribution {
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsSmoothConductorDesc {
     /// `sizeof(GlintsSmoothConductorDesc)`, set by `glints_smooth_conductor_desc_default`;
-    /// checked, so a header/library mismatch is an error instead of a misread struct.
+    /// a smaller size is refused, a larger one (newer header) accepted only if its extra bytes
+    /// are zero (see the conventions).
     pub struct_size: u32,
     /// The Fresnel term.
     pub fresnel: GlintsFresnel,
@@ -59,8 +60,9 @@ impl Default for GlintsSmoothConductorDesc {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GlintsRenderSettings {
-    /// `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; checked, so
-    /// a header/library mismatch is an error instead of a misread struct.
+    /// `sizeof(GlintsRenderSettings)`, set by `glints_render_settings_default`; a smaller size is
+    /// refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+    /// the conventions).
     pub struct_size: u32,
     /// Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
     pub width: u32,
@@ -131,6 +133,9 @@ pub const GLINTS_MAX_IMAGE_SIDE: u32 = 32768;
 pub const GLINTS_MAX_SPP: u32 = 65536;
 /// Most worker threads `glints_scene_render` accepts.
 pub const GLINTS_MAX_THREADS: u32 = 256;
+/// Largest coordinate (absolute value, world units) of mesh vertices, lights and the camera:
+/// positions stay far inside `float` range for tracing (as scene files).
+pub const GLINTS_MAX_COORD: f64 = crate::scene::MAX_COORD;
 /// Largest light intensity, irradiance, background radiance or albedo component accepted:
 /// far below where products of them overflow the `float` image.
 pub const GLINTS_MAX_RADIANCE: f64 = 1e12;
@@ -169,6 +174,24 @@ unsafe fn vec3(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
     } else {
         Err(Failure::invalid(format!(
             "`{argument}` = {a:?} is not finite"
+        )))
+    }
+}
+
+/// The 3 doubles at `v` (named `argument`), a position: finite and within
+/// ±[`GLINTS_MAX_COORD`].
+///
+/// # Safety
+/// As for [`vec3`].
+unsafe fn point(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
+    // SAFETY: the caller's contract.
+    let p = unsafe { vec3(v, argument) }?;
+    if within_coord_bound(p) {
+        Ok(p)
+    } else {
+        Err(Failure::invalid(format!(
+            "`{argument}` = {} is outside ±{GLINTS_MAX_COORD:e}",
+            nums(&p.to_array())
         )))
     }
 }
@@ -308,12 +331,12 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
     guard("glints_scene_add_smooth_conductor", || {
         check_out(out_index, "out_index")?;
         // SAFETY: `scene` is null or live; `desc` null or readable (contract).
-        let (scene, desc) = unsafe { (borrow(scene, "scene")?, *borrow(desc, "desc")?) };
-        handle::check_struct_size::<GlintsSmoothConductorDesc>(
-            desc.struct_size,
-            "desc->struct_size",
-            "glints_smooth_conductor_desc_default",
-        )?;
+        let (scene, desc) = unsafe {
+            (
+                borrow(scene, "scene")?,
+                handle::read_desc(desc, "desc", "glints_smooth_conductor_desc_default")?,
+            )
+        };
         let distribution = match desc.distribution {
             0 => Distribution::Beckmann,
             1 => Distribution::Ggx,
@@ -343,7 +366,7 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
 
 /// Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
 /// `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
-/// space), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
+/// space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
 /// the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
 /// flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
 /// is copied; indices are checked to be `< vertex_count`. `vertex_count` and
@@ -367,7 +390,8 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
     guard("glints_scene_add_mesh", || {
         if vertex_count == 0 || triangle_count == 0 {
             return Err(Failure::invalid(format!(
-                "the mesh is empty ({vertex_count} vertices, {triangle_count} triangles)"
+                "`vertex_count` = {vertex_count}, `triangle_count` = {triangle_count}: the \
+                 mesh is empty (both must be ≥ 1)"
             )));
         }
         // Counts first, before any array is read or copied: ids are 32-bit (Embree's), so a
@@ -436,6 +460,7 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
             }
             Some(_) => {}
         }
+        check_mesh_arrays(&mesh)?;
         let id = contents.objects.len();
         mesh.validate(id as u32)
             .map_err(|e| Failure::invalid(e.to_string()))?;
@@ -446,6 +471,47 @@ pub unsafe extern "C" fn glints_scene_add_mesh(
         });
         Ok(())
     })
+}
+
+/// Checks a mesh's C arrays, naming the argument at fault: indices in range, positions
+/// finite and within ±[`GLINTS_MAX_COORD`], UVs and normals finite.
+fn check_mesh_arrays(mesh: &TriangleMesh) -> Result<(), Failure> {
+    let n = mesh.positions.len();
+    for (k, t) in mesh.indices.iter().enumerate() {
+        if let Some(i) = t.iter().find(|&&i| i as usize >= n) {
+            return Err(Failure::invalid(format!(
+                "`indices`: triangle {k}: index {i} out of range for {n} vertices"
+            )));
+        }
+    }
+    if let Some((i, p)) = mesh
+        .positions
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !within_coord_bound(p.as_dvec3()))
+    {
+        return Err(Failure::invalid(format!(
+            "`positions`: vertex {i} = {} is not finite or outside ±{GLINTS_MAX_COORD:e}",
+            nums(&p.as_dvec3().to_array())
+        )));
+    }
+    if let Some(i) = mesh
+        .uvs
+        .as_ref()
+        .and_then(|uvs| uvs.iter().position(|uv| !uv.is_finite()))
+    {
+        return Err(Failure::invalid(format!("`uvs`: vertex {i} is not finite")));
+    }
+    if let Some(i) = mesh
+        .normals
+        .as_ref()
+        .and_then(|ns| ns.iter().position(|n| !n.is_finite()))
+    {
+        return Err(Failure::invalid(format!(
+            "`normals`: vertex {i} is not finite"
+        )));
+    }
+    Ok(())
 }
 
 /// The most vertices or triangles one mesh may have: ids are 32-bit.
@@ -475,7 +541,7 @@ fn add_light(scene: &GlintsScene, light: Light) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Adds an isotropic point light at `position` (world space) of radiant intensity
+/// Adds an isotropic point light at `position` (world space, within ±`GLINTS_MAX_COORD`) of radiant intensity
 /// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
 ///
 /// `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
@@ -490,7 +556,7 @@ pub unsafe extern "C" fn glints_scene_add_point_light(
         let (scene, position, intensity) = unsafe {
             (
                 borrow(scene, "scene")?,
-                vec3(position, "position")?,
+                point(position, "position")?,
                 power(intensity, "intensity")?,
             )
         };
@@ -549,7 +615,7 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
     })
 }
 
-/// Adds a small spherical light of radius `radius` (> 0) at `center`, radiant intensity
+/// Adds a small spherical light of radius `radius` (> 0) at `center` (within ±`GLINTS_MAX_COORD`), radiant intensity
 /// `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`], as a point light at its centre); its angular size widens
 /// the P-NDF lookup.
 ///
@@ -566,7 +632,7 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
         let (scene, center, intensity) = unsafe {
             (
                 borrow(scene, "scene")?,
-                vec3(center, "center")?,
+                point(center, "center")?,
                 power(intensity, "intensity")?,
             )
         };
@@ -587,7 +653,8 @@ pub unsafe extern "C" fn glints_scene_add_sphere_light(
     })
 }
 
-/// Sets the pinhole camera: at `position`, looking at `look_at`, `up` roughly up (any
+/// Sets the pinhole camera: at `position`, looking at `look_at` (both within
+/// ±`GLINTS_MAX_COORD`), `up` roughly up (any
 /// nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
 /// (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
 /// camera.
@@ -606,8 +673,8 @@ pub unsafe extern "C" fn glints_scene_set_camera(
         let (scene, position, look_at, up) = unsafe {
             (
                 borrow(scene, "scene")?,
-                vec3(position, "position")?,
-                vec3(look_at, "look_at")?,
+                point(position, "position")?,
+                point(look_at, "look_at")?,
                 vec3(up, "up")?,
             )
         };
@@ -704,13 +771,8 @@ pub unsafe extern "C" fn glints_scene_render(
             GlintsRenderSettings::default()
         } else {
             // SAFETY: as above.
-            *unsafe { borrow(settings, "settings") }?
+            unsafe { handle::read_desc(settings, "settings", "glints_render_settings_default") }?
         };
-        handle::check_struct_size::<GlintsRenderSettings>(
-            settings.struct_size,
-            "settings->struct_size",
-            "glints_render_settings_default",
-        )?;
         let (w, h) = (settings.width as usize, settings.height as usize);
         for (v, name) in [(w, "width"), (h, "height")] {
             if !(1..=MAX_IMAGE_SIDE).contains(&v) {

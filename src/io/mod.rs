@@ -18,7 +18,7 @@ pub(crate) use atomic::write_text;
 pub use atomic::{check_writable, remove_temporaries_on_signal, same_file};
 pub use error::IoError;
 pub use normal_map::{load_height_map_as_normals, load_normal_map, Encoding, NormalMapOptions};
-pub use oiio::{oiio_version, read_image, write_image, Image, ImageView, PixelFormat};
+pub use oiio::{image_size, oiio_version, read_image, write_image, Image, ImageView, PixelFormat};
 pub use output::{
     stage_exr_luminance, stage_exr_rgb, stage_png_false_color, stage_png_srgb, write_exr_luminance,
     write_exr_rgb, write_png_false_color, write_png_srgb, FalseColorRange, StagedFile,

@@ -205,6 +205,80 @@ pub fn read_image(path: &Path) -> Result<Image, IoError> {
         path: path.to_path_buf(),
         message,
     };
+    let header = open_image(path)?;
+    let Header {
+        input,
+        width,
+        height,
+        channels,
+        alpha,
+        format,
+    } = header;
+    let len = width * height * channels;
+    let mut err = [0u8; ERR_CAP];
+    let mut pixels: Vec<f32> = Vec::new();
+    pixels
+        .try_reserve_exact(len)
+        .map_err(|_| IoError::Unsupported {
+            path: path.to_path_buf(),
+            message: format!("{width}×{height}×{channels} floats do not fit in memory"),
+        })?;
+    pixels.resize(len, 0.0);
+    // SAFETY: `input.0` is open; `pixels` holds exactly `len` floats; `err` holds `ERR_CAP`.
+    let code = unsafe {
+        glints_oiio_read(
+            input.0,
+            pixels.as_mut_ptr(),
+            len,
+            err.as_mut_ptr().cast(),
+            ERR_CAP,
+        )
+    };
+    drop(input);
+    if code != OK {
+        let msg = message(&err);
+        return Err(not_readable(if code == ERR_READ {
+            format!("cannot read its pixels: {msg}")
+        } else {
+            msg
+        }));
+    }
+    let alpha_channel = usize::try_from(alpha).ok().filter(|&a| a < channels);
+    Ok(Image {
+        width,
+        height,
+        channels,
+        alpha_channel,
+        pixels,
+        format: PixelFormat::from_code(format),
+    })
+}
+
+/// `(width, height, channels)` of the image [`read_image`] would read from `path`, from its
+/// header only (no pixels decoded), with the same checks: a regular file OpenImageIO can
+/// open, of at most [`MAX_IMAGE_VALUES`] values.
+pub fn image_size(path: &Path) -> Result<(usize, usize, usize), IoError> {
+    let h = open_image(path)?;
+    Ok((h.width, h.height, h.channels))
+}
+
+/// An opened image and what its header says.
+struct Header {
+    input: Input,
+    width: usize,
+    height: usize,
+    channels: usize,
+    alpha: i32,
+    format: i32,
+}
+
+/// Opens `path` and reads its header; refuses non-regular files and images of more than
+/// [`MAX_IMAGE_VALUES`] values.
+fn open_image(path: &Path) -> Result<Header, IoError> {
+    let not_readable = |message: String| IoError::NotReadable {
+        path: path.to_path_buf(),
+        message,
+    };
     // A FIFO or device would block or stream forever inside OpenImageIO: regular files only.
     match std::fs::metadata(path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -257,41 +331,13 @@ pub fn read_image(path: &Path) -> Result<Image, IoError> {
             ),
         });
     }
-    let mut pixels: Vec<f32> = Vec::new();
-    pixels
-        .try_reserve_exact(len)
-        .map_err(|_| IoError::Unsupported {
-            path: path.to_path_buf(),
-            message: format!("{width}×{height}×{channels} floats do not fit in memory"),
-        })?;
-    pixels.resize(len, 0.0);
-    // SAFETY: `input.0` is open; `pixels` holds exactly `len` floats; `err` holds `ERR_CAP`.
-    let code = unsafe {
-        glints_oiio_read(
-            input.0,
-            pixels.as_mut_ptr(),
-            len,
-            err.as_mut_ptr().cast(),
-            ERR_CAP,
-        )
-    };
-    drop(input);
-    if code != OK {
-        let msg = message(&err);
-        return Err(not_readable(if code == ERR_READ {
-            format!("cannot read its pixels: {msg}")
-        } else {
-            msg
-        }));
-    }
-    let alpha_channel = usize::try_from(alpha).ok().filter(|&a| a < channels);
-    Ok(Image {
+    Ok(Header {
+        input,
         width,
         height,
         channels,
-        alpha_channel,
-        pixels,
-        format: PixelFormat::from_code(format),
+        alpha,
+        format,
     })
 }
 

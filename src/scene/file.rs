@@ -11,7 +11,7 @@ use super::{reference_render, CameraSpec, FilmSpec, Object, SceneDesc};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
 };
-use crate::io::{load_normal_map, Encoding, NormalMapOptions};
+use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::ndf::mesh::MAX_SUBDIV;
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
@@ -329,6 +329,45 @@ pub fn parse_with_method(
     base: &Path,
     method: Option<Method>,
 ) -> Result<SceneDesc, String> {
+    parse_scene(text, base, method, Depth::Build)
+}
+
+/// Checks scene text as [`parse`] does — syntax, every key's range, references between
+/// sections, the scene's totals (film, triangles, texels, OBJ bytes), that referenced files
+/// are regular files and their image headers — without generating procedural maps, decoding
+/// image pixels or reading OBJ files: bounded, small work for any input. Built-in meshes are
+/// checked after their transform as when built, except that a sphere is checked through a
+/// coarse sphere with the same extent along the axes, so one grazing the ±1e7 coordinate
+/// bound between its vertices may pass here and fail to build. An OBJ file's content (its
+/// UVs, its vertices after the transform) is only checked by [`parse`].
+pub fn validate(text: &str, base: &Path) -> Result<(), String> {
+    parse_scene(text, base, None, Depth::Validate).map(|_| ())
+}
+
+/// How far [`parse_scene`] goes.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Depth {
+    /// Everything: maps generated or loaded, meshes built.
+    Build,
+    /// Checks only: glint materials over a 1×1 stand-in map, OBJ files not read, spheres
+    /// coarse (see [`validate`]).
+    Validate,
+}
+
+/// Segments of the stand-in sphere [`Depth::Validate`] transforms: a multiple of 4, so its
+/// vertices include the six axis points of the unit sphere, as every built sphere's do.
+const VALIDATE_SPHERE_SEGMENTS: u32 = 8;
+
+/// Most bytes of OBJ files one scene may reference together, checked on their sizes before
+/// any is read.
+pub const MAX_SCENE_OBJ_BYTES: u64 = mesh::MAX_OBJ_BYTES;
+
+fn parse_scene(
+    text: &str,
+    base: &Path,
+    method: Option<Method>,
+    depth: Depth,
+) -> Result<SceneDesc, String> {
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
         let msg = toml_message(&e, text);
@@ -368,43 +407,42 @@ pub fn parse_with_method(
         .camera(film.width, film.height)
         .map_err(|e| format!(" [{e}"))?;
 
-    // Procedural maps are counted before any is generated; map files as they load.
+    // Every map is counted before any is generated or loaded: procedural ones by their size,
+    // files by their image header.
     let mut texels = 0usize;
-    let too_many_texels = |name: &str, span| {
-        at(
-            span,
-            format!("material '{name}': the normal maps exceed {MAX_SCENE_TEXELS} texels together"),
-        )
-    };
     for (name, m) in &spec.materials {
-        if let MaterialFile::Glint {
-            procedural: Some(p),
-            ..
-        } = m.get_ref()
-        {
-            texels = texels.saturating_add(p.size.saturating_mul(p.size));
-            if texels > MAX_SCENE_TEXELS {
-                return Err(too_many_texels(name, m.span()));
+        let map_texels = match m.get_ref() {
+            MaterialFile::Glint {
+                procedural: Some(p),
+                normal_map: None,
+                ..
+            } => p.size.saturating_mul(p.size),
+            MaterialFile::Glint {
+                normal_map: Some(file),
+                procedural: None,
+                ..
+            } => {
+                let (w, h, _) = image_size(&base.join(file))
+                    .map_err(|e| at(m.span(), format!("material '{name}': normal_map: {e}")))?;
+                w.saturating_mul(h)
             }
+            _ => 0,
+        };
+        texels = texels.saturating_add(map_texels);
+        if texels > MAX_SCENE_TEXELS {
+            return Err(at(
+                m.span(),
+                format!(
+                    "material '{name}': the normal maps exceed {MAX_SCENE_TEXELS} texels together"
+                ),
+            ));
         }
     }
     let mut names = Vec::new();
     let mut materials = Vec::new();
     for (name, m) in &spec.materials {
-        let material = build_material(m.get_ref(), base, method)
+        let material = build_material(m.get_ref(), base, method, depth)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
-        if let (
-            Material::Glint(g),
-            MaterialFile::Glint {
-                procedural: None, ..
-            },
-        ) = (&material, m.get_ref())
-        {
-            texels += g.map.width() * g.map.height();
-            if texels > MAX_SCENE_TEXELS {
-                return Err(too_many_texels(name, m.span()));
-            }
-        }
         names.push(name.clone());
         materials.push(material);
     }
@@ -418,7 +456,27 @@ pub fn parse_with_method(
         .collect();
     reference_render(&glint_methods).map_err(|e| format!(" {e}"))?;
 
-    // Built-in meshes are counted before any is built; OBJ meshes as they load.
+    // OBJ files are sized, and built-in meshes counted, before any is read or built; OBJ
+    // triangles are counted as they load.
+    let mut obj_bytes = 0u64;
+    for (i, o) in spec.objects.iter().enumerate() {
+        let file = o.get_ref().mesh.get_ref();
+        if matches!(file.as_str(), "plane" | "sphere" | "cube") {
+            continue;
+        }
+        let bytes =
+            mesh::obj_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
+        obj_bytes = obj_bytes.saturating_add(bytes);
+        if obj_bytes > MAX_SCENE_OBJ_BYTES {
+            return Err(at(
+                o.span(),
+                format!(
+                    "objects[{i}] ({file}): the OBJ files exceed {MAX_SCENE_OBJ_BYTES} bytes \
+                     together"
+                ),
+            ));
+        }
+    }
     let mut triangles = 0usize;
     for (i, o) in spec.objects.iter().enumerate() {
         let o_ref = o.get_ref();
@@ -466,14 +524,19 @@ pub fn parse_with_method(
                     ),
                 )
             })?;
-        let mut m = match o.mesh.get_ref().as_str() {
-            "plane" => mesh::plane(),
-            "sphere" => mesh::sphere(o.segments),
-            "cube" => mesh::cube(),
-            file => mesh::load_obj(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?,
+        let mut m = match (o.mesh.get_ref().as_str(), depth) {
+            ("plane", _) => mesh::plane(),
+            ("sphere", Depth::Build) => mesh::sphere(o.segments),
+            ("sphere", Depth::Validate) => mesh::sphere(VALIDATE_SPHERE_SEGMENTS),
+            ("cube", _) => mesh::cube(),
+            (file, Depth::Build) => {
+                mesh::load_obj(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?
+            }
+            // Sized above; its content is only known by reading it.
+            (_, Depth::Validate) => continue,
         };
         if o.mesh.get_ref() != "sphere" {
-            triangles += m.indices.len();
+            triangles = triangles.saturating_add(m.indices.len());
         }
         if triangles > MAX_SCENE_TRIANGLES {
             return Err(at(
@@ -533,7 +596,7 @@ pub fn parse_with_method(
             material,
         });
     }
-    if objects.is_empty() {
+    if spec.objects.is_empty() {
         return Err(" the scene has no [[objects]]".into());
     }
 
@@ -592,6 +655,7 @@ fn build_material(
     m: &MaterialFile,
     base: &Path,
     method_override: Option<Method>,
+    depth: Depth,
 ) -> Result<Material, String> {
     match m {
         MaterialFile::Diffuse { albedo } => Ok(Material::Diffuse(reflectance(
@@ -639,7 +703,13 @@ fn build_material(
                 ));
             }
             let map = match (normal_map, procedural) {
-                (Some(p), None) => load_map_file(&base.join(p), encoding, *flip_y)?,
+                (Some(p), None) => {
+                    let encoding = parse_encoding(encoding)?;
+                    match depth {
+                        Depth::Build => load_map_file(&base.join(p), encoding, *flip_y)?,
+                        Depth::Validate => stand_in_map(),
+                    }
+                }
                 (None, Some(p)) => {
                     let kind: SurfaceKind = p.kind.parse()?;
                     if p.size == 0 || p.size > 8192 {
@@ -648,7 +718,10 @@ fn build_material(
                             p.size
                         ));
                     }
-                    procedural::generate(kind, p.size, p.size, p.seed)
+                    match depth {
+                        Depth::Build => procedural::generate(kind, p.size, p.size, p.seed),
+                        Depth::Validate => stand_in_map(),
+                    }
                 }
                 _ => {
                     return Err(
@@ -709,18 +782,26 @@ fn build_material(
     }
 }
 
+/// The 1×1 flat map glint materials are checked over by [`validate`].
+fn stand_in_map() -> NormalMap {
+    NormalMap::from_normals(1, 1, &[[0.0, 0.0, 1.0]], Addressing::Wrap)
+        .expect("a 1×1 flat map is valid")
+}
+
+/// The `encoding` key's value.
+fn parse_encoding(encoding: &str) -> Result<Encoding, String> {
+    match encoding {
+        "auto" => Ok(Encoding::Auto),
+        "unorm" => Ok(Encoding::Unorm),
+        "signed" => Ok(Encoding::Signed),
+        _ => Err(format!(
+            "unknown encoding '{encoding}' (auto, unorm, signed)"
+        )),
+    }
+}
+
 /// Loads a normal-map image file with the scene's `encoding` and `flip_y`.
-fn load_map_file(path: &Path, encoding: &str, flip_y: bool) -> Result<NormalMap, String> {
-    let encoding = match encoding {
-        "auto" => Encoding::Auto,
-        "unorm" => Encoding::Unorm,
-        "signed" => Encoding::Signed,
-        _ => {
-            return Err(format!(
-                "unknown encoding '{encoding}' (auto, unorm, signed)"
-            ))
-        }
-    };
+fn load_map_file(path: &Path, encoding: Encoding, flip_y: bool) -> Result<NormalMap, String> {
     let options = NormalMapOptions {
         encoding,
         flip_y,

@@ -119,16 +119,9 @@ pub fn cube() -> TriangleMesh {
 /// Largest OBJ file [`load_obj`] reads, in bytes (1 GiB).
 pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 
-/// Loads every model of a Wavefront OBJ file into one triangle mesh (triangulated, one
-/// index per vertex). UVs and normals are kept when every model has them. Only regular
-/// files of at most [`MAX_OBJ_BYTES`] are read.
-pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
-    let options = tobj::LoadOptions {
-        single_index: true,
-        triangulate: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
+/// The size in bytes of the OBJ file at `path`, which must be a regular file of at most
+/// [`MAX_OBJ_BYTES`] (what [`load_obj`] checks before reading).
+pub fn obj_file_size(path: &Path) -> Result<u64, String> {
     let meta = std::fs::metadata(path)
         .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
     if !meta.is_file() {
@@ -144,6 +137,20 @@ pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
             meta.len()
         ));
     }
+    Ok(meta.len())
+}
+
+/// Loads every model of a Wavefront OBJ file into one triangle mesh (triangulated, one
+/// index per vertex). UVs and normals are kept when every model has them. Only regular
+/// files of at most [`MAX_OBJ_BYTES`] are read.
+pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
+    let options = tobj::LoadOptions {
+        single_index: true,
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    obj_file_size(path)?;
     let (models, _) = tobj::load_obj(path, &options)
         .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
     if models.is_empty() {

@@ -1,0 +1,445 @@
+/* hostile: a C host that misuses every glints function -- null pointers, unknown enum
+ * values, NaN/Inf/huge numbers, overflowing counts, zero sizes, wrong struct_size --
+ * and checks each call's code, that glints_last_error() agrees and that
+ * glints_last_error_message() is non-empty and names what was wrong. Also: retain/release
+ * in the allowed orders, an error callback that removes itself from inside a failing call,
+ * cancelling from the progress callback and rendering another scene from inside it.
+ * Built with -fsanitize=address,undefined (tests/capi_examples.rs runs it with
+ * LeakSanitizer on). Exits non-zero on any unexpected result.
+ *
+ *   hostile        prints "hostile checks N failures 0" on success
+ */
+#include "common.h"
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+static int checks, failures;
+
+/* `call` must return `want`; on failure the message must contain `needle`. */
+static void expect(GlintsError got, GlintsError want, const char *needle, const char *what,
+                   int line) {
+    ++checks;
+    const char *msg = glints_last_error_message();
+    if (got != want) {
+        fprintf(stderr, "hostile.c:%d: %s returned %s, expected %s (%s)\n", line, what,
+                glints_error_name((uint32_t)got), glints_error_name((uint32_t)want), msg);
+        ++failures;
+        return;
+    }
+    if (want == GLINTS_OK) return;
+    if (glints_last_error() != want) {
+        fprintf(stderr, "hostile.c:%d: %s: glints_last_error() = %s\n", line, what,
+                glints_error_name((uint32_t)glints_last_error()));
+        ++failures;
+    }
+    if (msg == NULL || msg[0] == '\0' || (needle && !strstr(msg, needle))) {
+        fprintf(stderr, "hostile.c:%d: %s: message \"%s\" does not mention \"%s\"\n", line,
+                what, msg ? msg : "(null)", needle);
+        ++failures;
+    }
+}
+#define EXPECT(call, want, needle) expect((call), (want), (needle), #call, __LINE__)
+#define OK(call) EXPECT(call, GLINTS_OK, NULL)
+#define NUL GLINTS_ERROR_NULL_ARGUMENT
+#define BAD GLINTS_ERROR_INVALID_ARGUMENT
+
+static void truth(int ok, const char *what, int line) {
+    ++checks;
+    if (!ok) {
+        fprintf(stderr, "hostile.c:%d: %s\n", line, what);
+        ++failures;
+    }
+}
+#define TRUE(cond) truth((cond), #cond, __LINE__)
+
+/* --- the error callback: counts calls and removes itself on request --- */
+typedef struct {
+    int calls;
+    int remove_self;
+    GlintsError last;
+} Watch;
+
+static void on_error(void *user, GlintsError code, const char *message) {
+    Watch *w = (Watch *)user;
+    w->calls++;
+    w->last = code;
+    if (!message || !message[0]) w->last = GLINTS_ERROR_INTERNAL;
+    /* Reading the message and removing the callback are allowed from inside it. */
+    if (strcmp(glints_last_error_message(), message) != 0) w->last = GLINTS_ERROR_INTERNAL;
+    if (w->remove_self) glints_set_error_callback(NULL, NULL);
+}
+
+/* --- progress callbacks --- */
+static bool cancel_at_once(void *user, double fraction) {
+    (void)fraction;
+    ++*(int *)user;
+    return false;
+}
+
+typedef struct {
+    const GlintsScene *other;
+    int nested_ok;
+    int calls;
+} Nest;
+
+/* Renders another scene from inside a render's progress callback (allowed). */
+static bool render_other(void *user, double fraction) {
+    (void)fraction;
+    Nest *n = (Nest *)user;
+    if (n->calls++ == 0) {
+        GlintsRenderSettings s;
+        glints_render_settings_default(&s);
+        s.width = 4, s.height = 3, s.threads = 2;
+        float rgb[4 * 3 * 3];
+        n->nested_ok = glints_scene_render(n->other, &s, rgb, NULL, NULL) == GLINTS_OK;
+    }
+    return true;
+}
+
+static void normal_maps(GlintsNormalMap **out_map) {
+    float *data = example_map_normals(8, 8);
+    GlintsNormalMapDesc d;
+    GlintsNormalMap *m = NULL;
+    EXPECT(glints_normal_map_desc_default(NULL), NUL, "out_desc");
+    OK(glints_normal_map_desc_default(&d));
+    EXPECT(glints_normal_map_new_from_buffer(NULL, 8, 8, 3, 0, &d, &m), NUL, "data");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, &d, NULL), NUL, "out_map");
+    EXPECT(glints_normal_map_new_from_buffer(data, 0, 8, 3, 0, &d, &m), BAD, "width");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 0, 3, 0, &d, &m), BAD, "height");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 1, 0, &d, &m), BAD, "channels");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 5, 0, &d, &m), BAD, "channels");
+    EXPECT(glints_normal_map_new_from_buffer(data, UINT32_MAX, UINT32_MAX, 4, 0, &d, &m), BAD,
+           "×");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 7, &d, &m), BAD, "row_stride");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 4, &d, &m), BAD, "row_stride");
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, SIZE_MAX - 3, &d, &m), BAD, "");
+    EXPECT(glints_normal_map_new_from_buffer((const float *)((const char *)data + 1), 8, 8, 3, 0,
+                                             &d, &m), BAD, "aligned");
+    GlintsNormalMapDesc bad = d;
+    bad.struct_size = 3;
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, &bad, &m), BAD, "struct_size");
+    bad = d, bad.struct_size = 0;
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, &bad, &m), BAD, "struct_size");
+    bad = d, bad.encoding = 77;
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, &bad, &m), BAD, "encoding");
+    bad = d, bad.addressing = 0xFFFFFFFFu;
+    EXPECT(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, &bad, &m), BAD, "addressing");
+    TRUE(m == NULL); /* untouched on failure */
+    /* NaN and Inf texels are not an error: they become invalid texels. */
+    data[0] = NAN, data[4] = INFINITY;
+    OK(glints_normal_map_new_from_buffer(data, 8, 8, 3, 0, NULL, &m));
+    GlintsNormalMapInfo info;
+    EXPECT(glints_normal_map_get_info(NULL, &info), NUL, "map");
+    EXPECT(glints_normal_map_get_info(m, NULL), NUL, "out_info");
+    OK(glints_normal_map_get_info(m, &info));
+    TRUE(info.width == 8 && info.height == 8 && info.invalid_texels == 2);
+
+    GlintsNormalMap *f = NULL;
+    EXPECT(glints_normal_map_load(NULL, NULL, &f), NUL, "path");
+    EXPECT(glints_normal_map_load("", NULL, &f), BAD, "path");
+    EXPECT(glints_normal_map_load("/nonexistent/map.png", NULL, &f), GLINTS_ERROR_IO,
+           "/nonexistent/map.png");
+    EXPECT(glints_normal_map_load("/", NULL, &f), GLINTS_ERROR_IO, "directory");
+    EXPECT(glints_normal_map_load("/dev/zero", NULL, &f), GLINTS_ERROR_IO, "regular");
+    EXPECT(glints_normal_map_load("/dev/null", &bad, &f), BAD, "addressing");
+    EXPECT(glints_normal_map_load("x.png", NULL, NULL), NUL, "out_map");
+    EXPECT(glints_normal_map_load_height(NULL, 1.0, 0, &f), NUL, "path");
+    EXPECT(glints_normal_map_load_height("/dev/null", NAN, 0, &f), BAD, "scale");
+    EXPECT(glints_normal_map_load_height("/dev/null", INFINITY, 0, &f), BAD, "scale");
+    EXPECT(glints_normal_map_load_height("/dev/null", 1.0, 9, &f), BAD, "addressing");
+    EXPECT(glints_normal_map_load_height("/dev/null", 1.0, 0, &f), GLINTS_ERROR_IO, "regular");
+    TRUE(f == NULL);
+    free(data);
+    *out_map = m;
+}
+
+static GlintsMaterial *materials(GlintsNormalMap *map) {
+    GlintsMaterialDesc d, b;
+    GlintsMaterial *m = NULL;
+    EXPECT(glints_material_desc_default(NULL), NUL, "out_desc");
+    OK(glints_material_desc_default(&d));
+    EXPECT(glints_material_new(NULL, &d, &m), NUL, "map");
+    EXPECT(glints_material_new(map, &d, NULL), NUL, "out_material");
+#define BAD_DESC(field, value, needle)                         \
+    do {                                                       \
+        b = d;                                                 \
+        b.field = value;                                       \
+        EXPECT(glints_material_new(map, &b, &m), BAD, needle); \
+    } while (0)
+    BAD_DESC(struct_size, 1, "struct_size");
+    BAD_DESC(struct_size, UINT32_MAX, "struct_size");
+    BAD_DESC(method, 3, "method");
+    BAD_DESC(method, 0xDEADBEEF, "method");
+    BAD_DESC(sigma_r, NAN, "sigma_r");
+    BAD_DESC(sigma_r, 0.0, "sigma_r");
+    BAD_DESC(sigma_r, 1.0, "sigma_r");
+    BAD_DESC(sigma_r, -INFINITY, "sigma_r");
+    BAD_DESC(subdivision, 0, "subdivision");
+    BAD_DESC(subdivision, 9, "subdivision");
+    BAD_DESC(kappa_p, INFINITY, "kappa_p");
+    BAD_DESC(kappa_r, -1.0, "kappa_r");
+    BAD_DESC(tiling[0], 0.0, "tiling");
+    BAD_DESC(tiling[1], NAN, "tiling");
+    BAD_DESC(tolerance, 2.0, "tolerance");
+    BAD_DESC(lod_threshold, -1.0, "lod_threshold");
+    BAD_DESC(base_albedo[1], INFINITY, "base_albedo");
+    BAD_DESC(base_albedo[2], 1e13, "base_albedo");
+    BAD_DESC(fresnel.metal, 77, "metal");
+    b = d, b.method = GLINTS_METHOD_REFERENCE, b.reference_samples = 0;
+    EXPECT(glints_material_new(map, &b, &m), BAD, "reference_samples");
+    b.reference_samples = (uint64_t)GLINTS_MAX_REFERENCE_SAMPLES + 1;
+    EXPECT(glints_material_new(map, &b, &m), BAD, "reference_samples");
+    b = d, b.fresnel.metal = GLINTS_METAL_CUSTOM, b.fresnel.eta[0] = NAN;
+    EXPECT(glints_material_new(map, &b, &m), BAD, "eta");
+    b.fresnel.eta[0] = 1.5, b.fresnel.k[2] = -1.0;
+    EXPECT(glints_material_new(map, &b, &m), BAD, "k");
+    TRUE(m == NULL);
+    OK(glints_material_new(map, &d, &m));
+    return m;
+}
+
+static void queries(GlintsMaterial *m) {
+    GlintsFootprint fp = {{4.0, 4.0}, {1.0, 0.0, 1.0}, GLINTS_SPACE_TEXELS};
+    double h[3] = {0.0, 0.0, 1.0}, wi[3] = {0.1, 0.0, 1.0}, wo[3] = {-0.1, 0.0, 1.0};
+    double v = -1.0, rgb[3];
+    EXPECT(glints_material_eval_pndf(NULL, &fp, h, &v), NUL, "material");
+    EXPECT(glints_material_eval_pndf(m, NULL, h, &v), NUL, "footprint");
+    EXPECT(glints_material_eval_pndf(m, &fp, NULL, &v), NUL, "half_vector");
+    EXPECT(glints_material_eval_pndf(m, &fp, h, NULL), NUL, "out_value");
+    GlintsFootprint bad = fp;
+    bad.space = 2;
+    EXPECT(glints_material_eval_pndf(m, &bad, h, &v), BAD, "space");
+    bad = fp, bad.center[0] = NAN;
+    EXPECT(glints_material_eval_pndf(m, &bad, h, &v), BAD, "center");
+    bad = fp, bad.cov[0] = -1.0;
+    EXPECT(glints_material_eval_pndf(m, &bad, h, &v), BAD, "cov");
+    bad = fp, bad.cov[1] = 2.0; /* not positive definite */
+    EXPECT(glints_material_eval_pndf(m, &bad, h, &v), BAD, "cov");
+    bad = fp, bad.cov[2] = INFINITY;
+    EXPECT(glints_material_eval_pndf(m, &bad, h, &v), BAD, "cov");
+    double hz[3] = {0.0, 0.0, 0.0}, hn[3] = {0.0, NAN, 1.0};
+    EXPECT(glints_material_eval_pndf(m, &fp, hz, &v), BAD, "half_vector");
+    EXPECT(glints_material_eval_pndf(m, &fp, hn, &v), BAD, "half_vector");
+    TRUE(v == -1.0);
+    /* Huge but valid numbers answer finite values. */
+    GlintsFootprint far = {{1e300, -1e300}, {1e300, 0.0, 1e-300}, GLINTS_SPACE_TEXELS};
+    GlintsError far_code = glints_material_eval_pndf(m, &far, h, &v);
+    TRUE(far_code == GLINTS_OK ? (isfinite(v) && v >= 0.0) : glints_last_error_message()[0] != 0);
+    OK(glints_material_eval_pndf(m, &fp, h, &v));
+    TRUE(isfinite(v) && v > 0.0);
+
+    EXPECT(glints_material_eval_brdf(m, &fp, NULL, wo, rgb), NUL, "wi");
+    EXPECT(glints_material_eval_brdf(m, &fp, wi, NULL, rgb), NUL, "wo");
+    EXPECT(glints_material_eval_brdf(m, &fp, wi, wo, NULL), NUL, "out_rgb");
+    EXPECT(glints_material_eval_brdf(m, &fp, hn, wo, rgb), BAD, "wi");
+    EXPECT(glints_material_eval_brdf(m, &fp, wi, hz, rgb), BAD, "wo");
+    OK(glints_material_eval_brdf(m, &fp, wi, wo, rgb));
+    TRUE(isfinite(rgb[0]) && rgb[0] >= 0.0);
+
+    GlintsPndfQuery q[2] = {{fp, {0.0, 0.0, 1.0}}, {fp, {0.0, 0.0, 0.0}}};
+    double out[2] = {-1.0, -1.0};
+    OK(glints_material_eval_pndf_batch(m, NULL, 0, NULL));
+    EXPECT(glints_material_eval_pndf_batch(m, NULL, 1, out), NUL, "queries");
+    EXPECT(glints_material_eval_pndf_batch(m, q, 1, NULL), NUL, "out_values");
+    EXPECT(glints_material_eval_pndf_batch(m, q, SIZE_MAX / 8, out), BAD, "overflow");
+    EXPECT(glints_material_eval_pndf_batch(m, q, SIZE_MAX, out), BAD, "overflow");
+    EXPECT(glints_material_eval_pndf_batch(m, q, 2, out), BAD, "1");
+    TRUE(out[0] == -1.0); /* untouched when any query is bad */
+    OK(glints_material_eval_pndf_batch(m, q, 1, out));
+
+    double pts[4] = {0.0, 0.0, NAN, 0.5};
+    OK(glints_material_eval_pndf_points(m, &fp, NULL, 0, NULL));
+    EXPECT(glints_material_eval_pndf_points(m, &fp, NULL, 2, out), NUL, "points");
+    EXPECT(glints_material_eval_pndf_points(m, &fp, pts, SIZE_MAX / 2, out), BAD, "overflow");
+    EXPECT(glints_material_eval_pndf_points(m, &fp, pts, 2, out), BAD, "points");
+    OK(glints_material_eval_pndf_points(m, &fp, pts, 1, out));
+
+    GlintsBrdfQuery bq[1] = {{fp, {0.1, 0.0, 1.0}, {0.0, 0.0, 0.0}}};
+    double brgb[3];
+    EXPECT(glints_material_eval_brdf_batch(m, NULL, 1, brgb), NUL, "queries");
+    EXPECT(glints_material_eval_brdf_batch(m, bq, SIZE_MAX / 4, brgb), BAD, "");
+    EXPECT(glints_material_eval_brdf_batch(m, bq, 1, brgb), BAD, "wo");
+    OK(glints_material_eval_brdf_batch(m, NULL, 0, NULL));
+}
+
+/* A unit quad at y = 0 with UVs, material `mat`. */
+static GlintsError add_quad(GlintsScene *s, uint32_t mat) {
+    const float pos[12] = {-1, 0, -1, 1, 0, -1, 1, 0, 1, -1, 0, 1};
+    const float uv[8] = {0, 0, 1, 0, 1, 1, 0, 1};
+    const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
+    return glints_scene_add_mesh(s, pos, 4, uv, NULL, idx, 2, mat);
+}
+
+static void scenes(GlintsMaterial *glint) {
+    GlintsScene *s = NULL, *other = NULL;
+    EXPECT(glints_scene_new(NULL), NUL, "out_scene");
+    OK(glints_scene_new(&s));
+    OK(glints_scene_new(&other));
+    uint32_t gi = 99, di = 99, ci = 99, other_di = 99;
+    double albedo[3] = {0.5, 0.5, 0.5}, nan3[3] = {NAN, 0, 0}, neg3[3] = {-1, 0, 0};
+    double huge3[3] = {1e13, 0, 0};
+    EXPECT(glints_scene_add_glint_material(NULL, glint, &gi), NUL, "scene");
+    EXPECT(glints_scene_add_glint_material(s, NULL, &gi), NUL, "material");
+    EXPECT(glints_scene_add_glint_material(s, glint, NULL), NUL, "out_index");
+    EXPECT(glints_scene_add_diffuse_material(s, NULL, &di), NUL, "albedo");
+    EXPECT(glints_scene_add_diffuse_material(s, nan3, &di), BAD, "albedo");
+    EXPECT(glints_scene_add_diffuse_material(s, neg3, &di), BAD, "albedo");
+    EXPECT(glints_scene_add_diffuse_material(s, huge3, &di), BAD, "albedo");
+    GlintsSmoothConductorDesc c, cb;
+    EXPECT(glints_smooth_conductor_desc_default(NULL), NUL, "out_desc");
+    OK(glints_smooth_conductor_desc_default(&c));
+    EXPECT(glints_scene_add_smooth_conductor(s, NULL, &ci), NUL, "desc");
+    cb = c, cb.struct_size = 8;
+    EXPECT(glints_scene_add_smooth_conductor(s, &cb, &ci), BAD, "struct_size");
+    cb = c, cb.alpha = 0.0;
+    EXPECT(glints_scene_add_smooth_conductor(s, &cb, &ci), BAD, "alpha");
+    cb = c, cb.distribution = 5;
+    EXPECT(glints_scene_add_smooth_conductor(s, &cb, &ci), BAD, "distribution");
+    cb = c, cb.fresnel.metal = 6;
+    EXPECT(glints_scene_add_smooth_conductor(s, &cb, &ci), BAD, "metal");
+    TRUE(gi == 99 && di == 99 && ci == 99);
+    OK(glints_scene_add_glint_material(s, glint, &gi));
+    OK(glints_scene_add_diffuse_material(s, albedo, &di));
+    OK(glints_scene_add_smooth_conductor(s, &c, &ci));
+    OK(glints_scene_add_diffuse_material(other, albedo, &other_di));
+
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0}, bad_pos[9] = {0, 0, 0, NAN, 0, 0, 0, 1, 0};
+    const float far_pos[9] = {0, 0, 0, 1e30f, 0, 0, 0, 1, 0};
+    const uint32_t idx[3] = {0, 1, 2}, bad_idx[3] = {0, 1, 3};
+    EXPECT(glints_scene_add_mesh(NULL, pos, 3, NULL, NULL, idx, 1, di), NUL, "scene");
+    EXPECT(glints_scene_add_mesh(s, NULL, 3, NULL, NULL, idx, 1, di), NUL, "positions");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, NULL, 1, di), NUL, "indices");
+    EXPECT(glints_scene_add_mesh(s, pos, 0, NULL, NULL, idx, 1, di), BAD, "vertex_count");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, idx, 0, di), BAD, "triangle_count");
+    EXPECT(glints_scene_add_mesh(s, pos, SIZE_MAX / 2, NULL, NULL, idx, 1, di), BAD,
+           "vertex_count");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, idx, SIZE_MAX / 3 + 1, di), BAD,
+           "triangle_count");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, bad_idx, 1, di), BAD, "indices");
+    EXPECT(glints_scene_add_mesh(s, bad_pos, 3, NULL, NULL, idx, 1, di), BAD, "positions");
+    EXPECT(glints_scene_add_mesh(s, far_pos, 3, NULL, NULL, idx, 1, di), BAD, "positions");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, idx, 1, 42), BAD, "material");
+    EXPECT(glints_scene_add_mesh(s, pos, 3, NULL, NULL, idx, 1, gi), BAD, "uvs");
+    OK(add_quad(s, gi));
+    OK(add_quad(other, other_di));
+
+    double p[3] = {0, 2, 0}, i3[3] = {5, 5, 5}, d3[3] = {0, 1, 0}, z3[3] = {0, 0, 0};
+    EXPECT(glints_scene_add_point_light(s, NULL, i3), NUL, "position");
+    EXPECT(glints_scene_add_point_light(s, nan3, i3), BAD, "position");
+    EXPECT(glints_scene_add_point_light(s, p, neg3), BAD, "intensity");
+    EXPECT(glints_scene_add_point_light(s, p, huge3), BAD, "intensity");
+    EXPECT(glints_scene_add_directional_light(s, z3, i3, 0.0), BAD, "direction");
+    EXPECT(glints_scene_add_directional_light(s, d3, i3, 2.0), BAD, "angular_radius");
+    EXPECT(glints_scene_add_directional_light(s, d3, i3, NAN), BAD, "angular_radius");
+    EXPECT(glints_scene_add_directional_light(s, d3, nan3, 0.0), BAD, "irradiance");
+    EXPECT(glints_scene_add_sphere_light(s, p, 0.0, i3), BAD, "radius");
+    EXPECT(glints_scene_add_sphere_light(s, p, INFINITY, i3), BAD, "radius");
+    EXPECT(glints_scene_add_sphere_light(s, p, 0.1, NULL), NUL, "intensity");
+    double far3[3] = {0, 1e8, 0};
+    EXPECT(glints_scene_add_point_light(s, far3, i3), BAD, "position");
+    EXPECT(glints_scene_add_sphere_light(s, far3, 0.1, i3), BAD, "center");
+    OK(glints_scene_add_point_light(s, p, i3));
+    OK(glints_scene_add_point_light(other, p, i3));
+
+    GlintsRenderSettings r, rb;
+    float rgb[8 * 6 * 3];
+    EXPECT(glints_render_settings_default(NULL), NUL, "out_settings");
+    OK(glints_render_settings_default(&r));
+    r.width = 8, r.height = 6, r.threads = 2;
+    EXPECT(glints_scene_render(s, &r, rgb, NULL, NULL), BAD, "camera");
+    double eye[3] = {0, 2, 3}, at[3] = {0, 0, 0}, up[3] = {0, 1, 0}, dir[3] = {0, -2, -3};
+    EXPECT(glints_scene_set_camera(s, eye, eye, up, 40.0), BAD, "look_at");
+    EXPECT(glints_scene_set_camera(s, eye, at, dir, 40.0), BAD, "up");
+    EXPECT(glints_scene_set_camera(s, eye, at, z3, 40.0), BAD, "up");
+    EXPECT(glints_scene_set_camera(s, eye, at, up, 0.0), BAD, "fov");
+    EXPECT(glints_scene_set_camera(s, eye, at, up, 180.0), BAD, "fov");
+    EXPECT(glints_scene_set_camera(s, eye, at, up, NAN), BAD, "fov");
+    EXPECT(glints_scene_set_camera(s, nan3, at, up, 40.0), BAD, "position");
+    EXPECT(glints_scene_set_camera(s, eye, far3, up, 40.0), BAD, "look_at");
+    OK(glints_scene_set_camera(s, eye, at, up, 40.0));
+    OK(glints_scene_set_camera(other, eye, at, up, 40.0));
+
+    EXPECT(glints_scene_render(NULL, &r, rgb, NULL, NULL), NUL, "scene");
+    EXPECT(glints_scene_render(s, &r, NULL, NULL, NULL), NUL, "rgb_out");
+#define BAD_SETTINGS(field, value, needle)                                 \
+    do {                                                                   \
+        rb = r;                                                            \
+        rb.field = value;                                                  \
+        EXPECT(glints_scene_render(s, &rb, rgb, NULL, NULL), BAD, needle); \
+    } while (0)
+    BAD_SETTINGS(struct_size, 4, "struct_size");
+    BAD_SETTINGS(width, 0, "width");
+    BAD_SETTINGS(height, GLINTS_MAX_IMAGE_SIDE + 1, "height");
+    BAD_SETTINGS(spp, 0, "spp");
+    BAD_SETTINGS(spp, GLINTS_MAX_SPP + 1, "spp");
+    BAD_SETTINGS(threads, GLINTS_MAX_THREADS + 1, "threads");
+    BAD_SETTINGS(threads, UINT32_MAX, "threads");
+    BAD_SETTINGS(filter_sigma, 0.0, "filter_sigma");
+    BAD_SETTINGS(filter_sigma, NAN, "filter_sigma");
+    BAD_SETTINGS(filter_sigma, 1e4, "filter_sigma");
+    BAD_SETTINGS(background[0], -1.0, "background");
+    BAD_SETTINGS(background[1], INFINITY, "background");
+    int calls = 0;
+    EXPECT(glints_scene_render(s, &r, rgb, cancel_at_once, &calls), GLINTS_ERROR_CANCELLED,
+           "cancel");
+    TRUE(calls >= 1);
+    Nest nest = {other, 0, 0};
+    OK(glints_scene_render(s, &r, rgb, render_other, &nest));
+    TRUE(nest.nested_ok && nest.calls >= 1);
+    int finite = 1;
+    for (int i = 0; i < 8 * 6 * 3; ++i) finite &= isfinite(rgb[i]) && rgb[i] >= 0.0f;
+    TRUE(finite);
+
+    /* Retain and release in the allowed orders: two more references, three releases. */
+    glints_scene_retain(s);
+    glints_scene_retain(s);
+    glints_scene_release(s);
+    glints_scene_release(s);
+    OK(glints_scene_render(s, &r, rgb, NULL, NULL));
+    glints_scene_release(s);
+    glints_scene_release(other);
+    glints_scene_release(NULL);
+    glints_scene_retain(NULL);
+}
+
+int main(void) {
+    TRUE(glints_version() != NULL && glints_version()[0] != '\0');
+    TRUE(strcmp(glints_error_name(0), "GLINTS_OK") == 0);
+    TRUE(strcmp(glints_error_name(7), "GLINTS_ERROR_INTERNAL") == 0);
+    TRUE(strcmp(glints_error_name(8), "unknown") == 0);
+    TRUE(strcmp(glints_error_name(UINT32_MAX), "unknown") == 0);
+
+    /* The error callback sees each failing call once, and may remove itself. */
+    Watch w = {0, 0, GLINTS_OK};
+    glints_set_error_callback(on_error, &w);
+    EXPECT(glints_scene_new(NULL), NUL, "out_scene");
+    TRUE(w.calls == 1 && w.last == NUL);
+    GlintsRenderSettings r;
+    OK(glints_render_settings_default(&r));
+    TRUE(w.calls == 1);
+    w.remove_self = 1;
+    EXPECT(glints_material_desc_default(NULL), NUL, "out_desc");
+    TRUE(w.calls == 2);
+    EXPECT(glints_material_desc_default(NULL), NUL, "out_desc");
+    TRUE(w.calls == 2); /* removed */
+
+    GlintsNormalMap *map = NULL;
+    normal_maps(&map);
+    GlintsMaterial *m = materials(map);
+    /* The material keeps its own reference to the map's texels. */
+    glints_normal_map_retain(map);
+    glints_normal_map_release(map);
+    glints_normal_map_release(map);
+    glints_normal_map_release(NULL);
+    glints_material_retain(m);
+    queries(m);
+    glints_material_release(m);
+    scenes(m);
+    glints_material_release(m);
+    glints_material_release(NULL);
+
+    printf("hostile checks %d failures %d\n", checks, failures);
+    return failures == 0 ? 0 : 1;
+}
