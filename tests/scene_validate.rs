@@ -133,7 +133,7 @@ fn map_texels_are_totalled_from_headers_before_loading() {
         }
         text
     };
-    assert!(3 * 9000 * 9000 <= MAX_SCENE_TEXELS && 4 * 9000 * 9000 > MAX_SCENE_TEXELS);
+    const { assert!(3 * 9000 * 9000 <= MAX_SCENE_TEXELS && 4 * 9000 * 9000 > MAX_SCENE_TEXELS) };
     // Refused before any map is read: the pixels are missing, so a load would fail
     // differently (and would first allocate a gigabyte).
     let e = parse(&with_maps(4), dir.path()).err().unwrap();
