@@ -22,7 +22,8 @@ pub use environment_map::load_environment_map;
 pub use error::IoError;
 pub use normal_map::{load_height_map_as_normals, load_normal_map, Encoding, NormalMapOptions};
 pub use oiio::{
-    oiio_version, read_image, read_image_limited, write_image, Image, ImageView, PixelFormat,
+    image_size, oiio_version, read_image, read_image_limited, write_image, Image, ImageView,
+    PixelFormat,
 };
 pub use output::{
     stage_exr_luminance, stage_exr_rgb, stage_png_false_color, stage_png_srgb, write_exr_luminance,
