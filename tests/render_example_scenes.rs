@@ -21,6 +21,7 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         threads: 0,
         quiet: true,
         compare_smooth: false,
+        demo: "lamps".into(),
     }
 }
 

@@ -203,6 +203,7 @@ fn cli_integrator_flags() {
         threads: 0,
         quiet: true,
         compare_smooth: false,
+        demo: "lamps".into(),
     };
     let mean = || {
         let img = glints::io::read_image(&dir.path().join("out.exr")).unwrap();
@@ -416,4 +417,43 @@ fn environment_lit_pndf_render_matches_brute_force() {
     two.integrator = Integrator::Path { max_depth: 2 };
     let again = render_desc(&two, Mode::Pndf, 1024);
     assert_eq!(again.rgb, pndf.rgb);
+}
+
+/// `--demo sky` is the environment-lit demo: the sky as an environment light, the sun as a
+/// directional light of 0.27°, path traced with three segments at 16 samples per pixel;
+/// `--demo lamps` is the default and an unknown name is refused naming the flag.
+#[test]
+fn sky_demo_as_documented() {
+    use glints::lights::Light;
+    let sky = glints::scene::demo::demo_sky_scene(80, 60).unwrap();
+    assert_eq!(sky.integrator, Integrator::Path { max_depth: 3 });
+    assert_eq!(sky.film.spp, glints::scene::demo::DEMO_SKY_SPP);
+    assert!(
+        matches!(sky.lights[..], [Light::Directional { angular_radius, .. }, Light::Environment(_)]
+        if (angular_radius - 0.27f64.to_radians()).abs() < 1e-15)
+    );
+    let lamps = glints::scene::demo::demo_scene(80, 60).unwrap();
+    assert_eq!(lamps.integrator, Integrator::Direct);
+    assert!(lamps.lights.iter().all(Light::is_delta));
+    assert_eq!(lamps.objects.len(), sky.objects.len());
+    let dir = tempfile::tempdir().unwrap();
+    let args = RenderArgs {
+        scene: None,
+        output: dir.path().join("out.exr"),
+        png: None,
+        width: Some(4),
+        height: Some(3),
+        spp: None,
+        method: None,
+        tolerance: None,
+        lod_threshold: None,
+        integrator: None,
+        max_depth: None,
+        threads: 0,
+        quiet: true,
+        compare_smooth: false,
+        demo: "nope".into(),
+    };
+    let err = run_render(&args).unwrap_err();
+    assert!(err.contains("--demo") && err.contains("nope"), "{err}");
 }

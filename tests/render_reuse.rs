@@ -58,6 +58,21 @@ fn render_threads() -> usize {
         .count()
 }
 
+/// The number of render worker threads once it has settled: a new worker names itself when
+/// it first runs, which under load can come after `render` returned, so the count is polled
+/// (for up to 20 s) until it stops changing at `expected`; more than `expected` fails at
+/// once.
+fn settled_render_threads(expected: usize) -> usize {
+    let start = std::time::Instant::now();
+    loop {
+        let n = render_threads();
+        if n >= expected || start.elapsed().as_secs() >= 20 {
+            return n;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 #[test]
 fn device_is_shared_and_created_once() {
     let a = Device::shared().unwrap();
@@ -74,13 +89,13 @@ fn repeated_renders_reuse_one_pool() {
     let camera = desc.camera.camera(16, 12).unwrap();
     let (first, _) = render(&built, &camera, &settings(3)).unwrap();
     assert!(first.rgb.iter().flatten().any(|v| *v > 0.0), "blank image");
-    assert_eq!(render_threads(), 3);
+    assert_eq!(settled_render_threads(3), 3);
     for _ in 0..8 {
         let (film, _) = render(&built, &camera, &settings(3)).unwrap();
         assert_eq!(film.rgb, first.rgb);
         // Each render used to build its own pool, whose threads were still exiting after it
         // returned; now the same three workers serve every render.
-        assert_eq!(render_threads(), 3);
+        assert_eq!(settled_render_threads(3), 3);
     }
     // Concurrent renders share the pool too.
     std::thread::scope(|s| {
@@ -91,7 +106,7 @@ fn repeated_renders_reuse_one_pool() {
             assert_eq!(j.join().unwrap().rgb, first.rgb);
         }
     });
-    assert_eq!(render_threads(), 3);
+    assert_eq!(settled_render_threads(3), 3);
 }
 
 #[test]

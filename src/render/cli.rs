@@ -16,6 +16,11 @@ use std::path::PathBuf;
 pub struct RenderArgs {
     /// Scene file (TOML, see docs/scene-format.md); the built-in demo when omitted.
     pub scene: Option<PathBuf>,
+    /// Which built-in demo renders when no scene is given: `lamps` (three small lights,
+    /// direct lighting, 1 sample per pixel) or `sky` (a procedural sky and the sun, path
+    /// traced, 16 samples per pixel).
+    #[arg(long, default_value = "lamps")]
+    pub demo: String,
     /// Linear EXR output.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -119,7 +124,15 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let mut desc: SceneDesc = match &args.scene {
         // Glint materials are built once, with the overriding method if one is given.
         Some(path) => file::load_with_method(path, args.method)?,
-        None => demo::demo_scene(800, 600)?,
+        None => match args.demo.as_str() {
+            "lamps" => demo::demo_scene(800, 600)?,
+            "sky" => demo::demo_sky_scene(800, 600)?,
+            other => {
+                return Err(format!(
+                    "--demo: unknown demo \"{other}\" (expected \"lamps\" or \"sky\")"
+                ))
+            }
+        },
     };
     if let Some(t) = args.tolerance {
         desc.set_tolerance(t)?;

@@ -3,10 +3,10 @@
 //! Procedural 512² maps keep the evaluator builds short; the tilings put about 1–2.5 texels
 //! under a pixel at 800×600, so the footprints stay small (σ ≈ 0.5–1.5 texels).
 
-use super::light::Light;
 use super::mesh;
 use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::bsdf::{GlintConductor, Material, Metal};
+use crate::lights::{Environment, EnvironmentMap, Light, Sky};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::MethodOptions;
 use glam::{DVec2, DVec3};
@@ -41,6 +41,63 @@ fn glint(
 
 /// The demo scene at `width × height` pixels.
 pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
+    let mut desc = demo_objects(width, height)?;
+    desc.lights = vec![
+        // Key light, upper left, in front.
+        Light::Sphere {
+            center: DVec3::new(-3.0, 4.0, 3.0),
+            radius: 0.05,
+            intensity: DVec3::new(30.0, 28.0, 25.0),
+        },
+        // Back light: its reflection in the plate lies between the camera and the spheres.
+        Light::Sphere {
+            center: DVec3::new(0.8, 2.2, -4.0),
+            radius: 0.05,
+            intensity: DVec3::new(40.0, 44.0, 50.0),
+        },
+        // Cool rim light, right.
+        Light::Point {
+            position: DVec3::new(4.0, 2.0, -1.0),
+            intensity: DVec3::new(12.0, 14.0, 18.0),
+        },
+    ];
+    Ok(desc)
+}
+
+/// Samples per pixel of [`demo_sky_scene`].
+pub const DEMO_SKY_SPP: u32 = 16;
+
+/// The demo's objects outdoors: a procedural sky (blue zenith, pale horizon, brown ground)
+/// that the metals reflect, and the sun as a directional light of angular radius 0.27°
+/// behind the objects (its glints on the plate lie between the camera and the spheres),
+/// path traced with three segments (the spheres reflect the plate and each other) at
+/// [`DEMO_SKY_SPP`] samples per pixel. The sun is a delta light rather than part of the
+/// sky, so its glints are evaluated, not sampled.
+pub fn demo_sky_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
+    let mut desc = demo_objects(width, height)?;
+    let sky = Sky {
+        zenith: DVec3::new(0.10, 0.22, 0.55),
+        horizon: DVec3::new(0.65, 0.72, 0.80),
+        ground: DVec3::new(0.12, 0.10, 0.08),
+        sun_direction: DVec3::Y,
+        sun_radius: 0.0,
+        sun_radiance: DVec3::ZERO,
+    };
+    desc.lights = vec![
+        Light::Directional {
+            direction: DVec3::new(0.25, 0.45, -1.0).normalize(),
+            irradiance: DVec3::new(3.0, 2.8, 2.5),
+            angular_radius: 0.27f64.to_radians(),
+        },
+        Light::Environment(Arc::new(Environment::Map(EnvironmentMap::sky(&sky)?))),
+    ];
+    desc.film.spp = DEMO_SKY_SPP;
+    desc.integrator = Integrator::Path { max_depth: 3 };
+    Ok(desc)
+}
+
+/// The demo's camera, film, materials and objects, without lights.
+fn demo_objects(width: usize, height: usize) -> Result<SceneDesc, String> {
     let materials = vec![
         glint(
             Metal::Aluminium,
@@ -104,25 +161,6 @@ pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
             material: 3,
         },
     ];
-    let lights = vec![
-        // Key light, upper left, in front.
-        Light::Sphere {
-            center: DVec3::new(-3.0, 4.0, 3.0),
-            radius: 0.05,
-            intensity: DVec3::new(30.0, 28.0, 25.0),
-        },
-        // Back light: its reflection in the plate lies between the camera and the spheres.
-        Light::Sphere {
-            center: DVec3::new(0.8, 2.2, -4.0),
-            radius: 0.05,
-            intensity: DVec3::new(40.0, 44.0, 50.0),
-        },
-        // Cool rim light, right.
-        Light::Point {
-            position: DVec3::new(4.0, 2.0, -1.0),
-            intensity: DVec3::new(12.0, 14.0, 18.0),
-        },
-    ];
     Ok(SceneDesc {
         camera: CameraSpec {
             position: DVec3::new(0.0, 1.8, 5.0),
@@ -142,6 +180,6 @@ pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
         integrator: Integrator::Direct,
         objects,
         materials,
-        lights,
+        lights: Vec::new(),
     })
 }

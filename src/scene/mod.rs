@@ -247,8 +247,12 @@ impl SceneDesc {
             table[id] = m;
         };
         for obj in &self.objects {
+            let mesh = obj
+                .mesh
+                .try_clone()
+                .map_err(|e| format!("object '{}': {e}", obj.name))?;
             let id = builder
-                .add_mesh(obj.mesh.clone())
+                .add_mesh(mesh)
                 .map_err(|e| format!("object '{}': {e}", obj.name))?;
             set(&mut geometry_material, id as usize, obj.material);
             object_geometry.push(id as usize);

@@ -21,6 +21,24 @@ pub struct TriangleMesh {
 }
 
 impl TriangleMesh {
+    /// A copy, or an error instead of an abort when memory runs out.
+    pub fn try_clone(&self) -> Result<TriangleMesh, String> {
+        fn copy<T: Copy>(v: &[T]) -> Result<Vec<T>, String> {
+            let mut out = Vec::new();
+            out.try_reserve_exact(v.len()).map_err(|_| {
+                format!("out of memory copying a mesh array of {} elements", v.len())
+            })?;
+            out.extend_from_slice(v);
+            Ok(out)
+        }
+        Ok(TriangleMesh {
+            positions: copy(&self.positions)?,
+            indices: copy(&self.indices)?,
+            uvs: self.uvs.as_deref().map(copy).transpose()?,
+            normals: self.normals.as_deref().map(copy).transpose()?,
+        })
+    }
+
     /// Checks what Embree relies on and the interpolation needs: at least one triangle,
     /// every index in range, finite positions, and UV/normal arrays (if any) with one
     /// finite entry per position. `mesh` is the geometry id used in the error.
@@ -119,4 +137,24 @@ impl TriangleMesh {
 fn interpolate(bary: Vec2, p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
     let w = 1.0 - bary.x - bary.y;
     w * p0 + bary.x * p1 + bary.y * p2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `try_clone` copies every array, optional ones included (and leaves absent ones out).
+    #[test]
+    fn try_clone_copies_every_array() {
+        let mut mesh = TriangleMesh {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+            indices: vec![[0, 1, 2]],
+            uvs: Some(vec![Vec2::ZERO, Vec2::X, Vec2::Y]),
+            normals: None,
+        };
+        assert_eq!(mesh.try_clone().unwrap(), mesh);
+        mesh.normals = Some(vec![Vec3::Z; 3]);
+        mesh.uvs = None;
+        assert_eq!(mesh.try_clone().unwrap(), mesh);
+    }
 }
