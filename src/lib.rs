@@ -8,6 +8,7 @@
 //! - [`lights`]: point, directional, sphere, environment, rectangle and mesh lights and
 //!   their sampling.
 //! - [`scene`]: camera, meshes, scene files, the built-in demo.
+//! - [`import`]: Mitsuba 2/3 XML scenes, and loading either scene format by extension.
 //! - [`render`]: the direct-lighting renderer and its CLI entry points.
 //! - [`bench`](mod@bench): `glints bench` and `glints chart`, P-NDF and scene-level speed
 //!   against accuracy.
@@ -16,6 +17,7 @@ pub mod bench;
 pub mod bsdf;
 pub mod capi;
 pub mod cli;
+pub mod import;
 pub mod integrators;
 pub mod io;
 pub mod lights;

@@ -21,6 +21,8 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         threads: 0,
         quiet: true,
         compare_smooth: false,
+        defines: Vec::new(),
+        lenient: false,
     }
 }
 

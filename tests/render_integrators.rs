@@ -203,6 +203,8 @@ fn cli_integrator_flags() {
         threads: 0,
         quiet: true,
         compare_smooth: false,
+        defines: Vec::new(),
+        lenient: false,
     };
     let mean = || {
         let img = glints::io::read_image(&dir.path().join("out.exr")).unwrap();

@@ -3,10 +3,11 @@
 
 use super::film::Film;
 use super::integrator::{render, Mode, RenderSettings, RenderSummary};
+use crate::import::{load_any, LoadOptions};
 use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
 use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use crate::ndf::Method;
-use crate::scene::{demo, file, Integrator, SceneDesc};
+use crate::scene::{demo, Integrator, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
 use std::path::PathBuf;
@@ -14,8 +15,17 @@ use std::path::PathBuf;
 /// `glints render [SCENE] ...`
 #[derive(Args, Debug, Clone)]
 pub struct RenderArgs {
-    /// Scene file (TOML, see docs/scene-format.md); the built-in demo when omitted.
+    /// Scene file: TOML (docs/scene-format.md) or Mitsuba XML for a `.xml` name
+    /// (docs/mitsuba-import.md); the built-in demo when omitted.
     pub scene: Option<PathBuf>,
+    /// `-D name=value`: a `$name` parameter of a Mitsuba XML scene (repeatable; overrides
+    /// its `<default>`).
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub defines: Vec<String>,
+    /// Mitsuba XML: unsupported parameters and elements that can be ignored become
+    /// warnings instead of errors.
+    #[arg(long)]
+    pub lenient: bool,
     /// Linear EXR output.
     #[arg(short, long, default_value = "render.exr")]
     pub output: PathBuf,
@@ -118,7 +128,18 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let start = std::time::Instant::now();
     let mut desc: SceneDesc = match &args.scene {
         // Glint materials are built once, with the overriding method if one is given.
-        Some(path) => file::load_with_method(path, args.method)?,
+        Some(path) => {
+            let options = LoadOptions {
+                method: args.method,
+                defines: args.defines.clone(),
+                lenient: args.lenient,
+            };
+            let loaded = load_any(path, &options)?;
+            for w in &loaded.warnings {
+                eprintln!("glints: warning: {w}");
+            }
+            loaded.scene
+        }
         None => demo::demo_scene(800, 600)?,
     };
     if let Some(t) = args.tolerance {

@@ -551,14 +551,14 @@ fn parse_scene(
             continue;
         }
         let bytes =
-            mesh::obj_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
+            mesh::mesh_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
         obj_bytes = obj_bytes.saturating_add(bytes);
         if obj_bytes > MAX_SCENE_OBJ_BYTES {
             return Err(at(
                 o.span(),
                 format!(
-                    "objects[{i}] ({file}): the OBJ files exceed {MAX_SCENE_OBJ_BYTES} bytes \
-                     together"
+                    "objects[{i}] ({file}): the mesh files (OBJ, PLY) exceed {MAX_SCENE_OBJ_BYTES} \
+                     bytes together"
                 ),
             ));
         }
@@ -635,7 +635,7 @@ fn parse_scene(
             ("sphere", Depth::Validate) => mesh::sphere(VALIDATE_SPHERE_SEGMENTS),
             ("cube", _) => mesh::cube(),
             (file, Depth::Build) => {
-                mesh::load_obj(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?
+                mesh::load_mesh_file(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?
             }
             // Sized above; its content is only known by reading it.
             (_, Depth::Validate) => continue,
@@ -757,7 +757,7 @@ fn parse_scene(
 }
 
 /// An RGB triple with every channel in `[0, max]`; errors name `what`.
-fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
+pub(crate) fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
     let v = DVec3::from_array(v);
     if v.is_finite() && v.min_element() >= 0.0 && v.max_element() <= max {
         Ok(v)
@@ -769,12 +769,12 @@ fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
 }
 
 /// A reflectance (albedo, base): every channel in `[0, 1]`.
-fn reflectance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
     rgb_in(v, 1.0, what)
 }
 
 /// A radiometric quantity (intensity, irradiance, background): in `[0, MAX_RADIANCE]`.
-fn radiance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
+pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
     rgb_in(v, MAX_RADIANCE, what)
 }
 

@@ -1,5 +1,5 @@
-//! Meshes for scenes: built-in plane, sphere and cube (with UVs and normals), OBJ files,
-//! and affine transforms.
+//! Meshes for scenes: built-in plane, sphere and cube (with UVs and normals), OBJ and PLY
+//! files, and affine transforms.
 
 use crate::trace::TriangleMesh;
 use glam::{DMat3, DMat4, DVec3, Vec2, Vec3};
@@ -116,28 +116,54 @@ pub fn cube() -> TriangleMesh {
     mesh
 }
 
-/// Largest OBJ file [`load_obj`] reads, in bytes (1 GiB).
+/// Largest mesh file (OBJ or PLY) [`load_mesh_file`] reads, in bytes (1 GiB).
 pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 
-/// The size in bytes of the OBJ file at `path`, which must be a regular file of at most
-/// [`MAX_OBJ_BYTES`] (what [`load_obj`] checks before reading).
-pub fn obj_file_size(path: &Path) -> Result<u64, String> {
+/// `"PLY"` for a `.ply` path, else `"OBJ"`: the format [`load_mesh_file`] reads it as.
+fn mesh_format(path: &Path) -> &'static str {
+    if is_ply(path) {
+        "PLY"
+    } else {
+        "OBJ"
+    }
+}
+
+/// Whether `path` ends in `.ply` (any case).
+pub fn is_ply(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ply"))
+}
+
+/// The size in bytes of the mesh file at `path`, which must be a regular file of at most
+/// [`MAX_OBJ_BYTES`] (what [`load_mesh_file`] checks before reading).
+pub fn mesh_file_size(path: &Path) -> Result<u64, String> {
+    let what = mesh_format(path);
     let meta = std::fs::metadata(path)
-        .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
+        .map_err(|e| format!("cannot load {what} '{}': {e}", path.display()))?;
     if !meta.is_file() {
         return Err(format!(
-            "cannot load OBJ '{}': it is not a regular file",
+            "cannot load {what} '{}': it is not a regular file",
             path.display()
         ));
     }
     if meta.len() > MAX_OBJ_BYTES {
         return Err(format!(
-            "cannot load OBJ '{}': it is {} bytes, more than the {MAX_OBJ_BYTES} allowed",
+            "cannot load {what} '{}': it is {} bytes, more than the {MAX_OBJ_BYTES} allowed",
             path.display(),
             meta.len()
         ));
     }
     Ok(meta.len())
+}
+
+/// Loads a mesh file: PLY ([`super::ply::load_ply`]) for a `.ply` extension, else OBJ
+/// ([`load_obj`]).
+pub fn load_mesh_file(path: &Path) -> Result<TriangleMesh, String> {
+    if is_ply(path) {
+        super::ply::load_ply(path)
+    } else {
+        load_obj(path)
+    }
 }
 
 /// Loads every model of a Wavefront OBJ file into one triangle mesh (triangulated, one
@@ -150,7 +176,7 @@ pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
         ignore_points: true,
         ignore_lines: true,
     };
-    obj_file_size(path)?;
+    mesh_file_size(path)?;
     let (models, _) = tobj::load_obj(path, &options)
         .map_err(|e| format!("cannot load OBJ '{}': {e}", path.display()))?;
     if models.is_empty() {

@@ -9,6 +9,7 @@ pub mod demo;
 pub mod file;
 pub mod integrator;
 pub mod mesh;
+pub mod ply;
 /// The light sources, re-exported from [`crate::lights`] under their former path.
 pub use crate::lights as light;
 
