@@ -1,0 +1,695 @@
+//! Mitsuba XML import (docs/mitsuba-import.md) and PLY meshes: every documented element on
+//! a small scene, the committed comparison scenes against their closed form and Mitsuba 3's
+//! recorded means, and the errors.
+
+use glam::{DVec3, Vec3};
+use glints::bsdf::{Distribution, Material, Metal};
+use glints::import::mitsuba::{parse, EQUAL_ENERGY_SRGB, MIRROR_ALPHA};
+use glints::import::{load_any, LoadOptions};
+use glints::lights::{Environment, Light};
+use glints::render::integrator::{render, Mode, RenderSettings};
+use glints::scene::{Integrator, SceneDesc};
+use glints::trace::Device;
+use std::path::Path;
+
+fn opts(defines: &[&str], lenient: bool) -> LoadOptions {
+    LoadOptions {
+        method: None,
+        defines: defines.iter().map(|s| s.to_string()).collect(),
+        lenient,
+    }
+}
+
+/// A scene around `body` with a camera and a point light.
+fn scene(body: &str) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+<sensor type="perspective"><float name="fov" value="40"/>
+<transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+<film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/></film>
+</sensor>
+<emitter type="point"><point name="position" x="0" y="0" z="3"/><rgb name="intensity" value="1"/></emitter>
+{body}
+</scene>"#
+    )
+}
+
+fn load(text: &str, base: &Path) -> SceneDesc {
+    parse(text, base, &opts(&[], false)).unwrap().scene
+}
+
+fn load_err(text: &str) -> String {
+    match parse(text, Path::new("."), &opts(&[], false)) {
+        Ok(_) => panic!("expected an error"),
+        Err(e) => e,
+    }
+}
+
+fn close(a: DVec3, b: DVec3, tol: f64) -> bool {
+    (a - b).abs().max_element() <= tol
+}
+
+fn render_desc(desc: &SceneDesc) -> (usize, usize, Vec<[f32; 3]>) {
+    let device = Device::shared().unwrap();
+    let (w, h) = (desc.film.width, desc.film.height);
+    let settings = RenderSettings {
+        width: w,
+        height: h,
+        spp: desc.film.spp,
+        filter_sigma: desc.film.filter_sigma,
+        mode: Mode::Pndf,
+        integrator: desc.integrator,
+        threads: 0,
+        progress: false,
+        tile_size: 8,
+    };
+    let camera = desc.camera.camera(w, h).unwrap();
+    let (film, _) = render(&desc.build(&device).unwrap(), &camera, &settings).unwrap();
+    let px = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| film.pixel(x, y))
+        .collect();
+    (w, h, px)
+}
+
+fn mean(px: &[[f32; 3]]) -> DVec3 {
+    px.iter()
+        .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+        .sum::<DVec3>()
+        / px.len() as f64
+}
+
+/// The committed scenes import and render; the diffuse plane under a constant environment
+/// is `ρ·L` (L a uniform spectrum: E's sRGB) in every 8×8 block, and the two conductor
+/// scenes' means are within 3 % of Mitsuba 3's (docs/PERFORMANCE.md, 512 spp).
+#[test]
+fn committed_scenes_render() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba");
+    let get = |name: &str, defines: &[&str]| {
+        load_any(&dir.join(name), &opts(defines, false))
+            .unwrap()
+            .scene
+    };
+    let diffuse = get("diffuse-constant.xml", &["spp=32"]);
+    assert_eq!(diffuse.integrator, Integrator::Direct);
+    let (w, h, px) = render_desc(&diffuse);
+    let expected = DVec3::new(0.2, 0.4, 0.6) * 1.5 * EQUAL_ENERGY_SRGB;
+    for by in 0..h / 8 {
+        for bx in 0..w / 8 {
+            let block: Vec<[f32; 3]> = (0..64)
+                .map(|k| px[(by * 8 + k / 8) * w + bx * 8 + k % 8])
+                .collect();
+            let m = mean(&block);
+            assert!(
+                ((m - expected) / expected).abs().max_element() < 0.03,
+                "block ({bx}, {by}): {m} vs {expected}"
+            );
+        }
+    }
+    // Mitsuba 3.9.1's image means at 128×96 (scripts/mitsuba_agreement.py).
+    for (name, mitsuba_mean) in [
+        ("rough-conductor-point.xml", 0.015_18),
+        ("smooth-conductor-constant.xml", 0.635_4),
+    ] {
+        let desc = get(name, &["spp=16"]);
+        let (_, _, px) = render_desc(&desc);
+        let m = mean(&px);
+        let grey = (m.x + m.y + m.z) / 3.0;
+        assert!(
+            (grey / mitsuba_mean - 1.0).abs() < 0.03,
+            "{name}: mean {grey} vs Mitsuba {mitsuba_mean}"
+        );
+    }
+}
+
+/// `fov` with each `fov_axis` becomes our vertical field of view; `lookat` places the
+/// camera; film, sampler and gaussian rfilter set size, spp and σf.
+#[test]
+fn sensor_film_sampler() {
+    let sensor = |axis: &str, w: u32, h: u32| {
+        format!(
+            r#"<scene version="3.0.0">
+<sensor type="perspective"><float name="fov" value="60"/><string name="fov_axis" value="{axis}"/>
+<transform name="to_world"><lookat origin="1, 2, 3" target="1, 2, 0" up="0, 1, 0"/></transform>
+<sampler type="independent"><integer name="sample_count" value="7"/></sampler>
+<film type="hdrfilm"><integer name="width" value="{w}"/><integer name="height" value="{h}"/>
+<rfilter type="gaussian"><float name="stddev" value="0.25"/></rfilter></film></sensor>
+<emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+<shape type="rectangle"/></scene>"#
+        )
+    };
+    let t = (30f64).to_radians().tan();
+    let fov = |tan_half: f64| 2.0 * tan_half.atan().to_degrees();
+    for (axis, w, h, expected) in [
+        ("x", 200, 100, fov(t / 2.0)),
+        ("y", 200, 100, 60.0),
+        ("diagonal", 400, 300, fov(t * 3.0 / 5.0)),
+        ("smaller", 200, 100, 60.0),
+        ("smaller", 100, 200, fov(t * 2.0)),
+        ("larger", 200, 100, fov(t / 2.0)),
+        ("larger", 100, 200, 60.0),
+    ] {
+        let d = load(&sensor(axis, w, h), Path::new("."));
+        assert!(
+            (d.camera.fov_deg - expected).abs() < 1e-9,
+            "{axis}: {}",
+            d.camera.fov_deg
+        );
+        assert_eq!(
+            (d.film.width, d.film.height, d.film.spp),
+            (w as usize, h as usize, 7)
+        );
+        assert_eq!(d.film.filter_sigma, 0.25);
+        assert!(close(d.camera.position, DVec3::new(1.0, 2.0, 3.0), 1e-12));
+        assert!(close(d.camera.look_at, DVec3::new(1.0, 2.0, 2.0), 1e-12));
+        assert!(close(d.camera.up.normalize(), DVec3::Y, 1e-12));
+    }
+    // A mirroring camera transform is refused.
+    let e = load_err(&sensor("x", 8, 8).replace(
+        "up=\"0, 1, 0\"/></transform>",
+        "up=\"0, 1, 0\"/><scale x=\"-1\"/></transform>",
+    ));
+    assert!(e.contains("mirrors") && e.starts_with("2: <sensor"), "{e}");
+    // Crop windows are refused, even when lenient.
+    let crop = sensor("x", 8, 8).replace(
+        "</film>",
+        "<integer name=\"crop_width\" value=\"4\"/></film>",
+    );
+    let e = parse(&crop, Path::new("."), &opts(&[], true))
+        .err()
+        .unwrap();
+    assert!(e.contains("crop windows"), "{e}");
+}
+
+/// `<default>` and `$name`, overridden by `-D`; undefined names and bad `-D` are errors.
+#[test]
+fn defaults_and_defines() {
+    let text = scene(
+        r#"<default name="r" value="0.25"/>
+<shape type="rectangle"><bsdf type="diffuse"><rgb name="reflectance" value="$r, $r, 0.5"/></bsdf></shape>"#,
+    );
+    let albedo = |d: &SceneDesc| match d.materials[0] {
+        Material::Diffuse(a) => a,
+        _ => panic!("not diffuse"),
+    };
+    let d = parse(&text, Path::new("."), &opts(&[], false))
+        .unwrap()
+        .scene;
+    assert_eq!(albedo(&d), DVec3::new(0.25, 0.25, 0.5));
+    let d = parse(&text, Path::new("."), &opts(&["r=0.75"], false))
+        .unwrap()
+        .scene;
+    assert_eq!(albedo(&d), DVec3::new(0.75, 0.75, 0.5));
+    let e = load_err(&scene(
+        r#"<shape type="rectangle"><bsdf type="diffuse">
+<rgb name="reflectance" value="$nope"/></bsdf></shape>"#,
+    ));
+    assert!(
+        e.starts_with("8: <rgb name=\"reflectance\">") && e.contains("'$nope' is not defined"),
+        "{e}"
+    );
+    let e = parse(&text, Path::new("."), &opts(&["r"], false))
+        .err()
+        .unwrap();
+    assert!(e.contains("expected name=value"), "{e}");
+}
+
+/// translate, rotate, scale, matrix compose in order (each applied after the previous).
+#[test]
+fn transforms() {
+    let d = load(
+        &scene(
+            r#"<shape type="rectangle"><transform name="to_world">
+<scale x="2" y="1" z="1"/><rotate z="1" angle="90"/><translate x="10" y="0" z="0"/>
+<matrix value="1 0 0 0  0 1 0 5  0 0 1 0  0 0 0 1"/></transform></shape>"#,
+        ),
+        Path::new("."),
+    );
+    // Corner (1, 1, 0) → scale (2, 1) → rotate 90° about z (−1, 2) → +10 x → +5 y.
+    let p = d.objects[0].mesh.positions[2];
+    assert!((p - Vec3::new(9.0, 7.0, 0.0)).length() < 1e-5, "{p}");
+}
+
+/// Each shape's geometry: rectangle, disk, cube, sphere (center, radius), obj and ply
+/// files (UVs flipped as Mitsuba reads them), flip_normals, face_normals, area emitters.
+#[test]
+fn shapes() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0.25\nvt 1 0.25\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("tri.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nproperty float u\nproperty float v\nelement face 1\n\
+         property list uchar int vertex_indices\nend_header\n0 0 0 0 0.25\n1 0 0 1 0.25\n0 1 0 0 1\n3 0 1 2\n",
+    )
+    .unwrap();
+    let d = load(
+        &scene(
+            r#"<shape type="rectangle"/>
+<shape type="disk"><boolean name="flip_normals" value="true"/></shape>
+<shape type="cube"/>
+<shape type="sphere"><point name="center" x="1" y="2" z="3"/><float name="radius" value="0.5"/></shape>
+<shape type="obj"><string name="filename" value="tri.obj"/><boolean name="face_normals" value="true"/></shape>
+<shape type="ply"><string name="filename" value="tri.ply"/></shape>
+<shape type="rectangle"><emitter type="area"><rgb name="radiance" value="2, 3, 4"/></emitter></shape>"#,
+        ),
+        dir.path(),
+    );
+    let area = |i: usize| -> f64 {
+        let m = &d.objects[i].mesh;
+        m.indices
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| m.positions[v as usize].as_dvec3());
+                (b - a).cross(c - a).length() / 2.0
+            })
+            .sum()
+    };
+    let normal0 = |i: usize| {
+        let m = &d.objects[i].mesh;
+        let [a, b, c] = m.indices[0].map(|v| m.positions[v as usize].as_dvec3());
+        (b - a).cross(c - a).normalize()
+    };
+    assert!((area(0) - 4.0).abs() < 1e-6);
+    assert!(close(normal0(0), DVec3::Z, 1e-6));
+    // Rectangle UVs: Mitsuba's v = 0 at y = −1 is our v = 1 (the image's top row).
+    let m0 = &d.objects[0].mesh;
+    assert_eq!(m0.uvs.as_ref().unwrap()[0].y, 1.0);
+    assert!((area(1) - std::f64::consts::PI).abs() < 1e-3);
+    assert!(close(normal0(1), DVec3::NEG_Z, 1e-6), "flip_normals");
+    assert!((area(2) - 24.0).abs() < 1e-5);
+    let s = &d.objects[3].mesh;
+    for p in &s.positions {
+        assert!((p.as_dvec3() - DVec3::new(1.0, 2.0, 3.0)).length() - 0.5 < 1e-5);
+    }
+    let (obj, ply) = (&d.objects[4].mesh, &d.objects[5].mesh);
+    assert!(
+        obj.normals.is_none(),
+        "face_normals drops the vertex normals"
+    );
+    // OBJ: vt as in the file (Mitsuba's flip_tex_coords); PLY: v flipped.
+    assert_eq!(obj.uvs.as_ref().unwrap()[0].y, 0.25);
+    assert_eq!(ply.uvs.as_ref().unwrap()[0].y, 0.75);
+    assert_eq!(obj.positions, ply.positions);
+    // The area emitter: a mesh light on object 6; default BSDF diffuse 0.5.
+    let mesh_light = d.lights.iter().find_map(|l| match l {
+        Light::Mesh(m) => Some(m.clone()),
+        _ => None,
+    });
+    let m = mesh_light.expect("a mesh light");
+    assert_eq!((m.object, m.radiance), (6, DVec3::new(2.0, 3.0, 4.0)));
+    assert!(
+        matches!(d.materials[d.objects[6].material], Material::Diffuse(a) if a == DVec3::splat(0.5))
+    );
+}
+
+/// BSDF mapping: diffuse, conductor (α = MIRROR_ALPHA), roughconductor (material presets,
+/// eta/k, alpha, distribution), plastic/roughplastic, twosided, a shared `<ref>`.
+#[test]
+fn bsdfs() {
+    let d = load(
+        &scene(
+            r#"<bsdf type="twosided" id="gold"><bsdf type="roughconductor">
+<string name="material" value="Au"/><float name="alpha" value="0.2"/><string name="distribution" value="ggx"/></bsdf></bsdf>
+<shape type="rectangle"><ref id="gold"/></shape>
+<shape type="rectangle"><ref name="bsdf" id="gold"/></shape>
+<shape type="rectangle"><bsdf type="conductor"><rgb name="eta" value="1, 2, 3"/><rgb name="k" value="4, 5, 6"/></bsdf></shape>
+<shape type="rectangle"><bsdf type="roughplastic"><float name="int_ior" value="1.5"/><float name="alpha" value="0.3"/>
+<rgb name="diffuse_reflectance" value="0.1, 0.2, 0.3"/></bsdf></shape>
+<shape type="rectangle"><bsdf type="plastic"><string name="int_ior" value="bk7"/></bsdf></shape>
+<shape type="rectangle"><bsdf type="roughconductor"/></shape>"#,
+        ),
+        Path::new("."),
+    );
+    let smooth = |i: usize| match &d.materials[d.objects[i].material] {
+        Material::Smooth(s) => s.clone(),
+        _ => panic!("object {i} is not a smooth conductor"),
+    };
+    assert_eq!(
+        d.objects[0].material, d.objects[1].material,
+        "one material per <ref>"
+    );
+    let g = smooth(0);
+    assert_eq!(g.ior, Metal::Gold.ior());
+    assert_eq!(
+        (g.microfacet.distribution, g.microfacet.alpha),
+        (Distribution::Ggx, 0.2)
+    );
+    let c = smooth(2);
+    assert_eq!(
+        (c.ior.eta, c.ior.k),
+        (DVec3::new(1.0, 2.0, 3.0), DVec3::new(4.0, 5.0, 6.0))
+    );
+    assert_eq!(c.microfacet.alpha, MIRROR_ALPHA);
+    let p = smooth(3);
+    assert!(close(p.ior.eta, DVec3::splat(1.5 / 1.000277), 1e-12) && p.ior.k == DVec3::ZERO);
+    assert_eq!(
+        (p.microfacet.alpha, p.base),
+        (0.3, DVec3::new(0.1, 0.2, 0.3))
+    );
+    assert!(close(
+        smooth(4).ior.eta,
+        DVec3::splat(1.5046 / 1.000277),
+        1e-12
+    ));
+    // Mitsuba's defaults: material "none" (F = 1), Beckmann α = 0.1.
+    let n = smooth(5);
+    assert_eq!(
+        (n.ior.eta, n.ior.k, n.microfacet.alpha),
+        (DVec3::ZERO, DVec3::ONE, 0.1)
+    );
+    assert!((n.ior.fresnel(0.3) - DVec3::ONE).abs().max_element() < 1e-9);
+    let e = load_err(&scene(
+        r#"<shape type="rectangle"><bsdf type="roughconductor"><string name="material" value="W"/></bsdf></shape>"#,
+    ));
+    assert!(e.contains("material 'W' has no preset"), "{e}");
+}
+
+/// A normalmap with a bitmap around a roughconductor is a glint material: σr = α/√2, the
+/// map read raw (2·rgb − 1), tiling from the bitmap's to_uv scale times `tiles`.
+#[test]
+fn normalmap_is_a_glint_material() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (8, 4);
+    let rgb: Vec<f32> = (0..w * h).flat_map(|_| [0.5, 0.6, 0.95]).collect();
+    glints::io::write_exr_rgb(&dir.path().join("n.exr"), w, h, &rgb).unwrap();
+    let d = load(
+        &scene(
+            r#"<texture type="bitmap" id="nm"><string name="filename" value="n.exr"/>
+<boolean name="raw" value="true"/><transform name="to_uv"><scale x="3" y="2"/></transform></texture>
+<shape type="rectangle"><bsdf type="normalmap"><ref name="normalmap" id="nm"/><float name="tiles" value="2"/>
+<bsdf type="twosided"><bsdf type="roughconductor"><float name="alpha" value="0.02"/><string name="material" value="Ag"/></bsdf></bsdf>
+</bsdf></shape>"#,
+        ),
+        dir.path(),
+    );
+    let Material::Glint(g) = &d.materials[0] else {
+        panic!("not a glint material")
+    };
+    assert!((g.sigma_r - 0.02 / 2f64.sqrt()).abs() < 1e-15);
+    assert_eq!(g.tiling, glam::DVec2::new(6.0, 4.0));
+    assert_eq!((g.map.width(), g.map.height()), (8, 4));
+    assert_eq!(g.ior, Metal::Silver.ior());
+    // 2·0.6 − 1 = 0.2, negated: our +t is the opposite of Mitsuba's.
+    let glints::ndf::Texel::Valid([s, t]) = g.map.texels()[0] else {
+        panic!("invalid texel")
+    };
+    let n = DVec3::new(0.0, 0.2, 0.9).normalize();
+    assert!(
+        (s as f64).abs() < 1e-6 && (t as f64 + n.y).abs() < 1e-4,
+        "{s} {t}"
+    );
+    // Without raw = true: an error, a warning when lenient.
+    let text = scene(
+        r#"<shape type="rectangle"><bsdf type="normalmap"><texture type="bitmap" name="normalmap">
+<string name="filename" value="n.exr"/></texture><bsdf type="conductor"/></bsdf></shape>"#,
+    );
+    assert!(parse(&text, dir.path(), &opts(&[], false)).is_err());
+    let l = parse(&text, dir.path(), &opts(&[], true)).unwrap();
+    assert!(l.warnings[0].contains("raw"), "{:?}", l.warnings);
+    assert!(matches!(l.scene.materials[0], Material::Glint(_)));
+}
+
+/// point (position, intensity), directional (direction = where light travels), constant
+/// (a uniform spectrum is E's sRGB), envmap (filename, scale, to_world).
+#[test]
+fn emitters() {
+    let dir = tempfile::tempdir().unwrap();
+    let rgb: Vec<f32> = (0..8 * 4).flat_map(|_| [1.0, 2.0, 3.0]).collect();
+    glints::io::write_exr_rgb(&dir.path().join("env.exr"), 8, 4, &rgb).unwrap();
+    let body = |env: &str| {
+        format!(
+            r#"<shape type="rectangle"/>
+<emitter type="directional"><vector name="direction" x="0" y="0" z="-2"/><rgb name="irradiance" value="3"/></emitter>
+{env}"#
+        )
+    };
+    let d = load(
+        &scene(&body(
+            r#"<emitter type="constant"><spectrum name="radiance" value="2"/></emitter>"#,
+        )),
+        dir.path(),
+    );
+    assert_eq!(
+        d.lights[0],
+        Light::Point {
+            position: DVec3::new(0.0, 0.0, 3.0),
+            intensity: DVec3::ONE
+        }
+    );
+    assert_eq!(
+        d.lights[1],
+        Light::Directional {
+            direction: DVec3::Z,
+            irradiance: DVec3::splat(3.0),
+            angular_radius: 0.0
+        }
+    );
+    let Light::Environment(env) = &d.lights[2] else {
+        panic!()
+    };
+    assert!(close(env.le(DVec3::X), 2.0 * EQUAL_ENERGY_SRGB, 1e-12));
+    assert!(matches!(**env, Environment::Constant { .. }));
+    let d = load(
+        &scene(&body(
+            r#"<emitter type="envmap"><string name="filename" value="env.exr"/><float name="scale" value="0.5"/>
+<transform name="to_world"><rotate y="1" angle="90"/></transform></emitter>"#,
+        )),
+        dir.path(),
+    );
+    let Light::Environment(env) = &d.lights[2] else {
+        panic!()
+    };
+    assert!(close(env.le(DVec3::Y), DVec3::new(0.5, 1.0, 1.5), 1e-6));
+    let e = load_err(&scene(&body(
+        r#"<emitter type="envmap"><string name="filename" value="env.exr"/>
+<transform name="to_world"><scale value="2"/></transform></emitter>"#,
+    )));
+    assert!(e.contains("to_world must be a rotation"), "{e}");
+}
+
+/// direct and path (max_depth; −1 is our longest path); no integrator is Mitsuba's path.
+#[test]
+fn integrators() {
+    let with = |i: &str| {
+        load(
+            &scene(&format!("{i}<shape type=\"rectangle\"/>")),
+            Path::new("."),
+        )
+    };
+    assert_eq!(
+        with(r#"<integrator type="direct"/>"#).integrator,
+        Integrator::Direct
+    );
+    let p = with(r#"<integrator type="path"><integer name="max_depth" value="5"/></integrator>"#);
+    assert_eq!(p.integrator, Integrator::Path { max_depth: 5 });
+    let p = with(r#"<integrator type="path"><integer name="max_depth" value="-1"/></integrator>"#);
+    assert_eq!(p.integrator, Integrator::Path { max_depth: 1024 });
+    assert_eq!(with("").integrator, Integrator::Path { max_depth: 1024 });
+    let e = load_err(&scene(
+        r#"<integrator type="volpath"/><shape type="rectangle"/>"#,
+    ));
+    assert!(
+        e.starts_with("7: <integrator type=\"volpath\">") && e.contains("not supported"),
+        "{e}"
+    );
+}
+
+/// Errors name the element and line; `--lenient` turns ignorable ones into warnings.
+#[test]
+fn errors_and_lenient() {
+    let e = load_err(&scene(
+        r#"<shape type="rectangle"><bsdf type="dielectric"/></shape>"#,
+    ));
+    assert!(
+        e.starts_with("7: <bsdf type=\"dielectric\">: BSDF 'dielectric' is not supported"),
+        "{e}"
+    );
+    let text = scene(
+        r#"<shape type="rectangle"><bsdf type="diffuse"><float name="shininess" value="3"/></bsdf></shape>"#,
+    );
+    let e = load_err(&text);
+    assert!(
+        e.contains("parameter 'shininess'") && e.contains("--lenient"),
+        "{e}"
+    );
+    let l = parse(&text, Path::new("."), &opts(&[], true)).unwrap();
+    assert_eq!(l.warnings.len(), 1);
+    assert!(
+        l.warnings[0].starts_with("7: <float name=\"shininess\">"),
+        "{:?}",
+        l.warnings
+    );
+    for (bad, says) in [
+        (
+            r#"<scene version="0.6.0"></scene>"#,
+            "version 0.6.0 is not supported",
+        ),
+        (
+            r#"<scene version="3.0.0"><shape type="rectangle"/></scene>"#,
+            "no <sensor>",
+        ),
+        (
+            r#"<scene version="3.0.0"><include filename="x.xml"/></scene>"#,
+            "<include> is not supported",
+        ),
+        (r#"<scene version="3.0.0"><shape"#, "invalid XML"),
+        (
+            r#"<!DOCTYPE x [<!ENTITY a "b">]><scene version="3.0.0"/>"#,
+            "invalid XML",
+        ),
+    ] {
+        let e = load_err(bad);
+        assert!(e.contains(says), "{bad}: {e}");
+    }
+    // A BSDF that wraps itself ends at the nesting cap.
+    let e = load_err(&scene(
+        r#"<bsdf type="twosided" id="loop"><ref id="loop"/></bsdf><shape type="rectangle"><ref id="loop"/></shape>"#,
+    ));
+    assert!(e.contains("nest deeper"), "{e}");
+    let e = load_err(&scene(
+        r#"<shape type="rectangle"><ref id="missing"/></shape>"#,
+    ));
+    assert!(e.contains("no element has id 'missing'"), "{e}");
+}
+
+/// `glints render X.xml -D ...` through the CLI entry point; -D on a TOML scene is refused.
+#[test]
+fn cli_renders_xml_with_defines() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba/diffuse-constant.xml");
+    let out = dir.path().join("x.exr");
+    let args = glints::render::cli::RenderArgs {
+        scene: Some(xml),
+        output: out.clone(),
+        png: None,
+        width: None,
+        height: None,
+        spp: None,
+        method: None,
+        tolerance: None,
+        lod_threshold: None,
+        integrator: None,
+        max_depth: None,
+        threads: 0,
+        quiet: true,
+        compare_smooth: false,
+        defines: vec!["width=16".into(), "height=8".into(), "spp=2".into()],
+        lenient: false,
+    };
+    glints::render::cli::run_render(&args).unwrap();
+    let img = glints::io::read_image(&out).unwrap();
+    assert_eq!((img.width, img.height), (16, 8));
+    let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
+    let e = load_any(&toml, &opts(&["a=1"], false)).err().unwrap();
+    assert!(e.contains("-D parameters apply to Mitsuba XML"), "{e}");
+}
+
+/// PLY: ASCII, binary little- and big-endian read the same mesh (a quad fan-triangulated,
+/// normals and UVs kept, an extra element skipped); bad files are errors; a TOML scene
+/// takes `mesh = "file.ply"`.
+#[test]
+fn ply_meshes() {
+    use glints::scene::ply::parse_ply;
+    let verts = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let header = |format: &str| {
+        format!(
+            "ply\nformat {format} 1.0\ncomment test\nelement vertex 4\nproperty float x\n\
+             property float y\nproperty float z\nproperty float nx\nproperty float ny\n\
+             property float nz\nproperty float s\nproperty float t\nelement face 1\n\
+             property list uchar int vertex_indices\nelement extra 1\nproperty double w\nend_header\n"
+        )
+    };
+    let mut ascii = header("ascii");
+    for v in &verts {
+        ascii.push_str(&format!(
+            "{} {} {} 0 0 1 {} {}\n",
+            v[0], v[1], v[2], v[0], v[1]
+        ));
+    }
+    ascii.push_str("4 0 1 2 3\n7.5\n");
+    let binary = |big: bool| {
+        let mut b = header(if big {
+            "binary_big_endian"
+        } else {
+            "binary_little_endian"
+        })
+        .into_bytes();
+        let f = |b: &mut Vec<u8>, x: f32| {
+            b.extend(if big {
+                x.to_be_bytes()
+            } else {
+                x.to_le_bytes()
+            })
+        };
+        for v in &verts {
+            for x in [v[0], v[1], v[2], 0.0, 0.0, 1.0, v[0], v[1]] {
+                f(&mut b, x);
+            }
+        }
+        b.push(4);
+        for i in 0..4i32 {
+            b.extend(if big {
+                i.to_be_bytes()
+            } else {
+                i.to_le_bytes()
+            });
+        }
+        b.extend(if big {
+            7.5f64.to_be_bytes()
+        } else {
+            7.5f64.to_le_bytes()
+        });
+        b
+    };
+    let a = parse_ply(ascii.as_bytes()).unwrap();
+    assert_eq!(a.indices, vec![[0, 1, 2], [0, 2, 3]]);
+    assert_eq!(a.normals.as_ref().unwrap()[2], Vec3::Z);
+    assert_eq!(a.uvs.as_ref().unwrap()[2], glam::Vec2::new(1.0, 1.0));
+    for big in [false, true] {
+        let b = parse_ply(&binary(big)).unwrap();
+        assert_eq!(
+            (&b.positions, &b.indices, &b.uvs),
+            (&a.positions, &a.indices, &a.uvs)
+        );
+    }
+    let bad_index = ascii.replace("4 0 1 2 3", "3 0 1 9");
+    assert!(parse_ply(bad_index.as_bytes())
+        .unwrap_err()
+        .contains("names vertex 9"));
+    let huge =
+        header("binary_little_endian").replace("element vertex 4", "element vertex 4000000000");
+    assert!(parse_ply(huge.as_bytes())
+        .unwrap_err()
+        .contains("more than the"));
+    assert!(parse_ply(b"plx\n").unwrap_err().contains("end_header"));
+    // A TOML scene with a PLY mesh.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("quad.ply"), &ascii).unwrap();
+    let toml = r#"
+[camera]
+position = [0.5, 0.5, 3]
+look_at = [0.5, 0.5, 0]
+[materials.white]
+type = "diffuse"
+albedo = 0.5
+[[objects]]
+mesh = "quad.ply"
+material = "white"
+[[lights]]
+type = "point"
+position = [0, 0, 2]
+intensity = 1
+"#;
+    let d = glints::scene::file::parse(toml, dir.path()).unwrap();
+    assert_eq!(d.objects[0].mesh.indices.len(), 2);
+}
