@@ -108,7 +108,7 @@ fn committed_scenes_render() {
     }
     // Mitsuba 3.9.1's image means at 128×96 (scripts/mitsuba_agreement.py).
     for (name, mitsuba_mean) in [
-        ("rough-conductor-point.xml", 0.015_18),
+        ("rough-conductor-point.xml", 0.066_34),
         ("smooth-conductor-constant.xml", 0.635_4),
     ] {
         let desc = get(name, &["spp=16"]);

@@ -27,7 +27,7 @@
 
     <bsdf type="roughconductor" id="plate">
         <string name="distribution" value="beckmann"/>
-        <float name="alpha" value="0.15"/>
+        <float name="alpha" value="0.25"/>
         <rgb name="eta" value="0.2, 0.92, 1.1"/>
         <rgb name="k" value="3.91, 2.45, 2.14"/>
     </bsdf>
@@ -52,7 +52,7 @@
     </shape>
 
     <emitter type="point">
-        <point name="position" x="1.5" y="3" z="2.5"/>
+        <point name="position" x="0.5" y="3" z="-1.5"/>
         <rgb name="intensity" value="15, 15, 15"/>
     </emitter>
 </scene>

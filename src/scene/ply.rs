@@ -5,9 +5,9 @@
 //! `vertex_indices` (or `vertex_index`) list, polygons fan-triangulated. Other elements and
 //! properties are skipped. UVs are kept as in the file (`v` not flipped), like OBJ's.
 //!
-//! No maintained PLY crate was found (`ply-rs` has had no release since 2020), hence this
-//! reader. Work is bounded by the file size: every element count is checked against the
-//! bytes left before anything is allocated.
+//! The usual crate, `ply-rs` 0.1.3, is no longer maintained upstream, hence this reader.
+//! Work is bounded by the file size: every element count is checked against the bytes left
+//! before anything is allocated.
 
 use crate::trace::TriangleMesh;
 use glam::{Vec2, Vec3};
