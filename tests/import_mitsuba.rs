@@ -693,3 +693,96 @@ intensity = 1
     let d = glints::scene::file::parse(toml, dir.path()).unwrap();
     assert_eq!(d.objects[0].mesh.indices.len(), 2);
 }
+
+/// The rest of the documented subset: thinlens, hdrfilm and sampler defaults, ignorable
+/// parameters under `--lenient`, 9-number matrices, obj `flip_tex_coords`, equal
+/// `alpha_u`/`alpha_v` (unequal refused), `specular_reflectance`, emitters' `to_world` and
+/// `<float>` powers, and the XML bounds.
+#[test]
+fn remaining_subset_and_bounds() {
+    let d = load(
+        r#"<scene version="3.0.0"><sensor type="thinlens"><float name="fov" value="30"/>
+<float name="aperture_radius" value="0.1"/><float name="focus_distance" value="4"/></sensor>
+<emitter type="point"><transform name="to_world"><translate x="1" y="2" z="3"/></transform>
+<float name="intensity" value="2"/></emitter>
+<emitter type="directional"><transform name="to_world"><matrix value="0 0 1  0 1 0  -1 0 0"/></transform>
+<rgb name="irradiance" value="1"/></emitter>
+<shape type="rectangle"><bsdf type="roughconductor"><float name="alpha_u" value="0.2"/>
+<float name="alpha_v" value="0.2"/><rgb name="specular_reflectance" value="1"/></bsdf></shape></scene>"#,
+        Path::new("."),
+    );
+    assert_eq!((d.film.width, d.film.height, d.film.spp), (768, 576, 4));
+    assert_eq!(
+        (d.camera.aperture_radius, d.camera.focus_distance),
+        (0.1, 4.0)
+    );
+    assert_eq!(
+        d.lights[0],
+        Light::Point {
+            position: DVec3::new(1.0, 2.0, 3.0),
+            intensity: DVec3::splat(2.0)
+        }
+    );
+    // The matrix (row-major) maps Mitsuba's default direction +z to +x, the way light
+    // travels: ours points back to the light, −x.
+    let Light::Directional { direction, .. } = d.lights[1] else {
+        panic!()
+    };
+    assert!(close(direction, DVec3::NEG_X, 1e-12), "{direction}");
+    let Material::Smooth(s) = &d.materials[0] else {
+        panic!()
+    };
+    assert_eq!(s.microfacet.alpha, 0.2);
+    for bad in [
+        r#"<float name="alpha_u" value="0.2"/><float name="alpha_v" value="0.3"/>"#,
+        r#"<rgb name="specular_reflectance" value="0.5"/>"#,
+    ] {
+        let e = load_err(&scene(&format!(
+            r#"<shape type="rectangle"><bsdf type="roughconductor">{bad}</bsdf></shape>"#
+        )));
+        assert!(e.contains("not supported"), "{e}");
+    }
+    // Ignorable parameters: errors, or one warning each when lenient.
+    let ignorable = r#"<scene version="3.0.0"><integrator type="direct"><integer name="emitter_samples" value="2"/></integrator>
+<sensor type="perspective"><float name="fov" value="30"/><float name="near_clip" value="0.1"/>
+<sampler type="stratified"><integer name="sample_count" value="9"/><integer name="seed" value="3"/></sampler>
+<film type="hdrfilm"><string name="pixel_format" value="rgb"/></film></sensor>
+<emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+<shape type="rectangle"><bsdf type="roughplastic"><boolean name="sample_visible" value="true"/>
+<boolean name="nonlinear" value="true"/></bsdf></shape></scene>"#;
+    let e = load_err(ignorable);
+    assert!(e.contains("--lenient"), "{e}");
+    let l = parse(ignorable, Path::new("."), &opts(&[], true)).unwrap();
+    assert_eq!(l.warnings.len(), 7, "{:#?}", l.warnings);
+    assert_eq!(l.scene.film.spp, 9);
+    // flip_tex_coords = false: the OBJ's v is flipped as for Mitsuba's own UVs.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("t.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0.25\nvt 1 0.25\nvt 0 1\nf 1/1 2/2 3/3\n",
+    )
+    .unwrap();
+    let d = load(
+        &scene(
+            r#"<shape type="obj"><string name="filename" value="t.obj"/>
+<boolean name="flip_tex_coords" value="false"/></shape>"#,
+        ),
+        dir.path(),
+    );
+    assert_eq!(d.objects[0].mesh.uvs.as_ref().unwrap()[0].y, 0.75);
+    // --lenient on a TOML scene is refused.
+    let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
+    let e = load_any(&toml, &opts(&[], true)).err().unwrap();
+    assert!(e.contains("--lenient applies to Mitsuba XML"), "{e}");
+    // Bounds: XML node count, substituted value size.
+    let many = format!(
+        "<scene version=\"3.0.0\">{}</scene>",
+        "<a/>".repeat(glints::import::mitsuba::MAX_XML_NODES as usize)
+    );
+    assert!(load_err(&many).contains("invalid XML"));
+    let big = scene(&format!(
+        r#"<default name="x" value="{}"/><shape type="rectangle"><string name="s" value="$x$x"/></shape>"#,
+        "1".repeat(40_000)
+    ));
+    assert!(load_err(&big).contains("grows past"));
+}
