@@ -22,6 +22,8 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         quiet: true,
         compare_smooth: false,
         demo: "lamps".into(),
+        defines: Vec::new(),
+        lenient: false,
     }
 }
 

@@ -204,6 +204,8 @@ fn cli_integrator_flags() {
         quiet: true,
         compare_smooth: false,
         demo: "lamps".into(),
+        defines: Vec::new(),
+        lenient: false,
     };
     let mean = || {
         let img = glints::io::read_image(&dir.path().join("out.exr")).unwrap();
@@ -453,6 +455,8 @@ fn sky_demo_as_documented() {
         quiet: true,
         compare_smooth: false,
         demo: "nope".into(),
+        defines: Vec::new(),
+        lenient: false,
     };
     let err = run_render(&args).unwrap_err();
     assert!(err.contains("--demo") && err.contains("nope"), "{err}");
