@@ -8,9 +8,11 @@
 //! - [`lights`]: point, directional, sphere, environment, rectangle and mesh lights and
 //!   their sampling.
 //! - [`scene`]: camera, meshes, scene files, the built-in demo.
-//! - [`render`]: the direct-lighting renderer and its CLI entry points.
-//! - [`bench`](mod@bench): `glints bench` and `glints chart`, P-NDF and scene-level speed
-//!   against accuracy.
+//! - [`render`]: the renderer (pixels, tiles, film around an integrator).
+//! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
+//!   `glints bench` and `glints chart`.
+//! - [`cli`]: the `glints` subcommands (`render`, `gen-normalmap`, `ndf`, `bench`,
+//!   `chart`).
 
 pub mod bench;
 pub mod bsdf;

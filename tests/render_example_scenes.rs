@@ -2,7 +2,7 @@
 //! OBJ mesh written here: both load, render tiny through the CLI entry point, and give a
 //! lit image with glints (P-NDF queries made, non-black pixels) and both output files.
 
-use glints::render::cli::{run_render, RenderArgs};
+use glints::cli::render::{run_render, RenderArgs};
 use std::path::{Path, PathBuf};
 
 fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {

@@ -3,11 +3,11 @@
 //! strategies, and the P-NDF render of an environment-lit glint plane against brute force.
 
 use glam::DVec3;
+use glints::cli::render::{run_render, RenderArgs};
 use glints::integrators::path;
 use glints::integrators::{Counters, LookupKind, Strategy};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::Method;
-use glints::render::cli::{run_render, RenderArgs};
 use glints::render::{render, Film, Mode, RenderSettings};
 use glints::scene::file::parse;
 use glints::scene::{Integrator, SceneDesc};

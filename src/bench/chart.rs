@@ -8,7 +8,7 @@ use super::workload::{
 use crate::ndf::Method;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Where the chart font is read from (Debian package `fonts-dejavu-core`).
 pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
@@ -171,74 +171,41 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
     curves
 }
 
-/// `glints chart` options.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ChartArgs {
-    /// The quick workload (see `glints bench --quick`).
-    #[arg(long)]
-    pub quick: bool,
-    /// Output directory of the PNGs.
-    #[arg(long, default_value = "docs/images")]
-    pub out: PathBuf,
-    /// Cache directory of the converged reference.
-    #[arg(long, default_value = "target/glints-cache")]
-    pub cache: PathBuf,
-    /// Also write the curve rows as CSV here.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// Scene level instead: a window of the demo scene rendered by brute force and by the
-    /// P-NDF methods, against a converged brute-force render (`speed-accuracy-scene.png`).
-    #[arg(long)]
-    pub scene: bool,
-    /// `--scene` window width, pixels (at the 800×600 demo's pixel scale).
-    #[arg(long, default_value_t = 160)]
-    pub width: usize,
-    /// `--scene` window height, pixels.
-    #[arg(long, default_value_t = 120)]
-    pub height: usize,
-    /// `--scene` rays per pixel of the converged reference (cached).
-    #[arg(long, default_value_t = 16384)]
-    pub reference_spp: u32,
-}
-
-/// Runs `glints chart`: `speed-accuracy.png` and `time-vs-footprint.png` in `args.out`;
-/// with `--scene`, [`run_scene_chart`] instead.
-pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
-    if args.scene {
-        return run_scene_chart(
-            args.width,
-            args.height,
-            args.reference_spp,
-            &args.out,
-            &args.cache,
-        );
-    }
-    let w = if args.quick {
+/// `glints chart` without `--scene`: the P-NDF workload (`quick`: the small one) measured,
+/// its table printed (and written as CSV to `csv`), `speed-accuracy.png` and
+/// `time-vs-footprint.png` written in `out`.
+pub fn run_pndf_charts(
+    quick: bool,
+    out: &Path,
+    cache: &Path,
+    csv: Option<&Path>,
+) -> Result<(), String> {
+    let w = if quick {
         Workload::quick()
     } else {
         Workload::full()
     };
-    let maps = build_cases(&w, &args.cache)?;
+    let maps = build_cases(&w, cache)?;
     let rows = run(&maps, Sweep::Curves)?;
     print!("{}", table(&rows));
-    if let Some(p) = &args.csv {
+    if let Some(p) = csv {
         write_csv(&rows, p)?;
     }
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     log_log_chart(
-        &args.out.join("speed-accuracy.png"),
+        &out.join("speed-accuracy.png"),
         "P-NDF: error against time per query",
         "seconds per query (1 thread)",
         "mean of max|ΔD| / max D",
         &speed_accuracy_curves(&rows),
     )?;
-    let size = if args.quick { 128 } else { 512 };
-    let sigmas: &[f64] = if args.quick {
+    let size = if quick { 128 } else { 512 };
+    let sigmas: &[f64] = if quick {
         &[0.5, 1.0, 2.0, 4.0, 8.0]
     } else {
         &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
     };
-    let timings = footprint_timings(size, sigmas, if args.quick { 200 } else { 50 })?;
+    let timings = footprint_timings(size, sigmas, if quick { 200 } else { 50 })?;
     let curves: Vec<Curve> = ["exact", "yan14", "lod", "smooth", "auto", "yan16", "wu25"]
         .iter()
         .map(|m| Curve {
@@ -254,7 +221,7 @@ pub fn run_chart(args: &ChartArgs) -> Result<(), String> {
         println!("{}: {:?}", c.label, c.points);
     }
     log_log_chart(
-        &args.out.join("time-vs-footprint.png"),
+        &out.join("time-vs-footprint.png"),
         &format!("Time per query against footprint size (scratches {size}², σr = 0.005)"),
         "footprint σ (texels)",
         "seconds per query (1 thread)",

@@ -1,8 +1,11 @@
 //! The `glints` command line: renders scenes, evaluates P-NDFs, benchmarks methods.
 
 use clap::{Parser, Subcommand};
+use glints::cli::bench::{run_bench, BenchArgs};
+use glints::cli::chart::{run_chart, ChartArgs};
+use glints::cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
 use glints::cli::ndf::NdfArgs;
-use glints::render::cli::{run_gen_normalmap, run_render, GenNormalMapArgs, RenderArgs};
+use glints::cli::render::{run_render, RenderArgs};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -28,9 +31,9 @@ enum Command {
     Ndf(NdfArgs),
     /// P-NDF queries/s, error and memory per method; `--stability` for the failure cases;
     /// `--scene FILE` for render time and image error per film size and method.
-    Bench(glints::bench::BenchArgs),
+    Bench(BenchArgs),
     /// Speed–accuracy charts (PNG).
-    Chart(glints::bench::ChartArgs),
+    Chart(ChartArgs),
 }
 
 fn info() -> Result<(), String> {
@@ -53,8 +56,8 @@ fn main() -> ExitCode {
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),
         Some(Command::GenNormalmap(args)) => run_gen_normalmap(&args),
         Some(Command::Ndf(args)) => glints::cli::ndf::run(&args),
-        Some(Command::Bench(args)) => glints::bench::run_bench(&args),
-        Some(Command::Chart(args)) => glints::bench::run_chart(&args),
+        Some(Command::Bench(args)) => run_bench(&args),
+        Some(Command::Chart(args)) => run_chart(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

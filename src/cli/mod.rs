@@ -1,3 +1,8 @@
-//! Command-line subcommands that are not the renderer's (`glints ndf`).
+//! The `glints` subcommands, one module each; `src/bin/glints.rs` parses and dispatches.
+//! Modules here use the library; nothing in the library uses them.
 
+pub mod bench;
+pub mod chart;
+pub mod gen_normalmap;
 pub mod ndf;
+pub mod render;

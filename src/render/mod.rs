@@ -1,7 +1,5 @@
-//! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]), and
-//! the CLI entry points.
+//! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]).
 
-pub mod cli;
 pub mod film;
 pub mod integrator;
 

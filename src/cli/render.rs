@@ -1,11 +1,9 @@
-//! Command-line entry points `glints render` and `glints gen-normalmap`, callable from
-//! `src/bin/glints.rs`.
+//! `glints render`: loads a scene, applies the command-line overrides, renders and writes
+//! the EXR and PNG.
 
-use super::film::Film;
-use super::integrator::{render, Mode, RenderSettings, RenderSummary};
-use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb, write_exr_rgb};
-use crate::ndf::procedural::{generate_normals, SurfaceKind};
+use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb};
 use crate::ndf::Method;
+use crate::render::{render, Film, Mode, RenderSettings, RenderSummary};
 use crate::scene::{demo, file, Integrator, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
@@ -72,23 +70,6 @@ pub const MAX_THREADS: usize = 256;
 
 /// Sub-pixel rays per pixel of the brute-force reference render when `--spp` is not given.
 pub const REFERENCE_SPP: u32 = 256;
-
-/// `glints gen-normalmap --kind K --size N -o map.exr`
-#[derive(Args, Debug, Clone)]
-pub struct GenNormalMapArgs {
-    /// scratches, brushed, bumps or flakes.
-    #[arg(long)]
-    pub kind: String,
-    /// Width and height in texels.
-    #[arg(long, default_value_t = 512)]
-    pub size: usize,
-    /// Random seed.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Output EXR (float, signed normals).
-    #[arg(short, long)]
-    pub output: PathBuf,
-}
 
 /// Loads (or builds) the scene, applies the overrides, renders and writes the images.
 pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
@@ -213,16 +194,4 @@ fn peak_memory_mb() -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
-}
-
-/// Writes a procedural normal map as a float EXR holding signed `(nx, ny, nz)`.
-pub fn run_gen_normalmap(args: &GenNormalMapArgs) -> Result<(), String> {
-    let kind: SurfaceKind = args.kind.parse()?;
-    // 8192² RGB stays within what the image reader accepts (MAX_IMAGE_VALUES).
-    if args.size == 0 || args.size > 8192 {
-        return Err(format!("--size must be in 1..=8192, got {}", args.size));
-    }
-    let normals = generate_normals(kind, args.size, args.size, args.seed);
-    let rgb: Vec<f32> = normals.iter().flatten().copied().collect();
-    write_exr_rgb(&args.output, args.size, args.size, &rgb).map_err(|e| e.to_string())
 }
