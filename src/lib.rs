@@ -11,7 +11,7 @@
 //! - [`render`]: the renderer (pixels, tiles, film around an integrator).
 //! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
 //!   `glints bench` and `glints chart`.
-//! - [`cli`]: the `glints` subcommands (`render`, `gen-normalmap`, `ndf`, `bench`,
+//! - [`cli`]: the `glints` subcommands (`render`, `stitch`, `gen-normalmap`, `ndf`, `bench`,
 //!   `chart`).
 
 pub mod bench;

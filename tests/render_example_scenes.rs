@@ -9,7 +9,6 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
     RenderArgs {
         scene: Some(scene),
         output,
-        png: None,
         width: Some(48),
         height: Some(36),
         spp: None,
@@ -18,9 +17,8 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         lod_threshold: None,
         integrator: None,
         max_depth: None,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
+        ..RenderArgs::default()
     }
 }
 

@@ -191,7 +191,6 @@ fn cli_integrator_flags() {
     let args = |integrator: Option<&str>, max_depth: Option<u32>| RenderArgs {
         scene: Some(scene.clone()),
         output: dir.path().join("out.exr"),
-        png: None,
         width: Some(4),
         height: Some(4),
         spp: Some(256),
@@ -200,9 +199,8 @@ fn cli_integrator_flags() {
         lod_threshold: None,
         integrator: integrator.map(str::to_string),
         max_depth,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
+        ..RenderArgs::default()
     };
     let mean = || {
         let img = glints::io::read_image(&dir.path().join("out.exr")).unwrap();

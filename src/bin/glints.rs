@@ -6,6 +6,7 @@ use glints::cli::chart::{run_chart, ChartArgs};
 use glints::cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
 use glints::cli::ndf::NdfArgs;
 use glints::cli::render::{run_render, RenderArgs};
+use glints::cli::stitch::{run_stitch, StitchArgs};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -25,6 +26,8 @@ enum Command {
     Info,
     /// Render a scene file, or the built-in demo when none is given.
     Render(RenderArgs),
+    /// Assemble crops and tiles (EXR data windows) into the whole image.
+    Stitch(StitchArgs),
     /// Write a procedural normal map (EXR).
     GenNormalmap(GenNormalMapArgs),
     /// Evaluate one P-NDF over a window of the disk and write it as an EXR.
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
     let result = match Cli::parse().command {
         None | Some(Command::Info) => info(),
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),
+        Some(Command::Stitch(args)) => run_stitch(&args),
         Some(Command::GenNormalmap(args)) => run_gen_normalmap(&args),
         Some(Command::Ndf(args)) => glints::cli::ndf::run(&args),
         Some(Command::Bench(args)) => run_bench(&args),

@@ -3,6 +3,8 @@
 
 pub mod bench;
 pub mod chart;
+pub mod farm;
 pub mod gen_normalmap;
 pub mod ndf;
 pub mod render;
+pub mod stitch;

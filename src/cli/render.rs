@@ -1,13 +1,18 @@
-//! `glints render`: loads a scene, applies the command-line overrides, renders and writes
-//! the EXR and PNG.
+//! `glints render`: loads a scene, applies the command-line overrides, renders (the whole
+//! film, a crop or a tile; one frame or a sequence) and writes the EXR and PNG.
 
-use crate::io::{check_writable, same_file, stage_exr_rgb, stage_png_srgb};
+use super::farm::{check_crop, frame_path, parse_crop, parse_frames, tile_band, FrameRange};
+use crate::io::tonemap::{preview, MAX_EXPOSURE_EV};
+use crate::io::{
+    check_writable, same_file, stage_exr_rgb_window, stage_png_srgb, ExrWindow, Tonemap,
+};
 use crate::ndf::Method;
-use crate::render::{render, Film, Mode, RenderSettings, RenderSummary};
-use crate::scene::{demo, file, Integrator, SceneDesc};
+use crate::render::{render_window, Film, Mode, PixelWindow, RenderSettings, RenderSummary};
+use crate::scene::animation::Animation;
+use crate::scene::{demo, file, Integrator, RenderScene, SceneDesc};
 use crate::trace::Device;
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `glints render [SCENE] ...`
 #[derive(Args, Debug, Clone)]
@@ -60,9 +65,66 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub quiet: bool,
     /// Render the scene twice, glint materials replaced by their smooth baseline on the
-    /// right half.
+    /// right half (not with `--crop` or `--tiles`).
     #[arg(long)]
     pub compare_smooth: bool,
+    /// PNG exposure in stops: values scaled by 2^EV before `--tonemap` (the EXR stays
+    /// linear), at most ±64.
+    #[arg(
+        long,
+        value_name = "EV",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub exposure: f64,
+    /// PNG tone curve: `clamp` (to [0, 1]), `aces` (Narkowicz 2015 fit) or `reinhard`
+    /// (x/(1+x)); the EXR stays linear.
+    #[arg(long, default_value = "clamp")]
+    pub tonemap: Tonemap,
+    /// Render only the pixels X0..X1 of rows Y0..Y1 (half-open): the EXR's data window is
+    /// the crop inside the full film's display window; the PNG shows the crop.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop, conflicts_with = "tiles")]
+    pub crop: Option<PixelWindow>,
+    /// Split the film into N horizontal bands of rows and render the one `--tile-index`
+    /// names (an EXR with that band as its data window).
+    #[arg(long, value_name = "N", requires = "tile_index")]
+    pub tiles: Option<usize>,
+    /// Which band of `--tiles`, 0 (top) to N − 1.
+    #[arg(long, value_name = "I", requires = "tiles")]
+    pub tile_index: Option<usize>,
+    /// Frames A..B (B excluded) or K of the scene's `[animation]`, each written to the
+    /// output names with the frame number: `-o shot.exr` gives `shot.0000.exr`, … (or `%04d`
+    /// in the name is replaced).
+    #[arg(long, value_name = "A..B", value_parser = parse_frames)]
+    pub frames: Option<FrameRange>,
+}
+
+impl Default for RenderArgs {
+    /// The command line `glints render` with no arguments.
+    fn default() -> Self {
+        RenderArgs {
+            scene: None,
+            output: PathBuf::from("render.exr"),
+            png: None,
+            width: None,
+            height: None,
+            spp: None,
+            method: None,
+            tolerance: None,
+            lod_threshold: None,
+            integrator: None,
+            max_depth: None,
+            threads: 0,
+            quiet: false,
+            compare_smooth: false,
+            exposure: 0.0,
+            tonemap: Tonemap::Clamp,
+            crop: None,
+            tiles: None,
+            tile_index: None,
+            frames: None,
+        }
+    }
 }
 
 /// Largest `--threads`.
@@ -71,7 +133,8 @@ pub const MAX_THREADS: usize = 256;
 /// Sub-pixel rays per pixel of the brute-force reference render when `--spp` is not given.
 pub const REFERENCE_SPP: u32 = 256;
 
-/// Loads (or builds) the scene, applies the overrides, renders and writes the images.
+/// Loads (or builds) the scene, applies the overrides, renders and writes the images (one
+/// pair per frame of `--frames`); the summary adds up every render.
 pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let png = args
         .png
@@ -91,16 +154,34 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             args.threads
         ));
     }
+    if !(args.exposure.abs() <= MAX_EXPOSURE_EV) {
+        return Err(format!(
+            "--exposure must be a number of stops in -{MAX_EXPOSURE_EV}..={MAX_EXPOSURE_EV}, \
+             got {}",
+            args.exposure
+        ));
+    }
+    let split = args.crop.is_some() || args.tiles.is_some() || args.tile_index.is_some();
+    if args.crop.is_some() && (args.tiles.is_some() || args.tile_index.is_some()) {
+        return Err("--crop and --tiles cannot be combined".into());
+    }
+    if args.tiles.is_some() != args.tile_index.is_some() {
+        return Err("--tiles N and --tile-index I go together".into());
+    }
+    if split && args.compare_smooth {
+        return Err("--compare-smooth renders the whole film; not with --crop or --tiles".into());
+    }
     // Before any work: both outputs must be writable, so a bad --png cannot fail after
     // the render (and after the EXR was replaced).
+    let first = args.frames.map(|f| f.start);
     for p in [&args.output, &png] {
-        check_writable(p).map_err(|e| e.to_string())?;
+        check_writable(&named(p, first)).map_err(|e| e.to_string())?;
     }
     let start = std::time::Instant::now();
-    let mut desc: SceneDesc = match &args.scene {
+    let (mut desc, animation): (SceneDesc, Option<Animation>) = match &args.scene {
         // Glint materials are built once, with the overriding method if one is given.
-        Some(path) => file::load_with_method(path, args.method)?,
-        None => demo::demo_scene(800, 600)?,
+        Some(path) => file::load_animated(path, args.method)?,
+        None => (demo::demo_scene(800, 600)?, None),
     };
     if let Some(t) = args.tolerance {
         desc.set_tolerance(t)?;
@@ -120,6 +201,21 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         desc.integrator =
             Integrator::from_name(name, depth).map_err(|e| format!("--integrator: {e}"))?;
     }
+    let frames: Vec<Option<u32>> = match (args.frames, &animation) {
+        (None, None) => vec![None],
+        // A scene with an animation and no --frames: its frame 0.
+        (None, Some(_)) => vec![Some(0)],
+        (Some(f), Some(a)) if f.end <= a.frames => (f.start..f.end).map(Some).collect(),
+        (Some(f), Some(a)) => {
+            return Err(format!(
+                "--frames {}..{} goes past the scene's {} frames (0..{})",
+                f.start, f.end, a.frames, a.frames
+            ))
+        }
+        (Some(_), None) => {
+            return Err("--frames needs a scene file with an [animation] table".into())
+        }
+    };
     let reference = desc.is_reference_render()?;
     let width = args.width.unwrap_or(desc.film.width);
     let height = args.height.unwrap_or(desc.film.height);
@@ -129,6 +225,14 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         desc.film.spp
     });
     crate::scene::check_film(width, height, spp)?;
+    let window = match (args.crop, args.tiles, args.tile_index) {
+        (Some(crop), _, _) => {
+            check_crop(crop, width, height)?;
+            crop
+        }
+        (None, Some(n), Some(i)) => tile_band(n, i, width, height)?,
+        _ => PixelWindow::full(width, height),
+    };
     let settings = RenderSettings {
         width,
         height,
@@ -146,33 +250,39 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         progress: !args.quiet,
         tile_size: 16,
     };
-    let camera = desc.camera.camera(width, height)?;
     let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let setup = start.elapsed().as_secs_f64();
-    let (mut film, mut summary) = render(&desc.build(&device)?, &camera, &settings)?;
+    let mut total = RenderSummary::default();
+    for frame in frames {
+        let mut at_frame = desc.clone();
+        if let (Some(a), Some(k)) = (&animation, frame) {
+            a.apply(k, &mut at_frame)?;
+        }
+        let render = |scene: &RenderScene| {
+            let camera = at_frame.camera.camera(width, height)?;
+            render_window(scene, &camera, &settings, window, &|_| true).map_err(|e| e.to_string())
+        };
+        let (mut film, mut summary) = render(&at_frame.build(&device)?)?;
+        if args.compare_smooth {
+            let (right, s2) = render(&at_frame.with_smooth_baseline().build(&device)?)?;
+            film = Film::side_by_side(&film, &right);
+            add(&mut summary, &s2);
+        }
+        // A scene's animation without --frames renders frame 0 to the names as given.
+        let number = frame.filter(|_| args.frames.is_some());
+        let outputs = (named(&args.output, number), named(&png, number));
+        write_images(&film, window, (width, height), &outputs, args)?;
+        if !args.quiet {
+            let memory =
+                peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
+            let which = frame.map_or(String::new(), |k| format!("frame {k}: "));
+            eprintln!(
+                "{which}scene setup (maps, evaluators) {setup:.2} s; render {summary}{memory}"
+            );
+        }
+        add(&mut total, &summary);
+    }
     let capped = desc.capped_queries();
-    if args.compare_smooth {
-        let smooth = desc.with_smooth_baseline();
-        let (right, s2) = render(&smooth.build(&device)?, &camera, &settings)?;
-        film = Film::side_by_side(&film, &right);
-        summary.seconds += s2.seconds;
-        summary.camera_rays += s2.camera_rays;
-        summary.shadow_rays += s2.shadow_rays;
-        summary.bounce_rays += s2.bounce_rays;
-        summary.pndf_queries += s2.pndf_queries;
-    }
-    let rgb = film.interleaved();
-    // Both encoded before either replaces its target.
-    let exr =
-        stage_exr_rgb(&args.output, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
-    let png = stage_png_srgb(&png, film.width, film.height, &rgb).map_err(|e| e.to_string())?;
-    exr.commit().map_err(|e| e.to_string())?;
-    png.commit().map_err(|e| e.to_string())?;
-    if !args.quiet {
-        let memory =
-            peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
-        eprintln!("scene setup (maps, evaluators) {setup:.2} s; render {summary}{memory}");
-    }
     if capped > 0 {
         // Reported even with --quiet: these pixels were not computed at the asked accuracy.
         eprintln!(
@@ -184,7 +294,47 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             crate::ndf::exact::MAX_PERIODS
         );
     }
-    Ok(summary)
+    Ok(total)
+}
+
+/// `path`, or frame `frame`'s file of the sequence it names.
+fn named(path: &Path, frame: Option<u32>) -> PathBuf {
+    frame.map_or_else(|| path.to_path_buf(), |k| frame_path(path, k))
+}
+
+/// `b`'s counts and time added to `a`'s.
+fn add(a: &mut RenderSummary, b: &RenderSummary) {
+    a.seconds += b.seconds;
+    a.pixels += b.pixels;
+    a.camera_rays += b.camera_rays;
+    a.shadow_rays += b.shadow_rays;
+    a.bounce_rays += b.bounce_rays;
+    a.pndf_queries += b.pndf_queries;
+}
+
+/// Writes the EXR (linear; a data window inside the `display` film when `window` is not all
+/// of it) and the PNG preview (exposure and tone curve applied) of `film`, both encoded
+/// before either replaces its target.
+fn write_images(
+    film: &Film,
+    window: PixelWindow,
+    display: (usize, usize),
+    (exr, png): &(PathBuf, PathBuf),
+    args: &RenderArgs,
+) -> Result<(), String> {
+    let rgb = film.interleaved();
+    let exr_window = (window != PixelWindow::full(display.0, display.1)).then_some(ExrWindow {
+        display_width: display.0,
+        display_height: display.1,
+        x0: window.x0,
+        y0: window.y0,
+    });
+    let exr = stage_exr_rgb_window(exr, film.width, film.height, exr_window, &rgb)
+        .map_err(|e| e.to_string())?;
+    let shown = preview(&rgb, args.exposure, args.tonemap);
+    let png = stage_png_srgb(png, film.width, film.height, &shown).map_err(|e| e.to_string())?;
+    exr.commit().map_err(|e| e.to_string())?;
+    png.commit().map_err(|e| e.to_string())
 }
 
 /// The process's peak resident memory in MB (`VmHWM` of `/proc/self/status`; `None` where

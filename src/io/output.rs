@@ -8,8 +8,8 @@ use std::io::BufWriter;
 use std::path::Path;
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Encoding as ExrEncoding, FlatSamples, Image as ExrImage, Layer,
-    LayerAttributes, SmallVec, WritableImage,
+    AnyChannel, AnyChannels, Encoding as ExrEncoding, FlatSamples, Image as ExrImage,
+    IntegerBounds, Layer, LayerAttributes, SmallVec, WritableImage,
 };
 
 use super::atomic::TempTarget;
@@ -68,24 +68,51 @@ fn stage(
     Ok(StagedFile(target))
 }
 
-/// Writes a float32 EXR with the given named channels (each `w·h` values), ZIP compressed.
+/// Where an EXR's pixels (its data window) sit in the whole image (its display window),
+/// both with the display window's top-left corner at `(0, 0)`: pixels `x0..x0 + w` of rows
+/// `y0..y0 + h` of a `display_width × display_height` image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExrWindow {
+    pub display_width: usize,
+    pub display_height: usize,
+    pub x0: usize,
+    pub y0: usize,
+}
+
+/// Writes a float32 EXR with the given named channels (each `w·h` values), ZIP compressed;
+/// its data window is `window`'s (the whole display window when `None`).
 fn stage_exr_channels(
     path: &Path,
     w: usize,
     h: usize,
+    window: Option<ExrWindow>,
     channels: Vec<(&str, Vec<f32>)>,
 ) -> Result<StagedFile, IoError> {
     let list: SmallVec<[AnyChannel<FlatSamples>; 4]> = channels
         .into_iter()
         .map(|(name, data)| AnyChannel::new(name, FlatSamples::F32(data)))
         .collect();
+    let mut attributes = LayerAttributes::default();
+    if let Some(win) = window {
+        let origin = |v: usize| {
+            i32::try_from(v).map_err(|_| IoError::InvalidImage {
+                path: path.to_path_buf(),
+                message: format!("data window origin {v} exceeds the EXR coordinate range"),
+            })
+        };
+        attributes.layer_position = (origin(win.x0)?, origin(win.y0)?).into();
+    }
     let layer = Layer::new(
         (w, h),
-        LayerAttributes::default(),
+        attributes,
         ExrEncoding::SMALL_LOSSLESS,
         AnyChannels::sort(list),
     );
-    let image = ExrImage::from_layer(layer);
+    let mut image = ExrImage::from_layer(layer);
+    if let Some(win) = window {
+        image.attributes.display_window =
+            IntegerBounds::new((0, 0), (win.display_width, win.display_height));
+    }
     stage(path, |out| {
         image
             .write()
@@ -101,12 +128,45 @@ pub fn write_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<(),
 
 /// [`write_exr_rgb`] up to the rename: the EXR waits in its temporary file.
 pub fn stage_exr_rgb(path: &Path, w: usize, h: usize, rgb: &[f32]) -> Result<StagedFile, IoError> {
+    stage_exr_rgb_window(path, w, h, None, rgb)
+}
+
+/// [`stage_exr_rgb`] of a `w × h` part of a larger image: the EXR's data window is `w × h`
+/// at `(window.x0, window.y0)` inside the display window `window.display_width ×
+/// window.display_height` (`None`: the whole image, as [`stage_exr_rgb`]).
+pub fn stage_exr_rgb_window(
+    path: &Path,
+    w: usize,
+    h: usize,
+    window: Option<ExrWindow>,
+    rgb: &[f32],
+) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 3, rgb.len())?;
+    if let Some(win) = window {
+        if win
+            .x0
+            .checked_add(w)
+            .map_or(true, |x1| x1 > win.display_width)
+            || win
+                .y0
+                .checked_add(h)
+                .map_or(true, |y1| y1 > win.display_height)
+        {
+            return Err(IoError::InvalidImage {
+                path: path.to_path_buf(),
+                message: format!(
+                    "data window {w}×{h} at ({}, {}) is not inside the {}×{} display window",
+                    win.x0, win.y0, win.display_width, win.display_height
+                ),
+            });
+        }
+    }
     let plane = |c: usize| rgb.iter().skip(c).step_by(3).copied().collect::<Vec<f32>>();
     stage_exr_channels(
         path,
         w,
         h,
+        window,
         vec![("R", plane(0)), ("G", plane(1)), ("B", plane(2))],
     )
 }
@@ -124,7 +184,7 @@ pub fn stage_exr_luminance(
     y: &[f32],
 ) -> Result<StagedFile, IoError> {
     check_size(path, w, h, 1, y.len())?;
-    stage_exr_channels(path, w, h, vec![("Y", y.to_vec())])
+    stage_exr_channels(path, w, h, None, vec![("Y", y.to_vec())])
 }
 
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value, clamped to `[0, 1]` first;

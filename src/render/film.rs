@@ -54,3 +54,39 @@ impl Film {
         out
     }
 }
+
+/// A rectangle of film pixels: columns `x0..x1` of rows `y0..y1` (half-open).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelWindow {
+    pub x0: usize,
+    pub y0: usize,
+    pub x1: usize,
+    pub y1: usize,
+}
+
+impl PixelWindow {
+    /// Every pixel of a `width × height` film.
+    pub fn full(width: usize, height: usize) -> PixelWindow {
+        PixelWindow {
+            x0: 0,
+            y0: 0,
+            x1: width,
+            y1: height,
+        }
+    }
+
+    /// Columns.
+    pub fn width(&self) -> usize {
+        self.x1.saturating_sub(self.x0)
+    }
+
+    /// Rows.
+    pub fn height(&self) -> usize {
+        self.y1.saturating_sub(self.y0)
+    }
+
+    /// Whether the window holds at least one pixel and lies inside a `width × height` film.
+    pub fn fits(&self, width: usize, height: usize) -> bool {
+        self.x0 < self.x1 && self.y0 < self.y1 && self.x1 <= width && self.y1 <= height
+    }
+}

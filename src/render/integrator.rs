@@ -9,7 +9,7 @@
 //! mapping). The brute-force reference draws its sub-pixel rays from the full `σf` Gaussian
 //! and shades each with `G_r` around the one interpolated normal it hits.
 
-use super::film::Film;
+use super::film::{Film, PixelWindow};
 use crate::integrators::{self, Counters, Integrator, LookupKind};
 use crate::ndf::rng::Pcg32;
 use crate::scene::camera::{Camera, RayDifferential};
@@ -168,6 +168,20 @@ pub fn render_with_progress(
     settings: &RenderSettings,
     progress: &(dyn Fn(f64) -> bool + Sync),
 ) -> Result<(Film, RenderSummary), RenderError> {
+    let window = PixelWindow::full(settings.width, settings.height);
+    render_window(scene, camera, settings, window, progress)
+}
+
+/// [`render_with_progress`] of the film pixels in `window` only: a `window.width() ×
+/// window.height()` film whose every pixel is bit-identical to the same pixel of the whole
+/// render (a pixel's samples depend only on its position in the whole film).
+pub fn render_window(
+    scene: &RenderScene,
+    camera: &Camera,
+    settings: &RenderSettings,
+    window: PixelWindow,
+    progress: &(dyn Fn(f64) -> bool + Sync),
+) -> Result<(Film, RenderSummary), RenderError> {
     let (w, h) = (settings.width, settings.height);
     if w == 0
         || h == 0
@@ -190,9 +204,17 @@ pub fn render_with_progress(
             "render: the reference needs at least one ray per pixel".into(),
         ));
     }
+    if !window.fits(w, h) {
+        return Err(RenderError::Invalid(format!(
+            "render: pixel window {}..{} × {}..{} is empty or outside the {w}×{h} film",
+            window.x0, window.x1, window.y0, window.y1
+        )));
+    }
     let tile = settings.tile_size.max(1);
-    let tiles: Vec<(usize, usize)> = (0..h.div_ceil(tile))
-        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| (tx * tile, ty * tile)))
+    let (x0, y0, x1, y1) = (window.x0, window.y0, window.x1, window.y1);
+    let tiles: Vec<(usize, usize)> = (y0..y1)
+        .step_by(tile)
+        .flat_map(|ty| (x0..x1).step_by(tile).map(move |tx| (tx, ty)))
         .collect();
     let pool = worker_pool(settings.threads)?;
     let bar = if settings.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
@@ -237,17 +259,17 @@ pub fn render_with_progress(
         tiles
             .par_iter()
             .filter(|_| !cancelled.load(Ordering::Relaxed))
-            .map(|&(x0, y0)| {
+            .map(|&(tx, ty)| {
                 let mut counters = Counters::default();
                 let mut pixels = Vec::with_capacity(tile * tile);
-                for y in y0..(y0 + tile).min(h) {
-                    for x in x0..(x0 + tile).min(w) {
+                for y in ty..(ty + tile).min(y1) {
+                    for x in tx..(tx + tile).min(x1) {
                         pixels.push(render_pixel(scene, camera, settings, x, y, &mut counters));
                     }
                 }
                 bar.inc(1);
                 finished_tile();
-                (x0, y0, pixels, counters)
+                (tx, ty, pixels, counters)
             })
             .collect()
     });
@@ -255,18 +277,19 @@ pub fn render_with_progress(
     if cancelled.load(Ordering::Relaxed) {
         return Err(RenderError::Cancelled);
     }
-    let mut film = Film::new(w, h);
+    let fw = window.width();
+    let mut film = Film::new(fw, window.height());
     let mut summary = RenderSummary {
-        pixels: (w * h) as u64,
+        pixels: (fw * window.height()) as u64,
         ..Default::default()
     };
-    for (x0, y0, pixels, counters) in results {
+    for (tx, ty, pixels, counters) in results {
         summary.add(&counters);
-        let tw = (x0 + tile).min(w) - x0;
+        let tw = (tx + tile).min(x1) - tx;
         for (k, (mean, var)) in pixels.into_iter().enumerate() {
-            let (x, y) = (x0 + k % tw, y0 + k / tw);
-            film.rgb[y * w + x] = mean;
-            film.mean_variance[y * w + x] = var;
+            let i = (ty - y0 + k / tw) * fw + tx - x0 + k % tw;
+            film.rgb[i] = mean;
+            film.mean_variance[i] = var;
         }
     }
     summary.seconds = start.elapsed().as_secs_f64();

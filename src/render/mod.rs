@@ -3,7 +3,7 @@
 pub mod film;
 pub mod integrator;
 
-pub use film::Film;
+pub use film::{Film, PixelWindow};
 pub use integrator::{
-    render, render_with_progress, Mode, RenderError, RenderSettings, RenderSummary,
+    render, render_window, render_with_progress, Mode, RenderError, RenderSettings, RenderSummary,
 };

@@ -5,6 +5,7 @@
 //! loads assets, naming the file, line and field of anything wrong. Paths are relative to
 //! the scene file.
 
+use super::animation::{Animation, Key, MAX_KEYS};
 use super::mesh;
 use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::bsdf::{
@@ -36,6 +37,27 @@ struct FileSpec {
     lights: Vec<Spanned<LightFile>>,
     #[serde(default)]
     integrator: IntegratorFile,
+    animation: Option<Spanned<AnimationFile>>,
+}
+
+/// `[animation]`: see [`crate::scene::animation`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AnimationFile {
+    frames: u32,
+    #[serde(default)]
+    keys: Vec<Spanned<KeyFile>>,
+}
+
+/// `[[animation.keys]]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyFile {
+    frame: u32,
+    camera_position: Option<[f64; 3]>,
+    camera_look_at: Option<[f64; 3]>,
+    light: Option<usize>,
+    light_position: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize)]
@@ -395,9 +417,17 @@ pub fn load(path: &Path) -> Result<SceneDesc, String> {
 /// [`load`], with every glint material built with `method` instead of its own when given
 /// (so each evaluator is built once, for the method that renders).
 pub fn load_with_method(path: &Path, method: Option<Method>) -> Result<SceneDesc, String> {
+    load_animated(path, method).map(|(desc, _)| desc)
+}
+
+/// [`load_with_method`], with the file's `[animation]` when it has one.
+pub fn load_animated(
+    path: &Path,
+    method: Option<Method>,
+) -> Result<(SceneDesc, Option<Animation>), String> {
     let text = read_regular_file(path, MAX_SCENE_BYTES, "scene")?;
     let base = path.parent().unwrap_or(Path::new("."));
-    parse_with_method(&text, base, method).map_err(|e| format!("{}:{e}", path.display()))
+    parse_scene(&text, base, method, Depth::Build).map_err(|e| format!("{}:{e}", path.display()))
 }
 
 /// Parses scene text; relative asset paths are resolved against `base`. Errors start with
@@ -412,7 +442,7 @@ pub fn parse_with_method(
     base: &Path,
     method: Option<Method>,
 ) -> Result<SceneDesc, String> {
-    parse_scene(text, base, method, Depth::Build)
+    parse_scene(text, base, method, Depth::Build).map(|(desc, _)| desc)
 }
 
 /// Checks scene text as [`parse`] does — syntax, every key's range, references between
@@ -450,7 +480,7 @@ fn parse_scene(
     base: &Path,
     method: Option<Method>,
     depth: Depth,
-) -> Result<SceneDesc, String> {
+) -> Result<(SceneDesc, Option<Animation>), String> {
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
         let msg = toml_message(&e, text);
@@ -746,13 +776,58 @@ fn parse_scene(
     if lights.is_empty() {
         return Err(" the scene has no [[lights]] and no emitting object".into());
     }
-    Ok(SceneDesc {
+    let animation = match &spec.animation {
+        Some(a) => Some(parse_animation(a, &lights[..spec.lights.len()], &at)?),
+        None => None,
+    };
+    let desc = SceneDesc {
         camera,
         film,
         integrator,
         objects,
         materials,
         lights,
+    };
+    Ok((desc, animation))
+}
+
+/// `[animation]` checked against the scene's `[[lights]]`; errors carry the key's line.
+fn parse_animation(
+    a: &Spanned<AnimationFile>,
+    lights: &[Light],
+    at: &dyn Fn(std::ops::Range<usize>, String) -> String,
+) -> Result<Animation, String> {
+    let mut keys = Vec::with_capacity(a.get_ref().keys.len().min(MAX_KEYS));
+    for (i, k) in a.get_ref().keys.iter().enumerate() {
+        let key = k.get_ref();
+        let light = match (key.light, key.light_position) {
+            (Some(l), Some(p)) => Some((l, DVec3::from_array(p))),
+            (None, None) => None,
+            _ => {
+                return Err(at(
+                    k.span(),
+                    format!("animation.keys[{i}]: light and light_position go together"),
+                ))
+            }
+        };
+        keys.push(Key {
+            frame: key.frame,
+            camera_position: key.camera_position.map(DVec3::from_array),
+            camera_look_at: key.camera_look_at.map(DVec3::from_array),
+            light,
+        });
+        if keys.len() > MAX_KEYS {
+            break;
+        }
+    }
+    Animation::new(a.get_ref().frames, keys, lights).map_err(|e| {
+        // Point at the key the message names, else at the table.
+        let span = e
+            .strip_prefix("keys[")
+            .and_then(|r| r.split(']').next()?.parse::<usize>().ok())
+            .and_then(|i| a.get_ref().keys.get(i))
+            .map_or(a.span(), |k| k.span());
+        at(span, format!("animation: {e}"))
     })
 }
 

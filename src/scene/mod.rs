@@ -4,6 +4,7 @@
 //! settings); [`SceneDesc::build`] hands the meshes to Embree and gives the
 //! [`RenderScene`] the integrator traces.
 
+pub mod animation;
 pub mod camera;
 pub mod demo;
 pub mod file;
