@@ -100,9 +100,11 @@ fn fails(dir: &Path, args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// The bit patterns of an EXR's RGB values, with its data window (x0, y0, w, h) and display
-/// size.
-fn bits(path: &Path) -> ((usize, usize, usize, usize), (usize, usize), Vec<u32>) {
+/// An EXR's data window `(x0, y0, w, h)`, display size and RGB bit patterns.
+type Bits = ((usize, usize, usize, usize), (usize, usize), Vec<u32>);
+
+/// [`Bits`] of the EXR at `path`.
+fn bits(path: &Path) -> Bits {
     let img = read_exr_rgb_window(path).unwrap();
     let w = img.window;
     (

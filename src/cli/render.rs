@@ -154,7 +154,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             args.threads
         ));
     }
-    if !(args.exposure.abs() <= MAX_EXPOSURE_EV) {
+    if args.exposure.is_nan() || args.exposure.abs() > MAX_EXPOSURE_EV {
         return Err(format!(
             "--exposure must be a number of stops in -{MAX_EXPOSURE_EV}..={MAX_EXPOSURE_EV}, \
              got {}",
