@@ -369,6 +369,45 @@ fn frames_are_deterministic_and_follow_the_keys() {
         window_of(&full3, 20, (4, 4, 9, 8))
     );
 
+    // Inclusive ranges; tiles of one frame stitched back to that frame.
+    ok(
+        d,
+        &[
+            "render", "s.toml", "-q", "--frames", "3..=4", "-o", "inc.exr",
+        ],
+    );
+    assert_eq!(bits(&d.join("inc.0003.exr")).2, full3);
+    assert!(d.join("inc.0004.exr").exists() && !d.join("inc.0005.exr").exists());
+    for i in ["0", "1"] {
+        let name = format!("shot_tile{i}.exr");
+        ok(
+            d,
+            &[
+                "render",
+                "s.toml",
+                "-q",
+                "--frames",
+                "3",
+                "--tiles",
+                "2",
+                "--tile-index",
+                i,
+                "-o",
+                &name,
+            ],
+        );
+    }
+    ok(
+        d,
+        &[
+            "stitch",
+            "shot.0003.exr",
+            "shot_tile0.0003.exr",
+            "shot_tile1.0003.exr",
+        ],
+    );
+    assert_eq!(bits(&d.join("shot.0003.exr")).2, full3);
+
     let e = fails(d, &["render", "s.toml", "-q", "--frames", "3..9"]);
     assert!(e.contains("--frames") && e.contains("5 frames"), "{e}");
     let e = fails(d, &["render", "s.toml", "-q", "--frames", "3..3"]);

@@ -60,7 +60,7 @@ pub fn tile_band(
     })
 }
 
-/// `--frames A..B` (frames `A` to `B − 1`) or `--frames K` (frame `K` alone).
+/// `--frames A..B` (frames `A` to `B − 1`), `A..=B` (`A` to `B`) or `K` (frame `K` alone).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FrameRange {
     pub start: u32,
@@ -74,11 +74,15 @@ pub fn parse_frames(s: &str) -> Result<FrameRange, String> {
             .parse::<u32>()
             .map_err(|_| format!("'{p}' is not a frame number"))
     };
+    let past = |k: u32| k.checked_add(1).ok_or("frame number too large");
     let (start, end) = match s.split_once("..") {
-        Some((a, b)) => (number(a)?, number(b)?),
+        Some((a, b)) => match b.strip_prefix('=') {
+            Some(b) => (number(a)?, past(number(b)?)?),
+            None => (number(a)?, number(b)?),
+        },
         None => {
             let k = number(s)?;
-            (k, k.checked_add(1).ok_or("frame number too large")?)
+            (k, past(k)?)
         }
     };
     if start >= end {
@@ -146,6 +150,10 @@ mod tests {
             FrameRange { start: 3, end: 5 }
         );
         assert_eq!(parse_frames("4").unwrap(), FrameRange { start: 4, end: 5 });
+        assert_eq!(
+            parse_frames("2..=4").unwrap(),
+            FrameRange { start: 2, end: 5 }
+        );
         assert!(parse_frames("5..5").is_err());
         assert!(parse_crop("1,2,3").is_err());
         assert_eq!(

@@ -92,7 +92,7 @@ pub struct RenderArgs {
     /// Which band of `--tiles`, 0 (top) to N − 1.
     #[arg(long, value_name = "I", requires = "tiles")]
     pub tile_index: Option<usize>,
-    /// Frames A..B (B excluded) or K of the scene's `[animation]`, each written to the
+    /// Frames A..B (B excluded), A..=B or K of the scene's `[animation]`, each written to the
     /// output names with the frame number: `-o shot.exr` gives `shot.0000.exr`, … (or `%04d`
     /// in the name is replaced).
     #[arg(long, value_name = "A..B", value_parser = parse_frames)]
