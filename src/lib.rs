@@ -9,9 +9,11 @@
 //!   their sampling.
 //! - [`scene`]: camera, meshes, scene files, the built-in demo.
 //! - [`import`]: Mitsuba 2/3 XML scenes, and loading either scene format by extension.
-//! - [`render`]: the direct-lighting renderer and its CLI entry points.
-//! - [`bench`](mod@bench): `glints bench` and `glints chart`, P-NDF and scene-level speed
-//!   against accuracy.
+//! - [`render`]: the renderer (pixels, tiles, film around an integrator).
+//! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
+//!   `glints bench` and `glints chart`.
+//! - [`cli`]: the `glints` subcommands (`render`, `stitch`, `gen-normalmap`, `ndf`, `bench`,
+//!   `chart`).
 
 pub mod bench;
 pub mod bsdf;

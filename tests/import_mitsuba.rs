@@ -563,26 +563,14 @@ fn cli_renders_xml_with_defines() {
     let dir = tempfile::tempdir().unwrap();
     let xml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba/diffuse-constant.xml");
     let out = dir.path().join("x.exr");
-    let args = glints::render::cli::RenderArgs {
+    let args = glints::cli::render::RenderArgs {
         scene: Some(xml),
         output: out.clone(),
-        png: None,
-        width: None,
-        height: None,
-        spp: None,
-        method: None,
-        tolerance: None,
-        lod_threshold: None,
-        integrator: None,
-        max_depth: None,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
-        demo: "lamps".into(),
         defines: vec!["width=16".into(), "height=8".into(), "spp=2".into()],
-        lenient: false,
+        ..Default::default()
     };
-    glints::render::cli::run_render(&args).unwrap();
+    glints::cli::render::run_render(&args).unwrap();
     let img = glints::io::read_image(&out).unwrap();
     assert_eq!((img.width, img.height), (16, 8));
     let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");

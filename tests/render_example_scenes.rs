@@ -2,14 +2,13 @@
 //! OBJ mesh written here: both load, render tiny through the CLI entry point, and give a
 //! lit image with glints (P-NDF queries made, non-black pixels) and both output files.
 
-use glints::render::cli::{run_render, RenderArgs};
+use glints::cli::render::{run_render, RenderArgs};
 use std::path::{Path, PathBuf};
 
 fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
     RenderArgs {
         scene: Some(scene),
         output,
-        png: None,
         width: Some(48),
         height: Some(36),
         spp: None,
@@ -18,12 +17,8 @@ fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {
         lod_threshold: None,
         integrator: None,
         max_depth: None,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
-        demo: "lamps".into(),
-        defines: Vec::new(),
-        lenient: false,
+        ..RenderArgs::default()
     }
 }
 

@@ -3,11 +3,11 @@
 //! strategies, and the P-NDF render of an environment-lit glint plane against brute force.
 
 use glam::DVec3;
+use glints::cli::render::{run_render, RenderArgs};
 use glints::integrators::path;
 use glints::integrators::{Counters, LookupKind, Strategy};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::Method;
-use glints::render::cli::{run_render, RenderArgs};
 use glints::render::{render, Film, Mode, RenderSettings};
 use glints::scene::file::parse;
 use glints::scene::{Integrator, SceneDesc};
@@ -191,7 +191,6 @@ fn cli_integrator_flags() {
     let args = |integrator: Option<&str>, max_depth: Option<u32>| RenderArgs {
         scene: Some(scene.clone()),
         output: dir.path().join("out.exr"),
-        png: None,
         width: Some(4),
         height: Some(4),
         spp: Some(256),
@@ -200,12 +199,8 @@ fn cli_integrator_flags() {
         lod_threshold: None,
         integrator: integrator.map(str::to_string),
         max_depth,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
-        demo: "lamps".into(),
-        defines: Vec::new(),
-        lenient: false,
+        ..RenderArgs::default()
     };
     let mean = || {
         let img = glints::io::read_image(&dir.path().join("out.exr")).unwrap();
@@ -440,23 +435,12 @@ fn sky_demo_as_documented() {
     assert_eq!(lamps.objects.len(), sky.objects.len());
     let dir = tempfile::tempdir().unwrap();
     let args = RenderArgs {
-        scene: None,
         output: dir.path().join("out.exr"),
-        png: None,
         width: Some(4),
         height: Some(3),
-        spp: None,
-        method: None,
-        tolerance: None,
-        lod_threshold: None,
-        integrator: None,
-        max_depth: None,
-        threads: 0,
         quiet: true,
-        compare_smooth: false,
         demo: "nope".into(),
-        defines: Vec::new(),
-        lenient: false,
+        ..RenderArgs::default()
     };
     let err = run_render(&args).unwrap_err();
     assert!(err.contains("--demo") && err.contains("nope"), "{err}");

@@ -1,8 +1,12 @@
 //! The `glints` command line: renders scenes, evaluates P-NDFs, benchmarks methods.
 
 use clap::{Parser, Subcommand};
+use glints::cli::bench::{run_bench, BenchArgs};
+use glints::cli::chart::{run_chart, ChartArgs};
+use glints::cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
 use glints::cli::ndf::NdfArgs;
-use glints::render::cli::{run_gen_normalmap, run_render, GenNormalMapArgs, RenderArgs};
+use glints::cli::render::{run_render, RenderArgs};
+use glints::cli::stitch::{run_stitch, StitchArgs};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -22,15 +26,17 @@ enum Command {
     Info,
     /// Render a scene file, or the built-in demo when none is given.
     Render(RenderArgs),
+    /// Assemble crops and tiles (EXR data windows) into the whole image.
+    Stitch(StitchArgs),
     /// Write a procedural normal map (EXR).
     GenNormalmap(GenNormalMapArgs),
     /// Evaluate one P-NDF over a window of the disk and write it as an EXR.
     Ndf(NdfArgs),
     /// P-NDF queries/s, error and memory per method; `--stability` for the failure cases;
     /// `--scene FILE` for render time and image error per film size and method.
-    Bench(glints::bench::BenchArgs),
+    Bench(BenchArgs),
     /// Speed–accuracy charts (PNG).
-    Chart(glints::bench::ChartArgs),
+    Chart(ChartArgs),
 }
 
 fn info() -> Result<(), String> {
@@ -51,10 +57,11 @@ fn main() -> ExitCode {
     let result = match Cli::parse().command {
         None | Some(Command::Info) => info(),
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),
+        Some(Command::Stitch(args)) => run_stitch(&args),
         Some(Command::GenNormalmap(args)) => run_gen_normalmap(&args),
         Some(Command::Ndf(args)) => glints::cli::ndf::run(&args),
-        Some(Command::Bench(args)) => glints::bench::run_bench(&args),
-        Some(Command::Chart(args)) => glints::bench::run_chart(&args),
+        Some(Command::Bench(args)) => run_bench(&args),
+        Some(Command::Chart(args)) => run_chart(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -557,6 +557,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             max_depth: MAX_DEPTH_LIMIT,
         });
         Ok(Loaded {
+            animation: None,
             scene: SceneDesc {
                 camera,
                 film,

@@ -4,6 +4,7 @@
 pub mod mitsuba;
 
 use crate::ndf::Method;
+use crate::scene::animation::Animation;
 use crate::scene::{file, SceneDesc};
 use std::path::Path;
 
@@ -21,11 +22,13 @@ pub struct LoadOptions {
 /// A loaded scene and the warnings its import gave (lenient Mitsuba imports only).
 pub struct Loaded {
     pub scene: SceneDesc,
+    /// A TOML scene's `[animation]` (Mitsuba scenes have none).
+    pub animation: Option<Animation>,
     pub warnings: Vec<String>,
 }
 
 /// Loads a scene file: Mitsuba XML ([`mitsuba::load`]) for an `.xml` extension (any case),
-/// else the TOML scene format ([`file::load_with_method`]), which takes no `defines` and
+/// else the TOML scene format ([`file::load_animated`]), which takes no `defines` and
 /// no `lenient`.
 pub fn load_any(path: &Path, options: &LoadOptions) -> Result<Loaded, String> {
     let xml = path
@@ -46,8 +49,10 @@ pub fn load_any(path: &Path, options: &LoadOptions) -> Result<Loaded, String> {
             path.display()
         ));
     }
+    let (scene, animation) = file::load_animated(path, options.method)?;
     Ok(Loaded {
-        scene: file::load_with_method(path, options.method)?,
+        scene,
+        animation,
         warnings: Vec::new(),
     })
 }

@@ -1,11 +1,9 @@
-//! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]), and
-//! the CLI entry points.
+//! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]).
 
-pub mod cli;
 pub mod film;
 pub mod integrator;
 
-pub use film::Film;
+pub use film::{Film, PixelWindow};
 pub use integrator::{
-    render, render_with_progress, Mode, RenderError, RenderSettings, RenderSummary,
+    render, render_window, render_with_progress, Mode, RenderError, RenderSettings, RenderSummary,
 };
