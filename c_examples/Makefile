@@ -5,6 +5,7 @@
 #   make -C c_examples GLINTS_LIB_DIR=$PWD/target/release OUT=/tmp/glints-examples
 #   /tmp/glints-examples/ndf_query
 #   /tmp/glints-examples/render_scene /tmp/scene.pfm
+#   /tmp/glints-examples/path_tracer /tmp/path.pfm
 #   ASAN_OPTIONS=detect_leaks=1 /tmp/glints-examples/hostile_asan
 #
 # Variables:
@@ -35,7 +36,7 @@ ASAN := -fsanitize=address -fno-omit-frame-pointer
 # The hostile host also traps undefined behaviour on its side of the calls.
 ASAN_UBSAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
 
-C_EXAMPLES := ndf_query threads render_scene
+C_EXAMPLES := ndf_query threads render_scene path_tracer
 SHARED := $(addprefix $(OUT)/,$(C_EXAMPLES) cpp_include)
 STATIC := $(addprefix $(OUT)/,$(addsuffix _static,$(C_EXAMPLES)))
 ASANS := $(addprefix $(OUT)/,$(addsuffix _asan,$(C_EXAMPLES))) $(OUT)/hostile_asan

@@ -75,6 +75,19 @@
 #define GLINTS_MAX_REFERENCE_SAMPLES 100000000
 
 /**
+ * Uniform random numbers `glints_material_sample_brdf` takes per sample: `u[0]` chooses the
+ * lobe (specular or the Lambert base); `u[1]`, `u[2]` place the footprint position and
+ * `u[3]`, `u[4]` the roughness offset (each pair mapped to two normals by Box–Muller), or
+ * `u[1]`, `u[2]` give the cosine-weighted direction of the base.
+ */
+#define GLINTS_BRDF_SAMPLE_DIMENSIONS 5
+
+/**
+ * Most path segments `GlintsRenderSettings.max_depth` accepts.
+ */
+#define GLINTS_MAX_DEPTH 1024
+
+/**
  * Largest image side `glints_scene_render` accepts, pixels (as the CLI).
  */
 #define GLINTS_MAX_IMAGE_SIDE 32768
@@ -347,6 +360,58 @@ typedef uint32_t GlintsDistribution;
 #endif // __cplusplus
 
 /**
+ * The lobe a BRDF sample came from. Values are stable across versions.
+ */
+enum GlintsLobe
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+    /**
+     * The P-NDF conductor lobe.
+     */
+    GLINTS_LOBE_SPECULAR = 0,
+    /**
+     * The Lambert base (`desc.base_albedo`).
+     */
+    GLINTS_LOBE_DIFFUSE = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsLobe GlintsLobe;
+#else
+typedef uint32_t GlintsLobe;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * How `glints_scene_render` gathers light. Values are stable across versions.
+ */
+enum GlintsIntegrator
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+    /**
+     * Direct lighting: camera → surface → light, with shadow rays (MIS for lights with
+     * area and the environment).
+     */
+    GLINTS_INTEGRATOR_DIRECT = 0,
+    /**
+     * Path tracing up to `max_depth` segments: next-event estimation and BRDF sampling
+     * combined by MIS (power heuristic), Russian roulette.
+     */
+    GLINTS_INTEGRATOR_PATH = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsIntegrator GlintsIntegrator;
+#else
+typedef uint32_t GlintsIntegrator;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * A glint material (immutable, shareable between threads): a conductor whose NDF is the
  * P-NDF of a normal map.
  */
@@ -518,6 +583,52 @@ typedef struct GlintsBrdfQuery {
 } GlintsBrdfQuery;
 
 /**
+ * One sampled direction from `glints_material_sample_brdf`.
+ */
+typedef struct GlintsBrdfSample {
+    /**
+     * Towards the light, unit, tangent frame, `wi[2] > 0` (zero when lost).
+     */
+    double wi[3];
+    /**
+     * `f(wo, wi)·cos θi / pdf`, RGB (every lobe of `f`; zero when lost): multiply the
+     * radiance arriving along `wi` by it.
+     */
+    double weight[3];
+    /**
+     * The solid-angle density (per steradian of `wi`) the direction was drawn with, > 0;
+     * equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost.
+     */
+    double pdf;
+    /**
+     * A `GlintsLobe` value (0 when lost).
+     */
+    uint32_t lobe;
+    /**
+     * 1 for a sample, 0 for a lost one (contributes nothing; the other fields are zero).
+     */
+    uint32_t valid;
+} GlintsBrdfSample;
+
+/**
+ * One query for `glints_material_sample_brdf_batch`.
+ */
+typedef struct GlintsBrdfSampleQuery {
+    /**
+     * The pixel footprint.
+     */
+    struct GlintsFootprint footprint;
+    /**
+     * Towards the viewer, tangent frame (any nonzero length; glints normalises it).
+     */
+    double wo[3];
+    /**
+     * The sample's uniforms in [0, 1), as `glints_material_sample_brdf`'s `u`.
+     */
+    double u[GLINTS_BRDF_SAMPLE_DIMENSIONS];
+} GlintsBrdfSampleQuery;
+
+/**
  * How to decode a normal map. Fill with `glints_normal_map_desc_default`, then change
  * fields.
  */
@@ -629,6 +740,15 @@ typedef struct GlintsRenderSettings {
      * Radiance of rays that hit nothing (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
      */
     double background[3];
+    /**
+     * A `GlintsIntegrator` value; 0 (direct lighting) by default.
+     */
+    uint32_t integrator;
+    /**
+     * Path tracing: the most segments of a path, 1..=`GLINTS_MAX_DEPTH` (1 = emitters and
+     * the environment only, 2 = direct lighting); default 8. Ignored by direct lighting.
+     */
+    uint32_t max_depth;
 } GlintsRenderSettings;
 
 /**
@@ -804,6 +924,99 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
                                                  const struct GlintsBrdfQuery *queries,
                                                  size_t count,
                                                  double *out_rgb);
+
+/**
+ * Draws a direction `wi` for the viewer direction `wo` from `material`'s BRDF seen through
+ * `footprint`: the half vector exactly from the footprint's P-NDF (a position in the
+ * footprint's Gaussian, its interpolated map normal, a Gaussian roughness offset `σr`),
+ * mirrored about it; with a Lambert base, the base is chosen by `u[0]` with probability
+ * `1 − p`, `p = clamp(F̄/(F̄ + b̄), 0.05, 0.95)` (`docs/sampling.md`). The random numbers
+ * come from the host: `u` holds `GLINTS_BRDF_SAMPLE_DIMENSIONS` uniforms in [0, 1) from
+ * its own sampler (QMC or pseudo-random), used in the documented order, so the same `u`
+ * gives the same sample.
+ *
+ * A **lost** sample (the direction would leave below the horizon, the half vector fell
+ * outside the disk or faces away from `wo`, the footprint position landed on an invalid
+ * texel, or `wo[2] ≤ 0`) is not an error: the call returns `GLINTS_OK` with
+ * `out_sample->valid = 0` and every other field zero, and the path ends there (its
+ * contribution is 0; the valid directions' density integrates to 1 − the lost probability,
+ * so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
+ * `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (for `pdf`);
+ * allocation-free except for the reference method; may run concurrently with any other
+ * query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+ * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+ * `out_sample`: borrowed, written on success.
+ */
+enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
+                                             const struct GlintsFootprint *footprint,
+                                             const double *wo,
+                                             const double *u,
+                                             struct GlintsBrdfSample *out_sample);
+
+/**
+ * `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
+ * query is validated before any is sampled; on failure the message names the first bad
+ * index and `out_samples` is untouched. Lost samples have `valid = 0`. Allocation-free
+ * except for the reference method; runs on the calling thread and may run concurrently
+ * with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_samples`: borrowed, `count` elements, written on success.
+ */
+enum GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *material,
+                                                   const struct GlintsBrdfSampleQuery *queries,
+                                                   size_t count,
+                                                   struct GlintsBrdfSample *out_samples);
+
+/**
+ * The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
+ * draws `wi` for `wo` through `footprint`: `p·D(h) cos θh / (4 |wo·h|) + (1 − p) cos θi/π`
+ * (`p` = 1 without a base), with `D` from the material's method (one P-NDF query; the
+ * exact sampling density for the exact method, that method's approximation otherwise).
+ * 0 if either direction has `z ≤ 0`. What a host needs to weight its light samples
+ * against BRDF sampling with multiple importance sampling. Allocation-free except for the
+ * reference method; may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each (any
+ * nonzero length). `out_pdf`: borrowed, written on success.
+ */
+enum GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
+                                          const struct GlintsFootprint *footprint,
+                                          const double *wi,
+                                          const double *wo,
+                                          double *out_pdf);
+
+/**
+ * `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
+ * validated before any is evaluated; on failure the message names the first bad index and
+ * `out_pdfs` is untouched. Allocation-free except for the reference method; runs on the
+ * calling thread and may run concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_pdfs`: borrowed, `count` doubles, written on success.
+ */
+enum GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material,
+                                                const struct GlintsBrdfQuery *queries,
+                                                size_t count,
+                                                double *out_pdfs);
+
+/**
+ * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
+ * (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
+ * Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
+ * weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
+ * integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
+ * may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+ * length). `out_rgb`: borrowed, 3 doubles, written on success.
+ */
+enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
+                                        const struct GlintsFootprint *footprint,
+                                        const double *wo,
+                                        double *out_rgb);
 
 /**
  * Fills `out_desc` with the defaults: auto encoding, no flip, wrap addressing.
@@ -985,6 +1198,18 @@ enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
                                               const double *intensity);
 
 /**
+ * Adds a constant environment: radiance `radiance` (W/(m²·sr), RGB, in
+ * [0, `GLINTS_MAX_RADIANCE`]) arriving from every direction, sampled uniformly over the
+ * sphere and weighted against BRDF sampling by MIS. Rays that escape see it instead of
+ * `settings.background`. A scene holds at most one environment: a second is
+ * `GLINTS_ERROR_INVALID_ARGUMENT`.
+ *
+ * `scene`: borrowed. `radiance`: borrowed, 3 doubles.
+ */
+enum GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene,
+                                                       const double *radiance);
+
+/**
  * Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
  * nonzero length), irradiance `irradiance` (W/m², RGB, in [0, `GLINTS_MAX_RADIANCE`]) on a surface facing it, and
  * angular radius `angular_radius` (radians, 0 ≤ r < π/2; 0 for an ideal direction, the
@@ -1034,7 +1259,8 @@ enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConduct
 
 /**
  * Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per
- * core, filter σ = 0.5 pixel, black background.
+ * core, filter σ = 0.5 pixel, black background, direct lighting (`max_depth` 8 for path
+ * tracing).
  *
  * `out_settings`: borrowed, written.
  */

@@ -592,3 +592,178 @@ fn installed_package_works_with_pkg_config_and_cmake() {
         "find_package(glints 0.2) accepted 0.1"
     );
 }
+
+/// path_tracer's scene (c_examples/path_tracer.c) rendered by glints' own path tracer:
+/// the same camera, square, glint material and constant environment, the same pixel filter
+/// split between jitter and footprint. Pixel means and their variances, top row first.
+fn path_tracer_reference(width: usize, height: usize, spp: u32) -> (Vec<f32>, Vec<f32>) {
+    use glam::{DVec3, Vec2, Vec3};
+    use glints::bsdf::{GlintConductor, Material, Metal};
+    use glints::lights::Environment;
+    use glints::ndf::method::{Method, MethodOptions};
+    use glints::render::{render, Mode, RenderSettings};
+    use glints::scene::light::Light;
+    use glints::scene::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
+    use glints::trace::{Device, TriangleMesh};
+
+    let options = MethodOptions {
+        reference_samples: 1 << 16,
+        seed: 0,
+        ..Default::default()
+    };
+    let mut glint = GlintConductor::new(
+        Metal::Aluminium.ior(),
+        Arc::new(example_map()),
+        0.02,
+        Method::Auto,
+        &options,
+    )
+    .unwrap();
+    glint.base = DVec3::splat(0.1);
+    let square = TriangleMesh {
+        positions: [
+            [-2.0, 0.0, 2.0],
+            [2.0, 0.0, 2.0],
+            [2.0, 0.0, -2.0],
+            [-2.0, 0.0, -2.0],
+        ]
+        .map(Vec3::from_array)
+        .to_vec(),
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        uvs: Some(
+            [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+                .map(Vec2::from_array)
+                .to_vec(),
+        ),
+        normals: Some(vec![Vec3::Y; 4]),
+    };
+    let integrator = Integrator::Path { max_depth: 8 };
+    let desc = SceneDesc {
+        integrator,
+        camera: CameraSpec {
+            position: DVec3::new(0.0, 1.6, 4.0),
+            look_at: DVec3::ZERO,
+            up: DVec3::Y,
+            fov_deg: 40.0,
+            aperture_radius: 0.0,
+            focus_distance: 1.0,
+        },
+        film: FilmSpec {
+            width,
+            height,
+            filter_sigma: 0.5,
+            spp,
+            background: DVec3::ZERO,
+        },
+        objects: vec![Object {
+            name: "square".into(),
+            mesh: square,
+            material: 0,
+        }],
+        materials: vec![Material::Glint(glint)],
+        lights: vec![Light::Environment(Arc::new(Environment::Constant {
+            radiance: DVec3::new(1.0, 0.9, 0.8),
+        }))],
+    };
+    let device = Device::new().unwrap();
+    let scene = desc.build(&device).unwrap();
+    let camera = desc.camera.camera(width, height).unwrap();
+    let settings = RenderSettings {
+        width,
+        height,
+        spp,
+        filter_sigma: 0.5,
+        mode: Mode::Pndf,
+        integrator,
+        threads: 2,
+        progress: false,
+        tile_size: 16,
+    };
+    let film = render(&scene, &camera, &settings).unwrap().0;
+    let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect();
+    (flat(&film.rgb), flat(&film.mean_variance))
+}
+
+/// The largest |z| over the 4×4 blocks and channels of two images with per-pixel variances
+/// of their means (interleaved RGB, `width` pixels a row), and the image-mean z per channel.
+fn block_z(width: usize, a: (&[f32], &[f32]), b: (&[f32], &[f32])) -> (f64, [f64; 3]) {
+    let height = a.0.len() / (3 * width);
+    let z = |pixels: &mut dyn Iterator<Item = usize>, c: usize| {
+        let (mut d, mut v) = (0.0, 0.0);
+        for p in pixels {
+            let i = 3 * p + c;
+            d += a.0[i] as f64 - b.0[i] as f64;
+            v += a.1[i] as f64 + b.1[i] as f64;
+        }
+        d / v.sqrt()
+    };
+    let mut worst: f64 = 0.0;
+    for by in 0..height / 4 {
+        for bx in 0..width / 4 {
+            for c in 0..3 {
+                let mut block = (0..16).map(|k| (4 * by + k / 4) * width + 4 * bx + k % 4);
+                worst = worst.max(z(&mut block, c).abs());
+            }
+        }
+    }
+    let image = [0, 1, 2].map(|c| z(&mut (0..width * height), c));
+    (worst, image)
+}
+
+#[test]
+fn path_tracer_host_matches_the_rust_path_integrator_within_noise() {
+    // A C host using glints only as a BRDF (its own tracer, environment light, RNG, MIS and
+    // footprints; glints_material_sample_brdf, _eval_brdf, _pdf_brdf, _albedo) against
+    // glints' path integrator on the same scene. 48 block-channel z-scores (4×4 blocks of a
+    // 32×24 image, 16 spp) and 3 image-mean ones: |z| < 5 each (Gaussian, family-wise
+    // false alarm below 3e-5). Negative control: the host's --wrong-pdf (MIS weights that do
+    // not sum to one) is rejected by the same test.
+    let (w, h, spp) = (32, 24, 16);
+    let want = path_tracer_reference(w, h, spp);
+    let dir = tempfile::tempdir().unwrap();
+    let read = |path: &Path| {
+        let (pw, ph, mean) = read_pfm(path);
+        assert_eq!((pw, ph), (w, h));
+        let (_, _, var) = read_pfm(&path.with_extension("pfm.var.pfm"));
+        (mean, var)
+    };
+    let path = dir.path().join("path.pfm");
+    let f = fields(&run_example_with("path_tracer", &[&path]));
+    assert_eq!(f["image"], ["32", "24"]);
+    let got = read(&path);
+    let (worst, image) = block_z(w, (&got.0, &got.1), (&want.0, &want.1));
+    eprintln!("path_tracer vs Rust path: worst block |z| {worst:.2}, image z {image:.2?}");
+    assert!(worst < 5.0, "worst block |z| = {worst}");
+    assert!(image.iter().all(|z| z.abs() < 5.0), "image z = {image:?}");
+    // The printed mean is the image's.
+    let mean_r: f64 = got.0.iter().step_by(3).map(|v| *v as f64).sum::<f64>() / (w * h) as f64;
+    assert_close(number(&f, "mean"), mean_r, 1e-6, "path_tracer mean");
+    // Under a constant environment L a surface of directional albedo a reflects a·L: the
+    // image mean (red, L = 1) is near the albedo the host printed for the image centre
+    // (aluminium's ~0.95 plus the 0.1 base; the albedo varies across the view angles).
+    let albedo: Vec<f64> = f["albedo"].iter().map(|v| v.parse().unwrap()).collect();
+    assert!(albedo.iter().all(|a| (0.95..1.1).contains(a)), "{albedo:?}");
+    assert!(
+        (mean_r - albedo[0]).abs() < 0.1,
+        "mean {mean_r}, albedo {albedo:?}"
+    );
+    let lost = number(&f, "lost");
+    assert!((0.0..0.05).contains(&lost), "lost fraction {lost}");
+
+    let wrong = dir.path().join("wrong.pfm");
+    run_example_with("path_tracer", &[Path::new("--wrong-pdf"), &wrong]);
+    let bad = read(&wrong);
+    let (worst_bad, image_bad) = block_z(w, (&bad.0, &bad.1), (&want.0, &want.1));
+    eprintln!("--wrong-pdf: worst block |z| {worst_bad:.2}, image z {image_bad:.2?}");
+    assert!(
+        worst_bad >= 5.0 || image_bad.iter().any(|z| z.abs() >= 5.0),
+        "the wrong pdf passed: worst block |z| {worst_bad}, image z {image_bad:?}"
+    );
+
+    // Under AddressSanitizer (few samples: numbers checked above).
+    let small = dir.path().join("asan.pfm");
+    run_example_with(
+        "path_tracer_asan",
+        &[Path::new("--spp"), Path::new("2"), &small],
+    );
+}

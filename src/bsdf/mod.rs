@@ -12,4 +12,7 @@ pub use material::{
     SmoothConductor,
 };
 pub use microfacet::{erf_inv, Distribution, Microfacet};
-pub use sample::{BsdfSample, Lobe, ALBEDO_POINTS, MIN_LOBE_PROBABILITY};
+pub use sample::{
+    BsdfSample, HostUniforms, Lobe, UniformSource, ALBEDO_POINTS, BRDF_SAMPLE_DIMENSIONS,
+    MIN_LOBE_PROBABILITY,
+};

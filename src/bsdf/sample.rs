@@ -52,6 +52,61 @@ pub struct BsdfSample {
 /// 1 − MIN_LOBE_PROBABILITY]` when a material has both lobes.
 pub const MIN_LOBE_PROBABILITY: f64 = 0.05;
 
+/// The most uniforms one [`Material::sample`] draws: the lobe choice, then two for the
+/// diffuse direction or the smooth conductor's visible normal, or four for the glint
+/// conductor (two Box–Muller pairs: footprint position, roughness offset).
+pub const BRDF_SAMPLE_DIMENSIONS: usize = 5;
+
+/// Where [`Material::sample`] takes its uniform random numbers from, in `[0, 1)`, one at a
+/// time in a fixed order: `u[0]` chooses the lobe; the diffuse lobe and the smooth
+/// conductor use `u[1], u[2]`; the glint conductor maps `u[1], u[2]` (footprint position)
+/// and `u[3], u[4]` (roughness offset) to normals by Box–Muller. At most
+/// [`BRDF_SAMPLE_DIMENSIONS`] per sample.
+pub trait UniformSource {
+    /// The next uniform in `[0, 1)`.
+    fn next_uniform(&mut self) -> f64;
+}
+
+impl UniformSource for Pcg32 {
+    #[inline]
+    fn next_uniform(&mut self) -> f64 {
+        self.next_f64()
+    }
+}
+
+/// A host's uniforms for one sample (a C caller's own sampler, QMC or not), handed out in
+/// order; every entry must be in `[0, 1)`.
+#[derive(Clone, Copy, Debug)]
+pub struct HostUniforms {
+    values: [f64; BRDF_SAMPLE_DIMENSIONS],
+    used: usize,
+}
+
+impl HostUniforms {
+    /// The source handing out `values[0]`, `values[1]`, … (the caller checks the range).
+    pub fn new(values: [f64; BRDF_SAMPLE_DIMENSIONS]) -> Self {
+        HostUniforms { values, used: 0 }
+    }
+}
+
+impl UniformSource for HostUniforms {
+    /// `values[i]` for the `i`-th call; the sampler never asks for more than
+    /// [`BRDF_SAMPLE_DIMENSIONS`] (the index wraps rather than panicking if it did).
+    #[inline]
+    fn next_uniform(&mut self) -> f64 {
+        let v = self.values[self.used % BRDF_SAMPLE_DIMENSIONS];
+        self.used += 1;
+        v
+    }
+}
+
+/// A pair of standard normal variates from the next two uniforms of `u` (Box–Muller; for
+/// a [`Pcg32`] the same numbers as [`Pcg32::normal_pair`]).
+fn normal_pair(u: &mut impl UniformSource) -> (f64, f64) {
+    let u1 = u.next_uniform();
+    box_muller(u1, u.next_uniform())
+}
+
 /// Points of the deterministic Halton rule [`Material::albedo`] integrates with.
 pub const ALBEDO_POINTS: usize = 4096;
 
@@ -84,36 +139,37 @@ impl Material {
     /// one per returned glint sample (for its `pdf`; the weight of a base-free glint
     /// conductor, `F(wi·h) G |wo·h| / (wo.z cosθh)`, does not depend on `D`, so it is
     /// unbiased for the exact P-NDF whatever the method). Allocation-free, bounded work.
+    ///
+    /// `rng` is any [`UniformSource`]: a [`Pcg32`], or [`HostUniforms`] from a host's own
+    /// sampler (the C API's `glints_material_sample_brdf`).
     pub fn sample(
         &self,
         wo: DVec3,
         lookup: Option<&NdfLookup>,
-        rng: &mut Pcg32,
+        rng: &mut impl UniformSource,
         queries: &mut u64,
     ) -> Option<BsdfSample> {
         if wo.z.is_nan() || wo.z <= 0.0 {
             return None;
         }
         let p_spec = self.specular_probability(wo, lookup);
-        let (wi, lobe) = if rng.next_f64() < p_spec {
+        let (wi, lobe) = if rng.next_uniform() < p_spec {
             let m = match (self, lookup) {
                 (Material::Glint(g), Some(lookup)) => {
-                    let (z1, z2) = rng.normal_pair();
-                    let (z3, z4) = rng.normal_pair();
+                    let (z1, z2) = normal_pair(rng);
+                    let (z3, z4) = normal_pair(rng);
                     g.sample_half_vector(lookup, [z1, z2, z3, z4])?
                 }
                 (Material::Smooth(s), _) => {
-                    let (u1, u2) = (rng.next_f64(), rng.next_f64());
-                    s.microfacet.sample_visible(wo, u1, u2)
+                    let u1 = rng.next_uniform();
+                    s.microfacet.sample_visible(wo, u1, rng.next_uniform())
                 }
                 _ => return None,
             };
             (reflect(wo, m)?, Lobe::Specular)
         } else {
-            (
-                cosine_hemisphere(rng.next_f64(), rng.next_f64()),
-                Lobe::Diffuse,
-            )
+            let u1 = rng.next_uniform();
+            (cosine_hemisphere(u1, rng.next_uniform()), Lobe::Diffuse)
         };
         let (f, pdf) = self.eval_and_pdf_with(wo, wi, lookup, p_spec, queries);
         if !(pdf > 0.0 && pdf.is_finite()) {

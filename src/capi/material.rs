@@ -4,7 +4,10 @@
 use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::normal_map::GlintsNormalMap;
-use crate::bsdf::{ComplexIor, GlintConductor, LightSpread, Metal, NdfLookup};
+use crate::bsdf::{
+    ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal, NdfLookup,
+    BRDF_SAMPLE_DIMENSIONS,
+};
 use crate::ndf::method::{Method, MethodOptions};
 use crate::ndf::{Footprint, NormalMap, PndfConfig, PndfQuery};
 use glam::{DMat2, DVec2, DVec3};
@@ -354,7 +357,9 @@ pub struct GlintsBrdfQuery {
 /// A glint material (immutable, shareable between threads): a conductor whose NDF is the
 /// P-NDF of a normal map.
 pub struct GlintsMaterial {
-    conductor: GlintConductor,
+    /// Always [`Material::Glint`] (the constructor's invariant): the sampler and albedo are
+    /// [`Material`] methods.
+    material: Material,
 }
 
 // The point arrays of `glints_material_eval_pndf_points` are read as `DVec2` (two f64).
@@ -377,7 +382,9 @@ impl GlintsMaterial {
         if !(c.tiling.is_finite() && c.tiling.min_element() > 0.0) {
             return Err(format!("tiling = {:?} must be finite and > 0", c.tiling));
         }
-        Ok(GlintsMaterial { conductor })
+        Ok(GlintsMaterial {
+            material: Material::Glint(conductor),
+        })
     }
 
     /// A new C handle (reference count 1) owning this material; free it with
@@ -388,16 +395,19 @@ impl GlintsMaterial {
 
     /// The conductor the material shades with.
     pub fn conductor(&self) -> &GlintConductor {
-        &self.conductor
+        match &self.material {
+            Material::Glint(g) => g,
+            _ => unreachable!("a GlintsMaterial holds a glint conductor"),
+        }
     }
 
     /// `D` for a validated footprint and half vector (`None`: lower hemisphere, `D = 0`).
     #[inline]
     fn pndf(&self, footprint: Footprint, s: Option<DVec2>) -> f64 {
         match s {
-            Some(s) => self.conductor.evaluator.eval(&PndfQuery {
+            Some(s) => self.conductor().evaluator.eval(&PndfQuery {
                 footprint,
-                sigma_r: self.conductor.sigma_r,
+                sigma_r: self.conductor().sigma_r,
                 s,
             }),
             None => 0.0,
@@ -412,7 +422,7 @@ impl GlintsMaterial {
             return DVec3::ZERO;
         }
         let mut queries = 0;
-        self.conductor.eval(
+        self.conductor().eval(
             wo,
             wi,
             &NdfLookup::Pndf(footprint),
@@ -428,10 +438,10 @@ impl GlintsMaterial {
         let (center, cov) = match fp.space {
             0 => (DVec2::from(fp.center), [xx, xy, yy]),
             1 => {
-                let scale = self.conductor.texels_per_uv();
+                let scale = self.conductor().texels_per_uv();
                 let (w, h) = (scale.x, scale.y);
                 (
-                    self.conductor.texel_position(DVec2::from(fp.center)),
+                    self.conductor().texel_position(DVec2::from(fp.center)),
                     [xx * w * w, -xy * w * h, yy * h * h],
                 )
             }
@@ -665,7 +675,7 @@ pub unsafe extern "C" fn glints_material_eval_pndf_points(
                 points[i]
             )));
         }
-        let c = &m.conductor;
+        let c = m.conductor();
         c.evaluator.eval_many(&fp, c.sigma_r, points, out);
         Ok(())
     })
@@ -752,6 +762,311 @@ pub unsafe extern "C" fn glints_material_eval_brdf_batch(
             let (fp, wi, wo) = checked(i, q)?;
             o.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
         }
+        Ok(())
+    })
+}
+
+/// Uniform random numbers `glints_material_sample_brdf` takes per sample: `u[0]` chooses the
+/// lobe (specular or the Lambert base); `u[1]`, `u[2]` place the footprint position and
+/// `u[3]`, `u[4]` the roughness offset (each pair mapped to two normals by Box–Muller), or
+/// `u[1]`, `u[2]` give the cosine-weighted direction of the base.
+pub const GLINTS_BRDF_SAMPLE_DIMENSIONS: usize = 5;
+const _: () = assert!(GLINTS_BRDF_SAMPLE_DIMENSIONS == BRDF_SAMPLE_DIMENSIONS);
+
+/// The lobe a BRDF sample came from. Values are stable across versions.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlintsLobe {
+    /// The P-NDF conductor lobe.
+    Specular = 0,
+    /// The Lambert base (`desc.base_albedo`).
+    Diffuse = 1,
+}
+
+/// One sampled direction from `glints_material_sample_brdf`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GlintsBrdfSample {
+    /// Towards the light, unit, tangent frame, `wi[2] > 0` (zero when lost).
+    pub wi: [f64; 3],
+    /// `f(wo, wi)·cos θi / pdf`, RGB (every lobe of `f`; zero when lost): multiply the
+    /// radiance arriving along `wi` by it.
+    pub weight: [f64; 3],
+    /// The solid-angle density (per steradian of `wi`) the direction was drawn with, > 0;
+    /// equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost.
+    pub pdf: f64,
+    /// A `GlintsLobe` value (0 when lost).
+    pub lobe: u32,
+    /// 1 for a sample, 0 for a lost one (contributes nothing; the other fields are zero).
+    pub valid: u32,
+}
+
+/// One query for `glints_material_sample_brdf_batch`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GlintsBrdfSampleQuery {
+    /// The pixel footprint.
+    pub footprint: GlintsFootprint,
+    /// Towards the viewer, tangent frame (any nonzero length; glints normalises it).
+    pub wo: [f64; 3],
+    /// The sample's uniforms in [0, 1), as `glints_material_sample_brdf`'s `u`.
+    pub u: [f64; GLINTS_BRDF_SAMPLE_DIMENSIONS],
+}
+
+/// The host's uniforms `u`, each finite and in `[0, 1)`. Messages name the entry.
+fn uniforms(u: &[f64; BRDF_SAMPLE_DIMENSIONS]) -> Result<[f64; BRDF_SAMPLE_DIMENSIONS], Failure> {
+    match u.iter().position(|x| !(0.0..1.0).contains(x)) {
+        Some(i) => Err(Failure::invalid(format!(
+            "[{i}] = {} must be in [0, 1)",
+            num(u[i])
+        ))),
+        None => Ok(*u),
+    }
+}
+
+impl GlintsMaterial {
+    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms.
+    fn sample(
+        &self,
+        footprint: Footprint,
+        wo: DVec3,
+        u: [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample {
+        let mut queries = 0;
+        let lookup = NdfLookup::Pndf(footprint);
+        let sample =
+            self.material
+                .sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut queries);
+        match sample {
+            Some(s) => GlintsBrdfSample {
+                wi: s.wi.to_array(),
+                weight: s.weight.to_array(),
+                pdf: s.pdf,
+                lobe: match s.lobe {
+                    Lobe::Specular => GlintsLobe::Specular as u32,
+                    Lobe::Diffuse => GlintsLobe::Diffuse as u32,
+                },
+                valid: 1,
+            },
+            None => GlintsBrdfSample::default(),
+        }
+    }
+
+    /// The sampling density of `wi` for a validated footprint and unit directions.
+    fn sample_pdf(&self, footprint: Footprint, wi: DVec3, wo: DVec3) -> f64 {
+        let mut queries = 0;
+        self.material
+            .pdf(wo, wi, Some(&NdfLookup::Pndf(footprint)), &mut queries)
+    }
+}
+
+/// Draws a direction `wi` for the viewer direction `wo` from `material`'s BRDF seen through
+/// `footprint`: the half vector exactly from the footprint's P-NDF (a position in the
+/// footprint's Gaussian, its interpolated map normal, a Gaussian roughness offset `σr`),
+/// mirrored about it; with a Lambert base, the base is chosen by `u[0]` with probability
+/// `1 − p`, `p = clamp(F̄/(F̄ + b̄), 0.05, 0.95)` (`docs/sampling.md`). The random numbers
+/// come from the host: `u` holds `GLINTS_BRDF_SAMPLE_DIMENSIONS` uniforms in [0, 1) from
+/// its own sampler (QMC or pseudo-random), used in the documented order, so the same `u`
+/// gives the same sample.
+///
+/// A **lost** sample (the direction would leave below the horizon, the half vector fell
+/// outside the disk or faces away from `wo`, the footprint position landed on an invalid
+/// texel, or `wo[2] ≤ 0`) is not an error: the call returns `GLINTS_OK` with
+/// `out_sample->valid = 0` and every other field zero, and the path ends there (its
+/// contribution is 0; the valid directions' density integrates to 1 − the lost probability,
+/// so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
+/// `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (for `pdf`);
+/// allocation-free except for the reference method; may run concurrently with any other
+/// query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+/// length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+/// `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf", || {
+        check_out(out_sample, "out_sample")?;
+        // SAFETY: each pointer is null or valid for the call (contract above).
+        let (m, fp, wo, u) = unsafe {
+            (
+                borrow(material, "material")?,
+                borrow(footprint, "footprint")?,
+                borrow(wo.cast::<[f64; 3]>(), "wo")?,
+                borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+            )
+        };
+        let fp = m.footprint(fp).map_err(within("footprint"))?;
+        let wo = unit(wo).map_err(within("wo"))?;
+        let u = uniforms(u).map_err(member("u"))?;
+        let sample = m.sample(fp, wo, u);
+        // SAFETY: checked non-null above.
+        unsafe { write_out(out_sample, sample) };
+        Ok(())
+    })
+}
+
+/// `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
+/// query is validated before any is sampled; on failure the message names the first bad
+/// index and `out_samples` is untouched. Lost samples have `valid = 0`. Allocation-free
+/// except for the reference method; runs on the calling thread and may run concurrently
+/// with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_samples`: borrowed, `count` elements, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfSampleQuery,
+    count: usize,
+    out_samples: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_batch", || {
+        // SAFETY: each pointer is null or valid for the call and its length (contract).
+        let (m, queries, out) = unsafe {
+            (
+                borrow(material, "material")?,
+                slice(queries, count, "queries")?,
+                slice_mut(out_samples, count, "out_samples")?,
+            )
+        };
+        let checked = |i: usize, q: &GlintsBrdfSampleQuery| -> Result<_, Failure> {
+            let at = |field: &str| format!("queries[{i}].{field}");
+            Ok((
+                m.footprint(&q.footprint)
+                    .map_err(|e| within(&at("footprint"))(e))?,
+                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+                uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
+            ))
+        };
+        for (i, q) in queries.iter().enumerate() {
+            checked(i, q)?;
+        }
+        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
+            let (fp, wo, u) = checked(i, q)?;
+            *o = m.sample(fp, wo, u);
+        }
+        Ok(())
+    })
+}
+
+/// The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
+/// draws `wi` for `wo` through `footprint`: `p·D(h) cos θh / (4 |wo·h|) + (1 − p) cos θi/π`
+/// (`p` = 1 without a base), with `D` from the material's method (one P-NDF query; the
+/// exact sampling density for the exact method, that method's approximation otherwise).
+/// 0 if either direction has `z ≤ 0`. What a host needs to weight its light samples
+/// against BRDF sampling with multiple importance sampling. Allocation-free except for the
+/// reference method; may run concurrently with any other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each (any
+/// nonzero length). `out_pdf`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_pdf_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wi: *const f64,
+    wo: *const f64,
+    out_pdf: *mut f64,
+) -> GlintsError {
+    guard("glints_material_pdf_brdf", || {
+        check_out(out_pdf, "out_pdf")?;
+        // SAFETY: each pointer is null or valid for the call (contract above).
+        let (m, fp, wi, wo) = unsafe {
+            (
+                borrow(material, "material")?,
+                borrow(footprint, "footprint")?,
+                borrow(wi.cast::<[f64; 3]>(), "wi")?,
+                borrow(wo.cast::<[f64; 3]>(), "wo")?,
+            )
+        };
+        let fp = m.footprint(fp).map_err(within("footprint"))?;
+        let wi = unit(wi).map_err(within("wi"))?;
+        let wo = unit(wo).map_err(within("wo"))?;
+        let pdf = m.sample_pdf(fp, wi, wo);
+        // SAFETY: checked non-null above.
+        unsafe { write_out(out_pdf, pdf) };
+        Ok(())
+    })
+}
+
+/// `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
+/// validated before any is evaluated; on failure the message names the first bad index and
+/// `out_pdfs` is untouched. Allocation-free except for the reference method; runs on the
+/// calling thread and may run concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_pdfs`: borrowed, `count` doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_pdf_brdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    count: usize,
+    out_pdfs: *mut f64,
+) -> GlintsError {
+    guard("glints_material_pdf_brdf_batch", || {
+        // SAFETY: each pointer is null or valid for the call and its length (contract).
+        let (m, queries, out) = unsafe {
+            (
+                borrow(material, "material")?,
+                slice(queries, count, "queries")?,
+                slice_mut(out_pdfs, count, "out_pdfs")?,
+            )
+        };
+        let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
+            let at = |field: &str| format!("queries[{i}].{field}");
+            Ok((
+                m.footprint(&q.footprint)
+                    .map_err(|e| within(&at("footprint"))(e))?,
+                unit(&q.wi).map_err(|e| within(&at("wi"))(e))?,
+                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+            ))
+        };
+        for (i, q) in queries.iter().enumerate() {
+            checked(i, q)?;
+        }
+        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
+            let (fp, wi, wo) = checked(i, q)?;
+            *o = m.sample_pdf(fp, wi, wo);
+        }
+        Ok(())
+    })
+}
+
+/// The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
+/// (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
+/// Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
+/// weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
+/// integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
+/// may run concurrently with any other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+/// length). `out_rgb`: borrowed, 3 doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_albedo(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    out_rgb: *mut f64,
+) -> GlintsError {
+    guard("glints_material_albedo", || {
+        // SAFETY: each pointer is null or valid for the call (contract above).
+        let (m, fp, wo, out) = unsafe {
+            (
+                borrow(material, "material")?,
+                borrow(footprint, "footprint")?,
+                borrow(wo.cast::<[f64; 3]>(), "wo")?,
+                slice_mut(out_rgb, 3, "out_rgb")?,
+            )
+        };
+        let fp = m.footprint(fp).map_err(within("footprint"))?;
+        let wo = unit(wo).map_err(within("wo"))?;
+        let albedo = m.material.albedo(wo, Some(&NdfLookup::Pndf(fp)));
+        out.copy_from_slice(&albedo.to_array());
         Ok(())
     })
 }

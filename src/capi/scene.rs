@@ -5,6 +5,7 @@ use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial};
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
+use crate::lights::Environment;
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
 use crate::scene::{within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
@@ -12,7 +13,7 @@ use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// An analytic microfacet distribution. Values are stable across versions.
 #[repr(u32)]
@@ -77,7 +78,28 @@ pub struct GlintsRenderSettings {
     pub filter_sigma: f64,
     /// Radiance of rays that hit nothing (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]).
     pub background: [f64; 3],
+    /// A `GlintsIntegrator` value; 0 (direct lighting) by default.
+    pub integrator: u32,
+    /// Path tracing: the most segments of a path, 1..=`GLINTS_MAX_DEPTH` (1 = emitters and
+    /// the environment only, 2 = direct lighting); default 8. Ignored by direct lighting.
+    pub max_depth: u32,
 }
+
+/// How `glints_scene_render` gathers light. Values are stable across versions.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlintsIntegrator {
+    /// Direct lighting: camera → surface → light, with shadow rays (MIS for lights with
+    /// area and the environment).
+    Direct = 0,
+    /// Path tracing up to `max_depth` segments: next-event estimation and BRDF sampling
+    /// combined by MIS (power heuristic), Russian roulette.
+    Path = 1,
+}
+
+/// Most path segments `GlintsRenderSettings.max_depth` accepts.
+pub const GLINTS_MAX_DEPTH: u32 = 1024;
+const _: () = assert!(GLINTS_MAX_DEPTH == crate::scene::integrator::MAX_DEPTH_LIMIT);
 
 impl Default for GlintsRenderSettings {
     fn default() -> Self {
@@ -89,6 +111,8 @@ impl Default for GlintsRenderSettings {
             threads: 0,
             filter_sigma: 0.5,
             background: [0.0; 3],
+            integrator: GlintsIntegrator::Direct as u32,
+            max_depth: crate::scene::integrator::DEFAULT_MAX_DEPTH,
         }
     }
 }
@@ -570,6 +594,41 @@ pub unsafe extern "C" fn glints_scene_add_point_light(
     })
 }
 
+/// Adds a constant environment: radiance `radiance` (W/(m²·sr), RGB, in
+/// [0, `GLINTS_MAX_RADIANCE`]) arriving from every direction, sampled uniformly over the
+/// sphere and weighted against BRDF sampling by MIS. Rays that escape see it instead of
+/// `settings.background`. A scene holds at most one environment: a second is
+/// `GLINTS_ERROR_INVALID_ARGUMENT`.
+///
+/// `scene`: borrowed. `radiance`: borrowed, 3 doubles.
+#[no_mangle]
+pub unsafe extern "C" fn glints_scene_add_constant_environment(
+    scene: *mut GlintsScene,
+    radiance: *const f64,
+) -> GlintsError {
+    guard("glints_scene_add_constant_environment", || {
+        // SAFETY: `scene` null or live; `radiance` null or 3 readable doubles (contract).
+        let (scene, radiance) = unsafe { (borrow(scene, "scene")?, power(radiance, "radiance")?) };
+        let mut contents = scene.contents();
+        if let Some(k) = contents
+            .lights
+            .iter()
+            .position(|l| matches!(l, Light::Environment(_)))
+        {
+            return Err(Failure::invalid(format!(
+                "the scene already has an environment light (light {k}); a scene holds at \
+                 most one"
+            )));
+        }
+        contents
+            .lights
+            .push(Light::Environment(Arc::new(Environment::Constant {
+                radiance,
+            })));
+        Ok(())
+    })
+}
+
 /// Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
 /// nonzero length), irradiance `irradiance` (W/m², RGB, in [0, `GLINTS_MAX_RADIANCE`]) on a surface facing it, and
 /// angular radius `angular_radius` (radians, 0 ≤ r < π/2; 0 for an ideal direction, the
@@ -726,7 +785,8 @@ pub unsafe extern "C" fn glints_smooth_conductor_desc_default(
 }
 
 /// Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per
-/// core, filter σ = 0.5 pixel, black background.
+/// core, filter σ = 0.5 pixel, black background, direct lighting (`max_depth` 8 for path
+/// tracing).
 ///
 /// `out_settings`: borrowed, written.
 #[no_mangle]
@@ -806,6 +866,26 @@ pub unsafe extern "C" fn glints_scene_render(
             )));
         }
         let background = radiance(settings.background, "settings->background")?;
+        let integrator = match settings.integrator {
+            v if v == GlintsIntegrator::Direct as u32 => Integrator::Direct,
+            v if v == GlintsIntegrator::Path as u32 => {
+                if !(1..=GLINTS_MAX_DEPTH).contains(&settings.max_depth) {
+                    return Err(Failure::invalid(format!(
+                        "settings->max_depth = {} must be in 1..={GLINTS_MAX_DEPTH} for the \
+                         path integrator",
+                        settings.max_depth
+                    )));
+                }
+                Integrator::Path {
+                    max_depth: settings.max_depth,
+                }
+            }
+            v => {
+                return Err(Failure::invalid(format!(
+                    "settings->integrator = {v} is not a GlintsIntegrator (0 direct, 1 path)"
+                )))
+            }
+        };
         // ≤ 32768² pixels: no overflow.
         let len = w * h * 3;
         // The render's own buffers (the film and the tiles' results, 48 bytes a pixel): refused
@@ -844,7 +924,7 @@ pub unsafe extern "C" fn glints_scene_render(
             drop(probe);
             let mut desc = SceneDesc {
                 camera,
-                integrator: Integrator::Direct,
+                integrator,
                 film: FilmSpec {
                     width: w,
                     height: h,
@@ -873,7 +953,7 @@ pub unsafe extern "C" fn glints_scene_render(
             spp: settings.spp,
             filter_sigma: settings.filter_sigma,
             mode: Mode::Pndf,
-            integrator: Integrator::Direct,
+            integrator,
             threads: settings.threads as usize,
             progress: false,
             tile_size: 16,

@@ -1,0 +1,564 @@
+//! The C API's BRDF sampling calls (`glints_material_sample_brdf[_batch]`,
+//! `glints_material_pdf_brdf[_batch]`, `glints_material_albedo`) against the Rust sampler
+//! they wrap, the albedo against the mean sample weight, every bad argument named; and
+//! `glints_scene_render`'s integrator choice under `glints_scene_add_constant_environment`.
+
+use glam::{DMat2, DVec2, DVec3};
+use glints::bsdf::{HostUniforms, Lobe, Material, NdfLookup, BRDF_SAMPLE_DIMENSIONS};
+use glints::capi::*;
+use glints::ndf::rng::Pcg32;
+use glints::ndf::Footprint;
+use std::ffi::CStr;
+use std::ptr::{null, null_mut};
+
+type Uniforms = [f64; BRDF_SAMPLE_DIMENSIONS];
+
+/// A host's sampler: the uniforms of sample `i`.
+type Sampler = Box<dyn FnMut(usize) -> Uniforms>;
+
+fn last_message() -> String {
+    // SAFETY: glints_last_error_message returns a valid NUL-terminated string.
+    unsafe { CStr::from_ptr(glints_last_error_message()) }
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+fn ok(code: GlintsError) {
+    assert_eq!(code, GlintsError::GLINTS_OK, "{}", last_message());
+}
+
+/// A C glint material over 24×20 bumps (auto method, σr = 0.05, aluminium, shadowing) with
+/// a Lambert base of albedo `base`, and the Rust material it holds.
+fn material(base: f64) -> (*mut GlintsMaterial, Material) {
+    use glints::ndf::procedural::{generate_normals, SurfaceKind};
+    let normals = generate_normals(SurfaceKind::Bumps, 24, 20, 5);
+    let mut map = null_mut();
+    // SAFETY: the buffer holds 24·20 packed RGB normals; valid out-pointers.
+    ok(unsafe {
+        glints_normal_map_new_from_buffer(
+            normals.as_flattened().as_ptr(),
+            24,
+            20,
+            3,
+            0,
+            null(),
+            &mut map,
+        )
+    });
+    let desc = GlintsMaterialDesc {
+        sigma_r: 0.05,
+        base_albedo: [base; 3],
+        ..Default::default()
+    };
+    let mut mat = null_mut();
+    // SAFETY: live map, valid desc and out-pointer; the map reference is ours to drop.
+    ok(unsafe { glints_material_new(map, &desc, &mut mat) });
+    unsafe { glints_normal_map_release(map) };
+    // SAFETY: a live handle points to its GlintsMaterial (an Arc's contents).
+    let rust = Material::Glint(unsafe { &*mat }.conductor().clone());
+    (mat, rust)
+}
+
+const FOOTPRINT: GlintsFootprint = GlintsFootprint {
+    center: [7.3, 9.1],
+    cov: [2.0, 0.3, 1.5],
+    space: GlintsSpace::Texels as u32,
+};
+
+fn lookup() -> NdfLookup {
+    NdfLookup::Pndf(
+        Footprint::new(
+            DVec2::new(7.3, 9.1),
+            DMat2::from_cols(DVec2::new(2.0, 0.3), DVec2::new(0.3, 1.5)),
+        )
+        .unwrap(),
+    )
+}
+
+/// The viewer direction at `theta` degrees from the normal, azimuth 20°.
+fn wo_at(theta: f64) -> [f64; 3] {
+    let (t, p) = (theta.to_radians(), 20f64.to_radians());
+    [t.sin() * p.cos(), t.sin() * p.sin(), t.cos()]
+}
+
+fn uniforms(rng: &mut Pcg32) -> Uniforms {
+    std::array::from_fn(|_| rng.next_f64())
+}
+
+fn sample(m: *const GlintsMaterial, wo: [f64; 3], u: &Uniforms) -> GlintsBrdfSample {
+    let mut s = GlintsBrdfSample::default();
+    // SAFETY: live handle, valid pointers of the documented lengths.
+    ok(unsafe { glints_material_sample_brdf(m, &FOOTPRINT, wo.as_ptr(), u.as_ptr(), &mut s) });
+    s
+}
+
+fn pdf(m: *const GlintsMaterial, wi: [f64; 3], wo: [f64; 3]) -> f64 {
+    let mut p = f64::NAN;
+    // SAFETY: as above.
+    ok(unsafe { glints_material_pdf_brdf(m, &FOOTPRINT, wi.as_ptr(), wo.as_ptr(), &mut p) });
+    p
+}
+
+fn albedo(m: *const GlintsMaterial, wo: [f64; 3]) -> [f64; 3] {
+    let mut a = [f64::NAN; 3];
+    // SAFETY: as above.
+    ok(unsafe { glints_material_albedo(m, &FOOTPRINT, wo.as_ptr(), a.as_mut_ptr()) });
+    a
+}
+
+#[test]
+fn samples_are_the_rust_samplers_for_the_hosts_uniforms() {
+    let (m, rust) = material(0.2);
+    let lookup = lookup();
+    let mut rng = Pcg32::new(3, 1);
+    let (mut lobes, mut lost) = ([0usize; 2], 0usize);
+    let mut batch = Vec::new();
+    for theta in [30.0, 80.0] {
+        let wo = wo_at(theta);
+        for _ in 0..400 {
+            let u = uniforms(&mut rng);
+            let s = sample(m, wo, &u);
+            let mut q = 0;
+            // glints normalises wo as the C API does: divided by its largest component.
+            let wo_unit = DVec3::from_array(wo) / DVec3::from_array(wo).abs().max_element();
+            let want = rust.sample(
+                wo_unit.normalize(),
+                Some(&lookup),
+                &mut HostUniforms::new(u),
+                &mut q,
+            );
+            match want {
+                Some(w) => {
+                    assert_eq!(s.valid, 1);
+                    assert_eq!(
+                        (s.wi, s.weight, s.pdf),
+                        (w.wi.to_array(), w.weight.to_array(), w.pdf)
+                    );
+                    let lobe = match w.lobe {
+                        Lobe::Specular => GlintsLobe::Specular,
+                        Lobe::Diffuse => GlintsLobe::Diffuse,
+                    };
+                    assert_eq!(s.lobe, lobe as u32);
+                    lobes[s.lobe as usize] += 1;
+                    // pdf_brdf is the density the sample reports (MIS-consistent), and the
+                    // weight is eval_brdf · cos θi / pdf, to rounding (1e-9 relative).
+                    let p = pdf(m, s.wi, wo);
+                    assert!((p - s.pdf).abs() <= 1e-9 * s.pdf, "{p} vs {}", s.pdf);
+                    let mut f = [0.0; 3];
+                    // SAFETY: live handle, valid pointers.
+                    ok(unsafe {
+                        glints_material_eval_brdf(
+                            m,
+                            &FOOTPRINT,
+                            s.wi.as_ptr(),
+                            wo.as_ptr(),
+                            f.as_mut_ptr(),
+                        )
+                    });
+                    for c in 0..3 {
+                        let want = f[c] * s.wi[2] / s.pdf;
+                        assert!((s.weight[c] - want).abs() <= 1e-9 * want, "{s:?} {f:?}");
+                    }
+                }
+                None => {
+                    assert_eq!(s, GlintsBrdfSample::default(), "a lost sample is all zero");
+                    lost += 1;
+                }
+            }
+            batch.push((
+                GlintsBrdfSampleQuery {
+                    footprint: FOOTPRINT,
+                    wo,
+                    u,
+                },
+                s,
+            ));
+        }
+    }
+    assert!(lobes[0] > 100 && lobes[1] > 50, "lobes {lobes:?}");
+    assert!(lost > 0, "no lost sample at 80°");
+    // Batches equal the single calls.
+    let queries: Vec<_> = batch.iter().map(|b| b.0).collect();
+    let mut out = vec![
+        GlintsBrdfSample {
+            valid: 7,
+            ..Default::default()
+        };
+        queries.len()
+    ];
+    // SAFETY: `queries` and `out` hold `len` elements.
+    ok(unsafe {
+        glints_material_sample_brdf_batch(m, queries.as_ptr(), queries.len(), out.as_mut_ptr())
+    });
+    assert!(out.iter().zip(&batch).all(|(o, b)| *o == b.1));
+    let pdf_queries: Vec<GlintsBrdfQuery> = batch
+        .iter()
+        .filter(|b| b.1.valid == 1)
+        .map(|b| GlintsBrdfQuery {
+            footprint: FOOTPRINT,
+            wi: b.1.wi,
+            wo: b.0.wo,
+        })
+        .collect();
+    let mut pdfs = vec![f64::NAN; pdf_queries.len()];
+    // SAFETY: as above.
+    ok(unsafe {
+        glints_material_pdf_brdf_batch(
+            m,
+            pdf_queries.as_ptr(),
+            pdf_queries.len(),
+            pdfs.as_mut_ptr(),
+        )
+    });
+    for (q, p) in pdf_queries.iter().zip(&pdfs) {
+        assert_eq!(*p, pdf(m, q.wi, q.wo));
+    }
+    // The same u gives the same sample; other u another (the comparison is not vacuous).
+    let u = [0.9, 0.3, 0.6, 0.2, 0.7];
+    assert_eq!(sample(m, wo_at(30.0), &u), sample(m, wo_at(30.0), &u));
+    assert_ne!(
+        sample(m, wo_at(30.0), &u).wi,
+        sample(m, wo_at(30.0), &[0.9, 0.6, 0.3, 0.2, 0.7]).wi
+    );
+    // Below the horizon: lost, density 0.
+    assert_eq!(sample(m, [0.3, 0.0, -0.5], &u), GlintsBrdfSample::default());
+    assert_eq!(pdf(m, [0.3, 0.0, -0.5], wo_at(30.0)), 0.0);
+    assert_eq!(albedo(m, [0.3, 0.0, -0.5]), [0.0; 3]);
+    // SAFETY: releasing the reference this test owns.
+    unsafe { glints_material_release(m) };
+}
+
+#[test]
+fn albedo_is_the_mean_sample_weight_for_random_and_qmc_uniforms() {
+    let (m, rust) = material(0.1);
+    let (bare, _) = material(0.0);
+    let wo = wo_at(40.0);
+    let a = albedo(m, wo);
+    let wo_unit = DVec3::from_array(wo) / DVec3::from_array(wo).abs().max_element();
+    let want = rust.albedo(wo_unit.normalize(), Some(&lookup()));
+    assert_eq!(a, want.to_array());
+    // The base adds its albedo (the specular part needs no D, so it is the same rule).
+    let a_bare = albedo(bare, wo);
+    for c in 0..3 {
+        assert!((a[c] - a_bare[c] - 0.1).abs() < 1e-12, "{a:?} {a_bare:?}");
+        assert!((0.5..1.1).contains(&a[c]), "{a:?}");
+    }
+    // Mean weight over n samples (lost ones count 0): a host's pseudo-random uniforms and
+    // its QMC points (a Kronecker sequence, plastic-number-like irrational steps) both
+    // agree with the albedo within 4 standard errors + 2e-3. Negative control: the bare
+    // material's albedo (0.1 lower) is rejected by the same bound.
+    let n = 3000;
+    let mut rng = Pcg32::new(9, 4);
+    let steps = [0.7548776662, 0.5698402910, 0.4342718317, 0.3357, 0.2615];
+    let sources: [(&str, Sampler); 2] = [
+        ("pcg32", Box::new(move |_| uniforms(&mut rng))),
+        (
+            "kronecker",
+            Box::new(move |i| std::array::from_fn(|d| ((i as f64 + 0.5) * steps[d]).fract())),
+        ),
+    ];
+    for (name, mut source) in sources {
+        let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
+        for i in 0..n {
+            let s = sample(m, wo, &source(i));
+            let w = DVec3::from_array(s.weight);
+            sum += w;
+            sum2 += w * w;
+        }
+        let mean = sum / n as f64;
+        let var = ((sum2 / n as f64 - mean * mean) / n as f64).max(DVec3::ZERO);
+        let se = DVec3::new(var.x.sqrt(), var.y.sqrt(), var.z.sqrt());
+        for c in 0..3 {
+            let bound = 4.0 * se[c] + 2e-3;
+            assert!(
+                (mean[c] - a[c]).abs() < bound,
+                "{name}: mean {mean} vs albedo {a:?} (±{bound})"
+            );
+            assert!(
+                (mean[c] - a_bare[c]).abs() > bound,
+                "{name}: the control passed"
+            );
+        }
+    }
+    // SAFETY: releasing the references this test owns.
+    unsafe {
+        glints_material_release(m);
+        glints_material_release(bare);
+    }
+}
+
+#[test]
+fn bad_sampling_arguments_are_named_and_outputs_untouched() {
+    let (m, _) = material(0.1);
+    let wo = wo_at(30.0);
+    let good: Uniforms = [0.5; 5];
+    let fail = |code: GlintsError, want: GlintsError, needle: &str| {
+        assert_eq!(code, want, "{}", last_message());
+        let msg = last_message();
+        assert!(msg.contains(needle), "{needle:?} not in {msg:?}");
+    };
+    let invalid = GlintsError::GLINTS_ERROR_INVALID_ARGUMENT;
+    let null_arg = GlintsError::GLINTS_ERROR_NULL_ARGUMENT;
+    let mut s = GlintsBrdfSample {
+        valid: 7,
+        ..Default::default()
+    };
+    // SAFETY (every call below): null or valid pointers of the documented lengths.
+    unsafe {
+        for (i, bad) in [(2, 1.0), (0, -1e-300), (4, f64::NAN), (1, f64::INFINITY)] {
+            let mut u = good;
+            u[i] = bad;
+            fail(
+                glints_material_sample_brdf(m, &FOOTPRINT, wo.as_ptr(), u.as_ptr(), &mut s),
+                invalid,
+                &format!("u[{i}]"),
+            );
+        }
+        fail(
+            glints_material_sample_brdf(null(), &FOOTPRINT, wo.as_ptr(), good.as_ptr(), &mut s),
+            null_arg,
+            "material",
+        );
+        fail(
+            glints_material_sample_brdf(m, null(), wo.as_ptr(), good.as_ptr(), &mut s),
+            null_arg,
+            "footprint",
+        );
+        fail(
+            glints_material_sample_brdf(m, &FOOTPRINT, null(), good.as_ptr(), &mut s),
+            null_arg,
+            "wo",
+        );
+        fail(
+            glints_material_sample_brdf(m, &FOOTPRINT, wo.as_ptr(), null(), &mut s),
+            null_arg,
+            "`u`",
+        );
+        fail(
+            glints_material_sample_brdf(m, &FOOTPRINT, wo.as_ptr(), good.as_ptr(), null_mut()),
+            null_arg,
+            "out_sample",
+        );
+        fail(
+            glints_material_sample_brdf(m, &FOOTPRINT, [0.0; 3].as_ptr(), good.as_ptr(), &mut s),
+            invalid,
+            "wo",
+        );
+        let bad_fp = GlintsFootprint {
+            cov: [1.0, 2.0, 1.0],
+            ..FOOTPRINT
+        };
+        fail(
+            glints_material_sample_brdf(m, &bad_fp, wo.as_ptr(), good.as_ptr(), &mut s),
+            invalid,
+            "footprint",
+        );
+        assert_eq!(s.valid, 7, "out_sample written on failure");
+
+        let mut p = -1.0;
+        fail(
+            glints_material_pdf_brdf(
+                m,
+                &FOOTPRINT,
+                [f64::NAN, 0.0, 1.0].as_ptr(),
+                wo.as_ptr(),
+                &mut p,
+            ),
+            invalid,
+            "wi",
+        );
+        fail(
+            glints_material_pdf_brdf(m, &FOOTPRINT, wo.as_ptr(), wo.as_ptr(), null_mut()),
+            null_arg,
+            "out_pdf",
+        );
+        assert_eq!(p, -1.0);
+        let mut a = [-1.0; 3];
+        fail(
+            glints_material_albedo(m, &FOOTPRINT, wo.as_ptr(), null_mut()),
+            null_arg,
+            "out_rgb",
+        );
+        fail(
+            glints_material_albedo(
+                m,
+                &FOOTPRINT,
+                [0.0, 0.0, f64::INFINITY].as_ptr(),
+                a.as_mut_ptr(),
+            ),
+            invalid,
+            "wo",
+        );
+        assert_eq!(a, [-1.0; 3]);
+
+        // Batches: every query validated first, the first bad index named.
+        let q = GlintsBrdfSampleQuery {
+            footprint: FOOTPRINT,
+            wo,
+            u: good,
+        };
+        let mut queries = [q; 3];
+        queries[1].u[3] = 2.0;
+        queries[2].wo = [0.0; 3];
+        let mut out = [s; 3];
+        fail(
+            glints_material_sample_brdf_batch(m, queries.as_ptr(), 3, out.as_mut_ptr()),
+            invalid,
+            "queries[1].u[3]",
+        );
+        assert!(
+            out.iter().all(|o| o.valid == 7),
+            "out_samples written on failure"
+        );
+        fail(
+            glints_material_sample_brdf_batch(m, null(), 1, out.as_mut_ptr()),
+            null_arg,
+            "queries",
+        );
+        ok(glints_material_sample_brdf_batch(m, null(), 0, null_mut()));
+        fail(
+            glints_material_sample_brdf_batch(m, queries.as_ptr(), usize::MAX, out.as_mut_ptr()),
+            invalid,
+            "queries",
+        );
+        let pq = GlintsBrdfQuery {
+            footprint: FOOTPRINT,
+            wi: wo,
+            wo,
+        };
+        let mut pqs = [pq; 3];
+        pqs[2].wi = [0.0; 3];
+        let mut pdfs = [-1.0; 3];
+        fail(
+            glints_material_pdf_brdf_batch(m, pqs.as_ptr(), 3, pdfs.as_mut_ptr()),
+            invalid,
+            "queries[2].wi",
+        );
+        assert_eq!(pdfs, [-1.0; 3]);
+        fail(
+            glints_material_pdf_brdf_batch(m, pqs.as_ptr(), 2, null_mut()),
+            null_arg,
+            "out_pdfs",
+        );
+        ok(glints_material_pdf_brdf_batch(m, null(), 0, null_mut()));
+        glints_material_release(m);
+    }
+}
+
+/// A 16×16 render of a diffuse square of albedo 0.5 (filling the view) under a constant
+/// environment of radiance 1, with `settings` changed by `change`: the image, or the error.
+fn furnace(change: impl Fn(&mut GlintsRenderSettings)) -> Result<Vec<f32>, (GlintsError, String)> {
+    let mut scene = null_mut();
+    let (w, h) = (16u32, 16u32);
+    let mut rgb = vec![f32::NAN; (w * h * 3) as usize];
+    // SAFETY: valid pointers of the documented lengths; the scene is released at the end.
+    unsafe {
+        ok(glints_scene_new(&mut scene));
+        let mut id = 0;
+        ok(glints_scene_add_diffuse_material(
+            scene,
+            [0.5; 3].as_ptr(),
+            &mut id,
+        ));
+        let positions: [f32; 12] = [
+            -50.0, 0.0, 50.0, 50.0, 0.0, 50.0, 50.0, 0.0, -50.0, -50.0, 0.0, -50.0,
+        ];
+        let indices: [u32; 6] = [0, 1, 2, 0, 2, 3];
+        ok(glints_scene_add_mesh(
+            scene,
+            positions.as_ptr(),
+            4,
+            null(),
+            null(),
+            indices.as_ptr(),
+            2,
+            id,
+        ));
+        ok(glints_scene_add_constant_environment(
+            scene,
+            [1.0; 3].as_ptr(),
+        ));
+        let second = glints_scene_add_constant_environment(scene, [1.0; 3].as_ptr());
+        assert_eq!(second, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+        assert!(
+            last_message().contains("already has an environment"),
+            "{}",
+            last_message()
+        );
+        ok(glints_scene_set_camera(
+            scene,
+            [0.0, 1.0, 0.0].as_ptr(),
+            [0.0, 0.0, -0.5].as_ptr(),
+            [0.0, 1.0, 0.0].as_ptr(),
+            40.0,
+        ));
+        let mut s = GlintsRenderSettings::default();
+        ok(glints_render_settings_default(&mut s));
+        assert_eq!(
+            (s.integrator, s.max_depth),
+            (GlintsIntegrator::Direct as u32, 8)
+        );
+        s.width = w;
+        s.height = h;
+        s.spp = 16;
+        s.threads = 2;
+        change(&mut s);
+        let code = glints_scene_render(scene, &s, rgb.as_mut_ptr(), None, null_mut());
+        let result = if code == GlintsError::GLINTS_OK {
+            Ok(rgb)
+        } else {
+            Err((code, last_message()))
+        };
+        glints_scene_release(scene);
+        result
+    }
+}
+
+#[test]
+fn render_settings_choose_the_integrator() {
+    // A diffuse plane under a uniform environment reflects albedo × L = 0.5 (it cannot see
+    // itself): direct and path tracing both give it, within 0.02 (about 4 standard errors of
+    // the 4096-sample image mean). With max_depth 1 (emitters only) the plane is black: the
+    // negative control.
+    let mean = |v: &[f32]| v.iter().map(|x| *x as f64).sum::<f64>() / v.len() as f64;
+    for (integrator, depth) in [
+        (GlintsIntegrator::Direct, 0),
+        (GlintsIntegrator::Path, 2),
+        (GlintsIntegrator::Path, 5),
+    ] {
+        let image = furnace(|s| {
+            s.integrator = integrator as u32;
+            s.max_depth = depth;
+        })
+        .unwrap();
+        let m = mean(&image);
+        assert!(
+            (m - 0.5).abs() < 0.02,
+            "{integrator:?} max_depth {depth}: mean {m}"
+        );
+    }
+    let black = furnace(|s| {
+        s.integrator = GlintsIntegrator::Path as u32;
+        s.max_depth = 1;
+    })
+    .unwrap();
+    assert_eq!(mean(&black), 0.0);
+    for (integrator, depth, needle) in [
+        (2, 5, "settings->integrator = 2"),
+        (GlintsIntegrator::Path as u32, 0, "settings->max_depth = 0"),
+        (
+            GlintsIntegrator::Path as u32,
+            GLINTS_MAX_DEPTH + 1,
+            "settings->max_depth = 1025",
+        ),
+    ] {
+        let (code, msg) = furnace(|s| {
+            s.integrator = integrator;
+            s.max_depth = depth;
+        })
+        .unwrap_err();
+        assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+        assert!(msg.contains(needle), "{needle:?} not in {msg:?}");
+    }
+}
