@@ -32,8 +32,9 @@
  *
  * Thread safety
  *   - Normal maps and materials are immutable after creation. Queries
- *     (glints_material_eval_*) on one shared material may run concurrently from any number
- *     of threads; with the exact and smooth methods they neither allocate nor lock.
+ *     (glints_material_eval_*, _sample_brdf*, _pdf_brdf*, _albedo) on one shared material
+ *     may run concurrently from any number of threads; with the exact and smooth methods
+ *     they neither allocate nor lock.
  *   - Scenes change while they are built; calls on one scene may come from any thread and
  *     are serialised by a lock inside the scene. glints_scene_render renders a snapshot of
  *     the scene as it was when the call started, on its own worker threads
@@ -1267,10 +1268,13 @@ enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConduct
 enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out_settings);
 
 /**
- * Renders `scene` with direct lighting from every light (shadow rays, no indirect light)
- * into `rgb_out`: linear RGB radiance, `width·height` pixels row by row from the top row,
- * 3 floats each. Glint materials evaluate their P-NDF over each sample's pixel footprint
- * (from ray differentials and the mesh's UVs). The scene needs a camera. Runs on
+ * Renders `scene` into `rgb_out`: linear RGB radiance, `width·height` pixels row by row
+ * from the top row, 3 floats each, with the integrator `settings->integrator` names —
+ * direct lighting from every light (shadow rays, no indirect light), or path tracing up to
+ * `settings->max_depth` segments (where bounces off glint materials shade with their
+ * smooth baseline: no footprint after the camera ray). Glint materials evaluate their
+ * P-NDF over each camera sample's pixel footprint (from ray differentials and the mesh's
+ * UVs). The scene needs a camera. Runs on
  * `settings->threads` worker threads and returns when the image is done, or cancelled by
  * `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
  * then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with

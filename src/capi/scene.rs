@@ -1,5 +1,6 @@
 //! Scenes for simple hosts: triangle meshes from caller buffers, materials, lights and a
-//! pinhole camera, rendered with glints' direct-lighting integrator into a caller buffer.
+//! pinhole camera, rendered with glints' direct-lighting or path-tracing integrator into a
+//! caller buffer.
 
 use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
@@ -801,10 +802,13 @@ pub unsafe extern "C" fn glints_render_settings_default(
     })
 }
 
-/// Renders `scene` with direct lighting from every light (shadow rays, no indirect light)
-/// into `rgb_out`: linear RGB radiance, `width·height` pixels row by row from the top row,
-/// 3 floats each. Glint materials evaluate their P-NDF over each sample's pixel footprint
-/// (from ray differentials and the mesh's UVs). The scene needs a camera. Runs on
+/// Renders `scene` into `rgb_out`: linear RGB radiance, `width·height` pixels row by row
+/// from the top row, 3 floats each, with the integrator `settings->integrator` names —
+/// direct lighting from every light (shadow rays, no indirect light), or path tracing up to
+/// `settings->max_depth` segments (where bounces off glint materials shade with their
+/// smooth baseline: no footprint after the camera ray). Glint materials evaluate their
+/// P-NDF over each camera sample's pixel footprint (from ray differentials and the mesh's
+/// UVs). The scene needs a camera. Runs on
 /// `settings->threads` worker threads and returns when the image is done, or cancelled by
 /// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
 /// then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with
