@@ -1,8 +1,10 @@
 //! Input bytes decoded into a sequence of C API calls through the `extern "C"` functions:
 //! normal maps from buffers (any size up to 8×8, channel count, stride, desc), materials
 //! (any method and desc numbers), retain/release, P-NDF and BRDF queries (single, batch,
-//! points; any footprint and direction), scenes with materials, meshes, lights and camera,
-//! and tiny renders. The harness keeps its own reference counts, so it never over-releases
+//! points; any footprint and direction), BRDF sampling, pdfs and albedos, scenes with
+//! materials, meshes, lights (a constant environment too) and camera, and tiny renders
+//! (either integrator). Descs sit in front of a zeroed 4096-byte tail, so any `struct_size`
+//! the library accepts describes harness memory. The harness keeps its own reference counts, so it never over-releases
 //! (undefined behaviour by contract). Every call must return; a failing call must leave
 //! its code in `glints_last_error` and a non-empty message, never `GLINTS_ERROR_INTERNAL`;
 //! a successful query or render must give finite values ≥ 0.
@@ -82,6 +84,25 @@ fn checked(code: GlintsError, call: &str) -> bool {
     false
 }
 
+/// A desc struct followed by zeroed bytes, so a `struct_size` larger than the struct (a
+/// newer header's, which the library accepts up to 4096 when the bytes past its own struct
+/// are zero) describes memory the harness owns: the library reads up to `struct_size`
+/// bytes, and 4096 past the start of `desc` are always there.
+#[repr(C)]
+struct WithTail<T> {
+    desc: T,
+    _tail: [u8; 4096],
+}
+
+impl<T> WithTail<T> {
+    fn new(desc: T) -> Box<Self> {
+        Box::new(WithTail {
+            desc,
+            _tail: [0; 4096],
+        })
+    }
+}
+
 /// A handle the harness owns `refs` references to.
 struct Owned<T> {
     ptr: *mut T,
@@ -130,7 +151,7 @@ fuzz_target!(|data: &[u8]| {
         // SAFETY (all calls below): every pointer is null, a live handle the harness holds a
         // reference to, or a local buffer of the size the call's contract asks for.
         unsafe {
-            match b.u8() % 16 {
+            match b.u8() % 18 {
                 0 => {
                     let (w, h) = (b.u8() % 9, b.u8() % 9);
                     let channels = b.u8() as u32 % 6;
@@ -158,10 +179,11 @@ fuzz_target!(|data: &[u8]| {
                     };
                     if row * h as usize <= n * 4 {
                         let mut out = null_mut();
+                        let desc = WithTail::new(desc);
                         let desc_ptr = if b.u8() % 4 == 0 {
                             null()
                         } else {
-                            &desc as *const _
+                            &desc.desc as *const _
                         };
                         let code = glints_normal_map_new_from_buffer(
                             data.as_ptr(),
@@ -207,7 +229,8 @@ fuzz_target!(|data: &[u8]| {
                     }
                     let map = pick(&maps, &mut b);
                     let mut out = null_mut();
-                    let code = glints_material_new(map, &desc, &mut out);
+                    let desc = WithTail::new(desc);
+                    let code = glints_material_new(map, &desc.desc, &mut out);
                     if checked(code, "glints_material_new") {
                         materials.push(Owned { ptr: out, refs: 1 });
                     } else {
@@ -370,8 +393,9 @@ fuzz_target!(|data: &[u8]| {
                             if b.u8() % 8 == 0 {
                                 desc.struct_size = b.u32();
                             }
+                            let desc = WithTail::new(desc);
                             checked(
-                                glints_scene_add_smooth_conductor(s, &desc, &mut index),
+                                glints_scene_add_smooth_conductor(s, &desc.desc, &mut index),
                                 "add_smooth",
                             );
                         }
@@ -402,9 +426,10 @@ fuzz_target!(|data: &[u8]| {
                 12 => {
                     let s = pick(&scenes, &mut b);
                     let (p, q) = (b.vec3(), b.vec3());
-                    let code = match b.u8() % 3 {
+                    let code = match b.u8() % 4 {
                         0 => glints_scene_add_point_light(s, p.as_ptr(), q.as_ptr()),
                         1 => glints_scene_add_directional_light(s, p.as_ptr(), q.as_ptr(), b.num()),
+                        2 => glints_scene_add_constant_environment(s, q.as_ptr()),
                         _ => glints_scene_add_sphere_light(s, p.as_ptr(), b.num(), q.as_ptr()),
                     };
                     checked(code, "add_light");
@@ -431,15 +456,19 @@ fuzz_target!(|data: &[u8]| {
                     settings.threads = [1, 2, 0, 300][b.u8() as usize % 4];
                     settings.filter_sigma = if b.u8() % 2 == 0 { 0.5 } else { b.num() };
                     settings.background = b.vec3();
+                    settings.integrator = b.u8() as u32 % 3;
+                    settings.max_depth = b.u8() as u32 % 6;
                     if b.u8() % 8 == 0 {
                         settings.struct_size = b.u32();
                     }
+                    let settings = WithTail::new(settings);
+                    let settings = &settings.desc;
                     let mut rgb = vec![-1.0f32; 3 * 64];
                     let cancel = b.u8() % 2 == 0;
                     let user = if cancel { 1usize as *mut _ } else { null_mut() };
                     let code = glints_scene_render(
                         s,
-                        &settings,
+                        settings,
                         rgb.as_mut_ptr(),
                         Some(cancel_sometimes),
                         user,
@@ -448,6 +477,86 @@ fuzz_target!(|data: &[u8]| {
                         let n = 3 * (settings.width * settings.height) as usize;
                         assert!(rgb[..n].iter().all(|v| v.is_finite() && *v >= 0.0));
                     }
+                }
+                15 => {
+                    // One BRDF sample, its pdf and the albedo.
+                    let m = pick(&materials, &mut b);
+                    let fp = footprint(&mut b);
+                    let wo = b.vec3();
+                    let u: [f64; GLINTS_BRDF_SAMPLE_DIMENSIONS] = std::array::from_fn(|_| {
+                        if b.u8() % 4 == 0 {
+                            b.num()
+                        } else {
+                            b.u8() as f64 / 256.0
+                        }
+                    });
+                    let mut s = GlintsBrdfSample::default();
+                    let code = glints_material_sample_brdf(m, &fp, wo.as_ptr(), u.as_ptr(), &mut s);
+                    if checked(code, "sample_brdf") && s.valid == 1 {
+                        assert!(all_finite_nonneg(&s.weight) && s.pdf > 0.0 && s.pdf.is_finite());
+                        assert!(s.wi[2] > 0.0, "{s:?}");
+                        let mut p = -1.0;
+                        let code =
+                            glints_material_pdf_brdf(m, &fp, s.wi.as_ptr(), wo.as_ptr(), &mut p);
+                        assert!(checked(code, "pdf_brdf of a sample") && p > 0.0, "{p}");
+                    }
+                    let wi = b.vec3();
+                    let mut p = -1.0;
+                    if checked(
+                        glints_material_pdf_brdf(m, &fp, wi.as_ptr(), wo.as_ptr(), &mut p),
+                        "pdf_brdf",
+                    ) {
+                        assert!(p.is_finite() && p >= 0.0, "pdf = {p}");
+                    }
+                    let mut a = [-1.0; 3];
+                    if checked(
+                        glints_material_albedo(m, &fp, wo.as_ptr(), a.as_mut_ptr()),
+                        "albedo",
+                    ) {
+                        assert!(all_finite_nonneg(&a), "albedo = {a:?}");
+                    }
+                }
+                16 => {
+                    // Sample and pdf batches, and an overflowing count.
+                    let m = pick(&materials, &mut b);
+                    let n = b.u8() as usize % 4;
+                    let queries: Vec<GlintsBrdfSampleQuery> = (0..n)
+                        .map(|_| GlintsBrdfSampleQuery {
+                            footprint: footprint(&mut b),
+                            wo: b.vec3(),
+                            u: std::array::from_fn(|_| b.u8() as f64 / 256.0),
+                        })
+                        .collect();
+                    let mut out = vec![GlintsBrdfSample::default(); n];
+                    let code =
+                        glints_material_sample_brdf_batch(m, queries.as_ptr(), n, out.as_mut_ptr());
+                    if checked(code, "sample_brdf_batch") {
+                        assert!(out.iter().all(|s| s.valid == 0 || s.pdf > 0.0), "{out:?}");
+                    }
+                    let pdf_queries: Vec<GlintsBrdfQuery> = (0..n)
+                        .map(|_| GlintsBrdfQuery {
+                            footprint: footprint(&mut b),
+                            wi: b.vec3(),
+                            wo: b.vec3(),
+                        })
+                        .collect();
+                    let mut pdfs = vec![-1.0; n];
+                    let code = glints_material_pdf_brdf_batch(
+                        m,
+                        pdf_queries.as_ptr(),
+                        n,
+                        pdfs.as_mut_ptr(),
+                    );
+                    if checked(code, "pdf_brdf_batch") {
+                        assert!(all_finite_nonneg(&pdfs), "{pdfs:?}");
+                    }
+                    let code = glints_material_sample_brdf_batch(
+                        m,
+                        queries.as_ptr(),
+                        usize::MAX / 2,
+                        out.as_mut_ptr(),
+                    );
+                    assert!(!checked(code, "sample_brdf_batch overflow"));
                 }
                 _ => {
                     // Null out-pointers and unknown error codes.
