@@ -2,44 +2,20 @@
 //! box whose radiance after `n` segments is a geometric series, MIS against its single
 //! strategies, and the P-NDF render of an environment-lit glint plane against brute force.
 
+mod render_support;
+
 use glam::DVec3;
 use glints::cli::render::{run_render, RenderArgs};
 use glints::integrators::path;
 use glints::integrators::{Counters, LookupKind, Strategy};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::Method;
-use glints::render::{render, Film, Mode, RenderSettings};
+use glints::render::{Film, Mode};
 use glints::scene::file::parse;
 use glints::scene::{Integrator, SceneDesc};
 use glints::trace::Device;
+use render_support::{mean_and_se, render_desc_with};
 use std::path::Path;
-
-fn render_desc(desc: &SceneDesc, mode: Mode, spp: u32) -> Film {
-    let device = Device::new().unwrap();
-    let scene = desc.build(&device).unwrap();
-    let (w, h) = (desc.film.width, desc.film.height);
-    let camera = desc.camera.camera(w, h).unwrap();
-    let settings = RenderSettings {
-        width: w,
-        height: h,
-        spp,
-        filter_sigma: desc.film.filter_sigma,
-        mode,
-        integrator: desc.integrator,
-        threads: 0,
-        progress: false,
-        tile_size: 8,
-    };
-    render(&scene, &camera, &settings).unwrap().0
-}
-
-/// Image mean of channel `c` and its standard error (from the per-pixel variances).
-fn mean_and_se(film: &Film, c: usize) -> (f64, f64) {
-    let n = film.rgb.len() as f64;
-    let mean = film.rgb.iter().map(|p| p[c] as f64).sum::<f64>() / n;
-    let var: f64 = film.mean_variance.iter().map(|v| v[c] as f64).sum();
-    (mean, var.sqrt() / n)
-}
 
 const LOOK_DOWN: &str = r#"
 [camera]
@@ -87,7 +63,7 @@ fn white_furnace_gives_one() {
         ("aluminium", &aluminium, 0.0, 0.95),
     ] {
         let desc = parse(text, Path::new(".")).unwrap();
-        let film = render_desc(&desc, Mode::Pndf, 64);
+        let film = render_desc_with(&desc, Mode::Pndf, 64);
         let (mean, se) = mean_and_se(&film, 1);
         eprintln!("{name}: {mean} ± {se}");
         assert!(se < 0.002, "{name}: se {se}");
@@ -168,7 +144,7 @@ fn glowing_box_sums_the_geometric_series_of_its_depth() {
     ] {
         let text = format!("{BOX}\n[integrator]\n{integrator}\n");
         let desc = parse(&text, dir.path()).unwrap();
-        let film = render_desc(&desc, Mode::Pndf, desc.film.spp);
+        let film = render_desc_with(&desc, Mode::Pndf, desc.film.spp);
         let expected = (1.0 - 0.5f64.powi(depth)) / 0.5;
         let (mean, se) = mean_and_se(&film, 0);
         eprintln!("{integrator:?}: {mean} ± {se}, expected {expected}");
@@ -365,10 +341,10 @@ fn mis_and_its_single_strategies_agree() {
 #[test]
 fn environment_lit_pndf_render_matches_brute_force() {
     let desc = parse(GLINT_SKY, Path::new(".")).unwrap();
-    let pndf = render_desc(&desc, Mode::Pndf, 1024);
+    let pndf = render_desc_with(&desc, Mode::Pndf, 1024);
     let mut reference = desc.clone();
     reference.set_method(Method::Reference).unwrap();
-    let brute = render_desc(
+    let brute = render_desc_with(
         &reference,
         Mode::Reference {
             rays_per_pixel: 4096,
@@ -412,7 +388,7 @@ fn environment_lit_pndf_render_matches_brute_force() {
     // The path integrator at two segments is the direct integrator.
     let mut two = desc.clone();
     two.integrator = Integrator::Path { max_depth: 2 };
-    let again = render_desc(&two, Mode::Pndf, 1024);
+    let again = render_desc_with(&two, Mode::Pndf, 1024);
     assert_eq!(again.rgb, pndf.rgb);
 }
 

@@ -2,40 +2,15 @@
 //! `docs/scene-format.md` shows them, renders against closed forms, and the two area-light
 //! forms against each other.
 
+mod render_support;
+
 use glam::DVec3;
-use glints::render::{render, Film, Mode, RenderSettings};
+use glints::render::Film;
 use glints::scene::file::parse;
 use glints::scene::light::Light;
-use glints::scene::SceneDesc;
 use glints::trace::Device;
+use render_support::{mean_and_se, render_desc};
 use std::path::Path;
-
-fn render_desc(desc: &SceneDesc) -> Film {
-    let device = Device::new().unwrap();
-    let scene = desc.build(&device).unwrap();
-    let (w, h) = (desc.film.width, desc.film.height);
-    let camera = desc.camera.camera(w, h).unwrap();
-    let settings = RenderSettings {
-        width: w,
-        height: h,
-        spp: desc.film.spp,
-        filter_sigma: desc.film.filter_sigma,
-        mode: Mode::Pndf,
-        integrator: desc.integrator,
-        threads: 0,
-        progress: false,
-        tile_size: 8,
-    };
-    render(&scene, &camera, &settings).unwrap().0
-}
-
-/// Image mean of channel `c` and its standard error (from the per-pixel variances).
-fn mean_and_se(film: &Film, c: usize) -> (f64, f64) {
-    let n = film.rgb.len() as f64;
-    let mean = film.rgb.iter().map(|p| p[c] as f64).sum::<f64>() / n;
-    let var: f64 = film.mean_variance.iter().map(|v| v[c] as f64).sum();
-    (mean, var.sqrt() / n)
-}
 
 const LOOK_DOWN: &str = r#"
 [camera]
