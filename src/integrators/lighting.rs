@@ -8,7 +8,7 @@
 //! order. A light with area `k` has two strategies — its own sample (density `p_k`) and
 //! the BSDF sample (density `p_b`) — weighted `p²/(p_k² + p_b²)` each.
 
-use super::surface::SurfacePoint;
+use super::surface::{emitter_at, SurfacePoint};
 use super::{Counters, Strategy};
 use crate::bsdf::{BsdfSample, LightSpread};
 use crate::ndf::rng::Pcg32;
@@ -180,23 +180,13 @@ pub fn sample_bsdf(
             }
             None => DVec3::ZERO,
         },
-        Some(h) => match scene.geometry_light.get(h.geom_id as usize) {
-            Some(&Some(k)) => {
-                let mesh = scene.trace.mesh(h.geom_id);
-                let tri = mesh.and_then(|m| m.indices.get(h.prim_id as usize).map(|t| (m, *t)));
-                match tri {
-                    Some((mesh, tri)) => {
-                        let [a, b, c] = tri.map(|i| mesh.positions[i as usize].as_dvec3());
-                        let n = (b - a).cross(c - a).normalize_or_zero();
-                        let light = &scene.lights[k];
-                        let le = light.emitted(n, -dir);
-                        let q = h.position.as_dvec3();
-                        le * weight(light.pdf(sp.p, dir, Some((q, n))))
-                    }
-                    None => DVec3::ZERO,
-                }
+        Some(h) => match emitter_at(scene, h) {
+            Some((k, n)) => {
+                let light = &scene.lights[k];
+                let q = h.position.as_dvec3();
+                light.emitted(n, -dir) * weight(light.pdf(sp.p, dir, Some((q, n))))
             }
-            _ => DVec3::ZERO,
+            None => DVec3::ZERO,
         },
     };
     Some(Bounce {

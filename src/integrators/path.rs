@@ -22,7 +22,6 @@ use super::{Counters, Strategy};
 use crate::ndf::rng::Pcg32;
 use crate::scene::camera::RayDifferential;
 use crate::scene::RenderScene;
-use crate::trace::Ray;
 use glam::DVec3;
 
 /// The vertex index from which Russian roulette may end a path.
@@ -41,13 +40,7 @@ pub fn radiance(
     counters: &mut Counters,
 ) -> DVec3 {
     counters.camera_rays += 1;
-    let camera = Ray {
-        origin: ray.origin.as_vec3(),
-        dir: ray.dir.as_vec3(),
-        tnear: 0.0,
-        tfar: f32::INFINITY,
-    };
-    let Some(hit) = scene.trace.intersect(&camera) else {
+    let Some(hit) = scene.trace.intersect(&ray.traced()) else {
         return scene.escaped(ray.dir.normalize());
     };
     let Some(mut sp) = SurfacePoint::new(scene, &hit, ray.dir, kind) else {

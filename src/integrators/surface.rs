@@ -64,14 +64,8 @@ impl<'a> SurfacePoint<'a> {
         let tri = *mesh.indices.get(hit.prim_id as usize)?;
         let id = hit.geom_id as usize;
         let wo_world = -dir;
-        let emitted = match scene.geometry_light.get(id) {
-            Some(&Some(k)) => {
-                let [a, b, c] = tri.map(|i| mesh.positions[i as usize].as_dvec3());
-                let n = (b - a).cross(c - a).normalize_or_zero();
-                scene.lights[k].emitted(n, wo_world)
-            }
-            _ => DVec3::ZERO,
-        };
+        let emitted = emitter_at(scene, hit)
+            .map_or(DVec3::ZERO, |(k, n)| scene.lights[k].emitted(n, wo_world));
         let index = *scene.geometry_material.get(id)?;
         let material = match kind {
             LookupKind::Secondary => scene.secondary_material(index),
@@ -149,6 +143,17 @@ impl<'a> SurfacePoint<'a> {
     pub fn to_world(&self, v: DVec3) -> DVec3 {
         self.tx * v.x + self.ty * v.y + self.ns * v.z
     }
+}
+
+/// The light whose emitting geometry `hit` lies on, and the hit triangle's unit winding
+/// normal there (the normal [`crate::lights::Light::emitted`] and
+/// [`crate::lights::Light::pdf`] take); `None` off emitters.
+pub fn emitter_at(scene: &RenderScene, hit: &Hit) -> Option<(usize, DVec3)> {
+    let k = (*scene.geometry_light.get(hit.geom_id as usize)?)?;
+    let mesh = scene.trace.mesh(hit.geom_id)?;
+    let tri = mesh.indices.get(hit.prim_id as usize)?;
+    let [a, b, c] = tri.map(|i| mesh.positions[i as usize].as_dvec3());
+    Some((k, (b - a).cross(c - a).normalize_or_zero()))
 }
 
 /// An orthonormal tangent frame `(x, y)` around `n`: `x` along `∂p/∂u` projected on the

@@ -12,9 +12,9 @@
 use super::film::{Film, PixelWindow};
 use crate::integrators::{self, Counters, Integrator, LookupKind};
 use crate::ndf::rng::Pcg32;
-use crate::scene::camera::{Camera, RayDifferential};
+use crate::scene::camera::Camera;
 use crate::scene::RenderScene;
-use crate::trace::{self, Ray};
+use crate::trace;
 use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -349,16 +349,6 @@ fn render_pixel(
     (mean.as_vec3().to_array(), var.as_vec3().to_array())
 }
 
-/// The ray Embree traces for a camera ray (its differentials dropped).
-fn camera_ray(ray: &RayDifferential) -> Ray {
-    Ray {
-        origin: ray.origin.as_vec3(),
-        dir: ray.dir.as_vec3(),
-        tnear: 0.0,
-        tfar: f32::INFINITY,
-    }
-}
-
 /// The material (index into `scene.materials`) of each pixel's primary hit, `None` where
 /// the ray misses every object; `width × height`, row-major from the top row. The ray is the
 /// one a one-sample render shades: through the pixel centre (and the lens centre of a thin
@@ -375,7 +365,7 @@ pub fn primary_materials(
         .map(|k| {
             let (x, y) = ((k % width) as f64 + 0.5, (k / width) as f64 + 0.5);
             let ray = camera.generate_ray(x, y, [0.0, 0.0]);
-            let hit = scene.trace.intersect(&camera_ray(&ray))?;
+            let hit = scene.trace.intersect(&ray.traced())?;
             scene.geometry_material.get(hit.geom_id as usize).copied()
         })
         .collect()

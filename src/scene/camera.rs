@@ -3,6 +3,7 @@
 //! Pixel coordinates are continuous: `x ∈ [0, W)` left to right, `y ∈ [0, H)` top to
 //! bottom; pixel `(i, j)` covers `[i, i+1) × [j, j+1)`, its centre at `(i + 0.5, j + 0.5)`.
 
+use crate::trace::Ray;
 use glam::DVec3;
 
 /// A camera looking from `position` at `look_at`, with `up` roughly up, vertical field of
@@ -32,6 +33,18 @@ pub struct RayDifferential {
     pub dx_dir: DVec3,
     pub dy_origin: DVec3,
     pub dy_dir: DVec3,
+}
+
+impl RayDifferential {
+    /// The ray Embree traces (the differentials dropped).
+    pub fn traced(&self) -> Ray {
+        Ray {
+            origin: self.origin.as_vec3(),
+            dir: self.dir.as_vec3(),
+            tnear: 0.0,
+            tfar: f32::INFINITY,
+        }
+    }
 }
 
 /// Smallest sine of the angle between `up` and the viewing direction [`Camera::new`] takes.
