@@ -258,8 +258,104 @@ fn exr_whose_chunk_claims_gigabytes_is_an_error() {
 fn exr_channel_of_unknown_pixel_type_is_an_error_not_an_abort() {
     // Found by fuzz/image_bytes: OpenImageIO 2.4 asserted (aborting the process) on this
     // file, a channel of pixel type 3 in its EXR reader; the header check refuses it first
-    // (here for an attribute that claims more bytes than the file holds; the pixel type
-    // itself is refused in the `io::exr_header` unit test).
+    // (here for a channel list that does not end where its size says; the pixel type itself
+    // is refused in the `io::exr_header` unit tests).
     let err = fuzzed_exr_error("exr_bad_pixel_type.bin");
-    assert!(err.contains("truncated or corrupt"), "{err}");
+    assert!(
+        err.contains("channel list does not end within its declared bytes: the file is corrupt"),
+        "{err}"
+    );
+}
+
+#[test]
+fn exr_channel_list_running_past_its_size_is_an_error_not_an_abort() {
+    // Found by fuzz/image_bytes: OpenEXR reads a channel list up to its empty name, past the
+    // 54 bytes this one declares, and met a channel of pixel type 65536 there, on which
+    // OpenImageIO 2.4 asserted and aborted the process.
+    let err = fuzzed_exr_error("exr_chlist_overrun.bin");
+    assert!(
+        err.contains("channel list does not end within its declared bytes"),
+        "{err}"
+    );
+}
+
+/// A 2×1 uncompressed scanline EXR of float channels B, G, R = `rgb` (both pixels), with a
+/// `comments` string of `comment_len` bytes and a last channel list attribute `extra` (name,
+/// pixel type) after it.
+fn exr_with_long_header(rgb: [f32; 3], comment_len: usize, extra: Option<(&str, i32)>) -> Vec<u8> {
+    let mut b = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+    let attr = |b: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]| {
+        for s in [name, kind] {
+            b.extend_from_slice(s.as_bytes());
+            b.push(0);
+        }
+        b.extend_from_slice(&(value.len() as i32).to_le_bytes());
+        b.extend_from_slice(value);
+    };
+    let chlist = |channels: &[(&str, i32)]| {
+        let mut v = Vec::new();
+        for (name, kind) in channels {
+            v.extend_from_slice(name.as_bytes());
+            v.push(0);
+            v.extend_from_slice(&kind.to_le_bytes());
+            v.extend_from_slice(&[0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0]);
+        }
+        v.push(0);
+        v
+    };
+    let ints = |v: &[i32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let floats = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    attr(
+        &mut b,
+        "channels",
+        "chlist",
+        &chlist(&[("B", 2), ("G", 2), ("R", 2)]),
+    );
+    attr(&mut b, "compression", "compression", &[0]);
+    attr(&mut b, "dataWindow", "box2i", &ints(&[0, 0, 1, 0]));
+    attr(&mut b, "displayWindow", "box2i", &ints(&[0, 0, 1, 0]));
+    attr(&mut b, "lineOrder", "lineOrder", &[0]);
+    attr(&mut b, "pixelAspectRatio", "float", &floats(&[1.0]));
+    attr(&mut b, "screenWindowCenter", "v2f", &floats(&[0.0, 0.0]));
+    attr(&mut b, "screenWindowWidth", "float", &floats(&[1.0]));
+    attr(&mut b, "comments", "string", &vec![b'x'; comment_len]);
+    if let Some(channel) = extra {
+        attr(&mut b, "moreChannels", "chlist", &chlist(&[channel]));
+    }
+    b.push(0);
+    let offset = b.len() as u64 + 8;
+    b.extend_from_slice(&offset.to_le_bytes());
+    b.extend_from_slice(&ints(&[0, 24]));
+    for c in [rgb[2], rgb[1], rgb[0]] {
+        b.extend_from_slice(&floats(&[c, c]));
+    }
+    b
+}
+
+#[test]
+fn exr_headers_longer_than_the_first_read_are_checked_to_their_end() {
+    // The header check reads a file's first 64 KiB and more while the header goes on: a
+    // 300 KB header still loads, and a bad channel after it is still refused (it reached
+    // OpenImageIO's abort before).
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("long-header.exr");
+    std::fs::write(&good, exr_with_long_header([0.25, 0.5, 1.0], 300_000, None)).unwrap();
+    let image = read_image(&good).unwrap();
+    assert_eq!((image.width, image.height, image.channels), (2, 1, 3));
+    assert_eq!(image.pixels, [0.25, 0.5, 1.0, 0.25, 0.5, 1.0]);
+    let bad = dir.path().join("long-header-bad.exr");
+    let bytes = exr_with_long_header([0.25, 0.5, 1.0], 300_000, Some(("Z", 7)));
+    std::fs::write(&bad, &bytes).unwrap();
+    let err = read_image(&bad).unwrap_err().to_string();
+    assert!(
+        err.contains("long-header-bad.exr") && err.contains("'Z' has pixel type 7"),
+        "{err}"
+    );
+    // From memory too.
+    let memory = glints::io::ImageSource::Memory {
+        bytes: &bytes,
+        format: "exr",
+    };
+    let err = glints::io::read_image_from(memory, glints::io::MAX_IMAGE_VALUES).unwrap_err();
+    assert!(err.to_string().contains("'Z' has pixel type 7"), "{err}");
 }

@@ -1,38 +1,96 @@
-//! A plausibility check of an OpenEXR file's header against its size, before OpenImageIO
-//! (OpenEXR 3.1) opens it: OpenEXR sizes its chunk offset table and line buffers from the
-//! header's data window, so a few hundred corrupt bytes claiming a tall image cost it up to a
-//! gigabyte of zeroed memory and seconds (found by fuzz/image_bytes).
+//! A plausibility check of an OpenEXR file's header, before OpenImageIO (OpenEXR 3.1) opens
+//! it. It walks the header the way OpenEXR reads it and refuses what would make OpenEXR or
+//! OpenImageIO misbehave (each rule from a fuzz/image_bytes input):
 //!
-//! A single-part scanline or tiled file stores one 8-byte offset per chunk right after its
-//! header; a file too short to hold that table is truncated or corrupt. Multi-part and deep
-//! files, and headers that do not end within the bytes given, are left to OpenEXR.
+//! - OpenImageIO 2.4 aborts the process (an assertion in its EXR reader) on a channel whose
+//!   pixel type is not 0, 1 or 2, in any part.
+//! - OpenEXR reads a known attribute type by its own length, not by the size the file
+//!   declares (a channel list runs to its empty name), so an attribute whose declared size
+//!   disagrees with its contents shifts every later attribute: such headers are refused, which
+//!   keeps this walk and OpenEXR's in step.
+//! - OpenEXR allocates an attribute's declared size, a preview's pixels, and a chunk offset
+//!   table and line buffers sized from the data window, before reading them: a few hundred
+//!   corrupt bytes claiming a tall image cost it up to a gigabyte of zeroed memory and
+//!   seconds. Attributes must fit in the file, and a single-part image's offset table and
+//!   (for compressions of bounded expansion) its pixels too.
 
-/// `Err(message)` when `head` (the file's first bytes) is the start of a single-part EXR whose
-/// offset table does not fit in `file_len` bytes; `Ok` otherwise (also for non-EXR bytes).
-pub(crate) fn check(head: &[u8], file_len: u64) -> Result<(), String> {
-    let h = match parse(head, file_len) {
-        Parsed::Header(h) => h,
-        Parsed::NoVerdict => return Ok(()),
-        Parsed::BadPixelType { channel, kind } => {
-            return Err(format!(
-                "its channel '{channel}' has pixel type {kind}, not one OpenEXR defines (0 uint, \
-                 1 half, 2 float): the file is corrupt"
-            ))
+use std::io::Read;
+use std::path::Path;
+
+/// Refuses `bytes`, a whole file in memory, if it is an EXR whose header is corrupt in one of
+/// the ways listed in the module doc. Non-EXR bytes pass.
+pub(crate) fn check_bytes(bytes: &[u8]) -> Result<(), String> {
+    match check(bytes, bytes.len() as u64)? {
+        Verdict::Passed => Ok(()),
+        Verdict::NeedMore => unreachable!("the whole file was given"),
+    }
+}
+
+/// [`check_bytes`] for a regular file of `file_len` bytes: reads its first 64 KiB, and more
+/// (×16 at a time) while the header goes on, up to [`MAX_HEADER_BYTES`].
+pub(crate) fn check_file(path: &Path, file_len: u64) -> Result<(), String> {
+    let mut want = 1u64 << 16;
+    loop {
+        let mut head = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(want).read_to_end(&mut head))
+            .map_err(|e| e.to_string())?;
+        match check(&head, file_len)? {
+            Verdict::Passed => return Ok(()),
+            Verdict::NeedMore if want < MAX_HEADER_BYTES => want *= 16,
+            Verdict::NeedMore => {
+                return Err(format!(
+                    "its EXR header goes on past {} MiB, more than glints reads: the file is \
+                     corrupt",
+                    MAX_HEADER_BYTES >> 20
+                ))
+            }
         }
-        Parsed::NoDataWindow => {
-            return Err(
-                "its header has no dataWindow, which every OpenEXR image needs: the file is \
-                 corrupt"
-                    .into(),
-            )
-        }
-        Parsed::AttributePastEnd { name, size } => {
-            return Err(format!(
-                "its header attribute '{name}' claims {size} bytes, more than the file holds: \
-                 the file is truncated or corrupt"
-            ))
-        }
-    };
+    }
+}
+
+/// Longest EXR header read (preview images included); real headers are kilobytes.
+pub(crate) const MAX_HEADER_BYTES: u64 = 64 << 20;
+
+/// What [`check`] decided about a header it did not refuse.
+#[derive(Debug, PartialEq)]
+enum Verdict {
+    /// Not an EXR, or an EXR whose header passed.
+    Passed,
+    /// The header goes on past `head` (shorter than the file): call again with more bytes.
+    NeedMore,
+}
+
+/// Why the walk stopped early.
+enum Stop {
+    Refused(String),
+    /// Ran past the bytes given.
+    NeedMore,
+}
+
+impl From<String> for Stop {
+    fn from(message: String) -> Self {
+        Stop::Refused(message)
+    }
+}
+
+/// Checks `head`, the first bytes of a file of `file_len` bytes.
+fn check(head: &[u8], file_len: u64) -> Result<Verdict, String> {
+    let whole = head.len() as u64 >= file_len;
+    match walk(head, file_len) {
+        Ok(None) => Ok(Verdict::Passed),
+        Ok(Some(h)) => size_check(&h, file_len).map(|()| Verdict::Passed),
+        Err(Stop::Refused(message)) => Err(message),
+        Err(Stop::NeedMore) if whole => Err(
+            "its EXR header runs past the end of the file: the file is truncated or corrupt".into(),
+        ),
+        Err(Stop::NeedMore) => Ok(Verdict::NeedMore),
+    }
+}
+
+/// Refuses a single-part image whose offset table, or whose pixels under a compression of
+/// bounded expansion, cannot fit in the file.
+fn size_check(h: &Header, file_len: u64) -> Result<(), String> {
     let (w, hgt) = (h.width as u64, h.height as u64);
     let chunks = match h.tile {
         Some((tw, th)) => w.div_ceil(tw.max(1) as u64) * hgt.div_ceil(th.max(1) as u64),
@@ -73,7 +131,7 @@ fn lines_per_chunk(compression: u8) -> u64 {
     }
 }
 
-/// What the check needs from a header.
+/// What the size check needs from a single-part image's header.
 struct Header {
     width: i64,
     height: i64,
@@ -83,197 +141,409 @@ struct Header {
     header_len: usize,
 }
 
-/// What [`parse`] found.
-enum Parsed {
-    Header(Header),
-    /// An attribute whose declared size runs past the end of the file (OpenEXR would
-    /// allocate that much before failing).
-    AttributePastEnd {
-        name: String,
-        size: i64,
-    },
-    /// A channel whose pixel type is none of OpenEXR's three (OpenImageIO 2.4 aborts the
-    /// process on it: an assertion in its EXR reader, found by fuzz/image_bytes).
-    BadPixelType {
-        channel: String,
-        kind: i32,
-    },
-    /// A complete single-part header without the required `dataWindow` (OpenEXR spent
-    /// seconds on such files before failing).
-    NoDataWindow,
-    /// Not an EXR, multi-part, deep, or a header that does not end within the bytes given.
-    NoVerdict,
-}
+/// Longest attribute, type or channel name OpenEXR reads (`Imf::Name::MAX_LENGTH`).
+const MAX_NAME: usize = 255;
 
-/// The header of a single-part, non-deep EXR file of `file_len` bytes starting with `b`.
-fn parse(b: &[u8], file_len: u64) -> Parsed {
+/// Walks every header of the EXR file starting with `b` (every part of a multi-part file).
+/// `Ok(None)`: not an EXR, or one whose sizes are left to OpenEXR (multi-part, deep, no
+/// usable data window or tile size); `Ok(Some)`: a single-part image for [`size_check`].
+fn walk(b: &[u8], file_len: u64) -> Result<Option<Header>, Stop> {
     if b.len() < 8 || b[..4] != [0x76, 0x2f, 0x31, 0x01] {
-        return Parsed::NoVerdict;
+        return Ok(None);
     }
     let flags = u32::from_le_bytes([b[4], b[5], b[6], b[7]]);
     let (tiled, deep, multipart) = (flags & 0x200 != 0, flags & 0x800 != 0, flags & 0x1000 != 0);
-    let le32 = |v: &[u8], i: usize| -> Option<[u8; 4]> { v.get(4 * i..4 * i + 4)?.try_into().ok() };
     let mut at = 8;
-    let (mut window, mut compression, mut tile) = (None, 0u8, None);
+    let mut first = None;
     loop {
-        let Some((name, name_end)) = cstr(b, at) else {
-            return Parsed::NoVerdict;
-        };
-        if name.is_empty() {
-            at = name_end;
+        let fields = attributes(b, &mut at, file_len)?;
+        if !multipart {
+            first = Some(fields);
             break;
         }
-        let Some((_kind, kind_end)) = cstr(b, name_end) else {
-            return Parsed::NoVerdict;
-        };
-        let Some(size) = b.get(kind_end..kind_end + 4) else {
-            return Parsed::NoVerdict;
-        };
-        let size = i32::from_le_bytes([size[0], size[1], size[2], size[3]]) as i64;
-        let start = kind_end + 4;
-        if size < 0 || start as u64 + size as u64 > file_len {
-            return Parsed::AttributePastEnd {
-                name: String::from_utf8_lossy(name).into_owned(),
-                size,
-            };
+        // A multi-part file's headers end with an empty one.
+        if fields.count == 0 {
+            break;
         }
-        let Some(value) = b.get(start..start + size as usize) else {
-            return Parsed::NoVerdict;
-        };
-        at = start + value.len();
-        let int = |i| le32(value, i).map(i32::from_le_bytes);
-        match name {
-            b"dataWindow" => {
-                if let (Some(x0), Some(y0), Some(x1), Some(y1)) = (int(0), int(1), int(2), int(3)) {
-                    window = Some((x1 as i64 - x0 as i64 + 1, y1 as i64 - y0 as i64 + 1));
-                }
+    }
+    // Sizes only in single-part images (a deep or multi-part file's offsets follow other
+    // rules).
+    let Some(fields) = first.filter(|_| !deep) else {
+        return Ok(None);
+    };
+    let Some((width, height)) = fields.window else {
+        return Err(
+            "its header has no dataWindow, which every OpenEXR image needs: the file \
+                    is corrupt"
+                .to_string()
+                .into(),
+        );
+    };
+    if width <= 0 || height <= 0 || (tiled && fields.tile.is_none()) {
+        return Ok(None);
+    }
+    Ok(Some(Header {
+        width,
+        height,
+        compression: fields.compression,
+        tile: if tiled { fields.tile } else { None },
+        header_len: at,
+    }))
+}
+
+/// What one header holds that the checks use.
+struct Fields {
+    count: usize,
+    window: Option<(i64, i64)>,
+    compression: u8,
+    tile: Option<(u32, u32)>,
+}
+
+/// Walks the attributes of one header from `*at` to just past its closing NUL.
+fn attributes(b: &[u8], at: &mut usize, file_len: u64) -> Result<Fields, Stop> {
+    let mut f = Fields {
+        count: 0,
+        window: None,
+        compression: 0,
+        tile: None,
+    };
+    loop {
+        let name = name(b, at, "an attribute name")?;
+        if name.is_empty() {
+            return Ok(f);
+        }
+        let kind = self::name(b, at, "an attribute type name")?;
+        let size = i32::from_le_bytes(take(b, at, 4)?.try_into().unwrap()) as i64;
+        let shown = String::from_utf8_lossy(name);
+        if size < 0 || *at as u64 + size as u64 > file_len {
+            return Err(format!(
+                "its header attribute '{shown}' claims {size} bytes, more than the file holds: \
+                 the file is truncated or corrupt"
+            )
+            .into());
+        }
+        let value = take(b, at, size as usize)?;
+        f.count += 1;
+        let reads = value_len(kind, value)?;
+        if let Some(reads) = reads.filter(|&r| r != value.len() as u64) {
+            return Err(format!(
+                "its header attribute '{shown}' of type '{}' declares {size} bytes, but OpenEXR \
+                 reads {reads} for its contents: the file is corrupt",
+                String::from_utf8_lossy(kind)
+            )
+            .into());
+        }
+        let int = |i: usize| i32::from_le_bytes(value[4 * i..4 * i + 4].try_into().unwrap());
+        match (name, kind) {
+            (b"dataWindow", b"box2i") => {
+                let (x0, y0, x1, y1) = (int(0), int(1), int(2), int(3));
+                f.window = Some((x1 as i64 - x0 as i64 + 1, y1 as i64 - y0 as i64 + 1));
             }
-            b"channels" => {
-                if let Some((channel, kind)) = bad_pixel_type(value) {
-                    return Parsed::BadPixelType { channel, kind };
-                }
-            }
-            b"compression" => compression = value.first().copied().unwrap_or(0),
-            b"tiles" => {
-                let u = |i| le32(value, i).map(u32::from_le_bytes);
-                tile = u(0).zip(u(1));
-            }
+            (b"compression", b"compression") => f.compression = value[0],
+            (b"tiles", b"tiledesc") => f.tile = Some((int(0) as u32, int(1) as u32)),
             _ => {}
         }
     }
-    // Attributes and channels are checked in every file; sizes only in single-part images
-    // (a deep or multi-part file's offsets follow other rules).
-    if deep || multipart {
-        return Parsed::NoVerdict;
-    }
-    let Some((width, height)) = window else {
-        return Parsed::NoDataWindow;
+}
+
+/// The number of bytes OpenEXR 3.1 reads for a value of type `kind` whose declared bytes are
+/// `value`: its fixed length for fixed-size types, the length its contents give for
+/// channel lists, string vectors and previews; `None` for types read by their declared size
+/// (strings, unknown types). `Err` names a channel of unknown pixel type, or contents that
+/// leave the declared bytes.
+fn value_len(kind: &[u8], value: &[u8]) -> Result<Option<u64>, String> {
+    let fixed = match kind {
+        b"compression" | b"envmap" | b"lineOrder" | b"deepImageState" => 1,
+        b"int" | b"float" => 4,
+        b"double" | b"rational" | b"timecode" | b"v2i" | b"v2f" => 8,
+        b"tiledesc" => 9,
+        b"v3i" | b"v3f" => 12,
+        b"box2i" | b"box2f" | b"v2d" => 16,
+        b"v3d" => 24,
+        b"keycode" => 28,
+        b"chromaticities" => 32,
+        b"m33f" => 36,
+        b"m44f" => 64,
+        b"m33d" => 72,
+        b"m44d" => 128,
+        b"floatvector" => return Ok(Some(value.len() as u64 / 4 * 4)),
+        b"preview" => {
+            let Some(wh) = value.get(..8) else {
+                return Ok(Some(8));
+            };
+            let w = u32::from_le_bytes(wh[..4].try_into().unwrap()) as u64;
+            let h = u32::from_le_bytes(wh[4..].try_into().unwrap()) as u64;
+            return Ok(Some((w * h).saturating_mul(4).saturating_add(8)));
+        }
+        b"stringvector" => {
+            let mut read = 0u64;
+            while read < value.len() as u64 {
+                let at = read as usize;
+                let Some(len) = value.get(at..at + 4) else {
+                    return Ok(Some(read + 4));
+                };
+                let len = i32::from_le_bytes(len.try_into().unwrap());
+                if len < 0 {
+                    return Err(format!(
+                        "its header attribute of type 'stringvector' holds a string of {len} \
+                         bytes: the file is corrupt"
+                    ));
+                }
+                read += 4 + len as u64;
+            }
+            return Ok(Some(read));
+        }
+        b"chlist" => return channel_list_len(value).map(Some),
+        _ => return Ok(None),
     };
-    if width <= 0 || height <= 0 || (tiled && tile.is_none()) {
-        return Parsed::NoVerdict;
-    }
-    Parsed::Header(Header {
-        width,
-        height,
-        compression,
-        tile: if tiled { tile } else { None },
-        header_len: at,
-    })
+    Ok(Some(fixed))
 }
 
-/// The first channel of a `chlist` value whose pixel type is not 0, 1 or 2, with that type.
+/// The bytes OpenEXR reads for the channel list starting at `list[0]`, up to its empty name.
 /// Each entry: name, NUL, `i32` pixel type, `u8` pLinear, 3 reserved bytes, `i32` x and y
-/// sampling; an empty name ends the list.
-fn bad_pixel_type(list: &[u8]) -> Option<(String, i32)> {
+/// sampling. `Err` for a channel whose pixel type is not 0, 1 or 2, or a list that does not
+/// end within the declared bytes.
+fn channel_list_len(list: &[u8]) -> Result<u64, String> {
     let mut at = 0;
-    while let Some((name, end)) = cstr(list, at) {
+    loop {
+        let overrun =
+            || "its channel list does not end within its declared bytes: the file is corrupt";
+        let name = name(list, &mut at, "a channel name").map_err(|e| match e {
+            Stop::Refused(m) => m,
+            Stop::NeedMore => overrun().to_string(),
+        })?;
         if name.is_empty() {
-            return None;
+            return Ok(at as u64);
         }
-        let kind = i32::from_le_bytes(list.get(end..end + 4)?.try_into().ok()?);
+        let entry = list.get(at..at + 16).ok_or_else(overrun)?;
+        let kind = i32::from_le_bytes(entry[..4].try_into().unwrap());
         if !(0..=2).contains(&kind) {
-            return Some((String::from_utf8_lossy(name).into_owned(), kind));
+            return Err(format!(
+                "its channel '{}' has pixel type {kind}, not one OpenEXR defines (0 uint, \
+                 1 half, 2 float): the file is corrupt",
+                String::from_utf8_lossy(name)
+            ));
         }
-        at = end + 16;
+        at += 16;
     }
-    None
 }
 
-/// The NUL-terminated string at `b[at..]` and the index just past its NUL.
-fn cstr(b: &[u8], at: usize) -> Option<(&[u8], usize)> {
-    let len = b.get(at..)?.iter().position(|&c| c == 0)?;
-    Some((&b[at..at + len], at + len + 1))
+/// The NUL-terminated name at `b[*at..]` (at most [`MAX_NAME`] bytes), moving `*at` past its
+/// NUL; `what` names it in the error for a longer one.
+fn name<'a>(b: &'a [u8], at: &mut usize, what: &str) -> Result<&'a [u8], Stop> {
+    let rest = b.get(*at..).unwrap_or(&[]);
+    let Some(len) = rest.iter().take(MAX_NAME + 1).position(|&c| c == 0) else {
+        return Err(if rest.len() > MAX_NAME {
+            Stop::Refused(format!(
+                "its EXR header has {what} longer than {MAX_NAME} bytes: the file is corrupt"
+            ))
+        } else {
+            Stop::NeedMore
+        });
+    };
+    let s = &rest[..len];
+    *at += len + 1;
+    Ok(s)
+}
+
+/// The `n` bytes at `b[*at..]`, moving `*at` past them.
+fn take<'a>(b: &'a [u8], at: &mut usize, n: usize) -> Result<&'a [u8], Stop> {
+    let s = b
+        .get(*at..at.checked_add(n).ok_or(Stop::NeedMore)?)
+        .ok_or(Stop::NeedMore)?;
+    *at += n;
+    Ok(s)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// A scanline EXR header with `dataWindow` (0, 0)–(w−1, h−1) and `compression`.
-    fn header(w: i32, h: i32, compression: u8) -> Vec<u8> {
-        let mut b = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
-        let mut attr = |name: &str, kind: &str, value: &[u8]| {
-            b.extend_from_slice(name.as_bytes());
-            b.push(0);
-            b.extend_from_slice(kind.as_bytes());
-            b.push(0);
-            b.extend_from_slice(&(value.len() as i32).to_le_bytes());
-            b.extend_from_slice(value);
-        };
+    /// Appends an attribute `name` of type `kind` holding `value`.
+    fn attr(b: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
+        b.extend_from_slice(name.as_bytes());
+        b.push(0);
+        b.extend_from_slice(kind.as_bytes());
+        b.push(0);
+        b.extend_from_slice(&(value.len() as i32).to_le_bytes());
+        b.extend_from_slice(value);
+    }
+
+    /// A `chlist` value: one float channel per name, then the empty name.
+    fn chlist(names: &[&str], kind: i32) -> Vec<u8> {
+        let mut v = Vec::new();
+        for n in names {
+            v.extend_from_slice(n.as_bytes());
+            v.push(0);
+            v.extend_from_slice(&kind.to_le_bytes());
+            v.extend_from_slice(&[0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0]);
+        }
+        v.push(0);
+        v
+    }
+
+    const MAGIC: [u8; 8] = [0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+
+    /// The attributes of a scanline header with `dataWindow` (0, 0)–(w−1, h−1) and
+    /// `compression`, not yet closed.
+    fn open_header(w: i32, h: i32, compression: u8) -> Vec<u8> {
+        let mut b = MAGIC.to_vec();
         let window: Vec<u8> = [0, 0, w - 1, h - 1]
             .iter()
             .flat_map(|v: &i32| v.to_le_bytes())
             .collect();
-        attr("compression", "compression", &[compression]);
-        attr("dataWindow", "box2i", &window);
+        attr(&mut b, "channels", "chlist", &chlist(&["R"], 2));
+        attr(&mut b, "compression", "compression", &[compression]);
+        attr(&mut b, "dataWindow", "box2i", &window);
+        b
+    }
+
+    /// [`open_header`], closed.
+    fn header(w: i32, h: i32, compression: u8) -> Vec<u8> {
+        let mut b = open_header(w, h, compression);
         b.push(0);
         b
     }
 
-    #[test]
-    fn offset_tables_must_fit_in_the_file() {
-        let h = header(16, 1000, 4); // PIZ: 32 lines per chunk, 32 chunks, 256 bytes
+    fn refused(b: &[u8], file_len: u64) -> String {
+        check(b, file_len).unwrap_err()
+    }
 
+    #[test]
+    fn offset_tables_and_pixels_must_fit_in_the_file() {
+        let h = header(16, 1000, 4); // PIZ: 32 lines per chunk, 32 chunks, 256 bytes
         let len = h.len() as u64;
-        assert!(check(&h, len + 256).is_ok());
-        let e = check(&h, len + 255).unwrap_err();
+        assert_eq!(check(&h, len + 256), Ok(Verdict::Passed));
+        let e = refused(&h, len + 255);
         assert!(e.contains("32 chunks") && e.contains("truncated"), "{e}");
         // A tall claim in a few hundred bytes.
         assert!(check(&header(1, 1 << 30, 0), 441).is_err());
-        // Not an EXR, a header that runs past the bytes given, a multi-part file: no verdict.
-        assert!(check(b"\x89PNG\r\n\x1a\n", 8).is_ok());
-        assert!(check(&h[..h.len() - 3], 1 << 20).is_ok());
+        // Not an EXR: passes; a multi-part file's sizes are left to OpenEXR.
+        assert_eq!(check(b"\x89PNG\r\n\x1a\n", 8), Ok(Verdict::Passed));
         let mut multi = header(1, 1 << 30, 0);
         multi[5] |= 0x10;
-        assert!(check(&multi, 441).is_ok());
+        multi.push(0); // the empty header that ends a multi-part file's headers
+        assert_eq!(check(&multi, 441), Ok(Verdict::Passed));
         // 7235843 × 4 ZIP pixels (58 MB at least) in 422 bytes; PIZ is not bounded.
-        let e = check(&header(7_235_843, 4, 3), 422).unwrap_err();
+        let e = refused(&header(7_235_843, 4, 3), 422);
         assert!(e.contains("more than its 422 bytes can hold"), "{e}");
-        assert!(check(&header(7_235_843, 4, 4), 422).is_ok());
-        // A channel of pixel type 3 (OpenImageIO 2.4 aborted on it).
-        let mut typed = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
-        let mut chlist = b"R\0".to_vec();
-        chlist.extend_from_slice(&3i32.to_le_bytes());
-        chlist.extend_from_slice(&[0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0]);
-        typed.extend_from_slice(b"channels\0chlist\0");
-        typed.extend_from_slice(&(chlist.len() as i32).to_le_bytes());
-        typed.extend_from_slice(&chlist);
+        assert_eq!(check(&header(7_235_843, 4, 4), 422), Ok(Verdict::Passed));
+    }
+
+    #[test]
+    fn a_header_cut_short_needs_more_bytes_or_is_truncated() {
+        let h = header(16, 16, 0);
+        assert_eq!(check(&h[..h.len() - 3], 1 << 20), Ok(Verdict::NeedMore));
+        let e = refused(&h[..h.len() - 1], h.len() as u64 - 1);
+        assert!(e.contains("runs past the end of the file"), "{e}");
+    }
+
+    #[test]
+    fn channels_of_unknown_pixel_type_are_refused_in_every_part() {
+        let mut typed = MAGIC.to_vec();
+        attr(&mut typed, "channels", "chlist", &chlist(&["G", "R"], 3));
         typed.push(0);
-        let e = check(&typed, 441).unwrap_err();
-        assert!(e.contains("'R' has pixel type 3"), "{e}");
+        let e = refused(&typed, 441);
+        assert!(e.contains("'G' has pixel type 3"), "{e}");
+        // In the second part of a multi-part file.
+        let mut multi = MAGIC.to_vec();
+        multi[5] |= 0x10;
+        attr(&mut multi, "channels", "chlist", &chlist(&["R"], 1));
+        multi.push(0);
+        attr(&mut multi, "channels", "chlist", &chlist(&["Z"], 65536));
+        multi.extend_from_slice(&[0, 0]);
+        let e = refused(&multi, 441);
+        assert!(e.contains("'Z' has pixel type 65536"), "{e}");
+    }
+
+    #[test]
+    fn declared_sizes_must_match_what_openexr_reads() {
+        // The fuzz input's shape: a channel list running past its declared size (OpenEXR
+        // reads on to the empty name, into the next attribute's bytes).
+        let mut b = MAGIC.to_vec();
+        let list = chlist(&["R"], 2);
+        attr(&mut b, "channels", "chlist", &list[..list.len() - 3]);
+        b.push(0);
+        let e = refused(&b, 441);
+        assert!(
+            e.contains("channel list does not end within its declared bytes"),
+            "{e}"
+        );
+        // A channel list ending before its declared size.
+        let mut b = MAGIC.to_vec();
+        let mut list = chlist(&["R"], 2);
+        list.extend_from_slice(&[0; 4]);
+        attr(&mut b, "channels", "chlist", &list);
+        b.push(0);
+        let e = refused(&b, 441);
+        assert!(e.contains("declares 23 bytes, but OpenEXR reads 19"), "{e}");
+        // Fixed-size types, string vectors, previews and float vectors.
+        for (kind, value, reads) in [
+            ("int", vec![0u8; 8], 4),
+            ("box2i", vec![0; 12], 16),
+            ("stringvector", [9i32.to_le_bytes(), [0; 4]].concat(), 13),
+            (
+                "preview",
+                [1u32.to_le_bytes(), 2u32.to_le_bytes()].concat(),
+                16,
+            ),
+            ("floatvector", vec![0; 6], 4),
+        ] {
+            let mut b = open_header(1, 1, 0);
+            attr(&mut b, "x", kind, &value);
+            b.push(0);
+            let e = refused(&b, 441);
+            assert!(e.contains(&format!("'x' of type '{kind}'")), "{e}");
+            assert!(e.contains(&format!("OpenEXR reads {reads} for")), "{e}");
+        }
+        // The same types at their right sizes, and strings and unknown types of any size.
+        let mut b = open_header(1, 1, 0);
+        attr(&mut b, "n", "int", &[0; 4]);
+        attr(
+            &mut b,
+            "sv",
+            "stringvector",
+            &[&2i32.to_le_bytes()[..], b"ab"].concat(),
+        );
+        attr(
+            &mut b,
+            "p",
+            "preview",
+            &[&[1, 0, 0, 0, 1, 0, 0, 0][..], &[9; 4]].concat(),
+        );
+        attr(&mut b, "fv", "floatvector", &[0; 8]);
+        attr(&mut b, "comment", "string", b"any length");
+        attr(&mut b, "custom", "myType", &[1, 2, 3]);
+        b.push(0);
+        assert_eq!(check(&b, 441), Ok(Verdict::Passed));
+        let e = refused(
+            &[&MAGIC[..], b"s\0stringvector\0\x04\0\0\0\xff\xff\xff\xff\0"].concat(),
+            441,
+        );
+        assert!(e.contains("a string of -1 bytes"), "{e}");
+    }
+
+    #[test]
+    fn attributes_must_fit_and_names_be_short() {
         // A complete header without a dataWindow.
-        let mut bare = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
-        bare.extend_from_slice(b"channels\0chlist\0\x01\0\0\0\0\0");
-        let e = check(&bare, 441).unwrap_err();
+        let mut bare = MAGIC.to_vec();
+        attr(&mut bare, "channels", "chlist", &chlist(&[], 0));
+        bare.push(0);
+        let e = refused(&bare, 441);
         assert!(e.contains("no dataWindow"), "{e}");
         // An attribute claiming more bytes than the file has (OpenEXR allocated it).
-        let mut huge = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+        let mut huge = MAGIC.to_vec();
         huge.extend_from_slice(b"chunkCo\x01x\0int\0");
         huge.extend_from_slice(&i32::MAX.to_le_bytes());
-        let e = check(&huge, 225).unwrap_err();
+        let e = refused(&huge, 225);
         assert!(
             e.contains("'chunkCo\u{1}x'") && e.contains("2147483647 bytes"),
             "{e}"
         );
+        // Names longer than OpenEXR reads.
+        let mut long = MAGIC.to_vec();
+        long.extend_from_slice(&[b'a'; 300]);
+        let e = refused(&long, 441);
+        assert!(e.contains("an attribute name longer than 255 bytes"), "{e}");
     }
 }

@@ -12,7 +12,6 @@
 //!   the shim checks `len` equals the rows' `rows·w·c` for the size it reported.
 
 use std::ffi::{c_char, CStr, CString};
-use std::io::Read;
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
@@ -238,10 +237,6 @@ fn c_path(path: &Path) -> Result<CString, String> {
     CString::new(s).map_err(|_| "the path contains a NUL byte".to_string())
 }
 
-/// Bytes of a file's start read for the EXR header check (longer headers are left to
-/// OpenEXR).
-const EXR_HEAD_BYTES: u64 = 1 << 16;
-
 /// Largest expansion of deflate data (1032:1), with a margin.
 const PNG_MAX_EXPANSION: u64 = 1100;
 
@@ -389,11 +384,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
                 }
                 Ok(m) => source_bytes = m.len(),
             }
-            let mut head = Vec::new();
-            std::fs::File::open(file)
-                .and_then(|f| f.take(EXR_HEAD_BYTES).read_to_end(&mut head))
-                .map_err(|e| not_readable(e.to_string()))?;
-            super::exr_header::check(&head, source_bytes).map_err(not_readable)?;
+            super::exr_header::check_file(file, source_bytes).map_err(not_readable)?;
             let cpath = c_path(file).map_err(not_readable)?;
             // SAFETY: all pointers point to live locals; `err` holds `ERR_CAP` bytes.
             unsafe {
@@ -415,7 +406,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
             format: name,
         } => {
             source_bytes = bytes.len() as u64;
-            super::exr_header::check(bytes, source_bytes).map_err(not_readable)?;
+            super::exr_header::check_bytes(bytes).map_err(not_readable)?;
             let cname = CString::new(name)
                 .map_err(|_| not_readable("the format name contains a NUL byte".into()))?;
             // SAFETY: `bytes` stays borrowed (and unchanged) for the returned handle's
