@@ -358,4 +358,9 @@ fn exr_headers_longer_than_the_first_read_are_checked_to_their_end() {
     };
     let err = glints::io::read_image_from(memory, glints::io::MAX_IMAGE_VALUES).unwrap_err();
     assert!(err.to_string().contains("'Z' has pixel type 7"), "{err}");
+    // A header longer than 64 MiB is refused.
+    let huge = dir.path().join("huge-header.exr");
+    std::fs::write(&huge, exr_with_long_header([0.0; 3], 65 << 20, None)).unwrap();
+    let err = read_image(&huge).unwrap_err().to_string();
+    assert!(err.contains("its EXR header goes on past 64 MiB"), "{err}");
 }

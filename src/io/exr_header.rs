@@ -37,7 +37,9 @@ pub(crate) fn check_file(path: &Path, file_len: u64) -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         match check(&head, file_len)? {
             Verdict::Passed => return Ok(()),
-            Verdict::NeedMore if want < MAX_HEADER_BYTES => want *= 16,
+            Verdict::NeedMore if want < MAX_HEADER_BYTES => {
+                want = (want * 16).min(MAX_HEADER_BYTES)
+            }
             Verdict::NeedMore => {
                 return Err(format!(
                     "its EXR header goes on past {} MiB, more than glints reads: the file is \
