@@ -23,6 +23,7 @@ use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::rng::Pcg32;
 use crate::ndf::smooth::SmoothEvaluator;
+use crate::ndf::wu25::DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD;
 use crate::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
 use crate::ndf::Wu25Evaluator;
 use crate::ndf::{method, Method, MethodOptions};
@@ -461,8 +462,9 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
 }
 
 /// Rows of the peers' methods on one map: `yan16` at each rate (a rate whose elements exceed
-/// the storage cap gives a row with the refusal as its parameter and no queries), `wu25`
-/// (`σr` ignored) and `wu25` with its `G_r` quadrature.
+/// the storage cap is reported on stderr and gives no row), `wu25`
+/// (`σr` ignored) without and with its cluster level of detail at the default threshold,
+/// and `wu25` with its `G_r` quadrature.
 fn peer_rows(m: &MapCases, rates: &[u32], rows: &mut Vec<Row>) -> Result<(), String> {
     for &rate in rates {
         let start = Instant::now();
@@ -483,13 +485,19 @@ fn peer_rows(m: &MapCases, rates: &[u32], rows: &mut Vec<Row>) -> Result<(), Str
             Err(e) => eprintln!("bench {} {}²: {e}", m.kind, m.size),
         }
     }
-    for roughness in [false, true] {
+    for (roughness, lod) in [(false, 0.0), (false, WU25_LOD_THRESHOLD), (true, 0.0)] {
         let start = Instant::now();
         let wu = Wu25Evaluator::new(m.map.clone(), PndfConfig::default(), roughness)
+            .map_err(|e| e.to_string())?
+            .with_lod(lod)
             .map_err(|e| e.to_string())?;
         let setup = start.elapsed().as_secs_f64();
-        let param = if roughness { "G_r 5×5" } else { "σr=0" };
-        let mut row = measure(m, "wu25", param.into(), wu.memory_bytes(), &|q| wu.eval(q));
+        let param = match (roughness, lod > 0.0) {
+            (true, _) => "G_r 5×5".to_string(),
+            (false, false) => "σr=0".to_string(),
+            (false, true) => format!("σr=0 θ={lod}"),
+        };
+        let mut row = measure(m, "wu25", param, wu.memory_bytes(), &|q| wu.eval(q));
         row.setup_secs = setup;
         row.capped = wu.capped_queries();
         rows.push(row);
@@ -540,9 +548,9 @@ pub fn csv(rows: &[Row]) -> String {
         let _ = writeln!(
             s,
             "{},{},{},{},{:e},{:e},{:e},{},{},{:e},{}",
-            r.map,
-            r.method,
-            r.param,
+            csv_field(&r.map),
+            csv_field(&r.method),
+            csv_field(&r.param),
             r.queries,
             r.secs_per_query,
             r.err_mean,
@@ -554,6 +562,15 @@ pub fn csv(rows: &[Row]) -> String {
         );
     }
     s
+}
+
+/// `field` as one CSV field: quoted (quotes doubled) when it holds a comma, quote or newline.
+fn csv_field(field: &str) -> std::borrow::Cow<'_, str> {
+    if field.contains([',', '"', '\n']) {
+        format!("\"{}\"", field.replace('"', "\"\"")).into()
+    } else {
+        field.into()
+    }
 }
 
 /// Writes the CSV to `path` atomically.

@@ -22,7 +22,7 @@ pub struct BenchArgs {
     #[arg(long, conflicts_with = "stability")]
     pub csv: Option<PathBuf>,
     /// The peers' table (issue 13) instead: `smooth`, `exact`, `yan16` (rates 1, 2, 4) and
-    /// `wu25` (without and with roughness) at 512² and 2048², errors against `exact`.
+    /// `wu25` (σr = 0 at cluster thresholds θ = 0 and the default 0.004, and with roughness) at 512² and 2048², errors against `exact`.
     #[arg(long, conflicts_with_all = ["quick", "stability"])]
     pub peers: bool,
     /// Run the stability table (DESIGN.md §4 failure cases) instead.
