@@ -92,3 +92,33 @@ fn uv_derivatives_match_finite_differences() {
     }
     assert!(checked > 40, "only {checked} pixels hit the plane");
 }
+
+/// The differentials are derivatives at the ray itself, also where the surface-per-pixel rate
+/// changes fast: a plane seen at 55°–80° from its normal (the rows of
+/// `tests/render_integrators.rs`'s glint plane). The auxiliary rays used to be a whole pixel
+/// away, which measured `∂p/∂y` half a pixel towards the near side: 14 % short in the top
+/// row here (29 % in the footprint's variance).
+#[test]
+fn differentials_are_derivatives_at_grazing_views() {
+    let cam = Camera::new(DVec3::new(0.0, 1.2, 2.0), DVec3::ZERO, DVec3::Y, 30.0, 8, 8).unwrap();
+    // The plane y = 0, hit in f64 (no f32 tracing noise in the reference).
+    let on_plane = |x: f64, y: f64| {
+        let r = cam.generate_ray(x, y, [0.0; 2]);
+        r.origin + r.dir * (-r.origin.y / r.dir.y)
+    };
+    for py in 0..8 {
+        let (x, y) = (2.5, py as f64 + 0.5);
+        let ray = cam.generate_ray(x, y, [0.0; 2]);
+        let tangents = Some((DVec3::X, DVec3::NEG_Z));
+        let d = surface_differentials(on_plane(x, y), DVec3::Y, &ray, tangents);
+        let e = 1e-4;
+        let dpdx = (on_plane(x + e, y) - on_plane(x - e, y)) / (2.0 * e);
+        let dpdy = (on_plane(x, y + e) - on_plane(x, y - e)) / (2.0 * e);
+        for (got, want, what) in [(d.dpdx, dpdx, "∂p/∂x"), (d.dpdy, dpdy, "∂p/∂y")] {
+            let err = (got - want).length() / want.length();
+            assert!(err < 2e-3, "row {py}: {what} {got} vs {want} ({err:.1e})");
+        }
+        // u along +x, v along −z: the UV derivatives are the same vectors' components.
+        assert!((d.duv_dy - DVec2::new(dpdy.x, -dpdy.z)).length() < 2e-3 * dpdy.length());
+    }
+}

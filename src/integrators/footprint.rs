@@ -1,13 +1,14 @@
 //! The pixel footprint of a hit in texel space, from ray differentials (DESIGN.md §6).
 //!
-//! The auxiliary rays are intersected with the tangent plane at the hit, giving ∂p/∂x and
-//! ∂p/∂y (world units per pixel). The hit triangle's UVs give ∂p/∂u and ∂p/∂v; a least
+//! The auxiliary rays are intersected with the tangent plane at the hit; their offsets from
+//! the main ray's intersection, over the rays' film step, give ∂p/∂x and ∂p/∂y (world units
+//! per pixel). The hit triangle's UVs give ∂p/∂u and ∂p/∂v; a least
 //! squares solve (as pbrt does) turns the two into ∂(u,v)/∂(x,y). Scaling by the map size
 //! and tiling gives `Juv` in texels per pixel, and the footprint covariance is
 //! `Σ = σf² · Juv Juvᵀ`, `σf` the pixel filter's standard deviation in pixels.
 
 use crate::ndf::Footprint;
-use crate::scene::camera::RayDifferential;
+use crate::scene::camera::{RayDifferential, DIFFERENTIAL_STEP};
 use glam::{DMat2, DVec2, DVec3};
 
 /// ∂p/∂u and ∂p/∂v of a triangle with vertex positions `p` and UVs `uv`, or `None` when
@@ -37,23 +38,26 @@ pub struct SurfaceDifferentials {
     pub duv_dy: DVec2,
 }
 
-/// Intersects the auxiliary rays of `ray` with the plane through `p` with normal `n` and
+/// Intersects `ray` and its auxiliary rays with the plane through `p` with normal `n` and
 /// solves for the UV derivatives given the surface's `(∂p/∂u, ∂p/∂v)` (`None`: degenerate
-/// UVs, UV derivatives zero).
+/// UVs, UV derivatives zero). The auxiliary rays are [`DIFFERENTIAL_STEP`] pixels away.
 pub fn surface_differentials(
     p: DVec3,
     n: DVec3,
     ray: &RayDifferential,
     tangents: Option<(DVec3, DVec3)>,
 ) -> SurfaceDifferentials {
+    let on_plane = |o: DVec3, d: DVec3| -> Option<DVec3> {
+        let q = o + d * (n.dot(p - o) / n.dot(d));
+        q.is_finite().then_some(q)
+    };
+    // From the main ray's own plane point (not the f32 hit), so the small step's offsets
+    // keep their precision.
+    let base = on_plane(ray.origin, ray.dir);
     let offset = |o: DVec3, d: DVec3| -> DVec3 {
-        let denom = n.dot(d);
-        let t = n.dot(p - o) / denom;
-        let q = o + d * t;
-        if t.is_finite() && q.is_finite() {
-            q - p
-        } else {
-            DVec3::ZERO
+        match (base, on_plane(o, d)) {
+            (Some(q0), Some(q)) => (q - q0) / DIFFERENTIAL_STEP,
+            _ => DVec3::ZERO,
         }
     };
     let dpdx = offset(ray.dx_origin, ray.dx_dir);

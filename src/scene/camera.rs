@@ -23,8 +23,9 @@ pub struct Camera {
     focus_distance: f64,
 }
 
-/// A ray with its two auxiliary rays through the neighbouring pixel positions `x + 1` and
-/// `y + 1` (pbrt's ray differentials). Directions are unit length.
+/// A ray with its two auxiliary rays through the film positions `x + ε` and `y + ε`, `ε` =
+/// [`DIFFERENTIAL_STEP`] pixels (pbrt's ray differentials, at a small step so that their
+/// differences, divided by `ε`, are derivatives per pixel). Directions are unit length.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RayDifferential {
     pub origin: DVec3,
@@ -34,6 +35,11 @@ pub struct RayDifferential {
     pub dy_origin: DVec3,
     pub dy_dir: DVec3,
 }
+
+/// The film offset of a [`RayDifferential`]'s auxiliary rays, pixels. A whole-pixel step
+/// measures the derivative half a pixel away: towards the near side of a plane seen at a
+/// grazing angle, which made footprints up to 15 % too narrow (in σ) there.
+pub const DIFFERENTIAL_STEP: f64 = 1.0 / 256.0;
 
 impl RayDifferential {
     /// The ray Embree traces (the differentials dropped).
@@ -138,8 +144,8 @@ impl Camera {
     }
 
     /// The ray through film point `(x, y)`, with lens sample `lens ∈ [0,1)²` (ignored for a
-    /// pinhole), and its differentials at `(x + 1, y)` and `(x, y + 1)` through the same
-    /// lens point.
+    /// pinhole), and its differentials at `(x + ε, y)` and `(x, y + ε)` through the same
+    /// lens point (`ε` = [`DIFFERENTIAL_STEP`]).
     pub fn generate_ray(&self, x: f64, y: f64, lens: [f64; 2]) -> RayDifferential {
         let ray = |fx: f64, fy: f64| -> (DVec3, DVec3) {
             let d = self.film_direction(fx, fy);
@@ -154,8 +160,8 @@ impl Camera {
             (o, (focus - o).normalize())
         };
         let (origin, dir) = ray(x, y);
-        let (dx_origin, dx_dir) = ray(x + 1.0, y);
-        let (dy_origin, dy_dir) = ray(x, y + 1.0);
+        let (dx_origin, dx_dir) = ray(x + DIFFERENTIAL_STEP, y);
+        let (dy_origin, dy_dir) = ray(x, y + DIFFERENTIAL_STEP);
         RayDifferential {
             origin,
             dir,
@@ -189,9 +195,10 @@ mod tests {
         assert!((top.y / -top.z - 1.0).abs() < 1e-12);
         let right = cam.generate_ray(200.0, 50.0, [0.0; 2]).dir;
         assert!((right.x / -right.z - 2.0).abs() < 1e-12);
-        // Differentials: one pixel right/down.
-        assert!((c.dx_dir.x / -c.dx_dir.z - 2.0 * 2.0 / 200.0).abs() < 1e-12);
-        assert!((c.dy_dir.y / -c.dy_dir.z + 2.0 / 100.0).abs() < 1e-12);
+        // Differentials: DIFFERENTIAL_STEP pixels right/down.
+        let e = DIFFERENTIAL_STEP;
+        assert!((c.dx_dir.x / -c.dx_dir.z - e * 2.0 * 2.0 / 200.0).abs() < 1e-12);
+        assert!((c.dy_dir.y / -c.dy_dir.z + e * 2.0 / 100.0).abs() < 1e-12);
     }
 
     #[test]
