@@ -331,16 +331,24 @@ fn mis_and_its_single_strategies_agree() {
     );
 }
 
+/// [`GLINT_SKY`] on a plane 10× wider with the same texels per world unit, so that its far
+/// edge is out of view.
+fn glint_sky_wide() -> String {
+    GLINT_SKY
+        .replace("scale = 2\n", "scale = 20\n")
+        .replace("tiling = 0.25\n", "tiling = 2.5\n")
+}
+
 /// The P-NDF render of the environment-lit glint plane (exact, 1024 samples per pixel) and
 /// the brute-force reference (4096 sub-pixel rays, each shading `G_r` around the one
-/// normal it hits) agree within 6 % per 4×4 block, with the comparison resolving 2 %
-/// (standard errors). Measured: the two near blocks agree within noise (≤ 1 %), the two
-/// far, more grazing blocks read 3–5 % brighter with the P-NDF at 4–5 standard errors,
-/// with and without the sun and at σr = 0.3 — a known deviation, not yet explained (see
+/// normal it hits) agree within 4.5 % per 4×4 block, with the comparison resolving 2 %
+/// (standard errors); measured 2.1 % at 1.5 standard errors. The plane is wide enough that
+/// its far edge stays out of view: a Gaussian footprint cannot follow a pixel that the edge
+/// cuts (on [`GLINT_SKY`]'s 4-unit plane the top row read 7 % brighter,
 /// `docs/PERFORMANCE.md`). Negative control: a 10 % brighter sky fails the check.
 #[test]
 fn environment_lit_pndf_render_matches_brute_force() {
-    let desc = parse(GLINT_SKY, Path::new(".")).unwrap();
+    let desc = parse(&glint_sky_wide(), Path::new(".")).unwrap();
     let pndf = render_desc_with(&desc, Mode::Pndf, 1024);
     let mut reference = desc.clone();
     reference.set_method(Method::Reference).unwrap();
@@ -382,7 +390,7 @@ fn environment_lit_pndf_render_matches_brute_force() {
     );
     assert!(blocks(&a).iter().all(|b| b.0 > 0.01));
     assert!(se < 0.02, "relative se {se}");
-    assert!(worst < 0.06, "worst |ratio − 1| {worst}");
+    assert!(worst < 0.045, "worst |ratio − 1| {worst}");
     let (brighter, _) = ratios(&px(&pndf, 1.1), &b);
     assert!(brighter > 0.06, "control {brighter}");
     // The path integrator at two segments is the direct integrator.
