@@ -183,7 +183,7 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
             "auto" => "auto (tol 0.5 %…20 %)".to_string(),
             "lod" => "lod (θ = 1e-4…3e-2)".to_string(),
             "yan16" => "yan16 (rate 1, 2, 4)".to_string(),
-            "wu25" => "wu25 (σr = 0; G_r 5×5)".to_string(),
+            "wu25" => "wu25 (σr = 0 at θ = 0, 0.004; G_r 5×5)".to_string(),
             "reference" => "reference MC (N = 1e3…1e5)".to_string(),
             _ => method.to_string(),
         };
