@@ -214,6 +214,8 @@ static GlintsMaterial *materials(GlintsNormalMap *map) {
     BAD_DESC(subdivision, 9, "subdivision");
     BAD_DESC(kappa_p, INFINITY, "kappa_p");
     BAD_DESC(kappa_r, -1.0, "kappa_r");
+    BAD_DESC(kappa_r, 1.4365985405121096e-229, "kappa_r"); /* fuzz/capi_sequence */
+    BAD_DESC(kappa_p, 0.5 * GLINTS_MIN_KAPPA, "kappa_p");
     BAD_DESC(tiling[0], 0.0, "tiling");
     BAD_DESC(tiling[1], NAN, "tiling");
     BAD_DESC(tolerance, 2.0, "tolerance");

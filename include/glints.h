@@ -89,6 +89,14 @@
 #define GLINTS_MAX_KAPPA 40.0
 
 /**
+ * Smallest cut-off `kappa_p`, `kappa_r` accepted. A cut-off within one standard deviation
+ * drops most of the Gaussian, and one far below it leaves a lobe narrower than a double
+ * resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
+ * whose own pdf, re-evaluated at the renormalised direction, was 0.
+ */
+#define GLINTS_MIN_KAPPA 1.0
+
+/**
  * Most footprint samples per query the reference method accepts.
  */
 #define GLINTS_MAX_REFERENCE_SAMPLES 100000000
@@ -507,13 +515,13 @@ typedef struct GlintsMaterialDesc {
      */
     uint32_t subdivision;
     /**
-     * Exact: footprint cut-off in standard deviations (finite, > 0; above
-     * `GLINTS_MAX_KAPPA` = 40 it acts as 40, the same answer in double precision).
+     * Exact: footprint cut-off in standard deviations (finite, ≥ `GLINTS_MIN_KAPPA` = 1;
+     * above `GLINTS_MAX_KAPPA` = 40 it acts as 40, the same answer in double precision).
      */
     double kappa_p;
     /**
-     * Exact: roughness cut-off in multiples of `sigma_r` (finite, > 0; above
-     * `GLINTS_MAX_KAPPA` it acts as `GLINTS_MAX_KAPPA`).
+     * Exact: roughness cut-off in multiples of `sigma_r` (finite, ≥ `GLINTS_MIN_KAPPA`;
+     * above `GLINTS_MAX_KAPPA` it acts as `GLINTS_MAX_KAPPA`).
      */
     double kappa_r;
     /**

@@ -1395,6 +1395,49 @@ fn material_bounds_are_documented_and_messages_short() {
     })
     .unwrap_err();
     assert!(msg.contains("= 1e300 must"), "{msg}");
+    // Cut-offs below GLINTS_MIN_KAPPA: fuzz/capi_sequence found a yan14 BRDF sample at
+    // kappa_r = 1e-229 whose own pdf, re-evaluated at the renormalised direction, was 0.
+    for kappa in [
+        0.0,
+        1.4365985405121096e-229,
+        0.999,
+        -1.0,
+        f64::NAN,
+        f64::INFINITY,
+    ] {
+        for (d, name) in [
+            (
+                GlintsMaterialDesc {
+                    kappa_p: kappa,
+                    ..desc
+                },
+                "kappa_p",
+            ),
+            (
+                GlintsMaterialDesc {
+                    kappa_r: kappa,
+                    ..desc
+                },
+                "kappa_r",
+            ),
+        ] {
+            let (code, msg) = new(&d).unwrap_err();
+            assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
+            assert!(
+                msg.contains(&format!("desc->{name} = ")) && msg.contains("must be finite and ≥ 1"),
+                "{msg}"
+            );
+        }
+    }
+    for kappa in [GLINTS_MIN_KAPPA, 3.0, GLINTS_MAX_KAPPA, 1e300] {
+        new(&GlintsMaterialDesc {
+            method: GlintsMethod::Yan14 as u32,
+            kappa_p: kappa,
+            kappa_r: kappa,
+            ..desc
+        })
+        .unwrap();
+    }
     new(&GlintsMaterialDesc {
         sigma_r: 0.5,
         ..desc

@@ -180,11 +180,11 @@ pub struct GlintsMaterialDesc {
     pub sigma_r: f64,
     /// Exact and reference: sub-cells per texel side of the interpolated mesh, 1..=8.
     pub subdivision: u32,
-    /// Exact: footprint cut-off in standard deviations (finite, > 0; above
-    /// `GLINTS_MAX_KAPPA` = 40 it acts as 40, the same answer in double precision).
+    /// Exact: footprint cut-off in standard deviations (finite, ≥ `GLINTS_MIN_KAPPA` = 1;
+    /// above `GLINTS_MAX_KAPPA` = 40 it acts as 40, the same answer in double precision).
     pub kappa_p: f64,
-    /// Exact: roughness cut-off in multiples of `sigma_r` (finite, > 0; above
-    /// `GLINTS_MAX_KAPPA` it acts as `GLINTS_MAX_KAPPA`).
+    /// Exact: roughness cut-off in multiples of `sigma_r` (finite, ≥ `GLINTS_MIN_KAPPA`;
+    /// above `GLINTS_MAX_KAPPA` it acts as `GLINTS_MAX_KAPPA`).
     pub kappa_r: f64,
     /// Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
     /// ignored by the other methods.
@@ -250,6 +250,12 @@ const _: () = assert!(GLINTS_MAX_ALPHA == crate::scene::file::MAX_ROUGHNESS);
 /// Cut-offs `kappa_p`, `kappa_r` above this act as it (the Gaussian tail beyond 38.6
 /// standard deviations is below the smallest normal double).
 pub const GLINTS_MAX_KAPPA: f64 = 40.0;
+
+/// Smallest cut-off `kappa_p`, `kappa_r` accepted. A cut-off within one standard deviation
+/// drops most of the Gaussian, and one far below it leaves a lobe narrower than a double
+/// resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
+/// whose own pdf, re-evaluated at the renormalised direction, was 0.
+pub const GLINTS_MIN_KAPPA: f64 = 1.0;
 const _: () = assert!(GLINTS_MAX_KAPPA == crate::ndf::exact::MAX_KAPPA);
 
 /// Most footprint samples per query the reference method accepts.
@@ -261,6 +267,16 @@ fn conductor_for(
     map: &Arc<NormalMap>,
     desc: &GlintsMaterialDesc,
 ) -> Result<GlintConductor, Failure> {
+    let cutoff = |v: f64, name: &str| {
+        if v.is_finite() && v >= GLINTS_MIN_KAPPA {
+            Ok(v)
+        } else {
+            Err(Failure::invalid(format!(
+                "desc->{name} = {} must be finite and ≥ 1 (standard deviations)",
+                num(v)
+            )))
+        }
+    };
     let positive = |v: f64, name: &str| {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -295,8 +311,8 @@ fn conductor_for(
     let options = MethodOptions {
         config: PndfConfig {
             subdiv: desc.subdivision,
-            kappa_p: positive(desc.kappa_p, "kappa_p")?,
-            kappa_r: positive(desc.kappa_r, "kappa_r")?,
+            kappa_p: cutoff(desc.kappa_p, "kappa_p")?,
+            kappa_r: cutoff(desc.kappa_r, "kappa_r")?,
         },
         reference_samples,
         seed: desc.seed,
