@@ -14,39 +14,25 @@ use glints::scene::SceneDesc;
 use glints::trace::Device;
 use std::path::Path;
 
-/// The scene with camera `position`, vertical `fov`, plane `scale` and map `tiling`.
+/// The test's scene with camera `position`, vertical `fov`, plane `scale` and map `tiling`,
+/// and the sky's sun off.
 fn scene(position: &str, fov: f64, scale: f64, tiling: f64) -> String {
-    format!(
-        r#"
-[camera]
-position = {position}
-look_at = [0, 0, 0]
-fov = {fov}
-
-[film]
-width = 8
-height = 8
-filter_sigma = 0.5
-
-[materials.metal]
-type = "glint"
-metal = "silver"
-sigma_r = 0.08
-method = "exact"
-tiling = {tiling}
-procedural = {{ kind = "bumps", size = 64 }}
-
-[[objects]]
-mesh = "plane"
-material = "metal"
-scale = {scale}
-
-[[lights]]
-type = "sky"
-sun_direction = [0, 0.5, -1]
-sun_radiance = 0
-"#
-    )
+    let text = include_str!("../tests/render_support/glint_sky.toml");
+    let mut out = text.to_string();
+    for (from, to) in [
+        (
+            "position = [0, 1.2, 2]\n",
+            format!("position = {position}\n"),
+        ),
+        ("fov = 30\n", format!("fov = {fov}\n")),
+        ("scale = 2\n", format!("scale = {scale}\n")),
+        ("tiling = 0.25\n", format!("tiling = {tiling}\n")),
+        ("sun_radiance = 4\n", "sun_radiance = 0\n".to_string()),
+    ] {
+        assert!(out.contains(from), "glint_sky.toml lost its line {from:?}");
+        out = out.replace(from, &to);
+    }
+    out
 }
 
 /// Per pixel (row-major) mean and variance of the mean of `spp` MIS samples: sub-pixel

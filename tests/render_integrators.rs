@@ -209,36 +209,7 @@ fn cli_integrator_flags() {
 }
 
 /// An environment-lit glint plane (a sky with a bright blob) seen obliquely.
-const GLINT_SKY: &str = r#"
-[camera]
-position = [0, 1.2, 2]
-look_at = [0, 0, 0]
-fov = 30
-
-[film]
-width = 8
-height = 8
-filter_sigma = 0.5
-
-[materials.metal]
-type = "glint"
-metal = "silver"
-sigma_r = 0.08
-method = "exact"
-tiling = 0.25
-procedural = { kind = "bumps", size = 64 }
-
-[[objects]]
-mesh = "plane"
-material = "metal"
-scale = 2
-
-[[lights]]
-type = "sky"
-sun_direction = [0, 0.5, -1]
-sun_radius = 12
-sun_radiance = 4
-"#;
+const GLINT_SKY: &str = include_str!("render_support/glint_sky.toml");
 
 /// Per-pixel mean and variance of the mean over `spp` jittered camera rays, each shaded by
 /// the two-segment path with `strategy`.
