@@ -131,20 +131,34 @@ fn samples_are_the_rust_samplers_for_the_hosts_uniforms() {
             match want {
                 Some(w) => {
                     assert_eq!(s.valid, 1);
-                    assert_eq!(
-                        (s.wi, s.weight, s.pdf),
-                        (w.wi.to_array(), w.weight.to_array(), w.pdf)
+                    // The same direction; pdf and weight re-evaluated at its renormalised
+                    // copy (as glints_material_pdf_brdf sees it): equal to rounding.
+                    assert_eq!(s.wi, w.wi.to_array());
+                    assert!(
+                        (s.pdf - w.pdf).abs() <= 1e-12 * w.pdf,
+                        "{} vs {}",
+                        s.pdf,
+                        w.pdf
                     );
+                    for (a, b) in s.weight.iter().zip(w.weight.to_array()) {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * b.abs(),
+                            "{:?} vs {:?}",
+                            s.weight,
+                            w.weight
+                        );
+                    }
                     let lobe = match w.lobe {
                         Lobe::Specular => GlintsLobe::Specular,
                         Lobe::Diffuse => GlintsLobe::Diffuse,
                     };
                     assert_eq!(s.lobe, lobe as u32);
                     lobes[s.lobe as usize] += 1;
-                    // pdf_brdf is the density the sample reports (MIS-consistent), and the
-                    // weight is eval_brdf · cos θi / pdf, to rounding (1e-9 relative).
+                    // pdf_brdf is the density the sample reports (MIS-consistent), bit for
+                    // bit, and the weight is eval_brdf · cos θi / pdf, to rounding (1e-9
+                    // relative).
                     let p = pdf(m, s.wi, wo);
-                    assert!((p - s.pdf).abs() <= 1e-9 * s.pdf, "{p} vs {}", s.pdf);
+                    assert_eq!(p, s.pdf);
                     let mut f = [0.0; 3];
                     // SAFETY: live handle, valid pointers.
                     ok(unsafe {
@@ -560,5 +574,64 @@ fn render_settings_choose_the_integrator() {
         .unwrap_err();
         assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
         assert!(msg.contains(needle), "{needle:?} not in {msg:?}");
+    }
+}
+
+/// A sample's `pdf` is what `glints_material_pdf_brdf` returns for its direction, bit for
+/// bit, and never 0. Found by fuzz/capi_sequence: a `lod` sample through a footprint of
+/// covariance (1e300, 5.375, 9.1e-257) on a 1×1 map read pdf 7.5e-153 when drawn and 0 when
+/// re-evaluated at the renormalised direction. Such a sample is now lost (`valid = 0`).
+#[test]
+fn a_samples_pdf_is_the_pdf_of_its_direction() {
+    let texel = [3.25f32, -3.5, 6.125];
+    let map_desc = GlintsNormalMapDesc {
+        struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
+        encoding: 2,
+        flip_y: 1,
+        addressing: 1,
+    };
+    let mut map = null_mut();
+    // SAFETY: a 1×1 map of 3 floats, row stride 16 bytes (the buffer holds one row).
+    ok(unsafe {
+        glints_normal_map_new_from_buffer(texel.as_ptr(), 1, 1, 3, 16, &map_desc, &mut map)
+    });
+    let mut desc = GlintsMaterialDesc::default();
+    // SAFETY: valid out-pointer.
+    ok(unsafe { glints_material_desc_default(&mut desc) });
+    desc.method = GlintsMethod::Lod as u32;
+    desc.sigma_r = 0.125;
+    desc.subdivision = 5;
+    desc.fresnel.metal = 2;
+    let mut m = null_mut();
+    // SAFETY: live map, valid pointers.
+    ok(unsafe { glints_material_new(map, &desc, &mut m) });
+    let fp = GlintsFootprint {
+        center: [-2.25, 0.0625],
+        cov: [1e300, 5.375, 9.115840154707571e-257],
+        space: 0,
+    };
+    let wo = [0.0, 7.9375, 1.375];
+    let mut rng = Pcg32::new(3, 4);
+    let mut inputs: Vec<Uniforms> = vec![[0.34375, 0.99609375, 0.99609375, 0.99609375, 0.99609375]];
+    inputs.extend((0..2000).map(|_| uniforms(&mut rng)));
+    let mut valid = 0;
+    for u in &inputs {
+        let mut s = GlintsBrdfSample::default();
+        // SAFETY: live handle, valid pointers of the documented lengths.
+        ok(unsafe { glints_material_sample_brdf(m, &fp, wo.as_ptr(), u.as_ptr(), &mut s) });
+        if s.valid == 1 {
+            let mut p = f64::NAN;
+            // SAFETY: as above.
+            ok(unsafe { glints_material_pdf_brdf(m, &fp, s.wi.as_ptr(), wo.as_ptr(), &mut p) });
+            assert!(p > 0.0 && p == s.pdf, "{u:?}: {s:?} re-evaluated {p}");
+            assert!(s.weight.iter().all(|w| w.is_finite() && *w >= 0.0), "{s:?}");
+            valid += 1;
+        }
+    }
+    assert!(valid > 100, "{valid} valid samples");
+    // SAFETY: the references created above.
+    unsafe {
+        glints_material_release(m);
+        glints_normal_map_release(map);
     }
 }

@@ -5,8 +5,8 @@ use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::normal_map::GlintsNormalMap;
 use crate::bsdf::{
-    ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal, NdfLookup,
-    BRDF_SAMPLE_DIMENSIONS,
+    BsdfSample, ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal,
+    NdfLookup, BRDF_SAMPLE_DIMENSIONS,
 };
 use crate::ndf::method::{Method, MethodOptions};
 use crate::ndf::{Footprint, NormalMap, PndfConfig, PndfQuery};
@@ -870,7 +870,12 @@ fn uniforms(u: &[f64; BRDF_SAMPLE_DIMENSIONS]) -> Result<[f64; BRDF_SAMPLE_DIMEN
 }
 
 impl GlintsMaterial {
-    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms.
+    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms. Its `pdf`
+    /// is re-evaluated exactly as `glints_material_pdf_brdf` evaluates it for the returned
+    /// direction (renormalised), and the weight rescaled to it; a sample whose re-evaluated
+    /// pdf is not positive is lost. (A lobe cut off at its truncation, or a pdf near
+    /// underflow, can change between a direction and its renormalised copy: found by
+    /// fuzz/capi_sequence with `lod` at a footprint covariance of 1e300.)
     fn sample(
         &self,
         footprint: Footprint,
@@ -879,9 +884,18 @@ impl GlintsMaterial {
     ) -> GlintsBrdfSample {
         let mut queries = 0;
         let lookup = NdfLookup::Pndf(footprint);
-        let sample =
-            self.material
-                .sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut queries);
+        let sample = self
+            .material
+            .sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut queries)
+            .and_then(|s| {
+                let pdf = self.sample_pdf(footprint, unit_vector(s.wi)?, wo);
+                let weight = s.weight * (s.pdf / pdf);
+                (pdf > 0.0 && pdf.is_finite() && weight.is_finite()).then_some(BsdfSample {
+                    pdf,
+                    weight,
+                    ..s
+                })
+            });
         match sample {
             Some(s) => GlintsBrdfSample {
                 wi: s.wi.to_array(),
