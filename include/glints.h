@@ -982,7 +982,8 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
  * `out_sample->valid = 0` and every other field zero, and the path ends there (its
  * contribution is 0; the valid directions' density integrates to 1 − the lost probability,
  * so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
- * `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (for `pdf`);
+ * `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes two P-NDF queries (for `pdf`,
+ * drawn and then re-evaluated at the returned direction as `glints_material_pdf_brdf` sees it);
  * allocation-free except for the reference method; may run concurrently with any other
  * query on the same material.
  *
