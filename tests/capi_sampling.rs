@@ -635,3 +635,101 @@ fn a_samples_pdf_is_the_pdf_of_its_direction() {
         glints_normal_map_release(map);
     }
 }
+
+/// `glints_material_pdf_brdf` and `glints_material_eval_brdf` are finite and ≥ 0 for
+/// directions that graze the horizon from opposite sides, where `wo + wi` nearly cancels
+/// and `wo·h` rounds to 0 or below. Found by fuzz/capi_sequence: a `lod` material on a 1×1
+/// clamp map, footprint covariance (1e-300, 0, 7.94), `wi` ≈ (2.1e-178, 1.5e-200, 1e-300)
+/// and `wo` ≈ (−4.3e300, 3.3e-240, 2.375) read pdf NaN (`D cos θh / (4 wo·h)` was 0/0).
+#[test]
+fn opposite_grazing_directions_have_finite_pdfs() {
+    let texel = [3.25f32, -3.5, 6.125];
+    let map_desc = GlintsNormalMapDesc {
+        struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
+        encoding: 2,
+        flip_y: 1,
+        addressing: 1,
+    };
+    let mut map = null_mut();
+    // SAFETY: a 1×1 map of 3 floats, row stride 16 bytes (the buffer holds one row).
+    ok(unsafe {
+        glints_normal_map_new_from_buffer(texel.as_ptr(), 1, 1, 3, 16, &map_desc, &mut map)
+    });
+    let fp = GlintsFootprint {
+        center: [-2.25, 0.0625],
+        cov: [1e-300, 0.0, 7.9375],
+        space: 0,
+    };
+    // Pairs (wi, wo) that nearly cancel: the fuzz input's, then a sweep of tiny heights and
+    // tangential offsets on both sides of antipodal.
+    let mut pairs = vec![(
+        [2.0613e-178, 1.5104e-200, 1e-300],
+        [-4.2931e300, 3.3493e-240, 2.375],
+    )];
+    let tiny = [
+        0.0, 1e-300, 1e-200, 1e-123, 1e-60, 1e-17, 1e-16, 3e-16, 1e-12, 1e-9,
+    ];
+    for &a in &tiny {
+        for &b in &tiny {
+            for &t in &[0.0, 1e-300, 1e-100, 1e-23, 1e-16, 1e-8] {
+                for phi in [0.0f64, 0.7, 1.9, 3.0] {
+                    let (c, s) = (phi.cos(), phi.sin());
+                    let wi = [c, s, a];
+                    let wo = [-c - t * s, -s + t * c, b];
+                    pairs.push((wi, wo));
+                    pairs.push((wo, wi));
+                }
+            }
+        }
+    }
+    let mut checked = 0;
+    for method in [
+        GlintsMethod::Exact,
+        GlintsMethod::Lod,
+        GlintsMethod::Yan14,
+        GlintsMethod::Smooth,
+        GlintsMethod::Auto,
+        GlintsMethod::Yan16,
+        GlintsMethod::Wu25,
+    ] {
+        for shadowing in [0, 1] {
+            let mut desc = GlintsMaterialDesc::default();
+            // SAFETY: valid out-pointer.
+            ok(unsafe { glints_material_desc_default(&mut desc) });
+            desc.method = method as u32;
+            desc.sigma_r = 0.125;
+            desc.subdivision = 5;
+            desc.kappa_p = 5.0;
+            desc.kappa_r = 5.0;
+            desc.fresnel.metal = 2;
+            desc.shadowing = shadowing;
+            let mut m = null_mut();
+            // SAFETY: live map, valid pointers.
+            ok(unsafe { glints_material_new(map, &desc, &mut m) });
+            for (wi, wo) in &pairs {
+                let mut p = f64::NAN;
+                let mut f = [f64::NAN; 3];
+                // SAFETY: live handle, valid pointers of the documented lengths.
+                ok(unsafe { glints_material_pdf_brdf(m, &fp, wi.as_ptr(), wo.as_ptr(), &mut p) });
+                // SAFETY: as above.
+                ok(unsafe {
+                    glints_material_eval_brdf(m, &fp, wi.as_ptr(), wo.as_ptr(), f.as_mut_ptr())
+                });
+                assert!(
+                    p.is_finite() && p >= 0.0,
+                    "{method:?} shadowing {shadowing}: pdf {p} at wi {wi:?} wo {wo:?}"
+                );
+                assert!(
+                    f.iter().all(|v| v.is_finite() && *v >= 0.0),
+                    "{method:?} shadowing {shadowing}: f {f:?} at wi {wi:?} wo {wo:?}"
+                );
+                checked += 1;
+            }
+            // SAFETY: the reference created above.
+            unsafe { glints_material_release(m) };
+        }
+    }
+    assert!(checked > 10_000, "{checked}");
+    // SAFETY: the reference created above.
+    unsafe { glints_normal_map_release(map) };
+}

@@ -281,12 +281,16 @@ impl Material {
                     return (DVec3::ZERO, 0.0);
                 };
                 let d = g.ndf(h, lookup, g.lookup_sigma(LightSpread::default()), queries);
-                (g.brdf_with_d(wo, wi, h, d), d * h.z / (4.0 * wo.dot(h)))
+                (
+                    g.brdf_with_d(wo, wi, h, d),
+                    d * h.z / jacobian_denominator(wo, h),
+                )
             }
             (Material::Smooth(s), _) => {
                 let f = s.eval(wo, wi, LightSpread::default());
-                let pdf = half_vector(wo, wi)
-                    .map_or(0.0, |h| s.microfacet.pdf_visible(wo, h) / (4.0 * wo.dot(h)));
+                let pdf = half_vector(wo, wi).map_or(0.0, |h| {
+                    s.microfacet.pdf_visible(wo, h) / jacobian_denominator(wo, h)
+                });
                 (f, pdf)
             }
             (Material::Glint(g), None) => (g.base / PI, 0.0),
@@ -313,6 +317,16 @@ impl GlintConductor {
         let r2 = s.length_squared();
         (r2 < 1.0).then(|| DVec3::new(s.x, s.y, (1.0 - r2).sqrt()))
     }
+}
+
+/// The reflection Jacobian's `4 (wo·h)` (`dωh/dωi = 1/(4 wo·h)`), at least `4e-12`: for
+/// directions grazing the horizon from opposite sides, `wo + wi` nearly cancels and `wo·h`
+/// rounds to 0 or below, where `D cos θh / (4 wo·h)` was NaN or infinite (found by
+/// fuzz/capi_sequence). Like [`brdf_denominator`], the clamp changes nothing unless
+/// `|wo + wi| < 2e-12`.
+#[inline]
+fn jacobian_denominator(wo: DVec3, h: DVec3) -> f64 {
+    (4.0 * wo.dot(h)).max(4e-12)
 }
 
 /// The mirror of `wo` about the unit normal `m`, `None` unless `wo·m > 0` and the result is
