@@ -316,6 +316,98 @@ static void queries(GlintsMaterial *m) {
     OK(glints_material_eval_brdf_batch(m, NULL, 0, NULL));
 }
 
+static void sampling(GlintsMaterial *m) {
+    GlintsFootprint fp = {{4.0, 4.0}, {1.0, 0.0, 1.0}, GLINTS_SPACE_TEXELS};
+    double wo[3] = {0.3, 0.1, 1.0}, z3[3] = {0.0, 0.0, 0.0}, nan3[3] = {0.0, NAN, 1.0};
+    double u[GLINTS_BRDF_SAMPLE_DIMENSIONS], ub[GLINTS_BRDF_SAMPLE_DIMENSIONS];
+    for (int i = 0; i < GLINTS_BRDF_SAMPLE_DIMENSIONS; ++i) u[i] = 0.5;
+    GlintsBrdfSample smp;
+    memset(&smp, 0, sizeof smp);
+    smp.valid = 7;
+    EXPECT(glints_material_sample_brdf(NULL, &fp, wo, u, &smp), NUL, "material");
+    EXPECT(glints_material_sample_brdf(m, NULL, wo, u, &smp), NUL, "footprint");
+    EXPECT(glints_material_sample_brdf(m, &fp, NULL, u, &smp), NUL, "wo");
+    EXPECT(glints_material_sample_brdf(m, &fp, wo, NULL, &smp), NUL, "`u`");
+    EXPECT(glints_material_sample_brdf(m, &fp, wo, u, NULL), NUL, "out_sample");
+    EXPECT(glints_material_sample_brdf(m, &fp, z3, u, &smp), BAD, "wo");
+    EXPECT(glints_material_sample_brdf(m, &fp, nan3, u, &smp), BAD, "wo");
+    memcpy(ub, u, sizeof u), ub[0] = 1.0;
+    EXPECT(glints_material_sample_brdf(m, &fp, wo, ub, &smp), BAD, "u[0]");
+    memcpy(ub, u, sizeof u), ub[3] = NAN;
+    EXPECT(glints_material_sample_brdf(m, &fp, wo, ub, &smp), BAD, "u[3]");
+    GlintsFootprint bad = fp;
+    bad.cov[1] = 2.0; /* not positive definite */
+    EXPECT(glints_material_sample_brdf(m, &bad, wo, u, &smp), BAD, "footprint");
+    TRUE(smp.valid == 7); /* untouched on failure */
+    OK(glints_material_sample_brdf(m, &fp, wo, u, &smp));
+    TRUE(smp.valid <= 1);
+    double p = -1.0;
+    if (smp.valid) {
+        OK(glints_material_pdf_brdf(m, &fp, smp.wi, wo, &p));
+        TRUE(p > 0.0 && p == smp.pdf);
+        TRUE(isfinite(smp.weight[0]) && smp.weight[0] >= 0.0);
+    }
+
+    p = -1.0;
+    EXPECT(glints_material_pdf_brdf(NULL, &fp, wo, wo, &p), NUL, "material");
+    EXPECT(glints_material_pdf_brdf(m, NULL, wo, wo, &p), NUL, "footprint");
+    EXPECT(glints_material_pdf_brdf(m, &fp, NULL, wo, &p), NUL, "wi");
+    EXPECT(glints_material_pdf_brdf(m, &fp, wo, NULL, &p), NUL, "wo");
+    EXPECT(glints_material_pdf_brdf(m, &fp, wo, wo, NULL), NUL, "out_pdf");
+    EXPECT(glints_material_pdf_brdf(m, &fp, nan3, wo, &p), BAD, "wi");
+    EXPECT(glints_material_pdf_brdf(m, &fp, wo, z3, &p), BAD, "wo");
+    TRUE(p == -1.0);
+    /* Directions grazing the horizon from opposite sides: finite and >= 0 (found by
+       fuzz/capi_sequence as a NaN pdf). */
+    double gi[3] = {2.0613e-178, 1.5104e-200, 1e-300}, go[3] = {-4.2931e300, 3.3493e-240, 2.375};
+    OK(glints_material_pdf_brdf(m, &fp, gi, go, &p));
+    TRUE(isfinite(p) && p >= 0.0);
+    double huge[3] = {1e200, -1e200, 1e200}, tiny[3] = {1e-200, 0.0, 1e-200};
+    OK(glints_material_pdf_brdf(m, &fp, huge, tiny, &p));
+    TRUE(isfinite(p) && p >= 0.0);
+
+    double a[3] = {-1.0, -1.0, -1.0};
+    EXPECT(glints_material_albedo(NULL, &fp, wo, a), NUL, "material");
+    EXPECT(glints_material_albedo(m, NULL, wo, a), NUL, "footprint");
+    EXPECT(glints_material_albedo(m, &fp, NULL, a), NUL, "wo");
+    EXPECT(glints_material_albedo(m, &fp, wo, NULL), NUL, "out_rgb");
+    double inf3[3] = {0.0, 0.0, INFINITY};
+    EXPECT(glints_material_albedo(m, &fp, inf3, a), BAD, "wo");
+    TRUE(a[0] == -1.0);
+    OK(glints_material_albedo(m, &fp, wo, a));
+    TRUE(a[0] >= 0.0 && a[0] <= 1.0 && a[1] >= 0.0 && a[2] >= 0.0);
+
+    GlintsBrdfSampleQuery sq[2];
+    sq[0].footprint = fp, memcpy(sq[0].wo, wo, sizeof wo), memcpy(sq[0].u, u, sizeof u);
+    sq[1] = sq[0], sq[1].u[2] = -0.25;
+    GlintsBrdfSample out[2];
+    memset(out, 0, sizeof out);
+    out[0].valid = out[1].valid = 7;
+    OK(glints_material_sample_brdf_batch(m, NULL, 0, NULL));
+    EXPECT(glints_material_sample_brdf_batch(NULL, sq, 1, out), NUL, "material");
+    EXPECT(glints_material_sample_brdf_batch(m, NULL, 1, out), NUL, "queries");
+    EXPECT(glints_material_sample_brdf_batch(m, sq, 1, NULL), NUL, "out_samples");
+    EXPECT(glints_material_sample_brdf_batch(m, sq, SIZE_MAX, out), BAD, "");
+    EXPECT(glints_material_sample_brdf_batch(m, sq, SIZE_MAX / sizeof sq[0] + 1, out), BAD, "");
+    EXPECT(glints_material_sample_brdf_batch(m, sq, 2, out), BAD, "queries[1].u[2]");
+    TRUE(out[0].valid == 7 && out[1].valid == 7);
+    OK(glints_material_sample_brdf_batch(m, sq, 1, out));
+    TRUE(out[0].valid <= 1);
+
+    GlintsBrdfQuery pq[2] = {{fp, {0.1, 0.0, 1.0}, {0.3, 0.1, 1.0}},
+                             {fp, {0.0, 0.0, 0.0}, {0.3, 0.1, 1.0}}};
+    double pdfs[2] = {-1.0, -1.0};
+    OK(glints_material_pdf_brdf_batch(m, NULL, 0, NULL));
+    EXPECT(glints_material_pdf_brdf_batch(NULL, pq, 1, pdfs), NUL, "material");
+    EXPECT(glints_material_pdf_brdf_batch(m, NULL, 1, pdfs), NUL, "queries");
+    EXPECT(glints_material_pdf_brdf_batch(m, pq, 1, NULL), NUL, "out_pdfs");
+    EXPECT(glints_material_pdf_brdf_batch(m, pq, SIZE_MAX / 8, pdfs), BAD, "");
+    EXPECT(glints_material_pdf_brdf_batch(m, pq, 2, pdfs), BAD, "queries[1].wi");
+    TRUE(pdfs[0] == -1.0);
+    OK(glints_material_pdf_brdf_batch(m, pq, 1, pdfs));
+    TRUE(isfinite(pdfs[0]) && pdfs[0] >= 0.0);
+}
+
 /* A unit quad at y = 0 with UVs, material `mat`. */
 static GlintsError add_quad(GlintsScene *s, uint32_t mat) {
     const float pos[12] = {-1, 0, -1, 1, 0, -1, 1, 0, 1, -1, 0, 1};
@@ -396,6 +488,21 @@ static void scenes(GlintsMaterial *glint) {
     double far3[3] = {0, 2.0 * GLINTS_MAX_COORD, 0};
     EXPECT(glints_scene_add_point_light(s, far3, i3), BAD, "position");
     EXPECT(glints_scene_add_sphere_light(s, far3, 0.1, i3), BAD, "center");
+    /* A constant environment: validated like lights, at most one per scene. */
+    {
+        GlintsScene *e = NULL;
+        OK(glints_scene_new(&e));
+        double inf3[3] = {0, INFINITY, 0}, sky[3] = {0.5, 0.6, 0.7};
+        EXPECT(glints_scene_add_constant_environment(NULL, sky), NUL, "scene");
+        EXPECT(glints_scene_add_constant_environment(e, NULL), NUL, "radiance");
+        EXPECT(glints_scene_add_constant_environment(e, nan3), BAD, "radiance");
+        EXPECT(glints_scene_add_constant_environment(e, neg3), BAD, "radiance");
+        EXPECT(glints_scene_add_constant_environment(e, inf3), BAD, "radiance");
+        EXPECT(glints_scene_add_constant_environment(e, huge3), BAD, "radiance");
+        OK(glints_scene_add_constant_environment(e, sky));
+        EXPECT(glints_scene_add_constant_environment(e, sky), BAD, "environment");
+        glints_scene_release(e);
+    }
     OK(glints_scene_add_point_light(s, p, i3));
     OK(glints_scene_add_point_light(other, p, i3));
 
@@ -491,6 +598,7 @@ int main(void) {
     glints_normal_map_release(NULL);
     glints_material_retain(m);
     queries(m);
+    sampling(m);
     glints_material_release(m);
     scenes(m);
     glints_material_release(m);

@@ -205,7 +205,31 @@ fn hostile_host_under_asan_gets_an_error_for_every_misuse() {
     assert_eq!(line[0], "checks", "{out}");
     assert_eq!(line[2..], ["failures", "0"], "{out}");
     let checks: usize = line[1].parse().unwrap();
-    assert!(checks >= 190, "{out}");
+    assert!(checks >= 290, "{out}");
+}
+
+/// `hostile.c` calls every function the header declares (the sampling calls and the
+/// environment light had been added to the API without it).
+#[test]
+fn hostile_host_calls_every_declared_function() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let header = std::fs::read_to_string(root.join("include/glints.h")).unwrap();
+    let host = std::fs::read_to_string(root.join("c_examples/hostile.c")).unwrap();
+    let declared: Vec<&str> = header
+        .lines()
+        .filter(|l| !l.starts_with(' ') && !l.starts_with('#'))
+        .filter_map(|l| {
+            let (_, rest) = l.split_once(" glints_").or(l.split_once("*glints_"))?;
+            rest.split_once('(').map(|(n, _)| n)
+        })
+        .filter(|n| n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'))
+        .collect();
+    assert!(declared.len() >= 43, "{declared:?}");
+    let missing: Vec<&&str> = declared
+        .iter()
+        .filter(|n| !host.contains(&format!("glints_{n}(")))
+        .collect();
+    assert!(missing.is_empty(), "hostile.c never calls {missing:?}");
 }
 
 #[test]
