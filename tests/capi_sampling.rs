@@ -577,12 +577,8 @@ fn render_settings_choose_the_integrator() {
     }
 }
 
-/// A sample's `pdf` is what `glints_material_pdf_brdf` returns for its direction, bit for
-/// bit, and never 0. Found by fuzz/capi_sequence: a `lod` sample through a footprint of
-/// covariance (1e300, 5.375, 9.1e-257) on a 1×1 map read pdf 7.5e-153 when drawn and 0 when
-/// re-evaluated at the renormalised direction. Such a sample is now lost (`valid = 0`).
-#[test]
-fn a_samples_pdf_is_the_pdf_of_its_direction() {
+/// The fuzz inputs' map: one texel (3.25, −3.5, 6.125), encoding 2, flipped, clamped.
+fn fuzz_map() -> *mut GlintsNormalMap {
     let texel = [3.25f32, -3.5, 6.125];
     let map_desc = GlintsNormalMapDesc {
         struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
@@ -595,6 +591,16 @@ fn a_samples_pdf_is_the_pdf_of_its_direction() {
     ok(unsafe {
         glints_normal_map_new_from_buffer(texel.as_ptr(), 1, 1, 3, 16, &map_desc, &mut map)
     });
+    map
+}
+
+/// A sample's `pdf` is what `glints_material_pdf_brdf` returns for its direction, bit for
+/// bit, and never 0. Found by fuzz/capi_sequence: a `lod` sample through a footprint of
+/// covariance (1e300, 5.375, 9.1e-257) on a 1×1 map read pdf 7.5e-153 when drawn and 0 when
+/// re-evaluated at the renormalised direction. Such a sample is now lost (`valid = 0`).
+#[test]
+fn a_samples_pdf_is_the_pdf_of_its_direction() {
+    let map = fuzz_map();
     let mut desc = GlintsMaterialDesc::default();
     // SAFETY: valid out-pointer.
     ok(unsafe { glints_material_desc_default(&mut desc) });
@@ -643,18 +649,7 @@ fn a_samples_pdf_is_the_pdf_of_its_direction() {
 /// and `wo` ≈ (−4.3e300, 3.3e-240, 2.375) read pdf NaN (`D cos θh / (4 wo·h)` was 0/0).
 #[test]
 fn opposite_grazing_directions_have_finite_pdfs() {
-    let texel = [3.25f32, -3.5, 6.125];
-    let map_desc = GlintsNormalMapDesc {
-        struct_size: std::mem::size_of::<GlintsNormalMapDesc>() as u32,
-        encoding: 2,
-        flip_y: 1,
-        addressing: 1,
-    };
-    let mut map = null_mut();
-    // SAFETY: a 1×1 map of 3 floats, row stride 16 bytes (the buffer holds one row).
-    ok(unsafe {
-        glints_normal_map_new_from_buffer(texel.as_ptr(), 1, 1, 3, 16, &map_desc, &mut map)
-    });
+    let map = fuzz_map();
     let fp = GlintsFootprint {
         center: [-2.25, 0.0625],
         cov: [1e-300, 0.0, 7.9375],
