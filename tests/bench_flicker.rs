@@ -256,8 +256,22 @@ fn equal_time_frames_size_and_crop_as_documented() {
         .unwrap();
     let n: u32 = row.split('|').nth(2).unwrap().trim().parse().unwrap();
     assert!((1..=16384).contains(&n), "{row}");
+    // The probe's count, or the last corrected one when the load changed (at most
+    // EQUAL_TIME_PASSES passes); each pass logs its count per frame.
+    let again: Vec<u32> = stderr
+        .lines()
+        .filter_map(|l| l.rsplit_once("; again at ")?.1.trim().parse().ok())
+        .collect();
+    assert!(again.len() < 3, "{stderr}");
+    match again.last() {
+        Some(&last) => assert_eq!(last, n, "{stderr}"),
+        None => assert!(
+            stderr.contains(&format!("equal time: {n} rays/px")),
+            "{stderr}"
+        ),
+    }
     assert!(
-        stderr.contains(&format!("equal time: {n} rays/px")),
+        stderr.contains(&format!("brute force {n} rays/px frame 1: ")),
         "{stderr}"
     );
 }

@@ -50,7 +50,9 @@ pub struct FlickerConfig {
     pub methods: Vec<Method>,
     /// Brute-force rays per pixel; `None`: equal time with the first method (its mean
     /// render time per frame against a [`PROBE_SPP`]-ray probe of the first, middle and last
-    /// frames).
+    /// frames; the sequence is rendered again at a corrected count, up to
+    /// [`EQUAL_TIME_PASSES`] times, while its mean time is more than
+    /// [`EQUAL_TIME_TOLERANCE`] off).
     pub brute_spp: Option<u32>,
     /// Rays per pixel of the converged brute-force sequence (at least 4 × the brute spp).
     pub converged_spp: u32,
@@ -304,7 +306,8 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
             seconds[k].push(s.seconds);
         }
     }
-    let brute_spp = match config.brute_spp {
+    let target = mean(&seconds[0]);
+    let mut brute_spp = match config.brute_spp {
         Some(n) => n,
         None => {
             // Brute force's cost hardly depends on the frame; a probe of the first, middle
@@ -313,9 +316,7 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
             for t in [0, frames / 2, frames - 1] {
                 probe += brute.render(t, reference(PROBE_SPP), 1, &device)?.1.seconds / 3.0;
             }
-            let target = mean(&seconds[0]);
-            let n = (f64::from(PROBE_SPP) * target / probe.max(1e-9)).round();
-            let n = n.clamp(1.0, f64::from(u32::MAX)) as u32;
+            let n = equal_time_spp(f64::from(PROBE_SPP), probe, target);
             eprintln!(
                 "{}: {target:.3} s per frame; brute force {PROBE_SPP} rays/px: {probe:.3} s per \
                  frame; equal time: {n} rays/px",
@@ -324,26 +325,48 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
             n
         }
     };
-    if u64::from(brute_spp) * 4 > u64::from(config.converged_spp) {
-        return Err(format!(
-            "flicker: equal time needs {brute_spp} brute-force rays/px; --converged-spp {} must \
-             be at least 4× that",
-            config.converged_spp
-        ));
+    // The brute-force sequence, rendered again at a corrected ray count (up to
+    // EQUAL_TIME_PASSES times) while its mean time is off the first method's by more than
+    // EQUAL_TIME_TOLERANCE: the machine's load can change between the probe and the run.
+    for pass in 1.. {
+        check_converged_spp(brute_spp, config.converged_spp)?;
+        let mut imgs = Vec::with_capacity(frames as usize);
+        let mut secs = Vec::with_capacity(frames as usize);
+        for t in 0..frames {
+            let (img, b) = brute.render(t, reference(brute_spp), 1, &device)?;
+            eprintln!(
+                "brute force {brute_spp} rays/px frame {t}: {:.3} s",
+                b.seconds
+            );
+            imgs.push(img);
+            secs.push(b.seconds);
+        }
+        let ratio = mean(&secs) / target.max(1e-9);
+        images[pndf.len()] = imgs;
+        seconds[pndf.len()] = secs;
+        if config.brute_spp.is_some()
+            || (ratio - 1.0).abs() <= EQUAL_TIME_TOLERANCE
+            || pass == EQUAL_TIME_PASSES
+        {
+            break;
+        }
+        let n = equal_time_spp(f64::from(brute_spp), ratio * target, target);
+        eprintln!(
+            "brute force took {ratio:.2}× {}'s time at {brute_spp} rays/px; again at {n}",
+            pndf[0].0
+        );
+        if n == brute_spp {
+            break;
+        }
+        brute_spp = n;
     }
     let mut converged = Vec::new();
     let mut converged_seconds = Vec::new();
     for t in 0..frames {
-        let (img, b) = brute.render(t, reference(brute_spp), 1, &device)?;
-        images[pndf.len()].push(img);
-        seconds[pndf.len()].push(b.seconds);
         let (img, c) = brute.render(t, reference(config.converged_spp), 1, &device)?;
         converged.push(img);
         converged_seconds.push(c.seconds);
-        eprintln!(
-            "frame {t}: brute force {:.3} s, converged {:.2} s",
-            b.seconds, c.seconds
-        );
+        eprintln!("frame {t}: converged {:.2} s", c.seconds);
     }
     let labels = pndf
         .iter()
@@ -372,6 +395,32 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
         rows,
         noise_constant: noise,
     })
+}
+
+/// How far (relative) brute force's mean time per frame may be from the first method's
+/// before its sequence is rendered again at a corrected ray count.
+pub const EQUAL_TIME_TOLERANCE: f64 = 0.1;
+
+/// The most brute-force passes an equal-time run renders.
+pub const EQUAL_TIME_PASSES: u32 = 3;
+
+/// The ray count whose time is `target` seconds, given `spp` rays took `seconds` (cost
+/// linear in rays), in 1..=u32::MAX.
+fn equal_time_spp(spp: f64, seconds: f64, target: f64) -> u32 {
+    (spp * target / seconds.max(1e-9))
+        .round()
+        .clamp(1.0, f64::from(u32::MAX)) as u32
+}
+
+/// The converged sequence needs at least 4× brute force's rays.
+fn check_converged_spp(brute_spp: u32, converged_spp: u32) -> Result<(), String> {
+    if u64::from(brute_spp) * 4 > u64::from(converged_spp) {
+        return Err(format!(
+            "flicker: equal time needs {brute_spp} brute-force rays/px; --converged-spp \
+             {converged_spp} must be at least 4× that"
+        ));
+    }
+    Ok(())
 }
 
 fn reference(rays_per_pixel: u32) -> Mode {
@@ -453,4 +502,22 @@ pub fn flicker_csv(report: &FlickerReport) -> String {
 /// Writes [`flicker_csv`] to `path` atomically (a temporary name, then a rename).
 pub fn write_report_csv(path: &Path, report: &FlickerReport) -> Result<(), String> {
     crate::io::write_text(path, &flicker_csv(report)).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The corrected count scales rays by the time ratio, rounds, and stays in 1..=u32::MAX.
+    #[test]
+    fn equal_time_spp_scales_by_the_time_ratio() {
+        assert_eq!(equal_time_spp(64.0, 0.5, 1.0), 128);
+        assert_eq!(equal_time_spp(1181.0, 0.538, 0.788), 1730);
+        assert_eq!(equal_time_spp(64.0, 1e9, 1e-3), 1);
+        assert_eq!(equal_time_spp(64.0, 0.0, 1.0), u32::MAX);
+        assert!(check_converged_spp(1024, 4096).is_ok());
+        assert!(check_converged_spp(1025, 4096)
+            .unwrap_err()
+            .contains("at least 4×"));
+    }
 }

@@ -33,7 +33,9 @@ pub struct FlickerArgs {
     )]
     pub methods: Vec<Method>,
     /// Brute-force rays per pixel (default: equal render time with the first method: its
-    /// mean time per frame against a 64-ray probe of the first, middle and last frames).
+    /// mean time per frame against a 64-ray probe of the first, middle and last frames; the
+    /// brute-force sequence is rendered again at a corrected count while its mean time is
+    /// more than 10 % off, at most 3 passes).
     #[arg(long, value_name = "N")]
     pub brute_spp: Option<u32>,
     /// Rays per pixel of the converged brute-force sequence, at least 4× the brute force's.
