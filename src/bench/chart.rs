@@ -396,6 +396,7 @@ pub fn lin_log_chart(
             .x_desc(x_label)
             .y_desc(y_label)
             .label_style(("sans-serif", 16))
+            .max_light_lines(1)
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .draw()
             .map_err(err)?;
@@ -412,6 +413,7 @@ pub fn lin_log_chart(
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::LowerMiddle)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 18))
