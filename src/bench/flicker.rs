@@ -341,7 +341,8 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
             imgs.push(img);
             secs.push(b.seconds);
         }
-        let ratio = mean(&secs) / target.max(1e-9);
+        let took = mean(&secs);
+        let ratio = took / target.max(1e-9);
         images[pndf.len()] = imgs;
         seconds[pndf.len()] = secs;
         if config.brute_spp.is_some()
@@ -350,7 +351,7 @@ pub fn run_flicker(config: &FlickerConfig) -> Result<FlickerReport, String> {
         {
             break;
         }
-        let n = equal_time_spp(f64::from(brute_spp), ratio * target, target);
+        let n = equal_time_spp(f64::from(brute_spp), took, target);
         eprintln!(
             "brute force took {ratio:.2}× {}'s time at {brute_spp} rays/px; again at {n}",
             pndf[0].0
