@@ -1,15 +1,15 @@
 //! P-NDF methods by name: the one registry the renderer, the C API and the benchmarks use.
 
-use super::auto::{AutoEvaluator, DEFAULT_TOLERANCE};
 use super::evaluator::PndfEvaluator;
-use super::exact::{ExactEvaluator, PndfConfig};
-use super::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
-use super::normal_map::NormalMap;
-use super::reference::ReferenceEvaluator;
-use super::smooth::SmoothEvaluator;
-use super::wu25::{Wu25Evaluator, DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD};
-use super::yan14::Yan14Evaluator;
-use super::yan16::{Yan16Evaluator, DEFAULT_RATE};
+use crate::ndf::auto::{AutoEvaluator, DEFAULT_TOLERANCE};
+use crate::ndf::exact::{ExactEvaluator, PndfConfig};
+use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
+use crate::ndf::normal_map::NormalMap;
+use crate::ndf::reference::ReferenceEvaluator;
+use crate::ndf::smooth::SmoothEvaluator;
+use crate::ndf::wu25::{Wu25Evaluator, DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD};
+use crate::ndf::yan14::Yan14Evaluator;
+use crate::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
@@ -132,7 +132,7 @@ pub fn build(
     map: Arc<NormalMap>,
     options: &MethodOptions,
 ) -> Result<Arc<dyn PndfEvaluator>, String> {
-    let subdiv_error = |e: super::mesh::SubdivisionError| e.to_string();
+    let subdiv_error = |e: crate::ndf::mesh::SubdivisionError| e.to_string();
     Ok(match method {
         Method::Reference => Arc::new(
             ReferenceEvaluator::new(

@@ -2,26 +2,24 @@
 //!
 //! `D(s) = ∫ G_p(x) G_r(n(x) − s) dx`, the distribution of normals one pixel footprint sees
 //! on a normal-mapped surface, convolved with intrinsic roughness.
+//!
+//! - [`map`]: the normal map and everything derived from it (the interpolant, the pruning
+//!   structures, procedural maps);
+//! - [`methods`]: the evaluators, one file each, behind [`PndfEvaluator`];
+//! - here: the query types, the method registry, the footprint and the Gaussian special
+//!   functions every method shares.
 
-pub mod auto;
 pub mod evaluator;
-pub mod exact;
 pub mod flatland;
 pub mod footprint;
 pub mod gauss;
-pub mod height;
-pub mod hierarchy;
-pub mod lod;
-pub mod mesh;
+pub mod map;
 pub mod method;
-pub mod normal_map;
-pub mod procedural;
-pub mod reference;
+pub mod methods;
 pub mod rng;
-pub mod smooth;
-pub mod wu25;
-pub mod yan14;
-pub mod yan16;
+
+pub use map::{height, hierarchy, mesh, normal_map, procedural};
+pub use methods::{auto, exact, lod, reference, smooth, wu25, yan14, yan16};
 
 pub use auto::AutoEvaluator;
 pub use evaluator::{PndfEvaluator, PndfQuery};

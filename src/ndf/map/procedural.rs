@@ -1,8 +1,8 @@
 //! Procedural, seamlessly tiling normal maps: the four surface kinds the project tests and
 //! renders (bumps, brushed, scratches, flakes). Deterministic for a given seed.
 
-use super::normal_map::{Addressing, NormalMap};
-use super::rng::Pcg32;
+use crate::ndf::normal_map::{Addressing, NormalMap};
+use crate::ndf::rng::Pcg32;
 use std::f64::consts::TAU;
 use std::fmt;
 use std::str::FromStr;

@@ -1,11 +1,11 @@
 //! The reference estimator (DESIGN.md §2): `D̂(s) = (1/N) Σ G_r(n(x_i) − s)`, `x_i ~ G_p`,
 //! ⊥ samples contributing 0. Unbiased, seedable, slow: the ground truth for the tests.
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::footprint::Footprint;
-use super::mesh::{MeshView, SubdivisionError};
-use super::normal_map::NormalMap;
-use super::rng::Pcg32;
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::footprint::Footprint;
+use crate::ndf::mesh::{MeshView, SubdivisionError};
+use crate::ndf::normal_map::NormalMap;
+use crate::ndf::rng::Pcg32;
 use glam::DVec2;
 use rayon::prelude::*;
 use std::f64::consts::TAU;

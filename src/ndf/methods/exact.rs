@@ -1,12 +1,12 @@
 //! The exact P-NDF (DESIGN.md §3): per triangle the Gaussian product in closed form, times
 //! the bivariate normal mass of the whitened triangle (Owen's T), with min–max pruning.
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::footprint::{Footprint, PrincipalAxes};
-use super::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast};
-use super::hierarchy::{Hierarchy, TexelBoxTest};
-use super::mesh::{CellVertices, MeshView, SubdivisionError};
-use super::normal_map::{Addressing, NormalMap};
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::footprint::{Footprint, PrincipalAxes};
+use crate::ndf::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast};
+use crate::ndf::hierarchy::{Hierarchy, TexelBoxTest};
+use crate::ndf::mesh::{CellVertices, MeshView, SubdivisionError};
+use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
 use std::f64::consts::TAU;
 use std::marker::PhantomData;

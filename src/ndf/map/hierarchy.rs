@@ -17,8 +17,8 @@
 //! Clamp addressing's constant outer ring is stretched to `c ± 40·√diag Σ`, so beyond the
 //! map edge nothing is dropped.
 
-use super::mesh::{CellVertices, MeshView};
-use super::normal_map::{Addressing, NormalMap};
+use crate::ndf::mesh::{CellVertices, MeshView};
+use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
 use rayon::prelude::*;
 use std::ops::Deref;

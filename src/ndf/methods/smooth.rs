@@ -12,9 +12,9 @@
 //! footprint's minor axis (`4^l / 12 = σ_minor²`), samples it trilinearly, and spreads up to
 //! [`MAX_TAPS`] Gaussian-weighted taps along the major axis for the remaining variance.
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::footprint::PrincipalAxes;
-use super::normal_map::{Addressing, NormalMap, Texel};
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::footprint::PrincipalAxes;
+use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
 use glam::{DMat2, DVec2};
 use std::sync::Arc;
 

@@ -30,15 +30,15 @@
 //! evaluator under a per-query budget on the root-sum-square of the estimates
 //! ([`LodEvaluator::within_tolerance`]).
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::exact::{
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::exact::{
     periodised_is_uniform, triangle_integral, ExactEvaluator, FootprintRegion, Gaussian2, OwensT,
     PndfConfig, UNIFORM_PROXY_RADIUS,
 };
-use super::footprint::{Footprint, PrincipalAxes};
-use super::hierarchy::{Hierarchy, NodeAction, NodeRef, LEAF};
-use super::mesh::{CellVertices, MeshView, SubdivisionError};
-use super::normal_map::{Addressing, NormalMap};
+use crate::ndf::footprint::{Footprint, PrincipalAxes};
+use crate::ndf::hierarchy::{Hierarchy, NodeAction, NodeRef, LEAF};
+use crate::ndf::mesh::{CellVertices, MeshView, SubdivisionError};
+use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
 use std::f64::consts::TAU;

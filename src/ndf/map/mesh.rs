@@ -9,7 +9,7 @@
 //! radius `1 − 1e-6`. Validity: with `k = 1` a vertex is its own texel; with `k > 1` every
 //! vertex of a cell is ⊥ when any of the cell's 4×4 stencil texels is ⊥.
 
-use super::normal_map::{NormalMap, Texel};
+use crate::ndf::normal_map::{NormalMap, Texel};
 use glam::DVec2;
 use std::ops::Deref;
 
@@ -196,8 +196,10 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         } else {
             let size = DVec2::new(self.map.width() as f64, self.map.height() as f64);
             match self.map.addressing() {
-                super::normal_map::Addressing::Wrap => x.rem_euclid(size),
-                super::normal_map::Addressing::Clamp => x.clamp(DVec2::splat(-2.0), size + 2.0),
+                crate::ndf::normal_map::Addressing::Wrap => x.rem_euclid(size),
+                crate::ndf::normal_map::Addressing::Clamp => {
+                    x.clamp(DVec2::splat(-2.0), size + 2.0)
+                }
             }
         };
         let k = self.k as f64;

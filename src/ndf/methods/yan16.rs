@@ -34,10 +34,10 @@
 //! texel, which footprints of σ ≥ 1 texel average out; clamp maps have elements on the map
 //! only (footprint mass beyond the edge is dropped, where `exact` stretches the edge ring).
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::mesh::{catmull_rom_weights, clamp_to_disk};
-use super::normal_map::{Addressing, NormalMap, Texel};
-use super::smooth::SmoothEvaluator;
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::mesh::{catmull_rom_weights, clamp_to_disk};
+use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
+use crate::ndf::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
 use std::f64::consts::TAU;

@@ -44,11 +44,11 @@
 //! clamp into the disk is non-expansive. The texel ranges come from a min–max pyramid
 //! ([`NormalBounds`]).
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::exact::periodised_is_uniform;
-use super::footprint::{Footprint, PrincipalAxes};
-use super::normal_map::{Addressing, NormalMap, Texel};
-use super::smooth::SmoothEvaluator;
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::exact::periodised_is_uniform;
+use crate::ndf::footprint::{Footprint, PrincipalAxes};
+use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
+use crate::ndf::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
 use std::fmt;
 use std::sync::Arc;

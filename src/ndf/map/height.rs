@@ -21,7 +21,7 @@
 //!
 //! A texel is ⊥ when its own height or any height its differences use is not finite.
 
-use super::normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};
+use crate::ndf::normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};
 
 /// Converts a `width × height` height map (row-major from the top row) to a normal map; see
 /// the module documentation for units, frame and scheme.

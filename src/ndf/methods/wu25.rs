@@ -43,15 +43,15 @@
 //! the block's normal range is dropped. `θ = 0` takes no
 //! block: the exact manifold, bit for bit. Blocks holding ⊥ or clamp's ring are never taken.
 
-use super::evaluator::{PndfEvaluator, PndfQuery};
-use super::exact::{
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::exact::{
     triangle_integral, ExactEvaluator, FootprintRegion, Gaussian2, OwensT, PndfConfig,
 };
-use super::hierarchy::{NodeAction, NodeRef};
-use super::lod::{build_fits, InvalidThreshold, NodeFit};
-use super::mesh::{CellVertices, SubdivisionError};
-use super::normal_map::NormalMap;
-use super::smooth::SmoothEvaluator;
+use crate::ndf::hierarchy::{NodeAction, NodeRef};
+use crate::ndf::lod::{build_fits, InvalidThreshold, NodeFit};
+use crate::ndf::mesh::{CellVertices, SubdivisionError};
+use crate::ndf::normal_map::NormalMap;
+use crate::ndf::smooth::SmoothEvaluator;
 use glam::{DMat2, DVec2};
 use std::cell::Cell;
 use std::f64::consts::TAU;

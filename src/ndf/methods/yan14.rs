@@ -19,7 +19,7 @@
 //! so the mass error is at most `2 · max|Φ̃ − Φ| · (Φ(xb) − Φ(xa)) ≤ 8.2e-3` (measured on random
 //! triangles with vertices in `[−2.5, 2.5]²`: mean 1.5e-3, worst 4.5e-3, see the tests).
 
-use super::exact::{TriangleEvaluator, TriangleMass};
+use crate::ndf::exact::{TriangleEvaluator, TriangleMass};
 use glam::DVec2;
 use std::f64::consts::{FRAC_1_SQRT_2, SQRT_2};
 

@@ -1,0 +1,11 @@
+//! The P-NDF methods (DESIGN.md §5), one file each, all behind
+//! [`crate::ndf::PndfEvaluator`].
+
+pub mod auto;
+pub mod exact;
+pub mod lod;
+pub mod reference;
+pub mod smooth;
+pub mod wu25;
+pub mod yan14;
+pub mod yan16;
