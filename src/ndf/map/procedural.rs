@@ -1,8 +1,11 @@
-//! Procedural, seamlessly tiling normal maps: the four surface kinds the project tests and
-//! renders (bumps, brushed, scratches, flakes). Deterministic for a given seed.
+//! Procedural, seamlessly tiling normal maps: the surface kinds the project tests and
+//! renders (bumps, brushed, scratches, flakes, rough). Deterministic for a given seed, and
+//! the same on any number of threads (rows are generated in parallel, each texel by the same
+//! arithmetic).
 
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use crate::ndf::rng::Pcg32;
+use rayon::prelude::*;
 use std::f64::consts::TAU;
 use std::fmt;
 use std::str::FromStr;
@@ -19,15 +22,21 @@ pub enum SurfaceKind {
     Scratches,
     /// Metallic flakes: Voronoi cells, each a flat mirror with its own random tilt.
     Flakes,
+    /// A Gaussian random surface with wide slopes (sandblasted or hammered metal): 1024
+    /// cosines with integer wave numbers, wavelengths log-uniform in 16–256 texels, slope
+    /// standard deviation 0.4 per axis. Its normals spread over much of the disk, so a small
+    /// `σr` sees sparse glints.
+    Rough,
 }
 
 impl SurfaceKind {
     /// All kinds, in a fixed order.
-    pub const ALL: [SurfaceKind; 4] = [
+    pub const ALL: [SurfaceKind; 5] = [
         SurfaceKind::Bumps,
         SurfaceKind::Brushed,
         SurfaceKind::Scratches,
         SurfaceKind::Flakes,
+        SurfaceKind::Rough,
     ];
 
     /// The command-line name.
@@ -37,6 +46,7 @@ impl SurfaceKind {
             SurfaceKind::Brushed => "brushed",
             SurfaceKind::Scratches => "scratches",
             SurfaceKind::Flakes => "flakes",
+            SurfaceKind::Rough => "rough",
         }
     }
 }
@@ -54,7 +64,7 @@ impl FromStr for SurfaceKind {
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
-                format!("unknown surface kind '{s}' (bumps, brushed, scratches, flakes)")
+                format!("unknown surface kind '{s}' (bumps, brushed, scratches, flakes, rough)")
             })
     }
 }
@@ -74,25 +84,29 @@ pub fn generate_normals(
         SurfaceKind::Bumps => {
             // Height = Σ a cos(2π(kx x/W + ky y/H) + φ); slope = gradient. Features ~8 texels.
             let waves = cosine_waves(&mut rng, 48, w, h, 8.0, 0.0, 0.35);
-            add_waves(&mut slopes, width, height, &waves);
+            add_waves(&mut slopes, width, &waves);
         }
         SurfaceKind::Brushed => {
             // Grooves along y: waves with wave vectors nearly along x, short wavelengths.
             let waves = cosine_waves(&mut rng, 96, w, h, 3.0, 0.97, 0.25);
-            add_waves(&mut slopes, width, height, &waves);
+            add_waves(&mut slopes, width, &waves);
         }
         SurfaceKind::Scratches => {
             let noise = cosine_waves(&mut rng, 24, w, h, 6.0, 0.0, 0.02);
-            add_waves(&mut slopes, width, height, &noise);
+            add_waves(&mut slopes, width, &noise);
             let count = ((w * h) / 2500.0).clamp(8.0, 4000.0) as usize;
             for _ in 0..count {
                 add_scratch(&mut slopes, width, height, &mut rng);
             }
         }
         SurfaceKind::Flakes => flakes(&mut slopes, width, height, &mut rng),
+        SurfaceKind::Rough => {
+            let waves = log_uniform_waves(&mut rng, 1024, w, h, (16.0, 256.0), 0.4);
+            add_waves(&mut slopes, width, &waves);
+        }
     }
     slopes
-        .into_iter()
+        .into_par_iter()
         .map(|[gx, gy]| {
             let len = (gx * gx + gy * gy + 1.0).sqrt();
             [(-gx / len) as f32, (-gy / len) as f32, (1.0 / len) as f32]
@@ -158,18 +172,159 @@ fn cosine_waves(
     waves
 }
 
-fn add_waves(slopes: &mut [[f64; 2]], width: usize, height: usize, waves: &[Wave]) {
-    for j in 0..height {
-        let y = j as f64 + 0.5;
-        for i in 0..width {
-            let x = i as f64 + 0.5;
-            let s = &mut slopes[j * width + i];
-            for wv in waves {
-                let arg = TAU * (wv.fx * x + wv.fy * y) + wv.phase;
-                let d = -wv.amp * TAU * arg.sin();
-                s[0] += d * wv.fx;
-                s[1] += d * wv.fy;
+/// Adds the slopes of `waves` to a row-major map `width` texels wide: by rows of inverse
+/// FFTs when the width is a power of two ([`add_waves_spectral`]), else wave by wave.
+fn add_waves(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
+    if width.is_power_of_two() {
+        add_waves_spectral(slopes, width, waves);
+    } else {
+        add_waves_direct(slopes, width, waves);
+    }
+}
+
+/// Adds the slopes of `waves`, summed wave by wave at every texel.
+fn add_waves_direct(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
+    slopes
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(j, row)| {
+            let y = j as f64 + 0.5;
+            for (i, s) in row.iter_mut().enumerate() {
+                let x = i as f64 + 0.5;
+                for wv in waves {
+                    let arg = TAU * (wv.fx * x + wv.fy * y) + wv.phase;
+                    let d = -wv.amp * TAU * arg.sin();
+                    s[0] += d * wv.fx;
+                    s[1] += d * wv.fy;
+                }
             }
+        });
+}
+
+/// Random waves with integer cycle counts over the map, isotropic directions, wavelengths
+/// log-uniform in `lambda` (texels) and a total RMS slope of `rms_slope` per axis (each wave
+/// carries an equal share of the slope variance).
+fn log_uniform_waves(
+    rng: &mut Pcg32,
+    n: usize,
+    w: f64,
+    h: f64,
+    lambda: (f64, f64),
+    rms_slope: f64,
+) -> Vec<Wave> {
+    (0..n)
+        .map(|_| {
+            let l = lambda.0 * (lambda.1 / lambda.0).powf(rng.next_f64());
+            let angle = rng.next_f64() * TAU;
+            let kx = (angle.cos() * w / l).round();
+            let ky = (angle.sin() * h / l).round();
+            let (kx, ky) = if kx == 0.0 && ky == 0.0 {
+                (1.0, 0.0)
+            } else {
+                (kx, ky)
+            };
+            let (fx, fy) = (kx / w, ky / h);
+            let fmag = (fx * fx + fy * fy).sqrt();
+            // A wave of slope amplitude a·2π|f| has slope variance (a·2π|f|)²/2, half of it
+            // per axis on average: n waves share 2·rms_slope² each way.
+            let amp = rms_slope * (4.0 / n as f64).sqrt() / (TAU * fmag);
+            Wave {
+                fx,
+                fy,
+                amp,
+                phase: rng.next_f64() * TAU,
+            }
+        })
+        .collect()
+}
+
+/// [`add_waves_direct`] for a power-of-two width: per row, the slopes `(∂h/∂x, ∂h/∂y)` as
+/// the real and imaginary parts of one inverse FFT along x of the waves' spectrum at that
+/// row, `O(W log W + waves)` per row instead of `O(W · waves)`. Agrees with the direct sum to
+/// rounding.
+fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
+    let w = width as f64;
+    let fft = Fft::new(width);
+    slopes
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(j, row)| {
+            let y = j as f64 + 0.5;
+            // slope_x + i·slope_y at column i is Σ_k S[k] e^{2πi k i / W}.
+            let mut spectrum = vec![(0.0f64, 0.0f64); width];
+            for wv in waves {
+                // θ(i) = 2π kx i / W + α with α the phase at column 0's centre.
+                let kx = (wv.fx * w).round() as i64;
+                let alpha = TAU * (wv.fx * 0.5 + wv.fy * y) + wv.phase;
+                // b·sin θ = −(i b/2) e^{iα} e^{iθ'} + (i b/2) e^{−iα} e^{−iθ'} for both
+                // slope components at once: b = −a·2π·(fx + i fy).
+                let (bx, by) = (-wv.amp * TAU * wv.fx, -wv.amp * TAU * wv.fy);
+                let (sa, ca) = alpha.sin_cos();
+                // −(i/2) e^{iα} = (sin α, −cos α)/2; multiply by (bx + i by).
+                let (pr, pi) = (0.5 * sa, -0.5 * ca);
+                let plus = (pr * bx - pi * by, pr * by + pi * bx);
+                // (i/2) e^{−iα} = (sin α, cos α)/2.
+                let (mr, mi) = (0.5 * sa, 0.5 * ca);
+                let minus = (mr * bx - mi * by, mr * by + mi * bx);
+                let kp = kx.rem_euclid(width as i64) as usize;
+                let km = (-kx).rem_euclid(width as i64) as usize;
+                spectrum[kp].0 += plus.0;
+                spectrum[kp].1 += plus.1;
+                spectrum[km].0 += minus.0;
+                spectrum[km].1 += minus.1;
+            }
+            fft.inverse_unscaled(&mut spectrum);
+            for (s, v) in row.iter_mut().zip(spectrum) {
+                s[0] += v.0;
+                s[1] += v.1;
+            }
+        });
+}
+
+/// An iterative radix-2 FFT of one power-of-two length.
+struct Fft {
+    n: usize,
+    /// `e^{2πi k/n}` for `k < n/2`.
+    twiddles: Vec<(f64, f64)>,
+}
+
+impl Fft {
+    fn new(n: usize) -> Self {
+        let twiddles = (0..n / 2)
+            .map(|k| {
+                let (s, c) = (TAU * k as f64 / n as f64).sin_cos();
+                (c, s)
+            })
+            .collect();
+        Fft { n, twiddles }
+    }
+
+    /// `x[i] ← Σ_k x[k] e^{+2πi k i/n}` (no 1/n).
+    fn inverse_unscaled(&self, x: &mut [(f64, f64)]) {
+        let n = self.n;
+        let bits = n.trailing_zeros();
+        if n > 1 {
+            for i in 0..n {
+                let r = i.reverse_bits() >> (usize::BITS - bits);
+                if r > i {
+                    x.swap(i, r);
+                }
+            }
+        }
+        let mut len = 2;
+        while len <= n {
+            let step = n / len;
+            for start in (0..n).step_by(len) {
+                for k in 0..len / 2 {
+                    let (wr, wi) = self.twiddles[k * step];
+                    let (ar, ai) = x[start + k];
+                    let (br, bi) = x[start + k + len / 2];
+                    let (tr, ti) = (br * wr - bi * wi, br * wi + bi * wr);
+                    x[start + k] = (ar + tr, ai + ti);
+                    x[start + k + len / 2] = (ar - tr, ai - ti);
+                }
+            }
+            len *= 2;
         }
     }
 }
@@ -189,9 +344,22 @@ fn add_scratch(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut P
     let (x0, x1) = ((cx - reach).floor() as i64, (cx + reach).ceil() as i64);
     let (y0, y1) = ((cy - reach).floor() as i64, (cy + reach).ceil() as i64);
     for jy in y0..=y1 {
-        for ix in x0..=x1 {
+        let py = jy as f64 + 0.5 - cy;
+        // The columns where both conditions below can hold (the texels of a thin rotated
+        // rectangle), widened by one texel each side; the exact test follows per texel.
+        let Some((a, b)) = slab_interval(dx, py * dy, half_len)
+            .and_then(|u| slab_interval(-dy, py * dx, half_width).map(|v| (u, v)))
+            .and_then(|(u, v)| {
+                let (a, b) = (u.0.max(v.0), u.1.min(v.1));
+                (a <= b).then_some((a, b))
+            })
+        else {
+            continue;
+        };
+        let first = ((a + cx - 0.5).floor() as i64 - 1).max(x0);
+        let last = ((b + cx - 0.5).ceil() as i64 + 1).min(x1);
+        for ix in first..=last {
             let px = ix as f64 + 0.5 - cx;
-            let py = jy as f64 + 0.5 - cy;
             let along = px * dx + py * dy;
             let across = -px * dy + py * dx;
             if along.abs() > half_len || across.abs() > half_width {
@@ -215,6 +383,16 @@ fn add_scratch(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut P
     }
 }
 
+/// The values of `p` with `|p·d + offset| ≤ half` (the whole line when `d = 0` and the
+/// condition holds, `None` when it never does).
+fn slab_interval(d: f64, offset: f64, half: f64) -> Option<(f64, f64)> {
+    if d.abs() < 1e-12 {
+        return (offset.abs() <= half).then_some((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let (a, b) = ((-half - offset) / d, (half - offset) / d);
+    Some((a.min(b), a.max(b)))
+}
+
 /// Voronoi flakes about 6 texels across, each with a random tilt of up to ~0.3 in slope.
 fn flakes(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut Pcg32) {
     let cell = 6.0;
@@ -235,29 +413,32 @@ fn flakes(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut Pcg32)
         })
         .collect();
     let (w, h) = (width as f64, height as f64);
-    for j in 0..height {
-        for i in 0..width {
-            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-            let (gx, gy) = ((x / cw) as i64, (y / ch) as i64);
-            let mut best = (f64::INFINITY, 0.0, 0.0);
-            for oy in -1..=1 {
-                for ox in -1..=1 {
-                    let (sx, sy) = (gx + ox, gy + oy);
-                    let k =
-                        sy.rem_euclid(gh as i64) as usize * gw + sx.rem_euclid(gw as i64) as usize;
-                    let site = sites[k];
-                    // Site position in the (unwrapped) neighbour cell.
-                    let px = site.0 + (sx - sx.rem_euclid(gw as i64)) as f64 / gw as f64 * w;
-                    let py = site.1 + (sy - sy.rem_euclid(gh as i64)) as f64 / gh as f64 * h;
-                    let d = (px - x).powi(2) + (py - y).powi(2);
-                    if d < best.0 {
-                        best = (d, site.2, site.3);
+    slopes
+        .par_chunks_mut(width)
+        .enumerate()
+        .for_each(|(j, row)| {
+            for (i, out) in row.iter_mut().enumerate() {
+                let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+                let (gx, gy) = ((x / cw) as i64, (y / ch) as i64);
+                let mut best = (f64::INFINITY, 0.0, 0.0);
+                for oy in -1..=1 {
+                    for ox in -1..=1 {
+                        let (sx, sy) = (gx + ox, gy + oy);
+                        let k = sy.rem_euclid(gh as i64) as usize * gw
+                            + sx.rem_euclid(gw as i64) as usize;
+                        let site = sites[k];
+                        // Site position in the (unwrapped) neighbour cell.
+                        let px = site.0 + (sx - sx.rem_euclid(gw as i64)) as f64 / gw as f64 * w;
+                        let py = site.1 + (sy - sy.rem_euclid(gh as i64)) as f64 / gh as f64 * h;
+                        let d = (px - x).powi(2) + (py - y).powi(2);
+                        if d < best.0 {
+                            best = (d, site.2, site.3);
+                        }
                     }
                 }
+                *out = [best.1, best.2];
             }
-            slopes[j * width + i] = [best.1, best.2];
-        }
-    }
+        });
 }
 
 #[cfg(test)]
@@ -285,6 +466,35 @@ mod tests {
             (a + (v[0] * v[0]) as f64, c + (v[1] * v[1]) as f64)
         });
         assert!(sx > 10.0 * sy, "brushed anisotropy {sx} vs {sy}");
+    }
+
+    #[test]
+    fn spectral_waves_match_the_direct_sum() {
+        let mut rng = Pcg32::new(5, 9);
+        for (w, h) in [(64usize, 32usize), (1, 8), (16, 48)] {
+            let waves = log_uniform_waves(&mut rng, 40, w as f64, h as f64, (4.0, 32.0), 0.4);
+            let (mut direct, mut spectral) = (vec![[0.0; 2]; w * h], vec![[0.0; 2]; w * h]);
+            add_waves_direct(&mut direct, w, &waves);
+            add_waves_spectral(&mut spectral, w, &waves);
+            for (a, b) in direct.iter().zip(&spectral) {
+                assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn rough_surface_has_its_slope_spread() {
+        let n = generate_normals(SurfaceKind::Rough, 256, 256, 3);
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for v in &n {
+            sx += (v[0] as f64 / v[2] as f64).powi(2);
+            sy += (v[1] as f64 / v[2] as f64).powi(2);
+        }
+        let (sx, sy) = ((sx / n.len() as f64).sqrt(), (sy / n.len() as f64).sqrt());
+        assert!(
+            (sx - 0.4).abs() < 0.08 && (sy - 0.4).abs() < 0.08,
+            "{sx} {sy}"
+        );
     }
 
     #[test]
