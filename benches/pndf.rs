@@ -42,11 +42,12 @@ fn main() {
     );
     let t = Instant::now();
     let ev = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+    ev.index().build_all();
     println!(
-        "hierarchy: build {:.2} s (rayon, {} threads), {:.1} MB",
+        "position–normal index: build {:.2} s (rayon, {} threads), {:.1} MB",
         t.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
-        ev.hierarchy().memory_bytes() as f64 / 1e6
+        ev.index().memory_bytes() as f64 / 1e6
     );
     let sr = 0.005;
     let mut dump = std::env::var("PNDF_BENCH_DUMP")

@@ -606,3 +606,65 @@ fn eval_many_equals_eval_per_point() {
     ev.eval_many(&fp, f64::NAN, &[DVec2::ZERO, DVec2::ONE * 0.1], &mut out);
     assert_eq!(out, [0.0, 0.0]);
 }
+
+/// The position–normal index changes no answer: `exact` through the index equals the scan of
+/// every cell of the footprint's region (the same triangles) to 1e-9 relative or 1e-12 of
+/// the footprint's peak, on a dense map (scratches, σr = 0.005), a sparse one (rough,
+/// σr = 0.001) and one with ⊥ texels, wrap and clamp, for tiny, wide, wrapped and
+/// anisotropic footprints, at half vectors on the footprint's own normals and across the disk.
+#[test]
+fn index_answers_equal_the_scan_of_every_cell() {
+    let maps = [
+        (
+            "scratches",
+            Arc::new(generate(SurfaceKind::Scratches, 192, 160, 4)),
+            0.005,
+        ),
+        (
+            "rough",
+            Arc::new(generate(SurfaceKind::Rough, 128, 128, 5)),
+            0.001,
+        ),
+        ("holed", holed_map(96, 64, Addressing::Wrap), 0.01),
+        ("holed clamp", holed_map(96, 64, Addressing::Clamp), 0.01),
+    ];
+    let footprints = [
+        Footprint::isotropic(DVec2::new(40.3, 17.9), 0.3).unwrap(),
+        Footprint::isotropic(DVec2::new(3.2, 60.1), 2.0).unwrap(),
+        Footprint::isotropic(DVec2::new(90.0, 100.0), 9.0).unwrap(),
+        Footprint::isotropic(DVec2::new(-5.0, 130.0), 14.0).unwrap(),
+        Footprint::rotated(DVec2::new(70.5, 12.25), 20.0, 1.0, 30.0).unwrap(),
+    ];
+    let mut rng = glints::ndf::rng::Pcg32::new(3, 7);
+    let mut compared = 0;
+    for (name, map, sr) in &maps {
+        let ev = exact(map);
+        for fp in footprints {
+            let points: Vec<DVec2> = (0..8)
+                .map(|i| {
+                    if i < 4 {
+                        let (z1, z2) = rng.normal_pair();
+                        let x = fp.center() + DVec2::new(z1, z2) * fp.cov().x_axis.x.sqrt();
+                        ev.mesh().normal_at(x).unwrap_or(DVec2::ZERO)
+                    } else {
+                        DVec2::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5) * 1.6
+                    }
+                })
+                .collect();
+            let scan: Vec<f64> = points
+                .par_iter()
+                .map(|&s| ev.eval_scan(&q(fp, *sr, s)))
+                .collect();
+            let peak = scan.iter().cloned().fold(0.0, f64::max);
+            for (s, b) in points.iter().zip(&scan) {
+                let a = ev.eval(&q(fp, *sr, *s));
+                assert!(
+                    (a - b).abs() <= 1e-9 * b + 1e-12 * peak,
+                    "{name} {fp:?} s={s}: index {a:e}, scan {b:e}"
+                );
+                compared += usize::from(*b > 0.0);
+            }
+        }
+    }
+    assert!(compared > 60, "only {compared} non-zero answers compared");
+}

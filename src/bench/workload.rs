@@ -405,8 +405,9 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             };
             let start = Instant::now();
             let exact = ExactEvaluator::new(m.map.clone(), config).map_err(|e| e.to_string())?;
+            exact.index().build_all();
             let setup = start.elapsed().as_secs_f64();
-            let mem = exact.hierarchy().memory_bytes();
+            let mem = exact.index().memory_bytes();
             let mut row = measure(m, "exact", format!("κ={kappa}"), mem, &|q| exact.eval(q));
             row.setup_secs = setup;
             rows.push(row);
@@ -424,7 +425,8 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         }
         let lod = LodEvaluator::new(m.map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
             .map_err(|e| e.to_string())?;
-        let lod_mem = lod.memory_bytes() + lod.exact().hierarchy().memory_bytes();
+        lod.exact().index().build_all();
+        let lod_mem = lod.memory_bytes() + lod.exact().index().memory_bytes();
         for &theta in thresholds {
             let ev = lod.with_threshold(theta).map_err(|e| e.to_string())?;
             rows.push(measure(m, "lod", format!("θ={theta}"), lod_mem, &|q| {

@@ -42,11 +42,7 @@ struct Level {
     bounds: Vec<Bounds>,
 }
 
-/// A test of a texel-space box `[lo, hi]` against the (truncated) footprint.
-pub trait TexelBoxTest {
-    /// Whether the box may hold footprint mass.
-    fn meets(&self, lo: DVec2, hi: DVec2) -> bool;
-}
+pub use crate::ndf::map::index::TexelBoxTest;
 
 /// The min–max quadtree of one mesh.
 #[derive(Clone, Debug)]

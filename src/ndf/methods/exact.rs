@@ -4,7 +4,7 @@
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast};
-use crate::ndf::hierarchy::{Hierarchy, TexelBoxTest};
+use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::mesh::{CellVertices, MeshView, SubdivisionError};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
@@ -96,6 +96,10 @@ impl TexelBoxTest for FootprintRegion {
             }
         }
         true
+    }
+
+    fn bounding_box(&self) -> (DVec2, DVec2) {
+        (self.center - self.half, self.center + self.half)
     }
 }
 
@@ -302,8 +306,9 @@ impl TriangleMass for OwensT {
 /// each triangle's Gaussian mass.
 #[derive(Debug)]
 pub struct TriangleEvaluator<K: TriangleMass> {
-    mesh: MeshView<Arc<NormalMap>>,
-    tree: Hierarchy,
+    /// The mesh and its position–normal index (shared by clones and by every evaluator
+    /// built with [`TriangleEvaluator::with_index`]).
+    index: Arc<NormalIndex>,
     config: PndfConfig,
     /// Queries narrowed by the work cap ([`MAX_PERIODS`]), shared by clones.
     capped: Arc<AtomicU64>,
@@ -343,8 +348,7 @@ impl PndfConfig {
 impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
     fn clone(&self) -> Self {
         TriangleEvaluator {
-            mesh: self.mesh.clone(),
-            tree: self.tree.clone(),
+            index: self.index.clone(),
             config: self.config,
             capped: self.capped.clone(),
             kernel: PhantomData,
@@ -356,17 +360,24 @@ impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
 pub type ExactEvaluator = TriangleEvaluator<OwensT>;
 
 impl<K: TriangleMass> TriangleEvaluator<K> {
-    /// Builds the mesh view and its hierarchy once.
+    /// The evaluator over `map` with a new index (its tiles are built on first touch).
     pub fn new(map: Arc<NormalMap>, config: PndfConfig) -> Result<Self, SubdivisionError> {
         let mesh = MeshView::new(map, config.subdiv)?;
-        let tree = Hierarchy::build(&mesh);
-        Ok(TriangleEvaluator {
-            mesh,
-            tree,
-            config: config.with_bounded_cutoffs(),
+        Ok(Self::with_index(Arc::new(NormalIndex::new(mesh)), config))
+    }
+
+    /// The evaluator over an existing index (the mesh's subdivision is the index's; the
+    /// cut-offs are `config`'s).
+    pub fn with_index(index: Arc<NormalIndex>, config: PndfConfig) -> Self {
+        TriangleEvaluator {
+            config: PndfConfig {
+                subdiv: index.mesh().subdiv() as u32,
+                ..config.with_bounded_cutoffs()
+            },
+            index,
             capped: Arc::default(),
             kernel: PhantomData,
-        })
+        }
     }
 
     /// The footprint a query is evaluated with: `footprint` itself unless, on a wrap map, its
@@ -382,7 +393,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// for them).
     pub fn bounded_footprint(&self, footprint: &Footprint, kappa: f64) -> Footprint {
         let kappa = kappa.min(MAX_KAPPA);
-        let map = self.mesh.map();
+        let map = self.index.mesh().map();
         let cov = footprint.cov();
         if map.addressing() != Addressing::Wrap
             || !cov.is_finite()
@@ -443,23 +454,23 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         self.config
     }
 
-    /// The pruning hierarchy.
-    pub fn hierarchy(&self) -> &Hierarchy {
-        &self.tree
+    /// The position–normal index.
+    pub fn index(&self) -> &Arc<NormalIndex> {
+        &self.index
     }
 
     /// The mesh view.
     pub fn mesh(&self) -> &MeshView<Arc<NormalMap>> {
-        &self.mesh
+        self.index.mesh()
     }
 
     /// Texel-space x (or y) extent of cell `ci` along `axis`, stretching clamp's outer ring
     /// to cover `[box_lo, box_hi]`.
     #[inline]
     pub(crate) fn cell_extent(&self, axis: usize, ci: i64, box_lo: f64, box_hi: f64) -> (f64, f64) {
-        let (origin, cells) = self.tree.cell_range();
+        let (origin, cells) = self.index.cell_range();
         let (mut lo, mut hi) = (ci as f64 + 0.5, ci as f64 + 1.5);
-        if self.mesh.map().addressing() == Addressing::Clamp {
+        if self.mesh().map().addressing() == Addressing::Clamp {
             if ci == origin[axis] {
                 lo = box_lo.min(lo) - 1.0;
             }
@@ -485,7 +496,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         valid: bool,
         f: impl FnMut([DVec2; 3], [DVec2; 3]),
     ) {
-        let any = self.mesh.cell_vertices(ci, cj, cv);
+        let any = self.mesh().cell_vertices(ci, cj, cv);
         if valid && !any {
             return;
         }
@@ -505,7 +516,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         valid: bool,
         mut f: impl FnMut([DVec2; 3], [DVec2; 3]),
     ) {
-        let k = self.mesh.subdiv();
+        let k = self.mesh().subdiv();
         let stride = k + 1;
         let (blo, bhi) = match region {
             Some(r) => r.ring_box(),
@@ -570,7 +581,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         &self,
         region: &FootprintRegion,
     ) -> (std::ops::RangeInclusive<i64>, std::ops::RangeInclusive<i64>) {
-        let map = self.mesh.map();
+        let map = self.mesh().map();
         if map.addressing() == Addressing::Clamp {
             return (0..=0, 0..=0);
         }
@@ -584,17 +595,45 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
 
     /// `D(s)` with explicit cut-offs (used by the tests of the pruning bound).
     pub fn eval_with(&self, query: &PndfQuery, kappa_p: f64, kappa_r: f64) -> f64 {
+        self.eval_point(query, kappa_p, kappa_r, true)
+    }
+
+    /// [`PndfEvaluator::eval`] without the position–normal index: every cell of the
+    /// footprint's region is loaded and its triangles tested. The same triangles, so the
+    /// same answer to rounding; `O(cells in the footprint)`, the oracle of the index's tests.
+    pub fn eval_scan(&self, query: &PndfQuery) -> f64 {
+        self.eval_point(query, self.config.kappa_p, self.config.kappa_r, false)
+    }
+
+    fn eval_point(&self, query: &PndfQuery, kappa_p: f64, kappa_r: f64, indexed: bool) -> f64 {
         let (kappa_p, kappa_r) = (kappa_p.min(MAX_KAPPA), kappa_r.min(MAX_KAPPA));
         let mut out = [0.0];
         self.eval_group(
             &self.bounded_footprint(&query.footprint, kappa_p),
             query.sigma_r,
-            kappa_p,
-            kappa_r,
+            (kappa_p, kappa_r),
+            indexed,
             &[query.s],
             &mut out,
         );
         out[0]
+    }
+
+    /// Calls `f(ci, cj)` for the cells that may hold triangles meeting `region` and the
+    /// normal box `union`: through the index, or (`indexed` false) every cell of the region.
+    fn cells(
+        &self,
+        indexed: bool,
+        shift: DVec2,
+        region: &FootprintRegion,
+        union: (DVec2, DVec2),
+        f: impl FnMut(i64, i64),
+    ) {
+        if indexed {
+            self.index.visit(shift, region, union.0, union.1, f);
+        } else {
+            self.index.visit_all(shift, region, f);
+        }
     }
 
     /// [`PndfEvaluator::eval_many`] with explicit cut-offs: `out[i] = D(points[i])`, each
@@ -635,8 +674,8 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             self.eval_group(
                 footprint,
                 sigma_r,
-                kappa_p,
-                kappa_r,
+                (kappa_p, kappa_r),
+                true,
                 &points[start..end],
                 &mut out[start..end],
             );
@@ -652,8 +691,8 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         &self,
         footprint: &Footprint,
         sr: f64,
-        kappa_p: f64,
-        kappa_r: f64,
+        (kappa_p, kappa_r): (f64, f64),
+        indexed: bool,
         points: &[DVec2],
         out: &mut [f64],
     ) {
@@ -696,7 +735,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 }
             }
         };
-        let map = self.mesh.map();
+        let map = self.mesh().map();
         let (w, h) = (map.width(), map.height());
         let mut cv = CellVertices::default();
         let cov = footprint.cov();
@@ -707,27 +746,26 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 &Footprint::isotropic(DVec2::ZERO, 1.0).expect("unit footprint"),
                 f64::INFINITY,
             );
-            self.tree
-                .visit(DVec2::ZERO, &open, union.0, union.1, |ci, cj| {
-                    self.for_each_triangle(
-                        &mut cv,
-                        ci,
-                        cj,
-                        DVec2::ZERO,
-                        None,
-                        Some(union),
-                        true,
-                        |y, n| {
-                            let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                            add(
-                                out,
-                                [y[0] - centroid, y[1] - centroid, y[2] - centroid],
-                                n,
-                                &g,
-                            );
-                        },
-                    );
-                });
+            self.cells(indexed, DVec2::ZERO, &open, union, |ci, cj| {
+                self.for_each_triangle(
+                    &mut cv,
+                    ci,
+                    cj,
+                    DVec2::ZERO,
+                    None,
+                    Some(union),
+                    true,
+                    |y, n| {
+                        let centroid = (y[0] + y[1] + y[2]) / 3.0;
+                        add(
+                            out,
+                            [y[0] - centroid, y[1] - centroid, y[2] - centroid],
+                            n,
+                            &g,
+                        );
+                    },
+                );
+            });
             for o in out.iter_mut() {
                 *o = (*o * TAU * r2 / (w * h) as f64).max(0.0);
             }
@@ -740,7 +778,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         for qy in py {
             for qx in px.clone() {
                 let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
-                self.tree.visit(shift, &region, union.0, union.1, |ci, cj| {
+                self.cells(indexed, shift, &region, union, |ci, cj| {
                     self.for_each_triangle(
                         &mut cv,
                         ci,
@@ -761,9 +799,10 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
 
     /// Footprint mass over ⊥ triangles (`mass(⊥)`), integrated exactly per triangle; visits
     /// every cell whose box meets the footprint region at `κp` (no normal pruning), so it
-    /// costs O(cells in the footprint box).
+    /// costs O(cells in the footprint box) (O(cells of the map) for a periodised-uniform
+    /// footprint).
     pub fn mass_invalid(&self, footprint: &Footprint) -> f64 {
-        let map = self.mesh.map();
+        let map = self.mesh().map();
         if map.invalid_count() == 0 {
             return 0.0;
         }
@@ -782,7 +821,6 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 Some(FootprintRegion::new(footprint, self.config.kappa_p)),
             )
         };
-        let (origin, cells) = self.tree.cell_range();
         let (px, py) = match &region {
             Some(r) => self.copies(r),
             None => (0..=0, 0..=0),
@@ -793,12 +831,15 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             let l21 = b / l11;
             (l11, l21, (d - l21 * l21).max(0.0).sqrt())
         };
+        let open = FootprintRegion::new(
+            &Footprint::isotropic(DVec2::ZERO, 1.0).expect("unit footprint"),
+            f64::INFINITY,
+        );
         for qy in py {
             for qx in px.clone() {
                 let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
-                for j in 0..cells[1] {
-                    for i in 0..cells[0] {
-                        let (ci, cj) = (origin[0] + i as i64, origin[1] + j as i64);
+                self.index
+                    .visit_all(shift, region.as_ref().unwrap_or(&open), |ci, cj| {
                         self.for_each_triangle(
                             &mut cv,
                             ci,
@@ -820,8 +861,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                                 }
                             },
                         );
-                    }
-                }
+                    });
             }
         }
         total

@@ -375,6 +375,8 @@ pub struct LodStats {
 #[derive(Clone, Debug)]
 pub struct LodEvaluator {
     exact: ExactEvaluator,
+    /// The min–max quadtree whose nodes carry the fits.
+    tree: Arc<Hierarchy>,
     fits: Arc<Vec<Vec<NodeFit>>>,
     threshold: f64,
     budget: f64,
@@ -387,9 +389,11 @@ impl LodEvaluator {
             return Err(LodError::Threshold(InvalidThreshold(threshold)));
         }
         let exact = ExactEvaluator::new(map, config).map_err(LodError::Subdivision)?;
-        let fits = Arc::new(build_fits(exact.mesh(), exact.hierarchy()));
+        let tree = Arc::new(Hierarchy::build(exact.mesh()));
+        let fits = Arc::new(build_fits(exact.mesh(), &tree));
         Ok(LodEvaluator {
             exact,
+            tree,
             fits,
             threshold,
             budget: f64::INFINITY,
@@ -458,12 +462,14 @@ impl LodEvaluator {
         &self.exact
     }
 
-    /// Bytes of the fits (the exact evaluator's hierarchy is on top).
+    /// Bytes of the quadtree and its fits (the exact evaluator's index is on top).
     pub fn memory_bytes(&self) -> usize {
-        self.fits
-            .iter()
-            .map(|l| l.len() * std::mem::size_of::<NodeFit>())
-            .sum()
+        self.tree.memory_bytes()
+            + self
+                .fits
+                .iter()
+                .map(|l| l.len() * std::mem::size_of::<NodeFit>())
+                .sum::<usize>()
     }
 
     /// `D(s)` at threshold `theta` with the per-query estimate capped at `budget` (patches
@@ -486,7 +492,7 @@ impl LodEvaluator {
             s + DVec2::splat(config.kappa_r * sr),
         );
         let mesh = self.exact.mesh();
-        let tree = self.exact.hierarchy();
+        let tree = &self.tree;
         let map = mesh.map();
         let k = mesh.subdiv();
         let (w, h) = (map.width(), map.height());
@@ -813,7 +819,7 @@ mod tests {
         for kind in [SurfaceKind::Bumps, SurfaceKind::Scratches] {
             let map = Arc::new(generate(kind, 40, 24, 3));
             let lod = LodEvaluator::new(map, PndfConfig::default(), 0.0).unwrap();
-            let (mesh, tree) = (lod.exact.mesh(), lod.exact.hierarchy());
+            let (mesh, tree) = (lod.exact.mesh(), &lod.tree);
             let (origin, _) = tree.cell_range();
             let k = mesh.subdiv();
             let mut cv = CellVertices::default();

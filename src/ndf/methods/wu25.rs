@@ -47,7 +47,7 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::{
     triangle_integral, ExactEvaluator, FootprintRegion, Gaussian2, OwensT, PndfConfig,
 };
-use crate::ndf::hierarchy::{NodeAction, NodeRef};
+use crate::ndf::hierarchy::{Hierarchy, NodeAction, NodeRef};
 use crate::ndf::lod::{build_fits, InvalidThreshold, NodeFit};
 use crate::ndf::mesh::{CellVertices, SubdivisionError};
 use crate::ndf::normal_map::NormalMap;
@@ -79,6 +79,8 @@ const HERMITE_5: [(f64, f64); 5] = [
 /// The `wu25` evaluator.
 pub struct Wu25Evaluator {
     exact: ExactEvaluator,
+    /// The min–max pyramid the traversal and the clusters follow.
+    tree: Hierarchy,
     roughness: bool,
     /// Cluster threshold `θ` (0: no level of detail).
     lod_threshold: f64,
@@ -104,8 +106,10 @@ impl Wu25Evaluator {
         config: PndfConfig,
         roughness: bool,
     ) -> Result<Self, SubdivisionError> {
+        let exact = ExactEvaluator::new(map.clone(), config)?;
         Ok(Wu25Evaluator {
-            exact: ExactEvaluator::new(map.clone(), config)?,
+            tree: Hierarchy::build(exact.mesh()),
+            exact,
             roughness,
             lod_threshold: 0.0,
             fits: Vec::new(),
@@ -122,7 +126,7 @@ impl Wu25Evaluator {
         }
         self.lod_threshold = threshold;
         self.fits = if threshold > 0.0 {
-            let mut fits = build_fits(self.exact.mesh(), self.exact.hierarchy());
+            let mut fits = build_fits(self.exact.mesh(), &self.tree);
             fits.truncate(MAX_CLUSTER_LEVEL + 1);
             fits
         } else {
@@ -143,7 +147,7 @@ impl Wu25Evaluator {
             .iter()
             .map(|l| l.len() * std::mem::size_of::<NodeFit>())
             .sum();
-        self.exact.hierarchy().memory_bytes() + fits + self.fallback.memory_bytes()
+        self.tree.memory_bytes() + fits + self.fallback.memory_bytes()
     }
 
     /// The manifold density `D₀(m)` (no roughness) for `footprint`, per unit disk area.
@@ -204,8 +208,7 @@ impl Wu25Evaluator {
         for qy in py {
             for qx in px.clone() {
                 let shift = DVec2::new(qx as f64 * w, qy as f64 * h);
-                self.exact
-                    .hierarchy()
+                self.tree
                     .visit_nodes(shift, &region, m, m, &cluster, |ci, cj| {
                         self.exact.for_each_triangle(
                             &mut cv,

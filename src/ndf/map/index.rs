@@ -1,0 +1,552 @@
+//! The position–normal index: which mesh cells can hold a triangle whose normals come near a
+//! point `s`, inside a footprint, without walking the footprint's cells.
+//!
+//! **Layout.** The cells (DESIGN.md §2; wrap: `W × H` from cell 0, clamp: `(W + 3) × (H + 3)`
+//! from cell −2, the outer ring stretched) are grouped in tiles of [`TILE`]` × `[`TILE`]. A
+//! tile stores the normal box of its cells' valid vertices and, for every cell with a valid
+//! vertex, that cell's own box, quantised to 8 bits per bound relative to the tile's box
+//! (rounded outwards). The cells are sorted by the Morton code of their box centre, so
+//! cells with similar normals are neighbours, and an implicit binary tree over runs of
+//! [`LEAF`] of them holds the union of their boxes: a query walks the tiles that meet the
+//! footprint and, in each, descends only where a box meets `[s_lo, s_hi]`. The cost of a
+//! query thus follows the cells whose normals can reach `s` (plus one box test per tile in
+//! the footprint), not the footprint's area: a rough map, whose tiles each cover much of
+//! the disk, prunes inside every tile, where a position-first quadtree prunes nothing above
+//! single cells.
+//!
+//! **Conservative.** Every cell whose valid vertices' normal box meets the query box and
+//! whose texel box meets the footprint test is reported (quantisation only ever adds cells);
+//! the caller applies its exact per-triangle tests, so answers do not depend on the index.
+//!
+//! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
+//! tree: about 50 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
+//! in parallel. About 7 bytes per cell once built (29 MB for a 2048² map).
+
+use crate::ndf::mesh::{CellVertices, MeshView};
+use crate::ndf::normal_map::{Addressing, NormalMap};
+use glam::DVec2;
+use rayon::prelude::*;
+use std::sync::{Arc, OnceLock};
+
+/// Cells per tile side.
+pub const TILE: usize = 16;
+
+/// Cells per leaf of a tile's tree.
+pub const LEAF: usize = 4;
+
+/// A test of a texel-space box `[lo, hi]` against the (truncated) footprint.
+pub trait TexelBoxTest {
+    /// Whether the box may hold footprint mass.
+    fn meets(&self, lo: DVec2, hi: DVec2) -> bool;
+
+    /// A box holding every point the test can accept (infinite for no bound).
+    fn bounding_box(&self) -> (DVec2, DVec2) {
+        (DVec2::splat(f64::NEG_INFINITY), DVec2::splat(f64::INFINITY))
+    }
+}
+
+/// A quantised normal box `[s_lo, t_lo, s_hi, t_hi]` in a tile's 8-bit coordinates.
+type QBox = [u8; 4];
+
+/// A box that meets nothing.
+const QEMPTY: QBox = [255, 255, 0, 0];
+
+/// One tile's index.
+#[derive(Debug)]
+struct Tile {
+    /// Normal box `[s_lo, t_lo, s_hi, t_hi]` of every valid vertex of the tile's cells, the
+    /// reference of the quantisation; `lo > hi` when the tile has no valid vertex.
+    bounds: [f32; 4],
+    /// Local index `row · TILE + column` of each cell with a valid vertex, in tree order.
+    cells: Box<[u8]>,
+    /// Quantised normal box of each of `cells`.
+    boxes: Box<[QBox]>,
+    /// Implicit complete binary tree in heap order (root 0, children `2i + 1`, `2i + 2`)
+    /// whose leaves, padded to a power of two, are runs of [`LEAF`] consecutive `cells`;
+    /// each node holds the union of its cells' boxes.
+    nodes: Box<[QBox]>,
+}
+
+impl Tile {
+    fn empty() -> Tile {
+        Tile {
+            bounds: [
+                f32::INFINITY,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NEG_INFINITY,
+            ],
+            cells: Box::default(),
+            boxes: Box::default(),
+            nodes: Box::default(),
+        }
+    }
+
+    fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Tile>() + self.cells.len() + 4 * (self.boxes.len() + self.nodes.len())
+    }
+
+    /// The quantisation scale per axis: 255 units across the tile's box.
+    #[inline]
+    fn scale(&self) -> [f64; 2] {
+        let span = |a: usize| (self.bounds[a + 2] as f64 - self.bounds[a] as f64).max(1e-300);
+        [255.0 / span(0), 255.0 / span(1)]
+    }
+
+    /// The query box in quantised coordinates (every cell box that meets `[lo, hi]` meets
+    /// it, see [`NormalIndex`]'s notes), or `None` when it misses the tile's box.
+    #[inline]
+    fn quantise_query(&self, lo: DVec2, hi: DVec2) -> Option<QBox> {
+        let b = self.bounds.map(f64::from);
+        if !(lo.x <= b[2] && hi.x >= b[0] && lo.y <= b[3] && hi.y >= b[1]) {
+            return None;
+        }
+        let k = self.scale();
+        let q = |v: f64, a: usize, up: bool| {
+            let x = (v - b[a]) * k[a];
+            let x = if up { x.ceil() } else { x.floor() };
+            x.clamp(0.0, 255.0) as u8
+        };
+        Some([
+            q(lo.x, 0, true),
+            q(lo.y, 1, true),
+            q(hi.x, 0, false),
+            q(hi.y, 1, false),
+        ])
+    }
+
+    /// Calls `f(local)` for every cell whose box meets the quantised query `q`.
+    #[inline]
+    fn visit(&self, q: QBox, mut f: impl FnMut(usize)) {
+        let meets = |b: &QBox| b[0] <= q[2] && b[2] >= q[0] && b[1] <= q[3] && b[3] >= q[1];
+        let n = self.cells.len();
+        if n == 0 {
+            return;
+        }
+        let first_leaf = self.nodes.len() / 2;
+        let mut stack = [0u16; 32];
+        let mut len = 1;
+        while len > 0 {
+            len -= 1;
+            let node = stack[len] as usize;
+            if !meets(&self.nodes[node]) {
+                continue;
+            }
+            if node >= first_leaf {
+                let start = (node - first_leaf) * LEAF;
+                for c in start..(start + LEAF).min(n) {
+                    if meets(&self.boxes[c]) {
+                        f(self.cells[c] as usize);
+                    }
+                }
+            } else {
+                stack[len] = (2 * node + 2) as u16;
+                stack[len + 1] = (2 * node + 1) as u16;
+                len += 2;
+            }
+        }
+    }
+}
+
+/// The position–normal index of one mesh (see the module docs).
+#[derive(Debug)]
+pub struct NormalIndex {
+    mesh: MeshView<Arc<NormalMap>>,
+    /// Index of the first cell per axis (0 for wrap; −2 for clamp).
+    cell_origin: [i64; 2],
+    /// Cells per axis.
+    cells: [usize; 2],
+    /// Tiles per axis.
+    tiles: [usize; 2],
+    addressing: Addressing,
+    store: Vec<OnceLock<Tile>>,
+}
+
+impl NormalIndex {
+    /// The index of `mesh`; tiles are built on first touch.
+    pub fn new(mesh: MeshView<Arc<NormalMap>>) -> Self {
+        let map = mesh.map();
+        let addressing = map.addressing();
+        let (cell_origin, cells) = match addressing {
+            Addressing::Wrap => ([0, 0], [map.width(), map.height()]),
+            // Cells −1..=W−1 cover the map; −2 and W are the constant outer ring.
+            Addressing::Clamp => ([-2, -2], [map.width() + 3, map.height() + 3]),
+        };
+        let tiles = [cells[0].div_ceil(TILE), cells[1].div_ceil(TILE)];
+        NormalIndex {
+            mesh,
+            cell_origin,
+            cells,
+            tiles,
+            addressing,
+            store: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
+        }
+    }
+
+    /// Builds every tile not built yet (parallel).
+    pub fn build_all(&self) {
+        self.store.par_iter().enumerate().for_each(|(t, slot)| {
+            slot.get_or_init(|| self.build_tile(t % self.tiles[0], t / self.tiles[0]));
+        });
+    }
+
+    /// The mesh the index covers.
+    pub fn mesh(&self) -> &MeshView<Arc<NormalMap>> {
+        &self.mesh
+    }
+
+    /// First cell index and cell count per axis.
+    pub fn cell_range(&self) -> ([i64; 2], [usize; 2]) {
+        (self.cell_origin, self.cells)
+    }
+
+    /// Heap bytes of the tiles built so far.
+    pub fn memory_bytes(&self) -> usize {
+        self.store.len() * std::mem::size_of::<OnceLock<Tile>>()
+            + self
+                .store
+                .iter()
+                .filter_map(|t| t.get())
+                .map(Tile::memory_bytes)
+                .sum::<usize>()
+    }
+
+    /// Texel-space extent `[lo, hi]` along `axis` of the relative cells `i0..i1`; clamp's
+    /// outer ring reaches ±∞.
+    #[inline]
+    fn axis_extent(&self, axis: usize, i0: usize, i1: usize) -> (f64, f64) {
+        let o = self.cell_origin[axis];
+        let mut lo = (o + i0 as i64) as f64 + 0.5;
+        let mut hi = (o + i1 as i64) as f64 + 0.5;
+        if self.addressing == Addressing::Clamp {
+            if i0 == 0 {
+                lo = f64::NEG_INFINITY;
+            }
+            if i1 >= self.cells[axis] {
+                hi = f64::INFINITY;
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The relative cells along `axis` whose extents (shifted by `shift`) may meet
+    /// `[lo, hi]`: at least one cell, the nearest, so clamp's stretched ring is never missed.
+    fn cell_span(&self, axis: usize, lo: f64, hi: f64, shift: f64) -> (usize, usize) {
+        let n = self.cells[axis] as i64;
+        let o = self.cell_origin[axis];
+        let at = |x: f64| {
+            let c = (x - shift - 0.5).floor();
+            if c.is_nan() {
+                0
+            } else {
+                (c.clamp(-1e15, 1e15) as i64 - o).clamp(0, n - 1)
+            }
+        };
+        let (a, b) = (at(lo), at(hi));
+        (a as usize, b as usize + 1)
+    }
+
+    /// Calls `visit(ci, cj)` (absolute cell indices, before the periodic `shift`) for every
+    /// cell that holds a valid vertex, whose normal box meets `[s_lo, s_hi]` and whose texel
+    /// box, shifted by `shift`, meets `footprint`. Allocation-free once the tiles it touches
+    /// are built.
+    pub fn visit(
+        &self,
+        shift: DVec2,
+        footprint: &impl TexelBoxTest,
+        s_lo: DVec2,
+        s_hi: DVec2,
+        mut visit: impl FnMut(i64, i64),
+    ) {
+        if !(s_lo.is_finite() && s_hi.is_finite()) {
+            return;
+        }
+        let (blo, bhi) = footprint.bounding_box();
+        let (i0, i1) = self.cell_span(0, blo.x, bhi.x, shift.x);
+        let (j0, j1) = self.cell_span(1, blo.y, bhi.y, shift.y);
+        for ty in j0 / TILE..=(j1 - 1) / TILE {
+            for tx in i0 / TILE..=(i1 - 1) / TILE {
+                let (ci0, cj0) = (tx * TILE, ty * TILE);
+                let (ci1, cj1) = (
+                    (ci0 + TILE).min(self.cells[0]),
+                    (cj0 + TILE).min(self.cells[1]),
+                );
+                let (x0, x1) = self.axis_extent(0, ci0, ci1);
+                let (y0, y1) = self.axis_extent(1, cj0, cj1);
+                if !footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
+                    continue;
+                }
+                let tile =
+                    self.store[ty * self.tiles[0] + tx].get_or_init(|| self.build_tile(tx, ty));
+                let Some(q) = tile.quantise_query(s_lo, s_hi) else {
+                    continue;
+                };
+                tile.visit(q, |local| {
+                    let (i, j) = (ci0 + local % TILE, cj0 + local / TILE);
+                    let (x0, x1) = self.axis_extent(0, i, i + 1);
+                    let (y0, y1) = self.axis_extent(1, j, j + 1);
+                    if footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
+                        visit(
+                            self.cell_origin[0] + i as i64,
+                            self.cell_origin[1] + j as i64,
+                        );
+                    }
+                });
+            }
+        }
+    }
+
+    /// Calls `visit(ci, cj)` for every cell whose texel box, shifted by `shift`, meets
+    /// `footprint`, whatever its normals (⊥ cells too): the scan the index replaces.
+    pub fn visit_all(
+        &self,
+        shift: DVec2,
+        footprint: &impl TexelBoxTest,
+        mut visit: impl FnMut(i64, i64),
+    ) {
+        let (blo, bhi) = footprint.bounding_box();
+        let (i0, i1) = self.cell_span(0, blo.x, bhi.x, shift.x);
+        let (j0, j1) = self.cell_span(1, blo.y, bhi.y, shift.y);
+        for j in j0..j1 {
+            let (y0, y1) = self.axis_extent(1, j, j + 1);
+            for i in i0..i1 {
+                let (x0, x1) = self.axis_extent(0, i, i + 1);
+                if footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
+                    visit(
+                        self.cell_origin[0] + i as i64,
+                        self.cell_origin[1] + j as i64,
+                    );
+                }
+            }
+        }
+    }
+
+    /// Builds tile `(tx, ty)`: its cells' normal boxes, their Morton order and the tree.
+    fn build_tile(&self, tx: usize, ty: usize) -> Tile {
+        let k = self.mesh.subdiv();
+        let nv = (k + 1) * (k + 1);
+        let mut cv = CellVertices::default();
+        let mut found: Vec<(u8, [f64; 4])> = Vec::with_capacity(TILE * TILE);
+        let mut bounds = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for lj in 0..TILE {
+            for li in 0..TILE {
+                let (i, j) = (tx * TILE + li, ty * TILE + lj);
+                if i >= self.cells[0] || j >= self.cells[1] {
+                    continue;
+                }
+                let (ci, cj) = (
+                    self.cell_origin[0] + i as i64,
+                    self.cell_origin[1] + j as i64,
+                );
+                if !self.mesh.cell_vertices(ci, cj, &mut cv) {
+                    continue;
+                }
+                let mut b = [
+                    f64::INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NEG_INFINITY,
+                ];
+                for v in 0..nv {
+                    if cv.valid[v] {
+                        let n = cv.n[v];
+                        b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+                    }
+                }
+                bounds = [
+                    bounds[0].min(b[0]),
+                    bounds[1].min(b[1]),
+                    bounds[2].max(b[2]),
+                    bounds[3].max(b[3]),
+                ];
+                found.push(((lj * TILE + li) as u8, b));
+            }
+        }
+        if found.is_empty() {
+            return Tile::empty();
+        }
+        // f32 bounds rounded outwards: the quantisation's reference, shared by build and
+        // query.
+        let down = |v: f64| {
+            let f = v as f32;
+            if f as f64 > v {
+                f.next_down()
+            } else {
+                f
+            }
+        };
+        let up = |v: f64| {
+            let f = v as f32;
+            if (f as f64) < v {
+                f.next_up()
+            } else {
+                f
+            }
+        };
+        let mut tile = Tile {
+            bounds: [
+                down(bounds[0]),
+                down(bounds[1]),
+                up(bounds[2]),
+                up(bounds[3]),
+            ],
+            ..Tile::empty()
+        };
+        let rb = tile.bounds.map(f64::from);
+        let k = tile.scale();
+        let q = |v: f64, a: usize, up: bool| {
+            let x = (v - rb[a]) * k[a];
+            let x = if up { x.ceil() } else { x.floor() };
+            x.clamp(0.0, 255.0) as u8
+        };
+        let mut cells: Vec<(u16, u8, QBox)> = found
+            .iter()
+            .map(|&(local, b)| {
+                let qb = [
+                    q(b[0], 0, false),
+                    q(b[1], 1, false),
+                    q(b[2], 0, true),
+                    q(b[3], 1, true),
+                ];
+                let centre = [
+                    ((qb[0] as u16 + qb[2] as u16) / 2) as u8,
+                    ((qb[1] as u16 + qb[3] as u16) / 2) as u8,
+                ];
+                (morton(centre[0], centre[1]), local, qb)
+            })
+            .collect();
+        cells.sort_by_key(|c| c.0);
+        let leaves = cells.len().div_ceil(LEAF).next_power_of_two();
+        let mut nodes = vec![QEMPTY; 2 * leaves - 1];
+        for (leaf, run) in cells.chunks(LEAF).enumerate() {
+            nodes[leaves - 1 + leaf] = run.iter().fold(QEMPTY, |acc, c| union(acc, c.2));
+        }
+        for node in (0..leaves - 1).rev() {
+            nodes[node] = union(nodes[2 * node + 1], nodes[2 * node + 2]);
+        }
+        tile.cells = cells.iter().map(|c| c.1).collect();
+        tile.boxes = cells.iter().map(|c| c.2).collect();
+        tile.nodes = nodes.into_boxed_slice();
+        tile
+    }
+}
+
+/// The union of two quantised boxes.
+#[inline]
+fn union(a: QBox, b: QBox) -> QBox {
+    [
+        a[0].min(b[0]),
+        a[1].min(b[1]),
+        a[2].max(b[2]),
+        a[3].max(b[3]),
+    ]
+}
+
+/// The 16-bit Morton code of two 8-bit coordinates.
+fn morton(x: u8, y: u8) -> u16 {
+    let spread = |v: u8| {
+        let mut v = v as u16;
+        v = (v | (v << 4)) & 0x0F0F;
+        v = (v | (v << 2)) & 0x3333;
+        (v | (v << 1)) & 0x5555
+    };
+    spread(x) | (spread(y) << 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ndf::procedural::{generate, SurfaceKind};
+
+    /// An axis box as a footprint test.
+    struct BoxTest(DVec2, DVec2);
+
+    impl TexelBoxTest for BoxTest {
+        fn meets(&self, lo: DVec2, hi: DVec2) -> bool {
+            lo.x <= self.1.x && hi.x >= self.0.x && lo.y <= self.1.y && hi.y >= self.0.y
+        }
+        fn bounding_box(&self) -> (DVec2, DVec2) {
+            (self.0, self.1)
+        }
+    }
+
+    /// Every cell whose vertex box meets the query is reported, once; on a rough map most
+    /// cells of the footprint are not.
+    #[test]
+    fn reports_every_cell_that_can_reach_s_and_prunes_the_rest() {
+        let base = generate(SurfaceKind::Rough, 96, 80, 2);
+        for addressing in [Addressing::Wrap, Addressing::Clamp] {
+            let map = Arc::new(base.clone().with_addressing(addressing));
+            let mesh = MeshView::new(map.clone(), 4).unwrap();
+            let index = NormalIndex::new(mesh.clone());
+            let (origin, cells) = index.cell_range();
+            let mut cv = CellVertices::default();
+            let boxes: Vec<Option<[f64; 4]>> = (0..cells[0] * cells[1])
+                .map(|c| {
+                    let (ci, cj) = (
+                        origin[0] + (c % cells[0]) as i64,
+                        origin[1] + (c / cells[0]) as i64,
+                    );
+                    mesh.cell_vertices(ci, cj, &mut cv).then(|| {
+                        let mut b = [9.0f64, 9.0, -9.0, -9.0];
+                        for v in cv.n[..25].iter() {
+                            b = [b[0].min(v.x), b[1].min(v.y), b[2].max(v.x), b[3].max(v.y)];
+                        }
+                        b
+                    })
+                })
+                .collect();
+            let (mut reported_total, mut in_box_total) = (0, 0);
+            for (q, (c, half, s, r)) in [
+                (DVec2::new(40.0, 30.0), 9.0, DVec2::new(0.1, -0.2), 0.01),
+                (DVec2::new(3.0, 77.0), 30.0, DVec2::new(-0.3, 0.05), 0.002),
+                (DVec2::new(-20.0, 50.0), 25.0, DVec2::new(0.0, 0.0), 0.05),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let test = BoxTest(c - DVec2::splat(half), c + DVec2::splat(half));
+                let (slo, shi) = (s - DVec2::splat(r), s + DVec2::splat(r));
+                let mut seen = vec![0u8; cells[0] * cells[1]];
+                index.visit(DVec2::ZERO, &test, slo, shi, |ci, cj| {
+                    let c = (cj - origin[1]) as usize * cells[0] + (ci - origin[0]) as usize;
+                    seen[c] += 1;
+                });
+                for (c, b) in boxes.iter().enumerate() {
+                    let (i, j) = (c % cells[0], c / cells[0]);
+                    let (x0, x1) = index.axis_extent(0, i, i + 1);
+                    let (y0, y1) = index.axis_extent(1, j, j + 1);
+                    let in_box = test.meets(DVec2::new(x0, y0), DVec2::new(x1, y1));
+                    let normal = b.is_some_and(|b| {
+                        b[0] <= shi.x && b[2] >= slo.x && b[1] <= shi.y && b[3] >= slo.y
+                    });
+                    assert!(seen[c] <= 1, "query {q}: cell {c} reported twice");
+                    if in_box && normal {
+                        assert_eq!(seen[c], 1, "{addressing:?} query {q}: cell {c} missed");
+                    }
+                    if seen[c] == 1 {
+                        assert!(in_box && b.is_some(), "query {q}: cell {c} outside");
+                    }
+                    reported_total += seen[c] as usize;
+                    in_box_total += usize::from(in_box);
+                }
+            }
+            assert!(
+                reported_total * 4 < in_box_total,
+                "{addressing:?}: {reported_total} of {in_box_total} cells reported"
+            );
+        }
+    }
+
+    #[test]
+    fn morton_interleaves() {
+        assert_eq!(morton(0b11, 0), 0b0101);
+        assert_eq!(morton(0, 0b11), 0b1010);
+        assert_eq!(morton(255, 255), u16::MAX);
+    }
+}
