@@ -370,30 +370,14 @@ impl NormalIndex {
         if found.is_empty() {
             return Tile::empty();
         }
-        // f32 bounds rounded outwards: the quantisation's reference, shared by build and
-        // query.
-        let down = |v: f64| {
-            let f = v as f32;
-            if f as f64 > v {
-                f.next_down()
-            } else {
-                f
-            }
-        };
-        let up = |v: f64| {
-            let f = v as f32;
-            if (f as f64) < v {
-                f.next_up()
-            } else {
-                f
-            }
-        };
+        // f32 bounds widened by 1e-6 (more than an f32 ulp on the disk): the quantisation's
+        // reference, shared by build and query, holds every vertex.
         let mut tile = Tile {
             bounds: [
-                down(bounds[0]),
-                down(bounds[1]),
-                up(bounds[2]),
-                up(bounds[3]),
+                (bounds[0] - 1e-6) as f32,
+                (bounds[1] - 1e-6) as f32,
+                (bounds[2] + 1e-6) as f32,
+                (bounds[3] + 1e-6) as f32,
             ],
             ..Tile::empty()
         };
