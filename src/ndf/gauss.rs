@@ -188,12 +188,23 @@ pub fn owens_t(h: f64, a: f64) -> f64 {
     sign * t
 }
 
+/// `Q(t) = 1 − Φ(t)` for `t ≥ 0`, taken as 0 beyond [`OWENS_T_NEGLIGIBLE_H`] (where it is
+/// below 2e-18, as `T(t, ·)` is), which spares the `erfc` of an edge's far ends.
+#[inline]
+fn far_tail(t: f64) -> f64 {
+    if t > OWENS_T_NEGLIGIBLE_H {
+        0.0
+    } else {
+        std_normal_sf(t)
+    }
+}
+
 /// `T(h, a)` for `h ≥ 0`, `a > 1` by `T(h, a) = ½[Φ(h)Q(t) + Φ(t)Q(h)] − T(t, 1/a)` with
 /// `t = ah`, given `t`, `1/a` and `q_h = Q(h)`; `½[Φ(h)Q(t) + Φ(t)Q(h)] = ½(Q(h) + Q(t)) −
 /// Q(h)Q(t)`.
 #[inline]
 fn owens_t_reflected(t: f64, inv_a: f64, q_h: f64) -> f64 {
-    let q_t = std_normal_sf(t);
+    let q_t = far_tail(t);
     0.5 * (q_h + q_t) - q_h * q_t - owens_t_small_a(t, inv_a)
 }
 
@@ -295,120 +306,14 @@ fn edge_far_mass(p: DVec2, q: DVec2) -> (f64, f64) {
     (cross, f.max(0.0))
 }
 
-/// Most Gauss–Legendre nodes one edge needs: 2 ends × 12 nodes.
-const EDGE_NODES: usize = 24;
-
-/// The Gauss–Legendre nodes of one edge's Owen's T terms, flattened: the edge's far-side
-/// mass is `constant + Σₖ cₖ exp(hhₖ (1 + xₖ²)) / (1 + xₖ²)`.
-struct EdgeNodes {
-    hh: [f64; EDGE_NODES],
-    x: [f64; EDGE_NODES],
-    c: [f64; EDGE_NODES],
-    len: usize,
-    constant: f64,
-}
-
-impl EdgeNodes {
-    #[inline(always)]
-    fn push_rule<const N: usize>(&mut self, hh: f64, a: f64, m: f64, xs: &[f64; N], ws: &[f64; N]) {
-        let k = self.len;
-        let c = m * a / TAU;
-        for i in 0..N {
-            self.hh[k + i] = hh;
-            self.x[k + i] = a * xs[i];
-            self.c[k + i] = c * ws[i];
-        }
-        self.len = k + N;
-    }
-
-    /// Adds `m · T(h, a)` for `h ≥ 0`, `0 ≤ a ≤ 1` (the nodes of [`owens_t_small_a`]).
-    #[inline(always)]
-    fn push_small_a(&mut self, h: f64, a: f64, m: f64) {
-        if h > OWENS_T_NEGLIGIBLE_H {
-            return;
-        }
-        let hh = -0.5 * h * h;
-        if a <= 0.1 {
-            self.push_rule(hh, a, m, &GL5_X, &GL5_W);
-        } else if a <= 0.3 {
-            self.push_rule(hh, a, m, &GL7_X, &GL7_W);
-        } else if a <= 0.5 {
-            self.push_rule(hh, a, m, &GL10_X, &GL10_W);
-        } else {
-            self.push_rule(hh, a, m, &GL12_X, &GL12_W);
-        }
-    }
-}
-
-/// `Σₖ cₖ exp(hhₖ (1 + xₖ²)) / (1 + xₖ²)` with the scalar `exp`.
-fn sum_nodes_scalar(n: &EdgeNodes) -> f64 {
-    let mut sum = 0.0;
-    for k in 0..n.len {
-        let x = n.x[k];
-        let q = 1.0 + x * x;
-        sum += n.c[k] * (n.hh[k] * q).exp() / q;
-    }
-    sum
-}
-
-/// [`edge_far_mass`] with the Gauss–Legendre exponentials of both Owen's T terms evaluated
-/// together (four at a time with AVX2 when `simd`).
-#[inline(always)]
-fn edge_far_mass_batched(p: DVec2, q: DVec2, simd: bool) -> (f64, f64) {
-    let d = q - p;
-    let len = d.length();
-    let cross = p.perp_dot(q);
-    let h = cross.abs() / len;
-    let dir = d / len;
-    let (ap, aq) = (p.dot(dir), q.dot(dir));
-    let dist = if ap > 0.0 {
-        p.length()
-    } else if aq < 0.0 {
-        q.length()
-    } else {
-        h
-    };
-    if dist.is_nan() || dist > EDGE_NEGLIGIBLE_DISTANCE {
-        return (cross, 0.0);
-    }
-    if h == 0.0 {
-        let f = if ap < 0.0 && aq > 0.0 { 0.5 } else { 0.0 };
-        return (cross, f);
-    }
-    // F = t_along(aq) − t_along(ap) as in owens_t_difference.
-    let q_h = if ap.abs() > h || aq.abs() > h {
-        std_normal_sf(h)
-    } else {
-        0.0
-    };
-    let mut nodes = EdgeNodes {
-        hh: [0.0; EDGE_NODES],
-        x: [0.0; EDGE_NODES],
-        c: [0.0; EDGE_NODES],
-        len: 0,
-        constant: 0.0,
-    };
-    for (t, m) in [(aq, 1.0), (ap, -1.0)] {
-        let at = t.abs();
-        let m = if t < 0.0 { -m } else { m };
-        if at <= h {
-            nodes.push_small_a(h, at / h, m);
-        } else {
-            let q_t = std_normal_sf(at);
-            nodes.constant += m * (0.5 * (q_h + q_t) - q_h * q_t);
-            nodes.push_small_a(at, h / at, -m);
-        }
-    }
-    let f = nodes.constant + sum_nodes(&nodes, simd);
-    (cross, f.max(0.0))
-}
-
 /// Standard bivariate normal mass `P[Z ∈ triangle(p0, p1, p2)]`, the fast path of
-/// [`bvn_triangle_probability`]: the same edge decomposition, rules, cut-offs and clamps,
-/// but per edge the Gauss–Legendre nodes of its two Owen's T terms are collected first and
-/// their exponentials evaluated four at a time with AVX2 + FMA when the CPU has them
-/// (checked at run time; otherwise one at a time with the scalar `exp`). Agrees with
-/// [`bvn_triangle_probability`] to rounding (≤ 1e-15 absolute; tested).
+/// [`bvn_triangle_probability`]: the same edge decomposition, cut-offs and clamps, but the
+/// Owen's T terms (at most six) and normal tails `Q` (at most nine) the triangle needs are
+/// collected first and evaluated four lanes at a time with AVX2 + FMA when the CPU has them
+/// (checked at run time; otherwise the scalar function answers): `T` by the 12-node
+/// Gauss–Legendre rule, `Q` by a Chebyshev series of `ln erfc`. Agrees with
+/// [`bvn_triangle_probability`] to ≤ 1e-15 absolute (tested).
+#[inline]
 pub fn bvn_triangle_probability_fast(p0: DVec2, p1: DVec2, p2: DVec2) -> f64 {
     bvn_triangle_probability_with(p0, p1, p2, simd_available())
 }
@@ -426,61 +331,70 @@ pub fn simd_available() -> bool {
     }
 }
 
-/// [`bvn_triangle_probability_fast`] with the kernel chosen by the caller (`simd` is only
-/// honoured when [`simd_available`]).
+/// [`bvn_triangle_probability_fast`] with the kernel chosen by the caller: `simd` (only
+/// honoured when [`simd_available`]) or the scalar [`bvn_triangle_probability`].
 #[inline]
 pub fn bvn_triangle_probability_with(p0: DVec2, p1: DVec2, p2: DVec2, simd: bool) -> f64 {
-    let simd = simd && simd_available();
-    let area2 = (p1 - p0).perp_dot(p2 - p0);
-    if !area2.is_finite() || area2 == 0.0 {
-        return 0.0;
-    }
-    let (a, b, c) = if area2 > 0.0 {
-        (p0, p1, p2)
-    } else {
-        (p0, p2, p1)
-    };
-    let (a, b, c) = if a == DVec2::ZERO || b == DVec2::ZERO || c == DVec2::ZERO {
-        let d = DVec2::new(1.0e-13, 0.618e-13);
-        (a + d, b + d, c + d)
-    } else {
-        (a, b, c)
-    };
-    let mut inside = true;
-    let mut far = 0.0;
-    for (p, q) in [(a, b), (b, c), (c, a)] {
-        let (cross, f) = edge_far_mass_batched(p, q, simd);
-        inside &= cross >= 0.0;
-        far += if cross >= 0.0 { f } else { -f };
-    }
-    let p = if inside { 1.0 - far } else { -far };
-    p.clamp(0.0, 1.0)
-}
-
-#[inline(always)]
-fn sum_nodes(n: &EdgeNodes, simd: bool) -> f64 {
     #[cfg(target_arch = "x86_64")]
     {
-        if simd {
-            // SAFETY: `simd` is only true when `simd_available()` confirmed AVX2 and FMA
-            // (bvn_triangle_probability_with), the only requirement of `sum_nodes_avx2`.
-            return unsafe { simd::sum_nodes_avx2(n) };
+        if simd && simd_available() {
+            // SAFETY: AVX2 and FMA are available (checked just above), the only requirement
+            // of `triangle_mass_avx2`.
+            return unsafe { simd::triangle_mass_avx2(p0, p1, p2) };
         }
     }
     let _ = simd;
-    sum_nodes_scalar(n)
+    bvn_triangle_probability(p0, p1, p2)
 }
+
+/// Chebyshev coefficients of `f(u) = ln(erfc(z)/t) + z²` with `t = 2/(2 + z)` mapped
+/// linearly from `[2/8.25, 1]` to `u ∈ [−1, 1]` (`z ∈ [0, 6.25]`), so
+/// `erfc(z) = t·exp(f(u) − z²)`; truncation error below 7e-18 (fitted with mpmath at 40
+/// digits, degree 22, Chebyshev interpolation).
+const ERFC_CHEBYSHEV: [f64; 23] = [
+    -0.503_398_492_863_269_7,
+    0.504_981_137_252_070_7,
+    0.003_253_251_506_408_298_8,
+    -0.004_943_833_262_336_057,
+    3.767_426_214_404_939_6e-6,
+    0.000_112_810_420_837_573_31,
+    -6.205_968_326_832_486e-6,
+    -2.906_280_993_214_352e-6,
+    4.355_971_970_885_508_5e-7,
+    5.592_485_501_479_921e-8,
+    -2.066_492_374_925_439e-8,
+    3.201_690_041_632_215_7e-10,
+    6.973_426_037_230_345e-10,
+    -9.752_604_929_182_158e-11,
+    -1.250_129_624_659_401_8e-11,
+    5.160_078_175_380_966e-12,
+    -2.626_014_071_831_79e-13,
+    -1.447_271_631_839_701_5e-13,
+    2.979_297_266_005_388_4e-14,
+    5.910_543_535_859_441e-16,
+    -1.070_474_450_739_521_8e-15,
+    1.379_635_682_959_983_3e-16,
+    1.208_484_521_776_550_5e-17,
+];
+
+/// Largest `z` of [`ERFC_CHEBYSHEV`]'s domain.
+const ERFC_CHEBYSHEV_Z: f64 = 6.25;
 
 #[cfg(target_arch = "x86_64")]
 mod simd {
     //! AVX2 + FMA kernels. Every function here is `#[target_feature(enable = "avx2,fma")]`
     //! and must only be called after `is_x86_feature_detected!` confirmed both features.
-    use super::{EdgeNodes, EDGE_NODES};
+    use super::{
+        EDGE_NEGLIGIBLE_DISTANCE, ERFC_CHEBYSHEV, ERFC_CHEBYSHEV_Z, GL10_W, GL10_X, GL12_W, GL12_X,
+        GL5_W, GL5_X, GL7_W, GL7_X, OWENS_T_NEGLIGIBLE_H,
+    };
+    use glam::DVec2;
     use std::arch::x86_64::*;
+    use std::f64::consts::{FRAC_1_SQRT_2, TAU};
 
     /// `exp(x)` for four lanes with `x ∈ [−700, 700]` (inputs are clamped to it): Cody–Waite
     /// reduction `x = n ln 2 + r`, `|r| ≤ ln2/2`, degree-13 Taylor polynomial (truncation
-    /// < 1e-17 relative) by Horner with FMA, times `2ⁿ` built in the exponent bits. Error
+    /// < 1e-17 relative) by Estrin's scheme with FMA, times `2ⁿ` built in the exponent bits. Error
     /// ≤ 2 ulp (tested against `f64::exp`).
     ///
     /// # Safety
@@ -500,65 +414,276 @@ mod simd {
         );
         let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(LN2_HI), x);
         let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(LN2_LO), r);
-        // 1/k! for k = 13 down to 2.
-        const C: [f64; 12] = [
-            1.605_904_383_682_161_3e-10,
-            2.087_675_698_786_81e-9,
-            2.505_210_838_544_172e-8,
-            2.755_731_922_398_589e-7,
-            2.755_731_922_398_589e-6,
-            2.480_158_730_158_73e-5,
-            1.984_126_984_126_984e-4,
-            1.388_888_888_888_889e-3,
-            8.333_333_333_333_333e-3,
-            4.166_666_666_666_666_4e-2,
-            0.166_666_666_666_666_66,
+        // Σ_{k ≤ 13} r^k/k! by Estrin's scheme (a dependency chain of 4 FMAs, not 13).
+        const C: [f64; 14] = [
+            1.0,
+            1.0,
             0.5,
+            0.166_666_666_666_666_66,
+            4.166_666_666_666_666_4e-2,
+            8.333_333_333_333_333e-3,
+            1.388_888_888_888_889e-3,
+            1.984_126_984_126_984e-4,
+            2.480_158_730_158_73e-5,
+            2.755_731_922_398_589e-6,
+            2.755_731_922_398_589e-7,
+            2.505_210_838_544_172e-8,
+            2.087_675_698_786_81e-9,
+            1.605_904_383_682_161_3e-10,
         ];
-        let mut p = _mm256_set1_pd(C[0]);
-        for c in &C[1..] {
-            p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(*c));
-        }
-        let one = _mm256_set1_pd(1.0);
-        p = _mm256_fmadd_pd(p, r, one);
-        p = _mm256_fmadd_pd(p, r, one);
+        let c = |k: usize| _mm256_set1_pd(C[k]);
+        let r2 = _mm256_mul_pd(r, r);
+        let r4 = _mm256_mul_pd(r2, r2);
+        let r8 = _mm256_mul_pd(r4, r4);
+        let pair = |k: usize| _mm256_fmadd_pd(c(k + 1), r, c(k));
+        let b0 = _mm256_fmadd_pd(pair(2), r2, pair(0));
+        let b1 = _mm256_fmadd_pd(pair(6), r2, pair(4));
+        let b2 = _mm256_fmadd_pd(pair(10), r2, pair(8));
+        let b3 = pair(12);
+        let d0 = _mm256_fmadd_pd(b1, r4, b0);
+        let d1 = _mm256_fmadd_pd(b3, r4, b2);
+        let p = _mm256_fmadd_pd(d1, r8, d0);
         // 2ⁿ: n ∈ [−1010, 1010], so n + 1023 is a normal biased exponent.
         let ni = _mm256_cvtepi32_epi64(_mm256_cvtpd_epi32(n));
         let bits = _mm256_slli_epi64::<52>(_mm256_add_epi64(ni, _mm256_set1_epi64x(1023)));
         _mm256_mul_pd(p, _mm256_castsi256_pd(bits))
     }
 
-    /// [`super::sum_nodes_scalar`] four nodes at a time (lanes past `len` are zero-weighted).
+    /// `Q(x) = 1 − Φ(x)` for `4N` lanes with `x ∈ [0, 8.8]`: `½ erfc(z)`, `z = x/√2`, as
+    /// `t·exp(f(u) − z²)` with `f` the Chebyshev series [`ERFC_CHEBYSHEV`] (Clenshaw, the `N`
+    /// vectors interleaved). Relative error about 1e-15 (the rounding of `z²` in the
+    /// exponent), absolute ≤ 1e-17.
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn sum_nodes_avx2(n: &EdgeNodes) -> f64 {
-        const _: () = assert!(EDGE_NODES % 4 == 0);
-        let one = _mm256_set1_pd(1.0);
-        let mut acc = _mm256_setzero_pd();
-        let mut k = 0;
-        while k < n.len {
-            // In bounds: k + 4 ≤ EDGE_NODES because k < len ≤ EDGE_NODES and both k and
-            // EDGE_NODES are multiples of 4. Lanes ≥ len hold stale or zero
-            // values; their weight is masked to 0 below.
-            let hh = _mm256_loadu_pd(n.hh.as_ptr().add(k));
-            let x = _mm256_loadu_pd(n.x.as_ptr().add(k));
-            let mut c = _mm256_loadu_pd(n.c.as_ptr().add(k));
-            if k + 4 > n.len {
-                let live = (n.len - k) as i64;
-                let idx = _mm256_set_epi64x(3, 2, 1, 0);
-                let mask = _mm256_cmpgt_epi64(_mm256_set1_epi64x(live), idx);
-                c = _mm256_and_pd(c, _mm256_castsi256_pd(mask));
+    pub(super) unsafe fn normal_tail<const N: usize>(x: [__m256d; N]) -> [__m256d; N] {
+        let two = _mm256_set1_pd(2.0);
+        let t_lo = 2.0 / (2.0 + ERFC_CHEBYSHEV_Z);
+        let z = x.map(|x| _mm256_mul_pd(x, _mm256_set1_pd(FRAC_1_SQRT_2)));
+        let t = z.map(|z| _mm256_div_pd(two, _mm256_add_pd(two, z)));
+        // u = (2t − (1 + t_lo)) / (1 − t_lo).
+        let u = t.map(|t| {
+            _mm256_mul_pd(
+                _mm256_sub_pd(_mm256_add_pd(t, t), _mm256_set1_pd(1.0 + t_lo)),
+                _mm256_set1_pd(1.0 / (1.0 - t_lo)),
+            )
+        });
+        let u2 = u.map(|u| _mm256_add_pd(u, u));
+        let (mut b1, mut b2) = ([_mm256_setzero_pd(); N], [_mm256_setzero_pd(); N]);
+        for c in ERFC_CHEBYSHEV[1..].iter().rev() {
+            for k in 0..N {
+                let b0 = _mm256_add_pd(_mm256_fmsub_pd(u2[k], b1[k], b2[k]), _mm256_set1_pd(*c));
+                b2[k] = b1[k];
+                b1[k] = b0;
             }
-            let q = _mm256_fmadd_pd(x, x, one);
-            let e = exp4(_mm256_mul_pd(hh, q));
-            acc = _mm256_add_pd(acc, _mm256_div_pd(_mm256_mul_pd(c, e), q));
-            k += 4;
         }
-        let mut lanes = [0.0; 4];
-        _mm256_storeu_pd(lanes.as_mut_ptr(), acc);
-        (lanes[0] + lanes[1]) + (lanes[2] + lanes[3])
+        std::array::from_fn(|k| {
+            let f = _mm256_sub_pd(
+                _mm256_fmadd_pd(u[k], b1[k], _mm256_set1_pd(ERFC_CHEBYSHEV[0])),
+                b2[k],
+            );
+            let e = exp4(_mm256_fnmadd_pd(z[k], z[k], f));
+            _mm256_mul_pd(_mm256_mul_pd(t[k], e), _mm256_set1_pd(0.5))
+        })
+    }
+
+    /// Owen's `T(h, a)` for `4N` lanes with `0 ≤ h`, `0 ≤ a ≤ a_max ≤ 1`: the Gauss–Legendre
+    /// rule [`owens_t_small_a`](super::owens_t_small_a) picks for `a_max` (5 to 12 nodes) on
+    /// `(1/2π) ∫₀ᵃ exp(−h²(1+x²)/2)/(1+x²) dx`, the `N` vectors interleaved.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn owens_t<const N: usize>(
+        h: [__m256d; N],
+        a: [__m256d; N],
+        a_max: f64,
+    ) -> [__m256d; N] {
+        if a_max <= 0.1 {
+            owens_t_rule(h, a, &GL5_X, &GL5_W)
+        } else if a_max <= 0.3 {
+            owens_t_rule(h, a, &GL7_X, &GL7_W)
+        } else if a_max <= 0.5 {
+            owens_t_rule(h, a, &GL10_X, &GL10_W)
+        } else {
+            owens_t_rule(h, a, &GL12_X, &GL12_W)
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn owens_t_rule<const N: usize, const M: usize>(
+        h: [__m256d; N],
+        a: [__m256d; N],
+        xs: &[f64; M],
+        ws: &[f64; M],
+    ) -> [__m256d; N] {
+        let one = _mm256_set1_pd(1.0);
+        let hh = h.map(|h| _mm256_mul_pd(_mm256_mul_pd(h, h), _mm256_set1_pd(-0.5)));
+        let mut acc = [_mm256_setzero_pd(); N];
+        for (x, w) in xs.iter().zip(ws.iter()) {
+            for k in 0..N {
+                let xa = _mm256_mul_pd(a[k], _mm256_set1_pd(*x));
+                let q = _mm256_fmadd_pd(xa, xa, one);
+                let e = exp4(_mm256_mul_pd(hh[k], q));
+                acc[k] = _mm256_fmadd_pd(_mm256_set1_pd(*w), _mm256_div_pd(e, q), acc[k]);
+            }
+        }
+        std::array::from_fn(|k| {
+            _mm256_mul_pd(acc[k], _mm256_mul_pd(a[k], _mm256_set1_pd(1.0 / TAU)))
+        })
+    }
+
+    /// Loads `x[..4N]` as `N` vectors.
+    #[inline(always)]
+    unsafe fn load<const N: usize>(x: &[f64]) -> [__m256d; N] {
+        std::array::from_fn(|k| _mm256_loadu_pd(x.as_ptr().add(4 * k)))
+    }
+
+    /// Stores `N` vectors into `out[..4N]`.
+    #[inline(always)]
+    unsafe fn store<const N: usize>(v: [__m256d; N], out: &mut [f64]) {
+        for (k, v) in v.into_iter().enumerate() {
+            _mm256_storeu_pd(out.as_mut_ptr().add(4 * k), v);
+        }
+    }
+
+    /// [`super::bvn_triangle_probability`] with its Owen's T terms and normal tails
+    /// evaluated four lanes at a time (see [`super::bvn_triangle_probability_fast`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn triangle_mass_avx2(p0: DVec2, p1: DVec2, p2: DVec2) -> f64 {
+        let area2 = (p1 - p0).perp_dot(p2 - p0);
+        if !area2.is_finite() || area2 == 0.0 {
+            return 0.0;
+        }
+        let (a, b, c) = if area2 > 0.0 {
+            (p0, p1, p2)
+        } else {
+            (p0, p2, p1)
+        };
+        // As in the scalar path: a vertex at the origin is nudged by 1e-13.
+        let (a, b, c) = if a == DVec2::ZERO || b == DVec2::ZERO || c == DVec2::ZERO {
+            let d = DVec2::new(1.0e-13, 0.618e-13);
+            (a + d, b + d, c + d)
+        } else {
+            (a, b, c)
+        };
+        // Tails Q to evaluate (per edge Q(h), per reflected end Q(t)) and Owen's T terms
+        // (h, a, coefficient, edge).
+        let mut q_x = [0.0f64; 12];
+        let mut nq = 0;
+        let mut t_h = [0.0f64; 8];
+        let mut t_a = [0.0f64; 8];
+        let mut t_c = [0.0f64; 8];
+        let mut t_edge = [0usize; 8];
+        let mut nt = 0;
+        // Per edge: orientation sign, the far mass so far (constants), the Q slots of
+        // (Q(h), Q(t_aq), Q(t_ap)) and the ends' coefficients.
+        let mut sign = [0.0f64; 3];
+        let mut far = [0.0f64; 3];
+        let mut general = [false; 3];
+        let mut q_slot = [[usize::MAX; 3]; 3];
+        let mut end_m = [[0.0f64; 2]; 3];
+        let mut end_reflected = [[false; 2]; 3];
+        let mut inside = true;
+        for (e, (p, q)) in [(a, b), (b, c), (c, a)].into_iter().enumerate() {
+            let d = q - p;
+            let len = d.length();
+            let cross = p.perp_dot(q);
+            inside &= cross >= 0.0;
+            sign[e] = if cross >= 0.0 { 1.0 } else { -1.0 };
+            let h = cross.abs() / len;
+            let dir = d / len;
+            let (ap, aq) = (p.dot(dir), q.dot(dir));
+            let dist = if ap > 0.0 {
+                p.length()
+            } else if aq < 0.0 {
+                q.length()
+            } else {
+                h
+            };
+            if dist.is_nan() || dist > EDGE_NEGLIGIBLE_DISTANCE {
+                continue;
+            }
+            if h == 0.0 {
+                far[e] = if ap < 0.0 && aq > 0.0 { 0.5 } else { 0.0 };
+                continue;
+            }
+            general[e] = true;
+            let reflected = ap.abs() > h || aq.abs() > h;
+            if reflected {
+                q_slot[e][0] = nq;
+                q_x[nq] = h;
+                nq += 1;
+            }
+            for (j, (t, m)) in [(aq, 1.0), (ap, -1.0)].into_iter().enumerate() {
+                let at = t.abs();
+                let m = if t < 0.0 { -m } else { m };
+                end_m[e][j] = m;
+                end_reflected[e][j] = at > h;
+                if at <= h {
+                    // T(h, at/h); h ≤ dist ≤ 8.6, never negligible here.
+                    t_h[nt] = h;
+                    t_a[nt] = at / h;
+                    t_c[nt] = m;
+                    t_edge[nt] = e;
+                    nt += 1;
+                } else if at <= OWENS_T_NEGLIGIBLE_H {
+                    q_slot[e][1 + j] = nq;
+                    q_x[nq] = at;
+                    nq += 1;
+                    t_h[nt] = at;
+                    t_a[nt] = h / at;
+                    t_c[nt] = -m;
+                    t_edge[nt] = e;
+                    nt += 1;
+                }
+            }
+        }
+        // Unused lanes hold x = 0 (Q = ½) and a = 0 (T = 0); their values are not read.
+        let mut q_v = [0.0f64; 12];
+        match nq.div_ceil(4) {
+            0 => {}
+            1 => store(normal_tail::<1>(load(&q_x)), &mut q_v),
+            2 => store(normal_tail::<2>(load(&q_x)), &mut q_v),
+            _ => store(normal_tail::<3>(load(&q_x)), &mut q_v),
+        }
+        for e in 0..3 {
+            if !general[e] || q_slot[e][0] == usize::MAX {
+                continue;
+            }
+            let q_h = q_v[q_slot[e][0]];
+            for j in 0..2 {
+                // A reflected end: ½(Q(h) + Q(t)) − Q(h)Q(t) (Q(t) = 0 beyond the cut-off);
+                // an end within h has no constant.
+                if end_reflected[e][j] {
+                    let slot = q_slot[e][1 + j];
+                    let q_t = if slot == usize::MAX { 0.0 } else { q_v[slot] };
+                    far[e] += end_m[e][j] * (0.5 * (q_h + q_t) - q_h * q_t);
+                }
+            }
+        }
+        let mut t_v = [0.0f64; 8];
+        let a_max = t_a[..nt].iter().cloned().fold(0.0, f64::max);
+        match nt.div_ceil(4) {
+            0 => {}
+            1 => store(owens_t::<1>(load(&t_h), load(&t_a), a_max), &mut t_v),
+            _ => store(owens_t::<2>(load(&t_h), load(&t_a), a_max), &mut t_v),
+        }
+        for k in 0..nt {
+            far[t_edge[k]] += t_c[k] * t_v[k];
+        }
+        let mut total = 0.0;
+        for e in 0..3 {
+            let f = if general[e] { far[e].max(0.0) } else { far[e] };
+            total += sign[e] * f;
+        }
+        let p = if inside { 1.0 - total } else { -total };
+        p.clamp(0.0, 1.0)
     }
 }
 
@@ -786,6 +911,48 @@ mod tests {
             }
         }
         assert!(worst <= 4.5e-16, "worst relative error {worst:e}");
+    }
+
+    /// The vector normal tail and Owen's T against the scalar ones over their whole domains.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_tail_and_owens_t_match_scalar() {
+        if !simd_available() {
+            return;
+        }
+        use std::arch::x86_64::*;
+        let mut rng = Pcg32::new(9, 2);
+        let (mut worst_q, mut worst_t) = (0.0f64, 0.0f64);
+        for i in 0..20_000 {
+            let x: [f64; 4] = std::array::from_fn(|k| {
+                if i == 0 {
+                    [0.0, 1e-12, 8.6, 8.8][k]
+                } else {
+                    8.8 * rng.next_f64()
+                }
+            });
+            let a: [f64; 4] = std::array::from_fn(|k| {
+                if i == 0 {
+                    [0.0, 1.0, 0.5, 1e-9][k]
+                } else {
+                    rng.next_f64()
+                }
+            });
+            let (mut q, mut t) = ([0.0; 4], [0.0; 4]);
+            // SAFETY: AVX2 and FMA are available (checked above).
+            unsafe {
+                let (vx, va) = (_mm256_loadu_pd(x.as_ptr()), _mm256_loadu_pd(a.as_ptr()));
+                _mm256_storeu_pd(q.as_mut_ptr(), simd::normal_tail::<1>([vx])[0]);
+                _mm256_storeu_pd(t.as_mut_ptr(), simd::owens_t::<1>([vx], [va], 1.0)[0]);
+            }
+            for k in 0..4 {
+                let qs = std_normal_sf(x[k]);
+                worst_q = worst_q.max((q[k] - qs).abs() / qs);
+                worst_t = worst_t.max((t[k] - owens_t(x[k], a[k])).abs());
+            }
+        }
+        assert!(worst_q <= 1e-14, "Q: worst relative error {worst_q:e}");
+        assert!(worst_t <= 1e-16, "T: worst absolute error {worst_t:e}");
     }
 
     /// The fast triangle mass (both kernels) against the scalar one on random triangles of

@@ -64,6 +64,22 @@ impl FootprintRegion {
         }
     }
 
+    /// Whether the box `[lo, hi]` lies inside the region (inside the axis box and every
+    /// slab), so that every box within it meets the region.
+    #[inline]
+    pub fn contains(&self, lo: DVec2, hi: DVec2) -> bool {
+        let (blo, bhi) = (self.center - self.half, self.center + self.half);
+        if !(lo.cmpge(blo).all() && hi.cmple(bhi).all()) {
+            return false;
+        }
+        let mid = 0.5 * (lo + hi) - self.center;
+        let ext = 0.5 * (hi - lo);
+        self.axes
+            .iter()
+            .zip(self.axis_half)
+            .all(|(u, half)| mid.dot(*u).abs() + ext.x * u.x.abs() + ext.y * u.y.abs() <= half)
+    }
+
     /// The box `c ± 40·√diag Σ` that clamp's stretched outer ring covers (no mass beyond).
     pub fn ring_box(&self) -> (DVec2, DVec2) {
         let r = self.half * (RING_KAPPA / self.kappa);
@@ -525,6 +541,9 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (x0, x1) = self.cell_extent(0, ci, blo.x - shift.x, bhi.x - shift.x);
         let (y0, y1) = self.cell_extent(1, cj, blo.y - shift.y, bhi.y - shift.y);
         let (hx, hy) = ((x1 - x0) / k as f64, (y1 - y0) / k as f64);
+        // A cell inside the region has every sub-cell inside: no test per sub-cell.
+        let region =
+            region.filter(|r| !r.contains(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift));
         for b in 0..k {
             let ya = y0 + b as f64 * hy + shift.y;
             let yb = if b + 1 == k { y1 + shift.y } else { ya + hy };
@@ -563,13 +582,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                             continue;
                         }
                     }
-                    if let Some(r) = region {
-                        let lo = pos[0].min(pos[1]).min(pos[2]);
-                        let hi = pos[0].max(pos[1]).max(pos[2]);
-                        if !r.meets(lo, hi) {
-                            continue;
-                        }
-                    }
+                    // Both triangles' boxes are the sub-cell's, tested above.
                     f(pos, n);
                 }
             }
