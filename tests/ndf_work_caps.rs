@@ -52,23 +52,32 @@ fn footprints_uniform_along_a_lattice_axis_are_replaced_exactly() {
 fn huge_footprints_return_finite_answers_and_caps_are_counted() {
     let map = Arc::new(generate(SurfaceKind::Scratches, 32, 32, 4));
     let options = MethodOptions::default();
-    let rotated = {
-        let r = DMat2::from_angle(0.3);
+    let rotated = |angle: f64| {
+        let r = DMat2::from_angle(angle);
         r * DMat2::from_diagonal(DVec2::new(1e12, 1.0)) * r.transpose()
     };
     for m in [Method::Exact, Method::Yan14, Method::Lod, Method::Auto] {
         let ev = method::build(m, map.clone(), &options).unwrap();
-        // Axis-aligned and astronomically wide: replaced exactly, not counted (auto caps it).
+        // Axis-aligned and astronomically wide: uniform along its axis, not counted.
         let v = ev.eval(&query(
             DMat2::from_diagonal(DVec2::new(1e300, 1.0)),
             DVec2::ZERO,
         ));
         assert!(v.is_finite() && v >= 0.0, "{m}: {v}");
+        // Long along a direction far from every short lattice direction: its periodisation
+        // is uniform to e⁻⁴⁰ (answered over one period, not counted), except by lod, whose
+        // test is the minor axis against the period (narrowed, counted).
         let before = ev.capped_queries();
-        // Long along a direction that is not a lattice axis: narrowed, counted.
-        let v = ev.eval(&query(rotated, DVec2::ZERO));
+        let v = ev.eval(&query(rotated(0.3), DVec2::ZERO));
         assert!(v.is_finite() && v >= 0.0, "{m}: {v}");
-        assert_eq!(ev.capped_queries(), before + 1, "{m}");
+        let counted = u64::from(m == Method::Lod);
+        assert_eq!(ev.capped_queries(), before + counted, "{m} at 0.3 rad");
+        // Long along the lattice diagonal: the coefficient at k = (1, −1)/32 stays ≈ 1, so
+        // neither uniform nor uniform along an axis: narrowed and counted by all.
+        let before = ev.capped_queries();
+        let v = ev.eval(&query(rotated(std::f64::consts::FRAC_PI_4), DVec2::ZERO));
+        assert!(v.is_finite() && v >= 0.0, "{m}: {v}");
+        assert_eq!(ev.capped_queries(), before + 1, "{m} along the diagonal");
     }
     // Below the cap nothing is counted.
     let ev = method::build(Method::Exact, map, &options).unwrap();

@@ -1,10 +1,11 @@
-//! Image-level check of `auto`'s error estimate (issue 9): on the seed plate with a 256² map
+//! Image-level check of `auto`'s error estimate: on the seed plate with a 256² map
 //! (scratched aluminium, σr = 0.005, point light), `auto` at 1 % renders within 1 %
-//! of `exact` in relative L1 over the plate, and the same `lod` with a budget 10⁴× looser
-//! (a deliberately optimistic estimate) does not — so the check has teeth.
+//! of `exact` in relative L1 over the plate, and the same `auto` with settings far looser
+//! than the tolerance allows (a deliberately optimistic estimate) does not — so the check
+//! has teeth.
 
 use glints::bsdf::Material;
-use glints::ndf::{AutoEvaluator, LodEvaluator, Method, PndfConfig};
+use glints::ndf::{AutoEvaluator, ExactEvaluator, Method, PndfConfig};
 use glints::render::integrator::{render, Mode, RenderSettings};
 use glints::scene::file::parse_with_method;
 use glints::scene::SceneDesc;
@@ -66,14 +67,20 @@ fn auto_image_is_within_its_tolerance_and_a_loose_budget_is_not() {
     let err = rel_l1(&auto, &exact);
     eprintln!("auto: relative L1 {err:e}");
     assert!(err <= 0.01, "auto at 1 %: relative L1 {err}");
-    // The same auto with a 10⁴× looser budget.
+    // The same auto with settings far looser than the tolerance allows (cut-offs at 1.5,
+    // every triangle up to 20σr wide a lobe), claimed to meet it.
     let mut loose_desc = auto_desc;
     for m in &mut loose_desc.materials {
         if let Material::Glint(g) = m {
-            let lod = LodEvaluator::new(g.map.clone(), PndfConfig::default(), 0.0).unwrap();
-            g.evaluator = Arc::new(
-                AutoEvaluator::new(g.map.clone(), lod.within_tolerance(1e4 * 0.01), 0.01).unwrap(),
-            );
+            let config = PndfConfig {
+                kappa_p: 1.5,
+                kappa_r: 1.5,
+                ..PndfConfig::default()
+            };
+            let accurate = ExactEvaluator::new(g.map.clone(), config)
+                .unwrap()
+                .with_lobe_ratio(20.0);
+            g.evaluator = Arc::new(AutoEvaluator::new(g.map.clone(), accurate, 0.01).unwrap());
         }
     }
     let loose = render_plate(&loose_desc, &device);

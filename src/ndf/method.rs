@@ -147,10 +147,12 @@ pub fn build(
         Method::Yan14 => Arc::new(Yan14Evaluator::new(map, options.config).map_err(subdiv_error)?),
         Method::Smooth => Arc::new(SmoothEvaluator::new(map)),
         Method::Auto => {
-            let lod = LodEvaluator::new(map.clone(), options.config, 0.0)
-                .map_err(|e| e.to_string())?
+            let accurate = ExactEvaluator::new(map.clone(), options.config)
+                .map_err(subdiv_error)?
                 .within_tolerance(options.tolerance);
-            Arc::new(AutoEvaluator::new(map, lod, options.tolerance).map_err(|e| e.to_string())?)
+            Arc::new(
+                AutoEvaluator::new(map, accurate, options.tolerance).map_err(|e| e.to_string())?,
+            )
         }
         Method::Lod => Arc::new(
             LodEvaluator::new(map, options.config, options.lod_threshold)

@@ -45,7 +45,7 @@
 //! ([`NormalBounds`]).
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
-use crate::ndf::exact::periodised_is_uniform;
+use crate::ndf::exact::{uniform_exponent, Periodisation};
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
 use crate::ndf::smooth::SmoothEvaluator;
@@ -244,6 +244,8 @@ pub struct AutoEvaluator<E> {
     power_of_two: bool,
     size: (usize, usize),
     wrap: bool,
+    /// The periodisation exponent of the tolerance (see [`uniform_exponent`]).
+    uniform_exponent: f64,
     capped: Arc<std::sync::atomic::AtomicU64>,
 }
 
@@ -263,6 +265,7 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
             power_of_two,
             size: (map.width(), map.height()),
             wrap: map.addressing() == Addressing::Wrap,
+            uniform_exponent: uniform_exponent(tolerance),
             capped: Arc::default(),
         })
     }
@@ -307,13 +310,24 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         }
     }
 
-    /// Whether the footprint is beyond the work cap.
+    /// Whether the footprint is beyond the work cap: its major variance, or on a wrap map
+    /// uniform along one axis (at the tolerance's exponent) the variance across it, is over
+    /// [`MAX_FOOTPRINT_SIGMA`]².
     fn over_cap(&self, query: &PndfQuery) -> bool {
         let cov = query.footprint.cov();
-        let axes = PrincipalAxes::of(cov);
-        let uniform = self.wrap && periodised_is_uniform(cov, self.size.0, self.size.1);
         let cap = MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA;
-        !uniform && (axes.var_major.is_nan() || axes.var_major > cap)
+        let periodic = if self.wrap {
+            Periodisation::of(cov, self.size.0, self.size.1, self.uniform_exponent)
+        } else {
+            Periodisation::None
+        };
+        let var = match periodic {
+            Periodisation::Uniform => return false,
+            Periodisation::Along(0) => cov.y_axis.y,
+            Periodisation::Along(_) => cov.x_axis.x,
+            Periodisation::None => PrincipalAxes::of(cov).var_major,
+        };
+        var.is_nan() || var > cap
     }
 
     /// Inclusive texel index ranges `(x, y)` holding every texel the query's normals (the

@@ -3,7 +3,7 @@
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
-use crate::ndf::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast};
+use crate::ndf::gauss::{bvn_triangle_probability, bvn_triangle_probability_fast, std_normal_sf};
 use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::mesh::{CellVertices, MeshView, SubdivisionError};
 use crate::ndf::normal_map::{Addressing, NormalMap};
@@ -61,6 +61,17 @@ impl FootprintRegion {
             axes: [axes.major, axes.major.perp()],
             axis_half: [kappa * axes.var_major.sqrt(), kappa * axes.var_minor.sqrt()],
             kappa,
+        }
+    }
+
+    /// The axis-aligned region `centre ± half` (infinite halves: no bound along that axis).
+    pub fn open(centre: DVec2, half: DVec2) -> Self {
+        FootprintRegion {
+            center: centre,
+            half,
+            axes: [DVec2::X, DVec2::Y],
+            axis_half: [half.x, half.y],
+            kappa: f64::INFINITY,
         }
     }
 
@@ -265,6 +276,55 @@ impl TrianglePrep {
     }
 }
 
+/// One triangle's integral as a Gaussian lobe: `|T| · N(ȳ; 0, Σ) · N(s; n̄, C + σr² I)` with
+/// `ȳ` its centroid (relative to the footprint centre), `n̄` and `C` the mean and covariance
+/// of its normals over it (see [`TriangleEvaluator::within_tolerance`]).
+#[derive(Clone, Copy, Debug)]
+struct TriangleLobe {
+    mean: DVec2,
+    /// `(C + σr² I)⁻¹`.
+    inv: DMat2,
+    /// `|T| · N(ȳ; 0, Σ) / (2π √det(C + σr² I))`.
+    weight: f64,
+}
+
+impl TriangleLobe {
+    #[inline]
+    fn new(y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2, sr2: f64) -> Self {
+        let area = 0.5 * (y[1] - y[0]).perp_dot(y[2] - y[0]).abs();
+        let centroid = (y[0] + y[1] + y[2]) / 3.0;
+        let mean = (n[0] + n[1] + n[2]) / 3.0;
+        // Covariance of a uniform triangle: (1/12) Σ (vᵢ − n̄)(vᵢ − n̄)ᵀ.
+        let (mut cxx, mut cxy, mut cyy) = (0.0, 0.0, 0.0);
+        for v in n {
+            let d = v - mean;
+            cxx += d.x * d.x;
+            cxy += d.x * d.y;
+            cyy += d.y * d.y;
+        }
+        let (a, b, d) = (cxx / 12.0 + sr2, cxy / 12.0, cyy / 12.0 + sr2);
+        let det = a * d - b * b;
+        let inv = DMat2::from_cols(DVec2::new(d, -b), DVec2::new(-b, a)) * (1.0 / det);
+        let footprint = (-0.5 * centroid.dot(g.inv * centroid)).exp() / (TAU * g.det.sqrt());
+        TriangleLobe {
+            mean,
+            inv,
+            weight: area * footprint / (TAU * det.sqrt()),
+        }
+    }
+
+    #[inline]
+    fn at(&self, s: DVec2) -> f64 {
+        let d = s - self.mean;
+        let v = self.weight * (-0.5 * d.dot(self.inv * d)).exp();
+        if v.is_finite() {
+            v
+        } else {
+            0.0
+        }
+    }
+}
+
 /// Lower and upper corners of the normal box of some vertex values.
 #[inline]
 pub(crate) fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
@@ -281,6 +341,87 @@ pub(crate) fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
 #[inline]
 pub(crate) fn boxes_meet(lo: DVec2, hi: DVec2, s_lo: DVec2, s_hi: DVec2) -> bool {
     lo.x <= s_hi.x && hi.x >= s_lo.x && lo.y <= s_hi.y && hi.y >= s_lo.y
+}
+
+/// How a footprint's periodisation over a wrap map simplifies (Poisson summation: the
+/// periodised density's Fourier coefficients are `exp(−2π² kᵀΣk)` at the dual-lattice
+/// vectors `k = (i/W, j/H)`; it is uniform to about `e^(−L)` relative when every non-zero
+/// one is below that).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Periodisation {
+    /// Uniform over the period: `2π² min_{k≠0} kᵀΣk ≥ L` (the shortest dual-lattice vector
+    /// in the metric Σ, by Lagrange–Gauss reduction; a footprint stretched along a direction
+    /// that is not a short lattice direction is uniform long before its minor axis spans a
+    /// period).
+    Uniform,
+    /// Uniform along axis 0 (x) or 1 (y) for every position across it: the conditional
+    /// variance along that axis is at least `L · period² / 2π²`.
+    Along(usize),
+    /// Neither.
+    None,
+}
+
+/// `min kᵀΣk` over the non-zero vectors `k = (i/W, j/H)` of the dual lattice of a `w × h`
+/// period (Lagrange–Gauss reduction of the basis `(1/W, 0)`, `(0, 1/H)` in the metric `Σ`);
+/// 0 for a non-finite or degenerate metric.
+pub(crate) fn shortest_dual_vector(cov: DMat2, w: usize, h: usize) -> f64 {
+    let q = |k: DVec2| k.dot(cov * k);
+    let (mut b1, mut b2) = (
+        DVec2::new(1.0 / w as f64, 0.0),
+        DVec2::new(0.0, 1.0 / h as f64),
+    );
+    for _ in 0..200 {
+        if q(b1) > q(b2) {
+            std::mem::swap(&mut b1, &mut b2);
+        }
+        let (q1, b) = (q(b1), b1.dot(cov * b2));
+        if !(q1 > 0.0 && q1.is_finite() && b.is_finite()) {
+            return 0.0;
+        }
+        let mu = (b / q1).round();
+        if mu == 0.0 {
+            return q1;
+        }
+        b2 -= b1 * mu;
+    }
+    q(b1).min(q(b2))
+}
+
+/// The exponent `L` of the exact methods: the periodised footprint is taken as uniform where
+/// it is so to `e⁻⁴⁰` relative (below `f64` resolution).
+pub(crate) const EXACT_UNIFORM_EXPONENT: f64 = 40.0;
+
+/// The exponent `L` within an error tolerance `t` (relative to the peak): `ln(40/t)`, so the
+/// periodised footprint deviates from uniform by about `t/10`.
+pub(crate) fn uniform_exponent(tolerance: f64) -> f64 {
+    (40.0 / tolerance.clamp(1e-9, 0.5))
+        .ln()
+        .min(EXACT_UNIFORM_EXPONENT)
+}
+
+impl Periodisation {
+    /// The simplification of covariance `cov` on a `w × h` wrap map at exponent `l`.
+    pub fn of(cov: DMat2, w: usize, h: usize, l: f64) -> Self {
+        if !cov.is_finite() {
+            return Periodisation::None;
+        }
+        let k = l / (2.0 * std::f64::consts::PI.powi(2));
+        if shortest_dual_vector(cov, w, h) >= k {
+            return Periodisation::Uniform;
+        }
+        let det = cov.determinant();
+        let (a, d) = (cov.x_axis.x, cov.y_axis.y);
+        let (wf, hf) = (w as f64, h as f64);
+        // Conditional variances var(x | y) = det/d and var(y | x) = det/a.
+        let along_x = det / d >= k * wf * wf;
+        let along_y = det / a >= k * hf * hf;
+        match (along_x, along_y) {
+            (true, false) => Periodisation::Along(0),
+            (false, true) => Periodisation::Along(1),
+            // Both (a footprint wide along both axes but not uniform): the general path.
+            _ => Periodisation::None,
+        }
+    }
 }
 
 /// Whether `2π² kᵀΣk ≥ 40` for every non-zero dual-lattice vector of a `w × h` period, so
@@ -326,6 +467,11 @@ pub struct TriangleEvaluator<K: TriangleMass> {
     /// built with [`TriangleEvaluator::with_index`]).
     index: Arc<NormalIndex>,
     config: PndfConfig,
+    /// Triangles whose normal box is at most this many `σr` wide are integrated as
+    /// moment-matched Gaussian lobes (see [`TriangleEvaluator::within_tolerance`]); 0: none.
+    lobe_ratio: f64,
+    /// Exponent `L` of the periodisation test ([`Periodisation::of`]).
+    uniform_exponent: f64,
     /// Queries narrowed by the work cap ([`MAX_PERIODS`]), shared by clones.
     capped: Arc<AtomicU64>,
     kernel: PhantomData<fn() -> K>,
@@ -366,6 +512,8 @@ impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
         TriangleEvaluator {
             index: self.index.clone(),
             config: self.config,
+            lobe_ratio: self.lobe_ratio,
+            uniform_exponent: self.uniform_exponent,
             capped: self.capped.clone(),
             kernel: PhantomData,
         }
@@ -391,9 +539,68 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 ..config.with_bounded_cutoffs()
             },
             index,
+            lobe_ratio: 0.0,
+            uniform_exponent: EXACT_UNIFORM_EXPONENT,
             capped: Arc::default(),
             kernel: PhantomData,
         }
+    }
+
+    /// This evaluator answering within an error `tolerance` relative to the footprint's
+    /// peak `D` (how `auto` uses it), where the exact method answers within about 1e-6:
+    ///
+    /// - **cut-offs** `κp = κr = κ(t)` with `Q(κ) = t/40` (3.48 at 1 %; clamped to
+    ///   `[2.5, 5]`): the footprint mass outside the region and the roughness tail are then
+    ///   about a tenth of the tolerance;
+    /// - **periodisation**: on a wrap map the footprint is taken as uniform over the period
+    ///   (or along one axis) where it is so to `t/40` relative, not `e⁻⁴⁰`
+    ///   ([`Periodisation`]): one period is integrated instead of every copy;
+    /// - **lobes**: a triangle whose normal box is at most `τ(t) = 2·(t/1 %)^⅓` `σr` wide
+    ///   (clamped to `[0.5, 3]`) is integrated as one Gaussian: its area times the footprint
+    ///   at its centroid times `N(s; n̄, C + σr² I)`, with `n̄` and `C` the mean and covariance
+    ///   of its normals (uniform over the triangle): one exponential instead of an Owen's T
+    ///   mass. The moment-matched lobe's error falls fast with the triangle's normal width
+    ///   relative to `σr` (at `τ = 2`: at most 0.2 % of the peak on the four procedural maps
+    ///   at σ = 2–16 texels, `docs/PERFORMANCE.md`).
+    ///
+    /// The realised error is validated with `auto`'s (`tests/ndf_lod.rs`).
+    pub fn within_tolerance(&self, tolerance: f64) -> Self {
+        let t = tolerance.clamp(1e-9, 0.5);
+        // Q(κ) = t/40 by bisection (Q decreasing).
+        let (mut lo, mut hi) = (0.0f64, 10.0f64);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if std_normal_sf(mid) > t / 40.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let kappa = hi.clamp(2.5, 5.0);
+        TriangleEvaluator {
+            config: PndfConfig {
+                kappa_p: kappa,
+                kappa_r: kappa,
+                ..self.config
+            },
+            lobe_ratio: (2.0 * (t / 0.01).cbrt()).clamp(0.5, 3.0),
+            uniform_exponent: uniform_exponent(t),
+            ..self.clone()
+        }
+    }
+
+    /// This evaluator with lobe ratio `ratio` (see [`Self::within_tolerance`]; 0 = none, the
+    /// exact method): a knob for benchmarks and the tests' deliberately loose settings.
+    pub fn with_lobe_ratio(&self, ratio: f64) -> Self {
+        TriangleEvaluator {
+            lobe_ratio: if ratio.is_nan() { 0.0 } else { ratio.max(0.0) },
+            ..self.clone()
+        }
+    }
+
+    /// The lobe ratio `τ` (0 for the exact method).
+    pub fn lobe_ratio(&self) -> f64 {
+        self.lobe_ratio
     }
 
     /// The footprint a query is evaluated with: `footprint` itself unless, on a wrap map, its
@@ -411,11 +618,10 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let kappa = kappa.min(MAX_KAPPA);
         let map = self.index.mesh().map();
         let cov = footprint.cov();
-        if map.addressing() != Addressing::Wrap
-            || !cov.is_finite()
-            || !kappa.is_finite()
-            || periodised_is_uniform(cov, map.width(), map.height())
-        {
+        if map.addressing() != Addressing::Wrap || !cov.is_finite() || !kappa.is_finite() {
+            return *footprint;
+        }
+        if periodised_is_uniform(cov, map.width(), map.height()) {
             return *footprint;
         }
         let (w, h) = (map.width() as f64, map.height() as f64);
@@ -463,6 +669,40 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             m(u, u) * major + m(v, v) * minor
         };
         Footprint::new(footprint.center(), out).unwrap_or(*footprint)
+    }
+
+    /// How `footprint`'s periodisation over the map simplifies at this evaluator's exponent
+    /// (always [`Periodisation::None`] on a clamp map).
+    pub fn periodisation(&self, footprint: &Footprint) -> Periodisation {
+        let map = self.mesh().map();
+        if map.addressing() != Addressing::Wrap {
+            return Periodisation::None;
+        }
+        Periodisation::of(
+            footprint.cov(),
+            map.width(),
+            map.height(),
+            self.uniform_exponent,
+        )
+    }
+
+    /// The footprint a query is integrated with: `footprint` itself where its periodisation is
+    /// uniform, or uniform along one axis with the region across it within the caps (one
+    /// period is integrated, see [`Periodisation`]); else [`Self::bounded_footprint`].
+    fn effective_footprint(&self, footprint: &Footprint, kappa: f64) -> Footprint {
+        let map = self.mesh().map();
+        let (w, h) = (map.width() as f64, map.height() as f64);
+        let cov = footprint.cov();
+        let fits_across = |var: f64, across: f64, period: f64| {
+            let half = kappa.min(MAX_KAPPA) * var.sqrt();
+            half <= MAX_PERIODS * across && 2.0 * half * period <= MAX_REGION_TEXELS.max(w * h)
+        };
+        match self.periodisation(footprint) {
+            Periodisation::Uniform => *footprint,
+            Periodisation::Along(0) if fits_across(cov.y_axis.y, h, w) => *footprint,
+            Periodisation::Along(1) if fits_across(cov.x_axis.x, w, h) => *footprint,
+            _ => self.bounded_footprint(footprint, kappa),
+        }
     }
 
     /// The configuration.
@@ -622,7 +862,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (kappa_p, kappa_r) = (kappa_p.min(MAX_KAPPA), kappa_r.min(MAX_KAPPA));
         let mut out = [0.0];
         self.eval_group(
-            &self.bounded_footprint(&query.footprint, kappa_p),
+            &self.effective_footprint(&query.footprint, kappa_p),
             query.sigma_r,
             (kappa_p, kappa_r),
             indexed,
@@ -667,7 +907,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (kappa_p, kappa_r) = (kappa_p.min(MAX_KAPPA), kappa_r.min(MAX_KAPPA));
         let n = points.len().min(out.len());
         let (points, out) = (&points[..n], &mut out[..n]);
-        let footprint = &self.bounded_footprint(footprint, kappa_p);
+        let footprint = &self.effective_footprint(footprint, kappa_p);
         // A point joins the current group while the group's union box stays within two
         // box widths per axis (beyond that, separate traversals prune better).
         let reach = 2.0 * (2.0 * kappa_r * sigma_r);
@@ -734,9 +974,28 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             return;
         }
         let m = points.len();
+        // Lobes only where asked (ratio 0: none, even for flat triangles), and only for
+        // triangles at most half the footprint's minor deviation across (the footprint is
+        // taken at the centroid; clamp's stretched ring never qualifies).
+        let lobe_width = if self.lobe_ratio > 0.0 {
+            self.lobe_ratio * sr
+        } else {
+            -1.0
+        };
+        let lobe_size = 0.5 * PrincipalAxes::of(footprint.cov()).var_minor.sqrt();
         // Adds one triangle's integral to every point whose box its normal box meets.
         let add = |out: &mut [f64], y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2| {
             let (lo, hi) = normal_box(&n);
+            let size = (y[0].max(y[1]).max(y[2]) - y[0].min(y[1]).min(y[2])).max_element();
+            if (hi - lo).max_element() <= lobe_width && size <= lobe_size {
+                let lobe = TriangleLobe::new(y, n, g, sr2);
+                for i in 0..m {
+                    if live[i] && boxes_meet(lo, hi, boxes[i].0, boxes[i].1) {
+                        out[i] += lobe.at(points[i]);
+                    }
+                }
+                return;
+            }
             let mut prep: Option<Option<TrianglePrep>> = None;
             for i in 0..m {
                 if !live[i] || !boxes_meet(lo, hi, boxes[i].0, boxes[i].1) {
@@ -752,37 +1011,92 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (w, h) = (map.width(), map.height());
         let mut cv = CellVertices::default();
         let cov = footprint.cov();
-        if map.addressing() == Addressing::Wrap && periodised_is_uniform(cov, w, h) {
-            let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
-            let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
-            let open = FootprintRegion::new(
-                &Footprint::isotropic(DVec2::ZERO, 1.0).expect("unit footprint"),
-                f64::INFINITY,
-            );
-            self.cells(indexed, DVec2::ZERO, &open, union, |ci, cj| {
-                self.for_each_triangle(
-                    &mut cv,
-                    ci,
-                    cj,
-                    DVec2::ZERO,
-                    None,
-                    Some(union),
-                    true,
-                    |y, n| {
-                        let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                        add(
-                            out,
-                            [y[0] - centroid, y[1] - centroid, y[2] - centroid],
-                            n,
-                            &g,
-                        );
-                    },
-                );
-            });
-            for o in out.iter_mut() {
-                *o = (*o * TAU * r2 / (w * h) as f64).max(0.0);
+        let periodic = if map.addressing() == Addressing::Wrap {
+            Periodisation::of(cov, w, h, self.uniform_exponent)
+        } else {
+            Periodisation::None
+        };
+        match periodic {
+            Periodisation::Uniform => {
+                let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
+                let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
+                let open = FootprintRegion::open(DVec2::ZERO, DVec2::splat(f64::INFINITY));
+                self.cells(indexed, DVec2::ZERO, &open, union, |ci, cj| {
+                    self.for_each_triangle(
+                        &mut cv,
+                        ci,
+                        cj,
+                        DVec2::ZERO,
+                        None,
+                        Some(union),
+                        true,
+                        |y, n| {
+                            let centroid = (y[0] + y[1] + y[2]) / 3.0;
+                            add(
+                                out,
+                                [y[0] - centroid, y[1] - centroid, y[2] - centroid],
+                                n,
+                                &g,
+                            );
+                        },
+                    );
+                });
+                for o in out.iter_mut() {
+                    *o = (*o * TAU * r2 / (w * h) as f64).max(0.0);
+                }
+                return;
             }
-            return;
+            Periodisation::Along(axis) => {
+                // The footprint is uniform along `axis` over its period for every position
+                // across it: the weight is the other marginal over one period, 1/period along
+                // `axis` (a local proxy Gaussian of radius R per triangle, × √(2π)R/period).
+                let other = 1 - axis;
+                let var = if other == 0 {
+                    cov.x_axis.x
+                } else {
+                    cov.y_axis.y
+                };
+                let r = UNIFORM_PROXY_RADIUS;
+                let mut diag = DVec2::splat(r * r);
+                diag[other] = var;
+                let g = Gaussian2::new(DMat2::from_diagonal(diag));
+                let c = footprint.center();
+                let mut half = DVec2::splat(f64::INFINITY);
+                half[other] = kappa_p * var.sqrt();
+                let mut centre = c;
+                centre[axis] = 0.0;
+                let region = FootprintRegion::open(centre, half);
+                let (px, py) = self.copies(&region);
+                let period = [w as f64, h as f64];
+                let (px, py) = if axis == 0 { (0..=0, py) } else { (px, 0..=0) };
+                for qy in py {
+                    for qx in px.clone() {
+                        let shift = DVec2::new(qx as f64 * period[0], qy as f64 * period[1]);
+                        self.cells(indexed, shift, &region, union, |ci, cj| {
+                            self.for_each_triangle(
+                                &mut cv,
+                                ci,
+                                cj,
+                                shift,
+                                Some(&region),
+                                Some(union),
+                                true,
+                                |y, n| {
+                                    let mut o = c;
+                                    o[axis] = (y[0][axis] + y[1][axis] + y[2][axis]) / 3.0;
+                                    add(out, [y[0] - o, y[1] - o, y[2] - o], n, &g);
+                                },
+                            );
+                        });
+                    }
+                }
+                let scale = (TAU).sqrt() * r / period[axis];
+                for o in out.iter_mut() {
+                    *o = (*o * scale).max(0.0);
+                }
+                return;
+            }
+            Periodisation::None => {}
         }
         let region = FootprintRegion::new(footprint, kappa_p);
         let g = Gaussian2::new(cov);
@@ -899,5 +1213,99 @@ impl<K: TriangleMass> PndfEvaluator for TriangleEvaluator<K> {
     fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
         let c = self.config;
         self.eval_many_with(footprint, sigma_r, c.kappa_p, c.kappa_r, points, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reduced basis's shortest vector is the brute-force minimum over small lattice
+    /// vectors, for footprints of every shape and angle on square and oblong periods.
+    #[test]
+    fn shortest_dual_vector_is_the_lattice_minimum() {
+        let mut rng = crate::ndf::rng::Pcg32::new(4, 4);
+        let mut checked = 0;
+        for _ in 0..2000 {
+            let (w, h) = (
+                [8, 64, 37][rng.next_u32() as usize % 3],
+                [8, 20][rng.next_u32() as usize % 2],
+            );
+            let s1 = 10f64.powf(-1.0 + 5.0 * rng.next_f64());
+            let s2 = 10f64.powf(-1.0 + 5.0 * rng.next_f64());
+            let r = DMat2::from_angle(std::f64::consts::PI * rng.next_f64());
+            let cov = r * DMat2::from_diagonal(DVec2::new(s1 * s1, s2 * s2)) * r.transpose();
+            let got = shortest_dual_vector(cov, w, h);
+            // Every k with kᵀΣk ≤ got has |k|² ≤ got/λmin: enumerate that box.
+            let reach = (got / PrincipalAxes::of(cov).var_minor).sqrt() * 1.001;
+            let (ri, rj) = ((reach * w as f64) as i64 + 1, (reach * h as f64) as i64 + 1);
+            if ri * rj > 1_000_000 {
+                continue;
+            }
+            let mut want = f64::INFINITY;
+            for i in -ri..=ri {
+                for j in -rj..=rj {
+                    if (i, j) != (0, 0) {
+                        let k = DVec2::new(i as f64 / w as f64, j as f64 / h as f64);
+                        want = want.min(k.dot(cov * k));
+                    }
+                }
+            }
+            assert!(
+                (got - want).abs() <= 1e-6 * want,
+                "{w}×{h} {cov:?}: {got} vs {want}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 1500, "{checked}");
+    }
+
+    #[test]
+    fn periodisation_cases() {
+        let l = EXACT_UNIFORM_EXPONENT;
+        let diag = |a: f64, d: f64| DMat2::from_diagonal(DVec2::new(a, d));
+        let along = |angle: f64, long: f64, short: f64| {
+            let r = DMat2::from_angle(angle);
+            r * diag(long, short) * r.transpose()
+        };
+        assert_eq!(
+            Periodisation::of(diag(1e6, 1e6), 32, 32, l),
+            Periodisation::Uniform
+        );
+        assert_eq!(
+            Periodisation::of(diag(1e6, 1.0), 32, 32, l),
+            Periodisation::Along(0)
+        );
+        assert_eq!(
+            Periodisation::of(diag(1.0, 1e6), 32, 32, l),
+            Periodisation::Along(1)
+        );
+        assert_eq!(
+            Periodisation::of(diag(4.0, 4.0), 32, 32, l),
+            Periodisation::None
+        );
+        // Long and thin along a generic direction: uniform; along the lattice diagonal: not.
+        assert_eq!(
+            Periodisation::of(along(0.3, 1e12, 1.0), 32, 32, l),
+            Periodisation::Uniform
+        );
+        assert_eq!(
+            Periodisation::of(along(std::f64::consts::FRAC_PI_4, 1e12, 1.0), 32, 32, l),
+            Periodisation::None
+        );
+        // A looser exponent (a tolerance) accepts narrower footprints.
+        assert_eq!(
+            Periodisation::of(diag(500.0, 500.0), 32, 32, l),
+            Periodisation::None
+        );
+        let loose = uniform_exponent(0.01);
+        assert_eq!(
+            Periodisation::of(diag(500.0, 500.0), 32, 32, loose),
+            Periodisation::Uniform
+        );
+        assert_eq!(
+            Periodisation::of(DMat2::NAN, 32, 32, l),
+            Periodisation::None
+        );
     }
 }
