@@ -6,7 +6,7 @@
 use glam::{DVec2, DVec3};
 use glints::bsdf::{
     ComplexIor, Distribution, GlintConductor, LightSpread, Lobe, Material, Metal, Microfacet,
-    NdfLookup, SmoothConductor,
+    NdfLookup, Plastic, SmoothConductor,
 };
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 /// Chi-square tests in this file (the Šidák correction's `m`).
-const CHI2_TESTS: usize = 23;
+const CHI2_TESTS: usize = 26;
 /// Family-wise significance level.
 const ALPHA: f64 = 1e-3;
 /// Gauss–Legendre points per bin axis.
@@ -536,6 +536,42 @@ fn smooth_sampler_fits_its_pdf() {
         base: DVec3::new(0.5, 0.4, 0.3),
     });
     check_material("ggx α=0.2 + base", &material, dir(50.0, 0.0), None, LARGE);
+}
+
+/// The plastic coating: visible normals of its lobe or the cosine-weighted base, with
+/// Mitsuba's lobe weights, fit the mixture pdf (Beckmann α = 0.3 near the normal and at
+/// 75°, GGX α = 0.1 nonlinear); weights are `f·cos/pdf` and the albedo (the base's through
+/// the coating's tables, the lobe's by Halton points) is their mean.
+#[test]
+fn plastic_sampler_fits_its_pdf() {
+    let beckmann = Plastic::rough(
+        1.5,
+        Microfacet {
+            distribution: Distribution::Beckmann,
+            alpha: 0.3,
+        },
+        DVec3::new(0.6, 0.4, 0.2),
+        false,
+    )
+    .unwrap();
+    let ggx = Plastic::rough(
+        1.6,
+        Microfacet {
+            distribution: Distribution::Ggx,
+            alpha: 0.1,
+        },
+        DVec3::new(0.8, 0.4, 0.1),
+        true,
+    )
+    .unwrap();
+    for (name, plastic, theta) in [
+        ("plastic beckmann θo=20", &beckmann, 20.0),
+        ("plastic beckmann θo=75", &beckmann, 75.0),
+        ("plastic ggx nonlinear θo=50", &ggx, 50.0),
+    ] {
+        let material = Material::Plastic(plastic.clone());
+        check_material(name, &material, dir(theta, 15.0), None, LARGE);
+    }
 }
 
 /// Lambert: cosine sampling fits, every weight is the albedo exactly, `albedo` is exact.

@@ -1,4 +1,5 @@
-//! Conductor Fresnel reflectance with a complex index of refraction per RGB channel.
+//! Fresnel reflectance: conductors with a complex index of refraction per RGB channel, and
+//! dielectric interfaces (the coating of the plastic materials).
 
 use glam::DVec3;
 use std::fmt;
@@ -130,6 +131,48 @@ pub fn fresnel_conductor(cos_i: f64, eta: f64, k: f64) -> f64 {
     (0.5 * (rp + rs)).clamp(0.0, 1.0)
 }
 
+/// Unpolarised reflectance of a dielectric interface of relative index `eta` (inside over
+/// outside) for `cos_i` the cosine between the incident direction and the interface normal:
+/// `cos_i ≥ 0` arrives from outside, `cos_i < 0` from inside (the index is then `1/eta`).
+/// Total internal reflection gives 1, `eta = 1` gives 0. Mitsuba 3's `fresnel()`.
+pub fn fresnel_dielectric(cos_i: f64, eta: f64) -> f64 {
+    if eta == 1.0 {
+        return 0.0;
+    }
+    let (eta_it, eta_ti) = if cos_i >= 0.0 {
+        (eta, 1.0 / eta)
+    } else {
+        (1.0 / eta, eta)
+    };
+    let cos_i = cos_i.abs().min(1.0);
+    if cos_i == 0.0 {
+        return 1.0;
+    }
+    let cos_t2 = 1.0 - eta_ti * eta_ti * (1.0 - cos_i * cos_i);
+    if cos_t2 <= 0.0 {
+        return 1.0;
+    }
+    let cos_t = cos_t2.sqrt();
+    let a_s = (cos_i - eta_it * cos_t) / (cos_i + eta_it * cos_t);
+    let a_p = (eta_it * cos_i - cos_t) / (eta_it * cos_i + cos_t);
+    0.5 * (a_s * a_s + a_p * a_p)
+}
+
+/// The cosine-weighted mean of [`fresnel_dielectric`] over the hemisphere,
+/// `F_dr(η) = ∫ F(μ, η) 2μ dμ` ("diffuse Fresnel reflectance"), by the fits Mitsuba 3 uses:
+/// Egan and Hilgeman 1973 for `η < 1`, d'Eon and Irving 2011 for `η ≥ 1`.
+pub fn fresnel_diffuse_reflectance(eta: f64) -> f64 {
+    let inv = 1.0 / eta;
+    if eta < 1.0 {
+        -1.4399 * eta * eta + 0.7099 * eta + 0.6681 + 0.0636 * inv
+    } else {
+        [0.919317, -3.4793, 6.75335, -7.80989, 4.98554, -1.36881]
+            .iter()
+            .rev()
+            .fold(0.0, |acc, c| acc * inv + c)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,5 +225,38 @@ mod tests {
         let s = Metal::Silver.ior().fresnel(1.0);
         assert!(s.min_element() > 0.9, "silver {s}");
         assert_eq!(ComplexIor::PERFECT.fresnel(0.3), DVec3::ONE);
+    }
+
+    #[test]
+    fn dielectric_fresnel_closed_forms() {
+        // Normal incidence: ((η − 1)/(η + 1))², from either side.
+        let r0 = (0.5f64 / 2.5).powi(2);
+        assert!((fresnel_dielectric(1.0, 1.5) - r0).abs() < 1e-15);
+        assert!((fresnel_dielectric(-1.0, 1.5) - r0).abs() < 1e-15);
+        // Brewster's angle: the p-polarised part vanishes, F = R_s / 2.
+        let brewster = 1.5f64.atan();
+        let (ci, ct) = (brewster.cos(), brewster.sin());
+        let rs = ((ci - 1.5 * ct) / (ci + 1.5 * ct)).powi(2);
+        assert!((fresnel_dielectric(ci, 1.5) - 0.5 * rs).abs() < 1e-15);
+        // Total internal reflection beyond the critical angle, grazing is 1, index match 0.
+        assert_eq!(fresnel_dielectric(-(0.8f64).cos(), 1.5), 1.0); // 45.8° > 41.8°
+        assert_eq!(fresnel_dielectric(0.0, 1.5), 1.0);
+        assert_eq!(fresnel_dielectric(0.4, 1.0), 0.0);
+        // The fits agree with ∫ F 2μ dμ (4000 midpoints) within 0.2 % (Egan and Hilgeman
+        // state 0.1 % in 1–1.5, d'Eon and Irving 0.1 % in 1–2).
+        for eta in [1.2, 1.5, 2.0, 1.0 / 1.5] {
+            let n = 4000;
+            let mean: f64 = (0..n)
+                .map(|i| {
+                    let mu = (i as f64 + 0.5) / n as f64;
+                    fresnel_dielectric(mu, eta) * 2.0 * mu / n as f64
+                })
+                .sum();
+            let fit = fresnel_diffuse_reflectance(eta);
+            assert!(
+                (fit / mean - 1.0).abs() < 2e-3,
+                "η {eta}: fit {fit}, ∫ {mean}"
+            );
+        }
     }
 }

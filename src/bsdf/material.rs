@@ -1,5 +1,6 @@
 //! The materials the renderer shades with: the glint conductor (a P-NDF around a
-//! microfacet BRDF), a smooth analytic microfacet conductor (the baseline), and Lambert.
+//! microfacet BRDF), a smooth analytic microfacet conductor (the baseline), a coated
+//! diffuse base ([`Plastic`]), and Lambert.
 //!
 //! Directions are unit vectors in the local shading frame: `z` is the shading normal, `x`
 //! the map's `+s` direction (along ∂p/∂u), `y` its `+t` direction (along ∂p/∂v). `wo`
@@ -7,6 +8,7 @@
 
 use super::fresnel::ComplexIor;
 use super::microfacet::{Distribution, Microfacet};
+use super::plastic::Plastic;
 use crate::ndf::method::{self, Method, MethodOptions};
 use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery, Texel};
 use glam::{DVec2, DVec3};
@@ -57,6 +59,8 @@ pub struct SmoothConductor {
 pub enum Material {
     Glint(GlintConductor),
     Smooth(SmoothConductor),
+    /// A Lambert base under a dielectric coating (Mitsuba's `plastic`, `roughplastic`).
+    Plastic(Plastic),
     /// Lambert, albedo RGB.
     Diffuse(DVec3),
 }
@@ -357,6 +361,7 @@ impl Material {
             (Material::Glint(g), Some(lookup)) => g.eval(wo, wi, lookup, light, queries),
             (Material::Glint(g), None) => g.base / PI,
             (Material::Smooth(s), _) => s.eval(wo, wi, light),
+            (Material::Plastic(p), _) => p.eval(wo, wi, light),
             (Material::Diffuse(albedo), _) => *albedo / PI,
         }
     }

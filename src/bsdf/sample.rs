@@ -12,16 +12,19 @@
 //!   so its density is `D(h) cosθh` per solid angle of `h` and
 //!   `pdf(wi) = D(h) cosθh / (4 |wo·h|)` (with `dωi = 4 |wo·h| dωh`). The lookup
 //!   [`NdfLookup::PointNormal`] draws `s` around the single normal the same way.
-//! - smooth conductor: visible normals ([`crate::bsdf::Microfacet::sample_visible`]), so
-//!   `pdf(wi) = G1(wo) D(h) / (4 wo.z)`.
+//! - smooth conductor and plastic coating: visible normals
+//!   ([`crate::bsdf::Microfacet::sample_visible`]), so `pdf(wi) = G1(wo) D(h) / (4 wo.z)`.
 //!
-//! Lambert: cosine-weighted, `pdf = cosθi/π`. A material with both lobes picks the specular
-//! one with probability [`Material::specular_probability`]; `pdf` is the mixture's density
-//! and the weight is the whole `f` (every lobe) times `cosθi` over it.
+//! Lambert (and the plastic's base): cosine-weighted, `pdf = cosθi/π`. A material with both
+//! lobes picks the specular one with probability [`Material::specular_probability`]; `pdf`
+//! is the mixture's density and the weight is the whole `f` (every lobe) times `cosθi` over
+//! it.
 
+use super::fresnel::fresnel_dielectric;
 use super::material::{
     brdf_denominator, half_vector, GlintConductor, LightSpread, Material, NdfLookup,
 };
+use super::microfacet::Microfacet;
 use crate::ndf::rng::Pcg32;
 use crate::ndf::Footprint;
 use glam::{DVec2, DVec3};
@@ -116,11 +119,18 @@ impl Material {
     /// The probability that [`Material::sample`] draws from the specular lobe: 0 for Lambert
     /// (and a glint conductor without a lookup, which reflects its base only), 1 for a
     /// conductor without base, else `F̄ / (F̄ + b̄)` clamped into `[0.05, 0.95]`, with `F̄` the
-    /// RGB mean of the Fresnel reflectance at `cosθo` and `b̄` that of the base albedo.
+    /// RGB mean of the Fresnel reflectance at `cosθo` and `b̄` that of the base albedo. A
+    /// plastic weighs its lobes as Mitsuba does ([`crate::bsdf::Plastic::specular_weight`]),
+    /// clamped likewise.
     pub fn specular_probability(&self, wo: DVec3, lookup: Option<&NdfLookup>) -> f64 {
         let (ior, base) = match (self, lookup) {
             (Material::Glint(g), Some(_)) => (g.ior, g.base),
             (Material::Smooth(s), _) => (s.ior, s.base),
+            (Material::Plastic(p), _) => {
+                return p
+                    .specular_weight(wo.z.clamp(0.0, 1.0))
+                    .clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY)
+            }
             _ => return 0.0,
         };
         let b = base.element_sum() / 3.0;
@@ -166,6 +176,10 @@ impl Material {
                     let u1 = rng.next_uniform();
                     s.microfacet.sample_visible(wo, u1, rng.next_uniform())
                 }
+                (Material::Plastic(p), _) => {
+                    let u1 = rng.next_uniform();
+                    p.microfacet.sample_visible(wo, u1, rng.next_uniform())
+                }
                 _ => return None,
             };
             (reflect(wo, m)?, Lobe::Specular)
@@ -195,7 +209,8 @@ impl Material {
     }
 
     /// The directional albedo `∫ f(wo, wi) cosθi dωi` (RGB). Lambert and the conductors'
-    /// base: closed form (the base albedo). Specular lobes: the mean of the sampler's
+    /// base: closed form (the base albedo); the plastic's base:
+    /// [`crate::bsdf::Plastic::diffuse_albedo`]. Specular lobes: the mean of the sampler's
     /// specular weight (which needs no `D`, so no P-NDF query) over the first
     /// [`ALBEDO_POINTS`] points of a Halton sequence — bases 2, 3 for the visible normal of
     /// a smooth conductor; 2, 3 for the footprint position and 5, 7 for the roughness offset
@@ -245,6 +260,18 @@ impl Material {
                 }
                 s.base + sum / ALBEDO_POINTS as f64
             }
+            (Material::Plastic(p), _) => {
+                let mf = p.microfacet;
+                let mut sum = 0.0;
+                for i in 0..ALBEDO_POINTS {
+                    let m = mf.sample_visible(wo, radical_inverse(2, i), radical_inverse(3, i));
+                    if let Some(wi) = reflect(wo, m) {
+                        // f·cosθi/pdf of the separable Smith term: F G1(wi).
+                        sum += fresnel_dielectric(wi.dot(m), p.eta) * mf.g1(wi, m);
+                    }
+                }
+                p.diffuse_albedo(wo.z) + DVec3::splat(sum / ALBEDO_POINTS as f64)
+            }
         }
     }
 
@@ -286,13 +313,14 @@ impl Material {
                     d * h.z / jacobian_denominator(wo, h),
                 )
             }
-            (Material::Smooth(s), _) => {
-                let f = s.eval(wo, wi, LightSpread::default());
-                let pdf = half_vector(wo, wi).map_or(0.0, |h| {
-                    s.microfacet.pdf_visible(wo, h) / jacobian_denominator(wo, h)
-                });
-                (f, pdf)
-            }
+            (Material::Smooth(s), _) => (
+                s.eval(wo, wi, LightSpread::default()),
+                visible_normal_pdf(&s.microfacet, wo, wi),
+            ),
+            (Material::Plastic(p), _) => (
+                p.eval(wo, wi, LightSpread::default()),
+                visible_normal_pdf(&p.microfacet, wo, wi),
+            ),
             (Material::Glint(g), None) => (g.base / PI, 0.0),
             (Material::Diffuse(albedo), _) => (*albedo / PI, 0.0),
         };
@@ -317,6 +345,12 @@ impl GlintConductor {
         let r2 = s.length_squared();
         (r2 < 1.0).then(|| DVec3::new(s.x, s.y, (1.0 - r2).sqrt()))
     }
+}
+
+/// The density per solid angle of `wi` reflected about a visible normal of `mf` seen from
+/// `wo`: `G1(wo) D(h) / (4 wo.z)`.
+fn visible_normal_pdf(mf: &Microfacet, wo: DVec3, wi: DVec3) -> f64 {
+    half_vector(wo, wi).map_or(0.0, |h| mf.pdf_visible(wo, h) / jacobian_denominator(wo, h))
 }
 
 /// The reflection Jacobian's `4 (wo·h)` (`dωh/dωi = 1/(4 wo·h)`), at least `4e-12`: for
