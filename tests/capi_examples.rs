@@ -304,7 +304,7 @@ fn eight_threads_agree_with_one_and_with_the_rust_api() {
 /// row from the top, interleaved RGB.
 fn render_scene_image() -> Vec<f32> {
     use glam::{DVec3, Vec2, Vec3};
-    use glints::bsdf::{GlintConductor, Material, Metal};
+    use glints::bsdf::{GlintConductor, Material, Metal, UvTransform};
     use glints::ndf::method::{Method, MethodOptions};
     use glints::render::{render, Mode, RenderSettings};
     use glints::scene::light::Light;
@@ -321,7 +321,7 @@ fn render_scene_image() -> Vec<f32> {
         };
         let mut g =
             GlintConductor::new(metal.ior(), map.clone(), 0.02, Method::Exact, &options).unwrap();
-        g.tiling = tiling;
+        g.uv_transform = UvTransform::tiling(tiling);
         g.base = DVec3::splat(base);
         Material::Glint(g)
     };

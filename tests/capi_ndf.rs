@@ -293,7 +293,7 @@ fn material_with(
         evaluator,
         interpolant: Arc::new(glints::ndf::MeshView::new(map.clone(), 4).unwrap()),
         map,
-        tiling: DVec2::ONE,
+        uv_transform: glints::bsdf::UvTransform::IDENTITY,
         sigma_r,
         shadowing: None,
         base: glam::DVec3::ZERO,
@@ -1032,7 +1032,7 @@ fn brdf(m: *const GlintsMaterial, fp: &GlintsFootprint, wi: [f64; 3], wo: [f64; 
 #[test]
 fn brdf_queries_equal_the_rust_glint_conductor() {
     use glam::DVec3;
-    use glints::bsdf::{GlintConductor, LightSpread, Metal, NdfLookup};
+    use glints::bsdf::{GlintConductor, LightSpread, Metal, NdfLookup, UvTransform};
     use glints::ndf::method::{Method, MethodOptions};
     let desc = GlintsMaterialDesc {
         method: GlintsMethod::Exact as u32,
@@ -1055,7 +1055,7 @@ fn brdf_queries_equal_the_rust_glint_conductor() {
     };
     let mut rust =
         GlintConductor::new(Metal::Gold.ior(), map, 0.05, Method::Exact, &options).unwrap();
-    rust.tiling = DVec2::new(2.0, 3.0);
+    rust.uv_transform = UvTransform::tiling(DVec2::new(2.0, 3.0));
     rust.base = DVec3::new(0.1, 0.2, 0.3);
     // Texel and UV footprints of the same Gaussian: x = u·W·2, y = (1 − v)·H·3.
     let (sx, sy) = (24.0 * 2.0, 20.0 * 3.0);

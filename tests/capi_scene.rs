@@ -3,7 +3,9 @@
 //! every bad argument is an error code naming what was wrong.
 
 use glam::{DVec2, DVec3};
-use glints::bsdf::{Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor};
+use glints::bsdf::{
+    Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor, UvTransform,
+};
 use glints::capi::*;
 use glints::ndf::method::{Method, MethodOptions};
 use glints::ndf::procedural::{generate_normals, SurfaceKind};
@@ -96,7 +98,7 @@ fn both_scenes(w: usize, h: usize, spp: u32) -> (*mut GlintsScene, SceneDesc) {
                 &MethodOptions::default(),
             )
             .unwrap();
-            g.tiling = DVec2::splat(2.0);
+            g.uv_transform = UvTransform::tiling(DVec2::splat(2.0));
             g.base = DVec3::new(0.02, 0.03, 0.04);
             g
         }),

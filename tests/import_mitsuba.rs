@@ -392,7 +392,10 @@ fn normalmap_is_a_glint_material() {
         panic!("not a glint material")
     };
     assert!((g.sigma_r - 0.02 / 2f64.sqrt()).abs() < 1e-15);
-    assert_eq!(g.tiling, glam::DVec2::new(6.0, 4.0));
+    assert_eq!(
+        g.uv_transform,
+        glints::bsdf::UvTransform::tiling(glam::DVec2::new(6.0, 4.0))
+    );
     assert_eq!((g.map.width(), g.map.height()), (8, 4));
     assert_eq!(g.ior, Metal::Silver.ior());
     // 2·0.6 − 1 = 0.2, negated: our +t is the opposite of Mitsuba's.

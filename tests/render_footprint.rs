@@ -1,7 +1,7 @@
 //! The footprint's UV derivatives against finite differences of neighbouring pixels' hit
 //! UVs, traced with Embree on a tilted, non-uniformly scaled plane.
 
-use glam::{DVec2, DVec3};
+use glam::{DMat2, DVec2, DVec3};
 use glints::integrators::footprint::{surface_differentials, texel_jacobian, triangle_uv_tangents};
 use glints::scene::camera::Camera;
 use glints::scene::mesh;
@@ -84,7 +84,7 @@ fn uv_derivatives_match_finite_differences() {
                 diff.duv_dy
             );
             // Juv: texels per pixel, texel y counted downwards from v = 1.
-            let j = texel_jacobian(&diff, texels);
+            let j = texel_jacobian(&diff, DMat2::from_diagonal(texels * DVec2::new(1.0, -1.0)));
             assert!((j.x_axis.x - fd_x.x * texels.x).abs() < 0.02 * scale * texels.x + 1e-2);
             assert!((j.y_axis.y + fd_y.y * texels.y).abs() < 0.02 * scale * texels.y + 1e-2);
             checked += 1;
@@ -121,4 +121,72 @@ fn differentials_are_derivatives_at_grazing_views() {
         // u along +x, v along −z: the UV derivatives are the same vectors' components.
         assert!((d.duv_dy - DVec2::new(dpdy.x, -dpdy.z)).length() < 2e-3 * dpdy.length());
     }
+}
+
+/// A UV transform moves the footprint with the texels: the material's UV-to-texel Jacobian
+/// is the derivative of its texel position (finite differences, for a flip, a 30° rotation
+/// and an offset on a non-square map), and the footprint of an anisotropic pixel turns
+/// with it: `Σ' = L Σ Lᵀ` has its long axis along `L` times the UV-space long axis.
+#[test]
+fn uv_transform_rotates_and_mirrors_the_footprint() {
+    use glints::bsdf::{GlintConductor, Metal, UvTransform};
+    use glints::integrators::footprint::{texel_footprint, SurfaceDifferentials};
+    use glints::ndf::procedural::{generate, SurfaceKind};
+    use glints::ndf::{Method, MethodOptions};
+    let map = std::sync::Arc::new(generate(SurfaceKind::Bumps, 32, 16, 1));
+    let mut g = GlintConductor::new(
+        Metal::Silver.ior(),
+        map,
+        0.02,
+        Method::Smooth,
+        &MethodOptions::default(),
+    )
+    .unwrap();
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let flip_rotate = DMat2::from_cols(DVec2::new(c, s), DVec2::new(-s, c))
+        * DMat2::from_diagonal(DVec2::new(3.0, -3.0));
+    g.uv_transform = UvTransform {
+        linear: flip_rotate,
+        offset: DVec2::new(0.25, 3.0),
+    };
+    let uv = DVec2::new(0.3, 0.6);
+    let h = 1e-6;
+    let j = g.uv_to_texel();
+    for (k, step) in [DVec2::X, DVec2::Y].into_iter().enumerate() {
+        let fd = (g.texel_position(uv + step * h) - g.texel_position(uv - step * h)) / (2.0 * h);
+        assert!(
+            (fd - j.col(k)).length() < 1e-6 * fd.length(),
+            "{k}: {fd} vs {}",
+            j.col(k)
+        );
+    }
+    // A pixel 10× longer along v than along u.
+    let diff = SurfaceDifferentials {
+        dpdx: DVec3::X,
+        dpdy: DVec3::Y,
+        duv_dx: DVec2::new(0.001, 0.0),
+        duv_dy: DVec2::new(0.0, 0.01),
+    };
+    let fp = texel_footprint(g.texel_position(uv), texel_jacobian(&diff, j), 0.5);
+    assert_eq!(fp.center(), g.texel_position(uv));
+    let cov = fp.cov();
+    let expected = j * DMat2::from_diagonal(DVec2::new(1e-6, 1e-4) * 0.25) * j.transpose();
+    assert!(
+        (cov - expected)
+            .to_cols_array()
+            .iter()
+            .all(|d| d.abs() < 1e-7),
+        "{cov}"
+    );
+    // The long axis: L (0, 1) (the v direction), i.e. 30° + 90° turned and mirrored (the
+    // non-square map stretches it: 77 : 1 here, 100 : 1 in UV).
+    let axis = (j * DVec2::Y).normalize();
+    let along = axis.dot(cov * axis);
+    let across = axis.perp().dot(cov * axis.perp());
+    assert!(along > 50.0 * across, "along {along}, across {across}");
+    // Negative control: the untransformed material's long axis is texel y (25 : 1), which
+    // the transformed one is not.
+    g.uv_transform = UvTransform::IDENTITY;
+    let plain = texel_footprint(DVec2::ZERO, texel_jacobian(&diff, g.uv_to_texel()), 0.5).cov();
+    assert!(plain.y_axis.y > 20.0 * plain.x_axis.x && axis.dot(DVec2::Y).abs() < 0.9);
 }

@@ -4,7 +4,7 @@
 //! filter and the frames, end to end with the real evaluator.
 
 use glam::{DVec2, DVec3};
-use glints::bsdf::{GlintConductor, Material, Metal};
+use glints::bsdf::{GlintConductor, Material, Metal, UvTransform};
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::{Method, MethodOptions};
 use glints::render::{render, Mode, RenderSettings};
@@ -25,7 +25,7 @@ fn pndf_render_matches_brute_force_reference() {
         &MethodOptions::default(),
     )
     .unwrap();
-    glint.tiling = DVec2::splat(2.0);
+    glint.uv_transform = UvTransform::tiling(DVec2::splat(2.0));
     let material = Material::Glint(glint);
     let mut plane = mesh::plane();
     mesh::transform_mesh(

@@ -1,6 +1,7 @@
 //! Scene files: a valid file loads; malformed files and missing assets give errors naming
 //! the line and field.
 
+use glam::{DMat2, DVec2};
 use glints::bsdf::Material;
 use glints::scene::file::{load, parse};
 use std::path::Path;
@@ -51,7 +52,10 @@ fn valid_scene_loads() {
         panic!("plate is not a glint material")
     };
     assert_eq!(g.map.width(), 32);
-    assert_eq!(g.texels_per_uv().to_array(), [64.0, 32.0]);
+    assert_eq!(
+        g.uv_to_texel(),
+        DMat2::from_diagonal(DVec2::new(64.0, -32.0))
+    );
     assert!(g.shadowing.is_some());
     // Scale 2 applied to the plane.
     let xmax = s.objects[0]
@@ -405,4 +409,53 @@ fn scene_totals_and_the_lens_are_bounded() {
         "look_at = [0, 0, 0]\naperture = 0.1\nfocus_distance = 1e300",
     ));
     assert!(e.contains("focus distance"), "{e}");
+}
+
+/// `uv_transform` as docs/scene-format.md shows it (its example material in place of
+/// `GOOD`'s plate): rows `[a, b, c]`, `[d, e, f]` map `(u, 1 − v)` to map coordinates,
+/// before `tiling`; the texel position follows, and a singular or out-of-range matrix is an
+/// error naming the key.
+#[test]
+fn uv_transform_key_places_the_map() {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/scene-format.md"))
+            .unwrap();
+    let example = doc
+        .split("### Placing the map: `uv_transform`")
+        .nth(1)
+        .and_then(|s| s.split("```toml\n").nth(1))
+        .and_then(|s| s.split("```").next())
+        .unwrap();
+    let plate = GOOD
+        .split("[materials.plate]")
+        .nth(1)
+        .and_then(|s| s.split("[materials.floor]").next())
+        .unwrap();
+    let scene = GOOD.replace(
+        &format!("[materials.plate]{plate}"),
+        &format!("{example}\n"),
+    );
+    assert!(scene.contains("uv_transform = [[0, -1, 0.25], [1, 0, 0.5]]"));
+    let s = parse(&scene, Path::new(".")).unwrap();
+    let Material::Glint(g) = &s.materials[s.objects[0].material] else {
+        panic!("plate is not a glint material")
+    };
+    // (u, v) = (0.1, 0.7): p = (u, 1 − v) = (0.1, 0.3); A p + b = (−0.3 + 0.25, 0.1 + 0.5)
+    // = (−0.05, 0.6); tiling (2, 1): (−0.1, 0.6); times the 32 × 32 map.
+    let texel = g.texel_position(DVec2::new(0.1, 0.7));
+    assert!((texel - DVec2::new(-3.2, 19.2)).length() < 1e-12, "{texel}");
+    // Its Jacobian: texels per unit (u, v), with the v flip.
+    let expected = DMat2::from_cols(DVec2::new(0.0, 32.0), DVec2::new(64.0, 0.0));
+    assert!(
+        g.uv_to_texel().abs_diff_eq(expected, 1e-12),
+        "{}",
+        g.uv_to_texel()
+    );
+    for (bad, says) in [
+        ("[[1, 2, 0], [2, 4, 0]]", "singular"),
+        ("[[1, 0, 0], [0, 1, 1e5]]", "outside"),
+    ] {
+        let e = err_edit("tiling = [2, 1]", &format!("uv_transform = {bad}"));
+        assert!(e.contains("uv_transform") && e.contains(says), "{bad}: {e}");
+    }
 }

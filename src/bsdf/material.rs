@@ -11,7 +11,7 @@ use super::microfacet::{Distribution, Microfacet};
 use super::plastic::Plastic;
 use crate::ndf::method::{self, Method, MethodOptions};
 use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery, Texel};
-use glam::{DVec2, DVec3};
+use glam::{DMat2, DVec2, DVec3};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
@@ -19,7 +19,7 @@ use std::sync::Arc;
 /// `f = F(i·h) G(i, o) D(h) / (4 (n·i)(n·o))` plus an optional Lambert base.
 ///
 /// Build it with [`GlintConductor::new`] (which builds the evaluator through the method
-/// registry [`crate::ndf::method`]), then set `tiling`, `base` or `shadowing` as needed;
+/// registry [`crate::ndf::method`]), then set `uv_transform`, `base` or `shadowing` as needed;
 /// [`GlintConductor::set_method`] swaps the method.
 #[derive(Clone)]
 pub struct GlintConductor {
@@ -35,14 +35,57 @@ pub struct GlintConductor {
     pub interpolant: Arc<MeshView<Arc<NormalMap>>>,
     /// The normal map (also used for the shadowing statistics).
     pub map: Arc<NormalMap>,
-    /// Map repeats per unit of UV, `(u, v)`; texel position = `(u·W·tu, (1 − v)·H·tv)`.
-    pub tiling: DVec2,
+    /// Where a UV point falls on the map: texel position = `(W, H) ⊙ T(u, 1 − v)`
+    /// ([`UvTransform`]; a tiling `(tu, tv)` is the scale `diag(tu, tv)`).
+    pub uv_transform: UvTransform,
     /// Intrinsic roughness `σr`, disk units.
     pub sigma_r: f64,
     /// Smith shadowing from the map's global slope statistics, or `None` for `G = 1`.
     pub shadowing: Option<Microfacet>,
     /// Lambert albedo added to the specular lobe (RGB, 0 for a bare metal).
     pub base: DVec3,
+}
+
+/// An affine map of texture coordinates, `T(p) = A p + b`, applied to `p = (u, 1 − v)` (the
+/// coordinates measured from the image's top-left corner, as Mitsuba's textures measure
+/// them) before the texel mapping: the map's texel position is `(W, H) ⊙ T(p)`. A tiling
+/// `(tu, tv)` is `A = diag(tu, tv)`, `b = 0`; Mitsuba's `to_uv` is `A` and `b` as given.
+/// The pixel footprint is mapped by `A` too: a rotation rotates it, a flip mirrors it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvTransform {
+    /// The linear part `A` (map repeats per unit of `p`).
+    pub linear: DMat2,
+    /// The offset `b`, in map repeats.
+    pub offset: DVec2,
+}
+
+impl UvTransform {
+    /// No change: texel position `(u·W, (1 − v)·H)`.
+    pub const IDENTITY: UvTransform = UvTransform {
+        linear: DMat2::IDENTITY,
+        offset: DVec2::ZERO,
+    };
+
+    /// `tiling.x` repeats of the map along `u` and `tiling.y` along `v`.
+    pub fn tiling(tiling: DVec2) -> UvTransform {
+        UvTransform {
+            linear: DMat2::from_diagonal(tiling),
+            offset: DVec2::ZERO,
+        }
+    }
+
+    /// `T(p) = A p + b`.
+    pub fn apply(&self, p: DVec2) -> DVec2 {
+        self.linear * p + self.offset
+    }
+
+    /// `next ∘ self`: this transform, then `next`.
+    pub fn then(&self, next: &UvTransform) -> UvTransform {
+        UvTransform {
+            linear: next.linear * self.linear,
+            offset: next.apply(self.offset),
+        }
+    }
 }
 
 /// A conductor with an analytic microfacet NDF (the smooth baseline the glints are compared
@@ -109,7 +152,7 @@ impl GlintConductor {
     pub const DEFAULT_METHOD: Method = Method::Auto;
 
     /// A glint conductor over `map` with intrinsic roughness `sigma_r` (disk units), its
-    /// evaluator built by `method` with `options`; tiling 1, Smith shadowing from the map
+    /// evaluator built by `method` with `options`; no UV transform, Smith shadowing from the map
     /// ([`GlintConductor::map_shadowing`]), no Lambert base. Errors name what was wrong
     /// (an unsupported subdivision, a bad `sigma_r`).
     pub fn new(
@@ -132,7 +175,7 @@ impl GlintConductor {
             interpolant,
             shadowing: Some(Self::map_shadowing(&map, sigma_r)),
             map,
-            tiling: DVec2::ONE,
+            uv_transform: UvTransform::IDENTITY,
             sigma_r,
             base: DVec3::ZERO,
         })
@@ -174,15 +217,24 @@ impl GlintConductor {
         }
     }
 
-    /// Texels per unit of UV along `u` and `v`: `(W·tu, H·tv)`.
-    pub fn texels_per_uv(&self) -> DVec2 {
-        DVec2::new(self.map.width() as f64, self.map.height() as f64) * self.tiling
+    /// The map's size in texels, `(W, H)`.
+    fn texel_size(&self) -> DVec2 {
+        DVec2::new(self.map.width() as f64, self.map.height() as f64)
     }
 
-    /// The texel-space position of a UV point (rows counted from the image top).
+    /// The texel-space position of a UV point (rows counted from the image top):
+    /// `(W, H) ⊙ T(u, 1 − v)`.
     pub fn texel_position(&self, uv: DVec2) -> DVec2 {
-        let scale = self.texels_per_uv();
-        DVec2::new(uv.x * scale.x, (1.0 - uv.y) * scale.y)
+        self.texel_size() * self.uv_transform.apply(DVec2::new(uv.x, 1.0 - uv.y))
+    }
+
+    /// The Jacobian of [`Self::texel_position`]: texels per unit of `(u, v)`,
+    /// `diag(W, H) · A · diag(1, −1)`. A footprint of covariance `C` in UV units has
+    /// covariance `J C Jᵀ` in texels.
+    pub fn uv_to_texel(&self) -> DMat2 {
+        DMat2::from_diagonal(self.texel_size())
+            * self.uv_transform.linear
+            * DMat2::from_diagonal(DVec2::new(1.0, -1.0))
     }
 
     /// The smooth baseline with the same metal and base: Beckmann at the map's equivalent

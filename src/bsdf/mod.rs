@@ -12,7 +12,7 @@ pub use fresnel::{
 };
 pub use material::{
     equivalent_alpha, roughness_gaussian, GlintConductor, LightSpread, Material, NdfLookup,
-    SmoothConductor,
+    SmoothConductor, UvTransform,
 };
 pub use microfacet::{erf_inv, Distribution, Microfacet};
 pub use plastic::{Coating, Plastic};

@@ -6,7 +6,7 @@ use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::normal_map::GlintsNormalMap;
 use crate::bsdf::{
     BsdfSample, ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal,
-    NdfLookup, BRDF_SAMPLE_DIMENSIONS,
+    NdfLookup, UvTransform, BRDF_SAMPLE_DIMENSIONS,
 };
 use crate::ndf::method::{Method, MethodOptions};
 use crate::ndf::{Footprint, NormalMap, PndfConfig, PndfQuery};
@@ -354,7 +354,7 @@ fn conductor_for(
     }
     let mut conductor = GlintConductor::new(ior, map.clone(), sigma_r, method, &options)
         .map_err(|e| Failure::invalid(format!("desc: {e}")))?;
-    conductor.tiling = tiling;
+    conductor.uv_transform = UvTransform::tiling(tiling);
     conductor.base = base;
     if desc.shadowing == 0 {
         conductor.shadowing = None;
@@ -415,7 +415,7 @@ const _: () = assert!(
 
 impl GlintsMaterial {
     /// A material answering P-NDF and BRDF queries with `conductor` (its evaluator, map
-    /// size, tiling, roughness, Fresnel, shadowing and base).
+    /// size, UV transform, roughness, Fresnel, shadowing and base).
     ///
     /// This is how a Rust host hands its own [`crate::ndf::PndfEvaluator`] to C code: put it
     /// in a [`GlintConductor`] and box the result with [`GlintsMaterial::into_handle`].
@@ -424,8 +424,11 @@ impl GlintsMaterial {
         if !(c.sigma_r.is_finite() && c.sigma_r > 0.0) {
             return Err(format!("sigma_r = {:?} must be finite and > 0", c.sigma_r));
         }
-        if !(c.tiling.is_finite() && c.tiling.min_element() > 0.0) {
-            return Err(format!("tiling = {:?} must be finite and > 0", c.tiling));
+        let t = c.uv_transform;
+        if !(t.linear.is_finite() && t.offset.is_finite() && t.linear.determinant() != 0.0) {
+            return Err(format!(
+                "uv_transform = {t:?} must be finite and invertible"
+            ));
         }
         Ok(GlintsMaterial {
             material: Material::Glint(conductor),
@@ -483,11 +486,12 @@ impl GlintsMaterial {
         let (center, cov) = match fp.space {
             0 => (DVec2::from(fp.center), [xx, xy, yy]),
             1 => {
-                let scale = self.conductor().texels_per_uv();
-                let (w, h) = (scale.x, scale.y);
+                let j = self.conductor().uv_to_texel();
+                let uv_cov = DMat2::from_cols(DVec2::new(xx, xy), DVec2::new(xy, yy));
+                let c = j * uv_cov * j.transpose();
                 (
                     self.conductor().texel_position(DVec2::from(fp.center)),
-                    [xx * w * w, -xy * w * h, yy * h * h],
+                    [c.x_axis.x, 0.5 * (c.x_axis.y + c.y_axis.x), c.y_axis.y],
                 )
             }
             v => {

@@ -15,6 +15,7 @@
 use super::{LoadOptions, Loaded};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
+    UvTransform,
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter};
@@ -1368,7 +1369,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             &MethodOptions::default(),
         )
         .map_err(|e| self.error(node, &e))?;
-        g.tiling = tiling;
+        g.uv_transform = UvTransform::tiling(tiling);
         Ok(Material::Glint(g))
     }
 

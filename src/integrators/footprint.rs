@@ -3,8 +3,9 @@
 //! The auxiliary rays are intersected with the tangent plane at the hit; their offsets from
 //! the main ray's intersection, over the rays' film step, give ∂p/∂x and ∂p/∂y (world units
 //! per pixel). The hit triangle's UVs give ∂p/∂u and ∂p/∂v; a least
-//! squares solve (as pbrt does) turns the two into ∂(u,v)/∂(x,y). Scaling by the map size
-//! and tiling gives `Juv` in texels per pixel, and the footprint covariance is
+//! squares solve (as pbrt does) turns the two into ∂(u,v)/∂(x,y). The material's UV-to-texel
+//! Jacobian (map size, tiling or UV transform) gives `Juv` in texels per pixel, and the
+//! footprint covariance is
 //! `Σ = σf² · Juv Juvᵀ`, `σf` the pixel filter's standard deviation in pixels.
 
 use crate::ndf::Footprint;
@@ -89,10 +90,10 @@ pub fn surface_differentials(
 }
 
 /// `Juv` in texels per pixel: columns are the texel-space motion per pixel step in `x` and
-/// in `y`. Texel `x = u · texels_per_uv.x`, texel `y = (1 − v) · texels_per_uv.y`.
-pub fn texel_jacobian(diff: &SurfaceDifferentials, texels_per_uv: DVec2) -> DMat2 {
-    let col = |duv: DVec2| DVec2::new(duv.x * texels_per_uv.x, -duv.y * texels_per_uv.y);
-    DMat2::from_cols(col(diff.duv_dx), col(diff.duv_dy))
+/// in `y`, given `uv_to_texel`, the texels per unit of `(u, v)` (for a tiling,
+/// `diag(W·tu, −H·tv)`: texel `y` counts down from `v = 1`).
+pub fn texel_jacobian(diff: &SurfaceDifferentials, uv_to_texel: DMat2) -> DMat2 {
+    uv_to_texel * DMat2::from_cols(diff.duv_dx, diff.duv_dy)
 }
 
 /// Smallest footprint variance kept along any axis (texels²): keeps `Σ` positive definite
@@ -152,7 +153,7 @@ mod tests {
         assert_eq!(d.duv_dx, DVec2::ZERO);
         let f = texel_footprint(
             DVec2::new(3.0, 4.0),
-            texel_jacobian(&d, DVec2::splat(512.0)),
+            texel_jacobian(&d, DMat2::from_diagonal(DVec2::new(512.0, -512.0))),
             0.5,
         );
         assert!(f.cov().determinant() > 0.0);

@@ -99,7 +99,7 @@ impl<'a> SurfacePoint<'a> {
             (Material::Glint(g), LookupKind::Footprint { ray, filter_sigma }) => {
                 let uv = hit.uv.map_or(DVec2::ZERO, |uv| uv.as_dvec2());
                 let diff = surface_differentials(p, ng, ray, tangents);
-                let juv = texel_jacobian(&diff, g.texels_per_uv());
+                let juv = texel_jacobian(&diff, g.uv_to_texel());
                 Some(NdfLookup::Pndf(texel_footprint(
                     g.texel_position(uv),
                     juv,

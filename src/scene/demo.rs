@@ -5,7 +5,7 @@
 
 use super::mesh;
 use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
-use crate::bsdf::{GlintConductor, Material, Metal};
+use crate::bsdf::{GlintConductor, Material, Metal, UvTransform};
 use crate::lights::{Environment, EnvironmentMap, Light, Sky};
 use crate::ndf::procedural::{generate, SurfaceKind};
 use crate::ndf::MethodOptions;
@@ -34,7 +34,7 @@ fn glint(
         GlintConductor::DEFAULT_METHOD,
         &MethodOptions::default(),
     )?;
-    g.tiling = tiling;
+    g.uv_transform = UvTransform::tiling(tiling);
     g.base = base * metal.ior().fresnel(1.0);
     Ok(Material::Glint(g))
 }

@@ -10,6 +10,7 @@ use super::mesh;
 use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
+    UvTransform,
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter, Rectangle, Sky};
@@ -18,7 +19,7 @@ use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
 use crate::text::{num, nums};
 use crate::trace::TriangleMesh;
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DMat2, DMat3, DVec2, DVec3};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -159,6 +160,8 @@ enum MaterialFile {
         flip_y: bool,
         #[serde(default = "default_tiling")]
         tiling: Vec2OrScalar,
+        /// Rows `[a, b, c]`, `[d, e, f]` of the affine map of `(u, 1 − v)`, before `tiling`.
+        uv_transform: Option<Box<[[f64; 3]; 2]>>,
         #[serde(default = "default_sigma_r")]
         sigma_r: f64,
         #[serde(default = "default_method")]
@@ -345,6 +348,31 @@ pub const MAX_SEGMENTS: u32 = 4096;
 /// Largest `tiling` (map repeats per UV unit): keeps texel coordinates exact in f32/f64
 /// for maps up to 8192 texels wide.
 pub const MAX_TILING: f64 = 1e4;
+/// Checks a UV transform: every entry of `A` and `b` finite and within ±[`MAX_TILING`] (map
+/// repeats), and `A` invertible (`|det A| > 1e-9 · max|aᵢⱼ|²`: a singular map would squash
+/// the texture onto a line).
+pub fn check_uv_transform(t: &UvTransform) -> Result<(), String> {
+    let entries = [t.linear.to_cols_array().as_slice(), &t.offset.to_array()].concat();
+    if let Some(v) = entries
+        .iter()
+        .find(|v| !(v.is_finite() && v.abs() <= MAX_TILING))
+    {
+        return Err(format!(
+            "entry {} is not finite or outside ±{MAX_TILING:e}",
+            num(*v)
+        ));
+    }
+    let largest = t
+        .linear
+        .to_cols_array()
+        .iter()
+        .fold(0f64, |m, v| m.max(v.abs()));
+    if t.linear.determinant().abs() <= 1e-9 * largest * largest {
+        return Err("the linear part is singular (it would squash the map onto a line)".into());
+    }
+    Ok(())
+}
+
 /// Largest light intensity, irradiance and background radiance (per channel): keeps every
 /// pixel finite in f32.
 pub const MAX_RADIANCE: f64 = 1e12;
@@ -996,6 +1024,7 @@ fn build_material(
             encoding,
             flip_y,
             tiling,
+            uv_transform,
             sigma_r,
             method,
             tolerance,
@@ -1092,8 +1121,16 @@ fn build_material(
             };
             let ior = build_ior(metal)?;
             let base = reflectance(*albedo, "base")?;
+            let mut transform = UvTransform::IDENTITY;
+            if let Some(&[[a, b, c], [d, e, f]]) = uv_transform.as_deref() {
+                transform = UvTransform {
+                    linear: DMat2::from_cols(DVec2::new(a, d), DVec2::new(b, e)),
+                    offset: DVec2::new(c, f),
+                };
+                check_uv_transform(&transform).map_err(|e| format!("uv_transform: {e}"))?;
+            }
             let mut g = GlintConductor::new(ior, Arc::new(map), *sigma_r, method, &options)?;
-            g.tiling = tiling;
+            g.uv_transform = transform.then(&UvTransform::tiling(tiling));
             g.base = base;
             if !shadowing {
                 g.shadowing = None;
