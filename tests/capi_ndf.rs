@@ -294,6 +294,7 @@ fn material_with(
         interpolant: Arc::new(glints::ndf::MeshView::new(map.clone(), 4).unwrap()),
         map,
         uv_transform: glints::bsdf::UvTransform::IDENTITY,
+        bitangent: glints::bsdf::Bitangent::AlongV,
         sigma_r,
         shadowing: None,
         base: glam::DVec3::ZERO,

@@ -398,15 +398,16 @@ fn normalmap_is_a_glint_material() {
     );
     assert_eq!((g.map.width(), g.map.height()), (8, 4));
     assert_eq!(g.ior, Metal::Silver.ior());
-    // 2·0.6 − 1 = 0.2, negated: our +t is the opposite of Mitsuba's.
+    // 2·0.6 − 1 = 0.2 along Mitsuba's t = n × ∂p/∂u.
     let glints::ndf::Texel::Valid([s, t]) = g.map.texels()[0] else {
         panic!("invalid texel")
     };
     let n = DVec3::new(0.0, 0.2, 0.9).normalize();
     assert!(
-        (s as f64).abs() < 1e-6 && (t as f64 + n.y).abs() < 1e-4,
+        (s as f64).abs() < 1e-6 && (t as f64 - n.y).abs() < 1e-4,
         "{s} {t}"
     );
+    assert_eq!(g.bitangent, glints::bsdf::Bitangent::NormalCrossTangent);
     // Without raw = true: an error, a warning when lenient.
     let text = scene(
         r#"<shape type="rectangle"><bsdf type="normalmap"><texture type="bitmap" name="normalmap">
@@ -830,4 +831,67 @@ fn mesh_bytes_are_totalled_before_any_is_read() {
         Err(e) => e,
     };
     assert!(!e.contains("together") && e.contains("bad.ply"), "{e}");
+}
+
+/// A normal map reads in Mitsuba's frame `(∂p/∂u, n × ∂p/∂u, n)` whatever the UV layout's
+/// handedness: a rectangle and an OBJ quad over the same square, the quad's UVs mirrored in
+/// v (as most OBJ exports are once Mitsuba flips them), render the same tilted map alike. A
+/// directional light sits in the mirror direction of the map's normal (tilted 12° towards
+/// `s + 1.33 t`), so only a map read the right way round reflects it to the camera. Read
+/// along ∂p/∂v instead (the TOML convention), the quad is right but the rectangle, whose v
+/// the importer flips, is dark: no fixed flip of the map serves both layouts.
+#[test]
+fn normal_map_frame_ignores_uv_handedness() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sin, cos) = 12f64.to_radians().sin_cos();
+    let n = DVec3::new(0.6 * sin, 0.8 * sin, cos);
+    let rgb: Vec<f32> = (0..16)
+        .flat_map(|_| (n * 0.5 + 0.5).as_vec3().to_array())
+        .collect();
+    glints::io::write_exr_rgb(&dir.path().join("tilt.exr"), 4, 4, &rgb).unwrap();
+    // The view is +z; the light comes from its mirror image about n (the rectangle's s is
+    // +x and Mitsuba's t = n × s is +y).
+    let from = n * (2.0 * n.z) - DVec3::Z;
+    // Mitsuba's rectangle: corners (±1, ±1), u = (x + 1)/2, v = (y + 1)/2 (Mitsuba's v).
+    // The quad's file v is (y + 1)/2 too, which Mitsuba's flip_tex_coords turns into
+    // (1 − y)/2: mirrored.
+    std::fs::write(
+        dir.path().join("quad.obj"),
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+         f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let render_mean = |shape: &str, file: &str, bitangent: Option<glints::bsdf::Bitangent>| {
+        let text = format!(
+            r#"<scene version="3.0.0"><integrator type="direct"/>
+<sensor type="perspective"><float name="fov" value="20"/>
+<transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+<sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+<film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/></film></sensor>
+<emitter type="directional"><vector name="direction" x="{}" y="{}" z="{}"/><rgb name="irradiance" value="1"/></emitter>
+<shape type="{shape}">{file}<bsdf type="normalmap"><texture type="bitmap" name="normalmap">
+<string name="filename" value="tilt.exr"/><boolean name="raw" value="true"/></texture>
+<bsdf type="roughconductor"><float name="alpha" value="0.1"/></bsdf></bsdf></shape></scene>"#,
+            -from.x, -from.y, -from.z
+        );
+        let mut d = parse(&text, dir.path(), &opts(&[], false)).unwrap().scene;
+        if let (Some(b), Material::Glint(g)) = (bitangent, &mut d.materials[0]) {
+            g.bitangent = b;
+        }
+        let m = mean(&render_desc(&d).2);
+        (m.x + m.y + m.z) / 3.0
+    };
+    let file = r#"<string name="filename" value="quad.obj"/>"#;
+    let rect = render_mean("rectangle", "", None);
+    let quad = render_mean("obj", file, None);
+    assert!(rect > 0.1, "the highlight is missing: {rect}");
+    assert!(
+        (quad / rect - 1.0).abs() < 0.01,
+        "rectangle {rect}, OBJ quad {quad}"
+    );
+    let along_v =
+        |shape: &str, file: &str| render_mean(shape, file, Some(glints::bsdf::Bitangent::AlongV));
+    assert_eq!(along_v("obj", file), quad);
+    let dark = along_v("rectangle", "");
+    assert!(dark < 0.1 * rect, "control: {dark} vs {rect}");
 }

@@ -38,12 +38,27 @@ pub struct GlintConductor {
     /// Where a UV point falls on the map: texel position = `(W, H) ⊙ T(u, 1 − v)`
     /// ([`UvTransform`]; a tiling `(tu, tv)` is the scale `diag(tu, tv)`).
     pub uv_transform: UvTransform,
+    /// Which way the map's `+t` runs on the surface.
+    pub bitangent: Bitangent,
     /// Intrinsic roughness `σr`, disk units.
     pub sigma_r: f64,
     /// Smith shadowing from the map's global slope statistics, or `None` for `G = 1`.
     pub shadowing: Option<Microfacet>,
     /// Lambert albedo added to the specular lobe (RGB, 0 for a bare metal).
     pub base: DVec3,
+}
+
+/// Which way a glint material's map `+t` (the normals' `y`) runs on the surface; `+s` runs
+/// along ∂p/∂u.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Bitangent {
+    /// Towards ∂p/∂v: `y = ±n × x` on the side of ∂p/∂v (OpenGL-convention maps, the TOML
+    /// format).
+    #[default]
+    AlongV,
+    /// `y = n × x` wherever ∂p/∂v points (Mitsuba's shading frame, so a mirrored UV layout
+    /// reads the map as Mitsuba does).
+    NormalCrossTangent,
 }
 
 /// An affine map of texture coordinates, `T(p) = A p + b`, applied to `p = (u, 1 − v)` (the
@@ -152,7 +167,8 @@ impl GlintConductor {
     pub const DEFAULT_METHOD: Method = Method::Auto;
 
     /// A glint conductor over `map` with intrinsic roughness `sigma_r` (disk units), its
-    /// evaluator built by `method` with `options`; no UV transform, Smith shadowing from the map
+    /// evaluator built by `method` with `options`; no UV transform, `+t` along ∂p/∂v, Smith
+    /// shadowing from the map
     /// ([`GlintConductor::map_shadowing`]), no Lambert base. Errors name what was wrong
     /// (an unsupported subdivision, a bad `sigma_r`).
     pub fn new(
@@ -176,6 +192,7 @@ impl GlintConductor {
             shadowing: Some(Self::map_shadowing(&map, sigma_r)),
             map,
             uv_transform: UvTransform::IDENTITY,
+            bitangent: Bitangent::AlongV,
             sigma_r,
             base: DVec3::ZERO,
         })

@@ -11,8 +11,8 @@ pub use fresnel::{
     fresnel_conductor, fresnel_dielectric, fresnel_diffuse_reflectance, ComplexIor, Metal,
 };
 pub use material::{
-    equivalent_alpha, roughness_gaussian, GlintConductor, LightSpread, Material, NdfLookup,
-    SmoothConductor, UvTransform,
+    equivalent_alpha, roughness_gaussian, Bitangent, GlintConductor, LightSpread, Material,
+    NdfLookup, SmoothConductor, UvTransform,
 };
 pub use microfacet::{erf_inv, Distribution, Microfacet};
 pub use plastic::{Coating, Plastic};

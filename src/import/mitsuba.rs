@@ -14,8 +14,8 @@
 
 use super::{LoadOptions, Loaded};
 use crate::bsdf::{
-    ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
-    UvTransform,
+    Bitangent, ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet,
+    SmoothConductor, UvTransform,
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter};
@@ -1347,11 +1347,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 &format!("the normal maps exceed {MAX_SCENE_TEXELS} texels together"),
             ));
         }
-        // Mitsuba decodes n = 2·rgb − 1 whatever the pixel type; its +t is n × ∂p/∂u, the
-        // opposite of our ∂p/∂v after v → 1 − v, hence flip_y.
+        // Mitsuba decodes n = 2·rgb − 1 whatever the pixel type, in its shading frame
+        // (∂p/∂u, n × ∂p/∂u, n): the material's Bitangent::NormalCrossTangent.
         let options = NormalMapOptions {
             encoding: Encoding::Unorm,
-            flip_y: true,
+            flip_y: false,
             addressing: Addressing::Wrap,
         };
         let map =
@@ -1370,6 +1370,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         )
         .map_err(|e| self.error(node, &e))?;
         g.uv_transform = UvTransform::tiling(tiling);
+        g.bitangent = Bitangent::NormalCrossTangent;
         Ok(Material::Glint(g))
     }
 

@@ -4,7 +4,7 @@
 use super::footprint::{
     surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
 };
-use crate::bsdf::{Material, NdfLookup};
+use crate::bsdf::{Bitangent, Material, NdfLookup};
 use crate::scene::camera::RayDifferential;
 use crate::scene::RenderScene;
 use crate::trace::Hit;
@@ -93,8 +93,12 @@ impl<'a> SurfacePoint<'a> {
             let uv = tri.map(|i| uvs[i as usize].as_dvec2());
             triangle_uv_tangents(pos, uv)
         });
-        // Shading frame: x along ∂p/∂u projected on the tangent plane, y towards ∂p/∂v.
-        let (tx, ty) = frame(ns, tangents);
+        // Shading frame: x along ∂p/∂u projected on the tangent plane, y towards ∂p/∂v
+        // (or n × x for a glint material whose map is read in Mitsuba's frame).
+        let (tx, mut ty) = frame(ns, tangents);
+        if matches!(material, Material::Glint(g) if g.bitangent == Bitangent::NormalCrossTangent) {
+            ty = ns.cross(tx);
+        }
         let lookup = match (material, kind) {
             (Material::Glint(g), LookupKind::Footprint { ray, filter_sigma }) => {
                 let uv = hit.uv.map_or(DVec2::ZERO, |uv| uv.as_dvec2());
