@@ -1,9 +1,12 @@
 //! Mitsuba XML import (docs/mitsuba-import.md) and PLY meshes: every documented element on
-//! a small scene, the committed comparison scenes against their closed form and Mitsuba 3's
-//! recorded means, and the errors.
+//! a small scene, every class of warned and refused parameter, `--strict`, the committed
+//! comparison scenes against their closed form and Mitsuba 3's recorded means and block
+//! means (scripts/mitsuba_agreement.py), and the errors.
 
-use glam::{DVec3, Vec3};
-use glints::bsdf::{Distribution, Material, Metal};
+use glam::{DMat2, DVec2, DVec3, Vec3};
+use glints::bsdf::{
+    Bitangent, Coating, ComplexIor, Distribution, Material, Metal, SmoothConductor, UvTransform,
+};
 use glints::import::mitsuba::{parse, EQUAL_ENERGY_SRGB, MIRROR_ALPHA};
 use glints::import::{load_any, LoadOptions};
 use glints::lights::{Environment, Light};
@@ -13,11 +16,11 @@ use glints::scene::{Integrator, SceneDesc};
 use glints::trace::Device;
 use std::path::Path;
 
-fn opts(defines: &[&str], lenient: bool) -> LoadOptions {
+fn opts(defines: &[&str], strict: bool) -> LoadOptions {
     LoadOptions {
         method: None,
         defines: defines.iter().map(|s| s.to_string()).collect(),
-        lenient,
+        strict,
     }
 }
 
@@ -171,15 +174,16 @@ fn sensor_film_sampler() {
         "up=\"0, 1, 0\"/><scale x=\"-1\"/></transform>",
     ));
     assert!(e.contains("mirrors") && e.starts_with("2: <sensor"), "{e}");
-    // Crop windows are refused, even when lenient.
-    let crop = sensor("x", 8, 8).replace(
-        "</film>",
-        "<integer name=\"crop_width\" value=\"4\"/></film>",
-    );
-    let e = parse(&crop, Path::new("."), &opts(&[], true))
-        .err()
-        .unwrap();
-    assert!(e.contains("crop windows"), "{e}");
+    // A crop window is refused; one covering the whole film is no crop.
+    let crop = |w: u32| {
+        sensor("x", 8, 8).replace(
+            "</film>",
+            &format!("<integer name=\"crop_width\" value=\"{w}\"/></film>"),
+        )
+    };
+    let e = load_err(&crop(4));
+    assert!(e.contains("crop windows are not supported"), "{e}");
+    assert_eq!(load(&crop(8), Path::new(".")).film.width, 8);
 }
 
 /// `<default>` and `$name`, overridden by `-D`; undefined names and bad `-D` are errors.
@@ -309,7 +313,8 @@ fn shapes() {
 }
 
 /// BSDF mapping: diffuse, conductor (α = MIRROR_ALPHA), roughconductor (material presets,
-/// eta/k, alpha, distribution), plastic/roughplastic, twosided, a shared `<ref>`.
+/// eta/k, alpha, distribution), plastic (smooth coating, mirror lobe α = MIRROR_ALPHA) and
+/// roughplastic (rough coating), twosided, a shared `<ref>`.
 #[test]
 fn bsdfs() {
     let d = load(
@@ -346,17 +351,21 @@ fn bsdfs() {
         (DVec3::new(1.0, 2.0, 3.0), DVec3::new(4.0, 5.0, 6.0))
     );
     assert_eq!(c.microfacet.alpha, MIRROR_ALPHA);
-    let p = smooth(3);
-    assert!(close(p.ior.eta, DVec3::splat(1.5 / 1.000277), 1e-12) && p.ior.k == DVec3::ZERO);
+    let plastic = |i: usize| match &d.materials[d.objects[i].material] {
+        Material::Plastic(p) => p.clone(),
+        _ => panic!("object {i} is not a plastic"),
+    };
+    let p = plastic(3);
+    assert!((p.eta - 1.5 / 1.000277).abs() < 1e-12);
     assert_eq!(
-        (p.microfacet.alpha, p.base),
-        (0.3, DVec3::new(0.1, 0.2, 0.3))
+        (p.microfacet.alpha, p.diffuse_reflectance, p.nonlinear),
+        (0.3, DVec3::new(0.1, 0.2, 0.3), false)
     );
-    assert!(close(
-        smooth(4).ior.eta,
-        DVec3::splat(1.5046 / 1.000277),
-        1e-12
-    ));
+    assert!(matches!(p.coating(), Coating::Rough { .. }));
+    let p = plastic(4);
+    assert!((p.eta - 1.5046 / 1.000277).abs() < 1e-12);
+    assert_eq!(p.microfacet.alpha, MIRROR_ALPHA);
+    assert!(matches!(p.coating(), Coating::Smooth));
     // Mitsuba's defaults: material "none" (F = 1), Beckmann α = 0.1.
     let n = smooth(5);
     assert_eq!(
@@ -371,7 +380,7 @@ fn bsdfs() {
 }
 
 /// A normalmap with a bitmap around a roughconductor is a glint material: σr = α/√2, the
-/// map read raw (2·rgb − 1), tiling from the bitmap's to_uv scale times `tiles`.
+/// map read raw (2·rgb − 1), the UV transform from the bitmap's to_uv then `tiles`.
 #[test]
 fn normalmap_is_a_glint_material() {
     let dir = tempfile::tempdir().unwrap();
@@ -392,10 +401,7 @@ fn normalmap_is_a_glint_material() {
         panic!("not a glint material")
     };
     assert!((g.sigma_r - 0.02 / 2f64.sqrt()).abs() < 1e-15);
-    assert_eq!(
-        g.uv_transform,
-        glints::bsdf::UvTransform::tiling(glam::DVec2::new(6.0, 4.0))
-    );
+    assert_eq!(g.uv_transform, UvTransform::tiling(DVec2::new(6.0, 4.0)));
     assert_eq!((g.map.width(), g.map.height()), (8, 4));
     assert_eq!(g.ior, Metal::Silver.ior());
     // 2·0.6 − 1 = 0.2 along Mitsuba's t = n × ∂p/∂u.
@@ -407,16 +413,21 @@ fn normalmap_is_a_glint_material() {
         (s as f64).abs() < 1e-6 && (t as f64 - n.y).abs() < 1e-4,
         "{s} {t}"
     );
-    assert_eq!(g.bitangent, glints::bsdf::Bitangent::NormalCrossTangent);
-    // Without raw = true: an error, a warning when lenient.
+    assert_eq!(g.bitangent, Bitangent::NormalCrossTangent);
+    // Without raw = true: a warning (read raw all the same), an error with --strict.
     let text = scene(
         r#"<shape type="rectangle"><bsdf type="normalmap"><texture type="bitmap" name="normalmap">
 <string name="filename" value="n.exr"/></texture><bsdf type="conductor"/></bsdf></shape>"#,
     );
-    assert!(parse(&text, dir.path(), &opts(&[], false)).is_err());
-    let l = parse(&text, dir.path(), &opts(&[], true)).unwrap();
-    assert!(l.warnings[0].contains("raw"), "{:?}", l.warnings);
+    let l = parse(&text, dir.path(), &opts(&[], false)).unwrap();
+    assert!(
+        l.warnings[0].contains("raw = false is ignored"),
+        "{:?}",
+        l.warnings
+    );
     assert!(matches!(l.scene.materials[0], Material::Glint(_)));
+    let e = parse(&text, dir.path(), &opts(&[], true)).err().unwrap();
+    assert!(e.contains("raw") && e.contains("--strict"), "{e}");
 }
 
 /// point (position, intensity), directional (direction = where light travels), constant
@@ -477,7 +488,8 @@ fn emitters() {
     assert!(e.contains("to_world must be a rotation"), "{e}");
 }
 
-/// direct and path (max_depth; −1 is our longest path); no integrator is Mitsuba's path.
+/// direct and path (max_depth; −1 is our longest path), volpath as path; no integrator is
+/// Mitsuba's path.
 #[test]
 fn integrators() {
     let with = |i: &str| {
@@ -495,18 +507,21 @@ fn integrators() {
     let p = with(r#"<integrator type="path"><integer name="max_depth" value="-1"/></integrator>"#);
     assert_eq!(p.integrator, Integrator::Path { max_depth: 1024 });
     assert_eq!(with("").integrator, Integrator::Path { max_depth: 1024 });
+    let p =
+        with(r#"<integrator type="volpath"><integer name="max_depth" value="4"/></integrator>"#);
+    assert_eq!(p.integrator, Integrator::Path { max_depth: 4 });
     let e = load_err(&scene(
-        r#"<integrator type="volpath"/><shape type="rectangle"/>"#,
+        r#"<integrator type="ptracer"/><shape type="rectangle"/>"#,
     ));
     assert!(
-        e.starts_with("7: <integrator type=\"volpath\">") && e.contains("not supported"),
+        e.starts_with("7: <integrator type=\"ptracer\">") && e.contains("not supported"),
         "{e}"
     );
 }
 
-/// Errors name the element and line; `--lenient` turns ignorable ones into warnings.
+/// Errors name the element and line; a parameter Mitsuba does not have is refused.
 #[test]
-fn errors_and_lenient() {
+fn errors_name_element_and_line() {
     let e = load_err(&scene(
         r#"<shape type="rectangle"><bsdf type="dielectric"/></shape>"#,
     ));
@@ -519,15 +534,9 @@ fn errors_and_lenient() {
     );
     let e = load_err(&text);
     assert!(
-        e.contains("parameter 'shininess'") && e.contains("--lenient"),
+        e.starts_with("7: <float name=\"shininess\">")
+            && e.contains("'shininess' is not a parameter of <bsdf type=\"diffuse\">"),
         "{e}"
-    );
-    let l = parse(&text, Path::new("."), &opts(&[], true)).unwrap();
-    assert_eq!(l.warnings.len(), 1);
-    assert!(
-        l.warnings[0].starts_with("7: <float name=\"shininess\">"),
-        "{:?}",
-        l.warnings
     );
     for (bad, says) in [
         (
@@ -688,8 +697,8 @@ intensity = 1
     assert_eq!(d.objects[0].mesh.indices.len(), 2);
 }
 
-/// The rest of the documented subset: thinlens, hdrfilm and sampler defaults, ignorable
-/// parameters under `--lenient`, 9-number matrices, obj `flip_tex_coords`, equal
+/// The rest of the documented subset: thinlens, hdrfilm and sampler defaults, 9-number
+/// matrices, obj and ply `flip_tex_coords`, equal
 /// `alpha_u`/`alpha_v` (unequal refused), `specular_reflectance`, emitters' `to_world` and
 /// `<float>` powers, and the XML bounds.
 #[test]
@@ -736,38 +745,36 @@ fn remaining_subset_and_bounds() {
         )));
         assert!(e.contains("not supported"), "{e}");
     }
-    // Ignorable parameters: errors, or one warning each when lenient.
-    let ignorable = r#"<scene version="3.0.0"><integrator type="direct"><integer name="emitter_samples" value="2"/></integrator>
-<sensor type="perspective"><float name="fov" value="30"/><float name="near_clip" value="0.1"/>
-<sampler type="stratified"><integer name="sample_count" value="9"/><integer name="seed" value="3"/></sampler>
-<film type="hdrfilm"><string name="pixel_format" value="rgb"/></film></sensor>
-<emitter type="constant"><rgb name="radiance" value="1"/></emitter>
-<shape type="rectangle"><bsdf type="roughplastic"><boolean name="sample_visible" value="true"/>
-<boolean name="nonlinear" value="true"/></bsdf></shape></scene>"#;
-    let e = load_err(ignorable);
-    assert!(e.contains("--lenient"), "{e}");
-    let l = parse(ignorable, Path::new("."), &opts(&[], true)).unwrap();
-    assert_eq!(l.warnings.len(), 7, "{:#?}", l.warnings);
-    assert_eq!(l.scene.film.spp, 9);
-    // flip_tex_coords = false: the OBJ's v is flipped as for Mitsuba's own UVs.
+    // flip_tex_coords = false on an OBJ: its v is flipped as for Mitsuba's own UVs; = true
+    // on a PLY: used as stored (Mitsuba flips it).
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("t.obj"),
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0.25\nvt 1 0.25\nvt 0 1\nf 1/1 2/2 3/3\n",
     )
     .unwrap();
+    std::fs::write(
+        dir.path().join("t.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nproperty float u\nproperty float v\nelement face 1\n\
+         property list uchar int vertex_indices\nend_header\n0 0 0 0 0.25\n1 0 0 1 0.25\n0 1 0 0 1\n3 0 1 2\n",
+    )
+    .unwrap();
     let d = load(
         &scene(
             r#"<shape type="obj"><string name="filename" value="t.obj"/>
-<boolean name="flip_tex_coords" value="false"/></shape>"#,
+<boolean name="flip_tex_coords" value="false"/></shape>
+<shape type="ply"><string name="filename" value="t.ply"/>
+<boolean name="flip_tex_coords" value="true"/></shape>"#,
         ),
         dir.path(),
     );
     assert_eq!(d.objects[0].mesh.uvs.as_ref().unwrap()[0].y, 0.75);
-    // --lenient on a TOML scene is refused.
+    assert_eq!(d.objects[1].mesh.uvs.as_ref().unwrap()[0].y, 0.25);
+    // --strict on a TOML scene is refused; --lenient (the default) is accepted.
     let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
     let e = load_any(&toml, &opts(&[], true)).err().unwrap();
-    assert!(e.contains("--lenient applies to Mitsuba XML"), "{e}");
+    assert!(e.contains("--strict applies to Mitsuba XML"), "{e}");
     // Bounds: XML node count, substituted value size.
     let many = format!(
         "<scene version=\"3.0.0\">{}</scene>",
@@ -833,6 +840,478 @@ fn mesh_bytes_are_totalled_before_any_is_read() {
     assert!(!e.contains("together") && e.contains("bad.ply"), "{e}");
 }
 
+/// A scene whose parts between markers a case replaces: `<!--TOP-->` (the integrator),
+/// `<!--SENSOR-->`, `<!--SAMPLER-->` (the whole sampler), `<!--FILM-->`, `<!--RFILTER-->`,
+/// `<!--SHAPE-->`, `<!--BSDF-->` (the whole BSDF) and `<!--EMITTER-->`. As it stands it
+/// loads without a warning.
+const TEMPLATE: &str = r#"<scene version="3.0.0"><!--TOP-->
+<sensor type="perspective"><float name="fov" value="40"/><!--SENSOR-->
+<transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+<!--SAMPLER-->
+<film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="12"/><!--FILM--><!--RFILTER--></film>
+</sensor>
+<emitter type="point"><point name="position" x="0" y="0" z="3"/><rgb name="intensity" value="1"/><!--EMITTER--></emitter>
+<shape type="rectangle"><!--SHAPE--><!--BSDF--></shape>
+</scene>"#;
+
+fn variant(edits: &[(&str, &str)]) -> String {
+    edits
+        .iter()
+        .fold(TEMPLATE.to_string(), |s, (marker, text)| {
+            assert!(s.contains(marker), "{marker}");
+            s.replace(marker, text)
+        })
+}
+
+/// A directory with the normal map `n.exr` and the environment `env.exr` the cases use.
+fn assets() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let rgb: Vec<f32> = (0..8 * 4).flat_map(|_| [0.5, 0.55, 0.95]).collect();
+    glints::io::write_exr_rgb(&dir.path().join("n.exr"), 8, 4, &rgb).unwrap();
+    glints::io::write_exr_rgb(&dir.path().join("env.exr"), 8, 4, &rgb).unwrap();
+    dir
+}
+
+/// A normal-mapped conductor with `bitmap` inside the bitmap and `extra` in the normalmap.
+fn normal_mapped(bitmap: &str, extra: &str) -> String {
+    format!(
+        r#"<bsdf type="normalmap">{extra}<texture type="bitmap" name="normalmap">
+<string name="filename" value="n.exr"/>{bitmap}</texture><bsdf type="roughconductor"/></bsdf>"#
+    )
+}
+
+/// Every class of warned parameter (docs/mitsuba-import.md, "Parameters"): by default the
+/// scene loads with exactly that one warning, naming the element, its line and why; with
+/// `--strict` it is an error saying so. The template itself loads without a warning.
+#[test]
+fn every_warned_parameter_class_warns_and_strict_refuses() {
+    let dir = assets();
+    let plain = parse(&variant(&[]), dir.path(), &opts(&[], false)).unwrap();
+    assert!(plain.warnings.is_empty(), "{:?}", plain.warnings);
+    let raw = r#"<boolean name="raw" value="true"/>"#;
+    let cases: Vec<(&str, (&str, String), &str)> = vec![
+        (
+            "film output format",
+            ("<!--FILM-->", r#"<string name="pixel_format" value="rgb"/>"#.into()),
+            "5: <string name=\"pixel_format\">: pixel_format is ignored: the output is a linear RGB EXR",
+        ),
+        (
+            "film banner",
+            ("<!--FILM-->", r#"<boolean name="banner" value="false"/>"#.into()),
+            "banner is ignored",
+        ),
+        (
+            "film border sampling",
+            ("<!--FILM-->", r#"<boolean name="sample_border" value="false"/>"#.into()),
+            "sample_border = false is ignored",
+        ),
+        (
+            "reconstruction filter mapped to a Gaussian",
+            ("<!--RFILTER-->", r#"<rfilter type="box"/>"#.into()),
+            "rfilter 'box' is approximated by a Gaussian of the same variance, σ = 0.2887 px",
+        ),
+        (
+            "sampler type",
+            ("<!--SAMPLER-->", r#"<sampler type="stratified"><integer name="sample_count" value="9"/></sampler>"#.into()),
+            "sampler 'stratified' is replaced by independent samples",
+        ),
+        (
+            "sampler seed",
+            ("<!--SAMPLER-->", r#"<sampler type="independent"><integer name="seed" value="7"/></sampler>"#.into()),
+            "seed is ignored",
+        ),
+        (
+            "sample counts per strategy",
+            ("<!--TOP-->", r#"<integrator type="direct"><integer name="emitter_samples" value="1"/></integrator>"#.into()),
+            "emitter_samples is ignored: glints samples every strategy once",
+        ),
+        (
+            "a strategy turned off",
+            ("<!--TOP-->", r#"<integrator type="direct"><integer name="bsdf_samples" value="0"/></integrator>"#.into()),
+            "at 0 Mitsuba drops that strategy",
+        ),
+        (
+            "passes and time limits",
+            ("<!--TOP-->", r#"<integrator type="path"><integer name="samples_per_pass" value="4"/></integrator>"#.into()),
+            "samples_per_pass is ignored",
+        ),
+        (
+            "Russian roulette depth",
+            ("<!--TOP-->", r#"<integrator type="path"><integer name="rr_depth" value="2"/></integrator>"#.into()),
+            "rr_depth is ignored",
+        ),
+        (
+            "hidden emitters",
+            ("<!--TOP-->", r#"<integrator type="path"><boolean name="hide_emitters" value="true"/></integrator>"#.into()),
+            "hide_emitters = true is ignored: emitters the camera sees directly",
+        ),
+        (
+            "clipping planes",
+            ("<!--SENSOR-->", r#"<float name="near_clip" value="0.1"/>"#.into()),
+            "near_clip is ignored: rays are not clipped",
+        ),
+        (
+            "differentiable-rendering weights",
+            ("<!--SHAPE-->", r#"<float name="silhouette_sampling_weight" value="2"/>"#.into()),
+            "silhouette_sampling_weight is ignored",
+        ),
+        (
+            "light selection weights",
+            ("<!--EMITTER-->", r#"<float name="sampling_weight" value="2"/>"#.into()),
+            "sampling_weight is ignored",
+        ),
+        (
+            "environment sampling",
+            ("<!--TOP-->", r#"<emitter type="envmap"><string name="filename" value="env.exr"/><boolean name="mis_compensation" value="true"/></emitter>"#.into()),
+            "mis_compensation is ignored",
+        ),
+        (
+            "microfacet sampling",
+            ("<!--BSDF-->", r#"<bsdf type="roughconductor"><boolean name="sample_visible" value="false"/></bsdf>"#.into()),
+            "sample_visible = false is ignored",
+        ),
+        (
+            "normal maps read raw",
+            ("<!--BSDF-->", normal_mapped("", "")),
+            "raw = false is ignored: the map is read raw",
+        ),
+        (
+            "texture storage and filtering",
+            ("<!--BSDF-->", normal_mapped(&format!(r#"{raw}<string name="filter_type" value="nearest"/>"#), "")),
+            "filter_type is ignored: the P-NDF filters the map itself",
+        ),
+        (
+            "normal-map shading corrections",
+            ("<!--BSDF-->", normal_mapped(raw, r#"<boolean name="use_shadowing_function" value="true"/>"#)),
+            "use_shadowing_function = true is ignored",
+        ),
+    ];
+    for (class, (marker, text), says) in cases {
+        let text = variant(&[(marker, &text)]);
+        let loaded =
+            parse(&text, dir.path(), &opts(&[], false)).unwrap_or_else(|e| panic!("{class}: {e}"));
+        assert_eq!(loaded.warnings.len(), 1, "{class}: {:?}", loaded.warnings);
+        assert!(
+            loaded.warnings[0].contains(says),
+            "{class}: {}",
+            loaded.warnings[0]
+        );
+        assert!(
+            loaded.warnings[0]
+                .split(':')
+                .next()
+                .unwrap()
+                .parse::<u32>()
+                .is_ok(),
+            "{class}: no line in {}",
+            loaded.warnings[0]
+        );
+        let e = parse(&text, dir.path(), &opts(&[], true)).err().unwrap();
+        assert!(
+            e.contains(says) && e.contains("--strict"),
+            "{class} (strict): {e}"
+        );
+    }
+}
+
+/// Every class of refused parameter or element: an error naming the element, its line and
+/// why, with or without `--strict`.
+#[test]
+fn every_refused_parameter_class_is_an_error() {
+    let dir = assets();
+    let cases: Vec<(&str, (&str, String), &str)> = vec![
+        (
+            "crop windows",
+            ("<!--FILM-->", r#"<integer name="crop_offset_x" value="2"/>"#.into()),
+            "5: <integer name=\"crop_offset_x\">: crop windows are not supported",
+        ),
+        (
+            "lens shift",
+            ("<!--SENSOR-->", r#"<float name="principal_point_offset_x" value="0.1"/>"#.into()),
+            "principal_point_offset_x is not supported: it shifts the image",
+        ),
+        (
+            "sensor response",
+            ("<!--SENSOR-->", r#"<spectrum name="srf" value="1"/>"#.into()),
+            "sensor response functions (srf) are not supported",
+        ),
+        (
+            "sharpening filters",
+            ("<!--RFILTER-->", r#"<rfilter type="lanczos"/>"#.into()),
+            "rfilter 'lanczos' is not supported: it sharpens",
+        ),
+        (
+            "a parameter Mitsuba does not have",
+            ("<!--SHAPE-->", r#"<float name="radius" value="2"/>"#.into()),
+            "'radius' is not a parameter of <shape type=\"rectangle\">",
+        ),
+        (
+            "an unsupported plugin",
+            ("<!--BSDF-->", r#"<bsdf type="dielectric"/>"#.into()),
+            "BSDF 'dielectric' is not supported",
+        ),
+        (
+            "an unsupported emitter",
+            ("<!--TOP-->", r#"<emitter type="spot"/>"#.into()),
+            "emitter 'spot' is not supported",
+        ),
+        (
+            "an unsupported integrator",
+            ("<!--TOP-->", r#"<integrator type="aov"/>"#.into()),
+            "integrator 'aov' is not supported",
+        ),
+        (
+            "textured colours",
+            ("<!--BSDF-->", r#"<bsdf type="diffuse"><texture type="checkerboard" name="reflectance"/></bsdf>"#.into()),
+            "'reflectance' as a <texture> is not supported",
+        ),
+        (
+            "anisotropic roughness",
+            ("<!--BSDF-->", r#"<bsdf type="roughplastic"><float name="alpha_u" value="0.1"/><float name="alpha_v" value="0.3"/></bsdf>"#.into()),
+            "anisotropic roughness is not supported",
+        ),
+        (
+            "tinted specular lobes",
+            ("<!--BSDF-->", r#"<bsdf type="plastic"><rgb name="specular_reflectance" value="0.5"/></bsdf>"#.into()),
+            "specular_reflectance other than 1 is not supported",
+        ),
+        (
+            "participating media",
+            ("<!--SHAPE-->", r#"<medium type="homogeneous" name="interior"/>"#.into()),
+            "participating media are not supported",
+        ),
+        (
+            "texture wrapping",
+            ("<!--BSDF-->", normal_mapped(r#"<boolean name="raw" value="true"/><string name="wrap_mode" value="clamp"/>"#, "")),
+            "wrap_mode 'clamp' is not supported",
+        ),
+        (
+            "measured spectra",
+            ("<!--EMITTER-->", r#"<spectrum name="x" value="400:1, 700:2"/>"#.into()),
+            "wavelength:value spectra are not supported",
+        ),
+        (
+            "two fields of view",
+            ("<!--SENSOR-->", r#"<string name="focal_length" value="35mm"/>"#.into()),
+            "give either fov or focal_length",
+        ),
+        (
+            "fov_axis with focal_length",
+            (
+                r#"<float name="fov" value="40"/>"#,
+                r#"<string name="focal_length" value="35mm"/><string name="fov_axis" value="y"/>"#
+                    .into(),
+            ),
+            "'fov_axis' is not a parameter of <sensor type=\"perspective\">",
+        ),
+        (
+            "two-faced BSDFs",
+            ("<!--BSDF-->", r#"<bsdf type="twosided"><bsdf type="diffuse"/><bsdf type="conductor"/></bsdf>"#.into()),
+            "one nested BSDF is supported",
+        ),
+    ];
+    for (class, (marker, text), says) in cases {
+        for strict in [false, true] {
+            let e = match parse(&variant(&[(marker, &text)]), dir.path(), &opts(&[], strict)) {
+                Ok(_) => panic!("{class}: expected an error"),
+                Err(e) => e,
+            };
+            assert!(e.contains(says), "{class}: {e}");
+            let (line, rest) = e.split_once(": <").unwrap();
+            assert!(
+                line.parse::<u32>().is_ok() && rest.contains(">: "),
+                "{class}: {e}"
+            );
+        }
+    }
+}
+
+/// Parameters used as Mitsuba uses them or without effect in Mitsuba either load without a
+/// warning: a crop covering the whole film, sample_border = true, hide_emitters = false,
+/// sample_visible = true, volpath, a zero lens shift, shutter times, a pinhole's
+/// focus_distance, a constant environment's to_world, allow_transmission, face_normals on a
+/// rectangle; focal_length sets the field of view as Mitsuba does (its x fov measured:
+/// 38.1848° for the default 50 mm on 768 × 576, 57.8712° for 35 mm on 200 × 100), and a
+/// thin lens focuses at far_clip (1e4) by default.
+#[test]
+fn used_parameters_load_silently() {
+    let dir = assets();
+    let quiet = variant(&[
+        (
+            "<!--TOP-->",
+            r#"<integrator type="volpath"><boolean name="hide_emitters" value="false"/></integrator>
+<emitter type="constant"><rgb name="radiance" value="0.1"/><transform name="to_world"><rotate y="1" angle="20"/></transform></emitter>"#,
+        ),
+        (
+            "<!--SENSOR-->",
+            r#"<float name="principal_point_offset_y" value="0"/><float name="shutter_open" value="0"/>
+<float name="shutter_close" value="1"/><float name="focus_distance" value="3"/>"#,
+        ),
+        (
+            "<!--FILM-->",
+            r#"<integer name="crop_width" value="16"/><integer name="crop_offset_y" value="0"/>
+<boolean name="sample_border" value="true"/>"#,
+        ),
+        (
+            "<!--SHAPE-->",
+            r#"<boolean name="face_normals" value="true"/>"#,
+        ),
+        (
+            "<!--BSDF-->",
+            r#"<bsdf type="twosided"><boolean name="allow_transmission" value="false"/>
+<bsdf type="roughconductor"><boolean name="sample_visible" value="true"/></bsdf></bsdf>"#,
+        ),
+    ]);
+    let l = parse(&quiet, dir.path(), &opts(&[], true)).unwrap();
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    assert_eq!(l.scene.integrator, Integrator::Path { max_depth: 1024 });
+    // focal_length: Mitsuba's x fov, our vertical fov through the aspect.
+    for (lens, (w, h), x_fov) in [
+        ("", (768, 576), 38.184841),
+        (
+            r#"<string name="focal_length" value="35mm"/>"#,
+            (200, 100),
+            57.871193,
+        ),
+    ] {
+        let text = TEMPLATE
+            .replace(r#"<float name="fov" value="40"/>"#, lens)
+            .replace(
+                r#"value="16"/><integer name="height" value="12""#,
+                &format!(r#"value="{w}"/><integer name="height" value="{h}""#),
+            );
+        let d = parse(&text, dir.path(), &opts(&[], true)).unwrap().scene;
+        let aspect = w as f64 / h as f64;
+        let expected = 2.0
+            * ((x_fov / 2.0f64).to_radians().tan() / aspect)
+                .atan()
+                .to_degrees();
+        assert!(
+            (d.camera.fov_deg - expected).abs() < 1e-4,
+            "{lens}: {} vs {expected}",
+            d.camera.fov_deg
+        );
+    }
+    let thin = TEMPLATE.replace(
+        r#"<sensor type="perspective"><float name="fov" value="40"/>"#,
+        r#"<sensor type="thinlens"><float name="fov" value="40"/><float name="aperture_radius" value="0.01"/>"#,
+    );
+    let d = parse(&thin, dir.path(), &opts(&[], true)).unwrap().scene;
+    assert_eq!(d.camera.focus_distance, 1e4);
+}
+
+/// `glints render s.xml` prints the warning and renders; `glints render s.xml --strict`
+/// refuses the same scene naming the parameter; `--lenient` (the default behaviour) is
+/// accepted, and does not combine with `--strict`.
+#[test]
+fn cli_strict_refuses_what_is_otherwise_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = dir.path().join("s.xml");
+    let text = variant(&[(
+        "<!--FILM-->",
+        r#"<string name="pixel_format" value="rgb"/>"#,
+    )]);
+    std::fs::write(&xml, text).unwrap();
+    let glints = |flags: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_glints"))
+            .arg("render")
+            .arg(&xml)
+            .args(["-q", "-o"])
+            .arg(dir.path().join("o.exr"))
+            .args(flags)
+            .output()
+            .unwrap()
+    };
+    let says = "5: <string name=\"pixel_format\">: pixel_format is ignored";
+    for flags in [&[][..], &["--lenient"]] {
+        let o = glints(flags);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success() && err.contains(says), "{flags:?}: {err}");
+    }
+    let o = glints(&["--strict"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains(says) && err.contains("--strict"),
+        "{err}"
+    );
+    assert!(!glints(&["--strict", "--lenient"]).status.success());
+}
+
+/// Grey 8×8-block means of `px` (`w` wide), row by row.
+fn block_means(w: usize, h: usize, px: &[[f32; 3]]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for by in 0..h / 8 {
+        for bx in 0..w / 8 {
+            let block: Vec<[f32; 3]> = (0..64)
+                .map(|k| px[(by * 8 + k / 8) * w + bx * 8 + k % 8])
+                .collect();
+            let m = mean(&block);
+            out.push((m.x + m.y + m.z) / 3.0);
+        }
+    }
+    out
+}
+
+/// The RMSE of `ours − reference` over the reference's mean.
+fn relative_rmse(ours: &[f64], reference: &[f64]) -> f64 {
+    let n = reference.len() as f64;
+    let mse = ours
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        / n;
+    mse.sqrt() / (reference.iter().sum::<f64>() / n)
+}
+
+fn committed(name: &str, defines: &[&str]) -> SceneDesc {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba");
+    load_any(&dir.join(name), &opts(defines, false))
+        .unwrap()
+        .scene
+}
+
+/// A flipped, turned and offset normal map (`normalmap-to-uv.xml`: to_uv = scale (2, −2),
+/// rotate 30°, translate (0.3, 2)) against Mitsuba 3.9.1's 8×8-block means at 64×48 (1024
+/// spp, `scripts/mitsuba_agreement.py`): the blocks span 0.09–8 and ours are within 15 %
+/// RMSE of the mean (measured 9.4 % at 8 spp; the rest is the P-NDF's projected-area
+/// weighting of tilted facets, which Mitsuba's normal mapping leaves out, see
+/// docs/mitsuba-import.md). Negative control: the same map without the flip is 171 % off.
+#[test]
+fn normal_map_to_uv_matches_mitsuba() {
+    const MITSUBA_BLOCKS: [f64; 48] = [
+        0.1035, 0.0955, 0.3219, 0.8794, 0.9582, 3.8927, 2.2678, 1.0440, //
+        0.3521, 0.1777, 5.4931, 5.0462, 1.4344, 2.4527, 1.3961, 3.0848, //
+        5.1694, 0.1480, 2.1742, 2.3508, 3.1618, 2.9591, 1.8412, 1.3458, //
+        8.0310, 1.3638, 0.1720, 0.4765, 0.8161, 0.5593, 0.1861, 3.3334, //
+        2.4739, 1.0532, 0.3860, 0.6103, 0.0945, 0.1426, 0.3405, 6.3382, //
+        5.4613, 0.4328, 0.4203, 0.9311, 0.1966, 0.3298, 0.2816, 1.2438,
+    ];
+    let mut desc = committed("normalmap-to-uv.xml", &["spp=8", "width=64", "height=48"]);
+    let Material::Glint(g) = &desc.materials[0] else {
+        panic!("not a glint material")
+    };
+    // Mitsuba's to_uv, composed in order: T(0.3, 2) · R(30°) · S(2, −2).
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let linear = DMat2::from_cols(DVec2::new(c, s), DVec2::new(-s, c))
+        * DMat2::from_diagonal(DVec2::new(2.0, -2.0));
+    assert!(g.uv_transform.linear.abs_diff_eq(linear, 1e-12));
+    assert!(g
+        .uv_transform
+        .offset
+        .abs_diff_eq(DVec2::new(0.3, 2.0), 1e-12));
+    let (w, h, px) = render_desc(&desc);
+    let rmse = relative_rmse(&block_means(w, h, &px), &MITSUBA_BLOCKS);
+    assert!(rmse < 0.15, "block RMSE {rmse}");
+    let Material::Glint(g) = &mut desc.materials[0] else {
+        unreachable!()
+    };
+    g.uv_transform.linear *= DMat2::from_diagonal(DVec2::new(1.0, -1.0));
+    let (w, h, px) = render_desc(&desc);
+    let unflipped = relative_rmse(&block_means(w, h, &px), &MITSUBA_BLOCKS);
+    assert!(unflipped > 0.8, "control: block RMSE {unflipped}");
+}
+
 /// A normal map reads in Mitsuba's frame `(∂p/∂u, n × ∂p/∂u, n)` whatever the UV layout's
 /// handedness: a rectangle and an OBJ quad over the same square, the quad's UVs mirrored in
 /// v (as most OBJ exports are once Mitsuba flips them), render the same tilted map alike. A
@@ -861,7 +1340,7 @@ fn normal_map_frame_ignores_uv_handedness() {
          f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
     )
     .unwrap();
-    let render_mean = |shape: &str, file: &str, bitangent: Option<glints::bsdf::Bitangent>| {
+    let render_mean = |shape: &str, file: &str, bitangent: Option<Bitangent>| {
         let text = format!(
             r#"<scene version="3.0.0"><integrator type="direct"/>
 <sensor type="perspective"><float name="fov" value="20"/>
@@ -889,9 +1368,58 @@ fn normal_map_frame_ignores_uv_handedness() {
         (quad / rect - 1.0).abs() < 0.01,
         "rectangle {rect}, OBJ quad {quad}"
     );
-    let along_v =
-        |shape: &str, file: &str| render_mean(shape, file, Some(glints::bsdf::Bitangent::AlongV));
+    let along_v = |shape: &str, file: &str| render_mean(shape, file, Some(Bitangent::AlongV));
     assert_eq!(along_v("obj", file), quad);
     let dark = along_v("rectangle", "");
     assert!(dark < 0.1 * rect, "control: {dark} vs {rect}");
+}
+
+/// `plastic-path.xml` (rough-plastic floor and box, a smooth-plastic sphere, a diffuse one;
+/// path traced to depth 6 under a sky and a rectangle light) within 2 % of Mitsuba 3.9.1's
+/// mean at 96×72 (2048 spp: 0.31067; measured ratio 1.007 at 16 spp). Negative control:
+/// the approximation the importer used before (a dielectric-Fresnel lobe over an
+/// unattenuated Lambert base) is more than 5 % brighter (measured 1.173).
+#[test]
+fn plastic_scene_matches_mitsuba() {
+    const MITSUBA_MEAN: f64 = 0.310_674;
+    let desc = committed("plastic-path.xml", &["spp=16"]);
+    assert!(desc
+        .materials
+        .iter()
+        .any(|m| matches!(m, Material::Plastic(_))));
+    let grey = |d: &SceneDesc| {
+        let m = mean(&render_desc(d).2);
+        (m.x + m.y + m.z) / 3.0
+    };
+    let ratio = grey(&desc) / MITSUBA_MEAN;
+    assert!((ratio - 1.0).abs() < 0.02, "ratio {ratio}");
+    let mut approximation = desc.clone();
+    for m in &mut approximation.materials {
+        if let Material::Plastic(p) = m {
+            *m = Material::Smooth(SmoothConductor {
+                ior: ComplexIor {
+                    eta: DVec3::splat(p.eta),
+                    k: DVec3::ZERO,
+                },
+                microfacet: p.microfacet,
+                base: p.diffuse_reflectance,
+            });
+        }
+    }
+    let old = grey(&approximation) / MITSUBA_MEAN;
+    assert!(old > 1.05, "control: ratio {old}");
+}
+
+/// `envmap-objs.xml` (OBJ meshes under a lat-long sky, path traced to depth 5: a
+/// normal-mapped rough gold torus, a rough-plastic pebble and ground, a diffuse cylinder)
+/// within 3 % of Mitsuba 3.9.1's mean at 80×60 (2048 spp: 0.24270; measured ratio 0.998
+/// at 16 spp).
+#[test]
+fn envmap_objs_scene_matches_mitsuba() {
+    const MITSUBA_MEAN: f64 = 0.242_703;
+    let desc = committed("envmap-objs.xml", &["spp=16", "width=80", "height=60"]);
+    assert_eq!(desc.integrator, Integrator::Path { max_depth: 5 });
+    let m = mean(&render_desc(&desc).2);
+    let ratio = (m.x + m.y + m.z) / 3.0 / MITSUBA_MEAN;
+    assert!((ratio - 1.0).abs() < 0.03, "ratio {ratio}");
 }

@@ -30,8 +30,11 @@ pub struct RenderArgs {
     /// its `<default>`).
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub defines: Vec<String>,
-    /// Mitsuba XML: unsupported parameters and elements that can be ignored become
-    /// warnings instead of errors.
+    /// Mitsuba XML: parameters that change how the image is computed or stored but not
+    /// what it converges to are errors instead of warnings.
+    #[arg(long, conflicts_with = "lenient")]
+    pub strict: bool,
+    /// Mitsuba XML: such parameters are warnings (the default; kept as an alias).
     #[arg(long)]
     pub lenient: bool,
     /// Linear EXR output.
@@ -134,6 +137,7 @@ impl Default for RenderArgs {
             compare_smooth: false,
             demo: "lamps".into(),
             defines: Vec::new(),
+            strict: false,
             lenient: false,
             exposure: 0.0,
             tonemap: Tonemap::Clamp,
@@ -202,7 +206,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             let options = LoadOptions {
                 method: args.method,
                 defines: args.defines.clone(),
-                lenient: args.lenient,
+                strict: args.strict,
             };
             let loaded = load_any(path, &options)?;
             for w in &loaded.warnings {

@@ -3,10 +3,13 @@
 //!
 //! The file is parsed with `roxmltree` (no DTDs, so no entity expansion), `$name`
 //! parameters are substituted from `<default>` elements and `-D name=value`, and every
-//! plugin's parameters are read through [`Props`], which remembers which were used: one
-//! left unread is unsupported, an error naming the element and its line (a warning with
-//! `lenient`, where ignoring it is sound). Work is bounded as for TOML scenes (the scene
-//! file's size, its XML node count, mesh file bytes, triangles and normal-map texels).
+//! plugin's parameters are read through [`Props`], which remembers which were used. Each
+//! parameter of a supported plugin is used, warned about (it changes how the image is
+//! computed or stored, not what it converges to: a warning, an error with `strict`) or
+//! refused (it would change the expected image: an error naming the element, its line and
+//! why); one left unread is not a Mitsuba parameter, an error too. Work is bounded as for
+//! TOML scenes (the scene file's size, its XML node count, mesh file bytes, triangles and
+//! normal-map texels).
 //!
 //! UVs: Mitsuba's textures put `v = 0` on the image's top row, ours put `v = 1` there
 //! (texel row `(1 − v)·H`), so built-in shapes' and PLY UVs get `v → 1 − v`; an OBJ's `vt`
@@ -14,16 +17,17 @@
 
 use super::{LoadOptions, Loaded};
 use crate::bsdf::{
-    Bitangent, ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet,
+    Bitangent, ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, Plastic,
     SmoothConductor, UvTransform,
 };
+use crate::integrators::path::ROULETTE_FROM_VERTEX;
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter};
 use crate::ndf::{Addressing, MethodOptions};
 use crate::scene::file::{
-    radiance, read_regular_file, reflectance, rgb_in, MAX_ENV_SCALE, MAX_IOR, MAX_RADIANCE,
-    MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS, MAX_SCENE_TRIANGLES,
-    MAX_TILING, MIN_ROUGHNESS,
+    check_uv_transform, radiance, read_regular_file, reflectance, rgb_in, MAX_ENV_SCALE, MAX_IOR,
+    MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS,
+    MAX_SCENE_TRIANGLES, MIN_ROUGHNESS,
 };
 use crate::scene::integrator::MAX_DEPTH_LIMIT;
 use crate::scene::{
@@ -31,7 +35,7 @@ use crate::scene::{
     MAX_COORD,
 };
 use crate::trace::TriangleMesh;
-use glam::{DMat3, DMat4, DVec2, DVec3, Vec2, Vec3};
+use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node, NodeId};
 use std::cell::Cell;
 use std::collections::HashMap;
@@ -58,8 +62,13 @@ pub const MIRROR_ALPHA: f64 = 1e-3;
 /// RGB variants make of a uniform `<spectrum>` given to an emitter.
 pub const EQUAL_ENERGY_SRGB: DVec3 = DVec3::new(1.20479, 0.948291, 0.908916);
 
+/// Mitsuba's `far_clip` when not given, also its thin lens's focus distance.
+const DEFAULT_FAR_CLIP: f64 = 1e4;
+
 /// Mitsuba 3's `hdrfilm` size and `independent` sample count when not given.
 const DEFAULT_FILM: (usize, usize) = (768, 576);
+/// Mitsuba's default reconstruction filter: a Gaussian of standard deviation 0.5 px.
+const DEFAULT_FILTER_SIGMA: f64 = 0.5;
 const DEFAULT_SPP: u32 = 4;
 
 /// Reads a Mitsuba XML scene file; errors start with `path:LINE:`.
@@ -187,16 +196,45 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         format!("{}: <{label}>: {msg}", self.line(node))
     }
 
-    /// An unsupported but ignorable element or parameter: an error, or a warning when
-    /// lenient.
-    fn ignorable(&mut self, node: Node, msg: &str) -> Result<(), String> {
+    /// A parameter or element that changes how the image is computed or stored, not what it
+    /// converges to: a warning, or with `strict` an error.
+    fn warn(&mut self, node: Node, msg: &str) -> Result<(), String> {
         let m = self.error(node, msg);
-        if self.options.lenient {
+        if self.options.strict {
+            Err(format!("{m} (refused by --strict; a warning without it)"))
+        } else {
             self.warnings.push(m);
             Ok(())
-        } else {
-            Err(format!("{m} (--lenient ignores it)"))
         }
+    }
+
+    /// [`Self::warn`] for each of the parameters `names` that `props` has: `name` is
+    /// ignored, `why`.
+    fn warn_ignored(&mut self, props: &Props, names: &[&str], why: &str) -> Result<(), String> {
+        for name in names {
+            if let Some(e) = props.take(name) {
+                self.warn(e.node, &format!("{name} is ignored: {why}"))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a boolean parameter that glints honours only at `supported`: absent or equal is
+    /// fine; the other value is [`Self::warn`]ed with `why`.
+    fn warn_unless(
+        &mut self,
+        props: &Props,
+        name: &str,
+        supported: bool,
+        why: &str,
+    ) -> Result<(), String> {
+        if let Some(v) = props.bool(self, name)? {
+            if v != supported {
+                let node = props.node_of(name);
+                self.warn(node, &format!("{name} = {v} is ignored: {why}"))?;
+            }
+        }
+        Ok(())
     }
 
     fn collect_parameters(&mut self, root: Node<'a, 'i>) -> Result<(), String> {
@@ -372,7 +410,9 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 "point" | "vector" => Value::Vector(self.triple(c, 0.0)?),
                 "transform" => Value::Transform(self.transform(c)?),
                 "default" if node.has_tag_name("scene") => continue,
-                _ if name.is_none() => {
+                // Nested plugins other than textures are children whether named or not
+                // (`<bsdf name="bsdf">`, `<ref name="bsdf" id=".."/>`).
+                _ if name.is_none() || is_plugin(self.resolve(c)?) => {
                     props.children.push((c, Cell::new(false)));
                     continue;
                 }
@@ -394,23 +434,26 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         Ok(props)
     }
 
-    /// Checks that every parameter and child of `props` was read.
+    /// Checks that every parameter and child of `props` was read: one left over is not a
+    /// parameter of the plugin (Mitsuba 3 refuses it too) or a plugin the subset does not
+    /// take there.
     fn finish(&mut self, props: &Props) -> Result<(), String> {
-        for e in props.entries.iter().filter(|e| !e.used.get()) {
-            self.ignorable(
+        let plugin = match props.node.attribute("type") {
+            Some(t) => format!("<{} type=\"{t}\">", props.node.tag_name().name()),
+            None => format!("<{}>", props.node.tag_name().name()),
+        };
+        if let Some(e) = props.entries.iter().find(|e| !e.used.get()) {
+            return Err(self.error(
                 e.node,
                 &format!(
-                    "parameter '{}' of <{} type=\"{}\"> is not supported",
-                    e.name,
-                    props.node.tag_name().name(),
-                    props.node.attribute("type").unwrap_or("")
+                    "'{}' is not a parameter of {plugin} (Mitsuba 3 would refuse it too; \
+                     docs/mitsuba-import.md lists them)",
+                    e.name
                 ),
-            )?;
+            ));
         }
-        for (c, used) in &props.children {
-            if !used.get() {
-                self.ignorable(*c, "is not supported here")?;
-            }
+        if let Some((c, _)) = props.children.iter().find(|(_, used)| !used.get()) {
+            return Err(self.error(*c, &format!("is not supported inside {plugin}")));
         }
         Ok(())
     }
@@ -608,17 +651,32 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let integrator = match kind.as_str() {
             "direct" => {
                 for n in ["emitter_samples", "bsdf_samples", "shading_samples"] {
-                    if let Some(e) = props.take(n) {
-                        self.ignorable(e.node, "sample counts per strategy are not supported")?;
-                    }
+                    let Some(e) = props.take(n) else { continue };
+                    let zero = matches!(e.value, Value::Int(0));
+                    let why = if zero {
+                        "glints samples every strategy once and weighs them by MIS; at 0 \
+                         Mitsuba drops that strategy (with bsdf_samples = 0 its smooth \
+                         conductors and plastics reflect no emitter, with emitter_samples = 0 \
+                         point and directional lights vanish), glints keeps it"
+                    } else {
+                        "glints samples every strategy once and weighs them by MIS; the \
+                         converged image is the same"
+                    };
+                    self.warn(e.node, &format!("{n} is ignored: {why}"))?;
                 }
                 Integrator::Direct
             }
-            "path" => {
+            // Without participating media (refused) the volumetric path tracers are `path`.
+            "path" | "volpath" | "volpathmis" => {
                 let depth = props.int(self, "max_depth")?.unwrap_or(-1);
-                if let Some(e) = props.take("rr_depth") {
-                    self.ignorable(e.node, "rr_depth is not supported")?;
-                }
+                self.warn_ignored(
+                    &props,
+                    &["rr_depth"],
+                    &format!(
+                        "glints plays Russian roulette from vertex {ROULETTE_FROM_VERTEX} on; \
+                         it is unbiased either way"
+                    ),
+                )?;
                 let max_depth = match depth {
                     -1 => MAX_DEPTH_LIMIT,
                     d if (1..=MAX_DEPTH_LIMIT as i64).contains(&d) => d as u32,
@@ -634,10 +692,25 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             other => {
                 return Err(self.error(
                     node,
-                    &format!("integrator '{other}' is not supported (direct, path)"),
+                    &format!(
+                        "integrator '{other}' is not supported (direct, path; volpath and \
+                         volpathmis as path)"
+                    ),
                 ))
             }
         };
+        self.warn_unless(
+            &props,
+            "hide_emitters",
+            false,
+            "emitters the camera sees directly (and the environment behind the scene) stay \
+             visible; the rest of the image is the same",
+        )?;
+        self.warn_ignored(
+            &props,
+            &["samples_per_pass", "timeout", "block_size"],
+            "glints renders every sample of the sampler in one pass, in its own tiles",
+        )?;
         self.finish(&props)?;
         Ok(integrator)
     }
@@ -651,29 +724,87 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 &format!("sensor '{kind}' is not supported (perspective, thinlens)"),
             ));
         }
-        let fov = props
-            .float(self, "fov")?
-            .ok_or_else(|| self.error(node, "needs <float name=\"fov\">"))?;
-        let fov_axis = props.string(self, "fov_axis")?.unwrap_or("x".into());
+        let (fov, fov_axis) = match (props.float(self, "fov")?, props.take("focal_length")) {
+            (Some(_), Some(_)) => {
+                return Err(self.error(node, "give either fov or focal_length, not both"))
+            }
+            (Some(fov), None) => (fov, props.string(self, "fov_axis")?.unwrap_or("x".into())),
+            // Mitsuba's default lens is 50 mm; a focal length sets the diagonal field of
+            // view of a 36 × 24 mm film, whatever fov_axis says.
+            (None, focal_length) => {
+                let mm = match focal_length.map(|e| (&e.value, e.node)) {
+                    None => 50.0,
+                    Some((Value::Str(f), n)) => f
+                        .trim()
+                        .strip_suffix("mm")
+                        .and_then(|v| v.trim().parse::<f64>().ok())
+                        .filter(|v| v.is_finite() && *v > 0.0)
+                        .ok_or_else(|| {
+                            self.error(n, &format!("focal_length '{f}' is not of the form <x>mm"))
+                        })?,
+                    Some((Value::Float(v), _)) if *v > 0.0 => *v,
+                    Some((_, n)) => {
+                        return Err(self.error(n, "focal_length must be a string like \"50mm\""))
+                    }
+                };
+                let diagonal = (36f64.hypot(24.0) / (2.0 * mm)).atan().to_degrees() * 2.0;
+                (diagonal, "diagonal".to_string())
+            }
+        };
         let to_world = props.transform("to_world").unwrap_or(DMat4::IDENTITY);
+        let far_clip = props.float(self, "far_clip")?;
         let (aperture_radius, focus_distance) = if kind == "thinlens" {
             (
                 props.float(self, "aperture_radius")?.unwrap_or(0.0),
-                props.float(self, "focus_distance")?.unwrap_or(1.0),
+                // Mitsuba's thin lens focuses at far_clip (1e4) unless told otherwise.
+                props
+                    .float(self, "focus_distance")?
+                    .unwrap_or(far_clip.unwrap_or(DEFAULT_FAR_CLIP)),
             )
         } else {
+            // No effect on a pinhole, in Mitsuba either.
+            props.float(self, "focus_distance")?;
             (0.0, 1.0)
         };
         for n in ["near_clip", "far_clip"] {
             if let Some(e) = props.take(n) {
-                self.ignorable(
+                self.warn(
                     e.node,
-                    &format!("{n} is not supported (rays are not clipped)"),
+                    &format!(
+                        "{n} is ignored: rays are not clipped (only geometry nearer than \
+                         near_clip or farther than far_clip would show differently)"
+                    ),
                 )?;
             }
         }
+        // No effect without moving geometry, in Mitsuba either.
+        props.float(self, "shutter_open")?;
+        props.float(self, "shutter_close")?;
+        // A lens shift (perspective only; Mitsuba's thin lens has none).
+        let shifts: &[&str] = if kind == "perspective" {
+            &["principal_point_offset_x", "principal_point_offset_y"]
+        } else {
+            &[]
+        };
+        for &n in shifts {
+            if let Some(v) = props.float(self, n)? {
+                if v != 0.0 {
+                    let e = props.node_of(n);
+                    return Err(self.error(
+                        e,
+                        &format!("{n} is not supported: it shifts the image (only 0 is)"),
+                    ));
+                }
+            }
+        }
+        if let Some(e) = props.take("srf") {
+            return Err(self.error(
+                e.node,
+                "sensor response functions (srf) are not supported: they change the colours",
+            ));
+        }
         let mut width_height = DEFAULT_FILM;
-        let mut filter_sigma = 0.5;
+        let mut filter_sigma = DEFAULT_FILTER_SIGMA;
         let mut spp = DEFAULT_SPP;
         for (c, used) in &props.children {
             let c = self.resolve(*c)?;
@@ -744,16 +875,6 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         if kind != "hdrfilm" {
             return Err(self.error(node, &format!("film '{kind}' is not supported (hdrfilm)")));
         }
-        for n in [
-            "crop_offset_x",
-            "crop_offset_y",
-            "crop_width",
-            "crop_height",
-        ] {
-            if let Some(e) = props.take(n) {
-                return Err(self.error(e.node, "crop windows are not supported"));
-            }
-        }
         let side = |v: Option<i64>, default: usize| -> Result<usize, String> {
             match v {
                 None => Ok(default),
@@ -763,27 +884,47 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         };
         let width = side(props.int(self, "width")?, DEFAULT_FILM.0)?;
         let height = side(props.int(self, "height")?, DEFAULT_FILM.1)?;
-        for n in ["pixel_format", "component_format", "file_format", "banner"] {
-            if let Some(e) = props.take(n) {
-                self.ignorable(e.node, "the output format is set by -o/--png")?;
+        // A crop window covering the whole film is no crop.
+        for (n, whole) in [
+            ("crop_offset_x", 0),
+            ("crop_offset_y", 0),
+            ("crop_width", width as i64),
+            ("crop_height", height as i64),
+        ] {
+            if let Some(v) = props.int(self, n)? {
+                if v != whole {
+                    let e = props.node_of(n);
+                    return Err(self.error(
+                        e,
+                        "crop windows are not supported: they change the image's extent \
+                         (render the whole film, or use --crop X0,Y0,X1,Y1)",
+                    ));
+                }
             }
         }
-        let mut sigma = 0.5;
+        self.warn_ignored(
+            &props,
+            &[
+                "pixel_format",
+                "component_format",
+                "file_format",
+                "banner",
+                "compensate",
+            ],
+            "the output is a linear RGB EXR (-o) and an sRGB PNG (--png)",
+        )?;
+        self.warn_unless(
+            &props,
+            "sample_border",
+            true,
+            "glints filters every pixel over the whole Gaussian, as Mitsuba's sample_border = \
+             true does (border pixels differ slightly)",
+        )?;
+        let mut sigma = DEFAULT_FILTER_SIGMA;
         for (c, used) in &props.children {
             let c = self.resolve(*c)?;
             if c.has_tag_name("rfilter") {
-                let f = self.props(c)?;
-                match self.required(c, "type")?.as_str() {
-                    "gaussian" => sigma = f.float(self, "stddev")?.unwrap_or(0.5),
-                    other => {
-                        return Err(self
-                            .error(c, &format!("rfilter '{other}' is not supported (gaussian)")))
-                    }
-                }
-                if !(sigma > 0.0 && sigma <= 1e3) {
-                    return Err(self.error(c, &format!("stddev must be in (0, 1e3], got {sigma}")));
-                }
-                self.finish(&f)?;
+                sigma = self.rfilter(c)?;
                 used.set(true);
             }
         }
@@ -791,21 +932,99 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         Ok(((width, height), sigma))
     }
 
+    /// The standard deviation (pixels) of our Gaussian pixel filter for a Mitsuba `rfilter`:
+    /// `gaussian`'s own; for `box`, `tent` and `mitchell` the Gaussian of the same variance
+    /// (a warning: the image differs only in how sharp its edges are); `catmullrom` and
+    /// `lanczos` have no such Gaussian (their variance is 0) and are refused.
+    fn rfilter(&mut self, node: Node<'a, 'i>) -> Result<f64, String> {
+        let props = self.props(node)?;
+        let kind = self.required(node, "type")?;
+        let sigma = match kind.as_str() {
+            "gaussian" => props.float(self, "stddev")?.unwrap_or(DEFAULT_FILTER_SIGMA),
+            "box" => filter_variance(|_| 1.0, 0.5).sqrt(),
+            "tent" => {
+                let radius = props.float(self, "radius")?.unwrap_or(1.0);
+                if !(radius > 0.0 && radius <= 1e3) {
+                    return Err(
+                        self.error(node, &format!("radius must be in (0, 1e3], got {radius}"))
+                    );
+                }
+                filter_variance(|x| 1.0 - x / radius, radius).sqrt()
+            }
+            "mitchell" => {
+                let b = props.float(self, "B")?.unwrap_or(1.0 / 3.0);
+                let c = props.float(self, "C")?.unwrap_or(1.0 / 3.0);
+                let variance = filter_variance(|x| mitchell_netravali(x, b, c), 2.0);
+                if !(variance.is_finite() && variance > 1e-4) {
+                    return Err(self.error(
+                        node,
+                        &format!("Mitchell–Netravali B = {b}, C = {c} has no Gaussian stand-in (variance {variance})"),
+                    ));
+                }
+                variance.sqrt()
+            }
+            "catmullrom" | "lanczos" => {
+                return Err(self.error(
+                    node,
+                    &format!(
+                        "rfilter '{kind}' is not supported: it sharpens (variance 0), which no \
+                         Gaussian pixel filter reproduces (gaussian, box, tent, mitchell are)"
+                    ),
+                ))
+            }
+            other => {
+                return Err(self.error(
+                    node,
+                    &format!("rfilter '{other}' is not supported (gaussian, box, tent, mitchell)"),
+                ))
+            }
+        };
+        if !(sigma > 0.0 && sigma <= 1e3) {
+            return Err(self.error(node, &format!("stddev must be in (0, 1e3], got {sigma}")));
+        }
+        if kind != "gaussian" {
+            self.warn(
+                node,
+                &format!(
+                    "rfilter '{kind}' is approximated by a Gaussian of the same variance, σ = \
+                     {sigma:.4} px (edges differ slightly)"
+                ),
+            )?;
+        }
+        self.finish(&props)?;
+        Ok(sigma)
+    }
+
     fn sampler(&mut self, node: Node<'a, 'i>) -> Result<u32, String> {
         let props = self.props(node)?;
         let kind = self.required(node, "type")?;
-        if kind != "independent" {
-            self.ignorable(
+        match kind.as_str() {
+            "independent" => {}
+            "stratified" | "multijitter" | "orthogonal" | "ldsampler" => self.warn(
                 node,
-                &format!("sampler '{kind}' is not supported; independent sampling is used"),
-            )?;
+                &format!(
+                    "sampler '{kind}' is replaced by independent samples of the same count \
+                     (only the noise differs; Mitsuba may round the count)"
+                ),
+            )?,
+            other => {
+                return Err(self.error(
+                    node,
+                    &format!(
+                        "sampler '{other}' is not supported (independent, stratified, \
+                         multijitter, orthogonal, ldsampler)"
+                    ),
+                ))
+            }
         }
         let spp = props
             .int(self, "sample_count")?
             .unwrap_or(DEFAULT_SPP as i64);
-        if let Some(e) = props.take("seed") {
-            self.ignorable(e.node, "seed is not supported")?;
-        }
+        self.warn_ignored(
+            &props,
+            &["seed", "jitter", "strength"],
+            "they change the noise, not the converged image",
+        )?;
         self.finish(&props)?;
         u32::try_from(spp)
             .map_err(|_| self.error(node, &format!("sample_count {spp} out of range")))
@@ -826,20 +1045,25 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 if mesh::is_ply(&path) != (kind == "ply") {
                     return Err(self.error(node, &format!("'{file}' is not a .{kind} file")));
                 }
-                // Mitsuba flips an OBJ's v by default (flip_tex_coords), a PLY's never.
-                flip_v = kind == "ply";
-                if kind == "obj" {
-                    flip_v = !props.bool(self, "flip_tex_coords")?.unwrap_or(true);
-                }
+                // Mitsuba flips v when flip_tex_coords is set: by default for an OBJ, not
+                // for a PLY. Its flipped v is ours as stored.
+                flip_v = !props
+                    .bool(self, "flip_tex_coords")?
+                    .unwrap_or(kind == "obj");
                 let mut m = mesh::load_mesh_file(&path).map_err(|e| self.error(node, &e))?;
                 if props.bool(self, "face_normals")?.unwrap_or(false) {
                     m.normals = None;
                 }
                 m
             }
-            "rectangle" => rectangle(),
+            "rectangle" => {
+                // Flat: face normals are the vertex normals, in Mitsuba too.
+                props.bool(self, "face_normals")?;
+                rectangle()
+            }
             "disk" => disk(DISK_SEGMENTS),
             "cube" => {
+                props.bool(self, "face_normals")?;
                 flip_v = false;
                 mesh::cube()
             }
@@ -906,6 +1130,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 &format!("vertex {p} (after to_world) is not finite or outside ±{MAX_COORD:e}"),
             ));
         }
+        self.warn_ignored(
+            &props,
+            &["silhouette_sampling_weight"],
+            "it steers differentiable rendering only",
+        )?;
         let mut material = None;
         let mut emission = None;
         for (c, used) in &props.children {
@@ -913,15 +1142,10 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             match c.tag_name().name() {
                 "bsdf" => material = Some(self.material(c, 0)?),
                 "emitter" => emission = Some(self.area_emitter(c)?),
+                "medium" => return Err(self.error(c, "participating media are not supported")),
                 _ => continue,
             }
             used.set(true);
-        }
-        if let Some(e) = props.entries.iter().find(|e| e.name == "bsdf") {
-            if let Value::Object(o) = e.value {
-                e.used.set(true);
-                material = Some(self.material(self.resolve(o)?, 0)?);
-            }
         }
         self.finish(&props)?;
         // Mitsuba's default BSDF: diffuse, reflectance 0.5.
@@ -954,6 +1178,9 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let le = props
             .emission(self, "radiance")?
             .ok_or_else(|| self.error(node, "needs radiance"))?;
+        // The shape places an area emitter; its own to_world has no effect, in Mitsuba too.
+        props.transform("to_world");
+        self.warn_sampling_weight(&props)?;
         self.finish(&props)?;
         radiance(le.to_array(), "radiance").map_err(|e| self.error(node, &e))
     }
@@ -996,9 +1223,13 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                     angular_radius: 0.0,
                 }
             }
-            "constant" => Light::Environment(Arc::new(Environment::Constant {
-                radiance: rgb(self, "radiance")?,
-            })),
+            "constant" => {
+                // Rotating a constant environment changes nothing, in Mitsuba too.
+                props.transform("to_world");
+                Light::Environment(Arc::new(Environment::Constant {
+                    radiance: rgb(self, "radiance")?,
+                }))
+            }
             "envmap" => {
                 let file = props
                     .string(self, "filename")?
@@ -1009,6 +1240,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                         self.error(node, &format!("scale must be in [0, {MAX_ENV_SCALE:e}]"))
                     );
                 }
+                self.warn_ignored(
+                    &props,
+                    &["mis_compensation"],
+                    "it changes how the map is sampled, not what it converges to",
+                )?;
                 let m = props.transform("to_world").unwrap_or(DMat4::IDENTITY);
                 let r = DMat3::from_mat4(m);
                 if (r.transpose() * r - DMat3::IDENTITY)
@@ -1042,8 +1278,18 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 ))
             }
         };
+        self.warn_sampling_weight(&props)?;
         self.finish(&props)?;
         Ok(light)
+    }
+
+    /// An emitter's `sampling_weight`: a warning (it steers which light is sampled).
+    fn warn_sampling_weight(&mut self, props: &Props) -> Result<(), String> {
+        self.warn_ignored(
+            props,
+            &["sampling_weight"],
+            "glints samples every light at each shading point; the converged image is the same",
+        )
     }
 
     /// The material index of BSDF `node` (built once per element).
@@ -1082,6 +1328,8 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let kind = self.required(node, "type")?;
         let material = match kind.as_str() {
             "twosided" => {
+                // Only transmissive BSDFs (not in the subset) see allow_transmission.
+                props.bool(self, "allow_transmission")?;
                 let inner = self.inner_bsdf(&props)?;
                 self.bsdf(inner, depth + 1)?
             }
@@ -1189,20 +1437,20 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 &format!("alpha must be in [{MIN_ROUGHNESS:e}, {MAX_ROUGHNESS}], got {alpha}"),
             ));
         }
-        if let Some(e) = props.take("sample_visible") {
-            self.ignorable(
-                e.node,
-                "sample_visible is not supported (visible normals are always sampled)",
-            )?;
-        }
+        self.warn_unless(
+            props,
+            "sample_visible",
+            true,
+            "visible normals are always sampled (only the noise differs)",
+        )?;
         Ok(Microfacet {
             distribution,
             alpha,
         })
     }
 
-    /// `plastic`/`roughplastic` as a dielectric-Fresnel specular lobe (`k = 0`) over an
-    /// unattenuated Lambert base (see docs/mitsuba-import.md).
+    /// `plastic`/`roughplastic`: a Lambert base under a smooth or rough dielectric coating,
+    /// as Mitsuba computes it ([`Plastic`]); plastic's mirror lobe is α = [`MIRROR_ALPHA`].
     fn plastic(&mut self, node: Node, props: &Props, kind: &str) -> Result<Material, String> {
         let ior = |s: &mut Self, name: &str, default: f64| -> Result<f64, String> {
             match props.entry(name) {
@@ -1225,40 +1473,36 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let int_ior = ior(self, "int_ior", 1.49)?;
         let ext_ior = ior(self, "ext_ior", 1.000277)?;
         let eta = int_ior / ext_ior;
-        if !(eta > 0.0 && eta <= MAX_IOR) {
+        if !(eta > 0.0 && eta <= MAX_IOR && eta != 1.0) {
             return Err(self.error(
                 node,
-                &format!("int_ior / ext_ior must be in (0, {MAX_IOR}]"),
+                &format!("int_ior / ext_ior must be in (0, {MAX_IOR}] and not 1"),
             ));
         }
         let rho = props
             .color(self, "diffuse_reflectance")?
             .unwrap_or(DVec3::splat(0.5));
+        let rho =
+            reflectance(rho.to_array(), "diffuse_reflectance").map_err(|e| self.error(node, &e))?;
         if let Some(s) = props.color(self, "specular_reflectance")? {
             if s != DVec3::ONE {
                 return Err(self.error(node, "specular_reflectance other than 1 is not supported"));
             }
         }
-        if let Some(e) = props.take("nonlinear") {
-            self.ignorable(e.node, "nonlinear is not supported")?;
-        }
-        let microfacet = if kind == "roughplastic" {
-            self.roughness(node, props)?
+        let nonlinear = props.bool(self, "nonlinear")?.unwrap_or(false);
+        let plastic = if kind == "roughplastic" {
+            let microfacet = self.roughness(node, props)?;
+            Plastic::rough(eta, microfacet, rho, nonlinear)
         } else {
-            Microfacet {
+            let mirror = Microfacet {
                 distribution: Distribution::Beckmann,
                 alpha: MIRROR_ALPHA,
-            }
+            };
+            Plastic::smooth(eta, mirror, rho, nonlinear)
         };
-        Ok(Material::Smooth(SmoothConductor {
-            ior: ComplexIor {
-                eta: DVec3::splat(eta),
-                k: DVec3::ZERO,
-            },
-            microfacet,
-            base: reflectance(rho.to_array(), "diffuse_reflectance")
-                .map_err(|e| self.error(node, &e))?,
-        }))
+        Ok(Material::Plastic(
+            plastic.map_err(|e| self.error(node, &e))?,
+        ))
     }
 
     /// `normalmap` around a (rough) conductor: a glint conductor over the bitmap, with
@@ -1293,10 +1537,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             .string(self, "filename")?
             .ok_or_else(|| self.error(texture, "needs <string name=\"filename\">"))?;
         if !tex.bool(self, "raw")?.unwrap_or(false) {
-            self.ignorable(
+            self.warn(
                 texture,
-                "a normal map should be read raw (<boolean name=\"raw\" value=\"true\"/>); it \
-                 is read raw here, without Mitsuba's sRGB decoding",
+                "raw = false is ignored: the map is read raw, n = 2·rgb − 1 (Mitsuba would \
+                 sRGB-decode an 8-bit map first, which bends its normals; give \
+                 <boolean name=\"raw\" value=\"true\"/>)",
             )?;
         }
         if let Some(w) = tex.string(self, "wrap_mode")? {
@@ -1307,36 +1552,42 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 ));
             }
         }
-        if let Some(e) = tex.take("filter_type") {
-            self.ignorable(
-                e.node,
-                "filter_type is not supported (the P-NDF filters the map itself)",
-            )?;
-        }
-        // Tiling: the texture's to_uv scale, times a glint plugin's `tiles` if given.
-        let mut tiling = DVec2::ONE;
+        self.warn_ignored(
+            &tex,
+            &["filter_type", "format", "accel"],
+            "the P-NDF filters the map itself, in double precision",
+        )?;
+        // The bitmap's to_uv (Mitsuba keeps its 2-D part: the x, y rows and translation),
+        // then a glint plugin's `tiles`.
+        let mut uv_transform = UvTransform::IDENTITY;
         if let Some(m) = tex.transform("to_uv") {
-            let linear = DMat3::from_mat4(m);
-            let scale = DVec2::new(linear.x_axis.x, linear.y_axis.y);
-            if linear.x_axis.y != 0.0
-                || linear.y_axis.x != 0.0
-                || m.w_axis.x != 0.0
-                || m.w_axis.y != 0.0
-            {
-                return Err(self.error(texture, "to_uv may only scale (no rotation or offset)"));
-            }
-            tiling *= scale;
+            uv_transform = UvTransform {
+                linear: DMat2::from_cols(
+                    m.x_axis.truncate().truncate(),
+                    m.y_axis.truncate().truncate(),
+                ),
+                offset: m.w_axis.truncate().truncate(),
+            };
         }
         if let Some(t) = props.float(self, "tiles")? {
-            tiling *= t;
+            uv_transform = uv_transform.then(&UvTransform::tiling(DVec2::splat(t)));
         }
-        if !(tiling.is_finite() && tiling.min_element() > 0.0 && tiling.max_element() <= MAX_TILING)
-        {
-            return Err(self.error(
-                node,
-                &format!("tiling {tiling} must be in (0, {MAX_TILING:e}]"),
-            ));
-        }
+        check_uv_transform(&uv_transform)
+            .map_err(|e| self.error(texture, &format!("to_uv (with tiles): {e}")))?;
+        self.warn_unless(
+            props,
+            "use_shadowing_function",
+            false,
+            "glints has no shadow-terminator term (its P-NDF is shadowed by the map's slope \
+             statistics instead); on gentle maps it moves Mitsuba's mean by under 0.1 %",
+        )?;
+        self.warn_unless(
+            props,
+            "flip_invalid_normals",
+            false,
+            "glints does not flip normals facing away from the viewer; on gentle maps it \
+             moves Mitsuba's mean by under 0.1 %",
+        )?;
         self.finish(&tex)?;
         let path = self.base.join(&file);
         let (w, h, _) = image_size(&path).map_err(|e| self.error(texture, &e.to_string()))?;
@@ -1369,7 +1620,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             &MethodOptions::default(),
         )
         .map_err(|e| self.error(node, &e))?;
-        g.uv_transform = UvTransform::tiling(tiling);
+        g.uv_transform = uv_transform;
         g.bitangent = Bitangent::NormalCrossTangent;
         Ok(Material::Glint(g))
     }
@@ -1387,6 +1638,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             return Ok(node);
         }
         let props = self.props(node)?;
+        props.bool(self, "allow_transmission")?;
         let inner = self.inner_bsdf(&props)?;
         self.finish(&props)?;
         self.unwrap_twosided(inner, depth + 1)
@@ -1396,6 +1648,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
 impl<'a, 'i> Props<'a, 'i> {
     fn entry(&self, name: &str) -> Option<&Entry<'a, 'i>> {
         self.entries.iter().find(|e| e.name == name)
+    }
+
+    /// The element of parameter `name`, or the plugin's own if it has none (for errors).
+    fn node_of(&self, name: &str) -> Node<'a, 'i> {
+        self.entry(name).map_or(self.node, |e| e.node)
     }
 
     /// The entry `name`, marked as read (for parameters refused or ignored by the caller).
@@ -1486,6 +1743,60 @@ impl<'a, 'i> Props<'a, 'i> {
             _ => None,
         }
     }
+}
+
+/// The variance `∫ x² f / ∫ f` (pixels²) of a symmetric 1-D filter profile `f` on
+/// `[−radius, radius]` (given for `x ≥ 0`), by Simpson's rule on 2000 intervals.
+fn filter_variance(f: impl Fn(f64) -> f64, radius: f64) -> f64 {
+    const N: usize = 2000;
+    let h = radius / N as f64;
+    let (mut mass, mut second) = (0.0, 0.0);
+    for i in 0..=N {
+        let weight = match i {
+            0 | N => 1.0,
+            _ if i % 2 == 1 => 4.0,
+            _ => 2.0,
+        };
+        let x = i as f64 * h;
+        mass += weight * f(x);
+        second += weight * x * x * f(x);
+    }
+    second / mass
+}
+
+/// Mitchell and Netravali's cubic filter of parameters `b`, `c` at `x ≥ 0` (radius 2), as
+/// Mitsuba evaluates it.
+fn mitchell_netravali(x: f64, b: f64, c: f64) -> f64 {
+    let (x2, x3) = (x * x, x * x * x);
+    if x < 1.0 {
+        ((12.0 - 9.0 * b - 6.0 * c) * x3 + (-18.0 + 12.0 * b + 6.0 * c) * x2 + (6.0 - 2.0 * b))
+            / 6.0
+    } else if x < 2.0 {
+        ((-b - 6.0 * c) * x3
+            + (6.0 * b + 30.0 * c) * x2
+            + (-12.0 * b - 48.0 * c) * x
+            + (8.0 * b + 24.0 * c))
+            / 6.0
+    } else {
+        0.0
+    }
+}
+
+/// A plugin element that nests as a child (a BSDF, an emitter, ...), not as a named
+/// parameter the way textures do.
+fn is_plugin(node: Node) -> bool {
+    matches!(
+        node.tag_name().name(),
+        "bsdf"
+            | "emitter"
+            | "film"
+            | "sampler"
+            | "rfilter"
+            | "sensor"
+            | "shape"
+            | "integrator"
+            | "medium"
+    )
 }
 
 /// Mitsuba's conductor `material` names we have IORs for; `none` is Mitsuba's default, a

@@ -15,11 +15,12 @@ pub struct LoadOptions {
     pub method: Option<Method>,
     /// `name=value` parameters for `$name` in Mitsuba XML (`-D`; override `<default>`s).
     pub defines: Vec<String>,
-    /// Mitsuba XML: ignorable unsupported parameters and elements become warnings.
-    pub lenient: bool,
+    /// Mitsuba XML: every warning (a parameter that changes how the image is computed or
+    /// stored, not what it converges to) is an error instead.
+    pub strict: bool,
 }
 
-/// A loaded scene and the warnings its import gave (lenient Mitsuba imports only).
+/// A loaded scene and the warnings its import gave (Mitsuba imports only).
 pub struct Loaded {
     pub scene: SceneDesc,
     /// A TOML scene's `[animation]` (Mitsuba scenes have none).
@@ -29,7 +30,7 @@ pub struct Loaded {
 
 /// Loads a scene file: Mitsuba XML ([`mitsuba::load`]) for an `.xml` extension (any case),
 /// else the TOML scene format ([`file::load_animated`]), which takes no `defines` and
-/// no `lenient`.
+/// no `strict`.
 pub fn load_any(path: &Path, options: &LoadOptions) -> Result<Loaded, String> {
     let xml = path
         .extension()
@@ -43,9 +44,9 @@ pub fn load_any(path: &Path, options: &LoadOptions) -> Result<Loaded, String> {
             path.display()
         ));
     }
-    if options.lenient {
+    if options.strict {
         return Err(format!(
-            "{}: --lenient applies to Mitsuba XML scenes (.xml) only",
+            "{}: --strict applies to Mitsuba XML scenes (.xml) only",
             path.display()
         ));
     }
