@@ -1423,3 +1423,44 @@ fn envmap_objs_scene_matches_mitsuba() {
     let ratio = (m.x + m.y + m.z) / 3.0 / MITSUBA_MEAN;
     assert!((ratio - 1.0).abs() < 0.03, "ratio {ratio}");
 }
+
+/// The parts of published Mitsuba scenes that used to stop a render load and render without
+/// flags: an `rgb` pixel format and sample counts per strategy (`bsdf_samples` 0 among
+/// them), a warning per parameter; a bitmap's `to_uv` flipping v with an offset and a rough
+/// plastic, used.
+#[test]
+fn scenes_as_people_write_them_render_by_default() {
+    let dir = assets();
+    let text = variant(&[
+        (
+            "<!--TOP-->",
+            r#"<integrator type="direct"><integer name="emitter_samples" value="1"/><integer name="bsdf_samples" value="0"/></integrator>
+<shape type="rectangle"><bsdf type="roughplastic"/></shape>"#,
+        ),
+        (
+            "<!--FILM-->",
+            r#"<string name="pixel_format" value="rgb"/>"#,
+        ),
+        (
+            "<!--BSDF-->",
+            &normal_mapped(
+                r#"<boolean name="raw" value="true"/><transform name="to_uv"><scale x="3" y="-3"/><translate y="3"/></transform>"#,
+                "",
+            ),
+        ),
+    ]);
+    let l = parse(&text, dir.path(), &opts(&[], false)).unwrap();
+    assert_eq!(l.warnings.len(), 3, "{:#?}", l.warnings);
+    let Material::Glint(g) = &l.scene.materials[l.scene.objects[1].material] else {
+        panic!("not a glint material")
+    };
+    assert_eq!(
+        g.uv_transform,
+        UvTransform {
+            linear: DMat2::from_diagonal(DVec2::new(3.0, -3.0)),
+            offset: DVec2::new(0.0, 3.0),
+        }
+    );
+    let (_, _, px) = render_desc(&l.scene);
+    assert!(px.iter().all(|p| p.iter().all(|c| c.is_finite())));
+}
