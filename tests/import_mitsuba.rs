@@ -1105,6 +1105,21 @@ fn every_refused_parameter_class_is_an_error() {
             "'fov_axis' is not a parameter of <sensor type=\"perspective\">",
         ),
         (
+            "a path length out of range",
+            ("<!--TOP-->", r#"<integrator type="path"><integer name="max_depth" value="0"/></integrator>"#.into()),
+            "max_depth must be -1 or in 1..=1024",
+        ),
+        (
+            "a normal map around another BSDF",
+            ("<!--BSDF-->", normal_mapped("", "").replace("roughconductor", "diffuse")),
+            "a normalmap is supported around a conductor or roughconductor only",
+        ),
+        (
+            "another plugin inside a shape",
+            ("<!--SHAPE-->", r#"<sensor type="perspective"/>"#.into()),
+            "is not supported inside <shape type=\"rectangle\">",
+        ),
+        (
             "two-faced BSDFs",
             ("<!--BSDF-->", r#"<bsdf type="twosided"><bsdf type="diffuse"/><bsdf type="conductor"/></bsdf>"#.into()),
             "one nested BSDF is supported",
