@@ -1,103 +1,118 @@
 //! P-NDF query throughput (plain timing, one thread): `cargo bench --bench pndf`.
 //!
-//! A 2048² scratched map, footprints σ = 1, 4, 16 texels, σr = 0.005, half vectors half
-//! drawn from the footprint's own normals (inside its normal range) and half uniform on the
-//! disk (mostly outside it). Also the hierarchy's build time and memory. Queries per
-//! CPU-second (the query thread's own run time, Linux) is the column to compare on a loaded
-//! machine. Environment:
-//! `PNDF_BENCH_SIZE` (map side, default 2048), `PNDF_BENCH_QUERIES` (queries at σ = 1 and 4,
-//! default 20000; a tenth at σ = 16), `PNDF_BENCH_DUMP` (a file to write every answer to,
-//! one `σ index D` line per query with `D` in full precision, to compare two builds).
+//! Four parts (`PNDF_BENCH_PARTS`, comma-separated, default all):
+//! - `index`: the position–normal index of a scratched map at 512², 2048² and 4096²: build
+//!   time (all tiles, rayon) and memory.
+//! - `dense`: a 2048² scratched map, σr = 0.005, `exact` at footprints σ = 1, 4, 16 texels.
+//! - `sparse`: a 2048² rough map (a Gaussian random surface of 1024 cosines, slope std 0.4
+//!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
+//! - `auto`: `lod` (default θ) and `auto` (1 %) against `exact` on the scratched map at
+//!   σ = 1, 4, 16, 64, 256: footprints with 8 half vectors each, error per footprint
+//!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
+//!   queries within 1 % and 2 %).
 //!
-//! Then `lod` (default θ) and `auto` (1 %) against `exact` at σ = 1, 4, 16, 64: footprints
-//! with 8 half vectors each (4 on the footprint's own normals, 4 uniform on the disk), error
-//! per footprint `max |ΔD| / max D` over its 8 points (mean and max over footprints).
-//! `PNDF_BENCH_FOOTPRINTS` sets the footprints at σ = 1 and 4 (default 250; a tenth at 16,
-//! a hundredth at 64, at least 3).
+//! Half vectors are half drawn from the footprint's own normals (the interpolant at a point
+//! drawn from it) and half uniform on the disk of radius 0.95 (mostly outside its normal
+//! range). Queries per CPU-second (the query thread's own run time, Linux) is the column to
+//! compare on a loaded machine. Environment: `PNDF_BENCH_SIZE` (map side of `dense`,
+//! `sparse` and `auto`, default 2048), `PNDF_BENCH_QUERIES` (queries per σ of `dense` and
+//! `sparse` at σ ≤ 4, default 20000; a tenth at 16, a hundredth at 64),
+//! `PNDF_BENCH_FOOTPRINTS` (footprints of `auto` at σ = 1 and 4, default 250; a tenth at 16,
+//! a hundredth at 64 and 256, at least 3), `PNDF_BENCH_DUMP` (a file to write every `dense`
+//! answer to, one `σ index D` line per query with `D` in full precision, to compare builds).
 
 use glam::DVec2;
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::{
-    method, ExactEvaluator, Footprint, Method, MethodOptions, PndfConfig, PndfEvaluator, PndfQuery,
+    method, ExactEvaluator, Footprint, Method, MethodOptions, NormalMap, PndfConfig,
+    PndfEvaluator, PndfQuery,
 };
 use std::sync::Arc;
 use std::time::Instant;
 
+fn env<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 fn main() {
-    let size = std::env::var("PNDF_BENCH_SIZE")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2048);
-    // Queries per σ for σ = 1 and 4 (a tenth of it for σ = 16).
-    let queries_per_sigma: usize = std::env::var("PNDF_BENCH_QUERIES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(20000);
-    let t = Instant::now();
-    let map = Arc::new(generate(SurfaceKind::Scratches, size, size, 1));
-    println!(
-        "map {size}² generated in {:.2} s",
-        t.elapsed().as_secs_f64()
-    );
-    let t = Instant::now();
-    let ev = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
-    ev.index().build_all();
-    println!(
-        "position–normal index: build {:.2} s (rayon, {} threads), {:.1} MB",
-        t.elapsed().as_secs_f64(),
-        rayon::current_num_threads(),
-        ev.index().memory_bytes() as f64 / 1e6
-    );
-    let sr = 0.005;
-    let mut dump = std::env::var("PNDF_BENCH_DUMP")
-        .ok()
-        .map(|p| std::io::BufWriter::new(std::fs::File::create(p).expect("PNDF_BENCH_DUMP")));
-    println!("| σ (texels) | queries | queries/s (1 core) | µs/query | queries/CPU-s | mean D |");
-    println!("|---|---|---|---|---|---|");
-    for sigma in [1.0, 4.0, 16.0] {
-        let mut rng = Pcg32::new(42, sigma as u64);
-        let n = if sigma > 8.0 {
-            (queries_per_sigma / 10).max(1)
-        } else {
-            queries_per_sigma
-        };
-        let queries: Vec<PndfQuery> = (0..n)
-            .map(|i| {
-                let c = DVec2::new(rng.next_f64(), rng.next_f64()) * size as f64;
-                let footprint = Footprint::isotropic(c, sigma).unwrap();
-                let s = half_vector(&mut rng, &ev, c, sigma, i % 2 == 0);
-                PndfQuery {
-                    footprint,
-                    sigma_r: sr,
-                    s,
-                }
-            })
-            .collect();
-        let mut answers = vec![0.0; queries.len()];
-        let t = Instant::now();
-        let cpu0 = thread_cpu_seconds();
-        for (q, a) in queries.iter().zip(answers.iter_mut()) {
-            *a = ev.eval(q);
+    let parts: String = env("PNDF_BENCH_PARTS", "index,dense,sparse,auto".to_string());
+    let size: usize = env("PNDF_BENCH_SIZE", 2048);
+    let queries: usize = env("PNDF_BENCH_QUERIES", 20000);
+    let has = |p: &str| parts.split(',').any(|q| q == p);
+    if has("index") {
+        index_table();
+    }
+    if has("dense") || has("auto") {
+        let map = timed_map(SurfaceKind::Scratches, size);
+        let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+        if has("dense") {
+            println!("\nexact, {size}² scratches, σr = 0.005");
+            let mut dump = std::env::var("PNDF_BENCH_DUMP").ok().map(|p| {
+                std::io::BufWriter::new(std::fs::File::create(p).expect("PNDF_BENCH_DUMP"))
+            });
+            throughput_table(
+                &[("exact", &exact)],
+                &exact,
+                size,
+                0.005,
+                &[1.0, 4.0, 16.0],
+                queries,
+                dump.as_mut(),
+            );
         }
-        let secs = t.elapsed().as_secs_f64();
-        let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
-        let sum: f64 = answers.iter().sum();
-        if let Some(f) = dump.as_mut() {
-            use std::io::Write;
-            for (i, a) in answers.iter().enumerate() {
-                writeln!(f, "{sigma} {i} {a:e}").expect("PNDF_BENCH_DUMP write");
-            }
+        if has("auto") {
+            lod_and_auto(&map, &exact, size);
         }
-        println!(
-            "| {sigma} | {n} | {:.0} | {:.1} | {} | {:.3e} |",
-            n as f64 / secs,
-            secs * 1e6 / n as f64,
-            cpu.map_or("-".to_string(), |c| format!("{:.0}", n as f64 / c)),
-            sum / n as f64
+    }
+    if has("sparse") {
+        let map = timed_map(SurfaceKind::Rough, size);
+        let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+        let auto = method::build(Method::Auto, map.clone(), &MethodOptions::default()).unwrap();
+        println!("\nexact and auto, {size}² rough (slope std 0.4), σr = 0.001");
+        throughput_table(
+            &[("exact", &exact), ("auto", auto.as_ref())],
+            &exact,
+            size,
+            0.001,
+            &[4.0, 16.0, 64.0],
+            queries,
+            None,
         );
     }
-    lod_and_auto(&map, &ev, size);
+}
+
+fn timed_map(kind: SurfaceKind, size: usize) -> Arc<NormalMap> {
+    let t = Instant::now();
+    let map = Arc::new(generate(kind, size, size, 1));
+    println!(
+        "{kind} map {size}² generated in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+    map
+}
+
+/// Build time and memory of the index of every tile.
+fn index_table() {
+    println!("| map | cells | index build s (rayon, {} threads) | index MB | bytes/cell |", rayon::current_num_threads());
+    println!("|---|---|---|---|---|");
+    for size in [512, 2048, 4096] {
+        let map = Arc::new(generate(SurfaceKind::Scratches, size, size, 1));
+        let exact = ExactEvaluator::new(map, PndfConfig::default()).unwrap();
+        let t = Instant::now();
+        exact.index().build_all();
+        let secs = t.elapsed().as_secs_f64();
+        let bytes = exact.index().memory_bytes();
+        println!(
+            "| {size}² scratches | {} | {secs:.2} | {:.1} | {:.1} |",
+            size * size,
+            bytes as f64 / 1e6,
+            bytes as f64 / (size * size) as f64
+        );
+    }
 }
 
 /// This thread's CPU time (Linux `/proc/thread-self/schedstat`), which the other loads of a
@@ -125,12 +140,68 @@ fn half_vector(rng: &mut Pcg32, ev: &ExactEvaluator, c: DVec2, sigma: f64, own: 
     }
 }
 
+/// Queries per second of each method at each σ (the same queries for every method): `n`
+/// queries at σ ≤ 4, a tenth at 16, a hundredth beyond.
+fn throughput_table(
+    methods: &[(&str, &dyn PndfEvaluator)],
+    exact: &ExactEvaluator,
+    size: usize,
+    sr: f64,
+    sigmas: &[f64],
+    n: usize,
+    mut dump: Option<&mut std::io::BufWriter<std::fs::File>>,
+) {
+    println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | mean D |");
+    println!("|---|---|---|---|---|---|---|");
+    for &sigma in sigmas {
+        let mut rng = Pcg32::new(42, sigma as u64);
+        let count = match sigma {
+            s if s > 32.0 => (n / 100).max(1),
+            s if s > 8.0 => (n / 10).max(1),
+            _ => n,
+        };
+        let queries: Vec<PndfQuery> = (0..count)
+            .map(|i| {
+                let c = DVec2::new(rng.next_f64(), rng.next_f64()) * size as f64;
+                let footprint = Footprint::isotropic(c, sigma).unwrap();
+                let s = half_vector(&mut rng, exact, c, sigma, i % 2 == 0);
+                PndfQuery {
+                    footprint,
+                    sigma_r: sr,
+                    s,
+                }
+            })
+            .collect();
+        for (name, ev) in methods {
+            let mut answers = vec![0.0; queries.len()];
+            let t = Instant::now();
+            let cpu0 = thread_cpu_seconds();
+            for (q, a) in queries.iter().zip(answers.iter_mut()) {
+                *a = ev.eval(q);
+            }
+            let secs = t.elapsed().as_secs_f64();
+            let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+            let sum: f64 = answers.iter().sum();
+            if let Some(f) = dump.as_mut() {
+                use std::io::Write;
+                for (i, a) in answers.iter().enumerate() {
+                    writeln!(f, "{sigma} {i} {a:e}").expect("PNDF_BENCH_DUMP write");
+                }
+            }
+            println!(
+                "| {sigma} | {name} | {count} | {:.0} | {:.1} | {} | {:.3e} |",
+                count as f64 / secs,
+                secs * 1e6 / count as f64,
+                cpu.map_or("-".to_string(), |c| format!("{:.0}", count as f64 / c)),
+                sum / count as f64
+            );
+        }
+    }
+}
+
 /// `lod` and `auto` against `exact` on groups of 8 half vectors per footprint.
-fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size: usize) {
-    let footprints: usize = std::env::var("PNDF_BENCH_FOOTPRINTS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(250);
+fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
+    let footprints: usize = env("PNDF_BENCH_FOOTPRINTS", 250);
     let options = MethodOptions::default();
     let t = Instant::now();
     let lod = method::build(Method::Lod, map.clone(), &options).unwrap();
@@ -139,9 +210,9 @@ fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size:
     let auto = method::build(Method::Auto, map.clone(), &options).unwrap();
     println!("auto: build {:.2} s", t.elapsed().as_secs_f64());
     let sr = 0.005;
-    println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for (sigma, div) in [(1.0, 1), (4.0, 1), (16.0, 10), (64.0, 100)] {
+    println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % | within 2 % |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (sigma, div) in [(1.0, 1), (4.0, 1), (16.0, 10), (64.0, 100), (256.0, 100)] {
         let mut rng = Pcg32::new(7, sigma as u64);
         let n = (footprints / div).max(3);
         let groups: Vec<Vec<PndfQuery>> = (0..n)
@@ -191,17 +262,18 @@ fn lod_and_auto(map: &Arc<glints::ndf::NormalMap>, exact: &ExactEvaluator, size:
                 .iter()
                 .map(|e| e.iter().cloned().fold(0.0, f64::max))
                 .collect();
-            let within = per_query.iter().flatten().filter(|&&e| e <= 0.01).count();
+            let within = |tol: f64| per_query.iter().flatten().filter(|&&e| e <= tol).count();
             let q = (n * 8) as f64;
             println!(
-                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {:.2e} | {:.2e} | {:.1} % |",
+                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {:.2e} | {:.2e} | {:.1} % | {:.1} % |",
                 n * 8,
                 q / secs,
                 secs * 1e6 / q,
                 cpu.map_or("-".to_string(), |c| format!("{:.0}", q / c)),
                 errs.iter().sum::<f64>() / errs.len() as f64,
                 errs.iter().cloned().fold(0.0, f64::max),
-                100.0 * within as f64 / q
+                100.0 * within(0.01) as f64 / q,
+                100.0 * within(0.02) as f64 / q
             );
         }
     }
