@@ -25,8 +25,8 @@ use glam::DVec2;
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::{
-    method, ExactEvaluator, Footprint, Method, MethodOptions, NormalMap, PndfConfig,
-    PndfEvaluator, PndfQuery,
+    method, ExactEvaluator, Footprint, Method, MethodOptions, NormalMap, PndfConfig, PndfEvaluator,
+    PndfQuery,
 };
 use std::sync::Arc;
 use std::time::Instant;
@@ -48,7 +48,7 @@ fn main() {
     }
     if has("dense") || has("auto") {
         let map = timed_map(SurfaceKind::Scratches, size);
-        let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+        let exact = built(&map);
         if has("dense") {
             println!("\nexact, {size}² scratches, σr = 0.005");
             let mut dump = std::env::var("PNDF_BENCH_DUMP").ok().map(|p| {
@@ -70,8 +70,9 @@ fn main() {
     }
     if has("sparse") {
         let map = timed_map(SurfaceKind::Rough, size);
-        let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+        let exact = built(&map);
         let auto = method::build(Method::Auto, map.clone(), &MethodOptions::default()).unwrap();
+        warm(auto.as_ref(), size);
         println!("\nexact and auto, {size}² rough (slope std 0.4), σr = 0.001");
         throughput_table(
             &[("exact", &exact), ("auto", auto.as_ref())],
@@ -95,9 +96,36 @@ fn timed_map(kind: SurfaceKind, size: usize) -> Arc<NormalMap> {
     map
 }
 
+/// `exact` over `map` with every tile of its index built (so the timed queries do not
+/// build tiles on first touch; the `index` part times that).
+fn built(map: &Arc<NormalMap>) -> ExactEvaluator {
+    let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+    exact.index().build_all();
+    exact
+}
+
+/// One query per 32 × 32 texels, so an evaluator's lazily built structures are built
+/// before it is timed.
+fn warm(ev: &dyn PndfEvaluator, size: usize) {
+    use rayon::prelude::*;
+    (0..(size / 32) * (size / 32))
+        .into_par_iter()
+        .for_each(|k| {
+            let c = DVec2::new((k % (size / 32)) as f64, (k / (size / 32)) as f64) * 32.0;
+            ev.eval(&PndfQuery {
+                footprint: Footprint::isotropic(c + DVec2::splat(16.0), 2.0).unwrap(),
+                sigma_r: 0.01,
+                s: DVec2::ZERO,
+            });
+        });
+}
+
 /// Build time and memory of the index of every tile.
 fn index_table() {
-    println!("| map | cells | index build s (rayon, {} threads) | index MB | bytes/cell |", rayon::current_num_threads());
+    println!(
+        "| map | cells | index build s (rayon, {} threads) | index MB | bytes/cell |",
+        rayon::current_num_threads()
+    );
     println!("|---|---|---|---|---|");
     for size in [512, 2048, 4096] {
         let map = Arc::new(generate(SurfaceKind::Scratches, size, size, 1));
@@ -208,7 +236,11 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
     println!("\nlod: build {:.2} s", t.elapsed().as_secs_f64());
     let t = Instant::now();
     let auto = method::build(Method::Auto, map.clone(), &options).unwrap();
-    println!("auto: build {:.2} s", t.elapsed().as_secs_f64());
+    warm(auto.as_ref(), size);
+    println!(
+        "auto: build {:.2} s (every tile)",
+        t.elapsed().as_secs_f64()
+    );
     let sr = 0.005;
     println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % | within 2 % |");
     println!("|---|---|---|---|---|---|---|---|---|---|");

@@ -354,7 +354,8 @@ fn measure(
 pub enum Sweep {
     /// Default parameters only (the table).
     Defaults,
-    /// κ 2–5 for exact/yan14, tolerances for auto, sample counts for the reference (the chart).
+    /// κ 2–5 for exact/yan14, lobe ratios for exact, tolerances for auto, sample counts for
+    /// the reference (the chart).
     Curves,
     /// The peers (issue 13) against `smooth` and `exact` only: `yan16` at rates 2 and 4,
     /// `wu25` without and with its roughness quadrature.
@@ -376,6 +377,10 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         Sweep::Defaults => &[DEFAULT_LOD_THRESHOLD],
         Sweep::Curves => &[1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2],
         Sweep::Peers => &[],
+    };
+    let lobe_ratios: &[f64] = match sweep {
+        Sweep::Defaults | Sweep::Peers => &[],
+        Sweep::Curves => &[1.0, 2.0, 4.0, 8.0],
     };
     let samples: &[usize] = match sweep {
         Sweep::Defaults => &[100_000],
@@ -433,10 +438,25 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
                 ev.eval(q)
             }));
         }
+        // exact with flat triangles as Gaussian lobes (the lobe ratio τ alone, κ = 5).
+        let exact =
+            ExactEvaluator::new(m.map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
+        exact.index().build_all();
+        let exact_mem = exact.index().memory_bytes();
+        for &ratio in lobe_ratios {
+            let ev = exact.with_lobe_ratio(ratio);
+            rows.push(measure(
+                m,
+                "lobes",
+                format!("τ={ratio}"),
+                exact_mem,
+                &|q| ev.eval(q),
+            ));
+        }
         for &tol in tolerances {
-            let auto = AutoEvaluator::new(m.map.clone(), lod.clone().within_tolerance(tol), tol)
+            let auto = AutoEvaluator::new(m.map.clone(), exact.within_tolerance(tol), tol)
                 .map_err(|e| e.to_string())?;
-            let mem = auto.memory_bytes() + lod_mem;
+            let mem = auto.memory_bytes() + exact_mem;
             let mut row = measure(m, "auto", format!("tol={tol}"), mem, &|q| auto.eval(q));
             let picks = m
                 .cases
