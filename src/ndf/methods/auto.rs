@@ -125,33 +125,60 @@ impl Bounds {
     }
 }
 
+/// The finest stored level of [`NormalBounds`]: nodes of `2^4 = 16` texels per side.
+const FIRST_BOUNDS_LEVEL: usize = 4;
+
+/// Ranges at most this many texels per side are bounded by reading their texels.
+const SCAN_SPAN: i64 = 16;
+
 /// A min–max pyramid of texel normals: level `l` node `(i, j)` bounds texels
 /// `[i·2^l, (i+1)·2^l) × [j·2^l, (j+1)·2^l)` clipped to the map (no wrap inside a node).
+/// Levels from [`FIRST_BOUNDS_LEVEL`] up are stored (about 0.1 byte per texel); a range of at
+/// most [`SCAN_SPAN`] texels per side reads its texels instead.
 #[derive(Clone, Debug)]
 pub struct NormalBounds {
+    map: Arc<NormalMap>,
+    /// `(width, height, nodes)` of levels [`FIRST_BOUNDS_LEVEL`] and up.
     levels: Vec<(usize, usize, Vec<Bounds>)>,
     addressing: Addressing,
 }
 
+impl Bounds {
+    fn of(t: Texel) -> Bounds {
+        match t {
+            Texel::Valid([s, t]) => Bounds {
+                lo: [s, t],
+                hi: [s, t],
+                any_invalid: false,
+            },
+            Texel::Invalid => Bounds {
+                any_invalid: true,
+                ..Bounds::EMPTY
+            },
+        }
+    }
+}
+
 impl NormalBounds {
-    /// Builds the pyramid of `map` (about 27 bytes per texel).
-    pub fn new(map: &NormalMap) -> Self {
-        let base: Vec<Bounds> = map
-            .texels()
-            .iter()
-            .map(|t| match *t {
-                Texel::Valid([s, t]) => Bounds {
-                    lo: [s, t],
-                    hi: [s, t],
-                    any_invalid: false,
-                },
-                Texel::Invalid => Bounds {
-                    any_invalid: true,
-                    ..Bounds::EMPTY
-                },
-            })
-            .collect();
-        let mut levels = vec![(map.width(), map.height(), base)];
+    /// Builds the pyramid of `map` (rows of the finest stored level in parallel).
+    pub fn new(map: Arc<NormalMap>) -> Self {
+        use rayon::prelude::*;
+        let (w, h) = (map.width(), map.height());
+        let node = 1usize << FIRST_BOUNDS_LEVEL;
+        let (nw, nh) = (w.div_ceil(node), h.div_ceil(node));
+        let mut base = vec![Bounds::EMPTY; nw * nh];
+        base.par_chunks_mut(nw).enumerate().for_each(|(nj, row)| {
+            for (ni, out) in row.iter_mut().enumerate() {
+                let mut b = Bounds::EMPTY;
+                for j in nj * node..((nj + 1) * node).min(h) {
+                    for i in ni * node..((ni + 1) * node).min(w) {
+                        b = b.merge(Bounds::of(map.texel_at(i, j)));
+                    }
+                }
+                *out = b;
+            }
+        });
+        let mut levels = vec![(nw, nh, base)];
         while let Some((w, h, prev)) = levels.last().filter(|(w, h, _)| *w > 1 || *h > 1) {
             let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
             let mut next = Vec::with_capacity(nw * nh);
@@ -169,9 +196,11 @@ impl NormalBounds {
             }
             levels.push((nw, nh, next));
         }
+        let addressing = map.addressing();
         NormalBounds {
+            map,
             levels,
-            addressing: map.addressing(),
+            addressing,
         }
     }
 
@@ -186,15 +215,24 @@ impl NormalBounds {
     /// Bounds of the texels `[x0, x1] × [y0, y1]` (inclusive, any integers; wrapped or clamped
     /// per the map's addressing). Conservative: may include a few texels more.
     fn range(&self, x: (i64, i64), y: (i64, i64)) -> Bounds {
-        let (w, h, _) = self.levels[0];
+        let (w, h) = (self.map.width(), self.map.height());
+        if x.1 - x.0 < SCAN_SPAN && y.1 - y.0 < SCAN_SPAN && x.1 >= x.0 && y.1 >= y.0 {
+            let mut b = Bounds::EMPTY;
+            for j in y.0..=y.1 {
+                for i in x.0..=x.1 {
+                    b = b.merge(Bounds::of(self.map.texel(i, j)));
+                }
+            }
+            return b;
+        }
         let span = (x.1 - x.0 + 1).max(y.1 - y.0 + 1).max(1) as u64;
         // Nodes of at least a quarter of the span: at most 5 per axis (6 if wrapped).
         let level = (span.next_power_of_two().trailing_zeros() as usize)
             .saturating_sub(2)
-            .min(self.levels.len() - 1);
+            .clamp(FIRST_BOUNDS_LEVEL, FIRST_BOUNDS_LEVEL + self.levels.len() - 1);
         let xs = self.node_runs(x, w, level);
         let ys = self.node_runs(y, h, level);
-        let (lw, _, nodes) = &self.levels[level];
+        let (lw, _, nodes) = &self.levels[level - FIRST_BOUNDS_LEVEL];
         let mut b = Bounds::EMPTY;
         for &(j0, j1) in ys.iter().flatten() {
             for jn in j0..=j1 {
@@ -258,7 +296,7 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         }
         let power_of_two = map.width().is_power_of_two() && map.height().is_power_of_two();
         Ok(AutoEvaluator {
-            bounds: NormalBounds::new(&map),
+            bounds: NormalBounds::new(map.clone()),
             smooth: SmoothEvaluator::new(map.clone()),
             accurate,
             max_spread: 0.9 * (tolerance - REGION_TAIL) / 0.91,
@@ -435,7 +473,7 @@ mod tests {
             (1, 1, Addressing::Wrap),
         ] {
             let map = generate(SurfaceKind::Bumps, w, h, 3).with_addressing(addressing);
-            let nb = NormalBounds::new(&map);
+            let nb = NormalBounds::new(Arc::new(map.clone()));
             for (x, y) in [
                 ((-3, 5), (2, 9)),
                 ((30, 44), (-7, -1)),

@@ -11,6 +11,9 @@
 //! map's addressing). A query picks the fractional level whose box has the variance of the
 //! footprint's minor axis (`4^l / 12 = σ_minor²`), samples it trilinearly, and spreads up to
 //! [`MAX_TAPS`] Gaussian-weighted taps along the major axis for the remaining variance.
+//! Levels 0 and 1 are computed from the texels when read (one and four texels a moment
+//! texel), so the stored pyramid starts at level 2: 1/16 of a full pyramid's memory, the same
+//! values.
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::footprint::PrincipalAxes;
@@ -25,76 +28,111 @@ pub const MAX_TAPS: usize = 9;
 /// averaged over the box (so `w` is the valid fraction).
 type Moments = [f64; 6];
 
-/// One pyramid level: `width × height` moment texels.
-#[derive(Clone, Debug)]
-struct Level {
-    width: usize,
-    height: usize,
-    texels: Vec<[f32; 6]>,
-}
+/// The first pyramid level that is stored; the ones below are computed from the texels.
+const FIRST_STORED: usize = 2;
 
 /// The `smooth` evaluator over one normal map.
 #[derive(Clone, Debug)]
 pub struct SmoothEvaluator {
-    levels: Vec<Level>,
+    map: Arc<NormalMap>,
+    /// Width and height of every level, 0 (the texels) to the 1 × 1 top.
+    sizes: Vec<(usize, usize)>,
+    /// The moment texels of levels [`FIRST_STORED`] and up, row-major.
+    stored: Vec<Vec<[f32; 6]>>,
     addressing: Addressing,
 }
 
-impl SmoothEvaluator {
-    /// Builds the moment pyramid of `map` (memory ≈ 1.33 × 24 bytes per texel).
-    pub fn new(map: Arc<NormalMap>) -> Self {
-        let base: Vec<[f32; 6]> = map
-            .texels()
-            .iter()
-            .map(|t| match *t {
-                Texel::Valid([s, t]) => [1.0, s, t, s * s, s * t, t * t],
-                Texel::Invalid => [0.0; 6],
-            })
-            .collect();
-        let addressing = map.addressing();
-        let mut levels = vec![Level {
-            width: map.width(),
-            height: map.height(),
-            texels: base,
-        }];
-        while let Some(prev) = levels.last().filter(|l| l.width > 1 || l.height > 1) {
-            let (w, h) = (prev.width.div_ceil(2), prev.height.div_ceil(2));
-            let mut texels = Vec::with_capacity(w * h);
-            for j in 0..h {
-                for i in 0..w {
-                    let mut acc = [0.0f32; 6];
-                    for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                        let m = prev.fetch((2 * i + di) as i64, (2 * j + dj) as i64, addressing);
-                        for k in 0..6 {
-                            acc[k] += 0.25 * m[k];
-                        }
-                    }
-                    texels.push(acc);
-                }
-            }
-            levels.push(Level {
-                width: w,
-                height: h,
-                texels,
-            });
+/// The moments of one texel.
+#[inline]
+fn texel_moments(t: Texel) -> [f32; 6] {
+    match t {
+        Texel::Valid([s, t]) => [1.0, s, t, s * s, s * t, t * t],
+        Texel::Invalid => [0.0; 6],
+    }
+}
+
+/// The box average of four moment texels, in the pyramid's fixed order.
+#[inline]
+fn average(m: [[f32; 6]; 4]) -> [f32; 6] {
+    let mut acc = [0.0f32; 6];
+    for q in m {
+        for k in 0..6 {
+            acc[k] += 0.25 * q[k];
         }
-        SmoothEvaluator { levels, addressing }
+    }
+    acc
+}
+
+/// `(i, j)` wrapped or clamped into a `w × h` level.
+#[inline]
+fn address(i: i64, j: i64, (w, h): (usize, usize), addressing: Addressing) -> (usize, usize) {
+    let (w, h) = (w as i64, h as i64);
+    let (i, j) = match addressing {
+        Addressing::Wrap => (i.rem_euclid(w), j.rem_euclid(h)),
+        Addressing::Clamp => (i.clamp(0, w - 1), j.clamp(0, h - 1)),
+    };
+    (i as usize, j as usize)
+}
+
+impl SmoothEvaluator {
+    /// Builds the moment pyramid of `map` from level 2 up (memory ≈ 24 × 1.33 / 16 bytes per
+    /// texel; rows in parallel).
+    pub fn new(map: Arc<NormalMap>) -> Self {
+        use rayon::prelude::*;
+        let addressing = map.addressing();
+        let mut sizes = vec![(map.width(), map.height())];
+        while let Some(&(w, h)) = sizes.last().filter(|(w, h)| *w > 1 || *h > 1) {
+            sizes.push((w.div_ceil(2), h.div_ceil(2)));
+        }
+        let mut e = SmoothEvaluator {
+            map,
+            sizes,
+            stored: Vec::new(),
+            addressing,
+        };
+        for level in FIRST_STORED..e.sizes.len() {
+            let (w, h) = e.sizes[level];
+            let mut texels = vec![[0.0f32; 6]; w * h];
+            // Below, `e` only reads levels already built.
+            texels.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+                for (i, out) in row.iter_mut().enumerate() {
+                    *out = average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                        e.fetch(level - 1, (2 * i + di) as i64, (2 * j + dj) as i64)
+                    }));
+                }
+            });
+            e.stored.push(texels);
+        }
+        e
     }
 
     /// Bytes held by the pyramid.
     pub fn memory_bytes(&self) -> usize {
-        self.levels
+        self.stored
             .iter()
-            .map(|l| l.texels.len() * std::mem::size_of::<[f32; 6]>())
+            .map(|l| l.len() * std::mem::size_of::<[f32; 6]>())
             .sum()
+    }
+
+    /// The moment texel `(i, j)` (wrapped or clamped) of `level`.
+    #[inline]
+    fn fetch(&self, level: usize, i: i64, j: i64) -> [f32; 6] {
+        let (i, j) = address(i, j, self.sizes[level], self.addressing);
+        match level {
+            0 => texel_moments(self.map.texel_at(i, j)),
+            1 => average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                self.fetch(0, (2 * i + di) as i64, (2 * j + dj) as i64)
+            })),
+            _ => self.stored[level - FIRST_STORED][j * self.sizes[level].0 + i],
+        }
     }
 
     /// Trilinear lookup of the moments at level-0 texel position `x` and fractional level.
     fn lookup(&self, x: DVec2, level: f64) -> Moments {
-        let top = (self.levels.len() - 1) as f64;
+        let top = (self.sizes.len() - 1) as f64;
         let level = level.clamp(0.0, top);
         let l0 = level.floor() as usize;
-        let l1 = (l0 + 1).min(self.levels.len() - 1);
+        let l1 = (l0 + 1).min(self.sizes.len() - 1);
         let f = level - l0 as f64;
         let a = self.bilinear(l0, x);
         if f == 0.0 || l1 == l0 {
@@ -105,13 +143,13 @@ impl SmoothEvaluator {
     }
 
     fn bilinear(&self, level: usize, x: DVec2) -> Moments {
-        let lv = &self.levels[level];
+        let (lw, lh) = self.sizes[level];
         let scale = (1u64 << level) as f64;
         let mut p = x / scale - DVec2::splat(0.5);
         if p.abs().max_element() > 1e9 || p.is_nan() {
             // Far outside the map (huge footprints): bring the point back first, so the
             // integer texel indices below cannot overflow.
-            let size = DVec2::new(lv.width as f64, lv.height as f64);
+            let size = DVec2::new(lw as f64, lh as f64);
             p = match self.addressing {
                 Addressing::Wrap => p.rem_euclid(size),
                 Addressing::Clamp => p.clamp(DVec2::splat(-1.0), size),
@@ -130,7 +168,7 @@ impl SmoothEvaluator {
             (0, 1, (1.0 - fx) * fy),
             (1, 1, fx * fy),
         ] {
-            let m = lv.fetch(i + di, j + dj, self.addressing);
+            let m = self.fetch(level, i + di, j + dj);
             for k in 0..6 {
                 out[k] += wgt * m[k] as f64;
             }
@@ -180,18 +218,6 @@ impl SmoothEvaluator {
             mu,
             DMat2::from_cols(DVec2::new(sxx, sxy), DVec2::new(sxy, syy)),
         )
-    }
-}
-
-impl Level {
-    #[inline]
-    fn fetch(&self, i: i64, j: i64, addressing: Addressing) -> [f32; 6] {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let (i, j) = match addressing {
-            Addressing::Wrap => (i.rem_euclid(w), j.rem_euclid(h)),
-            Addressing::Clamp => (i.clamp(0, w - 1), j.clamp(0, h - 1)),
-        };
-        self.texels[(j * w + i) as usize]
     }
 }
 
