@@ -442,7 +442,7 @@ fn glint_pndf_sampler_fits_its_pdf() {
 #[test]
 fn glint_sampler_loses_invalid_texels_and_clamps() {
     let base = generate(SurfaceKind::Flakes, 16, 16, 4);
-    let mut texels: Vec<Texel> = base.texels().to_vec();
+    let mut texels: Vec<Texel> = base.texels().collect::<Vec<_>>();
     for j in 4..8 {
         for i in 4..9 {
             texels[j * 16 + i] = Texel::Invalid;

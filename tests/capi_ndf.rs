@@ -135,7 +135,7 @@ fn buffer_maps_decode_like_the_rust_api() {
 /// The texels behind a handle, read through the Rust side of the handle.
 fn texels_of(map: *mut GlintsNormalMap) -> Vec<Texel> {
     // SAFETY: `map` is a live handle owned by the caller.
-    unsafe { &*map }.normal_map().texels().to_vec()
+    unsafe { &*map }.normal_map().texels().collect::<Vec<_>>()
 }
 
 #[test]
@@ -732,7 +732,7 @@ fn files_load_like_the_io_module_and_bad_files_are_io_errors() {
             GlintsError::GLINTS_OK
         );
     }
-    assert_eq!(texels_of(m), want.texels());
+    assert_eq!(texels_of(m), want.texels().collect::<Vec<_>>());
     let inf = info(m);
     assert_eq!((inf.width, inf.height), (7, 5));
     // SAFETY: releasing the reference this test owns.
@@ -757,7 +757,7 @@ fn files_load_like_the_io_module_and_bad_files_are_io_errors() {
         );
     }
     let want_h = glints::io::load_height_map_as_normals(&hpath, 0.5, Addressing::Clamp).unwrap();
-    assert_eq!(texels_of(hm), want_h.texels());
+    assert_eq!(texels_of(hm), want_h.texels().collect::<Vec<_>>());
     // SAFETY: releasing the reference this test owns.
     unsafe { glints_normal_map_release(hm) };
 
@@ -1642,4 +1642,82 @@ fn grazing_brdf_is_finite() {
     }
     // SAFETY: the map handle from map_from.
     unsafe { glints_normal_map_release(m) };
+}
+
+/// Materials made from one map handle share what their methods derive from the map (the
+/// position–normal index, the moment pyramid, the normal bounds): ten `auto` materials hold
+/// as many derived structures as one, and they outlive no material.
+#[test]
+fn materials_on_one_map_handle_share_its_derived_structures() {
+    let (w, h) = (48u32, 40u32);
+    let data: Vec<f32> = glints::ndf::procedural::generate_normals(
+        glints::ndf::procedural::SurfaceKind::Bumps,
+        w as usize,
+        h as usize,
+        3,
+    )
+    .into_iter()
+    .flatten()
+    .collect();
+    let desc = {
+        let mut d = GlintsNormalMapDesc::default();
+        // SAFETY: a valid out-pointer.
+        unsafe { glints_normal_map_desc_default(&mut d) };
+        d.encoding = GlintsEncoding::Signed as u32;
+        d
+    };
+    let map = map_from(&data, w, h, 3, 0, Some(desc)).unwrap();
+    // SAFETY: `map` is a live handle owned by this test.
+    let rust_map = unsafe { &*map }.normal_map().clone();
+    assert_eq!(rust_map.derived_count(), 0);
+    let fp = GlintsFootprint {
+        center: [20.3, 11.8],
+        cov: [9.0, 1.0, 4.0],
+        space: GlintsSpace::Texels as u32,
+    };
+    let h3 = [0.05, -0.02, 1.0];
+    let mut materials = Vec::new();
+    let mut counts = Vec::new();
+    for _ in 0..10 {
+        let mut d = GlintsMaterialDesc::default();
+        let mut m = null_mut();
+        // SAFETY: valid pointers; `map` is live.
+        unsafe {
+            glints_material_desc_default(&mut d);
+            assert_eq!(glints_material_new(map, &d, &mut m), GlintsError::GLINTS_OK);
+            let mut v = -1.0;
+            assert_eq!(
+                glints_material_eval_pndf(m, &fp, h3.as_ptr(), &mut v),
+                GlintsError::GLINTS_OK
+            );
+            assert!(v > 0.0);
+        }
+        materials.push(m);
+        counts.push(rust_map.derived_count());
+    }
+    assert!(
+        counts[0] >= 2,
+        "auto derives an index and pyramids: {counts:?}"
+    );
+    assert!(
+        counts.iter().all(|&c| c == counts[0]),
+        "not shared: {counts:?}"
+    );
+    for m in materials {
+        // SAFETY: releasing the references this test owns.
+        unsafe { glints_material_release(m) };
+    }
+    assert_eq!(
+        rust_map.derived_count(),
+        0,
+        "a structure outlived its materials"
+    );
+    // A second handle over the same data is another map: its materials derive their own.
+    let other = map_from(&data, w, h, 3, 0, Some(desc)).unwrap();
+    // SAFETY: both handles are live and owned by this test.
+    unsafe {
+        assert!(!Arc::ptr_eq((*other).normal_map(), (*map).normal_map()));
+        glints_normal_map_release(other);
+        glints_normal_map_release(map);
+    }
 }

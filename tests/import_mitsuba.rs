@@ -405,7 +405,7 @@ fn normalmap_is_a_glint_material() {
     assert_eq!((g.map.width(), g.map.height()), (8, 4));
     assert_eq!(g.ior, Metal::Silver.ior());
     // 2·0.6 − 1 = 0.2 along Mitsuba's t = n × ∂p/∂u.
-    let glints::ndf::Texel::Valid([s, t]) = g.map.texels()[0] else {
+    let glints::ndf::Texel::Valid([s, t]) = g.map.texel_at(0, 0) else {
         panic!("invalid texel")
     };
     let n = DVec3::new(0.0, 0.2, 0.9).normalize();

@@ -71,10 +71,10 @@ fn png_8bit_round_trips_to_the_quantised_decode() {
     let map = load(&path, Encoding::Auto, false);
     assert_eq!((map.width(), map.height()), (w, h));
     assert_eq!(map.invalid_count(), 0);
-    assert_texels(map.texels(), &expected_unorm(&codes, 255.0, false), TOL);
+    assert_texels(&map, &expected_unorm(&codes, 255.0, false), TOL);
     // The quantised decode differs from the unquantised normals by about one 8-bit step, so
     // the comparison above really is against the quantised values.
-    let Texel::Valid(s) = map.texels()[0] else {
+    let Texel::Valid(s) = map.texel_at(0, 0) else {
         panic!()
     };
     let exact = expected_st(normals[0]).unwrap();
@@ -82,13 +82,13 @@ fn png_8bit_round_trips_to_the_quantised_decode() {
 
     // flip-y negates t exactly; the signed override reads the codes as c, not 2c − 1.
     let flipped = load(&path, Encoding::Auto, true);
-    assert_texels(flipped.texels(), &expected_unorm(&codes, 255.0, true), TOL);
+    assert_texels(&flipped, &expected_unorm(&codes, 255.0, true), TOL);
     let signed = load(&path, Encoding::Signed, false);
     let expected_signed: Vec<_> = codes
         .chunks(3)
         .map(|k| expected_st([k[0] / 255.0, k[1] / 255.0, k[2] / 255.0]))
         .collect();
-    assert_texels(signed.texels(), &expected_signed, TOL);
+    assert_texels(&signed, &expected_signed, TOL);
 }
 
 #[test]
@@ -103,13 +103,9 @@ fn png_16bit_round_trips_to_the_quantised_decode() {
     assert_eq!(read_image(&path).unwrap().format, PixelFormat::Uint16);
     let map = load(&path, Encoding::Auto, false);
     assert_eq!(map.invalid_count(), 0);
-    assert_texels(map.texels(), &expected_unorm(&codes, 65535.0, false), TOL);
+    assert_texels(&map, &expected_unorm(&codes, 65535.0, false), TOL);
     let flipped = load(&path, Encoding::Unorm, true);
-    assert_texels(
-        flipped.texels(),
-        &expected_unorm(&codes, 65535.0, true),
-        TOL,
-    );
+    assert_texels(&flipped, &expected_unorm(&codes, 65535.0, true), TOL);
 }
 
 #[test]
@@ -134,7 +130,7 @@ fn exr_half_and_float_round_trip_as_signed_values() {
         .map(|v| expected_st([v[0].to_f64(), v[1].to_f64(), v[2].to_f64()]))
         .collect();
     let map = load(&half_path, Encoding::Auto, false);
-    assert_texels(map.texels(), &expected_half, TOL);
+    assert_texels(&map, &expected_half, TOL);
 
     // Float, and the same with flip-y. `AnyChannels::sort` stores B, G, R: OIIO must hand
     // them back in R, G, B order.
@@ -167,12 +163,12 @@ fn exr_half_and_float_round_trip_as_signed_values() {
             .collect()
     };
     assert_texels(
-        load(&float_path, Encoding::Auto, false).texels(),
+        &load(&float_path, Encoding::Auto, false),
         &expected(false),
         TOL,
     );
     assert_texels(
-        load(&float_path, Encoding::Auto, true).texels(),
+        &load(&float_path, Encoding::Auto, true),
         &expected(true),
         TOL,
     );
@@ -203,13 +199,12 @@ fn float_exr_with_unorm_override_decodes_2c_minus_1() {
         .chunks(3)
         .map(|v| expected_st([0, 1, 2].map(|k| 2.0 * f64::from(v[k]) - 1.0)))
         .collect();
-    assert_texels(load(&path, Encoding::Unorm, false).texels(), &expected, TOL);
+    assert_texels(&load(&path, Encoding::Unorm, false), &expected, TOL);
     // As stored (signed), the same file is a different, all-positive map.
     let signed = load(&path, Encoding::Auto, false);
-    assert_ne!(
-        signed.texels(),
-        load(&path, Encoding::Unorm, false).texels()
-    );
+    assert!(!signed
+        .texels()
+        .eq(load(&path, Encoding::Unorm, false).texels()));
 }
 
 #[test]
@@ -223,7 +218,7 @@ fn tiff_written_by_the_shim_round_trips_in_every_pixel_type() {
         write_rgb(&path, w, h, &pixels, format);
         assert_eq!(read_image(&path).unwrap().format, format);
         let map = load(&path, Encoding::Auto, false);
-        assert_texels(map.texels(), &expected_unorm(&codes, max, false), TOL);
+        assert_texels(&map, &expected_unorm(&codes, max, false), TOL);
     }
     let path = dir.path().join("float.tif");
     let pixels: Vec<f32> = normals.iter().flatten().map(|&v| v as f32).collect();
@@ -250,7 +245,7 @@ fn tiff_written_by_the_shim_round_trips_in_every_pixel_type() {
             )
         })
         .collect();
-    assert_texels(load(&path, Encoding::Auto, false).texels(), &expected, TOL);
+    assert_texels(&load(&path, Encoding::Auto, false), &expected, TOL);
 }
 
 #[test]
@@ -278,14 +273,16 @@ fn two_channel_maps_reconstruct_z() {
         })
         .collect();
     assert_eq!(expected[4], None);
-    let tol = 1e-6; // z is computed in f32
-    for (k, (got, want)) in map.texels().iter().zip(&expected).enumerate().take(4) {
+    // z is computed in f32 (1e-6), and the compact map quantises (half its block's step).
+    let step = map.quantisation_step(0, 0);
+    let tol = 1e-6 + 0.5 * f64::from(step[0].max(step[1])) + 1e-7;
+    for (k, (got, want)) in map.texels().zip(&expected).enumerate().take(4) {
         let (Texel::Valid(s), Some(e)) = (got, want) else {
             panic!("texel {k}: {got:?} vs {want:?}")
         };
         assert!((f64::from(s[0]) - e[0]).abs() < tol && (f64::from(s[1]) - e[1]).abs() < tol);
     }
-    assert_eq!(map.texels()[4], Texel::Invalid);
+    assert_eq!(map.texel_at(4, 0), Texel::Invalid);
 }
 
 #[test]
@@ -302,7 +299,7 @@ fn rgba_png_keeps_straight_colour() {
         .chunks(4)
         .flat_map(|p| p[..3].iter().map(|&k| f64::from(k)).collect::<Vec<_>>())
         .collect();
-    assert_texels(map.texels(), &expected_unorm(&codes, 255.0, false), TOL);
+    assert_texels(&map, &expected_unorm(&codes, 255.0, false), TOL);
 }
 
 #[test]
@@ -334,7 +331,7 @@ fn invalid_normals_are_counted_not_errors() {
     let map = load(&path, Encoding::Auto, false);
     assert_eq!(map.invalid_count(), 6);
     let expected: Vec<_> = px.iter().map(|v| expected_st(v.map(f64::from))).collect();
-    assert_texels(map.texels(), &expected, TOL);
+    assert_texels(&map, &expected, TOL);
 
     // 8-bit: blue 127 decodes to z = −1/255 (⊥), blue 128 to z = +1/255 (valid).
     let png_path = dir.path().join("z.png");
@@ -346,8 +343,8 @@ fn invalid_normals_are_counted_not_errors() {
         &[128, 128, 127, 128, 128, 128],
     );
     let map = load(&png_path, Encoding::Auto, false);
-    assert_eq!(map.texels()[0], Texel::Invalid);
-    assert!(matches!(map.texels()[1], Texel::Valid(_)));
+    assert_eq!(map.texel_at(0, 0), Texel::Invalid);
+    assert!(matches!(map.texel_at(1, 0), Texel::Valid(_)));
     assert_eq!(map.invalid_count(), 1);
 }
 
@@ -469,13 +466,13 @@ fn maps_load_from_memory_as_from_their_files() {
         };
         let from_file = load_normal_map(&path, &options).unwrap();
         let from_memory = load_normal_map_from(memory, &options).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(from_memory.texels(), from_file.texels(), "{ext}");
+        assert!(from_memory.texels().eq(from_file.texels()), "{ext}");
         assert_eq!(image_size_of(memory).unwrap(), (w, h, 3), "{ext}");
         let image = read_image_from(memory, MAX_IMAGE_VALUES).unwrap();
         assert_eq!(image.pixels, read_image(&path).unwrap().pixels, "{ext}");
         let a = load_height_map_from(memory, 3.0, Addressing::Clamp).unwrap();
         let b = load_height_map_as_normals(&path, 3.0, Addressing::Clamp).unwrap();
-        assert_eq!(a.texels(), b.texels(), "{ext}");
+        assert!(a.texels().eq(b.texels()), "{ext}");
     }
 
     // Errors name the source and what was wrong; nothing is read from disk.

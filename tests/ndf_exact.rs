@@ -30,7 +30,7 @@ fn normal_bbox(map: &NormalMap) -> (DVec2, DVec2) {
     let mut hi = DVec2::splat(f64::NEG_INFINITY);
     for t in map.texels() {
         if let Texel::Valid([s, t]) = t {
-            let v = DVec2::new(*s as f64, *t as f64);
+            let v = DVec2::new(s as f64, t as f64);
             lo = lo.min(v);
             hi = hi.max(v);
         }

@@ -125,11 +125,10 @@ fn maps() -> Vec<MapCase> {
 fn lod_at_threshold_zero_is_exact() {
     let mut invalid = generate(SurfaceKind::Bumps, 24, 20, 5)
         .texels()
-        .iter()
         .map(|t| match t {
             glints::ndf::Texel::Valid([s, t]) => {
                 let z = (1.0 - s * s - t * t).max(0.0).sqrt();
-                [*s, *t, z]
+                [s, t, z]
             }
             glints::ndf::Texel::Invalid => [0.0, 0.0, 1.0],
         })

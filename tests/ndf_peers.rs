@@ -171,7 +171,7 @@ fn yan16_constant_map_sizes_and_invalid_texels() {
         s: DVec2::ZERO,
     };
     assert_eq!(Yan16Evaluator::new(none, 4).unwrap().eval(&q), 0.0);
-    let mut texels = flat.texels().to_vec();
+    let mut texels = flat.texels().collect::<Vec<_>>();
     texels[4 * 8 + 3] = Texel::Invalid;
     let holed = Arc::new(NormalMap::from_texels(8, 8, texels, Addressing::Wrap).unwrap());
     let q = PndfQuery {

@@ -459,3 +459,37 @@ fn uv_transform_key_places_the_map() {
         assert!(e.contains("uv_transform") && e.contains(says), "{bad}: {e}");
     }
 }
+
+#[test]
+fn materials_on_one_map_source_share_one_map() {
+    // Two glint materials on the same procedural source and a third on another seed: the
+    // first two hold one map (and so one index, pyramid and bounds), the third its own.
+    let text = GOOD.replace(
+        "[materials.floor]",
+        r#"[materials.plate2]
+type = "glint"
+metal = "gold"
+sigma_r = 0.02
+procedural = { kind = "scratches", size = 32, seed = 2 }
+
+[materials.plate3]
+type = "glint"
+metal = "gold"
+procedural = { kind = "scratches", size = 32, seed = 3 }
+
+[materials.floor]"#,
+    );
+    let desc = parse(&text, Path::new(".")).unwrap();
+    let maps: Vec<_> = desc
+        .materials
+        .iter()
+        .filter_map(|m| match m {
+            Material::Glint(g) => Some(g.map.clone()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(maps.len(), 3);
+    // BTreeMap order: plate, plate2, plate3.
+    assert!(std::sync::Arc::ptr_eq(&maps[0], &maps[1]));
+    assert!(!std::sync::Arc::ptr_eq(&maps[0], &maps[2]));
+}

@@ -152,7 +152,7 @@ pub fn roughness_gaussian(d: DVec2, sigma: f64) -> f64 {
 pub fn equivalent_alpha(map: &NormalMap, sigma_r: f64) -> f64 {
     let (mut sum, mut n) = (0.0f64, 0usize);
     for t in map.texels() {
-        if let Texel::Valid([s, t]) = *t {
+        if let Texel::Valid([s, t]) = t {
             let r2 = (s as f64).powi(2) + (t as f64).powi(2);
             sum += r2 / (1.0 - r2).max(1e-12);
             n += 1;

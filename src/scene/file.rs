@@ -590,8 +590,9 @@ fn parse_scene(
     }
     let mut names = Vec::new();
     let mut materials = Vec::new();
+    let mut maps = MapCache::default();
     for (name, m) in &spec.materials {
-        let material = build_material(m.get_ref(), base, method, depth)
+        let material = build_material(m.get_ref(), base, method, depth, &mut maps)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
         names.push(name.clone());
         materials.push(material);
@@ -984,12 +985,41 @@ fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
     }
 }
 
-/// Builds one material; `method_override` replaces a glint material's own method.
+/// The normal maps a scene's materials have loaded or generated, by source: materials on
+/// the same source share one map (and so what their methods derive from it).
+#[derive(Default)]
+struct MapCache(Vec<(MapSource, Arc<NormalMap>)>);
+
+/// Where a material's normal map comes from.
+#[derive(Clone, Debug, PartialEq)]
+enum MapSource {
+    File(std::path::PathBuf, Encoding, bool),
+    Procedural(SurfaceKind, usize, u64),
+}
+
+impl MapCache {
+    fn get(
+        &mut self,
+        source: MapSource,
+        make: impl FnOnce() -> Result<NormalMap, String>,
+    ) -> Result<Arc<NormalMap>, String> {
+        if let Some((_, m)) = self.0.iter().find(|(s, _)| *s == source) {
+            return Ok(m.clone());
+        }
+        let map = Arc::new(make()?);
+        self.0.push((source, map.clone()));
+        Ok(map)
+    }
+}
+
+/// Builds one material; `method_override` replaces a glint material's own method; maps come
+/// from (and go to) `maps`.
 fn build_material(
     m: &MaterialFile,
     base: &Path,
     method_override: Option<Method>,
     depth: Depth,
+    maps: &mut MapCache,
 ) -> Result<Material, String> {
     match m {
         MaterialFile::Diffuse { albedo } => Ok(Material::Diffuse(reflectance(
@@ -1043,9 +1073,13 @@ fn build_material(
             let map = match (normal_map, procedural) {
                 (Some(p), None) => {
                     let encoding = parse_encoding(encoding)?;
+                    let path = base.join(p);
                     match depth {
-                        Depth::Build => load_map_file(&base.join(p), encoding, *flip_y)?,
-                        Depth::Validate => stand_in_map(),
+                        Depth::Build => maps
+                            .get(MapSource::File(path.clone(), encoding, *flip_y), || {
+                                load_map_file(&path, encoding, *flip_y)
+                            })?,
+                        Depth::Validate => Arc::new(stand_in_map()),
                     }
                 }
                 (None, Some(p)) => {
@@ -1057,8 +1091,11 @@ fn build_material(
                         ));
                     }
                     match depth {
-                        Depth::Build => procedural::generate(kind, p.size, p.size, p.seed),
-                        Depth::Validate => stand_in_map(),
+                        Depth::Build => maps
+                            .get(MapSource::Procedural(kind, p.size, p.seed), || {
+                                Ok(procedural::generate(kind, p.size, p.size, p.seed))
+                            })?,
+                        Depth::Validate => Arc::new(stand_in_map()),
                     }
                 }
                 _ => {
@@ -1129,7 +1166,7 @@ fn build_material(
                 };
                 check_uv_transform(&transform).map_err(|e| format!("uv_transform: {e}"))?;
             }
-            let mut g = GlintConductor::new(ior, Arc::new(map), *sigma_r, method, &options)?;
+            let mut g = GlintConductor::new(ior, map, *sigma_r, method, &options)?;
             g.uv_transform = transform.then(&UvTransform::tiling(tiling));
             g.base = base;
             if !shadowing {

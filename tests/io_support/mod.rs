@@ -91,15 +91,24 @@ pub fn expected_st(n: [f64; 3]) -> Option<[f64; 2]> {
 }
 
 /// Asserts every texel equals the expected decode within `tol`.
-pub fn assert_texels(texels: &[Texel], expected: &[Option<[f64; 2]>], tol: f64) {
+/// Checks a map's texels against expected values within `tol` plus the map's own
+/// quantisation (half its block's step, see `NormalMap`'s storage) texel by texel.
+pub fn assert_texels(map: &glints::ndf::NormalMap, expected: &[Option<[f64; 2]>], tol: f64) {
+    let texels: Vec<Texel> = map.texels().collect();
     assert_eq!(texels.len(), expected.len());
+    let w = map.width();
     for (k, (got, want)) in texels.iter().zip(expected).enumerate() {
         match (got, want) {
             (Texel::Valid(s), Some(e)) => {
+                let step = map.quantisation_step(k % w, k / w);
+                let quantum = 0.5 * f64::from(step[0].max(step[1])) + 1e-7;
                 let d = (f64::from(s[0]) - e[0])
                     .abs()
                     .max((f64::from(s[1]) - e[1]).abs());
-                assert!(d <= tol, "texel {k}: got {s:?}, want {e:?} (|Δ| = {d:e})");
+                assert!(
+                    d <= tol + quantum,
+                    "texel {k}: got {s:?}, want {e:?} (|Δ| = {d:e})"
+                );
             }
             (Texel::Invalid, None) => {}
             _ => panic!("texel {k}: got {got:?}, want {want:?}"),

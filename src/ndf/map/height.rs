@@ -89,7 +89,7 @@ mod tests {
     use super::*;
 
     fn st(map: &NormalMap, i: usize, j: usize) -> [f64; 2] {
-        match map.texels()[j * map.width() + i] {
+        match map.texel_at(i, j) {
             Texel::Valid(s) => s.map(f64::from),
             Texel::Invalid => panic!("texel ({i}, {j}) is ⊥"),
         }

@@ -3,8 +3,24 @@
 //! Texel `(i, j)` is column `i`, row `j`, rows counted from the top of the image as stored;
 //! its value sits at the texel centre `(i + 0.5, j + 0.5)`. A texel holds either a valid
 //! normal, stored as its projection `s = (nx, ny) / |n|` on the unit disk, or ⊥ (invalid).
+//!
+//! **Storage.** By default a map is *compact*: 4 bytes per texel. Per block of
+//! [`BLOCK`]` × `[`BLOCK`] texels the range of each component is kept (`lo`, and
+//! `step = (hi − lo)/65534`), and each texel stores both components as 16-bit codes in it
+//! (`s = lo + code · step`; one reserved pair is ⊥). A decoded component is within
+//! `step/2 + 1e-7` of the value given, so the error follows the block's own spread: 0 in a
+//! flat block, `1.2e-5` where a block's normals span 1.6 of the disk; against intrinsic
+//! roughness `σr ≥ 1e-4` it moves `D` by a small fraction of its peak (measured in
+//! `docs/PERFORMANCE.md`, tested in `tests/ndf_compact_map.rs`). A *full-precision* map
+//! ([`NormalMap::from_texels_full`]) keeps the `f32` components (8 bytes per texel).
+//!
+//! **Derived structures.** Structures that methods derive from a map (the position–normal
+//! index, pyramids) are built once per map and shared by every evaluator over the same
+//! `Arc<NormalMap>` ([`NormalMap::derived`]): ten materials on one map hold one index.
 
+use std::any::{Any, TypeId};
 use std::fmt;
+use std::sync::{Arc, Mutex, Weak};
 
 /// How positions outside `[0, W) × [0, H)` are mapped back onto the map.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -72,78 +88,273 @@ pub fn decode_normal(n: [f32; 3]) -> Texel {
     Texel::Valid([(s * scale) as f32, (t * scale) as f32])
 }
 
+/// Texels per side of a compact map's quantisation block.
+pub const BLOCK: usize = 16;
+
+/// The largest 16-bit code of a valid component; `INVALID_CODE` marks ⊥.
+const MAX_CODE: u32 = 65534;
+const INVALID_CODE: u32 = u32::MAX;
+
+/// How the texels are held.
+#[derive(Clone)]
+enum Storage {
+    /// 16-bit codes per component in per-block ranges (see the module docs).
+    Compact {
+        /// Blocks per row.
+        blocks_w: usize,
+        /// Per block `[lo_s, lo_t, step_s, step_t]`.
+        blocks: Vec<[f32; 4]>,
+        /// Per texel: the `s` code in the low 16 bits, `t` in the high 16; `INVALID_CODE`
+        /// for ⊥.
+        codes: Vec<u32>,
+    },
+    /// The `f32` components; ⊥ as NaN.
+    Full(Vec<[f32; 2]>),
+}
+
+/// The structures derived from one map, each held weakly (it lives while an evaluator holds
+/// it), keyed by type and a key of its own (e.g. the subdivision).
+#[derive(Default)]
+struct Derived(Mutex<Vec<DerivedEntry>>);
+
+/// One derived structure: its type, its key and a weak reference to it.
+type DerivedEntry = (TypeId, u64, Weak<dyn Any + Send + Sync>);
+
 /// A W×H map of decoded texels with an addressing mode.
-#[derive(Clone, Debug)]
 pub struct NormalMap {
     width: usize,
     height: usize,
-    texels: Vec<Texel>,
+    storage: Storage,
     addressing: Addressing,
     invalid: usize,
+    derived: Derived,
+}
+
+impl Clone for NormalMap {
+    /// The same texels; no derived structures (a clone is a new map).
+    fn clone(&self) -> Self {
+        NormalMap {
+            width: self.width,
+            height: self.height,
+            storage: self.storage.clone(),
+            addressing: self.addressing,
+            invalid: self.invalid,
+            derived: Derived::default(),
+        }
+    }
+}
+
+impl fmt::Debug for NormalMap {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("NormalMap")
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("compact", &matches!(self.storage, Storage::Compact { .. }))
+            .field("addressing", &self.addressing)
+            .field("invalid", &self.invalid)
+            .finish()
+    }
+}
+
+/// The codes of one block's texels (row-major within the block, `count` of them) and its
+/// `[lo_s, lo_t, step_s, step_t]`.
+fn quantise_block(texels: &[Texel], codes: &mut [u32]) -> [f32; 4] {
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for t in texels {
+        if let Texel::Valid(v) = t {
+            for c in 0..2 {
+                lo[c] = lo[c].min(v[c]);
+                hi[c] = hi[c].max(v[c]);
+            }
+        }
+    }
+    if lo[0] > hi[0] {
+        codes.fill(INVALID_CODE);
+        return [0.0; 4];
+    }
+    let step = [0, 1].map(|c| (hi[c] - lo[c]) / MAX_CODE as f32);
+    let block = [lo[0], lo[1], step[0], step[1]];
+    let max_r2 = (MAX_DISK_RADIUS * MAX_DISK_RADIUS) as f32;
+    for (t, code) in texels.iter().zip(codes.iter_mut()) {
+        let Texel::Valid(v) = t else {
+            *code = INVALID_CODE;
+            continue;
+        };
+        let mut q = [0, 1].map(|c| {
+            if step[c] > 0.0 {
+                ((v[c] - lo[c]) / step[c])
+                    .round()
+                    .clamp(0.0, MAX_CODE as f32) as u32
+            } else {
+                0
+            }
+        });
+        // Keep the decoded value strictly inside the disk: step the larger component's code
+        // towards zero (a code per step; at most a few steps, the error is ≤ step/2).
+        for _ in 0..64 {
+            let d = decode(&block, q);
+            if d[0] * d[0] + d[1] * d[1] < max_r2 {
+                break;
+            }
+            let c = usize::from(d[1].abs() > d[0].abs());
+            let toward_zero_is_down = d[c] > 0.0;
+            q[c] = if toward_zero_is_down {
+                q[c].saturating_sub(1)
+            } else {
+                (q[c] + 1).min(MAX_CODE)
+            };
+        }
+        *code = q[0] | (q[1] << 16);
+    }
+    block
+}
+
+/// The largest disk radius of a stored component pair (as `decode_normal` keeps it).
+const MAX_DISK_RADIUS: f64 = 1.0 - 1e-6;
+
+#[inline]
+fn decode(block: &[f32; 4], q: [u32; 2]) -> [f32; 2] {
+    [
+        block[0] + q[0] as f32 * block[2],
+        block[1] + q[1] as f32 * block[3],
+    ]
 }
 
 impl NormalMap {
-    /// Builds a map from already decoded texels, row-major from the top row.
+    /// Builds a compact map from already decoded texels, row-major from the top row (blocks
+    /// quantised in parallel).
     pub fn from_texels(
         width: usize,
         height: usize,
         texels: Vec<Texel>,
         addressing: Addressing,
     ) -> Result<Self, NormalMapError> {
-        if width == 0 || height == 0 {
-            return Err(NormalMapError::Empty { width, height });
+        check_size(width, height, texels.len())?;
+        let mut builder = CompactBuilder::new(width, height);
+        for rows in texels.chunks(BLOCK * width) {
+            builder.push_rows(rows);
         }
-        if texels.len() != width * height {
-            return Err(NormalMapError::SizeMismatch {
-                expected: width * height,
-                got: texels.len(),
-            });
-        }
+        Ok(builder.finish(addressing))
+    }
+
+    /// Builds a full-precision map (8 bytes per texel, the `f32` components as given) from
+    /// decoded texels, row-major from the top row.
+    pub fn from_texels_full(
+        width: usize,
+        height: usize,
+        texels: Vec<Texel>,
+        addressing: Addressing,
+    ) -> Result<Self, NormalMapError> {
+        check_size(width, height, texels.len())?;
         let invalid = texels
             .iter()
             .filter(|t| matches!(t, Texel::Invalid))
             .count();
+        let values = texels
+            .into_iter()
+            .map(|t| match t {
+                Texel::Valid(v) => v,
+                Texel::Invalid => [f32::NAN; 2],
+            })
+            .collect();
         Ok(NormalMap {
             width,
             height,
-            texels,
+            storage: Storage::Full(values),
             addressing,
             invalid,
+            derived: Derived::default(),
         })
     }
 
-    /// Builds a map from raw 3-D normals (decoded with [`decode_normal`]), row-major from the
-    /// top row.
+    /// Builds a compact map from raw 3-D normals (decoded with [`decode_normal`]), row-major
+    /// from the top row.
     pub fn from_normals(
         width: usize,
         height: usize,
         normals: &[[f32; 3]],
         addressing: Addressing,
     ) -> Result<Self, NormalMapError> {
-        if normals.len() != width * height {
-            return Err(NormalMapError::SizeMismatch {
-                expected: width * height,
-                got: normals.len(),
-            });
+        check_size(width, height, normals.len())?;
+        let mut builder = CompactBuilder::new(width, height);
+        for rows in normals.chunks(BLOCK * width) {
+            let texels: Vec<Texel> = rows.iter().map(|&n| decode_normal(n)).collect();
+            builder.push_rows(&texels);
         }
-        let texels = normals.iter().map(|&n| decode_normal(n)).collect();
-        Self::from_texels(width, height, texels, addressing)
+        Ok(builder.finish(addressing))
     }
 
-    /// Builds a map from a function of the texel index `(i, j)` returning a 3-D normal.
+    /// Builds a compact map from a function of the texel index `(i, j)` returning a 3-D
+    /// normal.
     pub fn from_fn(
         width: usize,
         height: usize,
         addressing: Addressing,
         mut f: impl FnMut(usize, usize) -> [f32; 3],
     ) -> Result<Self, NormalMapError> {
-        let mut texels = Vec::with_capacity(width * height);
-        for j in 0..height {
-            for i in 0..width {
-                texels.push(decode_normal(f(i, j)));
+        check_size(width, height, width * height)?;
+        let mut builder = CompactBuilder::new(width, height);
+        let mut rows = Vec::with_capacity(BLOCK * width);
+        for j0 in (0..height).step_by(BLOCK) {
+            rows.clear();
+            for j in j0..(j0 + BLOCK).min(height) {
+                for i in 0..width {
+                    rows.push(decode_normal(f(i, j)));
+                }
             }
+            builder.push_rows(&rows);
         }
-        Self::from_texels(width, height, texels, addressing)
+        Ok(builder.finish(addressing))
+    }
+
+    /// Whether the map is compact (4 bytes per texel) rather than full precision.
+    pub fn is_compact(&self) -> bool {
+        matches!(self.storage, Storage::Compact { .. })
+    }
+
+    /// Heap bytes of the texels.
+    pub fn memory_bytes(&self) -> usize {
+        match &self.storage {
+            Storage::Compact { blocks, codes, .. } => blocks.len() * 16 + codes.len() * 4,
+            Storage::Full(v) => v.len() * 8,
+        }
+    }
+
+    /// How many derived structures are alive (held by some evaluator).
+    pub fn derived_count(&self) -> usize {
+        let list = self.derived.0.lock().unwrap_or_else(|e| e.into_inner());
+        list.iter().filter(|e| e.2.strong_count() > 0).count()
+    }
+
+    /// The structure of type `T` and key `key` derived from this map: the one already built
+    /// if an evaluator still holds it, else `build()` (run without the registry's lock held,
+    /// so it may derive other structures). Keeps a weak reference only: the structure lives
+    /// as long as its users.
+    pub fn derived<T: Any + Send + Sync>(
+        self: &Arc<Self>,
+        key: u64,
+        build: impl FnOnce() -> T,
+    ) -> Arc<T> {
+        let find = |list: &mut Vec<(TypeId, u64, Weak<dyn Any + Send + Sync>)>| {
+            list.retain(|e| e.2.strong_count() > 0);
+            list.iter()
+                .filter(|e| e.0 == TypeId::of::<T>() && e.1 == key)
+                .find_map(|e| e.2.upgrade())
+                .and_then(|a| a.downcast::<T>().ok())
+        };
+        let lock = || self.derived.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(found) = find(&mut lock()) {
+            return found;
+        }
+        let built = Arc::new(build());
+        let mut list = lock();
+        if let Some(found) = find(&mut list) {
+            return found;
+        }
+        let weak: Weak<dyn Any + Send + Sync> =
+            Arc::downgrade(&built) as Weak<dyn Any + Send + Sync>;
+        list.push((TypeId::of::<T>(), key, weak));
+        built
     }
 
     /// Width in texels.
@@ -172,16 +383,16 @@ impl NormalMap {
         self.invalid
     }
 
-    /// All texels, row-major from the top row.
-    pub fn texels(&self) -> &[Texel] {
-        &self.texels
+    /// All texels, row-major from the top row (decoded).
+    pub fn texels(&self) -> impl ExactSizeIterator<Item = Texel> + '_ {
+        (0..self.width * self.height).map(|k| self.texel_at(k % self.width, k / self.width))
     }
 
     /// The texel at integer index `(i, j)`, which may lie outside the map: it is wrapped or
     /// clamped by the addressing mode.
     #[inline]
     pub fn texel(&self, i: i64, j: i64) -> Texel {
-        self.texels[self.row(j) * self.width + self.column(i)]
+        self.texel_at(self.column(i), self.row(j))
     }
 
     /// The in-map column of integer index `i` under the addressing mode.
@@ -199,7 +410,43 @@ impl NormalMap {
     /// The texel at in-map column `i` and row `j` (from [`Self::column`], [`Self::row`]).
     #[inline]
     pub fn texel_at(&self, i: usize, j: usize) -> Texel {
-        self.texels[j * self.width + i]
+        match &self.storage {
+            Storage::Compact {
+                blocks_w,
+                blocks,
+                codes,
+            } => {
+                let c = codes[j * self.width + i];
+                if c == INVALID_CODE {
+                    return Texel::Invalid;
+                }
+                let block = &blocks[(j / BLOCK) * blocks_w + i / BLOCK];
+                Texel::Valid(decode(block, [c & 0xFFFF, c >> 16]))
+            }
+            Storage::Full(v) => {
+                let t = v[j * self.width + i];
+                if t[0].is_nan() {
+                    Texel::Invalid
+                } else {
+                    Texel::Valid(t)
+                }
+            }
+        }
+    }
+
+    /// The quantisation step `[step_s, step_t]` of the compact block holding texel
+    /// `(i, j)` (in-map indices); zero for a full-precision map. A decoded component is
+    /// within half of it (plus `f32` rounding) of the value given.
+    pub fn quantisation_step(&self, i: usize, j: usize) -> [f32; 2] {
+        match &self.storage {
+            Storage::Compact {
+                blocks_w, blocks, ..
+            } => {
+                let b = &blocks[(j / BLOCK) * blocks_w + i / BLOCK];
+                [b[2], b[3]]
+            }
+            Storage::Full(_) => [0.0; 2],
+        }
     }
 
     #[inline]
@@ -211,5 +458,122 @@ impl NormalMap {
             Addressing::Wrap => i.rem_euclid(n),
             Addressing::Clamp => i.clamp(0, n - 1),
         }) as usize
+    }
+}
+
+fn check_size(width: usize, height: usize, got: usize) -> Result<(), NormalMapError> {
+    if width == 0 || height == 0 {
+        return Err(NormalMapError::Empty { width, height });
+    }
+    let expected = width
+        .checked_mul(height)
+        .ok_or(NormalMapError::SizeMismatch {
+            expected: usize::MAX,
+            got,
+        })?;
+    if got != expected {
+        return Err(NormalMapError::SizeMismatch { expected, got });
+    }
+    Ok(())
+}
+
+/// Builds a compact map from rows of decoded texels, a band of [`BLOCK`] rows at a time (a
+/// loader never holds more than one band of decoded texels).
+pub struct CompactBuilder {
+    width: usize,
+    height: usize,
+    blocks_w: usize,
+    blocks: Vec<[f32; 4]>,
+    codes: Vec<u32>,
+    invalid: usize,
+    /// Rows received but not yet quantised (less than a band).
+    pending: Vec<Texel>,
+}
+
+impl CompactBuilder {
+    /// A builder for a `width × height` map (both ≥ 1).
+    pub fn new(width: usize, height: usize) -> Self {
+        let blocks_w = width.div_ceil(BLOCK);
+        CompactBuilder {
+            width,
+            height,
+            blocks_w,
+            blocks: Vec::with_capacity(blocks_w * height.div_ceil(BLOCK)),
+            codes: Vec::with_capacity(width * height),
+            invalid: 0,
+            pending: Vec::with_capacity(BLOCK * width),
+        }
+    }
+
+    /// Appends whole rows (`texels.len()` a multiple of the width).
+    pub fn push_rows(&mut self, texels: &[Texel]) {
+        let band = BLOCK * self.width;
+        let mut rest = texels;
+        while !rest.is_empty() {
+            let take = (band - self.pending.len()).min(rest.len());
+            self.pending.extend_from_slice(&rest[..take]);
+            rest = &rest[take..];
+            if self.pending.len() == band {
+                self.flush();
+            }
+        }
+    }
+
+    /// Quantises the pending band (whole blocks of its rows; blocks in parallel).
+    fn flush(&mut self) {
+        use rayon::prelude::*;
+        let rows = self.pending.len() / self.width;
+        if rows == 0 {
+            return;
+        }
+        self.invalid += self
+            .pending
+            .iter()
+            .filter(|t| matches!(t, Texel::Invalid))
+            .count();
+        let (w, bw) = (self.width, self.blocks_w);
+        let pending = &self.pending;
+        // Per block: gather its texels, quantise, scatter the codes back in row order.
+        let per_block: Vec<([f32; 4], Vec<u32>)> = (0..bw)
+            .into_par_iter()
+            .map(|b| {
+                let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(w));
+                let texels: Vec<Texel> = (0..rows)
+                    .flat_map(|r| pending[r * w + i0..r * w + i1].iter().copied())
+                    .collect();
+                let mut codes = vec![0u32; texels.len()];
+                let block = quantise_block(&texels, &mut codes);
+                (block, codes)
+            })
+            .collect();
+        let start = self.codes.len();
+        self.codes.resize(start + rows * w, 0);
+        for (b, (block, codes)) in per_block.into_iter().enumerate() {
+            self.blocks.push(block);
+            let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(w));
+            for r in 0..rows {
+                self.codes[start + r * w + i0..start + r * w + i1]
+                    .copy_from_slice(&codes[r * (i1 - i0)..(r + 1) * (i1 - i0)]);
+            }
+        }
+        self.pending.clear();
+    }
+
+    /// The map (every row must have been pushed).
+    pub fn finish(mut self, addressing: Addressing) -> NormalMap {
+        self.flush();
+        debug_assert_eq!(self.codes.len(), self.width * self.height);
+        NormalMap {
+            width: self.width,
+            height: self.height,
+            storage: Storage::Compact {
+                blocks_w: self.blocks_w,
+                blocks: self.blocks,
+                codes: self.codes,
+            },
+            addressing,
+            invalid: self.invalid,
+            derived: Derived::default(),
+        }
     }
 }

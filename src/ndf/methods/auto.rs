@@ -229,7 +229,10 @@ impl NormalBounds {
         // Nodes of at least a quarter of the span: at most 5 per axis (6 if wrapped).
         let level = (span.next_power_of_two().trailing_zeros() as usize)
             .saturating_sub(2)
-            .clamp(FIRST_BOUNDS_LEVEL, FIRST_BOUNDS_LEVEL + self.levels.len() - 1);
+            .clamp(
+                FIRST_BOUNDS_LEVEL,
+                FIRST_BOUNDS_LEVEL + self.levels.len() - 1,
+            );
         let xs = self.node_runs(x, w, level);
         let ys = self.node_runs(y, h, level);
         let (lw, _, nodes) = &self.levels[level - FIRST_BOUNDS_LEVEL];
@@ -276,7 +279,8 @@ impl NormalBounds {
 pub struct AutoEvaluator<E> {
     smooth: SmoothEvaluator,
     accurate: E,
-    bounds: NormalBounds,
+    /// The map's normal bounds, shared by every `auto` over the same map.
+    bounds: Arc<NormalBounds>,
     /// Largest normal-box diagonal, in units of `σr`, for which `smooth` is used.
     max_spread: f64,
     power_of_two: bool,
@@ -296,7 +300,7 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         }
         let power_of_two = map.width().is_power_of_two() && map.height().is_power_of_two();
         Ok(AutoEvaluator {
-            bounds: NormalBounds::new(map.clone()),
+            bounds: map.derived(0, || NormalBounds::new(map.clone())),
             smooth: SmoothEvaluator::new(map.clone()),
             accurate,
             max_spread: 0.9 * (tolerance - REGION_TAIL) / 0.91,

@@ -524,10 +524,13 @@ impl<K: TriangleMass> Clone for TriangleEvaluator<K> {
 pub type ExactEvaluator = TriangleEvaluator<OwensT>;
 
 impl<K: TriangleMass> TriangleEvaluator<K> {
-    /// The evaluator over `map` with a new index (its tiles are built on first touch).
+    /// The evaluator over `map`, with the map's shared position–normal index for this
+    /// subdivision ([`NormalMap::derived`]; built empty on first use, its tiles on first
+    /// touch).
     pub fn new(map: Arc<NormalMap>, config: PndfConfig) -> Result<Self, SubdivisionError> {
-        let mesh = MeshView::new(map, config.subdiv)?;
-        Ok(Self::with_index(Arc::new(NormalIndex::new(mesh)), config))
+        let mesh = MeshView::new(map.clone(), config.subdiv)?;
+        let index = map.derived(u64::from(config.subdiv), || NormalIndex::new(mesh));
+        Ok(Self::with_index(index, config))
     }
 
     /// The evaluator over an existing index (the mesh's subdivision is the index's; the

@@ -35,11 +35,18 @@ const FIRST_STORED: usize = 2;
 #[derive(Clone, Debug)]
 pub struct SmoothEvaluator {
     map: Arc<NormalMap>,
+    /// The stored levels, shared by every evaluator over the same map.
+    pyramid: Arc<Pyramid>,
+    addressing: Addressing,
+}
+
+/// The stored part of the moment pyramid.
+#[derive(Debug)]
+struct Pyramid {
     /// Width and height of every level, 0 (the texels) to the 1 × 1 top.
     sizes: Vec<(usize, usize)>,
     /// The moment texels of levels [`FIRST_STORED`] and up, row-major.
     stored: Vec<Vec<[f32; 6]>>,
-    addressing: Addressing,
 }
 
 /// The moments of one texel.
@@ -75,40 +82,22 @@ fn address(i: i64, j: i64, (w, h): (usize, usize), addressing: Addressing) -> (u
 }
 
 impl SmoothEvaluator {
-    /// Builds the moment pyramid of `map` from level 2 up (memory ≈ 24 × 1.33 / 16 bytes per
-    /// texel; rows in parallel).
+    /// The smooth evaluator over `map`, with the map's shared moment pyramid (built from
+    /// level 2 up on first use: memory ≈ 24 × 1.33 / 16 bytes per texel; rows in parallel).
     pub fn new(map: Arc<NormalMap>) -> Self {
-        use rayon::prelude::*;
         let addressing = map.addressing();
-        let mut sizes = vec![(map.width(), map.height())];
-        while let Some(&(w, h)) = sizes.last().filter(|(w, h)| *w > 1 || *h > 1) {
-            sizes.push((w.div_ceil(2), h.div_ceil(2)));
-        }
-        let mut e = SmoothEvaluator {
+        let pyramid = map.derived(0, || Pyramid::build(&map));
+        SmoothEvaluator {
             map,
-            sizes,
-            stored: Vec::new(),
+            pyramid,
             addressing,
-        };
-        for level in FIRST_STORED..e.sizes.len() {
-            let (w, h) = e.sizes[level];
-            let mut texels = vec![[0.0f32; 6]; w * h];
-            // Below, `e` only reads levels already built.
-            texels.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-                for (i, out) in row.iter_mut().enumerate() {
-                    *out = average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
-                        e.fetch(level - 1, (2 * i + di) as i64, (2 * j + dj) as i64)
-                    }));
-                }
-            });
-            e.stored.push(texels);
         }
-        e
     }
 
-    /// Bytes held by the pyramid.
+    /// Bytes held by the pyramid (shared with every smooth evaluator over the same map).
     pub fn memory_bytes(&self) -> usize {
-        self.stored
+        self.pyramid
+            .stored
             .iter()
             .map(|l| l.len() * std::mem::size_of::<[f32; 6]>())
             .sum()
@@ -117,22 +106,59 @@ impl SmoothEvaluator {
     /// The moment texel `(i, j)` (wrapped or clamped) of `level`.
     #[inline]
     fn fetch(&self, level: usize, i: i64, j: i64) -> [f32; 6] {
-        let (i, j) = address(i, j, self.sizes[level], self.addressing);
+        self.pyramid.fetch(&self.map, level, i, j)
+    }
+}
+
+impl Pyramid {
+    fn build(map: &NormalMap) -> Self {
+        use rayon::prelude::*;
+        let mut sizes = vec![(map.width(), map.height())];
+        while let Some(&(w, h)) = sizes.last().filter(|(w, h)| *w > 1 || *h > 1) {
+            sizes.push((w.div_ceil(2), h.div_ceil(2)));
+        }
+        let mut p = Pyramid {
+            sizes,
+            stored: Vec::new(),
+        };
+        for level in FIRST_STORED..p.sizes.len() {
+            let (w, h) = p.sizes[level];
+            let mut texels = vec![[0.0f32; 6]; w * h];
+            // Below, `p` only reads levels already built.
+            texels.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+                for (i, out) in row.iter_mut().enumerate() {
+                    *out = average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                        p.fetch(map, level - 1, (2 * i + di) as i64, (2 * j + dj) as i64)
+                    }));
+                }
+            });
+            p.stored.push(texels);
+        }
+        p
+    }
+
+    /// The moment texel `(i, j)` (wrapped or clamped) of `level` of `map`'s pyramid.
+    #[inline]
+    fn fetch(&self, map: &NormalMap, level: usize, i: i64, j: i64) -> [f32; 6] {
+        let (i, j) = address(i, j, self.sizes[level], map.addressing());
         match level {
-            0 => texel_moments(self.map.texel_at(i, j)),
-            1 => average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
-                self.fetch(0, (2 * i + di) as i64, (2 * j + dj) as i64)
-            })),
+            0 => texel_moments(map.texel_at(i, j)),
+            1 => average(
+                [(0, 0), (1, 0), (0, 1), (1, 1)]
+                    .map(|(di, dj)| self.fetch(map, 0, (2 * i + di) as i64, (2 * j + dj) as i64)),
+            ),
             _ => self.stored[level - FIRST_STORED][j * self.sizes[level].0 + i],
         }
     }
+}
 
+impl SmoothEvaluator {
     /// Trilinear lookup of the moments at level-0 texel position `x` and fractional level.
     fn lookup(&self, x: DVec2, level: f64) -> Moments {
-        let top = (self.sizes.len() - 1) as f64;
+        let top = (self.pyramid.sizes.len() - 1) as f64;
         let level = level.clamp(0.0, top);
         let l0 = level.floor() as usize;
-        let l1 = (l0 + 1).min(self.sizes.len() - 1);
+        let l1 = (l0 + 1).min(self.pyramid.sizes.len() - 1);
         let f = level - l0 as f64;
         let a = self.bilinear(l0, x);
         if f == 0.0 || l1 == l0 {
@@ -143,7 +169,7 @@ impl SmoothEvaluator {
     }
 
     fn bilinear(&self, level: usize, x: DVec2) -> Moments {
-        let (lw, lh) = self.sizes[level];
+        let (lw, lh) = self.pyramid.sizes[level];
         let scale = (1u64 << level) as f64;
         let mut p = x / scale - DVec2::splat(0.5);
         if p.abs().max_element() > 1e9 || p.is_nan() {
