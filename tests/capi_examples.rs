@@ -425,6 +425,7 @@ fn render_scene_image() -> Vec<f32> {
             position: DVec3::new(1.0, 2.5, -0.5),
             intensity: DVec3::new(20.0, 19.0, 18.0),
         }],
+        setup: Default::default(),
     };
     let device = Device::new().unwrap();
     let scene = desc.build(&device).unwrap();
@@ -688,6 +689,7 @@ fn path_tracer_reference(width: usize, height: usize, spp: u32) -> (Vec<f32>, Ve
         lights: vec![Light::Environment(Arc::new(Environment::Constant {
             radiance: DVec3::new(1.0, 0.9, 0.8),
         }))],
+        setup: Default::default(),
     };
     let device = Device::new().unwrap();
     let scene = desc.build(&device).unwrap();

@@ -225,6 +225,7 @@ fn both_scenes(w: usize, h: usize, spp: u32) -> (*mut GlintsScene, SceneDesc) {
             .collect(),
         materials,
         lights,
+        setup: Default::default(),
     };
     (scene, desc)
 }

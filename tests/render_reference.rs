@@ -60,6 +60,7 @@ fn pndf_render_matches_brute_force_reference() {
             position: DVec3::new(0.1, 1.2, -1.4),
             intensity: DVec3::splat(4.0),
         }],
+        setup: Default::default(),
     };
     let device = Device::new().unwrap();
     let scene = desc.build(&device).unwrap();

@@ -492,4 +492,18 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
     // BTreeMap order: plate, plate2, plate3.
     assert!(std::sync::Arc::ptr_eq(&maps[0], &maps[1]));
     assert!(!std::sync::Arc::ptr_eq(&maps[0], &maps[2]));
+    // The setup stages: each map made once (two sources), then each glint material's
+    // evaluators, in the order they were built.
+    let stages: Vec<&str> = desc.setup.0.iter().map(|(what, _)| what.as_str()).collect();
+    assert_eq!(
+        stages,
+        [
+            "map scratches 32² (generated)",
+            "material 'plate' (auto)",
+            "material 'plate2' (auto)",
+            "map scratches 32² (generated)",
+            "material 'plate3' (auto)",
+        ]
+    );
+    assert!(desc.setup.0.iter().all(|(_, s)| s.is_finite() && *s >= 0.0));
 }

@@ -943,6 +943,7 @@ pub unsafe extern "C" fn glints_scene_render(
                 objects: std::mem::take(&mut contents.objects),
                 materials: contents.materials.clone(),
                 lights: contents.lights.clone(),
+                setup: Default::default(),
             };
             let built = catch_unwind(AssertUnwindSafe(|| desc.build(&scene.device)));
             // The meshes go back before anything else can happen, panic or not.

@@ -303,7 +303,11 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             let camera = at_frame.camera.camera(width, height)?;
             render_window(scene, &camera, &settings, window, &|_| true).map_err(|e| e.to_string())
         };
-        let (mut film, mut summary) = render(&at_frame.build(&device)?)?;
+        let built = std::time::Instant::now();
+        let scene = at_frame.build(&device)?;
+        let embree = built.elapsed().as_secs_f64();
+        let (mut film, mut summary) = render(&scene)?;
+        drop(scene);
         if args.compare_smooth {
             let (right, s2) = render(&at_frame.with_smooth_baseline().build(&device)?)?;
             film = Film::side_by_side(&film, &right);
@@ -318,7 +322,10 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
                 peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
             let which = frame.map_or(String::new(), |k| format!("frame {k}: "));
             eprintln!(
-                "{which}scene setup (maps, evaluators) {setup:.2} s; render {summary}{memory}"
+                "{which}scene setup {:.2} s ({}, Embree scene {embree:.2} s); render \
+                 {summary}{memory}",
+                setup + embree,
+                desc.setup
             );
         }
         add(&mut total, &summary);

@@ -23,7 +23,7 @@ use crate::bsdf::{
 use crate::integrators::path::ROULETTE_FROM_VERTEX;
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter};
-use crate::ndf::{Addressing, MethodOptions};
+use crate::ndf::{Addressing, MethodOptions, NormalMap};
 use crate::scene::file::{
     check_uv_transform, radiance, read_regular_file, reflectance, rgb_in, MAX_ENV_SCALE, MAX_IOR,
     MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS,
@@ -32,7 +32,7 @@ use crate::scene::file::{
 use crate::scene::integrator::MAX_DEPTH_LIMIT;
 use crate::scene::{
     check_film, mesh, within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc,
-    MAX_COORD,
+    SetupTimes, MAX_COORD,
 };
 use crate::trace::TriangleMesh;
 use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, Vec2, Vec3};
@@ -40,7 +40,7 @@ use roxmltree::{Document, Node, NodeId};
 use std::cell::Cell;
 use std::collections::HashMap;
 use std::f64::consts::PI;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// Most XML nodes (elements, text, comments) a scene may have.
@@ -102,6 +102,8 @@ pub fn parse(text: &str, base: &Path, options: &LoadOptions) -> Result<Loaded, S
         texels: 0,
         material_of: HashMap::new(),
         materials: Vec::new(),
+        maps: HashMap::new(),
+        setup: SetupTimes::default(),
     };
     if root.tag_name().name() != "scene" {
         return Err(ctx.error(root, "the root element must be <scene>"));
@@ -171,6 +173,11 @@ struct Importer<'a, 'i, 'o> {
     /// Material index per BSDF element already built (shared through `<ref>`).
     material_of: HashMap<NodeId, usize>,
     materials: Vec<Material>,
+    /// Normal maps loaded, by file: BSDFs on one file share one map (and what methods derive
+    /// from it).
+    maps: HashMap<PathBuf, Arc<NormalMap>>,
+    /// Seconds per map loaded and per glint material's evaluators.
+    setup: SetupTimes,
 }
 
 /// What a built shape gives the scene.
@@ -640,6 +647,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 objects,
                 materials: std::mem::take(&mut self.materials),
                 lights,
+                setup: std::mem::take(&mut self.setup),
             },
             warnings: std::mem::take(&mut self.warnings),
         })
@@ -1591,7 +1599,10 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         self.finish(&tex)?;
         let path = self.base.join(&file);
         let (w, h, _) = image_size(&path).map_err(|e| self.error(texture, &e.to_string()))?;
-        self.texels = self.texels.saturating_add(w.saturating_mul(h));
+        if !self.maps.contains_key(&path) {
+            // A file shared by several BSDFs is loaded (and counted) once.
+            self.texels = self.texels.saturating_add(w.saturating_mul(h));
+        }
         if self.texels > MAX_SCENE_TEXELS {
             return Err(self.error(
                 texture,
@@ -1605,21 +1616,34 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             flip_y: false,
             addressing: Addressing::Wrap,
         };
-        let map =
-            load_normal_map(&path, &options).map_err(|e| self.error(texture, &e.to_string()))?;
+        let map = match self.maps.get(&path) {
+            Some(map) => map.clone(),
+            None => {
+                let start = std::time::Instant::now();
+                let map = Arc::new(
+                    load_normal_map(&path, &options)
+                        .map_err(|e| self.error(texture, &e.to_string()))?,
+                );
+                self.setup.push(
+                    format!("map {} (loaded)", path.display()),
+                    start.elapsed().as_secs_f64(),
+                );
+                self.maps.insert(path.clone(), map.clone());
+                map
+            }
+        };
         let sigma_r = (microfacet.alpha / 2f64.sqrt()).max(MIN_ROUGHNESS);
         let method = self
             .options
             .method
             .unwrap_or(GlintConductor::DEFAULT_METHOD);
-        let mut g = GlintConductor::new(
-            ior,
-            Arc::new(map),
-            sigma_r,
-            method,
-            &MethodOptions::default(),
-        )
-        .map_err(|e| self.error(node, &e))?;
+        let start = std::time::Instant::now();
+        let mut g = GlintConductor::new(ior, map, sigma_r, method, &MethodOptions::default())
+            .map_err(|e| self.error(node, &e))?;
+        self.setup.push(
+            format!("material {} ({method})", path.display()),
+            start.elapsed().as_secs_f64(),
+        );
         g.uv_transform = uv_transform;
         g.bitangent = Bitangent::NormalCrossTangent;
         Ok(Material::Glint(g))

@@ -4,7 +4,7 @@
 //! under a pixel at 800×600, so the footprints stay small (σ ≈ 0.5–1.5 texels).
 
 use super::mesh;
-use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
+use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::bsdf::{GlintConductor, Material, Metal, UvTransform};
 use crate::lights::{Environment, EnvironmentMap, Light, Sky};
 use crate::ndf::procedural::{generate, SurfaceKind};
@@ -98,6 +98,7 @@ pub fn demo_sky_scene(width: usize, height: usize) -> Result<SceneDesc, String> 
 
 /// The demo's camera, film, materials and objects, without lights.
 fn demo_objects(width: usize, height: usize) -> Result<SceneDesc, String> {
+    let start = std::time::Instant::now();
     let materials = vec![
         glint(
             Metal::Aluminium,
@@ -181,5 +182,9 @@ fn demo_objects(width: usize, height: usize) -> Result<SceneDesc, String> {
         objects,
         materials,
         lights: Vec::new(),
+        setup: SetupTimes(vec![(
+            "demo maps and materials".into(),
+            start.elapsed().as_secs_f64(),
+        )]),
     })
 }

@@ -7,7 +7,7 @@
 
 use super::animation::{Animation, Key, MAX_KEYS};
 use super::mesh;
-use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
+use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
     UvTransform,
@@ -558,20 +558,23 @@ fn parse_scene(
         .map_err(|e| format!(" [integrator]: {e}"))?;
 
     // Every map is counted before any is generated or loaded: procedural ones by their size,
-    // files by their image header.
+    // files by their image header; a source several materials share counts once.
     let mut texels = 0usize;
+    let mut counted = std::collections::HashSet::new();
     for (name, m) in &spec.materials {
         let map_texels = match m.get_ref() {
             MaterialFile::Glint {
                 procedural: Some(p),
                 normal_map: None,
                 ..
-            } => p.size.saturating_mul(p.size),
+            } if counted.insert(format!("{:?}", (&p.kind, p.size, p.seed))) => {
+                p.size.saturating_mul(p.size)
+            }
             MaterialFile::Glint {
                 normal_map: Some(file),
                 procedural: None,
                 ..
-            } => {
+            } if counted.insert(format!("{:?}", base.join(file))) => {
                 let (w, h, _) = image_size(&base.join(file))
                     .map_err(|e| at(m.span(), format!("material '{name}': normal_map: {e}")))?;
                 w.saturating_mul(h)
@@ -591,9 +594,21 @@ fn parse_scene(
     let mut names = Vec::new();
     let mut materials = Vec::new();
     let mut maps = MapCache::default();
+    let mut setup = SetupTimes::default();
     for (name, m) in &spec.materials {
+        let start = std::time::Instant::now();
+        let made = maps.times.0.len();
         let material = build_material(m.get_ref(), base, method, depth, &mut maps)
             .map_err(|e| at(m.span(), format!("material '{name}': {e}")))?;
+        // The map this material made (if any) first, then the rest of its time.
+        let mut own = start.elapsed().as_secs_f64();
+        for (what, s) in &maps.times.0[made..] {
+            own -= s;
+            setup.push(what.clone(), *s);
+        }
+        if let Material::Glint(g) = &material {
+            setup.push(format!("material '{name}' ({})", g.method), own.max(0.0));
+        }
         names.push(name.clone());
         materials.push(material);
     }
@@ -861,6 +876,7 @@ fn parse_scene(
         objects,
         materials,
         lights,
+        setup,
     };
     Ok((desc, animation))
 }
@@ -988,7 +1004,11 @@ fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
 /// The normal maps a scene's materials have loaded or generated, by source: materials on
 /// the same source share one map (and so what their methods derive from it).
 #[derive(Default)]
-struct MapCache(Vec<(MapSource, Arc<NormalMap>)>);
+struct MapCache {
+    maps: Vec<(MapSource, Arc<NormalMap>)>,
+    /// Per map made: what it is and the seconds it took.
+    times: SetupTimes,
+}
 
 /// Where a material's normal map comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -1003,11 +1023,19 @@ impl MapCache {
         source: MapSource,
         make: impl FnOnce() -> Result<NormalMap, String>,
     ) -> Result<Arc<NormalMap>, String> {
-        if let Some((_, m)) = self.0.iter().find(|(s, _)| *s == source) {
+        if let Some((_, m)) = self.maps.iter().find(|(s, _)| *s == source) {
             return Ok(m.clone());
         }
+        let start = std::time::Instant::now();
         let map = Arc::new(make()?);
-        self.0.push((source, map.clone()));
+        let what = match &source {
+            MapSource::File(path, ..) => format!("map {} (loaded)", path.display()),
+            MapSource::Procedural(kind, size, _) => {
+                format!("map {kind} {size}² (generated)")
+            }
+        };
+        self.times.push(what, start.elapsed().as_secs_f64());
+        self.maps.push((source, map.clone()));
         Ok(map)
     }
 }

@@ -3,7 +3,7 @@
 //! the same on any number of threads (rows are generated in parallel, each texel by the same
 //! arithmetic).
 
-use crate::ndf::normal_map::{Addressing, NormalMap};
+use crate::ndf::normal_map::{decode_normal, Addressing, CompactBuilder, NormalMap};
 use crate::ndf::rng::Pcg32;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -77,48 +77,111 @@ pub fn generate_normals(
     height: usize,
     seed: u64,
 ) -> Vec<[f32; 3]> {
-    let mut rng = Pcg32::new(seed, kind as u64 + 1);
-    let (w, h) = (width.max(1) as f64, height.max(1) as f64);
-    let mut slopes = vec![[0.0f64; 2]; width * height];
-    match kind {
-        SurfaceKind::Bumps => {
-            // Height = Σ a cos(2π(kx x/W + ky y/H) + φ); slope = gradient. Features ~8 texels.
-            let waves = cosine_waves(&mut rng, 48, w, h, 8.0, 0.0, 0.35);
-            add_waves(&mut slopes, width, &waves);
-        }
-        SurfaceKind::Brushed => {
-            // Grooves along y: waves with wave vectors nearly along x, short wavelengths.
-            let waves = cosine_waves(&mut rng, 96, w, h, 3.0, 0.97, 0.25);
-            add_waves(&mut slopes, width, &waves);
-        }
-        SurfaceKind::Scratches => {
-            let noise = cosine_waves(&mut rng, 24, w, h, 6.0, 0.0, 0.02);
-            add_waves(&mut slopes, width, &noise);
-            let count = ((w * h) / 2500.0).clamp(8.0, 4000.0) as usize;
-            for _ in 0..count {
-                add_scratch(&mut slopes, width, height, &mut rng);
-            }
-        }
-        SurfaceKind::Flakes => flakes(&mut slopes, width, height, &mut rng),
-        SurfaceKind::Rough => {
-            let waves = log_uniform_waves(&mut rng, 1024, w, h, (16.0, 256.0), 0.4);
-            add_waves(&mut slopes, width, &waves);
-        }
-    }
-    slopes
-        .into_par_iter()
-        .map(|[gx, gy]| {
-            let len = (gx * gx + gy * gy + 1.0).sqrt();
-            [(-gx / len) as f32, (-gy / len) as f32, (1.0 / len) as f32]
-        })
-        .collect()
+    let generator = Generator::new(kind, width, height, seed);
+    let mut normals = Vec::with_capacity(width * height);
+    generator.for_each_band(BAND_ROWS, |_, band| normals.extend_from_slice(band));
+    normals
 }
 
-/// A generated map as a [`NormalMap`] with wrap addressing.
+/// A generated map as a [`NormalMap`] with wrap addressing, streamed band by band into the
+/// compact storage (no full-map buffer of slopes or normals).
 pub fn generate(kind: SurfaceKind, width: usize, height: usize, seed: u64) -> NormalMap {
-    let normals = generate_normals(kind, width.max(1), height.max(1), seed);
-    NormalMap::from_normals(width.max(1), height.max(1), &normals, Addressing::Wrap)
-        .expect("generated map has the right size")
+    let (width, height) = (width.max(1), height.max(1));
+    let generator = Generator::new(kind, width, height, seed);
+    let mut builder = CompactBuilder::new(width, height);
+    let mut texels = Vec::with_capacity(BAND_ROWS * width);
+    generator.for_each_band(BAND_ROWS, |_, band| {
+        texels.clear();
+        texels.extend(band.iter().map(|&n| decode_normal(n)));
+        builder.push_rows(&texels);
+    });
+    builder.finish(Addressing::Wrap)
+}
+
+/// Rows per band the generators produce at a time (a multiple of the compact map's block).
+const BAND_ROWS: usize = 64;
+
+/// What a kind's map is made of, drawn from the seed once; any band of rows is then
+/// computed from it alone, each texel by the same arithmetic whatever the band.
+struct Generator {
+    width: usize,
+    height: usize,
+    waves: Vec<Wave>,
+    scratches: Vec<Scratch>,
+    flakes: Option<Flakes>,
+}
+
+impl Generator {
+    fn new(kind: SurfaceKind, width: usize, height: usize, seed: u64) -> Self {
+        let mut rng = Pcg32::new(seed, kind as u64 + 1);
+        let (w, h) = (width.max(1) as f64, height.max(1) as f64);
+        let mut g = Generator {
+            width,
+            height,
+            waves: Vec::new(),
+            scratches: Vec::new(),
+            flakes: None,
+        };
+        match kind {
+            SurfaceKind::Bumps => {
+                // Height = Σ a cos(2π(kx x/W + ky y/H) + φ); slope = gradient. Features ~8
+                // texels.
+                g.waves = cosine_waves(&mut rng, 48, w, h, 8.0, 0.0, 0.35);
+            }
+            SurfaceKind::Brushed => {
+                // Grooves along y: waves with wave vectors nearly along x, short wavelengths.
+                g.waves = cosine_waves(&mut rng, 96, w, h, 3.0, 0.97, 0.25);
+            }
+            SurfaceKind::Scratches => {
+                g.waves = cosine_waves(&mut rng, 24, w, h, 6.0, 0.0, 0.02);
+                let count = ((w * h) / 2500.0).clamp(8.0, 4000.0) as usize;
+                g.scratches = (0..count)
+                    .map(|_| Scratch::new(width, height, &mut rng))
+                    .collect();
+            }
+            SurfaceKind::Flakes => g.flakes = Some(Flakes::new(width, height, &mut rng)),
+            SurfaceKind::Rough => {
+                g.waves = log_uniform_waves(&mut rng, 1024, w, h, (16.0, 256.0), 0.4);
+            }
+        }
+        g
+    }
+
+    /// Calls `f(first_row, normals)` for consecutive bands of up to `rows` rows from the top,
+    /// in order; bands are computed a few at a time in parallel.
+    fn for_each_band(&self, rows: usize, mut f: impl FnMut(usize, &[[f32; 3]])) {
+        let rows = rows.max(1);
+        let starts: Vec<usize> = (0..self.height).step_by(rows).collect();
+        let in_flight = 2 * rayon::current_num_threads().max(1);
+        for group in starts.chunks(in_flight) {
+            let bands: Vec<Vec<[f32; 3]>> = group
+                .par_iter()
+                .map(|&j0| self.band(j0, (j0 + rows).min(self.height)))
+                .collect();
+            for (&j0, band) in group.iter().zip(&bands) {
+                f(j0, band);
+            }
+        }
+    }
+
+    /// The normals of rows `j0..j1`.
+    fn band(&self, j0: usize, j1: usize) -> Vec<[f32; 3]> {
+        let mut slopes = vec![[0.0f64; 2]; (j1 - j0) * self.width];
+        add_waves(&mut slopes, self.width, j0, &self.waves);
+        for scratch in &self.scratches {
+            scratch.add(&mut slopes, self.width, self.height, j0, j1);
+        }
+        if let Some(flakes) = &self.flakes {
+            flakes.fill(&mut slopes, self.width, j0);
+        }
+        slopes
+            .into_iter()
+            .map(|[gx, gy]| {
+                let len = (gx * gx + gy * gy + 1.0).sqrt();
+                [(-gx / len) as f32, (-gy / len) as f32, (1.0 / len) as f32]
+            })
+            .collect()
+    }
 }
 
 /// One wave `a cos(2π (fx x + fy y) + φ)` with frequencies in cycles per texel.
@@ -172,33 +235,34 @@ fn cosine_waves(
     waves
 }
 
-/// Adds the slopes of `waves` to a row-major map `width` texels wide: by rows of inverse
+/// Adds the slopes of `waves` to the rows from `j0` of a row-major map `width` texels wide
+/// (`slopes` holds those rows): by rows of inverse
 /// FFTs when the width is a power of two ([`add_waves_spectral`]), else wave by wave.
-fn add_waves(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
+fn add_waves(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave]) {
+    if waves.is_empty() {
+        return;
+    }
     if width.is_power_of_two() {
-        add_waves_spectral(slopes, width, waves);
+        add_waves_spectral(slopes, width, j0, waves);
     } else {
-        add_waves_direct(slopes, width, waves);
+        add_waves_direct(slopes, width, j0, waves);
     }
 }
 
-/// Adds the slopes of `waves`, summed wave by wave at every texel.
-fn add_waves_direct(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
-    slopes
-        .par_chunks_mut(width)
-        .enumerate()
-        .for_each(|(j, row)| {
-            let y = j as f64 + 0.5;
-            for (i, s) in row.iter_mut().enumerate() {
-                let x = i as f64 + 0.5;
-                for wv in waves {
-                    let arg = TAU * (wv.fx * x + wv.fy * y) + wv.phase;
-                    let d = -wv.amp * TAU * arg.sin();
-                    s[0] += d * wv.fx;
-                    s[1] += d * wv.fy;
-                }
+/// Adds the slopes of `waves` to the rows from `j0`, summed wave by wave at every texel.
+fn add_waves_direct(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave]) {
+    slopes.chunks_mut(width).enumerate().for_each(|(j, row)| {
+        let y = (j0 + j) as f64 + 0.5;
+        for (i, s) in row.iter_mut().enumerate() {
+            let x = i as f64 + 0.5;
+            for wv in waves {
+                let arg = TAU * (wv.fx * x + wv.fy * y) + wv.phase;
+                let d = -wv.amp * TAU * arg.sin();
+                s[0] += d * wv.fx;
+                s[1] += d * wv.fy;
             }
-        });
+        }
+    });
 }
 
 /// Random waves with integer cycle counts over the map, isotropic directions, wavelengths
@@ -242,43 +306,41 @@ fn log_uniform_waves(
 /// the real and imaginary parts of one inverse FFT along x of the waves' spectrum at that
 /// row, `O(W log W + waves)` per row instead of `O(W · waves)`. Agrees with the direct sum to
 /// rounding.
-fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, waves: &[Wave]) {
+fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave]) {
     let w = width as f64;
     let fft = Fft::new(width);
-    slopes
-        .par_chunks_mut(width)
-        .enumerate()
-        .for_each(|(j, row)| {
-            let y = j as f64 + 0.5;
-            // slope_x + i·slope_y at column i is Σ_k S[k] e^{2πi k i / W}.
-            let mut spectrum = vec![(0.0f64, 0.0f64); width];
-            for wv in waves {
-                // θ(i) = 2π kx i / W + α with α the phase at column 0's centre.
-                let kx = (wv.fx * w).round() as i64;
-                let alpha = TAU * (wv.fx * 0.5 + wv.fy * y) + wv.phase;
-                // b·sin θ = −(i b/2) e^{iα} e^{iθ'} + (i b/2) e^{−iα} e^{−iθ'} for both
-                // slope components at once: b = −a·2π·(fx + i fy).
-                let (bx, by) = (-wv.amp * TAU * wv.fx, -wv.amp * TAU * wv.fy);
-                let (sa, ca) = alpha.sin_cos();
-                // −(i/2) e^{iα} = (sin α, −cos α)/2; multiply by (bx + i by).
-                let (pr, pi) = (0.5 * sa, -0.5 * ca);
-                let plus = (pr * bx - pi * by, pr * by + pi * bx);
-                // (i/2) e^{−iα} = (sin α, cos α)/2.
-                let (mr, mi) = (0.5 * sa, 0.5 * ca);
-                let minus = (mr * bx - mi * by, mr * by + mi * bx);
-                let kp = kx.rem_euclid(width as i64) as usize;
-                let km = (-kx).rem_euclid(width as i64) as usize;
-                spectrum[kp].0 += plus.0;
-                spectrum[kp].1 += plus.1;
-                spectrum[km].0 += minus.0;
-                spectrum[km].1 += minus.1;
-            }
-            fft.inverse_unscaled(&mut spectrum);
-            for (s, v) in row.iter_mut().zip(spectrum) {
-                s[0] += v.0;
-                s[1] += v.1;
-            }
-        });
+    let mut spectrum = vec![(0.0f64, 0.0f64); width];
+    slopes.chunks_mut(width).enumerate().for_each(|(j, row)| {
+        let y = (j0 + j) as f64 + 0.5;
+        // slope_x + i·slope_y at column i is Σ_k S[k] e^{2πi k i / W}.
+        spectrum.fill((0.0, 0.0));
+        for wv in waves {
+            // θ(i) = 2π kx i / W + α with α the phase at column 0's centre.
+            let kx = (wv.fx * w).round() as i64;
+            let alpha = TAU * (wv.fx * 0.5 + wv.fy * y) + wv.phase;
+            // b·sin θ = −(i b/2) e^{iα} e^{iθ'} + (i b/2) e^{−iα} e^{−iθ'} for both
+            // slope components at once: b = −a·2π·(fx + i fy).
+            let (bx, by) = (-wv.amp * TAU * wv.fx, -wv.amp * TAU * wv.fy);
+            let (sa, ca) = alpha.sin_cos();
+            // −(i/2) e^{iα} = (sin α, −cos α)/2; multiply by (bx + i by).
+            let (pr, pi) = (0.5 * sa, -0.5 * ca);
+            let plus = (pr * bx - pi * by, pr * by + pi * bx);
+            // (i/2) e^{−iα} = (sin α, cos α)/2.
+            let (mr, mi) = (0.5 * sa, 0.5 * ca);
+            let minus = (mr * bx - mi * by, mr * by + mi * bx);
+            let kp = kx.rem_euclid(width as i64) as usize;
+            let km = (-kx).rem_euclid(width as i64) as usize;
+            spectrum[kp].0 += plus.0;
+            spectrum[kp].1 += plus.1;
+            spectrum[km].0 += minus.0;
+            spectrum[km].1 += minus.1;
+        }
+        fft.inverse_unscaled(&mut spectrum);
+        for (s, v) in row.iter_mut().zip(&spectrum) {
+            s[0] += v.0;
+            s[1] += v.1;
+        }
+    });
 }
 
 /// An iterative radix-2 FFT of one power-of-two length.
@@ -331,54 +393,94 @@ impl Fft {
 
 /// A straight groove of random position, direction, length and depth: across the groove the
 /// height is a smooth V, so the slope points away from its axis.
-fn add_scratch(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut Pcg32) {
-    let (w, h) = (width as f64, height as f64);
-    let cx = rng.next_f64() * w;
-    let cy = rng.next_f64() * h;
-    let angle = rng.next_f64() * TAU;
-    let (dy, dx) = angle.sin_cos();
-    let half_len = (0.05 + 0.3 * rng.next_f64()) * w.min(h).max(8.0);
-    let half_width = 0.6 + 1.2 * rng.next_f64();
-    let depth_slope = 0.15 + 0.35 * rng.next_f64();
-    let reach = half_len.abs() + half_width + 1.0;
-    let (x0, x1) = ((cx - reach).floor() as i64, (cx + reach).ceil() as i64);
-    let (y0, y1) = ((cy - reach).floor() as i64, (cy + reach).ceil() as i64);
-    for jy in y0..=y1 {
-        let py = jy as f64 + 0.5 - cy;
-        // The columns where both conditions below can hold (the texels of a thin rotated
-        // rectangle), widened by one texel each side; the exact test follows per texel.
-        let Some((a, b)) = slab_interval(dx, py * dy, half_len)
-            .and_then(|u| slab_interval(-dy, py * dx, half_width).map(|v| (u, v)))
-            .and_then(|(u, v)| {
-                let (a, b) = (u.0.max(v.0), u.1.min(v.1));
-                (a <= b).then_some((a, b))
-            })
-        else {
-            continue;
-        };
-        let first = ((a + cx - 0.5).floor() as i64 - 1).max(x0);
-        let last = ((b + cx - 0.5).ceil() as i64 + 1).min(x1);
-        for ix in first..=last {
-            let px = ix as f64 + 0.5 - cx;
-            let along = px * dx + py * dy;
-            let across = -px * dy + py * dx;
-            if along.abs() > half_len || across.abs() > half_width {
-                continue;
+struct Scratch {
+    cx: f64,
+    cy: f64,
+    dx: f64,
+    dy: f64,
+    half_len: f64,
+    half_width: f64,
+    depth_slope: f64,
+}
+
+impl Scratch {
+    fn new(width: usize, height: usize, rng: &mut Pcg32) -> Self {
+        let (w, h) = (width as f64, height as f64);
+        let cx = rng.next_f64() * w;
+        let cy = rng.next_f64() * h;
+        let angle = rng.next_f64() * TAU;
+        let (dy, dx) = angle.sin_cos();
+        let half_len = (0.05 + 0.3 * rng.next_f64()) * w.min(h).max(8.0);
+        let half_width = 0.6 + 1.2 * rng.next_f64();
+        let depth_slope = 0.15 + 0.35 * rng.next_f64();
+        Scratch {
+            cx,
+            cy,
+            dx,
+            dy,
+            half_len,
+            half_width,
+            depth_slope,
+        }
+    }
+
+    /// Adds the groove's slopes to rows `j0..j1` of a `width × height` wrapping map
+    /// (`slopes` holds those rows).
+    fn add(&self, slopes: &mut [[f64; 2]], width: usize, height: usize, j0: usize, j1: usize) {
+        let Scratch {
+            cx,
+            cy,
+            dx,
+            dy,
+            half_len,
+            half_width,
+            depth_slope,
+        } = *self;
+        let reach = half_len.abs() + half_width + 1.0;
+        let (x0, x1) = ((cx - reach).floor() as i64, (cx + reach).ceil() as i64);
+        let (y0, y1) = ((cy - reach).floor() as i64, (cy + reach).ceil() as i64);
+        let h = height as i64;
+        // The unwrapped rows `jy ∈ [y0, y1]` that land in the band, copy by copy of the period.
+        for k in y0.div_euclid(h)..=y1.div_euclid(h) {
+            let (lo, hi) = ((k * h + j0 as i64).max(y0), (k * h + j1 as i64 - 1).min(y1));
+            for jy in lo..=hi {
+                let py = jy as f64 + 0.5 - cy;
+                // The columns where both conditions below can hold (the texels of a thin
+                // rotated rectangle), widened by one texel each side; the exact test follows
+                // per texel.
+                let Some((a, b)) = slab_interval(dx, py * dy, half_len)
+                    .and_then(|u| slab_interval(-dy, py * dx, half_width).map(|v| (u, v)))
+                    .and_then(|(u, v)| {
+                        let (a, b) = (u.0.max(v.0), u.1.min(v.1));
+                        (a <= b).then_some((a, b))
+                    })
+                else {
+                    continue;
+                };
+                let first = ((a + cx - 0.5).floor() as i64 - 1).max(x0);
+                let last = ((b + cx - 0.5).ceil() as i64 + 1).min(x1);
+                let row = (jy.rem_euclid(h) as usize - j0) * width;
+                for ix in first..=last {
+                    let px = ix as f64 + 0.5 - cx;
+                    let along = px * dx + py * dy;
+                    let across = -px * dy + py * dx;
+                    if along.abs() > half_len || across.abs() > half_width {
+                        continue;
+                    }
+                    // Fade the ends and the sides smoothly; slope sign follows the side.
+                    let end = 1.0 - (along / half_len).powi(4);
+                    let side = across / half_width;
+                    let slope = depth_slope
+                        * end
+                        * side.signum()
+                        * (1.0 - side * side).max(0.0).sqrt()
+                        * 2.0
+                        * side.abs().sqrt();
+                    let s = &mut slopes[row + ix.rem_euclid(width as i64) as usize];
+                    s[0] += slope * -dy;
+                    s[1] += slope * dx;
+                }
             }
-            // Fade the ends and the sides smoothly; slope sign follows the side.
-            let end = 1.0 - (along / half_len).powi(4);
-            let side = across / half_width;
-            let slope = depth_slope
-                * end
-                * side.signum()
-                * (1.0 - side * side).max(0.0).sqrt()
-                * 2.0
-                * side.abs().sqrt();
-            let i = ix.rem_euclid(width as i64) as usize;
-            let j = jy.rem_euclid(height as i64) as usize;
-            let s = &mut slopes[j * width + i];
-            s[0] += slope * -dy;
-            s[1] += slope * dx;
         }
     }
 }
@@ -393,43 +495,92 @@ fn slab_interval(d: f64, offset: f64, half: f64) -> Option<(f64, f64)> {
     Some((a.min(b), a.max(b)))
 }
 
-/// Voronoi flakes about 6 texels across, each with a random tilt of up to ~0.3 in slope.
-fn flakes(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut Pcg32) {
-    let cell = 6.0;
-    let gw = ((width as f64 / cell).round() as usize).max(1);
-    let gh = ((height as f64 / cell).round() as usize).max(1);
-    let (cw, ch) = (width as f64 / gw as f64, height as f64 / gh as f64);
-    // One jittered site per grid cell, with its tilt.
-    let sites: Vec<(f64, f64, f64, f64)> = (0..gw * gh)
-        .map(|k| {
-            let (gx, gy) = ((k % gw) as f64, (k / gw) as f64);
-            let (tx, ty) = rng.normal_pair();
-            (
-                (gx + rng.next_f64()) * cw,
-                (gy + rng.next_f64()) * ch,
-                0.15 * tx,
-                0.15 * ty,
-            )
-        })
-        .collect();
-    let (w, h) = (width as f64, height as f64);
-    slopes
-        .par_chunks_mut(width)
-        .enumerate()
-        .for_each(|(j, row)| {
+/// Voronoi flakes about 6 texels across, each with a random tilt of up to ~0.3 in slope:
+/// one jittered site per grid cell, with its tilt.
+struct Flakes {
+    /// Grid cells across and down, and their size in texels.
+    gw: usize,
+    gh: usize,
+    cw: f64,
+    ch: f64,
+    w: f64,
+    h: f64,
+    /// Per grid cell: the site's position (texels) and its slope.
+    sites: Vec<(f64, f64, f64, f64)>,
+}
+
+impl Flakes {
+    fn new(width: usize, height: usize, rng: &mut Pcg32) -> Self {
+        let cell = 6.0;
+        let gw = ((width as f64 / cell).round() as usize).max(1);
+        let gh = ((height as f64 / cell).round() as usize).max(1);
+        let (cw, ch) = (width as f64 / gw as f64, height as f64 / gh as f64);
+        let sites = (0..gw * gh)
+            .map(|k| {
+                let (gx, gy) = ((k % gw) as f64, (k / gw) as f64);
+                let (tx, ty) = rng.normal_pair();
+                (
+                    (gx + rng.next_f64()) * cw,
+                    (gy + rng.next_f64()) * ch,
+                    0.15 * tx,
+                    0.15 * ty,
+                )
+            })
+            .collect();
+        Flakes {
+            gw,
+            gh,
+            cw,
+            ch,
+            w: width as f64,
+            h: height as f64,
+            sites,
+        }
+    }
+
+    /// Sets rows from `j0` (`slopes` holds them) to their nearest site's slope.
+    fn fill(&self, slopes: &mut [[f64; 2]], width: usize, j0: usize) {
+        let Flakes {
+            gw,
+            gh,
+            cw,
+            ch,
+            w,
+            h,
+            ..
+        } = *self;
+        // `v mod n` for `v ∈ [−n, 2n)` (grid indices one cell beyond either edge).
+        let wrap = |v: i64, n: usize| {
+            let n = n as i64;
+            if v < 0 {
+                v + n
+            } else if v >= n {
+                v - n
+            } else {
+                v
+            }
+        };
+        for (j, row) in slopes.chunks_mut(width).enumerate() {
+            let y = (j0 + j) as f64 + 0.5;
+            let gy = (y / ch) as i64;
+            // Per neighbour row: its first site index and its sites' unwrapped y offset.
+            let rows = [-1i64, 0, 1].map(|oy| {
+                let sy = gy + oy;
+                let syw = wrap(sy, gh);
+                (syw as usize * gw, (sy - syw) as f64 / gh as f64 * h)
+            });
             for (i, out) in row.iter_mut().enumerate() {
-                let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-                let (gx, gy) = ((x / cw) as i64, (y / ch) as i64);
+                let x = i as f64 + 0.5;
+                let gx = (x / cw) as i64;
                 let mut best = (f64::INFINITY, 0.0, 0.0);
-                for oy in -1..=1 {
+                for &(first, dy) in &rows {
                     for ox in -1..=1 {
-                        let (sx, sy) = (gx + ox, gy + oy);
-                        let k = sy.rem_euclid(gh as i64) as usize * gw
-                            + sx.rem_euclid(gw as i64) as usize;
-                        let site = sites[k];
+                        let sx = gx + ox;
+                        let sxw = wrap(sx, gw);
+                        let site = self.sites[first + sxw as usize];
                         // Site position in the (unwrapped) neighbour cell.
-                        let px = site.0 + (sx - sx.rem_euclid(gw as i64)) as f64 / gw as f64 * w;
-                        let py = site.1 + (sy - sy.rem_euclid(gh as i64)) as f64 / gh as f64 * h;
+                        let px = site.0 + (sx - sxw) as f64 / gw as f64 * w;
+                        let py = site.1 + dy;
                         let d = (px - x).powi(2) + (py - y).powi(2);
                         if d < best.0 {
                             best = (d, site.2, site.3);
@@ -438,7 +589,8 @@ fn flakes(slopes: &mut [[f64; 2]], width: usize, height: usize, rng: &mut Pcg32)
                 }
                 *out = [best.1, best.2];
             }
-        });
+        }
+    }
 }
 
 #[cfg(test)]
@@ -474,8 +626,8 @@ mod tests {
         for (w, h) in [(64usize, 32usize), (1, 8), (16, 48)] {
             let waves = log_uniform_waves(&mut rng, 40, w as f64, h as f64, (4.0, 32.0), 0.4);
             let (mut direct, mut spectral) = (vec![[0.0; 2]; w * h], vec![[0.0; 2]; w * h]);
-            add_waves_direct(&mut direct, w, &waves);
-            add_waves_spectral(&mut spectral, w, &waves);
+            add_waves_direct(&mut direct, w, 0, &waves);
+            add_waves_spectral(&mut spectral, w, 0, &waves);
             for (a, b) in direct.iter().zip(&spectral) {
                 assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
             }
@@ -495,6 +647,28 @@ mod tests {
             (sx - 0.4).abs() < 0.08 && (sy - 0.4).abs() < 0.08,
             "{sx} {sy}"
         );
+    }
+
+    /// Any band height gives the same texels: the map is the same however it is streamed, and
+    /// `generate` is `generate_normals` quantised.
+    #[test]
+    fn bands_of_any_height_give_the_same_map() {
+        for kind in SurfaceKind::ALL {
+            let (w, h) = (48, 40);
+            let whole = generate_normals(kind, w, h, 11);
+            for rows in [1, 7, 16, 100] {
+                let g = Generator::new(kind, w, h, 11);
+                let mut streamed = Vec::new();
+                g.for_each_band(rows, |j0, band| {
+                    assert_eq!(j0 * w, streamed.len());
+                    streamed.extend_from_slice(band);
+                });
+                assert_eq!(streamed, whole, "{kind}, bands of {rows}");
+            }
+            let map = generate(kind, w, h, 11);
+            let direct = NormalMap::from_normals(w, h, &whole, Addressing::Wrap).unwrap();
+            assert!(map.texels().eq(direct.texels()), "{kind}");
+        }
     }
 
     #[test]

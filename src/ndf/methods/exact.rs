@@ -343,6 +343,33 @@ pub(crate) fn boxes_meet(lo: DVec2, hi: DVec2, s_lo: DVec2, s_hi: DVec2) -> bool
     lo.x <= s_hi.x && hi.x >= s_lo.x && lo.y <= s_hi.y && hi.y >= s_lo.y
 }
 
+/// Whether the triangle with normals `n` (the image of a flat-interpolated triangle in normal
+/// space) meets the box `[s_lo, s_hi]`, given that its normal box does: the separating-axis
+/// test on the triangle's three edge normals. A boundary triangle between two facets spans a
+/// wide, thin sliver whose box meets far more query boxes than the sliver does.
+#[inline]
+pub(crate) fn triangle_meets_box(n: &[DVec2; 3], s_lo: DVec2, s_hi: DVec2) -> bool {
+    let c = 0.5 * (s_lo + s_hi);
+    let half = 0.5 * (s_hi - s_lo);
+    for k in 0..3 {
+        let (a, b, other) = (n[k], n[(k + 1) % 3], n[(k + 2) % 3]);
+        let e = b - a;
+        let m = DVec2::new(-e.y, e.x);
+        let side = m.dot(other - a);
+        if side == 0.0 {
+            // Degenerate (collinear) triangle: the box test is all there is on this axis.
+            continue;
+        }
+        let reach = half.x * m.x.abs() + half.y * m.y.abs();
+        let centre = m.dot(c - a);
+        // The box lies wholly on the side away from the triangle.
+        if (side > 0.0 && centre + reach < 0.0) || (side < 0.0 && centre - reach > 0.0) {
+            return false;
+        }
+    }
+    true
+}
+
 /// How a footprint's periodisation over a wrap map simplifies (Poisson summation: the
 /// periodised density's Fourier coefficients are `exp(−2π² kᵀΣk)` at the dual-lattice
 /// vectors `k = (i/W, j/H)`; it is uniform to about `e^(−L)` relative when every non-zero
@@ -993,7 +1020,10 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             if (hi - lo).max_element() <= lobe_width && size <= lobe_size {
                 let lobe = TriangleLobe::new(y, n, g, sr2);
                 for i in 0..m {
-                    if live[i] && boxes_meet(lo, hi, boxes[i].0, boxes[i].1) {
+                    if live[i]
+                        && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
+                        && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
+                    {
                         out[i] += lobe.at(points[i]);
                     }
                 }
@@ -1001,7 +1031,10 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             }
             let mut prep: Option<Option<TrianglePrep>> = None;
             for i in 0..m {
-                if !live[i] || !boxes_meet(lo, hi, boxes[i].0, boxes[i].1) {
+                if !live[i]
+                    || !boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
+                    || !triangle_meets_box(&n, boxes[i].0, boxes[i].1)
+                {
                     continue;
                 }
                 let t = prep.get_or_insert_with(|| TrianglePrep::new(y, n, g, sr2));
@@ -1222,6 +1255,58 @@ impl<K: TriangleMass> PndfEvaluator for TriangleEvaluator<K> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The separating-axis test says a triangle meets a box exactly when some point of the
+    /// triangle (a dense barycentric grid, plus the box's corners tested for inclusion in
+    /// the triangle) lies in it, for random slivers and boxes whose bounding boxes meet.
+    #[test]
+    fn triangle_box_test_agrees_with_point_sampling() {
+        let mut rng = crate::ndf::rng::Pcg32::new(9, 9);
+        let (mut met, mut separated) = (0, 0);
+        for _ in 0..4000 {
+            let mut p = || DVec2::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5);
+            let n = [p(), p(), p() * 0.1];
+            let c = p();
+            let half = DVec2::new(0.02 + 0.1 * rng.next_f64(), 0.02 + 0.1 * rng.next_f64());
+            let (lo, hi) = (c - half, c + half);
+            let (tlo, thi) = normal_box(&n);
+            if !boxes_meet(tlo, thi, lo, hi) {
+                continue;
+            }
+            let inside_box = |q: DVec2| q.x >= lo.x && q.x <= hi.x && q.y >= lo.y && q.y <= hi.y;
+            let steps = 200;
+            let mut sampled = false;
+            'grid: for i in 0..=steps {
+                for j in 0..=steps - i {
+                    let (a, b) = (i as f64 / steps as f64, j as f64 / steps as f64);
+                    if inside_box(n[0] + (n[1] - n[0]) * a + (n[2] - n[0]) * b) {
+                        sampled = true;
+                        break 'grid;
+                    }
+                }
+            }
+            let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+            let in_triangle = |q: DVec2| {
+                let d = [
+                    cross(n[0], n[1], q),
+                    cross(n[1], n[2], q),
+                    cross(n[2], n[0], q),
+                ];
+                d.iter().all(|&v| v >= 0.0) || d.iter().all(|&v| v <= 0.0)
+            };
+            let corners = [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)];
+            let truth = sampled || corners.iter().any(|&q| in_triangle(q));
+            let sat = triangle_meets_box(&n, lo, hi);
+            if truth {
+                assert!(sat, "missed an intersection: {n:?} {lo} {hi}");
+                met += 1;
+            } else if !sat {
+                separated += 1;
+            }
+        }
+        // Both outcomes occur (the test can fail either way).
+        assert!(met > 200 && separated > 200, "{met} {separated}");
+    }
 
     /// The reduced basis's shortest vector is the brute-force minimum over small lattice
     /// vectors, for footprints of every shape and angle on square and oblong periods.
