@@ -1,12 +1,13 @@
-//! BRDF sampling (`Material::sample`, `pdf`, `albedo`): chi-square goodness of fit of every
-//! sampler against its `pdf`, weights equal to `f·cos/pdf`, the pdf's integral against the
-//! counted lost samples, negative controls, and the directional albedo against Monte Carlo,
-//! quadrature and a white furnace.
+//! BRDF sampling (`Material::sample`, `pdf`, `albedo`, and the glint conductor's
+//! lobe-by-lobe `sample_lobe`): chi-square goodness of fit of every sampler against its
+//! `pdf`, weights equal to `f·cos/pdf`, the pdf's integral against the counted lost
+//! samples, negative controls, and the directional albedo against Monte Carlo, quadrature
+//! and a white furnace.
 
 use glam::{DVec2, DVec3};
 use glints::bsdf::{
-    ComplexIor, Distribution, GlintConductor, LightSpread, Lobe, Material, Metal, Microfacet,
-    NdfLookup, Plastic, SmoothConductor,
+    ComplexIor, Distribution, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal,
+    Microfacet, NdfLookup, Plastic, SmoothConductor,
 };
 use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
@@ -435,6 +436,80 @@ fn glint_pndf_sampler_fits_its_pdf() {
         SMALL,
     );
     assert!(fit.n > 0);
+}
+
+/// `GlintConductor::sample_lobe` (no P-NDF query) draws the direction `Material::sample`
+/// draws from the same uniforms, and weighs the chosen lobe alone: the specular lobe
+/// `f_spec cos θi / (p · pdf_spec)` (`f_spec` and `pdf_spec` from one exact `D`), the base
+/// `base / (1 − p)`, to 1e-9. Its mean weight is the albedo (4 standard errors + 2e-3), at
+/// a view near the normal and a grazing one; negative control: the weights without the
+/// lobe probability `1/P(lobe)` miss it.
+#[test]
+fn glint_lobe_sampler_draws_the_same_directions_and_weighs_each_lobe_alone() {
+    let mut g = glint_k(generate(SurfaceKind::Scratches, 32, 32, 3), 0.05, 1);
+    g.base = DVec3::new(0.3, 0.2, 0.1);
+    let material = Material::Glint(g.clone());
+    let lookup =
+        NdfLookup::Pndf(Footprint::rotated(DVec2::new(30.0, 2.0), 3.0, 1.0, 30.0).unwrap());
+    let mut rng = Pcg32::new(31, 4);
+    for wo in [dir(20.0, 40.0), dir(75.0, 250.0)] {
+        let p = g.specular_probability(wo);
+        assert!(p > 0.5 && p < 0.95, "{p}");
+        let (mut lobes, mut q) = ([0usize; 2], 0u64);
+        for _ in 0..300 {
+            let u: [f64; 5] = std::array::from_fn(|_| rng.next_f64());
+            let a = g.sample_lobe(wo, &lookup, &mut HostUniforms::new(u));
+            let b = material.sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut q);
+            let Some(a) = a else {
+                assert!(b.is_none());
+                continue;
+            };
+            if let Some(b) = b {
+                assert_eq!((a.wi, a.lobe), (b.wi, b.lobe));
+            }
+            let expect = match a.lobe {
+                Lobe::Specular => {
+                    let (f, pdf) = g.specular_eval_and_pdf(wo, a.wi, &lookup, &mut q).unwrap();
+                    if pdf == 0.0 {
+                        continue; // beyond the evaluator's truncation: Material::sample loses it
+                    }
+                    f * a.wi.z / (p * pdf)
+                }
+                Lobe::Diffuse => g.base / PI * a.wi.z / ((1.0 - p) * a.wi.z / PI),
+            };
+            lobes[a.lobe as usize] += 1;
+            let err = (a.weight - expect).abs().max_element();
+            assert!(err <= 1e-9 * expect.max_element(), "{a:?} vs {expect}");
+        }
+        assert!(lobes[0] > 100 && lobes[1] > 10, "{lobes:?}");
+        // The mean weight is the albedo; without 1/P(lobe) it is not.
+        let n = 200_000;
+        let (mut sum, mut sum2, mut unscaled) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+        for _ in 0..n {
+            if let Some(s) = g.sample_lobe(wo, &lookup, &mut rng) {
+                sum += s.weight;
+                sum2 += s.weight * s.weight;
+                unscaled += s.weight * if s.lobe == Lobe::Specular { p } else { 1.0 - p };
+            }
+        }
+        let mean = sum / n as f64;
+        let se = ((sum2 / n as f64 - mean * mean) / n as f64)
+            .max(DVec3::ZERO)
+            .powf(0.5);
+        let albedo = material.albedo(wo, Some(&lookup));
+        println!(
+            "θo {:.0}°: mean weight {mean} ± {se}, albedo {albedo}",
+            wo.z.acos().to_degrees()
+        );
+        for c in 0..3 {
+            assert!(
+                (mean[c] - albedo[c]).abs() < 4.0 * se[c] + 2e-3,
+                "channel {c}"
+            );
+            let off = (unscaled[c] / n as f64 - albedo[c]).abs();
+            assert!(off > 10.0 * se[c] + 2e-3, "control, channel {c}: {off}");
+        }
+    }
 }
 
 /// ⊥ texels and clamp addressing: samples landing on ⊥ are lost, in the proportion the

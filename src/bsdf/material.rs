@@ -133,6 +133,18 @@ pub enum NdfLookup {
     PointNormal(Option<DVec2>),
 }
 
+/// The angular widths (radians of reflected direction) of a glint material's lobe, which
+/// decide how its P-NDF lobe meets each light (see `integrators::estimator`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReflectedLobe {
+    /// `2σr`: the width of one glint, the reflection of a single map normal blurred by the
+    /// intrinsic roughness (the reflected direction turns twice as fast as the normal).
+    pub glint: f64,
+    /// `2α`, `α` the map's [`equivalent_alpha`]: the width of the whole lobe, all the map's
+    /// normals together.
+    pub lobe: f64,
+}
+
 /// Extra width one light adds to the NDF lookup, in disk units (see `scene::light`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LightSpread {
@@ -231,6 +243,15 @@ impl GlintConductor {
         Microfacet {
             distribution: Distribution::Beckmann,
             alpha: equivalent_alpha(map, sigma_r),
+        }
+    }
+
+    /// The widths of the reflected lobe: `2σr` for one glint, `2α` for the whole map
+    /// (visits every texel once).
+    pub fn reflected_lobe(&self) -> ReflectedLobe {
+        ReflectedLobe {
+            glint: 2.0 * self.sigma_r,
+            lobe: 2.0 * equivalent_alpha(&self.map, self.sigma_r),
         }
     }
 
@@ -380,10 +401,14 @@ impl GlintConductor {
     /// `F G D / (4 (n·i)(n·o))` plus the Lambert base, given the half vector and `D(h)`.
     #[inline]
     pub(super) fn brdf_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
-        let diffuse = self.base / PI;
+        self.specular_with_d(wo, wi, h, d) + self.base / PI
+    }
+
+    /// The specular lobe alone, `F G D / (4 (n·i)(n·o))`, given the half vector and `D(h)`.
+    #[inline]
+    pub(super) fn specular_with_d(&self, wo: DVec3, wi: DVec3, h: DVec3, d: f64) -> DVec3 {
         let g = self.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
-        let f = self.ior.fresnel(wi.dot(h)) * (g * d / brdf_denominator(wi, wo));
-        f + diffuse
+        self.ior.fresnel(wi.dot(h)) * (g * d / brdf_denominator(wi, wo))
     }
 }
 

@@ -12,11 +12,11 @@ pub use fresnel::{
 };
 pub use material::{
     equivalent_alpha, roughness_gaussian, Bitangent, GlintConductor, LightSpread, Material,
-    NdfLookup, SmoothConductor, UvTransform,
+    NdfLookup, ReflectedLobe, SmoothConductor, UvTransform,
 };
 pub use microfacet::{erf_inv, Distribution, Microfacet};
 pub use plastic::{Coating, Plastic};
 pub use sample::{
-    BsdfSample, HostUniforms, Lobe, UniformSource, ALBEDO_POINTS, BRDF_SAMPLE_DIMENSIONS,
-    MIN_LOBE_PROBABILITY,
+    BsdfSample, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,
+    BRDF_SAMPLE_DIMENSIONS, MIN_LOBE_PROBABILITY,
 };

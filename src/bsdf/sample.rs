@@ -20,7 +20,7 @@
 //! is the mixture's density and the weight is the whole `f` (every lobe) times `cosθi` over
 //! it.
 
-use super::fresnel::fresnel_dielectric;
+use super::fresnel::{fresnel_dielectric, ComplexIor};
 use super::material::{
     brdf_denominator, half_vector, GlintConductor, LightSpread, Material, NdfLookup,
 };
@@ -49,6 +49,20 @@ pub struct BsdfSample {
     /// The solid-angle density with which `wi` was drawn (`> 0`), equal to
     /// [`Material::pdf`] for `wi`.
     pub pdf: f64,
+    /// Which lobe produced `wi`.
+    pub lobe: Lobe,
+}
+
+/// One direction drawn from one lobe of a glint conductor and weighted for that lobe alone
+/// ([`GlintConductor::sample_lobe`]); drawing it makes no P-NDF query.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LobeSample {
+    /// The sampled direction to the light, unit, `wi.z > 0`.
+    pub wi: DVec3,
+    /// `f_lobe(wo, wi)·cosθi / (P(lobe)·pdf_lobe(wi))`, RGB: the chosen lobe's part of `f`
+    /// over the lobe's selection probability and its own density. Its expectation is the
+    /// albedo `∫ f cosθi dωi`, as [`BsdfSample::weight`]'s is.
+    pub weight: DVec3,
     /// Which lobe produced `wi`.
     pub lobe: Lobe,
 }
@@ -123,22 +137,14 @@ impl Material {
     /// plastic weighs its lobes as Mitsuba does ([`crate::bsdf::Plastic::specular_weight`]),
     /// clamped likewise.
     pub fn specular_probability(&self, wo: DVec3, lookup: Option<&NdfLookup>) -> f64 {
-        let (ior, base) = match (self, lookup) {
-            (Material::Glint(g), Some(_)) => (g.ior, g.base),
-            (Material::Smooth(s), _) => (s.ior, s.base),
-            (Material::Plastic(p), _) => {
-                return p
-                    .specular_weight(wo.z.clamp(0.0, 1.0))
-                    .clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY)
-            }
-            _ => return 0.0,
-        };
-        let b = base.element_sum() / 3.0;
-        if b <= 0.0 {
-            return 1.0;
+        match (self, lookup) {
+            (Material::Glint(g), Some(_)) => g.specular_probability(wo),
+            (Material::Smooth(s), _) => conductor_lobe_probability(s.ior, s.base, wo),
+            (Material::Plastic(p), _) => p
+                .specular_weight(wo.z.clamp(0.0, 1.0))
+                .clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY),
+            _ => 0.0,
         }
-        let f = ior.fresnel(wo.z.clamp(0.0, 1.0)).element_sum() / 3.0;
-        (f / (f + b)).clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY)
     }
 
     /// Draws `wi` for `wo`; `None` when the sample is lost: `wo.z ≤ 0`, a footprint
@@ -167,11 +173,7 @@ impl Material {
         let p_spec = self.specular_probability(wo, lookup);
         let (wi, lobe) = if rng.next_uniform() < p_spec {
             let m = match (self, lookup) {
-                (Material::Glint(g), Some(lookup)) => {
-                    let (z1, z2) = normal_pair(rng);
-                    let (z3, z4) = normal_pair(rng);
-                    g.sample_half_vector(lookup, [z1, z2, z3, z4])?
-                }
+                (Material::Glint(g), Some(lookup)) => g.draw_half_vector(lookup, rng)?,
                 (Material::Smooth(s), _) => {
                     let u1 = rng.next_uniform();
                     s.microfacet.sample_visible(wo, u1, rng.next_uniform())
@@ -184,8 +186,7 @@ impl Material {
             };
             (reflect(wo, m)?, Lobe::Specular)
         } else {
-            let u1 = rng.next_uniform();
-            (cosine_hemisphere(u1, rng.next_uniform()), Lobe::Diffuse)
+            (draw_cosine(rng), Lobe::Diffuse)
         };
         let (f, pdf) = self.eval_and_pdf_with(wo, wi, lookup, p_spec, queries);
         if !(pdf > 0.0 && pdf.is_finite()) {
@@ -231,14 +232,7 @@ impl Material {
                     let (z3, z4) = box_muller(radical_inverse(5, i), radical_inverse(7, i));
                     if let Some(h) = g.sample_half_vector(lookup, [z1, z2, z3, z4]) {
                         if let Some(wi) = reflect(wo, h) {
-                            // f·cosθi/pdf with `eval`'s clamped denominator, so the weight
-                            // stays finite where wo.z·wi.z underflows (or flushes) to 0.
-                            let shadow = g.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
-                            let w =
-                                shadow * wo.dot(h) * (4.0 * wi.z / brdf_denominator(wi, wo)) / h.z;
-                            if w.is_finite() {
-                                sum += g.ior.fresnel(wi.dot(h)) * w;
-                            }
+                            sum += g.specular_weight(wo, wi, h).unwrap_or(DVec3::ZERO);
                         }
                     }
                 }
@@ -304,14 +298,10 @@ impl Material {
         }
         let (f, pdf_spec) = match (self, lookup) {
             (Material::Glint(g), Some(lookup)) => {
-                let Some(h) = half_vector(wo, wi) else {
+                let Some((f, pdf)) = g.specular_eval_and_pdf(wo, wi, lookup, queries) else {
                     return (DVec3::ZERO, 0.0);
                 };
-                let d = g.ndf(h, lookup, g.lookup_sigma(LightSpread::default()), queries);
-                (
-                    g.brdf_with_d(wo, wi, h, d),
-                    d * h.z / jacobian_denominator(wo, h),
-                )
+                (f + g.base / PI, pdf)
             }
             (Material::Smooth(s), _) => (
                 s.eval(wo, wi, LightSpread::default()),
@@ -329,6 +319,96 @@ impl Material {
 }
 
 impl GlintConductor {
+    /// The probability that a sample is drawn from the specular lobe through a P-NDF
+    /// lookup: 1 without a base, else `F̄ / (F̄ + b̄)` clamped into `[0.05, 0.95]` (see
+    /// [`Material::specular_probability`]).
+    pub fn specular_probability(&self, wo: DVec3) -> f64 {
+        conductor_lobe_probability(self.ior, self.base, wo)
+    }
+
+    /// Draws `wi` for `wo` through `lookup` without evaluating `D`: the lobe with
+    /// [`Self::specular_probability`] `p` (`u[0]`), then the specular lobe's half vector
+    /// exactly as [`Material::sample`] draws it, or the base's cosine-weighted direction,
+    /// from the same uniforms in the same order. The weight is that lobe's alone:
+    /// `F(wi·h) G |wo·h| / (wo.z cosθh) / p` for the specular lobe (`D` cancels), and
+    /// `base / (1 − p)` for the base. Unbiased for the exact P-NDF whatever the method, with
+    /// no P-NDF query; `None` where [`Material::sample`] loses the sample for the sampler's
+    /// own reasons (`wo.z ≤ 0`, a ⊥ position, `|s| ≥ 1`, `wo·h ≤ 0`, `wi` below the
+    /// horizon). The lobe's density, for multiple importance sampling, is
+    /// `p · pdf_spec(wi)` ([`Self::specular_eval_and_pdf`], one query) or
+    /// `(1 − p) cosθi / π`.
+    pub fn sample_lobe(
+        &self,
+        wo: DVec3,
+        lookup: &NdfLookup,
+        rng: &mut impl UniformSource,
+    ) -> Option<LobeSample> {
+        if wo.z.is_nan() || wo.z <= 0.0 {
+            return None;
+        }
+        let p = self.specular_probability(wo);
+        if rng.next_uniform() < p {
+            let h = self.draw_half_vector(lookup, rng)?;
+            let wi = reflect(wo, h)?;
+            Some(LobeSample {
+                wi,
+                weight: self.specular_weight(wo, wi, h)? / p,
+                lobe: Lobe::Specular,
+            })
+        } else {
+            Some(LobeSample {
+                wi: draw_cosine(rng),
+                weight: self.base / (1.0 - p),
+                lobe: Lobe::Diffuse,
+            })
+        }
+    }
+
+    /// The specular lobe alone at `wi`: `f_spec = F G D / (4 cosθi cosθo)` (no base) and the
+    /// specular sampler's density `pdf_spec = D cosθh / (4 |wo·h|)` (per steradian, not
+    /// multiplied by the lobe's probability), from one `D` lookup counted in `queries`.
+    /// `None` unless both directions are above the surface.
+    pub fn specular_eval_and_pdf(
+        &self,
+        wo: DVec3,
+        wi: DVec3,
+        lookup: &NdfLookup,
+        queries: &mut u64,
+    ) -> Option<(DVec3, f64)> {
+        if !(wo.z > 0.0 && wi.z > 0.0) {
+            return None;
+        }
+        let h = half_vector(wo, wi)?;
+        let d = self.ndf(
+            h,
+            lookup,
+            self.lookup_sigma(LightSpread::default()),
+            queries,
+        );
+        Some((
+            self.specular_with_d(wo, wi, h, d),
+            d * h.z / jacobian_denominator(wo, h),
+        ))
+    }
+
+    /// `f_spec·cosθi / pdf_spec` of the specular sampler for `wi` mirrored about `h`:
+    /// `F(wi·h) G |wo·h| / (wo.z cosθh)`, with `eval`'s clamped denominator so that it stays
+    /// finite where `wo.z·wi.z` underflows (or flushes) to 0; `None` if it is not finite.
+    fn specular_weight(&self, wo: DVec3, wi: DVec3, h: DVec3) -> Option<DVec3> {
+        let shadow = self.shadowing.map_or(1.0, |m| m.g(wi, wo, h));
+        let w = shadow * wo.dot(h) * (4.0 * wi.z / brdf_denominator(wi, wo)) / h.z;
+        w.is_finite().then(|| self.ior.fresnel(wi.dot(h)) * w)
+    }
+
+    /// The half vector the sampler draws for `lookup` from the next four uniforms of `rng`
+    /// (two Box–Muller pairs: footprint position, roughness offset); see
+    /// [`Self::sample_half_vector`].
+    fn draw_half_vector(&self, lookup: &NdfLookup, rng: &mut impl UniformSource) -> Option<DVec3> {
+        let (z1, z2) = normal_pair(rng);
+        let (z3, z4) = normal_pair(rng);
+        self.sample_half_vector(lookup, [z1, z2, z3, z4])
+    }
+
     /// The half vector the sampler draws for `lookup` from four standard normal variates:
     /// `z[0..2]` place the footprint position `x = c + L z` (`Σ = L Lᵀ`, Cholesky), whose
     /// interpolated normal `n(x)` is offset by `σr·z[2..4]`; `None` for a ⊥ position (or
@@ -345,6 +425,24 @@ impl GlintConductor {
         let r2 = s.length_squared();
         (r2 < 1.0).then(|| DVec3::new(s.x, s.y, (1.0 - r2).sqrt()))
     }
+}
+
+/// A conductor's specular lobe probability: 1 without a base, else `F̄ / (F̄ + b̄)` clamped
+/// into `[MIN_LOBE_PROBABILITY, 1 − MIN_LOBE_PROBABILITY]` (`F̄` the RGB mean of the
+/// Fresnel reflectance at `cosθo`, `b̄` that of the base albedo).
+fn conductor_lobe_probability(ior: ComplexIor, base: DVec3, wo: DVec3) -> f64 {
+    let b = base.element_sum() / 3.0;
+    if b <= 0.0 {
+        return 1.0;
+    }
+    let f = ior.fresnel(wo.z.clamp(0.0, 1.0)).element_sum() / 3.0;
+    (f / (f + b)).clamp(MIN_LOBE_PROBABILITY, 1.0 - MIN_LOBE_PROBABILITY)
+}
+
+/// A cosine-weighted direction from the next two uniforms of `rng`.
+fn draw_cosine(rng: &mut impl UniformSource) -> DVec3 {
+    let u1 = rng.next_uniform();
+    cosine_hemisphere(u1, rng.next_uniform())
 }
 
 /// The density per solid angle of `wi` reflected about a visible normal of `mf` seen from
