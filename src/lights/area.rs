@@ -49,6 +49,14 @@ impl Rectangle {
         ]
     }
 
+    /// The radius of the smallest sphere around [`Self::center`] that holds the rectangle
+    /// (half its longer diagonal).
+    pub fn bounding_radius(&self) -> f64 {
+        0.5 * (self.edge_u + self.edge_v)
+            .length()
+            .max((self.edge_u - self.edge_v).length())
+    }
+
     /// The point of `u ∈ [0, 1)²` on the rectangle.
     pub fn point(&self, u: [f64; 2]) -> DVec3 {
         self.center + self.edge_u * (u[0] - 0.5) + self.edge_v * (u[1] - 0.5)
@@ -66,6 +74,9 @@ pub struct MeshEmitter {
     triangles: Vec<[DVec3; 3]>,
     by_area: Distribution1D,
     area: f64,
+    /// A sphere holding every triangle: the centre of their bounding box, and the largest
+    /// distance from it to a vertex.
+    bounds: (DVec3, f64),
 }
 
 impl MeshEmitter {
@@ -83,13 +94,25 @@ impl MeshEmitter {
             ));
         }
         let by_area = Distribution1D::new(areas)?;
+        let vertices = || triangles.iter().flatten();
+        let (lo, hi) = vertices().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        });
+        let center = 0.5 * (lo + hi);
+        let radius = vertices().map(|v| v.distance(center)).fold(0.0, f64::max);
         Ok(MeshEmitter {
             object,
             radiance,
-            triangles,
             by_area,
             area,
+            bounds: (center, radius),
+            triangles,
         })
+    }
+
+    /// A sphere `(centre, radius)` that holds every triangle.
+    pub fn bounding_sphere(&self) -> (DVec3, f64) {
+        self.bounds
     }
 
     /// Total area, world units².
@@ -214,6 +237,16 @@ mod tests {
             two_sided: true,
         };
         let light = Light::Rectangle(rect);
+        // Its corners lie on the bounding sphere of the longer diagonal, within it.
+        let r = rect.bounding_radius();
+        assert!(rect
+            .corners()
+            .iter()
+            .all(|c| c.distance(rect.center) <= r + 1e-12));
+        assert!(rect
+            .corners()
+            .iter()
+            .any(|c| (c.distance(rect.center) - r).abs() < 1e-12));
         let p = DVec3::new(0.1, 0.0, 0.0);
         // Bins: a grid over the rectangle's own (s, t) parameters; the probability of a bin
         // from `pdf` is ∫ pdf_ω dω = ∫ pdf_ω |cos θl| / d² dA over the bin (midpoint rule).
@@ -297,8 +330,13 @@ mod tests {
                 DVec3::new(2.0, 1.0, 2.0),
             ],
         ];
-        let mesh = MeshEmitter::new(0, tris, DVec3::ONE).unwrap();
+        let mesh = MeshEmitter::new(0, tris.clone(), DVec3::ONE).unwrap();
         assert!((mesh.area() - 2.5).abs() < 1e-12);
+        // The bounding sphere: the box centre (2, 1, 1), reaching the farthest vertices.
+        let (c, r) = mesh.bounding_sphere();
+        assert!((c - DVec3::new(2.0, 1.0, 1.0)).length() < 1e-12);
+        assert!(tris.iter().flatten().all(|v| v.distance(c) <= r + 1e-12));
+        assert!((r - 5f64.sqrt()).abs() < 1e-12);
         let mut rng = Pcg32::new(4, 4);
         let n = 50_000;
         let mut first = 0.0;

@@ -11,7 +11,7 @@
 //! `(u, v)`) is exactly the one [`Environment::pdf`] reports:
 //! `pdf(ω) = p(u, v) / (2π² sin θ)`.
 
-use super::distribution::Distribution2D;
+use super::distribution::{Distribution1D, Distribution2D};
 use glam::{DMat3, DVec3};
 use std::f64::consts::PI;
 
@@ -23,6 +23,13 @@ pub const SKY_ROWS: usize = 512;
 
 /// Relative luminance weights (Rec. 709) the map's importance sampling uses.
 const LUMINANCE: DVec3 = DVec3::new(0.2126, 0.7152, 0.0722);
+
+/// A pixel belongs to a map's peaks only if its luminance exceeds this multiple of the map's
+/// mean luminance over the sphere.
+pub const PEAK_CONTRAST: f64 = 16.0;
+/// The peaks' total solid angle is at most that of a cap of this angular radius (degrees):
+/// only the brightest pixels covering it can be peaks.
+pub const PEAK_MAX_RADIUS_DEG: f64 = 5.0;
 
 /// Linear RGB radiance from every direction.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,6 +50,132 @@ pub struct EnvironmentMap {
     /// Environment frame → world.
     to_world: DMat3,
     distribution: Distribution2D,
+    /// The bright, small part of the map, split off as a light of its own (`None`: no pixel
+    /// qualifies).
+    peaks: Option<Box<EnvironmentPeaks>>,
+}
+
+/// An environment map's peaks: its pixels brighter than a threshold luminance `t`
+/// ([`PEAK_CONTRAST`] × the map's mean luminance, raised if needed until the brighter
+/// pixels cover at most a cap of [`PEAK_MAX_RADIUS_DEG`]). A peak pixel of luminance
+/// `Y > t` keeps `t/Y` of its radiance in the map's rest and gives `1 − t/Y` to the peaks,
+/// so rest + peaks is the map, pixel by pixel, and the rest is nowhere brighter than `t`.
+/// The peaks are importance sampled on their own: a pixel ∝ its peak luminance · sin θ of
+/// its row centre, then uniformly in `(u, v)` inside it, which is
+/// `pdf(ω) = P_i W H / (2π² sin θ)` for pixel `i` of probability `P_i`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvironmentPeaks {
+    /// The threshold luminance `t`.
+    threshold: f64,
+    /// Row-major indices of the peak pixels, ascending.
+    pixels: Vec<usize>,
+    /// The share `1 − t/Y` of each peak pixel's radiance that belongs to the peaks.
+    share: Vec<f64>,
+    /// Over `pixels`: peak luminance · sin θ of the row centre.
+    distribution: Distribution1D,
+    /// Total solid angle of the peak pixels, steradians.
+    solid_angle: f64,
+    /// The peaks' share of the map's power (luminance · solid angle).
+    power_fraction: f64,
+}
+
+impl EnvironmentPeaks {
+    /// Finds the peaks of a `width × height` map of `pixels` (radiance, row-major); `None`
+    /// when no pixel qualifies.
+    fn find(width: usize, height: usize, pixels: &[DVec3]) -> Option<EnvironmentPeaks> {
+        let luminance = |k: usize| pixels[k].dot(LUMINANCE);
+        let omega: Vec<f64> = (0..height)
+            .map(|r| pixel_solid_angle(r, width, height))
+            .collect();
+        let power: f64 = (0..pixels.len())
+            .map(|k| luminance(k) * omega[k / width])
+            .sum();
+        let contrast = PEAK_CONTRAST * power / (4.0 * PI);
+        // Candidates, brightest first; the threshold rises until they cover at most the cap.
+        let mut candidates: Vec<usize> = (0..pixels.len())
+            .filter(|&k| luminance(k) > contrast)
+            .collect();
+        candidates.sort_unstable_by(|&a, &b| luminance(b).total_cmp(&luminance(a)));
+        let max_solid_angle = 2.0 * PI * (1.0 - PEAK_MAX_RADIUS_DEG.to_radians().cos());
+        let mut threshold = contrast;
+        let mut covered = 0.0;
+        for &k in &candidates {
+            covered += omega[k / width];
+            if covered > max_solid_angle {
+                threshold = luminance(k);
+                break;
+            }
+        }
+        let mut peak: Vec<usize> = candidates
+            .into_iter()
+            .filter(|&k| luminance(k) > threshold)
+            .collect();
+        if peak.is_empty() || power <= 0.0 {
+            return None;
+        }
+        peak.sort_unstable();
+        let share: Vec<f64> = peak
+            .iter()
+            .map(|&k| 1.0 - threshold / luminance(k))
+            .collect();
+        let weights: Vec<f64> = peak
+            .iter()
+            .zip(&share)
+            .map(|(&k, s)| luminance(k) * s * row_sin_theta(k / width, height))
+            .collect();
+        let peak_power: f64 = peak
+            .iter()
+            .zip(&share)
+            .map(|(&k, s)| luminance(k) * s * omega[k / width])
+            .sum();
+        Some(EnvironmentPeaks {
+            threshold,
+            solid_angle: peak.iter().map(|&k| omega[k / width]).sum(),
+            distribution: Distribution1D::new(weights).ok()?,
+            pixels: peak,
+            share,
+            power_fraction: peak_power / power,
+        })
+    }
+
+    /// Number of peak pixels.
+    pub fn len(&self) -> usize {
+        self.pixels.len()
+    }
+
+    /// Whether there are no peak pixels (never: a map without peaks has none of these).
+    pub fn is_empty(&self) -> bool {
+        self.pixels.is_empty()
+    }
+
+    /// The threshold luminance `t` above which pixels are split.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// The angular radius (radians) of the cap whose solid angle is the peak pixels' total.
+    pub fn angular_radius(&self) -> f64 {
+        (1.0 - self.solid_angle / (2.0 * PI))
+            .clamp(-1.0, 1.0)
+            .acos()
+    }
+
+    /// The peaks' share of the map's power (luminance · solid angle).
+    pub fn power_fraction(&self) -> f64 {
+        self.power_fraction
+    }
+
+    /// The peaks' share of row-major pixel `k`'s radiance (0 for other pixels).
+    fn share_of(&self, k: usize) -> f64 {
+        self.pixels.binary_search(&k).map_or(0.0, |i| self.share[i])
+    }
+}
+
+/// The solid angle (sr) of a pixel in row `row` of a `width × height` lat-long map:
+/// `(2π / W)(cos θ_top − cos θ_bottom)`.
+fn pixel_solid_angle(row: usize, width: usize, height: usize) -> f64 {
+    let cos = |r: usize| (PI * r as f64 / height as f64).cos();
+    2.0 * PI / width as f64 * (cos(row) - cos(row + 1))
 }
 
 impl EnvironmentMap {
@@ -90,13 +223,27 @@ impl EnvironmentMap {
             .collect();
         let distribution = Distribution2D::new(&weights, width, height)
             .map_err(|e| format!("environment map: {e}"))?;
+        let peaks = EnvironmentPeaks::find(width, height, &pixels).map(Box::new);
         Ok(EnvironmentMap {
             width,
             height,
             pixels,
             to_world,
             distribution,
+            peaks,
         })
+    }
+
+    /// The same map without its peak split: every pixel belongs to the rest (for comparing
+    /// renders with and without it).
+    pub fn without_peaks(mut self) -> Self {
+        self.peaks = None;
+        self
+    }
+
+    /// The map's peaks, `None` when no pixel is bright and small enough.
+    pub fn peaks(&self) -> Option<&EnvironmentPeaks> {
+        self.peaks.as_deref()
     }
 
     /// A procedural sky tabulated on `2·SKY_ROWS × SKY_ROWS` pixels (see [`Sky`]).
@@ -126,10 +273,67 @@ impl EnvironmentMap {
     }
 
     fn pixel(&self, local: DVec3) -> DVec3 {
+        self.pixels[self.pixel_index(local)]
+    }
+
+    /// The row-major index of the pixel a unit direction (environment frame) looks up.
+    fn pixel_index(&self, local: DVec3) -> usize {
         let [u, v] = uv_of(local);
         let col = ((u * self.width as f64) as usize).min(self.width - 1);
         let row = ((v * self.height as f64) as usize).min(self.height - 1);
-        self.pixels[row * self.width + col]
+        row * self.width + col
+    }
+
+    /// The radiance seen along unit world direction `d`, split into `(rest, peaks)`; their
+    /// sum is [`Environment::le`] (the peaks part is zero off the peak pixels and for a
+    /// map without peaks).
+    pub fn le_split(&self, d: DVec3) -> (DVec3, DVec3) {
+        let k = self.pixel_index(self.to_world.transpose() * d);
+        let le = self.pixels[k];
+        match &self.peaks {
+            Some(peaks) => {
+                let peak = le * peaks.share_of(k);
+                (le - peak, peak)
+            }
+            None => (le, DVec3::ZERO),
+        }
+    }
+
+    /// A direction `wi` (unit, world) towards the peaks drawn from `u ∈ [0, 1)²`, the peaks'
+    /// radiance there and its solid-angle density; `None` for a map without peaks and at
+    /// the poles.
+    pub fn sample_peaks(&self, u: [f64; 2]) -> Option<(DVec3, DVec3, f64)> {
+        let peaks = self.peaks.as_deref()?;
+        let (_, _, i, offset) = peaks.distribution.sample(u[0]);
+        let k = peaks.pixels[i];
+        let (col, row) = (k % self.width, k / self.width);
+        let x = (col as f64 + offset) / self.width as f64;
+        let y = ((row as f64 + u[1]) / self.height as f64).min(1.0 - f64::EPSILON);
+        let sin_theta = (PI * y).sin();
+        let p = peaks.distribution.cell_probability(i);
+        if p <= 0.0 || sin_theta <= 0.0 {
+            return None;
+        }
+        let pdf = p * (self.width * self.height) as f64 / (2.0 * PI * PI * sin_theta);
+        let wi = self.to_world * direction_of(x, y);
+        Some((wi, self.pixels[k] * peaks.share[i], pdf))
+    }
+
+    /// Solid-angle density with which [`Self::sample_peaks`] yields unit direction `wi`.
+    pub fn pdf_peaks(&self, wi: DVec3) -> f64 {
+        let Some(peaks) = &self.peaks else {
+            return 0.0;
+        };
+        let local = self.to_world.transpose() * wi;
+        let sin_theta = (1.0 - local.y * local.y).max(0.0).sqrt();
+        let Ok(i) = peaks.pixels.binary_search(&self.pixel_index(local)) else {
+            return 0.0;
+        };
+        if sin_theta <= 0.0 {
+            return 0.0;
+        }
+        peaks.distribution.cell_probability(i) * (self.width * self.height) as f64
+            / (2.0 * PI * PI * sin_theta)
     }
 }
 
@@ -376,6 +580,144 @@ mod tests {
         assert!(e.unwrap_err().contains("pixel (1, 0)"));
         assert!(EnvironmentMap::new(0, 1, vec![], 1.0, DMat3::IDENTITY).is_err());
         assert!(EnvironmentMap::new(1, 1, vec![DVec3::ONE], f64::NAN, DMat3::IDENTITY).is_err());
+    }
+
+    /// A sky tabulated on 1024 × 512 pixels with a sun of `radius` degrees and radiance
+    /// `sun` (0: no sun).
+    fn sky_map(radius: f64, sun: f64) -> (Sky, EnvironmentMap) {
+        let sky = Sky {
+            zenith: DVec3::new(0.1, 0.2, 0.6),
+            horizon: DVec3::splat(0.8),
+            ground: DVec3::splat(0.1),
+            sun_direction: DVec3::new(0.3, 0.8, -0.5).normalize(),
+            sun_radius: radius.to_radians(),
+            sun_radiance: DVec3::splat(sun),
+        };
+        (sky, EnvironmentMap::sky(&sky).unwrap())
+    }
+
+    /// The sun of a sky map is its peaks: every peak pixel is in the sun disk and every sun
+    /// pixel is a peak; rest + peaks is the map pixel by pixel, the rest is nowhere brighter
+    /// than the threshold, and the power fraction is the sum over the pixels. Controls: a
+    /// sky without a sun, a constant map and a sun larger than the cap have no peaks or
+    /// only its brightest part.
+    #[test]
+    fn peaks_are_the_sun_and_the_split_sums_to_the_map() {
+        let (sky, map) = sky_map(1.0, 2000.0);
+        let peaks = map.peaks().expect("the sun is a peak");
+        let (w, h) = map.size();
+        let (mut in_sun, mut power, mut peak_power) = (0, 0.0, 0.0);
+        for k in 0..w * h {
+            let (c, r) = (k % w, k / w);
+            let d = direction_of((c as f64 + 0.5) / w as f64, (r as f64 + 0.5) / h as f64);
+            let le = map.pixels[k];
+            let (rest, peak) = map.le_split(d);
+            assert!(((rest + peak) - le).abs().max_element() <= 1e-13 * le.max_element());
+            assert!(rest.dot(LUMINANCE) <= peaks.threshold() * (1.0 + 1e-12));
+            let sun = d.dot(sky.sun_direction) >= sky.sun_radius.cos();
+            in_sun += sun as usize;
+            assert_eq!(peak != DVec3::ZERO, sun, "pixel ({c}, {r})");
+            let omega = pixel_solid_angle(r, w, h);
+            power += le.dot(LUMINANCE) * omega;
+            peak_power += peak.dot(LUMINANCE) * omega;
+        }
+        assert_eq!(peaks.len(), in_sun);
+        assert!(in_sun > 10, "{in_sun} sun pixels");
+        let fraction = peak_power / power;
+        assert!(
+            (peaks.power_fraction() - fraction).abs() < 1e-9,
+            "{fraction}"
+        );
+        // The sun (2000 × 9.6e-4 sr) against the sky and ground (≈ 3.5 W/m²).
+        assert!(fraction > 0.3, "the sun's power fraction: {fraction}");
+        let radius = peaks.angular_radius().to_degrees();
+        assert!((0.9..1.1).contains(&radius), "radius {radius}°");
+        // Controls.
+        assert!(sky_map(1.0, 0.0).1.peaks().is_none());
+        let flat = EnvironmentMap::new(64, 32, vec![DVec3::ONE; 2048], 1.0, DMat3::IDENTITY);
+        assert!(flat.unwrap().peaks().is_none());
+        let (big, map) = sky_map(12.0, 2000.0);
+        let peaks = map.peaks().expect("the brightest part of a large sun");
+        assert!(peaks.angular_radius() <= PEAK_MAX_RADIUS_DEG.to_radians() * 1.001);
+        let sun_pixels = (0..w * h)
+            .filter(|k| {
+                let (c, r) = (k % w, k / w);
+                let d = direction_of((c as f64 + 0.5) / w as f64, (r as f64 + 0.5) / h as f64);
+                d.dot(big.sun_direction) >= big.sun_radius.cos()
+            })
+            .count();
+        assert!(peaks.len() < sun_pixels, "{} of {sun_pixels}", peaks.len());
+        assert!(map.without_peaks().peaks().is_none());
+    }
+
+    /// Sampling the peaks follows `pdf_peaks` (χ² over the peak pixels, counts expected from
+    /// a midpoint rule of the pdf), lands only on peak pixels with the peaks' radiance there,
+    /// and the pdf integrates to one over the sphere. Negative control: counts ∝ the pixels'
+    /// whole luminance (not their peak share) fail the χ² test.
+    #[test]
+    fn peak_sampling_matches_its_pdf() {
+        // Six bright pixels of different brightness on a dim 256 × 128 map, so that their
+        // peak shares `1 − t/Y` differ (0.3 to 0.99).
+        let rot = DMat3::from_rotation_y(0.4);
+        let (w, h) = (256, 128);
+        let mut px = vec![DVec3::ONE; w * h];
+        for (i, y) in [25.0, 50.0, 100.0, 400.0, 800.0, 1600.0]
+            .into_iter()
+            .enumerate()
+        {
+            px[(20 + 15 * i) * w + 40 + 31 * i] = DVec3::splat(y);
+        }
+        let map = EnvironmentMap::new(w, h, px, 1.0, rot).expect("a valid map");
+        let peaks = map.peaks().unwrap();
+        assert_eq!(peaks.len(), 6);
+        let mut rng = Pcg32::new(8, 3);
+        let n = 200_000;
+        let mut counts = vec![0.0; peaks.len()];
+        for _ in 0..n {
+            let (wi, le, pdf) = map.sample_peaks([rng.next_f64(), rng.next_f64()]).unwrap();
+            assert!((pdf - map.pdf_peaks(wi)).abs() <= 1e-6 * pdf);
+            assert_eq!(le, map.le_split(wi).1);
+            let k = map.pixel_index(rot.transpose() * wi);
+            counts[peaks.pixels.binary_search(&k).expect("a peak pixel")] += 1.0;
+        }
+        let m = 6;
+        let expected: Vec<f64> = peaks
+            .pixels
+            .iter()
+            .map(|&k| {
+                let (c, r) = (k % w, k / w);
+                let mut p = 0.0;
+                for i in 0..m {
+                    for j in 0..m {
+                        let u = (c as f64 + (i as f64 + 0.5) / m as f64) / w as f64;
+                        let v = (r as f64 + (j as f64 + 0.5) / m as f64) / h as f64;
+                        let jac = 2.0 * PI * PI * (PI * v).sin();
+                        p += map.pdf_peaks(rot * direction_of(u, v)) * jac / (m * m * w * h) as f64;
+                    }
+                }
+                p * n as f64
+            })
+            .collect();
+        let total: f64 = expected.iter().sum::<f64>() / n as f64;
+        assert!((total - 1.0).abs() < 2e-3, "∫ pdf dω = {total}");
+        let (stat, dof) = chi_square(&counts, &expected);
+        assert!(stat < chi_square_bound(dof), "χ² {stat} dof {dof}");
+        let whole: Vec<f64> = peaks
+            .pixels
+            .iter()
+            .map(|&k| map.pixels[k].dot(LUMINANCE) * row_sin_theta(k / w, h))
+            .collect();
+        let sum: f64 = whole.iter().sum();
+        let whole: Vec<f64> = whole.iter().map(|x| x / sum * n as f64).collect();
+        let (bad, dof) = chi_square(&counts, &whole);
+        assert!(bad > chi_square_bound(dof), "control χ² {bad}");
+        // Off the peaks the density is zero; a map without peaks samples none.
+        assert_eq!(map.pdf_peaks(rot * direction_of(0.5, 0.5)), 0.0);
+        assert!(map
+            .clone()
+            .without_peaks()
+            .sample_peaks([0.5, 0.5])
+            .is_none());
     }
 
     #[test]
