@@ -16,6 +16,7 @@ use glints::scene::{Integrator, SceneDesc};
 use glints::trace::Device;
 use render_support::{mean_and_se, render_desc_with};
 use std::path::Path;
+use std::sync::Arc;
 
 const LOOK_DOWN: &str = r#"
 [camera]
@@ -212,8 +213,8 @@ fn cli_integrator_flags() {
 const GLINT_SKY: &str = include_str!("render_support/glint_sky.toml");
 
 /// Per-pixel mean and variance of the mean over `spp` jittered camera rays, each shaded by
-/// the two-segment path with `strategy`.
-fn render_strategy(desc: &SceneDesc, strategy: Strategy, spp: u32) -> Vec<(f64, f64)> {
+/// the two-segment path with `strategy`, and the render's work counts.
+fn render_strategy(desc: &SceneDesc, strategy: Strategy, spp: u32) -> (Vec<(f64, f64)>, Counters) {
     let device = Device::new().unwrap();
     let scene = desc.build(&device).unwrap();
     let (w, h) = (desc.film.width, desc.film.height);
@@ -245,7 +246,7 @@ fn render_strategy(desc: &SceneDesc, strategy: Strategy, spp: u32) -> Vec<(f64, 
             out.push((mean, (s2 / n - mean * mean).max(0.0) / (n - 1.0)));
         }
     }
-    out
+    (out, counters)
 }
 
 /// Sums over 4×4-pixel blocks of an 8×8 image: (mean, variance of the mean) per block.
@@ -260,6 +261,14 @@ fn blocks(px: &[(f64, f64)]) -> Vec<(f64, f64)> {
     b
 }
 
+/// The z score between two images' means.
+fn image_z(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let n = a.len() as f64;
+    let mean = |img: &[(f64, f64)]| img.iter().map(|p| p.0).sum::<f64>() / n;
+    let var = |img: &[(f64, f64)]| img.iter().map(|p| p.1).sum::<f64>() / (n * n);
+    (mean(a) - mean(b)) / (var(a) + var(b)).sqrt()
+}
+
 /// The largest |z| between two images' 4×4 block means.
 fn max_z(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
     blocks(a)
@@ -269,37 +278,217 @@ fn max_z(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Light sampling alone, BSDF sampling alone and their MIS combination estimate the same
-/// image (block means within 4.5 standard errors); MIS has the least noise of the three.
-/// Negative control: the same comparison against a render with the sky turned away by
-/// 90° fails it.
+/// Light sampling alone, BSDF sampling alone, their MIS combination and the per-light
+/// choice (here: the sky, which has no peaks, by BSDF sampling without `D`) estimate the
+/// same image (block means within 4.5 standard errors); MIS has the least noise of the
+/// first three, and the per-light render makes no P-NDF query. Negative control: the same
+/// comparison against a render with the sky turned away by 90° fails it.
 #[test]
 fn mis_and_its_single_strategies_agree() {
     let desc = parse(GLINT_SKY, Path::new(".")).unwrap();
-    let mis = render_strategy(&desc, Strategy::Mis, 256);
-    let lights = render_strategy(&desc, Strategy::LightsOnly, 256);
-    let bsdf = render_strategy(&desc, Strategy::BsdfOnly, 256);
+    let (mis, _) = render_strategy(&desc, Strategy::Mis, 256);
+    let (lights, _) = render_strategy(&desc, Strategy::LightsOnly, 256);
+    let (bsdf, _) = render_strategy(&desc, Strategy::BsdfOnly, 256);
+    let (per_light, counts) = render_strategy(&desc, Strategy::PerLight, 256);
     let noise = |img: &[(f64, f64)]| img.iter().map(|p| p.1).sum::<f64>();
     eprintln!(
-        "noise: mis {:.3e} lights {:.3e} bsdf {:.3e}",
+        "noise: mis {:.3e} lights {:.3e} bsdf {:.3e} per light {:.3e}",
         noise(&mis),
         noise(&lights),
-        noise(&bsdf)
+        noise(&bsdf),
+        noise(&per_light)
     );
-    let (z_l, z_b) = (max_z(&mis, &lights), max_z(&mis, &bsdf));
-    eprintln!("max |z|: mis-lights {z_l:.2}, mis-bsdf {z_b:.2}");
-    assert!(z_l < 4.5 && z_b < 4.5, "{z_l} {z_b}");
+    let (z_l, z_b, z_p) = (
+        max_z(&mis, &lights),
+        max_z(&mis, &bsdf),
+        max_z(&mis, &per_light),
+    );
+    eprintln!("max |z|: mis-lights {z_l:.2}, mis-bsdf {z_b:.2}, mis-per-light {z_p:.2}");
+    assert!(z_l < 4.5 && z_b < 4.5 && z_p < 4.5, "{z_l} {z_b} {z_p}");
     assert!(noise(&mis) < noise(&lights).min(noise(&bsdf)) * 1.05);
+    assert_eq!(counts.pndf_queries, 0);
+    assert_eq!(counts.shadow_rays, 0, "no light is sampled");
     let turned = GLINT_SKY.replace(
         "sun_direction = [0, 0.5, -1]",
         "sun_direction = [1, 0.5, 0]",
     );
-    let other = render_strategy(&parse(&turned, Path::new(".")).unwrap(), Strategy::Mis, 256);
+    let (other, _) = render_strategy(&parse(&turned, Path::new(".")).unwrap(), Strategy::Mis, 256);
     assert!(
         max_z(&mis, &other) > 10.0,
         "control {}",
         max_z(&mis, &other)
     );
+    assert!(max_z(&per_light, &other) > 10.0);
+}
+
+/// The unit direction in which the camera of [`GLINT_SKY`] sees the plane's centre mirrored:
+/// where its glints look.
+fn mirror_direction() -> DVec3 {
+    DVec3::new(0.0, 1.2, -2.0).normalize()
+}
+
+/// [`GLINT_SKY`]'s plane with a Lambert base of 0.1 under the silver (so that both lobes
+/// count), lit by `lights` (TOML `[[lights]]` tables) instead of its sky.
+fn glint_plane_under(lights: &str) -> SceneDesc {
+    let (plane, _) = GLINT_SKY.split_once("[[lights]]").unwrap();
+    let plane = plane.replace("procedural =", "base = [0.1, 0.1, 0.1]\nprocedural =");
+    parse(&format!("{plane}{lights}"), Path::new(".")).unwrap()
+}
+
+/// A square light of `side` and `radiance` 10 units from the plane's centre along
+/// [`mirror_direction`], facing it.
+fn square_light(side: f64, radiance: f64) -> String {
+    let d = mirror_direction();
+    let (c, v) = (d * 10.0, (-d).cross(DVec3::X) * side);
+    format!(
+        "[[lights]]\ntype = \"rectangle\"\ncenter = [{}, {}, {}]\nedge_u = [{side}, 0, 0]\n\
+         edge_v = [{}, {}, {}]\nradiance = {radiance}\n",
+        c.x, c.y, c.z, v.x, v.y, v.z
+    )
+}
+
+/// Each of the three estimators of a glint material's P-NDF lobe (light sampling with `D`
+/// for a square light 4° in radius, MIS for one of 11°, BSDF sampling without `D` for one of
+/// 58°; `2σr` = 9.2° here) renders the image MIS renders for every lobe (block means within
+/// 4.5 standard errors, 512 samples per pixel; image means within 4), with the P-NDF
+/// queries each implies: none for BSDF sampling, at most one per camera sample for light
+/// sampling, fewer than MIS for MIS (whose BSDF side queries only when its ray reaches the
+/// light). The choice holds over the whole visible plane. Negative control: the MIS light
+/// 10 % brighter fails.
+#[test]
+fn each_light_estimator_agrees_with_mis() {
+    use glints::bsdf::Material;
+    use glints::integrators::estimator::{angular_radius, LightEstimator};
+    const SPP: u32 = 512;
+    for (side, radiance, expect) in [
+        (1.0, 100.0, LightEstimator::LightSampling),
+        (2.7, 14.0, LightEstimator::Mis),
+        (12.0, 0.7, LightEstimator::BsdfSampling),
+    ] {
+        let desc = glint_plane_under(&square_light(side, radiance));
+        let Material::Glint(g) = &desc.materials[0] else {
+            panic!("a glint plane")
+        };
+        let lobe = g.reflected_lobe();
+        for i in 0..25 {
+            let p = DVec3::new(
+                -1.0 + 0.5 * (i % 5) as f64,
+                0.0,
+                -1.0 + 0.5 * (i / 5) as f64,
+            );
+            let est = LightEstimator::for_radius(angular_radius(&desc.lights[0], p), &lobe);
+            assert_eq!(est, expect, "side {side} at {p}: lobe {lobe:?}");
+        }
+        let (per_light, counts) = render_strategy(&desc, Strategy::PerLight, SPP);
+        let (mis, mis_counts) = render_strategy(&desc, Strategy::Mis, SPP);
+        let (z, zi) = (max_z(&per_light, &mis), image_z(&per_light, &mis));
+        eprintln!(
+            "{expect:?}: max block |z| {z:.2}, image z {zi:.2}; P-NDF queries {} (MIS {}), \
+             camera rays {}",
+            counts.pndf_queries, mis_counts.pndf_queries, counts.camera_rays
+        );
+        assert!(
+            z < 4.5 && zi.abs() < 4.0,
+            "{expect:?}: max |z| {z}, image z {zi}"
+        );
+        assert!(blocks(&mis).iter().all(|b| b.0 > 0.01), "the light shows");
+        match expect {
+            LightEstimator::BsdfSampling => assert_eq!(counts.pndf_queries, 0),
+            LightEstimator::LightSampling => {
+                assert!(counts.pndf_queries <= counts.camera_rays)
+            }
+            LightEstimator::Mis => assert!(counts.pndf_queries < mis_counts.pndf_queries),
+        }
+        if expect == LightEstimator::Mis {
+            let brighter = glint_plane_under(&square_light(side, radiance * 1.1));
+            let (control, _) = render_strategy(&brighter, Strategy::Mis, SPP);
+            let (z, zi) = (max_z(&per_light, &control), image_z(&per_light, &control));
+            assert!(
+                z >= 4.5 || zi.abs() >= 4.0,
+                "control: max |z| {z}, image z {zi}"
+            );
+        }
+    }
+}
+
+/// [`GLINT_SKY`]'s wide plane ([`glint_sky_wide`]) under a sky whose sun (3° in radius,
+/// radiance `sun`) lies in the mirror direction.
+fn glint_plane_under_a_sun(sun: f64) -> SceneDesc {
+    let d = mirror_direction();
+    let text = glint_sky_wide()
+        .replace(
+            "sun_direction = [0, 0.5, -1]",
+            &format!("sun_direction = [{}, {}, {}]", d.x, d.y, d.z),
+        )
+        .replace("sun_radius = 12", "sun_radius = 3")
+        .replace("sun_radiance = 4", &format!("sun_radiance = {sun}"));
+    parse(&text, Path::new(".")).unwrap()
+}
+
+/// An environment map's peaks (here a 3° sun, 89 % of each sun pixel, light sampled with
+/// `D` since 3° < 2σr) split off as a light of their own: the render with the split equals
+/// the one without it (the whole map, sun included, by BSDF sampling without `D`), the
+/// render by MIS for every lobe with the whole map's distribution, and brute force
+/// (block means within 4.5 standard errors, image means within 4). The split render makes
+/// one P-NDF query per camera sample at most, the unsplit one none. Negative control: a
+/// sun 20 % brighter fails the same check.
+#[test]
+fn environment_peaks_split_render_equals_the_unsplit_one() {
+    use glints::bsdf::Material;
+    use glints::integrators::estimator::LightEstimator;
+    use glints::lights::{Environment, Light};
+    let desc = glint_plane_under_a_sun(60.0);
+    let (Light::Environment(env), Material::Glint(g)) = (&desc.lights[0], &desc.materials[0])
+    else {
+        panic!("an environment-lit glint plane")
+    };
+    let Environment::Map(map) = &**env else {
+        panic!("a tabulated sky")
+    };
+    let peaks = map.peaks().expect("the sun is a peak");
+    let radius = peaks.angular_radius();
+    assert!(
+        (radius.to_degrees() - 3.0).abs() < 0.1,
+        "{}",
+        radius.to_degrees()
+    );
+    assert_eq!(
+        LightEstimator::for_radius(radius, &g.reflected_lobe()),
+        LightEstimator::LightSampling
+    );
+    let mut unsplit = desc.clone();
+    unsplit.lights[0] = Light::Environment(Arc::new(Environment::Map(map.clone().without_peaks())));
+    let (split, counts) = render_strategy(&desc, Strategy::PerLight, 512);
+    let (whole, whole_counts) = render_strategy(&unsplit, Strategy::PerLight, 8192);
+    let (mis, _) = render_strategy(&desc, Strategy::Mis, 512);
+    let mut reference = desc.clone();
+    reference.set_method(Method::Reference).unwrap();
+    let brute = render_desc_with(
+        &reference,
+        Mode::Reference {
+            rays_per_pixel: 8192,
+        },
+        1,
+    );
+    let brute: Vec<(f64, f64)> = brute
+        .rgb
+        .iter()
+        .zip(&brute.mean_variance)
+        .map(|(m, v)| (m[1] as f64, v[1] as f64))
+        .collect();
+    assert!(counts.pndf_queries <= counts.camera_rays);
+    assert_eq!(whole_counts.pndf_queries, 0);
+    let check = |name: &str, other: &[(f64, f64)]| -> bool {
+        let (z, zi) = (max_z(&split, other), image_z(&split, other));
+        eprintln!("split vs {name}: max block |z| {z:.2}, image z {zi:.2}");
+        z < 4.5 && zi.abs() < 4.0
+    };
+    eprintln!("blocks: split {:?}", blocks(&split));
+    assert!(check("unsplit", &whole));
+    assert!(check("MIS", &mis));
+    assert!(check("brute force", &brute));
+    let (brighter, _) = render_strategy(&glint_plane_under_a_sun(72.0), Strategy::PerLight, 512);
+    assert!(!check("control (sun 20 % brighter)", &brighter));
 }
 
 /// [`GLINT_SKY`] on a plane 10× wider with the same texels per world unit, so that its far
@@ -399,4 +588,72 @@ fn sky_demo_as_documented() {
     };
     let err = run_render(&args).unwrap_err();
     assert!(err.contains("--demo") && err.contains("nope"), "{err}");
+}
+
+/// `glints render --verbose` prints one line per light saying how it is estimated, as
+/// `docs/sampling.md` shows: a point light and a directional one by light sampling with
+/// `D`, a rectangle by its angular radius against the glint material's widths, an
+/// environment map's peaks (a 3° sun) by light sampling with `D` and its rest by BSDF
+/// sampling without `D`. Without the flag none of it is printed.
+#[test]
+fn verbose_states_each_lights_estimator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plane, _) = GLINT_SKY.split_once("[[lights]]").unwrap();
+    let d = mirror_direction();
+    let scene = format!(
+        "{plane}[[lights]]\ntype = \"point\"\nposition = [0, 3, 0]\nintensity = 1\n\n\
+         [[lights]]\ntype = \"directional\"\ndirection = [0, 1, 1]\nirradiance = 1\n\
+         angular_radius = 0.27\n\n{}\n\
+         [[lights]]\ntype = \"sky\"\nsun_direction = [{}, {}, {}]\nsun_radius = 3\n\
+         sun_radiance = 60\n",
+        square_light(1.0, 100.0),
+        d.x,
+        d.y,
+        d.z
+    );
+    let path = dir.path().join("lights.toml");
+    std::fs::write(&path, scene).unwrap();
+    let run = |verbose: bool| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_glints"));
+        cmd.arg("render")
+            .arg(&path)
+            .arg("-o")
+            .arg(dir.path().join("out.exr"));
+        cmd.args(["--width", "4", "--height", "4", "--spp", "1", "--quiet"]);
+        if verbose {
+            cmd.arg("--verbose");
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{out:?}");
+        String::from_utf8(out.stderr).unwrap()
+    };
+    let text = run(true);
+    eprintln!("{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    let expect = [
+        "glints: light 0: point light: light sampling with D (a delta light)",
+        "glints: light 1: directional light, angular radius 0.270°: light sampling with D at σr \
+         widened by its angular size (a delta light)",
+        "glints: light 2: rectangle: P-NDF lobes by its angular radius θ from the shading \
+         point: light sampling with D for θ ≤ 2σr, MIS below 2α, BSDF sampling without D \
+         beyond (material 0: 2σr = 9.17°, 2α = ",
+        "glints: light 3: environment map 1024×512: peaks of ",
+    ];
+    for (line, want) in lines.iter().zip(expect) {
+        assert!(
+            line.starts_with(want),
+            "{line:?} does not start with {want:?}"
+        );
+    }
+    assert_eq!(lines.len(), 4, "{text}");
+    assert!(
+        lines[3].contains("angular radius 3.0")
+            && lines[3].contains(
+                "P-NDF lobes: material 0: light sampling with D; the rest: \
+                                  P-NDF lobes: BSDF sampling without D; other lobes: MIS"
+            ),
+        "{}",
+        lines[3]
+    );
+    assert_eq!(run(false), "");
 }

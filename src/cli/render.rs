@@ -3,6 +3,7 @@
 
 use super::farm::{check_crop, frame_path, parse_crop, parse_frames, tile_band, FrameRange};
 use crate::import::{load_any, LoadOptions};
+use crate::integrators::estimator::describe_lights;
 use crate::io::tonemap::{preview, MAX_EXPOSURE_EV};
 use crate::io::{
     check_writable, same_file, stage_exr_rgb_window, stage_png_srgb, ExrWindow, Tonemap,
@@ -82,6 +83,11 @@ pub struct RenderArgs {
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Before rendering, print a few plain lines on stderr: how each light is estimated
+    /// (light sampling with D, MIS or BSDF sampling without D, per light and glint
+    /// material; docs/sampling.md).
+    #[arg(short, long)]
+    pub verbose: bool,
     /// Render the scene twice, glint materials replaced by their smooth baseline on the
     /// right half (not with `--crop` or `--tiles`).
     #[arg(long)]
@@ -134,6 +140,7 @@ impl Default for RenderArgs {
             max_depth: None,
             threads: 0,
             quiet: false,
+            verbose: false,
             compare_smooth: false,
             demo: "lamps".into(),
             defines: Vec::new(),
@@ -294,7 +301,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let setup = start.elapsed().as_secs_f64();
     let mut total = RenderSummary::default();
-    for frame in frames {
+    for (i, frame) in frames.into_iter().enumerate() {
         let mut at_frame = desc.clone();
         if let (Some(a), Some(k)) = (&animation, frame) {
             a.apply(k, &mut at_frame)?;
@@ -303,7 +310,13 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             let camera = at_frame.camera.camera(width, height)?;
             render_window(scene, &camera, &settings, window, &|_| true).map_err(|e| e.to_string())
         };
-        let (mut film, mut summary) = render(&at_frame.build(&device)?)?;
+        let scene = at_frame.build(&device)?;
+        if args.verbose && i == 0 {
+            for line in describe_lights(&scene) {
+                eprintln!("glints: {line}");
+            }
+        }
+        let (mut film, mut summary) = render(&scene)?;
         if args.compare_smooth {
             let (right, s2) = render(&at_frame.with_smooth_baseline().build(&device)?)?;
             film = Film::side_by_side(&film, &right);

@@ -2,13 +2,15 @@
 //! turns rays into pixels).
 //!
 //! - [`Integrator::Direct`]: light from every light source at the first hit (next-event
-//!   estimation), plus a BSDF sample for lights with area, combined by MIS.
+//!   estimation), plus a BSDF sample for lights with area, combined per light as
+//!   [`estimator`] chooses.
 //! - [`Integrator::Path`]: the same at every vertex of a path of up to `max_depth`
 //!   segments, with Russian roulette ([`path`]).
 //!
 //! [`footprint`] turns ray differentials into the P-NDF footprint of a hit, [`surface`]
 //! builds the shading point, [`lighting`] estimates the light arriving there.
 
+pub mod estimator;
 pub mod footprint;
 pub mod lighting;
 pub mod path;
@@ -36,17 +38,22 @@ pub fn radiance(
         ray,
         kind,
         integrator.max_depth(),
-        Strategy::Mis,
+        Strategy::PerLight,
         rng,
         counters,
     )
 }
 
 /// How lights with area are sampled at a shading point (delta lights are always sampled
-/// directly). Renders use [`Strategy::Mis`]; the single strategies exist to check it.
+/// directly). Renders use [`Strategy::PerLight`]; the others exist to check it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Strategy {
-    /// Each light's sample and the BSDF sample, power-heuristic weighted.
+    /// A glint material's P-NDF lobe meets each light by the estimator [`estimator`]
+    /// chooses, every other lobe combines each light's sample and the BSDF sample by MIS.
+    PerLight,
+    /// Each light's sample and the BSDF sample, power-heuristic weighted, for every
+    /// material as a whole (the P-NDF lobe's `D` evaluated for every light sample and
+    /// every BSDF sample).
     Mis,
     /// Each light's own sample only.
     LightsOnly,

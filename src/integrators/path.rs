@@ -59,7 +59,7 @@ pub fn radiance(
         let Some(bounce) = sample_bsdf(scene, &sp, strategy, rng, counters) else {
             break;
         };
-        beta *= bounce.sample.weight;
+        beta *= bounce.weight;
         radiance += beta * bounce.light;
         if !continues {
             break;

@@ -4,7 +4,7 @@
 use super::footprint::{
     surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
 };
-use crate::bsdf::{Bitangent, Material, NdfLookup};
+use crate::bsdf::{Bitangent, Material, NdfLookup, ReflectedLobe};
 use crate::scene::camera::RayDifferential;
 use crate::scene::RenderScene;
 use crate::trace::Hit;
@@ -43,6 +43,9 @@ pub struct SurfacePoint<'a> {
     pub material: &'a Material,
     /// The glint material's NDF lookup (`None` for the other materials).
     pub lookup: Option<NdfLookup>,
+    /// The widths of a glint material's reflected lobe where `lookup` is a P-NDF footprint
+    /// (`None` elsewhere): the P-NDF lobe whose estimator is chosen per light.
+    pub pndf_lobe: Option<ReflectedLobe>,
     /// Radiance the surface emits towards the ray's origin (zero unless it is an emitter).
     pub emitted: DVec3,
     /// The surface is an emitter that reflects nothing (black diffuse).
@@ -118,6 +121,10 @@ impl<'a> SurfacePoint<'a> {
             }
             _ => None,
         };
+        let pndf_lobe = match lookup {
+            Some(NdfLookup::Pndf(_)) => scene.reflected_lobes.get(index).copied().flatten(),
+            _ => None,
+        };
         let eps = 1e-4 * p.abs().max_element().max(1.0);
         let mut sp = SurfacePoint {
             p,
@@ -128,6 +135,7 @@ impl<'a> SurfacePoint<'a> {
             wo: DVec3::ZERO,
             material,
             lookup,
+            pndf_lobe,
             emitted,
             black,
             origin: p + ng * eps,

@@ -14,7 +14,7 @@ pub mod ply;
 /// The light sources, re-exported from [`crate::lights`] under their former path.
 pub use crate::lights as light;
 
-use crate::bsdf::Material;
+use crate::bsdf::{Material, ReflectedLobe};
 use crate::lights::Light;
 use crate::ndf::Method;
 use crate::trace::{Device, Scene as TraceScene, TriangleMesh};
@@ -134,6 +134,9 @@ pub struct RenderScene {
     /// `materials` as seen after a bounce, where rays carry no differentials: glint
     /// materials replaced by their smooth baseline ([`Material::smooth_baseline`]).
     pub secondary_materials: Vec<Material>,
+    /// Per material, the widths of a glint material's reflected lobe (`None` for the other
+    /// materials), which choose how its P-NDF lobe meets each light.
+    pub reflected_lobes: Vec<Option<ReflectedLobe>>,
     /// The scene's lights, in order. Every emitter is also traced geometry (see
     /// [`Self::geometry_light`]).
     pub lights: Vec<Light>,
@@ -316,11 +319,19 @@ impl SceneDesc {
             .build()
             .map_err(|e| format!("building the scene: {e}"))?;
         let secondary_materials = materials.iter().map(Material::smooth_baseline).collect();
+        let reflected_lobes = materials
+            .iter()
+            .map(|m| match m {
+                Material::Glint(g) => Some(g.reflected_lobe()),
+                _ => None,
+            })
+            .collect();
         Ok(RenderScene {
             trace,
             geometry_material,
             materials,
             secondary_materials,
+            reflected_lobes,
             lights: self.lights.clone(),
             geometry_light,
             environment,
