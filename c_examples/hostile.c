@@ -348,6 +348,25 @@ static void sampling(GlintsMaterial *m) {
         TRUE(isfinite(smp.weight[0]) && smp.weight[0] >= 0.0);
     }
 
+    /* Without the pdf: the same checks, the same direction, pdf 0. */
+    GlintsBrdfSample nopdf;
+    memset(&nopdf, 0, sizeof nopdf);
+    nopdf.valid = 7;
+    EXPECT(glints_material_sample_brdf_without_pdf(NULL, &fp, wo, u, &nopdf), NUL, "material");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, NULL, wo, u, &nopdf), NUL, "footprint");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &fp, NULL, u, &nopdf), NUL, "wo");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &fp, wo, NULL, &nopdf), NUL, "`u`");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &fp, wo, u, NULL), NUL, "out_sample");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &fp, nan3, u, &nopdf), BAD, "wo");
+    memcpy(ub, u, sizeof u), ub[4] = -0.5;
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &fp, wo, ub, &nopdf), BAD, "u[4]");
+    EXPECT(glints_material_sample_brdf_without_pdf(m, &bad, wo, u, &nopdf), BAD, "footprint");
+    TRUE(nopdf.valid == 7); /* untouched on failure */
+    OK(glints_material_sample_brdf_without_pdf(m, &fp, wo, u, &nopdf));
+    TRUE(nopdf.pdf == 0.0 && nopdf.valid <= 1);
+    if (smp.valid) TRUE(nopdf.valid && memcmp(nopdf.wi, smp.wi, sizeof smp.wi) == 0);
+    TRUE(isfinite(nopdf.weight[0]) && nopdf.weight[0] >= 0.0);
+
     p = -1.0;
     EXPECT(glints_material_pdf_brdf(NULL, &fp, wo, wo, &p), NUL, "material");
     EXPECT(glints_material_pdf_brdf(m, NULL, wo, wo, &p), NUL, "footprint");

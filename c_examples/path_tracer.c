@@ -2,15 +2,21 @@
  * y = 0, |x|, |z| <= 2, analytic), constant environment light, random numbers and pixel
  * footprints; glints samples and evaluates the glint material.
  *
- *   path_tracer [--spp N] [--wrong-pdf] OUT.pfm
+ *   path_tracer [--spp N] [--wrong-pdf | --no-mis] OUT.pfm
  *
  * Per pixel, N jittered samples (Gaussian, sigma 0.5/sqrt 2 pixels, the pixel filter
  * shared between jitter and footprint as glints' own renderer does). At the hit, one
  * environment sample (uniform over the sphere) and one BRDF sample
  * (glints_material_sample_brdf with the host's uniforms) combined by MIS with the power
  * heuristic, glints_material_eval_brdf and glints_material_pdf_brdf weighting the light
- * sample. Rays leaving the plane upwards escape (nothing else is in the scene), so this is
- * the complete path tracer for it: every path has two segments.
+ * sample: three P-NDF queries per sample. Rays leaving the plane upwards escape (nothing
+ * else is in the scene), so this is the complete path tracer for it: every path has two
+ * segments.
+ *
+ * --no-mis: the other mode, for a host without MIS: the BRDF sample alone
+ * (glints_material_sample_brdf_without_pdf, no P-NDF query at all) reaches the
+ * environment, weight 1. A constant environment is the widest light there is, so this is
+ * the estimator glints' own renderer picks for it (docs/sampling.md).
  *
  * Footprint: the host intersects the ray differentials through pixels (x + 1, y) and
  * (x, y + 1) with the plane, takes the UV change per pixel J = d(u, v)/d(pixel) and passes
@@ -21,8 +27,8 @@
  * must reject.
  *
  * Writes OUT.pfm (pixel means) and OUT.var.pfm (the variance of each mean), and prints
- * "image W H", "mean R G B", "lost FRACTION" and "albedo R G B" (glints_material_albedo at
- * the image centre). */
+ * "image W H", "mode mis|no-mis", "mean R G B", "lost FRACTION" and "albedo R G B"
+ * (glints_material_albedo at the image centre). */
 #include "common.h"
 
 #include <math.h>
@@ -108,7 +114,8 @@ static void to_local(const double v[3], double l[3]) {
 
 /* One path's radiance through film point (x, y); *lost counts lost BRDF samples. */
 static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double y,
-                  double sigma_f, int wrong_pdf, uint64_t *rng, double out[3], long *lost) {
+                  double sigma_f, int wrong_pdf, int no_mis, uint64_t *rng, double out[3],
+                  long *lost) {
     double d[3], p[3];
     camera_dir(cam, x, y, d);
     if (!plane_point(d, p) || fabs(p[0]) > PLANE_HALF || fabs(p[2]) > PLANE_HALF) {
@@ -141,6 +148,20 @@ static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double
     to_local(neg_d, wo);
     const double pdf_light = 1.0 / (4.0 * PI); /* uniform sphere */
     out[0] = out[1] = out[2] = 0.0;
+    double u[GLINTS_BRDF_SAMPLE_DIMENSIONS];
+    GlintsBrdfSample s;
+
+    if (no_mis) {
+        /* The BRDF sample alone, without its pdf: the lobe's weight times the light. */
+        for (int k = 0; k < GLINTS_BRDF_SAMPLE_DIMENSIONS; ++k) u[k] = uniform(rng);
+        CHECK(glints_material_sample_brdf_without_pdf(mat, &fp, wo, u, &s));
+        if (!s.valid) {
+            ++*lost;
+            return;
+        }
+        for (int c = 0; c < 3; ++c) out[c] = ENV_RADIANCE[c] * s.weight[c];
+        return;
+    }
 
     /* Light sample: a uniform direction on the sphere, MIS-weighted against the BRDF. */
     double z = 1.0 - 2.0 * uniform(rng), phi = 2.0 * PI * uniform(rng);
@@ -158,9 +179,7 @@ static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double
     }
 
     /* BRDF sample with the host's uniforms; the direction leaves upwards and escapes. */
-    double u[GLINTS_BRDF_SAMPLE_DIMENSIONS];
     for (int k = 0; k < GLINTS_BRDF_SAMPLE_DIMENSIONS; ++k) u[k] = uniform(rng);
-    GlintsBrdfSample s;
     CHECK(glints_material_sample_brdf(mat, &fp, wo, u, &s));
     if (!s.valid) {
         ++*lost; /* contributes nothing */
@@ -186,19 +205,21 @@ static void write_pfm(const char *path, const float *rgb) {
 }
 
 int main(int argc, char **argv) {
-    int spp = 16, wrong_pdf = 0;
+    int spp = 16, wrong_pdf = 0, no_mis = 0;
     const char *out_path = NULL;
     for (int i = 1; i < argc; ++i) {
         if (strcmp(argv[i], "--spp") == 0 && i + 1 < argc) {
             spp = atoi(argv[++i]);
         } else if (strcmp(argv[i], "--wrong-pdf") == 0) {
             wrong_pdf = 1;
+        } else if (strcmp(argv[i], "--no-mis") == 0) {
+            no_mis = 1;
         } else {
             out_path = argv[i];
         }
     }
-    if (!out_path || spp < 2) {
-        fprintf(stderr, "usage: path_tracer [--spp N >= 2] [--wrong-pdf] OUT.pfm\n");
+    if (!out_path || spp < 2 || (wrong_pdf && no_mis)) {
+        fprintf(stderr, "usage: path_tracer [--spp N >= 2] [--wrong-pdf | --no-mis] OUT.pfm\n");
         return 2;
     }
 
@@ -237,7 +258,7 @@ int main(int argc, char **argv) {
                 double jx = rr * cos(2.0 * PI * u2), jy = rr * sin(2.0 * PI * u2);
                 double l[3];
                 trace(mat, &cam, x + 0.5 + jitter * jx, y + 0.5 + jitter * jy, sigma_f,
-                      wrong_pdf, &rng, l, &lost);
+                      wrong_pdf, no_mis, &rng, l, &lost);
                 for (int c = 0; c < 3; ++c) {
                     sum[c] += l[c];
                     sum2[c] += l[c] * l[c];
@@ -268,6 +289,7 @@ int main(int argc, char **argv) {
     CHECK(glints_material_albedo(mat, &centre, wo, albedo));
 
     printf("image %d %d\n", W, H);
+    printf("mode %s\n", no_mis ? "no-mis" : "mis");
     printf("mean %.9g %.9g %.9g\n", total[0] / (W * H), total[1] / (W * H), total[2] / (W * H));
     printf("lost %.6g\n", (double)lost / ((double)W * H * spp));
     printf("albedo %.9g %.9g %.9g\n", albedo[0], albedo[1], albedo[2]);

@@ -624,7 +624,8 @@ typedef struct GlintsBrdfQuery {
 } GlintsBrdfQuery;
 
 /**
- * One sampled direction from `glints_material_sample_brdf`.
+ * One sampled direction from `glints_material_sample_brdf` (or
+ * `glints_material_sample_brdf_without_pdf`).
  */
 typedef struct GlintsBrdfSample {
     /**
@@ -633,12 +634,14 @@ typedef struct GlintsBrdfSample {
     double wi[3];
     /**
      * `f(wo, wi)·cos θi / pdf`, RGB (every lobe of `f`; zero when lost): multiply the
-     * radiance arriving along `wi` by it.
+     * radiance arriving along `wi` by it. (Without pdf: the chosen lobe's share of `f`
+     * over the lobe's probability and density.)
      */
     double weight[3];
     /**
      * The solid-angle density (per steradian of `wi`) the direction was drawn with, > 0;
-     * equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost.
+     * equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost, and from
+     * `glints_material_sample_brdf_without_pdf` (not computed).
      */
     double pdf;
     /**
@@ -982,10 +985,11 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
  * `out_sample->valid = 0` and every other field zero, and the path ends there (its
  * contribution is 0; the valid directions' density integrates to 1 − the lost probability,
  * so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
- * `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes two P-NDF queries (for `pdf`,
- * drawn and then re-evaluated at the returned direction as `glints_material_pdf_brdf` sees it);
+ * `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (`D` at the
+ * returned direction, for `pdf` and the weight's `f`; drawing the direction needs none);
  * allocation-free except for the reference method; may run concurrently with any other
- * query on the same material.
+ * query on the same material. A host that does not weight BRDF samples against light
+ * samples needs no pdf: `glints_material_sample_brdf_without_pdf` makes no P-NDF query.
  *
  * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
  * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
@@ -996,6 +1000,28 @@ enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *materi
                                              const double *wo,
                                              const double *u,
                                              struct GlintsBrdfSample *out_sample);
+
+/**
+ * Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
+ * `wi` and lobe), without its density: no P-NDF query at all, for hosts that do not
+ * combine BRDF samples with light samples by multiple importance sampling. The weight is
+ * the chosen lobe's alone: `F(wi·h) G |wo·h| / (wo[2] cos θh) / p` for the specular lobe
+ * (`D` cancels, so it is unbiased for the exact P-NDF whatever the method) and
+ * `base_albedo / (1 − p)` for the base, `p` the specular lobe's probability; its mean over
+ * `u` is the albedo, as the mixture weight's is. `out_sample->pdf` is 0 (not computed).
+ * Lost samples as for `glints_material_sample_brdf` (except that the P-NDF's truncation
+ * never loses one: `D` is not evaluated). Allocation-free; may run concurrently with any
+ * other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+ * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+ * `out_sample`: borrowed, written on success.
+ */
+enum GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial *material,
+                                                         const struct GlintsFootprint *footprint,
+                                                         const double *wo,
+                                                         const double *u,
+                                                         struct GlintsBrdfSample *out_sample);
 
 /**
  * `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every

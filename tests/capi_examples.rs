@@ -737,8 +737,9 @@ fn block_z(width: usize, a: (&[f32], &[f32]), b: (&[f32], &[f32])) -> (f64, [f64
 #[test]
 fn path_tracer_host_matches_the_rust_path_integrator_within_noise() {
     // A C host using glints only as a BRDF (its own tracer, environment light, RNG, MIS and
-    // footprints; glints_material_sample_brdf, _eval_brdf, _pdf_brdf, _albedo) against
-    // glints' path integrator on the same scene. 48 block-channel z-scores (4×4 blocks of a
+    // footprints; glints_material_sample_brdf, _eval_brdf, _pdf_brdf, _albedo; and in its
+    // --no-mis mode glints_material_sample_brdf_without_pdf alone) against glints' path
+    // integrator on the same scene. 48 block-channel z-scores (4×4 blocks of a
     // 32×24 image, 16 spp) and 3 image-mean ones: |z| < 5 each (Gaussian, family-wise
     // false alarm below 3e-5). Negative control: the host's --wrong-pdf (MIS weights that do
     // not sum to one) is rejected by the same test.
@@ -773,6 +774,24 @@ fn path_tracer_host_matches_the_rust_path_integrator_within_noise() {
     );
     let lost = number(&f, "lost");
     assert!((0.0..0.05).contains(&lost), "lost fraction {lost}");
+
+    // The mode for hosts without MIS: BRDF samples alone, without their pdf (no P-NDF
+    // query), match the same reference (the constant environment is the widest light).
+    let no_mis = dir.path().join("no-mis.pfm");
+    let f_no_mis = fields(&run_example_with(
+        "path_tracer",
+        &[Path::new("--no-mis"), &no_mis],
+    ));
+    assert_eq!(f["mode"], ["mis"]);
+    assert_eq!(f_no_mis["mode"], ["no-mis"]);
+    let got = read(&no_mis);
+    let (worst, image) = block_z(w, (&got.0, &got.1), (&want.0, &want.1));
+    eprintln!("path_tracer --no-mis vs Rust path: worst block |z| {worst:.2}, image z {image:.2?}");
+    assert!(worst < 5.0, "--no-mis: worst block |z| = {worst}");
+    assert!(
+        image.iter().all(|z| z.abs() < 5.0),
+        "--no-mis: image z = {image:?}"
+    );
 
     let wrong = dir.path().join("wrong.pfm");
     run_example_with("path_tracer", &[Path::new("--wrong-pdf"), &wrong]);

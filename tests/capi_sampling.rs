@@ -1,5 +1,6 @@
 //! The C API's BRDF sampling calls (`glints_material_sample_brdf[_batch]`,
-//! `glints_material_pdf_brdf[_batch]`, `glints_material_albedo`) against the Rust sampler
+//! `glints_material_sample_brdf_without_pdf`, `glints_material_pdf_brdf[_batch]`,
+//! `glints_material_albedo`) against the Rust sampler
 //! they wrap, the albedo against the mean sample weight, every bad argument named; and
 //! `glints_scene_render`'s integrator choice under `glints_scene_add_constant_environment`.
 
@@ -727,4 +728,119 @@ fn opposite_grazing_directions_have_finite_pdfs() {
     assert!(checked > 10_000, "{checked}");
     // SAFETY: the reference created above.
     unsafe { glints_normal_map_release(map) };
+}
+
+/// A P-NDF evaluator that counts its queries, around another.
+struct Counting {
+    inner: std::sync::Arc<dyn glints::ndf::PndfEvaluator>,
+    queries: std::sync::atomic::AtomicU64,
+}
+
+impl glints::ndf::PndfEvaluator for Counting {
+    fn name(&self) -> &'static str {
+        "counting"
+    }
+    fn eval(&self, q: &glints::ndf::PndfQuery) -> f64 {
+        self.queries
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.inner.eval(q)
+    }
+}
+
+/// `glints_material_sample_brdf_without_pdf` draws the direction and lobe
+/// `glints_material_sample_brdf` draws from the same uniforms, with the Rust lobe sampler's
+/// weight and `pdf` 0, and makes no P-NDF query (an evaluator that counts them sees none;
+/// `glints_material_sample_brdf` makes exactly one per drawn direction). Its mean weight is the
+/// albedo (4 standard errors + 2e-3) — what a host without MIS needs; negative control: the
+/// base-free material's albedo is rejected by the same bound.
+#[test]
+fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
+    use std::sync::atomic::Ordering;
+    let (m, rust) = material(0.1);
+    let Material::Glint(mut conductor) = rust.clone() else {
+        panic!("a glint material")
+    };
+    let counting = std::sync::Arc::new(Counting {
+        inner: conductor.evaluator.clone(),
+        queries: 0.into(),
+    });
+    conductor.evaluator = counting.clone();
+    let counted = GlintsMaterial::new(conductor.clone())
+        .unwrap()
+        .into_handle();
+    let without = |m: *const GlintsMaterial, wo: [f64; 3], u: &Uniforms| {
+        let mut s = GlintsBrdfSample {
+            valid: 7,
+            ..Default::default()
+        };
+        // SAFETY: live handle, valid pointers of the documented lengths.
+        ok(unsafe {
+            glints_material_sample_brdf_without_pdf(m, &FOOTPRINT, wo.as_ptr(), u.as_ptr(), &mut s)
+        });
+        s
+    };
+    let mut rng = Pcg32::new(12, 5);
+    let (mut drawn, mut lobes) = (0u64, [0usize; 2]);
+    for theta in [30.0, 80.0] {
+        let wo = wo_at(theta);
+        let wo_unit = DVec3::from_array(wo) / DVec3::from_array(wo).abs().max_element();
+        for _ in 0..300 {
+            let u = uniforms(&mut rng);
+            let before = counting.queries.load(Ordering::Relaxed);
+            let a = without(counted, wo, &u);
+            assert_eq!(
+                counting.queries.load(Ordering::Relaxed),
+                before,
+                "a P-NDF query"
+            );
+            let b = sample(counted, wo, &u);
+            let want =
+                conductor.sample_lobe(wo_unit.normalize(), &lookup(), &mut HostUniforms::new(u));
+            match want {
+                Some(w) => {
+                    assert_eq!(a.valid, 1);
+                    assert_eq!(
+                        (a.wi, a.weight, a.pdf),
+                        (w.wi.to_array(), w.weight.to_array(), 0.0)
+                    );
+                    lobes[a.lobe as usize] += 1;
+                    drawn += 1;
+                    if b.valid == 1 {
+                        assert_eq!((a.wi, a.lobe), (b.wi, b.lobe));
+                    }
+                }
+                None => assert_eq!(a, GlintsBrdfSample::default()),
+            }
+        }
+    }
+    assert!(lobes[0] > 100 && lobes[1] > 20, "{lobes:?}");
+    let queries = counting.queries.load(Ordering::Relaxed);
+    assert_eq!(queries, drawn, "one query per drawn direction");
+    // The mean weight is the albedo.
+    let (bare, _) = material(0.0);
+    let wo = wo_at(40.0);
+    let (a, a_bare) = (albedo(m, wo), albedo(bare, wo));
+    let n = 20_000;
+    let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
+    for _ in 0..n {
+        let w = DVec3::from_array(without(m, wo, &uniforms(&mut rng)).weight);
+        sum += w;
+        sum2 += w * w;
+    }
+    let mean = sum / n as f64;
+    let var = ((sum2 / n as f64 - mean * mean) / n as f64).max(DVec3::ZERO);
+    for c in 0..3 {
+        let bound = 4.0 * var[c].sqrt() + 2e-3;
+        assert!(
+            (mean[c] - a[c]).abs() < bound,
+            "mean {mean} vs albedo {a:?} (±{bound})"
+        );
+        assert!((mean[c] - a_bare[c]).abs() > bound, "the control passed");
+    }
+    // SAFETY: releasing the references this test owns.
+    unsafe {
+        glints_material_release(m);
+        glints_material_release(bare);
+        glints_material_release(counted);
+    }
 }

@@ -5,7 +5,7 @@ use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
 use super::normal_map::GlintsNormalMap;
 use crate::bsdf::{
-    BsdfSample, ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, Material, Metal,
+    ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, LobeSample, Material, Metal,
     NdfLookup, UvTransform, BRDF_SAMPLE_DIMENSIONS,
 };
 use crate::ndf::method::{Method, MethodOptions};
@@ -832,17 +832,20 @@ pub enum GlintsLobe {
     Diffuse = 1,
 }
 
-/// One sampled direction from `glints_material_sample_brdf`.
+/// One sampled direction from `glints_material_sample_brdf` (or
+/// `glints_material_sample_brdf_without_pdf`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GlintsBrdfSample {
     /// Towards the light, unit, tangent frame, `wi[2] > 0` (zero when lost).
     pub wi: [f64; 3],
     /// `f(wo, wi)·cos θi / pdf`, RGB (every lobe of `f`; zero when lost): multiply the
-    /// radiance arriving along `wi` by it.
+    /// radiance arriving along `wi` by it. (Without pdf: the chosen lobe's share of `f`
+    /// over the lobe's probability and density.)
     pub weight: [f64; 3],
     /// The solid-angle density (per steradian of `wi`) the direction was drawn with, > 0;
-    /// equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost.
+    /// equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost, and from
+    /// `glints_material_sample_brdf_without_pdf` (not computed).
     pub pdf: f64,
     /// A `GlintsLobe` value (0 when lost).
     pub lobe: u32,
@@ -874,45 +877,51 @@ fn uniforms(u: &[f64; BRDF_SAMPLE_DIMENSIONS]) -> Result<[f64; BRDF_SAMPLE_DIMEN
 }
 
 impl GlintsMaterial {
-    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms. Its `pdf`
-    /// is re-evaluated exactly as `glints_material_pdf_brdf` evaluates it for the returned
-    /// direction (renormalised), and the weight rescaled to it; a sample whose re-evaluated
-    /// pdf is not positive is lost. (A lobe cut off at its truncation, or a pdf near
-    /// underflow, can change between a direction and its renormalised copy: found by
-    /// fuzz/capi_sequence with `lod` at a footprint covariance of 1e300.)
+    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms. The
+    /// direction is drawn without `D`; its `pdf` and `f` are evaluated together (one P-NDF
+    /// query) exactly as `glints_material_pdf_brdf` and `glints_material_eval_brdf` see the
+    /// returned direction (renormalised), and the weight is `f·cos θi / pdf` of those; a
+    /// sample whose pdf is not positive is lost. (A lobe cut off at its truncation, or a
+    /// pdf near underflow, can change between a direction and its renormalised copy: found
+    /// by fuzz/capi_sequence with `lod` at a footprint covariance of 1e300.)
     fn sample(
         &self,
         footprint: Footprint,
         wo: DVec3,
         u: [f64; BRDF_SAMPLE_DIMENSIONS],
     ) -> GlintsBrdfSample {
-        let mut queries = 0;
         let lookup = NdfLookup::Pndf(footprint);
         let sample = self
-            .material
-            .sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut queries)
+            .conductor()
+            .sample_lobe(wo, &lookup, &mut HostUniforms::new(u))
             .and_then(|s| {
-                let pdf = self.sample_pdf(footprint, unit_vector(s.wi)?, wo);
-                let weight = s.weight * (s.pdf / pdf);
-                (pdf > 0.0 && pdf.is_finite() && weight.is_finite()).then_some(BsdfSample {
-                    pdf,
-                    weight,
-                    ..s
-                })
+                let wi = unit_vector(s.wi)?;
+                let mut queries = 0;
+                let (f, pdf) = self
+                    .material
+                    .eval_and_pdf(wo, wi, Some(&lookup), &mut queries);
+                let weight = f * (wi.z / pdf);
+                (pdf > 0.0 && pdf.is_finite() && weight.is_finite())
+                    .then_some(LobeSample { weight, ..s })
+                    .map(|s| (s, pdf))
             });
         match sample {
-            Some(s) => GlintsBrdfSample {
-                wi: s.wi.to_array(),
-                weight: s.weight.to_array(),
-                pdf: s.pdf,
-                lobe: match s.lobe {
-                    Lobe::Specular => GlintsLobe::Specular as u32,
-                    Lobe::Diffuse => GlintsLobe::Diffuse as u32,
-                },
-                valid: 1,
-            },
+            Some((s, pdf)) => brdf_sample(&s, pdf),
             None => GlintsBrdfSample::default(),
         }
+    }
+
+    /// One BRDF sample without its pdf (no P-NDF query): the lobe-by-lobe sample of
+    /// [`crate::bsdf::GlintConductor::sample_lobe`], `pdf` 0.
+    fn sample_without_pdf(
+        &self,
+        footprint: Footprint,
+        wo: DVec3,
+        u: [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample {
+        self.conductor()
+            .sample_lobe(wo, &NdfLookup::Pndf(footprint), &mut HostUniforms::new(u))
+            .map_or_else(GlintsBrdfSample::default, |s| brdf_sample(&s, 0.0))
     }
 
     /// The sampling density of `wi` for a validated footprint and unit directions.
@@ -920,6 +929,20 @@ impl GlintsMaterial {
         let mut queries = 0;
         self.material
             .pdf(wo, wi, Some(&NdfLookup::Pndf(footprint)), &mut queries)
+    }
+}
+
+/// The C record of a valid sample with density `pdf` (0: not computed).
+fn brdf_sample(s: &LobeSample, pdf: f64) -> GlintsBrdfSample {
+    GlintsBrdfSample {
+        wi: s.wi.to_array(),
+        weight: s.weight.to_array(),
+        pdf,
+        lobe: match s.lobe {
+            Lobe::Specular => GlintsLobe::Specular as u32,
+            Lobe::Diffuse => GlintsLobe::Diffuse as u32,
+        },
+        valid: 1,
     }
 }
 
@@ -938,10 +961,11 @@ impl GlintsMaterial {
 /// `out_sample->valid = 0` and every other field zero, and the path ends there (its
 /// contribution is 0; the valid directions' density integrates to 1 − the lost probability,
 /// so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
-/// `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes two P-NDF queries (for `pdf`,
-/// drawn and then re-evaluated at the returned direction as `glints_material_pdf_brdf` sees it);
+/// `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (`D` at the
+/// returned direction, for `pdf` and the weight's `f`; drawing the direction needs none);
 /// allocation-free except for the reference method; may run concurrently with any other
-/// query on the same material.
+/// query on the same material. A host that does not weight BRDF samples against light
+/// samples needs no pdf: `glints_material_sample_brdf_without_pdf` makes no P-NDF query.
 ///
 /// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
 /// length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
@@ -969,6 +993,49 @@ pub unsafe extern "C" fn glints_material_sample_brdf(
         let wo = unit(wo).map_err(within("wo"))?;
         let u = uniforms(u).map_err(member("u"))?;
         let sample = m.sample(fp, wo, u);
+        // SAFETY: checked non-null above.
+        unsafe { write_out(out_sample, sample) };
+        Ok(())
+    })
+}
+
+/// Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
+/// `wi` and lobe), without its density: no P-NDF query at all, for hosts that do not
+/// combine BRDF samples with light samples by multiple importance sampling. The weight is
+/// the chosen lobe's alone: `F(wi·h) G |wo·h| / (wo[2] cos θh) / p` for the specular lobe
+/// (`D` cancels, so it is unbiased for the exact P-NDF whatever the method) and
+/// `base_albedo / (1 − p)` for the base, `p` the specular lobe's probability; its mean over
+/// `u` is the albedo, as the mixture weight's is. `out_sample->pdf` is 0 (not computed).
+/// Lost samples as for `glints_material_sample_brdf` (except that the P-NDF's truncation
+/// never loses one: `D` is not evaluated). Allocation-free; may run concurrently with any
+/// other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+/// length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+/// `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_without_pdf", || {
+        check_out(out_sample, "out_sample")?;
+        // SAFETY: each pointer is null or valid for the call (contract above).
+        let (m, fp, wo, u) = unsafe {
+            (
+                borrow(material, "material")?,
+                borrow(footprint, "footprint")?,
+                borrow(wo.cast::<[f64; 3]>(), "wo")?,
+                borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+            )
+        };
+        let fp = m.footprint(fp).map_err(within("footprint"))?;
+        let wo = unit(wo).map_err(within("wo"))?;
+        let u = uniforms(u).map_err(member("u"))?;
+        let sample = m.sample_without_pdf(fp, wo, u);
         // SAFETY: checked non-null above.
         unsafe { write_out(out_sample, sample) };
         Ok(())
