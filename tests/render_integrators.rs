@@ -562,7 +562,8 @@ fn environment_lit_pndf_render_matches_brute_force() {
 
 /// `--demo sky` is the environment-lit demo: the sky as an environment light, the sun as a
 /// directional light of 0.27°, path traced with three segments at 16 samples per pixel;
-/// `--demo lamps` is the default and an unknown name is refused naming the flag.
+/// `--demo lamps` is the default and an unknown name is refused naming the flag; `--verbose`
+/// prints the estimators `docs/sampling.md` shows for it.
 #[test]
 fn sky_demo_as_documented() {
     use glints::lights::Light;
@@ -588,6 +589,40 @@ fn sky_demo_as_documented() {
     };
     let err = run_render(&args).unwrap_err();
     assert!(err.contains("--demo") && err.contains("nope"), "{err}");
+    // `--verbose` prints what docs/sampling.md shows for it: the sun by light sampling, the
+    // sky (no peaks) by BSDF sampling.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glints"))
+        .args([
+            "render",
+            "--demo",
+            "sky",
+            "--verbose",
+            "--quiet",
+            "--width",
+            "4",
+        ])
+        .args(["--height", "3", "--spp", "1", "-o"])
+        .arg(dir.path().join("sky.exr"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/sampling.md"))
+            .unwrap();
+    let (_, after) = doc.split_once("`glints render --verbose` prints").unwrap();
+    let shown: Vec<&str> = after
+        .lines()
+        .skip_while(|l| !l.starts_with("```"))
+        .skip(1)
+        .take_while(|l| !l.starts_with("```"))
+        .collect();
+    // (At 4×3 pixels a footprint exceeds auto's work cap, which is warned about too.)
+    let printed = String::from_utf8(out.stderr).unwrap();
+    let lights: Vec<&str> = printed
+        .lines()
+        .filter(|l| l.starts_with("glints: light"))
+        .collect();
+    assert_eq!(lights, shown);
 }
 
 /// `glints render --verbose` prints one line per light saying how it is estimated, as
