@@ -60,9 +60,11 @@ fn material() -> (*mut GlintsMaterial, Arc<Counting>) {
         })
         .collect();
     let mut map = null_mut();
-    let mut desc = GlintsMaterialDesc::default();
-    desc.sigma_r = 0.02;
-    desc.base_albedo = [0.1; 3];
+    let desc = GlintsMaterialDesc {
+        sigma_r: 0.02,
+        base_albedo: [0.1; 3],
+        ..Default::default()
+    };
     let mut mat = null_mut();
     // SAFETY: 64·64 packed RGB normals; valid descriptors and out-pointers.
     unsafe {
