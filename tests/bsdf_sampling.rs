@@ -458,7 +458,7 @@ fn glint_lobe_sampler_draws_the_same_directions_and_weighs_each_lobe_alone() {
         let (mut lobes, mut q) = ([0usize; 2], 0u64);
         for _ in 0..300 {
             let u: [f64; 5] = std::array::from_fn(|_| rng.next_f64());
-            let a = g.sample_lobe(wo, &lookup, &mut HostUniforms::new(u));
+            let a = g.sample_lobe(wo, &lookup, None, &mut HostUniforms::new(u));
             let b = material.sample(wo, Some(&lookup), &mut HostUniforms::new(u), &mut q);
             let Some(a) = a else {
                 assert!(b.is_none());
@@ -486,7 +486,7 @@ fn glint_lobe_sampler_draws_the_same_directions_and_weighs_each_lobe_alone() {
         let n = 200_000;
         let (mut sum, mut sum2, mut unscaled) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
         for _ in 0..n {
-            if let Some(s) = g.sample_lobe(wo, &lookup, &mut rng) {
+            if let Some(s) = g.sample_lobe(wo, &lookup, None, &mut rng) {
                 sum += s.weight;
                 sum2 += s.weight * s.weight;
                 unscaled += s.weight * if s.lobe == Lobe::Specular { p } else { 1.0 - p };

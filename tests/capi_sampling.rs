@@ -794,8 +794,12 @@ fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
                 "a P-NDF query"
             );
             let b = sample(counted, wo, &u);
-            let want =
-                conductor.sample_lobe(wo_unit.normalize(), &lookup(), &mut HostUniforms::new(u));
+            let want = conductor.sample_lobe(
+                wo_unit.normalize(),
+                &lookup(),
+                None,
+                &mut HostUniforms::new(u),
+            );
             match want {
                 Some(w) => {
                     assert_eq!(a.valid, 1);

@@ -190,3 +190,83 @@ fn uv_transform_rotates_and_mirrors_the_footprint() {
     let plain = texel_footprint(DVec2::ZERO, texel_jacobian(&diff, g.uv_to_texel()), 0.5).cov();
     assert!(plain.y_axis.y > 20.0 * plain.x_axis.x && axis.dot(DVec2::Y).abs() < 0.9);
 }
+
+/// `film_projection` puts a film offset exactly where the camera ray through it meets the
+/// hit's plane, and sees it along that ray: on the plane y = 0 (UV `(x/4 + ½, z/4 + ½)`,
+/// 512² texels, rows from `v = 1`; its horizon at row 17.4) seen at grazing angles by a pinhole and a thin lens,
+/// offsets up to 3σ (σ = 1 pixel) land within 1e-7 texels (plus 1e-10 of their distance
+/// from the centre: near the horizon they land 10⁴ texels away) of the traced point, their
+/// view directions within 1e-9 rad, and those whose ray passes above the horizon are the ones
+/// it says miss the plane. Negative control: the footprint's first-order image
+/// `c + Juv σ z` misses by more than 0.05 texel somewhere.
+#[test]
+fn film_offsets_land_where_their_rays_meet_the_plane() {
+    use glints::integrators::footprint::film_projection;
+    let (w, h) = (64, 48);
+    let pinhole = Camera::new(
+        DVec3::new(0.3, 0.6, 3.0),
+        DVec3::new(0.0, 0.0, -3.0),
+        DVec3::Y,
+        40.0,
+        w,
+        h,
+    )
+    .unwrap();
+    let lens = pinhole.with_thin_lens(0.05, 4.0).unwrap();
+    let uv_of = |q: DVec3| DVec2::new(q.x / 4.0 + 0.5, q.z / 4.0 + 0.5);
+    let uv_to_texel = DMat2::from_diagonal(DVec2::new(512.0, -512.0));
+    let texel_of = |uv: DVec2| DVec2::new(512.0 * uv.x, 512.0 * (1.0 - uv.y));
+    let on_plane = |o: DVec3, d: DVec3| o - d * (o.y / d.y);
+    let tangents = Some((DVec3::new(4.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 4.0)));
+    let sigma = 1.0;
+    let (mut checked, mut missed, mut first_order_miss) = (0, 0, 0.0f64);
+    for cam in [pinhole, lens] {
+        let lens_point = [0.3, 0.7];
+        for (px, py) in [
+            (5.5, 19.5),
+            (32.5, 18.5),
+            (60.5, 22.5),
+            (20.5, 30.5),
+            (40.5, 45.5),
+        ] {
+            let ray = cam.generate_ray(px, py, lens_point);
+            let p = on_plane(ray.origin, ray.dir);
+            let diff = surface_differentials(p, DVec3::Y, &ray, tangents);
+            let juv = texel_jacobian(&diff, uv_to_texel);
+            let film = film_projection(DVec3::Y, &ray, juv, sigma, |v| v).unwrap();
+            let c = texel_of(uv_of(p));
+            for i in -3..=3 {
+                for j in -3..=3 {
+                    let z = DVec2::new(i as f64, j as f64);
+                    let exact = cam.generate_ray(px + sigma * z.x, py + sigma * z.y, lens_point);
+                    let depth = 1.0 + film.perspective.dot(z);
+                    if exact.dir.y >= 0.0 {
+                        assert!(
+                            depth <= 0.0,
+                            "({px}, {py}) {z}: the offset misses the plane, depth {depth}"
+                        );
+                        missed += 1;
+                        continue;
+                    }
+                    let want = texel_of(uv_of(on_plane(exact.origin, exact.dir)));
+                    let got = c + film.texels * z / depth;
+                    assert!(
+                        (got - want).length() < 1e-7 + 1e-10 * (want - c).length(),
+                        "({px}, {py}) {z}: {got} vs {want}"
+                    );
+                    let view = film.view[0] + film.view[1] * z.x + film.view[2] * z.y;
+                    // The sine (acos near 1 resolves only ~2e-8 rad).
+                    let angle = view.normalize().cross(exact.dir).length();
+                    assert!(angle < 1e-9, "({px}, {py}) {z}: view off by {angle}");
+                    first_order_miss = first_order_miss.max((c + film.texels * z - want).length());
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        checked > 400 && missed > 0,
+        "{checked} landed, {missed} missed"
+    );
+    assert!(first_order_miss > 0.05, "control: {first_order_miss}");
+}

@@ -499,23 +499,27 @@ fn glint_sky_wide() -> String {
         .replace("tiling = 0.25\n", "tiling = 2.5\n")
 }
 
-/// The P-NDF render of the environment-lit glint plane (exact, 1024 samples per pixel) and
-/// the brute-force reference (4096 sub-pixel rays, each shading `G_r` around the one
-/// normal it hits) agree within 4.5 % per 4×4 block, with the comparison resolving 2 %
-/// (standard errors); measured 2.1 % at 1.5 standard errors. The plane is wide enough that
-/// its far edge stays out of view: a Gaussian footprint cannot follow a pixel that the edge
-/// cuts (on [`GLINT_SKY`]'s 4-unit plane the top row read 7 % brighter,
-/// `docs/PERFORMANCE.md`). Negative control: a 10 % brighter sky fails the check.
+/// The P-NDF render of the environment-lit glint plane (exact, 4096 samples per pixel) and
+/// the brute-force reference (16384 sub-pixel rays, each shading `G_r` around the one
+/// normal it hits) agree within 2 % and 4 standard errors per 4×4 block, with the
+/// comparison resolving 1 % (standard errors); measured 0.7 % at 1.4 standard errors. The
+/// sky is reached by BSDF sampling, whose footprint positions are drawn where the film
+/// offsets land (`FilmProjection`): with positions drawn from the footprint's Gaussian
+/// instead, the far, grazing rows read up to 2.4 % off (6 standard errors at 16384 samples
+/// per pixel, `docs/PERFORMANCE.md`). The plane is wide enough that its far edge stays out
+/// of view: a Gaussian footprint cannot follow a pixel that the edge cuts (on
+/// [`GLINT_SKY`]'s 4-unit plane the top row read 7 % brighter). Negative control: a 10 %
+/// brighter P-NDF render fails the check.
 #[test]
 fn environment_lit_pndf_render_matches_brute_force() {
     let desc = parse(&glint_sky_wide(), Path::new(".")).unwrap();
-    let pndf = render_desc_with(&desc, Mode::Pndf, 1024);
+    let pndf = render_desc_with(&desc, Mode::Pndf, 4096);
     let mut reference = desc.clone();
     reference.set_method(Method::Reference).unwrap();
     let brute = render_desc_with(
         &reference,
         Mode::Reference {
-            rays_per_pixel: 4096,
+            rays_per_pixel: 16384,
         },
         1,
     );
@@ -549,14 +553,15 @@ fn environment_lit_pndf_render_matches_brute_force() {
         max_z(&a, &b)
     );
     assert!(blocks(&a).iter().all(|b| b.0 > 0.01));
-    assert!(se < 0.02, "relative se {se}");
-    assert!(worst < 0.045, "worst |ratio − 1| {worst}");
+    assert!(se < 0.01, "relative se {se}");
+    assert!(worst < 0.02, "worst |ratio − 1| {worst}");
+    assert!(max_z(&a, &b) < 4.0, "max block |z| {}", max_z(&a, &b));
     let (brighter, _) = ratios(&px(&pndf, 1.1), &b);
     assert!(brighter > 0.06, "control {brighter}");
     // The path integrator at two segments is the direct integrator.
     let mut two = desc.clone();
     two.integrator = Integrator::Path { max_depth: 2 };
-    let again = render_desc_with(&two, Mode::Pndf, 1024);
+    let again = render_desc_with(&two, Mode::Pndf, 4096);
     assert_eq!(again.rgb, pndf.rgb);
 }
 

@@ -17,6 +17,6 @@ pub use material::{
 pub use microfacet::{erf_inv, Distribution, Microfacet};
 pub use plastic::{Coating, Plastic};
 pub use sample::{
-    BsdfSample, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,
+    BsdfSample, FilmProjection, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,
     BRDF_SAMPLE_DIMENSIONS, MIN_LOBE_PROBABILITY,
 };

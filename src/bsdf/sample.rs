@@ -27,7 +27,7 @@ use super::material::{
 use super::microfacet::Microfacet;
 use crate::ndf::rng::Pcg32;
 use crate::ndf::Footprint;
-use glam::{DVec2, DVec3};
+use glam::{DMat2, DVec2, DVec3};
 use std::f64::consts::{PI, TAU};
 
 /// The lobe a sample came from.
@@ -65,6 +65,24 @@ pub struct LobeSample {
     pub weight: DVec3,
     /// Which lobe produced `wi`.
     pub lobe: Lobe,
+}
+
+/// Where a pixel's film offsets land around a hit, for drawing footprint positions as
+/// brute force's sub-pixel rays land instead of from the footprint's Gaussian: exact on the
+/// hit's tangent plane, whose first-order image of the offsets the footprint is. An offset
+/// `σ z` (pixels, `z` standard normal, `σ` the footprint's share of the pixel filter) lands
+/// at texel `c + texels · z / (1 + perspective · z)` and is seen along the direction
+/// `view[0] + view[1] z.x + view[2] z.y` (local frame, towards the surface, unnormalised);
+/// an offset with `1 + perspective · z ≤ 0` misses the plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilmProjection {
+    /// Texels per unit of `z`: the footprint's `Juv · σ` (`Juv` texels per pixel).
+    pub texels: DMat2,
+    /// `σ k`, `k` the relative change per pixel of the distance along the ray to the plane.
+    pub perspective: DVec2,
+    /// The ray through the offset: its direction at `z = 0`, and its change per unit of
+    /// `z.x` and of `z.y`.
+    pub view: [DVec3; 3],
 }
 
 /// The specular lobe's probability is clamped into `[MIN_LOBE_PROBABILITY,
@@ -337,10 +355,16 @@ impl GlintConductor {
     /// horizon). The lobe's density, for multiple importance sampling, is
     /// `p · pdf_spec(wi)` ([`Self::specular_eval_and_pdf`], one query) or
     /// `(1 − p) cosθi / π`.
+    ///
+    /// With `film` (and a P-NDF lookup) the footprint position is where the film offset
+    /// lands ([`FilmProjection`]) and the specular lobe reflects the view direction of that
+    /// offset, as a brute-force sub-pixel ray does; the sample is lost when the offset
+    /// misses the plane. Its `wi` then differs from [`Material::sample`]'s.
     pub fn sample_lobe(
         &self,
         wo: DVec3,
         lookup: &NdfLookup,
+        film: Option<&FilmProjection>,
         rng: &mut impl UniformSource,
     ) -> Option<LobeSample> {
         if wo.z.is_nan() || wo.z <= 0.0 {
@@ -348,7 +372,12 @@ impl GlintConductor {
         }
         let p = self.specular_probability(wo);
         if rng.next_uniform() < p {
-            let h = self.draw_half_vector(lookup, rng)?;
+            let (h, wo) = match (lookup, film) {
+                (NdfLookup::Pndf(footprint), Some(film)) => {
+                    self.draw_through_film(footprint, film, rng)?
+                }
+                _ => (self.draw_half_vector(lookup, rng)?, wo),
+            };
             let wi = reflect(wo, h)?;
             Some(LobeSample {
                 wi,
@@ -400,6 +429,31 @@ impl GlintConductor {
         w.is_finite().then(|| self.ior.fresnel(wi.dot(h)) * w)
     }
 
+    /// The half vector and the view direction (local, unit) of a film offset drawn from the
+    /// next four uniforms of `rng` as [`Self::draw_half_vector`] draws them, the position
+    /// being where the offset lands on the plane ([`FilmProjection`]); `None` when it misses
+    /// the plane or is seen from below.
+    fn draw_through_film(
+        &self,
+        footprint: &Footprint,
+        film: &FilmProjection,
+        rng: &mut impl UniformSource,
+    ) -> Option<(DVec3, DVec3)> {
+        let (z1, z2) = normal_pair(rng);
+        let (z3, z4) = normal_pair(rng);
+        let z = DVec2::new(z1, z2);
+        let depth = 1.0 + film.perspective.dot(z);
+        if depth.is_nan() || depth <= 0.0 {
+            return None;
+        }
+        let x = footprint.center() + film.texels * z / depth;
+        let wo = -(film.view[0] + film.view[1] * z1 + film.view[2] * z2).normalize_or_zero();
+        if wo.z.is_nan() || wo.z <= 0.0 {
+            return None;
+        }
+        Some((self.roughened(self.interpolant.normal_at(x)?, z3, z4)?, wo))
+    }
+
     /// The half vector the sampler draws for `lookup` from the next four uniforms of `rng`
     /// (two Box–Muller pairs: footprint position, roughness offset); see
     /// [`Self::sample_half_vector`].
@@ -421,7 +475,13 @@ impl GlintConductor {
                 .normal_at(footprint_point(footprint, z[0], z[1]))?,
             NdfLookup::PointNormal(n) => (*n)?,
         };
-        let s = normal + DVec2::new(z[2], z[3]) * self.lookup_sigma(LightSpread::default());
+        self.roughened(normal, z[2], z[3])
+    }
+
+    /// The half vector of map normal `normal` (disk units) offset by `σr·(z3, z4)`; `None`
+    /// for `|s| ≥ 1`.
+    fn roughened(&self, normal: DVec2, z3: f64, z4: f64) -> Option<DVec3> {
+        let s = normal + DVec2::new(z3, z4) * self.lookup_sigma(LightSpread::default());
         let r2 = s.length_squared();
         (r2 < 1.0).then(|| DVec3::new(s.x, s.y, (1.0 - r2).sqrt()))
     }

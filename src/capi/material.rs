@@ -893,7 +893,7 @@ impl GlintsMaterial {
         let lookup = NdfLookup::Pndf(footprint);
         let sample = self
             .conductor()
-            .sample_lobe(wo, &lookup, &mut HostUniforms::new(u))
+            .sample_lobe(wo, &lookup, None, &mut HostUniforms::new(u))
             .and_then(|s| {
                 let wi = unit_vector(s.wi)?;
                 let mut queries = 0;
@@ -920,7 +920,12 @@ impl GlintsMaterial {
         u: [f64; BRDF_SAMPLE_DIMENSIONS],
     ) -> GlintsBrdfSample {
         self.conductor()
-            .sample_lobe(wo, &NdfLookup::Pndf(footprint), &mut HostUniforms::new(u))
+            .sample_lobe(
+                wo,
+                &NdfLookup::Pndf(footprint),
+                None,
+                &mut HostUniforms::new(u),
+            )
             .map_or_else(GlintsBrdfSample::default, |s| brdf_sample(&s, 0.0))
     }
 

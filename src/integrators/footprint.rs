@@ -8,6 +8,7 @@
 //! footprint covariance is
 //! `Σ = σf² · Juv Juvᵀ`, `σf` the pixel filter's standard deviation in pixels.
 
+use crate::bsdf::FilmProjection;
 use crate::ndf::Footprint;
 use crate::scene::camera::{RayDifferential, DIFFERENTIAL_STEP};
 use glam::{DMat2, DVec2, DVec3};
@@ -96,6 +97,37 @@ pub fn texel_jacobian(diff: &SurfaceDifferentials, uv_to_texel: DMat2) -> DMat2 
     uv_to_texel * DMat2::from_cols(diff.duv_dx, diff.duv_dy)
 }
 
+/// Where film offsets around `ray` land on the plane through its hit `p` with unit normal
+/// `n` ([`FilmProjection`]), for a footprint carrying `sigma_f` pixels of the filter with
+/// texels per pixel `juv`; `to_local` turns world directions into the shading frame.
+/// Through one lens point the scaled directions `g = d / (d·forward)` are affine in the film
+/// position, so the auxiliary rays give `g` and its change per pixel exactly, and the ray
+/// through the offset `(a, b)` meets the plane at `p + (a ∂p/∂x + b ∂p/∂y) / (1 + a kx + b ky)`
+/// with `k = (n·∂g/∂x, n·∂g/∂y) / n·g` (`juv` being the auxiliary rays' secant, it is
+/// scaled back to the derivative at the ray). `None` when the ray runs along the plane.
+pub fn film_projection(
+    n: DVec3,
+    ray: &RayDifferential,
+    juv: DMat2,
+    sigma_f: f64,
+    to_local: impl Fn(DVec3) -> DVec3,
+) -> Option<FilmProjection> {
+    let scaled = |d: DVec3| d / d.dot(ray.forward);
+    let g = scaled(ray.dir);
+    let gx = (scaled(ray.dx_dir) - g) / DIFFERENTIAL_STEP;
+    let gy = (scaled(ray.dy_dir) - g) / DIFFERENTIAL_STEP;
+    let depth = n.dot(g);
+    let k = DVec2::new(n.dot(gx), n.dot(gy)) / depth;
+    // `juv` is the secant over the auxiliary rays' step ε, `∂/∂x / (1 + ε kx)`: undo that.
+    let secant = DMat2::from_diagonal(DVec2::ONE + k * DIFFERENTIAL_STEP);
+    let film = FilmProjection {
+        texels: juv * secant * sigma_f,
+        perspective: k * sigma_f,
+        view: [to_local(g), to_local(gx * sigma_f), to_local(gy * sigma_f)],
+    };
+    (depth != 0.0 && k.is_finite() && film.texels.is_finite()).then_some(film)
+}
+
 /// Smallest footprint variance kept along any axis (texels²): keeps `Σ` positive definite
 /// when the differentials are degenerate (a point footprint, the limit of a far-below-texel
 /// pixel).
@@ -148,6 +180,7 @@ mod tests {
             dx_dir: DVec3::X, // parallel to the plane: misses it
             dy_origin: DVec3::new(0.0, 0.0, 1.0),
             dy_dir: DVec3::new(0.0, 0.01, -1.0).normalize(),
+            forward: DVec3::NEG_Z,
         };
         let d = surface_differentials(DVec3::ZERO, DVec3::Z, &ray, None);
         assert_eq!(d.duv_dx, DVec2::ZERO);

@@ -355,7 +355,9 @@ fn sample_glint_lobe(
     rng: &mut Pcg32,
     counters: &mut Counters,
 ) -> Option<Bounce> {
-    let sample = g.conductor.sample_lobe(sp.wo, g.lookup, rng)?;
+    let sample = g
+        .conductor
+        .sample_lobe(sp.wo, g.lookup, sp.film.as_ref(), rng)?;
     let (dir, hit) = trace_bounce(scene, sp, sample.wi, counters)?;
     let queries = &mut counters.pndf_queries;
     // The P-NDF lobe's weight for a light part of estimator `est` and density `pdf_light`.

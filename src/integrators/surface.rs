@@ -2,9 +2,9 @@
 //! lookup, and the radiance the surface emits back along the ray.
 
 use super::footprint::{
-    surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
+    film_projection, surface_differentials, texel_footprint, texel_jacobian, triangle_uv_tangents,
 };
-use crate::bsdf::{Bitangent, Material, NdfLookup, ReflectedLobe};
+use crate::bsdf::{Bitangent, FilmProjection, Material, NdfLookup, ReflectedLobe};
 use crate::scene::camera::RayDifferential;
 use crate::scene::RenderScene;
 use crate::trace::Hit;
@@ -46,6 +46,9 @@ pub struct SurfacePoint<'a> {
     /// The widths of a glint material's reflected lobe where `lookup` is a P-NDF footprint
     /// (`None` elsewhere): the P-NDF lobe whose estimator is chosen per light.
     pub pndf_lobe: Option<ReflectedLobe>,
+    /// Where the footprint's film offsets land, for BSDF samples drawn without `D` (with a
+    /// P-NDF footprint only).
+    pub film: Option<FilmProjection>,
     /// Radiance the surface emits towards the ray's origin (zero unless it is an emitter).
     pub emitted: DVec3,
     /// The surface is an emitter that reflects nothing (black diffuse).
@@ -102,11 +105,14 @@ impl<'a> SurfacePoint<'a> {
         if matches!(material, Material::Glint(g) if g.bitangent == Bitangent::NormalCrossTangent) {
             ty = ns.cross(tx);
         }
+        let mut film = None;
         let lookup = match (material, kind) {
             (Material::Glint(g), LookupKind::Footprint { ray, filter_sigma }) => {
                 let uv = hit.uv.map_or(DVec2::ZERO, |uv| uv.as_dvec2());
                 let diff = surface_differentials(p, ng, ray, tangents);
                 let juv = texel_jacobian(&diff, g.uv_to_texel());
+                let local = |v: DVec3| DVec3::new(v.dot(tx), v.dot(ty), v.dot(ns));
+                film = film_projection(ng, ray, juv, filter_sigma, local);
                 Some(NdfLookup::Pndf(texel_footprint(
                     g.texel_position(uv),
                     juv,
@@ -136,6 +142,7 @@ impl<'a> SurfacePoint<'a> {
             material,
             lookup,
             pndf_lobe,
+            film,
             emitted,
             black,
             origin: p + ng * eps,

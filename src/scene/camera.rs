@@ -34,6 +34,11 @@ pub struct RayDifferential {
     pub dx_dir: DVec3,
     pub dy_origin: DVec3,
     pub dy_dir: DVec3,
+    /// The camera's unit view direction. Through one lens point, the directions `d` of the
+    /// rays through film points, scaled to `d / (d·forward)`, are affine in the film
+    /// position (pinhole and thin lens), so the auxiliary rays give the ray through any
+    /// film offset exactly.
+    pub forward: DVec3,
 }
 
 /// The film offset of a [`RayDifferential`]'s auxiliary rays, pixels. A whole-pixel step
@@ -169,6 +174,7 @@ impl Camera {
             dx_dir,
             dy_origin,
             dy_dir,
+            forward: self.forward,
         }
     }
 }
