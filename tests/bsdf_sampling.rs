@@ -517,7 +517,7 @@ fn glint_lobe_sampler_draws_the_same_directions_and_weighs_each_lobe_alone() {
 #[test]
 fn glint_sampler_loses_invalid_texels_and_clamps() {
     let base = generate(SurfaceKind::Flakes, 16, 16, 4);
-    let mut texels: Vec<Texel> = base.texels().to_vec();
+    let mut texels: Vec<Texel> = base.texels().collect::<Vec<_>>();
     for j in 4..8 {
         for i in 4..9 {
             texels[j * 16 + i] = Texel::Invalid;
