@@ -373,7 +373,9 @@ fn environment_lit_pndf_render_matches_brute_force() {
 
 /// `--demo sky` is the environment-lit demo: the sky as an environment light, the sun as a
 /// directional light of 0.27°, path traced with three segments at 16 samples per pixel;
-/// `--demo lamps` is the default and an unknown name is refused naming the flag.
+/// `--demo studio` is the default (softboxes and a small key light, direct lighting),
+/// `--demo lamps` keeps the three small lights, and an unknown name is refused naming the
+/// flag.
 #[test]
 fn sky_demo_as_documented() {
     use glints::lights::Light;
@@ -388,6 +390,26 @@ fn sky_demo_as_documented() {
     assert_eq!(lamps.integrator, Integrator::Direct);
     assert!(lamps.lights.iter().all(Light::is_delta));
     assert_eq!(lamps.objects.len(), sky.objects.len());
+    assert_eq!(lamps.lights.len(), 3);
+    let studio = glints::scene::demo::demo_studio_scene(80, 60).unwrap();
+    assert_eq!(studio.integrator, Integrator::Direct);
+    assert_eq!(studio.film.spp, 1);
+    assert_eq!(studio.objects.len(), sky.objects.len());
+    // One small key light for the glints, the rest softboxes the metals reflect.
+    let radii: Vec<f64> = studio
+        .lights
+        .iter()
+        .map(|l| match l {
+            Light::Sphere { radius, .. } => *radius,
+            other => panic!("studio light {other:?}"),
+        })
+        .collect();
+    assert_eq!(radii.iter().filter(|&&r| r < 0.1).count(), 1, "{radii:?}");
+    assert!(
+        radii.iter().filter(|&&r| r >= 1.0).count() >= 2,
+        "{radii:?}"
+    );
+    assert_eq!(RenderArgs::default().demo, "studio");
     let dir = tempfile::tempdir().unwrap();
     let args = RenderArgs {
         output: dir.path().join("out.exr"),

@@ -21,10 +21,11 @@ pub struct RenderArgs {
     /// Scene file: TOML (docs/scene-format.md) or Mitsuba XML for a `.xml` name
     /// (docs/mitsuba-import.md); the built-in demo when omitted.
     pub scene: Option<PathBuf>,
-    /// Which built-in demo renders when no scene is given: `lamps` (three small lights,
-    /// direct lighting, 1 sample per pixel) or `sky` (a procedural sky and the sun, path
+    /// Which built-in demo renders when no scene is given: `studio` (three softboxes the
+    /// metals reflect and a small key light for the glints, direct lighting, 1 sample per
+    /// pixel), `lamps` (three small lights) or `sky` (a procedural sky and the sun, path
     /// traced, 16 samples per pixel).
-    #[arg(long, default_value = "lamps")]
+    #[arg(long, default_value = "studio")]
     pub demo: String,
     /// `-D name=value`: a `$name` parameter of a Mitsuba XML scene (repeatable; overrides
     /// its `<default>`).
@@ -135,7 +136,7 @@ impl Default for RenderArgs {
             threads: 0,
             quiet: false,
             compare_smooth: false,
-            demo: "lamps".into(),
+            demo: "studio".into(),
             defines: Vec::new(),
             strict: false,
             lenient: false,
@@ -215,11 +216,12 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             (loaded.scene, loaded.animation)
         }
         None => match args.demo.as_str() {
+            "studio" => (demo::demo_studio_scene(800, 600)?, None),
             "lamps" => (demo::demo_scene(800, 600)?, None),
             "sky" => (demo::demo_sky_scene(800, 600)?, None),
             other => {
                 return Err(format!(
-                    "--demo: unknown demo \"{other}\" (expected \"lamps\" or \"sky\")"
+                    "--demo: unknown demo \"{other}\" (expected \"studio\", \"lamps\" or \"sky\")"
                 ))
             }
         },

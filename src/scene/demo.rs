@@ -1,5 +1,7 @@
-//! The built-in demo: a brushed chromium sphere, a flaky gold sphere and a small bumpy copper
-//! cube on a scratched aluminium plate, lit by two small sphere lights and a point light.
+//! The built-in demos: a brushed chromium sphere, a flaky gold sphere and a small bumpy copper
+//! cube on a scratched aluminium plate, in a studio (three softboxes and a small key light,
+//! the default), under two small sphere lights and a point light (`lamps`) or under a sky
+//! with the sun (`sky`).
 //! Procedural 512² maps keep the evaluator builds short; the tilings put about 1–2.5 texels
 //! under a pixel at 800×600, so the footprints stay small (σ ≈ 0.5–1.5 texels).
 
@@ -39,7 +41,8 @@ fn glint(
     Ok(Material::Glint(g))
 }
 
-/// The demo scene at `width × height` pixels.
+/// The `lamps` demo at `width × height` pixels: two small sphere lights and a point light
+/// (the metals reflect the dark background between their highlights).
 pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
     let mut desc = demo_objects(width, height)?;
     desc.lights = vec![
@@ -61,6 +64,45 @@ pub fn demo_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
             intensity: DVec3::new(12.0, 14.0, 18.0),
         },
     ];
+    Ok(desc)
+}
+
+/// The default demo (`studio`): the demo's objects lit by three large sphere lights
+/// (softboxes of angular radius 11–16°, which the metals reflect as broad highlights: a
+/// sphere light widens the P-NDF lookup by its angular size, so each costs one query per
+/// pixel and no noise) and a small key light whose glints sparkle on the plate and the
+/// flakes; a grey backdrop, direct lighting, 1 sample per pixel.
+pub fn demo_studio_scene(width: usize, height: usize) -> Result<SceneDesc, String> {
+    let mut desc = demo_objects(width, height)?;
+    desc.lights = vec![
+        // Key light, small, behind the objects: its glints on the plate lie between the
+        // camera and the spheres.
+        Light::Sphere {
+            center: DVec3::new(0.8, 2.2, -4.0),
+            radius: 0.03,
+            intensity: DVec3::new(40.0, 44.0, 50.0),
+        },
+        // Softbox, upper left, in front.
+        Light::Sphere {
+            center: DVec3::new(-4.0, 5.0, 4.0),
+            radius: 1.5,
+            intensity: DVec3::new(60.0, 58.0, 55.0),
+        },
+        // Softbox, right.
+        Light::Sphere {
+            center: DVec3::new(5.0, 3.0, 1.0),
+            radius: 1.2,
+            intensity: DVec3::new(25.0, 28.0, 32.0),
+        },
+        // Softbox overhead, in front: the spheres' tops reflect it; its mirror image in
+        // the plate lies below the frame, so it leaves the plate's glints alone.
+        Light::Sphere {
+            center: DVec3::new(1.0, 6.0, 5.0),
+            radius: 1.5,
+            intensity: DVec3::new(45.0, 45.0, 45.0),
+        },
+    ];
+    desc.film.background = DVec3::new(0.08, 0.085, 0.095);
     Ok(desc)
 }
 
