@@ -1,4 +1,4 @@
-//! `glints flicker` (issue 12, temporal stability): the metric on constructed sequences
+//! `glints flicker` (temporal stability): the metric on constructed sequences
 //! (equal to the converged one, known per-frame offsets, known per-pixel spreads), the
 //! command on a tiny animated glint scene through the built binary (table, CSV and chart
 //! written without temporaries left, brute force at few rays flickering more than exact),

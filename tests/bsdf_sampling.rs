@@ -597,7 +597,7 @@ fn diffuse_sampler_is_cosine_weighted_and_exact() {
 }
 
 /// Negative controls: the chi-square test rejects a pdf missing the `cosθh` factor (the
-/// issue text's `D/(4|wo·h|)`) and a sampler drawing with a 30 % wider roughness.
+/// often-quoted `D/(4|wo·h|)`) and a sampler drawing with a 30 % wider roughness.
 #[test]
 fn chi_square_rejects_wrong_pdf_and_wrong_sampler() {
     let g = glint(generate(SurfaceKind::Bumps, 32, 32, 6), 0.05);

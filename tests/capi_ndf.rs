@@ -543,7 +543,7 @@ fn bad_queries_are_error_codes_and_leave_outputs_untouched() {
             glints_material_eval_pndf_batch(m, null(), 0, null_mut()),
             GLINTS_OK
         );
-        // Counts whose byte size overflows are refused before any read (issue 10).
+        // Counts whose byte size overflows are refused before any read (hardening).
         for count in [
             usize::MAX,
             usize::MAX / 8 + 1,
@@ -1310,7 +1310,7 @@ fn bad_brdf_descriptions_and_queries_are_named() {
     }
 }
 
-/// Issue 10: a panic caught by the library must not reach the host's stderr (the default
+/// Hardening: a panic caught by the library must not reach the host's stderr (the default
 /// hook prints it). Re-runs the panic test in a child process and reads its stderr.
 #[test]
 fn caught_panics_print_nothing_to_stderr() {
@@ -1337,7 +1337,7 @@ fn caught_panics_print_nothing_to_stderr() {
     );
 }
 
-/// Issue 10: numbers in messages are short, `sigma_r` must be in (0, 1) as documented,
+/// Hardening: numbers in messages are short, `sigma_r` must be in (0, 1) as documented,
 /// `reference_samples` is read (and bounded) only by the reference method.
 #[test]
 fn material_bounds_are_documented_and_messages_short() {
@@ -1484,7 +1484,7 @@ fn material_bounds_are_documented_and_messages_short() {
     unsafe { glints_normal_map_release(m) };
 }
 
-/// Issue 10: "any nonzero length" holds for half vectors and directions of length 1e-200
+/// Hardening: "any nonzero length" holds for half vectors and directions of length 1e-200
 /// and 1e200 (their squared length under- or overflows): the same values as unit length.
 #[test]
 fn half_vectors_and_directions_of_extreme_length_are_normalised() {

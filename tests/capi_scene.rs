@@ -577,7 +577,7 @@ unsafe extern "C" fn remove_myself(_: *mut c_void, _: GlintsError, _: *const std
     glints_set_error_callback(None, null_mut());
 }
 
-/// Issue 10: the error callback may call `glints_set_error_callback` (it used to deadlock
+/// Hardening: the error callback may call `glints_set_error_callback` (it used to deadlock
 /// on the callback's lock). Only this test of this file sets a callback.
 #[test]
 fn the_error_callback_may_remove_itself() {
@@ -624,7 +624,7 @@ unsafe extern "C" fn render_inner(user: *mut c_void, fraction: f64) -> bool {
     true
 }
 
-/// Issue 10: a render from a progress callback used to deadlock (the tile lock was held
+/// Hardening: a render from a progress callback used to deadlock (the tile lock was held
 /// while the nested render's wait let the worker run another outer tile).
 #[test]
 fn a_progress_callback_may_render_another_scene() {
@@ -667,7 +667,7 @@ fn a_progress_callback_may_render_another_scene() {
     }
 }
 
-/// Issue 10: counts are checked (32-bit ids) before any array is read or copied: these
+/// Hardening: counts are checked (32-bit ids) before any array is read or copied: these
 /// used to read far past the 3-vertex buffers or abort on allocation.
 #[test]
 fn mesh_counts_are_checked_before_copying() {
@@ -723,7 +723,7 @@ fn mesh_counts_are_checked_before_copying() {
     }
 }
 
-/// Issue 10: sizes, samples, threads and radiances are bounded (no unbounded threads,
+/// Hardening: sizes, samples, threads and radiances are bounded (no unbounded threads,
 /// tile lists or Inf in the image), with messages naming the field.
 #[test]
 fn render_settings_and_radiances_are_bounded() {
@@ -839,7 +839,7 @@ fn render_settings_and_radiances_are_bounded() {
     }
 }
 
-/// Issue 10: `up` parallel to the view after rounding is refused; `up` of any finite
+/// Hardening: `up` parallel to the view after rounding is refused; `up` of any finite
 /// nonzero length is accepted.
 #[test]
 fn camera_up_is_checked_after_normalisation() {

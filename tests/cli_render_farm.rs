@@ -1,4 +1,4 @@
-//! Render farms (issue 12): `--crop`, `--tiles`/`--tile-index`, `glints stitch` and
+//! Render farms: `--crop`, `--tiles`/`--tile-index`, `glints stitch` and
 //! `--frames` of an `[animation]`, through the `glints` binary as docs/render-farm.md shows;
 //! crops, tiles and frames bit-identical to the whole render. Also the PNG previews'
 //! `--exposure` and `--tonemap` (the EXR unchanged by them).

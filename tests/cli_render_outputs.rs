@@ -1,5 +1,5 @@
 //! `glints render` outputs: checked before rendering, committed together, never replacing
-//! a non-regular file, and no temporary left behind by an error or a signal (issue 10).
+//! a non-regular file, and no temporary left behind by an error or a signal.
 
 use std::path::Path;
 use std::process::{Command, Output, Stdio};

@@ -1,4 +1,4 @@
-//! The peers' methods (issue 13): `yan16` against `exact` (itself checked against the Monte
+//! The peers' methods: `yan16` against `exact` (itself checked against the Monte
 //! Carlo reference in ndf_exact.rs), `wu25`'s manifold density against the binned histogram
 //! of `n(x)`, `x ~ G_p`, and the failure cases measured.
 //!

@@ -1,6 +1,7 @@
 //! Every P-NDF query's work is bounded: footprints spanning many periods of a wrap map are
-//! replaced by an equivalent one where that is exact, or narrowed and counted (issue 10's
-//! `{1e300, 0, 1}` hang), and `auto` answers footprints beyond its cap with `smooth`.
+//! replaced by an equivalent one where that is exact, or narrowed and counted (the
+//! `{1e300, 0, 1}` footprint that never returned), and `auto` answers footprints beyond its
+//! cap with `smooth`.
 
 use glam::{DMat2, DVec2};
 use glints::ndf::procedural::{generate, SurfaceKind};

@@ -206,7 +206,7 @@ fn normal_map_key_loads_a_file_relative_to_the_scene() {
 
 #[test]
 fn syntax_errors_say_what_is_wrong() {
-    // Both gave "<line>: " and nothing else (issue 10).
+    // Both gave "<line>: " and nothing else.
     for text in ["\r[camera]\n", "[camera]\nposition ="] {
         let e = err(text);
         let what = e.split_once(": ").map_or("", |(_, w)| w.trim());

@@ -1,4 +1,4 @@
-//! OBJ files with several materials (`usemtl`, issue 12): an object's `materials` table as
+//! OBJ files with several materials (`usemtl`): an object's `materials` table as
 //! `docs/scene-format.md` shows it. A two-tone plate renders each half with its own material,
 //! pixel for pixel equal to single-material renders of the same OBJ; faces a name does not
 //! map take the object's `material`; errors name the missing or unused `usemtl` name.

@@ -81,7 +81,7 @@ impl Workload {
         }
     }
 
-    /// The peers' workload (issue 13): 512² and 2048², 6 footprints 0.5–64 texels, errors
+    /// The peers' workload: 512² and 2048², 6 footprints 0.5–64 texels, errors
     /// against `exact`.
     pub fn peers() -> Self {
         Workload {
@@ -357,7 +357,7 @@ pub enum Sweep {
     /// κ 2–5 for exact/yan14, lobe ratios for exact, tolerances for auto, sample counts for
     /// the reference (the chart).
     Curves,
-    /// The peers (issue 13) against `smooth` and `exact` only: `yan16` at rates 2 and 4,
+    /// The peers against `smooth` and `exact` only: `yan16` at rates 2 and 4,
     /// `wu25` without and with its roughness quadrature.
     Peers,
 }

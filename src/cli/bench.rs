@@ -21,7 +21,7 @@ pub struct BenchArgs {
     /// has no CSV form.
     #[arg(long, conflicts_with = "stability")]
     pub csv: Option<PathBuf>,
-    /// The peers' table (issue 13) instead: `smooth`, `exact`, `yan16` (rates 1, 2, 4) and
+    /// The peers' table instead: `smooth`, `exact`, `yan16` (rates 1, 2, 4) and
     /// `wu25` (σr = 0 at cluster thresholds θ = 0 and the default 0.004, and with roughness) at 512² and 2048², errors against `exact`.
     #[arg(long, conflicts_with_all = ["quick", "stability"])]
     pub peers: bool,

@@ -32,10 +32,10 @@ pub enum Method {
     /// `exact` with least-squares linear patches for nodes whose residual, weighted by their
     /// share of the footprint, is under a threshold (level of detail).
     Lod,
-    /// Yan et al. 2016's position-normal Gaussian elements (a peer's method, issue 13).
+    /// Yan et al. 2016's position-normal Gaussian elements (a peer's method, for comparison).
     Yan16,
     /// Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
-    /// method, issue 13).
+    /// method, for comparison).
     Wu25,
 }
 

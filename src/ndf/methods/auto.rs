@@ -5,16 +5,14 @@
 //! `max_s |D_method(s) − D(s)| / max_s D(s)`: the worst absolute deviation over all half
 //! vectors, relative to the footprint's peak `D`. The default tolerance is 1 %.
 //!
-//! **Levels.** Per query, the cheapest of three: `smooth` (O(1)) when it is provably within
-//! the tolerance (below); else `lod` ([`crate::ndf::lod`]) with its per-query error estimate
-//! capped — patches are taken, coarse nodes before fine ones, while
-//! `3 · √Σ (w·(r/σr)²)² ≤ tolerance` (the factor is [`crate::ndf::lod::ESTIMATE_TO_ERROR`],
-//! an upper envelope of realised error per unit estimate on the bench workloads; the
-//! patches' errors add like independent ones) and no patch's estimate exceeds a quarter of
-//! the budget; where no patch fits this is `exact`.
-//! The estimate is validated in `tests/ndf_lod.rs`: realised error within the tolerance on
-//! ≥ 95 % of a workload's queries over the four procedural maps, and a 100× looser budget
-//! fails the same check. Footprints wider than [`MAX_FOOTPRINT_SIGMA`] texels (and not
+//! **Levels.** Per query, the cheaper of two: `smooth` (O(1)) when it is provably within
+//! the tolerance (below); else the accurate method the registry builds it with, `exact`
+//! within the tolerance ([`crate::ndf::exact::TriangleEvaluator::within_tolerance`]:
+//! cut-offs from the tolerance, triangles with a narrow normal range as moment-matched
+//! Gaussian lobes, footprints uniform over a wrap map's period integrated over one period).
+//! The realised error is validated in `tests/ndf_lod.rs`: within the tolerance on ≥ 95 %
+//! of a workload's queries over the four procedural maps, and a 100× looser budget fails
+//! the same check. Footprints wider than [`MAX_FOOTPRINT_SIGMA`] texels (and not
 //! periodised-uniform) fall back to `smooth`, counted in [`AutoEvaluator::capped_queries`].
 //!
 //! **Smooth's criterion.** Let `B` be the axis box of every normal the query can see: the
@@ -81,8 +79,8 @@ const STENCIL_REACH: i64 = 2;
 pub enum AutoChoice {
     /// The moment-matched Gaussian (`smooth`).
     Smooth,
-    /// The accurate method (`lod` within the tolerance budget, which is `exact` where no
-    /// patch fits).
+    /// The accurate method `auto` was built with (the registry's: `exact` within the
+    /// tolerance).
     Accurate,
     /// `smooth` because the footprint is beyond the work cap ([`MAX_FOOTPRINT_SIGMA`]).
     Capped,
