@@ -10,7 +10,7 @@ use super::fresnel::ComplexIor;
 use super::microfacet::{Distribution, Microfacet};
 use super::plastic::Plastic;
 use crate::ndf::method::{self, Method, MethodOptions};
-use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery, Texel};
+use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery};
 use glam::{DMat2, DVec2, DVec3};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -162,16 +162,9 @@ pub fn roughness_gaussian(d: DVec2, sigma: f64) -> f64 {
 /// `α² = mean_valid(tan²θ) + 2σr²` (each of the two slope axes gets variance σr² from
 /// `G_r`). 0-texel maps and all-⊥ maps give `α = √2 σr`.
 pub fn equivalent_alpha(map: &NormalMap, sigma_r: f64) -> f64 {
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    for t in map.texels() {
-        if let Texel::Valid([s, t]) = t {
-            let r2 = (s as f64).powi(2) + (t as f64).powi(2);
-            sum += r2 / (1.0 - r2).max(1e-12);
-            n += 1;
-        }
-    }
-    let mean = if n > 0 { sum / n as f64 } else { 0.0 };
-    (mean + 2.0 * sigma_r * sigma_r).sqrt().max(1e-4)
+    (map.mean_squared_slope() + 2.0 * sigma_r * sigma_r)
+        .sqrt()
+        .max(1e-4)
 }
 
 impl GlintConductor {

@@ -6,9 +6,10 @@
 
 use std::path::Path;
 
-use super::oiio::{read_image_from, Image, ImageSource, MAX_IMAGE_VALUES};
+use super::oiio::{read_image_from, read_image_rows, ImageSource, MAX_IMAGE_VALUES};
 use super::IoError;
 use crate::ndf::height::normals_from_height;
+use crate::ndf::normal_map::{decode_normal, CompactBuilder};
 use crate::ndf::{Addressing, NormalMap, NormalMapError};
 
 /// How stored channel values become normal components.
@@ -41,9 +42,9 @@ fn map_error(path: &Path, e: NormalMapError) -> IoError {
 }
 
 /// Colour channels of an image (all but alpha) and their indices, at most three.
-fn colour_channels(image: &Image) -> Vec<usize> {
-    (0..image.channels)
-        .filter(|&c| Some(c) != image.alpha_channel)
+fn colour_channels(channels: usize, alpha_channel: Option<usize>) -> Vec<usize> {
+    (0..channels)
+        .filter(|&c| Some(c) != alpha_channel)
         .take(3)
         .collect()
 }
@@ -65,37 +66,46 @@ pub fn load_normal_map_from(
     options: &NormalMapOptions,
 ) -> Result<NormalMap, IoError> {
     let path = &source.label();
-    let image = read_image_from(source, MAX_IMAGE_VALUES)?;
-    let colour = colour_channels(&image);
-    if colour.len() < 2 {
-        return Err(IoError::TooFewChannels {
-            path: path.to_path_buf(),
-            channels: colour.len(),
-            alpha: image.alpha_channel.is_some(),
-        });
-    }
-    let unorm = match options.encoding {
-        Encoding::Auto => image.format.is_unsigned_integer(),
-        Encoding::Unorm => true,
-        Encoding::Signed => false,
-    };
-    let decode = |c: f32| if unorm { 2.0 * c - 1.0 } else { c };
-    let y_sign = if options.flip_y { -1.0 } else { 1.0 };
-    let normals: Vec<[f32; 3]> = image
-        .pixels
-        .chunks_exact(image.channels)
-        .map(|px| {
+    // Rows stream from the file into the compact storage: no full-image float copy.
+    let mut builder: Option<CompactBuilder> = None;
+    let mut texels = Vec::new();
+    let info = read_image_rows(source, MAX_IMAGE_VALUES, |info, _, rows| {
+        let colour = colour_channels(info.channels, info.alpha_channel);
+        if colour.len() < 2 {
+            return Err(IoError::TooFewChannels {
+                path: path.to_path_buf(),
+                channels: colour.len(),
+                alpha: info.alpha_channel.is_some(),
+            });
+        }
+        let unorm = match options.encoding {
+            Encoding::Auto => info.format.is_unsigned_integer(),
+            Encoding::Unorm => true,
+            Encoding::Signed => false,
+        };
+        let decode = |c: f32| if unorm { 2.0 * c - 1.0 } else { c };
+        let y_sign = if options.flip_y { -1.0 } else { 1.0 };
+        texels.clear();
+        texels.extend(rows.chunks_exact(info.channels).map(|px| {
             let x = decode(px[colour[0]]);
             let y = y_sign * decode(px[colour[1]]);
             let z = match colour.get(2) {
                 Some(&c) => decode(px[c]),
                 None => (1.0 - x * x - y * y).max(0.0).sqrt(),
             };
-            [x, y, z]
-        })
-        .collect();
-    NormalMap::from_normals(image.width, image.height, &normals, options.addressing)
-        .map_err(|e| map_error(path, e))
+            decode_normal([x, y, z])
+        }));
+        builder
+            .get_or_insert_with(|| CompactBuilder::new(info.width, info.height))
+            .push_rows(&texels);
+        Ok(())
+    })?;
+    match builder {
+        Some(b) => Ok(b.finish(options.addressing)),
+        // No rows: an empty image, refused as the map constructors refuse it.
+        None => NormalMap::from_normals(info.width, info.height, &[], options.addressing)
+            .map_err(|e| map_error(path, e)),
+    }
 }
 
 /// Loads a height map and converts it with [`normals_from_height`] (central differences;
@@ -124,7 +134,10 @@ pub fn load_height_map_from(
         });
     }
     let image = read_image_from(source, MAX_IMAGE_VALUES)?;
-    let channel = colour_channels(&image).first().copied().unwrap_or(0);
+    let channel = colour_channels(image.channels, image.alpha_channel)
+        .first()
+        .copied()
+        .unwrap_or(0);
     let heights: Vec<f32> = image
         .pixels
         .chunks_exact(image.channels)

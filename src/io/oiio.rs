@@ -263,6 +263,54 @@ pub fn read_image_limited(path: &Path, max_values: usize) -> Result<Image, IoErr
 
 /// [`read_image_limited`] from a file or from bytes in memory.
 pub fn read_image_from(source: ImageSource<'_>, max_values: usize) -> Result<Image, IoError> {
+    let path = source.label();
+    let mut pixels: Vec<f32> = Vec::new();
+    // The buffer grows chunk by chunk: a header that claims more than the file holds fails
+    // on the first missing chunk instead of taking memory for the whole claim.
+    let info = read_image_rows(source, max_values, |info, _, rows| {
+        pixels
+            .try_reserve_exact(rows.len())
+            .map_err(|_| IoError::Unsupported {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{}×{}×{} floats do not fit in memory",
+                    info.width, info.height, info.channels
+                ),
+            })?;
+        pixels.extend_from_slice(rows);
+        Ok(())
+    })?;
+    Ok(Image {
+        width: info.width,
+        height: info.height,
+        channels: info.channels,
+        alpha_channel: info.alpha_channel,
+        pixels,
+        format: info.format,
+    })
+}
+
+/// What [`read_image_rows`] reads: an [`Image`] without its pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageInfo {
+    pub width: usize,
+    pub height: usize,
+    pub channels: usize,
+    /// Index of the alpha channel, if the file marks one.
+    pub alpha_channel: Option<usize>,
+    /// The pixel type stored in the file.
+    pub format: PixelFormat,
+}
+
+/// [`read_image_from`] without holding the image: calls `rows(info, first_row, values)` for
+/// consecutive bands of rows from the top (`values` row-major, all channels as `f32`, about
+/// 4 MiB at a time; whole tiles for tiled files), with the same checks. An error from
+/// `rows` stops the read and is returned.
+pub fn read_image_rows(
+    source: ImageSource<'_>,
+    max_values: usize,
+    mut rows: impl FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
+) -> Result<ImageInfo, IoError> {
     let max_values = max_values.min(MAX_IMAGE_VALUES);
     let path = &source.label();
     let not_readable = |message: String| IoError::NotReadable {
@@ -278,35 +326,43 @@ pub fn read_image_from(source: ImageSource<'_>, max_values: usize) -> Result<Ima
         alpha,
         format,
     } = header;
-    // Rows are read in chunks of about `READ_CHUNK_VALUES` (whole tiles for tiled files), the
-    // buffer growing with each: a header that claims more than the file holds fails on the
-    // first missing chunk instead of taking memory for the whole claim.
+    let info = ImageInfo {
+        width,
+        height,
+        channels,
+        alpha_channel: usize::try_from(alpha).ok().filter(|&a| a < channels),
+        format: PixelFormat::from_code(format),
+    };
     let row_values = width * channels;
     // SAFETY: `input.0` is open.
     let tile = unsafe { glints_oiio_tile_height(input.0) }.max(1) as usize;
     let chunk_rows = (READ_CHUNK_VALUES / row_values).max(1).div_ceil(tile) * tile;
     let mut err = [0u8; ERR_CAP];
-    let mut pixels: Vec<f32> = Vec::new();
+    let mut chunk: Vec<f32> = Vec::new();
     let mut row = 0;
     while row < height {
         let end = (row + chunk_rows).min(height);
         let len = (end - row) * row_values;
-        pixels
-            .try_reserve_exact(len)
-            .map_err(|_| IoError::Unsupported {
-                path: path.to_path_buf(),
-                message: format!("{width}×{height}×{channels} floats do not fit in memory"),
-            })?;
-        let start = pixels.len();
-        pixels.resize(start + len, 0.0);
-        // SAFETY: `input.0` is open; `pixels[start..]` holds exactly `len` floats; `err`
-        // holds `ERR_CAP` bytes.
+        if chunk.len() < len {
+            chunk
+                .try_reserve_exact(len - chunk.len())
+                .map_err(|_| IoError::Unsupported {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "{} rows of {width}×{channels} floats do not fit in memory",
+                        end - row
+                    ),
+                })?;
+        }
+        chunk.resize(len, 0.0);
+        // SAFETY: `input.0` is open; `chunk` holds exactly `len` floats; `err` holds
+        // `ERR_CAP` bytes.
         let code = unsafe {
             glints_oiio_read_rows(
                 input.0,
                 row as i64,
                 end as i64,
-                pixels[start..].as_mut_ptr(),
+                chunk.as_mut_ptr(),
                 len,
                 err.as_mut_ptr().cast(),
                 ERR_CAP,
@@ -320,18 +376,11 @@ pub fn read_image_from(source: ImageSource<'_>, max_values: usize) -> Result<Ima
                 msg
             }));
         }
+        rows(&info, row, &chunk[..len])?;
         row = end;
     }
     drop(input);
-    let alpha_channel = usize::try_from(alpha).ok().filter(|&a| a < channels);
-    Ok(Image {
-        width,
-        height,
-        channels,
-        alpha_channel,
-        pixels,
-        format: PixelFormat::from_code(format),
-    })
+    Ok(info)
 }
 
 /// `(width, height, channels)` of the image [`read_image`] would read from `path`, from its

@@ -115,7 +115,11 @@ enum Storage {
 /// The structures derived from one map, each held weakly (it lives while an evaluator holds
 /// it), keyed by type and a key of its own (e.g. the subdivision).
 #[derive(Default)]
-struct Derived(Mutex<Vec<DerivedEntry>>);
+struct Derived {
+    entries: Mutex<Vec<DerivedEntry>>,
+    /// [`NormalMap::mean_squared_slope`], once computed.
+    mean_squared_slope: std::sync::OnceLock<f64>,
+}
 
 /// One derived structure: its type, its key and a weak reference to it.
 type DerivedEntry = (TypeId, u64, Weak<dyn Any + Send + Sync>);
@@ -320,9 +324,46 @@ impl NormalMap {
         }
     }
 
+    /// The mean over valid texels of `tan²θ = |n_xy|² / n_z²` (0 with no valid texel):
+    /// the squared RMS slope the smooth baselines and lobe widths use. Computed once per map
+    /// (every texel, in parallel) and kept.
+    pub fn mean_squared_slope(&self) -> f64 {
+        *self.derived.mean_squared_slope.get_or_init(|| {
+            use rayon::prelude::*;
+            let rows = BLOCK.max(1);
+            // Per band in parallel, summed in band order (the same bits on any thread count).
+            let bands: Vec<(f64, usize)> = (0..self.height.div_ceil(rows))
+                .into_par_iter()
+                .map(|band| {
+                    let (mut sum, mut n) = (0.0f64, 0usize);
+                    for j in band * rows..((band + 1) * rows).min(self.height) {
+                        for i in 0..self.width {
+                            if let Texel::Valid([s, t]) = self.texel_at(i, j) {
+                                let r2 = (s as f64).powi(2) + (t as f64).powi(2);
+                                sum += r2 / (1.0 - r2).max(1e-12);
+                                n += 1;
+                            }
+                        }
+                    }
+                    (sum, n)
+                })
+                .collect();
+            let (sum, n) = bands.iter().fold((0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+            if n > 0 {
+                sum / n as f64
+            } else {
+                0.0
+            }
+        })
+    }
+
     /// How many derived structures are alive (held by some evaluator).
     pub fn derived_count(&self) -> usize {
-        let list = self.derived.0.lock().unwrap_or_else(|e| e.into_inner());
+        let list = self
+            .derived
+            .entries
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         list.iter().filter(|e| e.2.strong_count() > 0).count()
     }
 
@@ -342,7 +383,12 @@ impl NormalMap {
                 .find_map(|e| e.2.upgrade())
                 .and_then(|a| a.downcast::<T>().ok())
         };
-        let lock = || self.derived.0.lock().unwrap_or_else(|e| e.into_inner());
+        let lock = || {
+            self.derived
+                .entries
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+        };
         if let Some(found) = find(&mut lock()) {
             return found;
         }
