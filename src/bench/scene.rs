@@ -562,7 +562,7 @@ pub fn run_scene_bench(
             path.display()
         ));
     }
-    eprintln!("setup exact: {exact_setup:.2} s");
+    eprintln!("setup exact: {exact_setup:.2} s ({})", desc.setup);
     // Per size: the exact render (the reference), its summary, and the glint-pixel mask.
     let mut references = Vec::new();
     for &size in sizes {
@@ -593,7 +593,7 @@ pub fn run_scene_bench(
             None
         } else {
             let (desc, scene, secs) = setup(path, method, &device)?;
-            eprintln!("setup {method}: {secs:.2} s");
+            eprintln!("setup {method}: {secs:.2} s ({})", desc.setup);
             Some((desc, scene, secs))
         };
         for (k, &size) in sizes.iter().enumerate() {

@@ -848,7 +848,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                     let n = [cv.n[tri[0]], cv.n[tri[1]], cv.n[tri[2]]];
                     if let Some((slo, shi)) = s_box {
                         let (lo, hi) = normal_box(&n);
-                        if !boxes_meet(lo, hi, slo, shi) {
+                        if !boxes_meet(lo, hi, slo, shi) || !triangle_meets_box(&n, slo, shi) {
                             continue;
                         }
                     }
