@@ -523,8 +523,10 @@ fn wu25_lod_threshold_zero_is_the_manifold_bit_for_bit() {
 
 /// The cluster LOD at the default θ = 0.004 on 128² bumps and scratches at σ = 24 texels:
 /// total-variation distance of `∫_bin D₀` (8×8 bins) to the no-LOD manifold and the work
-/// (triangles tested + clusters evaluated). Measured TV 0.068 (bumps) and 0.207 (scratches)
-/// with 14.6× and 19.6× less work; asserted TV < 0.12 and < 0.3, work ≥ 10× less. At σ = 1
+/// (triangles tested + clusters evaluated; the plain walk tests only triangles whose normal
+/// image meets the bin). Measured TV 0.067 (bumps) and 0.213 (scratches) with 4.5× and
+/// 1.1× less work (the plain walk already skips most of the scratches' flat triangles);
+/// asserted TV < 0.12 and < 0.3, bumps' work ≥ 3× less, scratches' no more. At σ = 1
 /// (θσuσv = 0.004) no cluster qualifies (TV 0, work 1.0×). Control: flakes are flat
 /// inside, a delta per flake that the manifold drops, while the clusters spanning flake
 /// borders have a residual and spread that mass: measured TV 0.272 (15.2× less work),
@@ -554,11 +556,11 @@ fn wu25_cluster_lod_error_and_work_at_large_footprints() {
     let (bumps, bumps_factor) = measure(SurfaceKind::Bumps, 24.0);
     let (scratches, scratches_factor) = measure(SurfaceKind::Scratches, 24.0);
     assert!(
-        bumps < 0.12 && bumps_factor >= 10.0,
+        bumps < 0.12 && bumps_factor >= 3.0,
         "{bumps} {bumps_factor}"
     );
     assert!(
-        scratches < 0.3 && scratches_factor >= 10.0,
+        scratches < 0.3 && scratches_factor >= 1.0,
         "{scratches} {scratches_factor}"
     );
     let (small, small_factor) = measure(SurfaceKind::Bumps, 1.0);

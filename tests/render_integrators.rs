@@ -644,11 +644,29 @@ fn sky_demo_as_documented() {
         .collect();
     // (At 4×3 pixels a footprint exceeds auto's work cap, which is warned about too.)
     let printed = String::from_utf8(out.stderr).unwrap();
-    let lights: Vec<&str> = printed
-        .lines()
-        .filter(|l| l.starts_with("glints: light"))
-        .collect();
-    assert_eq!(lights, shown);
+    fn pick<'a>(lines: impl IntoIterator<Item = &'a str>, prefix: &str) -> Vec<&'a str> {
+        lines
+            .into_iter()
+            .filter(|l| l.starts_with(prefix))
+            .collect()
+    }
+    assert_eq!(
+        pick(printed.lines(), "glints: light"),
+        pick(shown.iter().copied(), "glints: light")
+    );
+    // The setup stages, their seconds (the last two words) aside.
+    let stages = |lines: Vec<&str>| -> Vec<String> {
+        lines
+            .iter()
+            .map(|l| l.rsplitn(3, ' ').nth(2).unwrap_or(l).to_string())
+            .collect()
+    };
+    let printed_setup = stages(pick(printed.lines(), "glints: setup: "));
+    assert!(!printed_setup.is_empty());
+    assert_eq!(
+        printed_setup,
+        stages(pick(shown.iter().copied(), "glints: setup: "))
+    );
 }
 
 /// `glints render --verbose` prints one line per light saying how it is estimated, as
@@ -690,7 +708,27 @@ fn verbose_states_each_lights_estimator() {
     };
     let text = run(true);
     eprintln!("{text}");
-    let lines: Vec<&str> = text.lines().collect();
+    // The setup stages come first: each map made, each glint material, Embree.
+    let setup: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("glints: setup: "))
+        .collect();
+    assert!(
+        setup.len() >= 3
+            && setup[0].starts_with("glints: setup: map ")
+            && setup
+                .iter()
+                .any(|l| l.starts_with("glints: setup: material "))
+            && setup
+                .last()
+                .unwrap()
+                .starts_with("glints: setup: Embree scene "),
+        "{setup:?}"
+    );
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.starts_with("glints: setup: "))
+        .collect();
     let expect = [
         "glints: light 0: point light: light sampling with D (a delta light)",
         "glints: light 1: directional light, angular radius 0.270°: light sampling with D at σr \

@@ -387,8 +387,20 @@ fn scene_totals_and_the_lens_are_bounded() {
         e.contains("triangles together") && e.contains("objects[6]"),
         "{e}"
     );
-    // Five 8192² procedural maps: over 2^28 texels together.
+    // Five 8192² procedural maps (five seeds): over 2^28 texels together.
     let maps: String = (0..5)
+        .map(|i| {
+            format!(
+                "[materials.m{i}]\ntype = \"glint\"\nmetal = \"gold\"\n\
+                 procedural = {{ kind = \"bumps\", size = 8192, seed = {i} }}\n"
+            )
+        })
+        .collect();
+    let e = err(&format!("{GOOD}{maps}"));
+    assert!(e.contains("texels together"), "{e}");
+    // One source shared by five materials is one map, counted once (and then generated:
+    // validate only, so nothing is built).
+    let shared: String = (0..5)
         .map(|i| {
             format!(
                 "[materials.m{i}]\ntype = \"glint\"\nmetal = \"gold\"\n\
@@ -396,8 +408,8 @@ fn scene_totals_and_the_lens_are_bounded() {
             )
         })
         .collect();
-    let e = err(&format!("{GOOD}{maps}"));
-    assert!(e.contains("texels together"), "{e}");
+    glints::scene::file::validate(&format!("{GOOD}{shared}"), Path::new("."))
+        .expect("one shared 8192² source is within the cap");
     // An aperture of 1e20 aborted in Embree.
     let e = err(&GOOD.replace(
         "look_at = [0, 0, 0]",

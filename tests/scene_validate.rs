@@ -129,12 +129,15 @@ fn map_texels_are_totalled_from_headers_before_loading() {
     // refused as corrupt on its header already.)
     let dir = tempfile::tempdir().unwrap();
     let big = png_header_padded(9000, 9000, 2, 10_000);
-    std::fs::write(dir.path().join("big.png"), big).unwrap();
+    // Four files: one file shared by several materials is one map, counted once.
+    for i in 0..4 {
+        std::fs::write(dir.path().join(format!("big{i}.png")), &big).unwrap();
+    }
     let with_maps = |n: usize| {
         let mut text = GOOD.to_string();
         for i in 0..n {
             text.push_str(&format!(
-                "\n[materials.m{i}]\ntype = \"glint\"\nmetal = \"gold\"\nnormal_map = \"big.png\"\n"
+                "\n[materials.m{i}]\ntype = \"glint\"\nmetal = \"gold\"\nnormal_map = \"big{i}.png\"\n"
             ));
         }
         text

@@ -84,7 +84,8 @@ pub struct RenderArgs {
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
-    /// Before rendering, print a few plain lines on stderr: how each light is estimated
+    /// Before rendering, print a few plain lines on stderr: the setup stages (each map made,
+    /// each glint material's evaluators, the Embree scene) and how each light is estimated
     /// (light sampling with D, MIS or BSDF sampling without D, per light and glint
     /// material; docs/sampling.md).
     #[arg(short, long)]
