@@ -850,6 +850,15 @@ const char *glints_error_name(uint32_t code);
 void glints_set_error_callback(GlintsErrorCallback callback, void *user);
 
 /**
+ * Bounds the memory the normal index (what `exact` and `auto` prune with) keeps, for every
+ * map and material in the process, to `bytes`; `UINT64_MAX` (the default) for no bound.
+ * Tiles kept already stay; beyond the budget, index tiles are built for the query that
+ * needs them and dropped: the same answers, slower (about 50 µs per tile of 16×16 texels a
+ * query touches). Safe to call at any time from any thread. Returns the bytes kept now.
+ */
+uint64_t glints_set_index_memory_budget(uint64_t bytes);
+
+/**
  * Fills `out_desc` with the defaults: method exact, `sigma_r` = 0.01, subdivision 4,
  * `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
  * on, no base, tiling 1 × 1.

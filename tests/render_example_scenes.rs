@@ -136,3 +136,33 @@ intensity = 30
     let err = run_render(&a).unwrap_err();
     assert!(err.contains("lod threshold"), "{err}");
 }
+
+/// `--index-memory 0` (no index tile kept) renders the same image as no bound: tiles are
+/// rebuilt per query instead.
+#[test]
+fn index_memory_flag_bounds_the_index_and_keeps_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");
+    let render = |name: &str, index_memory: Option<f64>| {
+        let out = dir.path().join(format!("{name}.exr"));
+        let a = RenderArgs {
+            index_memory,
+            width: Some(32),
+            height: Some(24),
+            ..args(scene.clone(), out.clone())
+        };
+        run_render(&a).unwrap();
+        exr_pixels(&out)
+    };
+    let bounded = render("bounded", Some(0.0));
+    glints::ndf::map::index::set_index_memory_budget(usize::MAX);
+    let free = render("free", None);
+    assert_eq!(bounded, free);
+    assert!(free.iter().any(|&v| v > 0.0));
+    let bad = RenderArgs {
+        index_memory: Some(-1.0),
+        ..args(scene.clone(), dir.path().join("bad.exr"))
+    };
+    let err = run_render(&bad).unwrap_err();
+    assert!(err.contains("--index-memory"), "{err}");
+}

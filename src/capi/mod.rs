@@ -117,3 +117,17 @@ pub extern "C" fn glints_set_error_callback(callback: GlintsErrorCallback, user:
         error::set_callback(callback, user)
     })
 }
+
+/// Bounds the memory the normal index (what `exact` and `auto` prune with) keeps, for every
+/// map and material in the process, to `bytes`; `UINT64_MAX` (the default) for no bound.
+/// Tiles kept already stay; beyond the budget, index tiles are built for the query that
+/// needs them and dropped: the same answers, slower (about 50 µs per tile of 16×16 texels a
+/// query touches). Safe to call at any time from any thread. Returns the bytes kept now.
+#[no_mangle]
+pub extern "C" fn glints_set_index_memory_budget(bytes: u64) -> u64 {
+    guard_value("glints_set_index_memory_budget", 0, || {
+        use crate::ndf::map::index;
+        index::set_index_memory_budget(usize::try_from(bytes).unwrap_or(usize::MAX));
+        index::index_memory_kept() as u64
+    })
+}

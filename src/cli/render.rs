@@ -81,6 +81,11 @@ pub struct RenderArgs {
     /// Worker threads, at most 256 (default 0: one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Memory the normal index (exact's and auto's pruning) may keep, MB, for all maps
+    /// together (default: no bound). Beyond it, index tiles are rebuilt per query: the same
+    /// image, slower.
+    #[arg(long, value_name = "MB")]
+    pub index_memory: Option<f64>,
     /// No progress bar or summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -140,6 +145,7 @@ impl Default for RenderArgs {
             integrator: None,
             max_depth: None,
             threads: 0,
+            index_memory: None,
             quiet: false,
             verbose: false,
             compare_smooth: false,
@@ -206,6 +212,14 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     let first = args.frames.map(|f| f.start);
     for p in [&args.output, &png] {
         check_writable(&named(p, first)).map_err(|e| e.to_string())?;
+    }
+    if let Some(mb) = args.index_memory {
+        if !(mb.is_finite() && mb >= 0.0) {
+            return Err(format!(
+                "--index-memory must be a finite number of MB ≥ 0, got {mb}"
+            ));
+        }
+        crate::ndf::map::index::set_index_memory_budget((mb * 1e6).min(usize::MAX as f64) as usize);
     }
     let start = std::time::Instant::now();
     let (mut desc, animation): (SceneDesc, Option<Animation>) = match &args.scene {

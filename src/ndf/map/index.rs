@@ -20,13 +20,66 @@
 //!
 //! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
 //! tree: about 50 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
-//! in parallel. About 7 bytes per cell once built (29 MB for a 2048² map).
+//! in parallel. About 7.5 bytes per cell once built (31.5 MB for a 2048² map).
+//!
+//! **Budget.** The tiles every index in the process keeps are bounded by
+//! [`set_index_memory_budget`] (default: unbounded). A tile built while the budget is spent
+//! is used for the query that built it and dropped, so queries there stay correct and pay
+//! the build again (about 50 µs per tile touched); kept tiles are never evicted.
 
 use crate::ndf::mesh::{CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
+
+/// Bytes of index tiles the process may keep ([`set_index_memory_budget`]).
+static BUDGET: AtomicUsize = AtomicUsize::new(usize::MAX);
+/// Bytes of index tiles kept by every live index.
+static KEPT: AtomicUsize = AtomicUsize::new(0);
+
+/// Bounds the bytes of normal-index tiles the whole process keeps (every map, every
+/// material); `usize::MAX` (the default) for no bound. Tiles kept already stay; beyond the
+/// budget, tiles are built per query and dropped (same answers, slower).
+pub fn set_index_memory_budget(bytes: usize) {
+    BUDGET.store(bytes, Ordering::Relaxed);
+}
+
+/// The budget [`set_index_memory_budget`] set, bytes.
+pub fn index_memory_budget() -> usize {
+    BUDGET.load(Ordering::Relaxed)
+}
+
+/// Bytes of normal-index tiles kept by every live index in the process.
+pub fn index_memory_kept() -> usize {
+    KEPT.load(Ordering::Relaxed)
+}
+
+/// Takes `bytes` from the budget; false (nothing taken) when they do not fit.
+fn reserve(bytes: usize) -> bool {
+    let budget = BUDGET.load(Ordering::Relaxed);
+    KEPT.fetch_update(Ordering::AcqRel, Ordering::Acquire, |kept| {
+        kept.checked_add(bytes).filter(|&k| k <= budget)
+    })
+    .is_ok()
+}
+
+/// A tile a query reads: kept by the index, or built for this query alone.
+enum TileRef<'a> {
+    Kept(&'a Tile),
+    Transient(Tile),
+}
+
+impl std::ops::Deref for TileRef<'_> {
+    type Target = Tile;
+    fn deref(&self) -> &Tile {
+        match self {
+            TileRef::Kept(t) => t,
+            TileRef::Transient(t) => t,
+        }
+    }
+}
 
 /// Cells per tile side.
 pub const TILE: usize = 16;
@@ -148,6 +201,19 @@ impl Tile {
     }
 }
 
+impl Drop for NormalIndex {
+    /// Returns its kept tiles' bytes to the budget.
+    fn drop(&mut self) {
+        let kept: usize = self
+            .store
+            .iter()
+            .filter_map(|t| t.get())
+            .map(Tile::memory_bytes)
+            .sum();
+        KEPT.fetch_sub(kept, Ordering::AcqRel);
+    }
+}
+
 /// The position–normal index of one mesh (see the module docs).
 #[derive(Debug)]
 pub struct NormalIndex {
@@ -183,11 +249,32 @@ impl NormalIndex {
         }
     }
 
-    /// Builds every tile not built yet (parallel).
+    /// Builds every tile not built yet (parallel), keeping those the budget allows.
     pub fn build_all(&self) {
-        self.store.par_iter().enumerate().for_each(|(t, slot)| {
-            slot.get_or_init(|| self.build_tile(t % self.tiles[0], t / self.tiles[0]));
+        (0..self.store.len()).into_par_iter().for_each(|t| {
+            self.tile(t % self.tiles[0], t / self.tiles[0]);
         });
+    }
+
+    /// Tile `(tx, ty)`: the kept one, else built now and kept if the budget allows.
+    fn tile(&self, tx: usize, ty: usize) -> TileRef<'_> {
+        let slot = &self.store[ty * self.tiles[0] + tx];
+        if let Some(t) = slot.get() {
+            return TileRef::Kept(t);
+        }
+        let tile = self.build_tile(tx, ty);
+        let bytes = tile.memory_bytes();
+        if !reserve(bytes) {
+            return TileRef::Transient(tile);
+        }
+        match slot.set(tile) {
+            Ok(()) => {}
+            // Another query kept it first: give the bytes back.
+            Err(_) => {
+                KEPT.fetch_sub(bytes, Ordering::AcqRel);
+            }
+        }
+        TileRef::Kept(slot.get().expect("the slot was just set"))
     }
 
     /// The mesh the index covers.
@@ -200,7 +287,7 @@ impl NormalIndex {
         (self.cell_origin, self.cells)
     }
 
-    /// Heap bytes of the tiles built so far.
+    /// Heap bytes of the tiles kept so far.
     pub fn memory_bytes(&self) -> usize {
         self.store.len() * std::mem::size_of::<OnceLock<Tile>>()
             + self
@@ -276,8 +363,7 @@ impl NormalIndex {
                 if !footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
                     continue;
                 }
-                let tile =
-                    self.store[ty * self.tiles[0] + tx].get_or_init(|| self.build_tile(tx, ty));
+                let tile = self.tile(tx, ty);
                 let Some(q) = tile.quantise_query(s_lo, s_hi) else {
                     continue;
                 };
