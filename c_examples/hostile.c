@@ -281,6 +281,16 @@ static void queries(GlintsMaterial *m) {
     TRUE(far_code == GLINTS_OK ? (isfinite(v) && v >= 0.0) : glints_last_error_message()[0] != 0);
     OK(glints_material_eval_pndf(m, &fp, h, &v));
     TRUE(isfinite(v) && v > 0.0);
+    /* No index memory at all (and any value, even 0): the same answer, tiles rebuilt per
+       query; UINT64_MAX lifts the bound again. */
+    {
+        double bounded = -1.0;
+        glints_set_index_memory_budget(0);
+        OK(glints_material_eval_pndf(m, &fp, h, &bounded));
+        TRUE(bounded == v);
+        glints_set_index_memory_budget(UINT64_MAX);
+        TRUE(glints_set_index_memory_budget(UINT64_MAX) > 0);
+    }
 
     EXPECT(glints_material_eval_brdf(m, &fp, NULL, wo, rgb), NUL, "wi");
     EXPECT(glints_material_eval_brdf(m, &fp, wi, NULL, rgb), NUL, "wo");

@@ -18,7 +18,7 @@
 //! map edge nothing is dropped.
 
 use crate::ndf::mesh::{CellVertices, MeshView};
-use crate::ndf::normal_map::{Addressing, NormalMap};
+use crate::ndf::normal_map::NormalMap;
 use glam::DVec2;
 use rayon::prelude::*;
 use std::ops::Deref;
@@ -42,17 +42,13 @@ struct Level {
     bounds: Vec<Bounds>,
 }
 
+use crate::ndf::map::index::CellGrid;
 pub use crate::ndf::map::index::TexelBoxTest;
 
 /// The min–max quadtree of one mesh.
 #[derive(Clone, Debug)]
 pub struct Hierarchy {
-    /// Index of the first cell per axis (0 for wrap; −2 for clamp, whose first and last
-    /// cells are stretched to ±∞ along that axis).
-    cell_origin: [i64; 2],
-    /// Cells per axis.
-    cells: [usize; 2],
-    addressing: Addressing,
+    grid: CellGrid,
     levels: Vec<Level>,
 }
 
@@ -60,13 +56,8 @@ impl Hierarchy {
     /// Builds the tree for `mesh` (parallel over leaf rows).
     pub fn build<M: Deref<Target = NormalMap> + Sync>(mesh: &MeshView<M>) -> Self {
         let map = mesh.map();
-        let (w, h) = (map.width(), map.height());
-        let addressing = map.addressing();
-        let (cell_origin, cells) = match addressing {
-            Addressing::Wrap => ([0, 0], [w, h]),
-            // Cells −1..=W−1 cover the map; −2 and W are the constant outer ring.
-            Addressing::Clamp => ([-2, -2], [w + 3, h + 3]),
-        };
+        let grid = CellGrid::of(map);
+        let (cell_origin, cells) = (grid.origin, grid.cells);
         let k = mesh.subdiv();
         let nv = (k + 1) * (k + 1);
         let lw = cells[0].div_ceil(LEAF);
@@ -146,12 +137,7 @@ impl Hierarchy {
                 bounds,
             });
         }
-        Hierarchy {
-            cell_origin,
-            cells,
-            addressing,
-            levels,
-        }
+        Hierarchy { grid, levels }
     }
 
     /// Heap bytes held by the tree.
@@ -165,25 +151,7 @@ impl Hierarchy {
 
     /// First cell index and cell count per axis.
     pub fn cell_range(&self) -> ([i64; 2], [usize; 2]) {
-        (self.cell_origin, self.cells)
-    }
-
-    /// Texel-space extent `[lo, hi]` along one axis of cells `i0..i1` (relative indices);
-    /// clamp's outer ring reaches ±∞.
-    #[inline]
-    fn axis_extent(&self, axis: usize, i0: usize, i1: usize) -> (f64, f64) {
-        let o = self.cell_origin[axis];
-        let mut lo = (o + i0 as i64) as f64 + 0.5;
-        let mut hi = (o + i1 as i64) as f64 + 0.5;
-        if self.addressing == Addressing::Clamp {
-            if i0 == 0 {
-                lo = f64::NEG_INFINITY;
-            }
-            if i1 >= self.cells[axis] {
-                hi = f64::INFINITY;
-            }
-        }
-        (lo, hi)
+        (self.grid.origin, self.grid.cells)
     }
 
     /// Calls `visit(ci, cj)` for every cell (absolute index, before any periodic shift) whose
@@ -241,8 +209,8 @@ impl Hierarchy {
         let span = LEAF << level;
         let (i0, j0) = (x * span, y * span);
         (
-            [i0, (i0 + span).min(self.cells[0])],
-            [j0, (j0 + span).min(self.cells[1])],
+            [i0, (i0 + span).min(self.grid.cells[0])],
+            [j0, (j0 + span).min(self.grid.cells[1])],
         )
     }
 
@@ -273,8 +241,8 @@ impl Hierarchy {
                 continue;
             }
             let ([i0, i1], [j0, j1]) = self.node_cells(l as usize, x as usize, y as usize);
-            let (x0, x1) = self.axis_extent(0, i0, i1);
-            let (y0, y1) = self.axis_extent(1, j0, j1);
+            let (x0, x1) = self.grid.axis_extent(0, i0, i1);
+            let (y0, y1) = self.grid.axis_extent(1, j0, j1);
             let (lo, hi) = (DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift);
             if !footprint.meets(lo, hi) {
                 continue;
@@ -292,8 +260,8 @@ impl Hierarchy {
                 for j in j0..j1 {
                     for i in i0..i1 {
                         cell(
-                            self.cell_origin[0] + i as i64,
-                            self.cell_origin[1] + j as i64,
+                            self.grid.origin[0] + i as i64,
+                            self.grid.origin[1] + j as i64,
                         );
                     }
                 }

@@ -201,6 +201,70 @@ impl Tile {
     }
 }
 
+/// The mesh's cells as the pruning structures address them (DESIGN.md §2): a wrap map's
+/// `W × H` from cell 0; a clamp map's `(W + 3) × (H + 3)` from cell −2, its outer ring
+/// stretched to ±∞.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CellGrid {
+    /// Index of the first cell per axis.
+    pub origin: [i64; 2],
+    /// Cells per axis.
+    pub cells: [usize; 2],
+    pub addressing: Addressing,
+}
+
+impl CellGrid {
+    pub fn of(map: &NormalMap) -> Self {
+        let (w, h) = (map.width(), map.height());
+        let addressing = map.addressing();
+        let (origin, cells) = match addressing {
+            Addressing::Wrap => ([0, 0], [w, h]),
+            // Cells −1..=W−1 cover the map; −2 and W are the constant outer ring.
+            Addressing::Clamp => ([-2, -2], [w + 3, h + 3]),
+        };
+        CellGrid {
+            origin,
+            cells,
+            addressing,
+        }
+    }
+
+    /// Texel-space extent `[lo, hi]` along `axis` of the relative cells `i0..i1`; clamp's
+    /// outer ring reaches ±∞.
+    #[inline]
+    pub fn axis_extent(&self, axis: usize, i0: usize, i1: usize) -> (f64, f64) {
+        let o = self.origin[axis];
+        let mut lo = (o + i0 as i64) as f64 + 0.5;
+        let mut hi = (o + i1 as i64) as f64 + 0.5;
+        if self.addressing == Addressing::Clamp {
+            if i0 == 0 {
+                lo = f64::NEG_INFINITY;
+            }
+            if i1 >= self.cells[axis] {
+                hi = f64::INFINITY;
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The relative cells along `axis` whose extents (shifted by `shift`) may meet
+    /// `[lo, hi]`: at least one cell, the nearest, so clamp's stretched ring is never missed.
+    pub fn cell_span(&self, axis: usize, lo: f64, hi: f64, shift: f64) -> (usize, usize) {
+        let n = self.cells[axis] as i64;
+        let o = self.origin[axis];
+        let at = |x: f64| {
+            let c = (x - shift - 0.5).floor();
+            if c.is_nan() {
+                0
+            } else {
+                (c.clamp(-1e15, 1e15) as i64 - o).clamp(0, n - 1)
+            }
+        };
+        let (a, b) = (at(lo), at(hi));
+        (a as usize, b as usize + 1)
+    }
+}
+
 impl Drop for NormalIndex {
     /// Returns its kept tiles' bytes to the budget.
     fn drop(&mut self) {
@@ -218,33 +282,21 @@ impl Drop for NormalIndex {
 #[derive(Debug)]
 pub struct NormalIndex {
     mesh: MeshView<Arc<NormalMap>>,
-    /// Index of the first cell per axis (0 for wrap; −2 for clamp).
-    cell_origin: [i64; 2],
-    /// Cells per axis.
-    cells: [usize; 2],
+    grid: CellGrid,
     /// Tiles per axis.
     tiles: [usize; 2],
-    addressing: Addressing,
     store: Vec<OnceLock<Tile>>,
 }
 
 impl NormalIndex {
     /// The index of `mesh`; tiles are built on first touch.
     pub fn new(mesh: MeshView<Arc<NormalMap>>) -> Self {
-        let map = mesh.map();
-        let addressing = map.addressing();
-        let (cell_origin, cells) = match addressing {
-            Addressing::Wrap => ([0, 0], [map.width(), map.height()]),
-            // Cells −1..=W−1 cover the map; −2 and W are the constant outer ring.
-            Addressing::Clamp => ([-2, -2], [map.width() + 3, map.height() + 3]),
-        };
-        let tiles = [cells[0].div_ceil(TILE), cells[1].div_ceil(TILE)];
+        let grid = CellGrid::of(mesh.map());
+        let tiles = [grid.cells[0].div_ceil(TILE), grid.cells[1].div_ceil(TILE)];
         NormalIndex {
             mesh,
-            cell_origin,
-            cells,
+            grid,
             tiles,
-            addressing,
             store: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
         }
     }
@@ -284,7 +336,7 @@ impl NormalIndex {
 
     /// First cell index and cell count per axis.
     pub fn cell_range(&self) -> ([i64; 2], [usize; 2]) {
-        (self.cell_origin, self.cells)
+        (self.grid.origin, self.grid.cells)
     }
 
     /// Heap bytes of the tiles kept so far.
@@ -296,41 +348,6 @@ impl NormalIndex {
                 .filter_map(|t| t.get())
                 .map(Tile::memory_bytes)
                 .sum::<usize>()
-    }
-
-    /// Texel-space extent `[lo, hi]` along `axis` of the relative cells `i0..i1`; clamp's
-    /// outer ring reaches ±∞.
-    #[inline]
-    fn axis_extent(&self, axis: usize, i0: usize, i1: usize) -> (f64, f64) {
-        let o = self.cell_origin[axis];
-        let mut lo = (o + i0 as i64) as f64 + 0.5;
-        let mut hi = (o + i1 as i64) as f64 + 0.5;
-        if self.addressing == Addressing::Clamp {
-            if i0 == 0 {
-                lo = f64::NEG_INFINITY;
-            }
-            if i1 >= self.cells[axis] {
-                hi = f64::INFINITY;
-            }
-        }
-        (lo, hi)
-    }
-
-    /// The relative cells along `axis` whose extents (shifted by `shift`) may meet
-    /// `[lo, hi]`: at least one cell, the nearest, so clamp's stretched ring is never missed.
-    fn cell_span(&self, axis: usize, lo: f64, hi: f64, shift: f64) -> (usize, usize) {
-        let n = self.cells[axis] as i64;
-        let o = self.cell_origin[axis];
-        let at = |x: f64| {
-            let c = (x - shift - 0.5).floor();
-            if c.is_nan() {
-                0
-            } else {
-                (c.clamp(-1e15, 1e15) as i64 - o).clamp(0, n - 1)
-            }
-        };
-        let (a, b) = (at(lo), at(hi));
-        (a as usize, b as usize + 1)
     }
 
     /// Calls `visit(ci, cj)` (absolute cell indices, before the periodic `shift`) for every
@@ -349,17 +366,17 @@ impl NormalIndex {
             return;
         }
         let (blo, bhi) = footprint.bounding_box();
-        let (i0, i1) = self.cell_span(0, blo.x, bhi.x, shift.x);
-        let (j0, j1) = self.cell_span(1, blo.y, bhi.y, shift.y);
+        let (i0, i1) = self.grid.cell_span(0, blo.x, bhi.x, shift.x);
+        let (j0, j1) = self.grid.cell_span(1, blo.y, bhi.y, shift.y);
         for ty in j0 / TILE..=(j1 - 1) / TILE {
             for tx in i0 / TILE..=(i1 - 1) / TILE {
                 let (ci0, cj0) = (tx * TILE, ty * TILE);
                 let (ci1, cj1) = (
-                    (ci0 + TILE).min(self.cells[0]),
-                    (cj0 + TILE).min(self.cells[1]),
+                    (ci0 + TILE).min(self.grid.cells[0]),
+                    (cj0 + TILE).min(self.grid.cells[1]),
                 );
-                let (x0, x1) = self.axis_extent(0, ci0, ci1);
-                let (y0, y1) = self.axis_extent(1, cj0, cj1);
+                let (x0, x1) = self.grid.axis_extent(0, ci0, ci1);
+                let (y0, y1) = self.grid.axis_extent(1, cj0, cj1);
                 if !footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
                     continue;
                 }
@@ -369,12 +386,12 @@ impl NormalIndex {
                 };
                 tile.visit(q, |local| {
                     let (i, j) = (ci0 + local % TILE, cj0 + local / TILE);
-                    let (x0, x1) = self.axis_extent(0, i, i + 1);
-                    let (y0, y1) = self.axis_extent(1, j, j + 1);
+                    let (x0, x1) = self.grid.axis_extent(0, i, i + 1);
+                    let (y0, y1) = self.grid.axis_extent(1, j, j + 1);
                     if footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
                         visit(
-                            self.cell_origin[0] + i as i64,
-                            self.cell_origin[1] + j as i64,
+                            self.grid.origin[0] + i as i64,
+                            self.grid.origin[1] + j as i64,
                         );
                     }
                 });
@@ -391,16 +408,16 @@ impl NormalIndex {
         mut visit: impl FnMut(i64, i64),
     ) {
         let (blo, bhi) = footprint.bounding_box();
-        let (i0, i1) = self.cell_span(0, blo.x, bhi.x, shift.x);
-        let (j0, j1) = self.cell_span(1, blo.y, bhi.y, shift.y);
+        let (i0, i1) = self.grid.cell_span(0, blo.x, bhi.x, shift.x);
+        let (j0, j1) = self.grid.cell_span(1, blo.y, bhi.y, shift.y);
         for j in j0..j1 {
-            let (y0, y1) = self.axis_extent(1, j, j + 1);
+            let (y0, y1) = self.grid.axis_extent(1, j, j + 1);
             for i in i0..i1 {
-                let (x0, x1) = self.axis_extent(0, i, i + 1);
+                let (x0, x1) = self.grid.axis_extent(0, i, i + 1);
                 if footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
                     visit(
-                        self.cell_origin[0] + i as i64,
-                        self.cell_origin[1] + j as i64,
+                        self.grid.origin[0] + i as i64,
+                        self.grid.origin[1] + j as i64,
                     );
                 }
             }
@@ -422,12 +439,12 @@ impl NormalIndex {
         for lj in 0..TILE {
             for li in 0..TILE {
                 let (i, j) = (tx * TILE + li, ty * TILE + lj);
-                if i >= self.cells[0] || j >= self.cells[1] {
+                if i >= self.grid.cells[0] || j >= self.grid.cells[1] {
                     continue;
                 }
                 let (ci, cj) = (
-                    self.cell_origin[0] + i as i64,
-                    self.cell_origin[1] + j as i64,
+                    self.grid.origin[0] + i as i64,
+                    self.grid.origin[1] + j as i64,
                 );
                 if !self.mesh.cell_vertices(ci, cj, &mut cv) {
                     continue;
@@ -589,8 +606,8 @@ mod tests {
                 });
                 for (c, b) in boxes.iter().enumerate() {
                     let (i, j) = (c % cells[0], c / cells[0]);
-                    let (x0, x1) = index.axis_extent(0, i, i + 1);
-                    let (y0, y1) = index.axis_extent(1, j, j + 1);
+                    let (x0, x1) = index.grid.axis_extent(0, i, i + 1);
+                    let (y0, y1) = index.grid.axis_extent(1, j, j + 1);
                     let in_box = test.meets(DVec2::new(x0, y0), DVec2::new(x1, y1));
                     let normal = b.is_some_and(|b| {
                         b[0] <= shi.x && b[2] >= slo.x && b[1] <= shi.y && b[3] >= slo.y

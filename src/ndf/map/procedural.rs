@@ -192,6 +192,19 @@ struct Wave {
     phase: f64,
 }
 
+/// A wave of `(cx, cy)` cycles over a `w × h` map rounded to whole cycles, so it tiles
+/// (`(1, 0)` when both round to 0): its frequencies in cycles per texel and their magnitude.
+fn whole_cycles(cx: f64, cy: f64, w: f64, h: f64) -> (f64, f64, f64) {
+    let (kx, ky) = (cx.round(), cy.round());
+    let (kx, ky) = if kx == 0.0 && ky == 0.0 {
+        (1.0, 0.0)
+    } else {
+        (kx, ky)
+    };
+    let (fx, fy) = (kx / w, ky / h);
+    (fx, fy, (fx * fx + fy * fy).sqrt())
+}
+
 /// Random waves with integer cycle counts over the map (so they tile), mean wavelength
 /// `wavelength` texels, direction concentrated along x by `anisotropy ∈ [0, 1)`, and RMS
 /// slope about `rms_slope`.
@@ -213,16 +226,7 @@ fn cosine_waves(
             rng.next_f64() * TAU
         };
         let f = 1.0 / lambda;
-        // Round to whole cycles over the map so it tiles.
-        let kx = (f * angle.cos() * w).round();
-        let ky = (f * angle.sin() * h).round();
-        let (kx, ky) = if kx == 0.0 && ky == 0.0 {
-            (1.0, 0.0)
-        } else {
-            (kx, ky)
-        };
-        let (fx, fy) = (kx / w, ky / h);
-        let fmag = (fx * fx + fy * fy).sqrt();
+        let (fx, fy, fmag) = whole_cycles(f * angle.cos() * w, f * angle.sin() * h, w, h);
         // slope amplitude = a · 2π|f|; share the RMS slope evenly.
         let amp = rms_slope * (2.0 / n as f64).sqrt() / (TAU * fmag);
         waves.push(Wave {
@@ -280,15 +284,7 @@ fn log_uniform_waves(
         .map(|_| {
             let l = lambda.0 * (lambda.1 / lambda.0).powf(rng.next_f64());
             let angle = rng.next_f64() * TAU;
-            let kx = (angle.cos() * w / l).round();
-            let ky = (angle.sin() * h / l).round();
-            let (kx, ky) = if kx == 0.0 && ky == 0.0 {
-                (1.0, 0.0)
-            } else {
-                (kx, ky)
-            };
-            let (fx, fy) = (kx / w, ky / h);
-            let fmag = (fx * fx + fy * fy).sqrt();
+            let (fx, fy, fmag) = whole_cycles(angle.cos() * w / l, angle.sin() * h / l, w, h);
             // A wave of slope amplitude a·2π|f| has slope variance (a·2π|f|)²/2, half of it
             // per axis on average: n waves share 2·rms_slope² each way.
             let amp = rms_slope * (4.0 / n as f64).sqrt() / (TAU * fmag);
