@@ -984,23 +984,17 @@ pub unsafe extern "C" fn glints_material_sample_brdf(
     out_sample: *mut GlintsBrdfSample,
 ) -> GlintsError {
     guard("glints_material_sample_brdf", || {
-        check_out(out_sample, "out_sample")?;
-        // SAFETY: each pointer is null or valid for the call (contract above).
-        let (m, fp, wo, u) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                borrow(wo.cast::<[f64; 3]>(), "wo")?,
-                borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+        // SAFETY: the pointers as the contract above states.
+        unsafe {
+            sample_one(
+                material,
+                footprint,
+                wo,
+                u,
+                out_sample,
+                GlintsMaterial::sample,
             )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        let wo = unit(wo).map_err(within("wo"))?;
-        let u = uniforms(u).map_err(member("u"))?;
-        let sample = m.sample(fp, wo, u);
-        // SAFETY: checked non-null above.
-        unsafe { write_out(out_sample, sample) };
-        Ok(())
+        }
     })
 }
 
@@ -1027,24 +1021,55 @@ pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf(
     out_sample: *mut GlintsBrdfSample,
 ) -> GlintsError {
     guard("glints_material_sample_brdf_without_pdf", || {
-        check_out(out_sample, "out_sample")?;
-        // SAFETY: each pointer is null or valid for the call (contract above).
-        let (m, fp, wo, u) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                borrow(wo.cast::<[f64; 3]>(), "wo")?,
-                borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+        // SAFETY: the pointers as the contract above states.
+        unsafe {
+            sample_one(
+                material,
+                footprint,
+                wo,
+                u,
+                out_sample,
+                GlintsMaterial::sample_without_pdf,
             )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        let wo = unit(wo).map_err(within("wo"))?;
-        let u = uniforms(u).map_err(member("u"))?;
-        let sample = m.sample_without_pdf(fp, wo, u);
-        // SAFETY: checked non-null above.
-        unsafe { write_out(out_sample, sample) };
-        Ok(())
+        }
     })
+}
+
+/// The checks and conversions both single-sample calls share, then `draw` and the write.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint` and `out_sample` for
+/// one value, `wo` for 3 doubles, `u` for `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles.
+unsafe fn sample_one(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+    draw: impl FnOnce(
+        &GlintsMaterial,
+        Footprint,
+        DVec3,
+        [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample,
+) -> Result<(), Failure> {
+    check_out(out_sample, "out_sample")?;
+    // SAFETY: each pointer is null or valid for the call (the caller's contract).
+    let (m, fp, wo, u) = unsafe {
+        (
+            borrow(material, "material")?,
+            borrow(footprint, "footprint")?,
+            borrow(wo.cast::<[f64; 3]>(), "wo")?,
+            borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+        )
+    };
+    let fp = m.footprint(fp).map_err(within("footprint"))?;
+    let wo = unit(wo).map_err(within("wo"))?;
+    let u = uniforms(u).map_err(member("u"))?;
+    let sample = draw(m, fp, wo, u);
+    // SAFETY: checked non-null above.
+    unsafe { write_out(out_sample, sample) };
+    Ok(())
 }
 
 /// `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
