@@ -444,6 +444,23 @@ mod tests {
     use crate::ndf::rng::Pcg32;
 
     /// A dim 16×8 map with one bright pixel at column 5, row 2.
+    /// `∫ pdf dω` over pixel `k` of a `w × h` lat-long map, by a 6×6 midpoint rule in
+    /// `(u, v)` (`dω = 2π² sin θ du dv`); `pdf` of map-local directions.
+    fn pixel_probability(k: usize, w: usize, h: usize, pdf: impl Fn(DVec3) -> f64) -> f64 {
+        let m = 6;
+        let (c, r) = (k % w, k / w);
+        let mut p = 0.0;
+        for i in 0..m {
+            for j in 0..m {
+                let u = (c as f64 + (i as f64 + 0.5) / m as f64) / w as f64;
+                let v = (r as f64 + (j as f64 + 0.5) / m as f64) / h as f64;
+                let jac = 2.0 * PI * PI * (PI * v).sin();
+                p += pdf(direction_of(u, v)) * jac / (m * m * w * h) as f64;
+            }
+        }
+        p
+    }
+
     fn spot_map(to_world: DMat3) -> EnvironmentMap {
         let (w, h) = (16, 8);
         let mut px = vec![DVec3::splat(0.1); w * h];
@@ -491,23 +508,9 @@ mod tests {
             let [u, v] = uv_of(wi);
             counts[(v * h as f64) as usize * w + (u * w as f64) as usize] += 1.0;
         }
-        // Expected counts: ∫ pdf dω over each pixel, by a 6×6 midpoint rule in (u, v)
-        // (dω = 2π² sin θ du dv), from `pdf` alone.
-        let m = 6;
+        // Expected counts: ∫ pdf dω over each pixel, from `pdf` alone.
         let expected: Vec<f64> = (0..w * h)
-            .map(|k| {
-                let (c, r) = (k % w, k / w);
-                let mut p = 0.0;
-                for i in 0..m {
-                    for j in 0..m {
-                        let u = (c as f64 + (i as f64 + 0.5) / m as f64) / w as f64;
-                        let v = (r as f64 + (j as f64 + 0.5) / m as f64) / h as f64;
-                        let jac = 2.0 * PI * PI * (PI * v).sin();
-                        p += env.pdf(direction_of(u, v)) * jac / (m * m * w * h) as f64;
-                    }
-                }
-                p * n as f64
-            })
+            .map(|k| pixel_probability(k, w, h, |d| env.pdf(d)) * n as f64)
             .collect();
         let total: f64 = expected.iter().sum::<f64>() / n as f64;
         assert!((total - 1.0).abs() < 2e-3, "∫ pdf dω = {total}");
@@ -680,23 +683,10 @@ mod tests {
             let k = map.pixel_index(rot.transpose() * wi);
             counts[peaks.pixels.binary_search(&k).expect("a peak pixel")] += 1.0;
         }
-        let m = 6;
         let expected: Vec<f64> = peaks
             .pixels
             .iter()
-            .map(|&k| {
-                let (c, r) = (k % w, k / w);
-                let mut p = 0.0;
-                for i in 0..m {
-                    for j in 0..m {
-                        let u = (c as f64 + (i as f64 + 0.5) / m as f64) / w as f64;
-                        let v = (r as f64 + (j as f64 + 0.5) / m as f64) / h as f64;
-                        let jac = 2.0 * PI * PI * (PI * v).sin();
-                        p += map.pdf_peaks(rot * direction_of(u, v)) * jac / (m * m * w * h) as f64;
-                    }
-                }
-                p * n as f64
-            })
+            .map(|&k| pixel_probability(k, w, h, |d| map.pdf_peaks(rot * d)) * n as f64)
             .collect();
         let total: f64 = expected.iter().sum::<f64>() / n as f64;
         assert!((total - 1.0).abs() < 2e-3, "∫ pdf dω = {total}");

@@ -558,23 +558,25 @@ fn parse_scene(
         .map_err(|e| format!(" [integrator]: {e}"))?;
 
     // Every map is counted before any is generated or loaded: procedural ones by their size,
-    // files by their image header; a source several materials share counts once.
+    // files by their image header; a source several materials share (as the map cache keys
+    // it: kind, size and seed; file, encoding and flip) counts once.
     let mut texels = 0usize;
-    let mut counted = std::collections::HashSet::new();
+    let mut generated = std::collections::HashSet::new();
+    let mut loaded = std::collections::HashSet::new();
     for (name, m) in &spec.materials {
         let map_texels = match m.get_ref() {
             MaterialFile::Glint {
                 procedural: Some(p),
                 normal_map: None,
                 ..
-            } if counted.insert(format!("{:?}", (&p.kind, p.size, p.seed))) => {
-                p.size.saturating_mul(p.size)
-            }
+            } if generated.insert((&p.kind, p.size, p.seed)) => p.size.saturating_mul(p.size),
             MaterialFile::Glint {
                 normal_map: Some(file),
                 procedural: None,
+                encoding,
+                flip_y,
                 ..
-            } if counted.insert(format!("{:?}", base.join(file))) => {
+            } if loaded.insert((base.join(file), encoding, *flip_y)) => {
                 let (w, h, _) = image_size(&base.join(file))
                     .map_err(|e| at(m.span(), format!("material '{name}': normal_map: {e}")))?;
                 w.saturating_mul(h)

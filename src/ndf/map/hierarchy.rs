@@ -83,12 +83,13 @@ impl Hierarchy {
                         if !mesh.cell_vertices(ci, cj, &mut cv) {
                             continue;
                         }
-                        for v in 0..nv {
-                            if cv.valid[v] {
-                                let n = cv.n[v];
-                                b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
-                            }
-                        }
+                        let c = cv.normal_box(nv);
+                        b = [
+                            b[0].min(c[0]),
+                            b[1].min(c[1]),
+                            b[2].max(c[2]),
+                            b[3].max(c[3]),
+                        ];
                     }
                 }
                 if b[0] <= b[2] {

@@ -449,18 +449,7 @@ impl NormalIndex {
                 if !self.mesh.cell_vertices(ci, cj, &mut cv) {
                     continue;
                 }
-                let mut b = [
-                    f64::INFINITY,
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                    f64::NEG_INFINITY,
-                ];
-                for v in 0..nv {
-                    if cv.valid[v] {
-                        let n = cv.n[v];
-                        b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
-                    }
-                }
+                let b = cv.normal_box(nv);
                 bounds = [
                     bounds[0].min(b[0]),
                     bounds[1].min(b[1]),

@@ -52,6 +52,27 @@ pub struct CellVertices {
     pub valid: [bool; MAX_CELL_VERTICES],
 }
 
+impl CellVertices {
+    /// The box `[min s, min t, max s, max t]` of the valid ones among the first `count`
+    /// vertices' normals; empty (`min > max`) when none is valid.
+    pub fn normal_box(&self, count: usize) -> [f64; 4] {
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for (n, _) in self.n[..count]
+            .iter()
+            .zip(&self.valid[..count])
+            .filter(|(_, &valid)| valid)
+        {
+            b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+        }
+        b
+    }
+}
+
 impl Default for CellVertices {
     fn default() -> Self {
         CellVertices {

@@ -10,6 +10,7 @@ use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
 use std::f64::consts::TAU;
 use std::marker::PhantomData;
+use std::ops::RangeInclusive;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -1016,27 +1017,22 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         // Adds one triangle's integral to every point whose box its normal box meets.
         let add = |out: &mut [f64], y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2| {
             let (lo, hi) = normal_box(&n);
+            // Whether the triangle's normals come within point `i`'s box.
+            let reaches = |i: usize| {
+                live[i]
+                    && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
+                    && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
+            };
             let size = (y[0].max(y[1]).max(y[2]) - y[0].min(y[1]).min(y[2])).max_element();
             if (hi - lo).max_element() <= lobe_width && size <= lobe_size {
                 let lobe = TriangleLobe::new(y, n, g, sr2);
-                for i in 0..m {
-                    if live[i]
-                        && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
-                        && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
-                    {
-                        out[i] += lobe.at(points[i]);
-                    }
+                for i in (0..m).filter(|&i| reaches(i)) {
+                    out[i] += lobe.at(points[i]);
                 }
                 return;
             }
             let mut prep: Option<Option<TrianglePrep>> = None;
-            for i in 0..m {
-                if !live[i]
-                    || !boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
-                    || !triangle_meets_box(&n, boxes[i].0, boxes[i].1)
-                {
-                    continue;
-                }
+            for i in (0..m).filter(|&i| reaches(i)) {
                 let t = prep.get_or_insert_with(|| TrianglePrep::new(y, n, g, sr2));
                 if let Some(t) = t {
                     out[i] += t.integral::<K>(points[i], g);
@@ -1051,6 +1047,39 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             Periodisation::of(cov, w, h, self.uniform_exponent)
         } else {
             Periodisation::None
+        };
+        // Adds every triangle the cells of `region` reach in each periodic copy `(qx, qy)`,
+        // placed relative to the footprint's centre (along `uniform`, if given, to the
+        // triangle's own centroid: the footprint is uniform that way).
+        let c = footprint.center();
+        let mut walk = |out: &mut [f64],
+                        region: &FootprintRegion,
+                        (px, py): (RangeInclusive<i64>, RangeInclusive<i64>),
+                        g: &Gaussian2,
+                        uniform: Option<usize>| {
+            for qy in py {
+                for qx in px.clone() {
+                    let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
+                    self.cells(indexed, shift, region, union, |ci, cj| {
+                        self.for_each_triangle(
+                            &mut cv,
+                            ci,
+                            cj,
+                            shift,
+                            Some(region),
+                            Some(union),
+                            true,
+                            |y, n| {
+                                let mut o = c;
+                                if let Some(a) = uniform {
+                                    o[a] = (y[0][a] + y[1][a] + y[2][a]) / 3.0;
+                                }
+                                add(out, [y[0] - o, y[1] - o, y[2] - o], n, g);
+                            },
+                        );
+                    });
+                }
+            }
         };
         match periodic {
             Periodisation::Uniform => {
@@ -1096,36 +1125,15 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 let mut diag = DVec2::splat(r * r);
                 diag[other] = var;
                 let g = Gaussian2::new(DMat2::from_diagonal(diag));
-                let c = footprint.center();
                 let mut half = DVec2::splat(f64::INFINITY);
                 half[other] = kappa_p * var.sqrt();
                 let mut centre = c;
                 centre[axis] = 0.0;
                 let region = FootprintRegion::open(centre, half);
                 let (px, py) = self.copies(&region);
+                let copies = if axis == 0 { (0..=0, py) } else { (px, 0..=0) };
+                walk(out, &region, copies, &g, Some(axis));
                 let period = [w as f64, h as f64];
-                let (px, py) = if axis == 0 { (0..=0, py) } else { (px, 0..=0) };
-                for qy in py {
-                    for qx in px.clone() {
-                        let shift = DVec2::new(qx as f64 * period[0], qy as f64 * period[1]);
-                        self.cells(indexed, shift, &region, union, |ci, cj| {
-                            self.for_each_triangle(
-                                &mut cv,
-                                ci,
-                                cj,
-                                shift,
-                                Some(&region),
-                                Some(union),
-                                true,
-                                |y, n| {
-                                    let mut o = c;
-                                    o[axis] = (y[0][axis] + y[1][axis] + y[2][axis]) / 3.0;
-                                    add(out, [y[0] - o, y[1] - o, y[2] - o], n, &g);
-                                },
-                            );
-                        });
-                    }
-                }
                 let scale = (TAU).sqrt() * r / period[axis];
                 for o in out.iter_mut() {
                     *o = (*o * scale).max(0.0);
@@ -1135,26 +1143,8 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             Periodisation::None => {}
         }
         let region = FootprintRegion::new(footprint, kappa_p);
-        let g = Gaussian2::new(cov);
-        let c = footprint.center();
-        let (px, py) = self.copies(&region);
-        for qy in py {
-            for qx in px.clone() {
-                let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
-                self.cells(indexed, shift, &region, union, |ci, cj| {
-                    self.for_each_triangle(
-                        &mut cv,
-                        ci,
-                        cj,
-                        shift,
-                        Some(&region),
-                        Some(union),
-                        true,
-                        |y, n| add(out, [y[0] - c, y[1] - c, y[2] - c], n, &g),
-                    );
-                });
-            }
-        }
+        let copies = self.copies(&region);
+        walk(out, &region, copies, &Gaussian2::new(cov), None);
         for o in out.iter_mut() {
             *o = o.max(0.0);
         }
