@@ -6,8 +6,9 @@
 //! - `dense`: a 2048² scratched map, σr = 0.005, `exact` at footprints σ = 1, 4, 16 texels.
 //! - `sparse`: a 2048² rough map (a Gaussian random surface of 1024 cosines, slope std 0.4
 //!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
-//! - `auto`: `lod` (default θ) and `auto` (1 %) against `exact` on the scratched map at
-//!   σ = 1, 4, 16, 64, 256: footprints with 8 half vectors each, error per footprint
+//! - `auto`: `lod` (default θ), `auto` (1 %) and `prefiltered` (1 %, its super-tiles built
+//!   first, timed and measured apart, no memory budget) against `exact` on the scratched map
+//!   at σ = 1, 4, 16, 64, 256: footprints with 8 half vectors each, error per footprint
 //!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
 //!   queries within 1 % and 2 %).
 //!
@@ -26,7 +27,7 @@ use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::rng::Pcg32;
 use glints::ndf::{
     method, ExactEvaluator, Footprint, Method, MethodOptions, NormalMap, PndfConfig, PndfEvaluator,
-    PndfQuery,
+    PndfQuery, PrefilteredEvaluator,
 };
 use std::sync::Arc;
 use std::time::Instant;
@@ -241,6 +242,9 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
         "auto: build {:.2} s (every tile)",
         t.elapsed().as_secs_f64()
     );
+    let prefiltered = PrefilteredEvaluator::new(map.clone(), options.config, options.tolerance)
+        .expect("default subdivision");
+    glints::ndf::prefilter::set_prefilter_memory_budget(usize::MAX);
     let sr = 0.005;
     println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % | within 2 % |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
@@ -264,12 +268,26 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
             })
             .collect();
         let mut reference = Vec::new();
-        let methods: [(&str, &dyn PndfEvaluator); 3] = [
+        let methods: [(&str, &dyn PndfEvaluator); 4] = [
             ("exact", exact),
             ("lod", lod.as_ref()),
             ("auto", auto.as_ref()),
+            ("prefiltered", &prefiltered),
         ];
         for (name, ev) in methods {
+            if name == "prefiltered" {
+                // Build the super-tiles these footprints touch first (timed apart).
+                let t = Instant::now();
+                let before = prefiltered.pyramids().memory_bytes();
+                for q in groups.iter().flatten() {
+                    ev.eval(q);
+                }
+                println!(
+                    "| {sigma} | prefiltered: super-tiles built | {:.2} s | {:.1} MB | | | | | | |",
+                    t.elapsed().as_secs_f64(),
+                    (prefiltered.pyramids().memory_bytes() - before) as f64 / 1e6
+                );
+            }
             let t = Instant::now();
             let cpu0 = thread_cpu_seconds();
             let answers: Vec<Vec<f64>> = groups

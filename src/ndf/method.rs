@@ -1,10 +1,11 @@
 //! P-NDF methods by name: the one registry the renderer, the C API and the benchmarks use.
 
 use super::evaluator::PndfEvaluator;
-use crate::ndf::auto::{AutoEvaluator, DEFAULT_TOLERANCE};
+use crate::ndf::auto::{AutoEvaluator, InvalidTolerance, DEFAULT_TOLERANCE};
 use crate::ndf::exact::{ExactEvaluator, PndfConfig};
 use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::normal_map::NormalMap;
+use crate::ndf::prefiltered::PrefilteredEvaluator;
 use crate::ndf::reference::ReferenceEvaluator;
 use crate::ndf::smooth::SmoothEvaluator;
 use crate::ndf::wu25::{Wu25Evaluator, DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD};
@@ -26,8 +27,8 @@ pub enum Method {
     Yan14,
     /// One anisotropic Gaussian lobe from the footprint's normal moments: the cheapest.
     Smooth,
-    /// Per query, `smooth` where its error bound is under the tolerance, else `lod` with its
-    /// summed error estimate capped at the tolerance (`exact` where no patch fits).
+    /// Per query, `smooth` where its error bound is under the tolerance, else `exact` within
+    /// the tolerance.
     Auto,
     /// `exact` with least-squares linear patches for nodes whose residual, weighted by their
     /// share of the footprint, is under a threshold (level of detail).
@@ -37,11 +38,15 @@ pub enum Method {
     /// Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
     /// method, for comparison).
     Wu25,
+    /// Position × normal Gaussian lobes of a pyramid over the map, at the level matching
+    /// the footprint (footprints under 16 texels across: `exact` within the tolerance).
+    /// Accurate where the lobes are narrow against `σr`; not used by `auto` yet.
+    Prefiltered,
 }
 
 impl Method {
     /// Every method, in the order tables list them.
-    pub const ALL: [Method; 8] = [
+    pub const ALL: [Method; 9] = [
         Method::Reference,
         Method::Exact,
         Method::Yan14,
@@ -50,6 +55,7 @@ impl Method {
         Method::Lod,
         Method::Yan16,
         Method::Wu25,
+        Method::Prefiltered,
     ];
 
     /// The name used on the command line and in scene files.
@@ -63,6 +69,7 @@ impl Method {
             Method::Lod => "lod",
             Method::Yan16 => "yan16",
             Method::Wu25 => "wu25",
+            Method::Prefiltered => "prefiltered",
         }
     }
 }
@@ -98,7 +105,7 @@ pub struct MethodOptions {
     pub reference_samples: usize,
     /// Seed of the reference.
     pub seed: u64,
-    /// Error tolerance of `auto`, relative to the footprint's peak `D`.
+    /// Error tolerance of `auto` and `prefiltered`, relative to the footprint's peak `D`.
     pub tolerance: f64,
     /// Threshold `θ` of `lod` (see [`crate::ndf::lod`]).
     pub lod_threshold: f64,
@@ -154,6 +161,15 @@ pub fn build(
                 AutoEvaluator::new(map, accurate, options.tolerance).map_err(|e| e.to_string())?,
             )
         }
+        Method::Prefiltered => {
+            if !(options.tolerance > 0.0 && options.tolerance < 1.0) {
+                return Err(InvalidTolerance(options.tolerance).to_string());
+            }
+            Arc::new(
+                PrefilteredEvaluator::new(map, options.config, options.tolerance)
+                    .map_err(subdiv_error)?,
+            )
+        }
         Method::Lod => Arc::new(
             LodEvaluator::new(map, options.config, options.lod_threshold)
                 .map_err(|e| e.to_string())?,
@@ -183,7 +199,8 @@ mod tests {
         }
         let err = "exakt".parse::<Method>().unwrap_err();
         assert!(
-            err.contains("exakt") && err.contains("exact, yan14, smooth, auto, lod, yan16, wu25"),
+            err.contains("exakt")
+                && err.contains("exact, yan14, smooth, auto, lod, yan16, wu25, prefiltered"),
             "{err}"
         );
     }
@@ -210,9 +227,12 @@ mod tests {
             }
             // yan14's approximate erf is good to about 1e-2 (DESIGN.md §5: the baseline).
             // yan16's ±3σ footprint box drops up to 1 − erf(3/√2)² = 0.54 % of the mass.
+            // prefiltered answers this small footprint by exact within its tolerance, whose
+            // κ = 3.48 region drops up to 4 Q(3.48) = 1e-3 of the mass.
             let tol = match m {
                 Method::Yan14 => 2e-2,
                 Method::Yan16 => 5.4e-3,
+                Method::Prefiltered => 1e-3,
                 _ => 1e-6,
             };
             assert!((got / want - 1.0).abs() < tol, "{m}: {got} vs {want}");

@@ -18,8 +18,9 @@ pub mod method;
 pub mod methods;
 pub mod rng;
 
+pub use map::prefilter;
 pub use map::{height, hierarchy, mesh, normal_map, procedural};
-pub use methods::{auto, exact, lod, reference, smooth, wu25, yan14, yan16};
+pub use methods::{auto, exact, lod, prefiltered, reference, smooth, wu25, yan14, yan16};
 
 pub use auto::AutoEvaluator;
 pub use evaluator::{PndfEvaluator, PndfQuery};
@@ -31,6 +32,7 @@ pub use lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 pub use mesh::MeshView;
 pub use method::{Method, MethodOptions};
 pub use normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};
+pub use prefiltered::PrefilteredEvaluator;
 pub use reference::{ReferenceEvaluator, ReferenceWindow};
 pub use wu25::Wu25Evaluator;
 pub use yan14::Yan14Evaluator;

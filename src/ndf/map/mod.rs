@@ -6,4 +6,5 @@ pub mod hierarchy;
 pub mod index;
 pub mod mesh;
 pub mod normal_map;
+pub mod prefilter;
 pub mod procedural;

@@ -4,6 +4,7 @@
 pub mod auto;
 pub mod exact;
 pub mod lod;
+pub mod prefiltered;
 pub mod reference;
 pub mod smooth;
 pub mod wu25;

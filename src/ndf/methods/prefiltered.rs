@@ -1,0 +1,431 @@
+//! The `prefiltered` method: a footprint of many texels sums the Gaussian lobes of the
+//! prefiltered pyramid ([`crate::ndf::map::prefilter`]) at the level matching its size, not
+//! the interpolant's triangles.
+//!
+//! **One lobe.** A lobe is a Gaussian `N((x, n); μ, Σ)` of mass `m` in position × normal.
+//! Its share of `D(s) = ∫ G_p(x) G_r(n(x) − s) dx` is the closed form
+//! `m · N(c; μx, Σxx + Σp) · N(s; μn + K(c − μx), Σnn − K Σxn + σr² I)` with
+//! `K = Σnx (Σxx + Σp)⁻¹`: the footprint weights the lobe where it lies, and the normals the
+//! footprint sees of it are conditioned on that (the cross term keeps a scratch's normals
+//! tied to where it runs).
+//!
+//! **Level.** Nodes are squares of `h = 2^l` cells with `h ≤ ρ·σmin` (`ρ`, the *level ratio*,
+//! default 1; `σmin` the footprint's minor standard deviation), so the footprint varies
+//! little over a node and a query reads about `(2κ/ρ)²` nodes whatever its size. Footprints
+//! with `ρ·σmin` under 16 cells are below the pyramid's finest kept level; they, a wrap map's
+//! footprint uniform along one axis, clamp footprints reaching the stretched outer ring, and
+//! footprints needing more than [`MAX_NODES`] nodes go to the triangle method (`exact`
+//! within the same tolerance). A footprint uniform over a wrap map's period reads the
+//! coarsest level once, each lobe weighted `m / (W·H)`.
+//!
+//! **Bins.** The pyramid's class-0 bin width is `w ≤ β·σr` (`β`, the *bin ratio*, default 1;
+//! `w` a power of two, so materials with similar roughness share one pyramid).
+//!
+//! **Error.** Three sources ([`PrefilteredEvaluator::estimate`] estimates the second and
+//! third, relative to the footprint's peak `D`; `tests/ndf_prefiltered.rs`):
+//! - *binning*: a lobe replaces its normals by a Gaussian with the same moments. Like the
+//!   triangle lobes of `exact` within a tolerance, the error falls fast with the lobe's
+//!   support relative to `σr`, and the support follows the triangles' own normal width
+//!   (split at most 4 × 4): on a smooth bumpy map at σ = 20 texels it is 0.02 % of the peak
+//!   at `σr = 0.05`, 0.6 % at 0.02 and 7 % at 0.005, on the bench's scratched map 0.6 % at
+//!   0.005 (1024²). [`PrefilteredEvaluator::eval_plan`] can refuse lobes wider than a bound,
+//!   the check a caller with a tolerance applies;
+//! - *within-node variation of `G_p`*: a lobe's positions are replaced by a Gaussian with
+//!   their moments, exact to second order in `h/σmin`;
+//! - *truncation*: nodes beyond the footprint's `κ` region and lobes whose support is beyond
+//!   `κ σr` of `s` are skipped (`κ` from the tolerance, as `exact` within it).
+
+use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
+use crate::ndf::exact::{uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation};
+use crate::ndf::footprint::Footprint;
+use crate::ndf::gauss::std_normal_sf;
+use crate::ndf::map::index::TexelBoxTest;
+use crate::ndf::map::prefilter::{Lobe, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL};
+use crate::ndf::mesh::{MeshView, SubdivisionError};
+use crate::ndf::normal_map::{Addressing, NormalMap};
+use glam::{DMat2, DVec2};
+use std::f64::consts::TAU;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
+
+/// Default level ratio `ρ`: nodes at most the footprint's minor deviation across.
+pub const DEFAULT_LEVEL_RATIO: f64 = 1.0;
+/// Default bin ratio `β`: class-0 bins at most `σr` wide.
+pub const DEFAULT_BIN_RATIO: f64 = 1.0;
+/// Within-node error at `h = σmin`, relative to the peak (its estimate scales with
+/// `(h/σmin)²`).
+const LEVEL_ERROR: f64 = 0.001;
+/// Most nodes one query reads (else the triangle method answers it).
+pub const MAX_NODES: f64 = 16384.0;
+/// Bin exponents `e` (bin width `2^−e`) the pyramids cover.
+const BIN_EXPONENTS: usize = 25;
+
+/// The pyramids of one mesh, one per bin width, each built on first use (shared by every
+/// evaluator over the map through [`NormalMap::derived`]).
+#[derive(Debug)]
+pub struct PyramidSet {
+    mesh: MeshView<Arc<NormalMap>>,
+    pyramids: [OnceLock<PrefilteredPyramid>; BIN_EXPONENTS],
+}
+
+impl PyramidSet {
+    fn new(mesh: MeshView<Arc<NormalMap>>) -> Self {
+        PyramidSet {
+            mesh,
+            pyramids: std::array::from_fn(|_| OnceLock::new()),
+        }
+    }
+
+    /// The pyramid of bin width `2^−e`.
+    pub fn get(&self, e: usize) -> &PrefilteredPyramid {
+        self.pyramids[e]
+            .get_or_init(|| PrefilteredPyramid::new(self.mesh.clone(), 2f64.powi(-(e as i32))))
+    }
+
+    /// Bytes of every pyramid's built super-tiles.
+    pub fn memory_bytes(&self) -> usize {
+        self.pyramids
+            .iter()
+            .filter_map(|p| p.get())
+            .map(PrefilteredPyramid::memory_bytes)
+            .sum()
+    }
+}
+
+/// How one query is answered from the pyramid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Plan {
+    /// Nodes of `level` over the footprint's region.
+    Nodes {
+        /// Pyramid level (`FIRST_LEVEL..=LAST_LEVEL`).
+        level: u32,
+        /// Bin exponent.
+        bin: usize,
+    },
+    /// The whole period at the coarsest level, uniformly weighted.
+    Uniform {
+        /// Bin exponent.
+        bin: usize,
+    },
+}
+
+/// The `prefiltered` evaluator (see the module docs).
+#[derive(Debug, Clone)]
+pub struct PrefilteredEvaluator {
+    set: Arc<PyramidSet>,
+    fallback: ExactEvaluator,
+    level_ratio: f64,
+    bin_ratio: f64,
+    /// Footprint and roughness cut-off.
+    kappa: f64,
+    uniform_exponent: f64,
+    /// Queries the triangle method answered (no plan), shared by clones.
+    fallbacks: Arc<AtomicU64>,
+}
+
+impl PrefilteredEvaluator {
+    /// `prefiltered` over `map` within `tolerance` (relative to the footprint's peak), its
+    /// fallback `exact` within the same tolerance (built with `config`).
+    pub fn new(
+        map: Arc<NormalMap>,
+        config: crate::ndf::exact::PndfConfig,
+        tolerance: f64,
+    ) -> Result<Self, SubdivisionError> {
+        let fallback = ExactEvaluator::new(map.clone(), config)?.within_tolerance(tolerance);
+        Ok(Self::with_fallback(map, fallback, tolerance))
+    }
+
+    /// `prefiltered` over `map` with an existing triangle evaluator (its mesh's subdivision).
+    pub fn with_fallback(map: Arc<NormalMap>, fallback: ExactEvaluator, tolerance: f64) -> Self {
+        let mesh = fallback.mesh().clone();
+        let key = 0x100 | mesh.subdiv() as u64;
+        let set = map.derived(key, || PyramidSet::new(mesh));
+        let t = tolerance.clamp(1e-9, 0.5);
+        // Q(κ) = t/40, as exact within the tolerance.
+        let (mut lo, mut hi) = (0.0f64, 10.0f64);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if std_normal_sf(mid) > t / 40.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        PrefilteredEvaluator {
+            set,
+            fallback,
+            level_ratio: DEFAULT_LEVEL_RATIO,
+            bin_ratio: DEFAULT_BIN_RATIO,
+            kappa: hi.clamp(2.5, 5.0),
+            uniform_exponent: uniform_exponent(t),
+            fallbacks: Arc::default(),
+        }
+    }
+
+    /// This evaluator with level ratio `rho` and bin ratio `beta` (benchmarks' knobs;
+    /// clamped to `[1/16, 4]`).
+    pub fn with_ratios(&self, rho: f64, beta: f64) -> Self {
+        let c = |v: f64, d: f64| {
+            if v.is_nan() {
+                d
+            } else {
+                v.clamp(1.0 / 16.0, 4.0)
+            }
+        };
+        PrefilteredEvaluator {
+            level_ratio: c(rho, DEFAULT_LEVEL_RATIO),
+            bin_ratio: c(beta, DEFAULT_BIN_RATIO),
+            ..self.clone()
+        }
+    }
+
+    /// The pyramids (for their memory).
+    pub fn pyramids(&self) -> &PyramidSet {
+        &self.set
+    }
+
+    /// Queries answered by the triangle method since this evaluator was built.
+    pub fn fallback_queries(&self) -> u64 {
+        self.fallbacks.load(Ordering::Relaxed)
+    }
+
+    /// The plan for `query`, or `None` where the triangle method answers it.
+    pub fn plan(&self, query: &PndfQuery) -> Option<Plan> {
+        let sr = query.sigma_r;
+        if !(sr > 0.0 && sr.is_finite() && query.s.is_finite()) {
+            return None;
+        }
+        let bin = (1.0 / (self.bin_ratio * sr)).log2().ceil();
+        if !(0.0..BIN_EXPONENTS as f64).contains(&bin) {
+            return None;
+        }
+        let bin = bin as usize;
+        let map = self.set.mesh.map();
+        let fp = query.footprint;
+        let cov = fp.cov();
+        if map.addressing() == Addressing::Wrap {
+            match Periodisation::of(cov, map.width(), map.height(), self.uniform_exponent) {
+                Periodisation::Uniform => return Some(Plan::Uniform { bin }),
+                Periodisation::Along(_) => return None,
+                Periodisation::None => {}
+            }
+        }
+        let sigma_min = fp.principal_axes().var_minor.sqrt();
+        let level = (self.level_ratio * sigma_min).log2().floor();
+        if level.is_nan() || level < FIRST_LEVEL as f64 {
+            return None;
+        }
+        let level = (level as u32).min(LAST_LEVEL);
+        let region = FootprintRegion::new(&fp, self.kappa);
+        let (lo, hi) = region.bounding_box();
+        let h = (1u64 << level) as f64;
+        let nodes = ((hi.x - lo.x) / h + 2.0) * ((hi.y - lo.y) / h + 2.0);
+        if nodes.is_nan() || nodes > MAX_NODES {
+            return None;
+        }
+        if map.addressing() == Addressing::Clamp {
+            let (elo, ehi) = self.set.get(bin).extent();
+            if lo.x < elo.x || lo.y < elo.y || hi.x > ehi.x || hi.y > ehi.y {
+                return None;
+            }
+        }
+        Some(Plan::Nodes { level, bin })
+    }
+
+    /// The estimate of `plan`'s within-node and truncation error for `query`, relative to the
+    /// footprint's peak `D` (the binning error is bounded by the lobes' width instead; see
+    /// the module docs).
+    pub fn estimate(&self, query: &PndfQuery, plan: Plan) -> f64 {
+        let truncation = 4.0 * std_normal_sf(self.kappa);
+        match plan {
+            Plan::Uniform { .. } => truncation,
+            Plan::Nodes { level, .. } => {
+                let sigma_min = query.footprint.principal_axes().var_minor.sqrt();
+                let r = (1u64 << level) as f64 / sigma_min;
+                truncation + LEVEL_ERROR * r * r
+            }
+        }
+    }
+
+    /// `D(s)` by `plan` (from [`Self::plan`]); `None` when a super-tile it needs is not
+    /// built and the prefilter budget is spent, or when a lobe that reaches `s` has a normal
+    /// support wider than `max_width` (disk units; `auto` passes the width up to which the
+    /// triangle lobes of `exact` within its tolerance are validated).
+    pub fn eval_plan(&self, query: &PndfQuery, plan: Plan, max_width: f64) -> Option<f64> {
+        let sr2 = query.sigma_r * query.sigma_r;
+        let s = query.s;
+        let reach = self.kappa * query.sigma_r;
+        let (s_lo, s_hi) = (s - DVec2::splat(reach), s + DVec2::splat(reach));
+        let meets = |b: &[f32; 4]| {
+            (b[0] as f64) <= s_hi.x
+                && (b[2] as f64) >= s_lo.x
+                && (b[1] as f64) <= s_hi.y
+                && (b[3] as f64) >= s_lo.y
+        };
+        let narrow = |b: &[f32; 4]| ((b[2] - b[0]).max(b[3] - b[1]) as f64) <= max_width;
+        let map = self.set.mesh.map();
+        let (w, h) = (map.width(), map.height());
+        let mut sum = 0.0;
+        match plan {
+            Plan::Uniform { bin } => {
+                let p = self.set.get(bin);
+                let [nx, ny] = p.nodes(LAST_LEVEL);
+                let scale = 1.0 / (w * h) as f64;
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let node = p.node(LAST_LEVEL, i, j)?;
+                        if !meets(&node.bounds) {
+                            continue;
+                        }
+                        for (g, gb) in node.groups.iter().enumerate() {
+                            if !meets(gb) {
+                                continue;
+                            }
+                            for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
+                                if meets(&lobe.support) {
+                                    if !narrow(&lobe.support) {
+                                        return None;
+                                    }
+                                    sum += scale * uniform_lobe(lobe, s, sr2);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Plan::Nodes { level, bin } => {
+                let p = self.set.get(bin);
+                let fp = &query.footprint;
+                let region = FootprintRegion::new(fp, self.kappa);
+                let (rlo, rhi) = region.bounding_box();
+                let (elo, ehi) = p.extent();
+                let period = ehi - elo;
+                let [nx, ny] = p.nodes(level);
+                let hn = (1u64 << level) as f64;
+                let copies = |lo: f64, hi: f64, e0: f64, len: f64| {
+                    if map.addressing() == Addressing::Clamp {
+                        0..=0
+                    } else {
+                        ((lo - e0 - len) / len).ceil() as i64..=((hi - e0) / len).floor() as i64
+                    }
+                };
+                let cov = fp.cov();
+                let c = fp.center();
+                for qy in copies(rlo.y, rhi.y, elo.y, period.y) {
+                    for qx in copies(rlo.x, rhi.x, elo.x, period.x) {
+                        let shift = DVec2::new(qx as f64 * period.x, qy as f64 * period.y);
+                        let span = |axis: usize, n: usize| {
+                            let a = ((rlo[axis] - shift[axis] - elo[axis]) / hn).floor();
+                            let b = ((rhi[axis] - shift[axis] - elo[axis]) / hn).floor();
+                            let a = a.clamp(0.0, n as f64 - 1.0) as usize;
+                            let b = b.clamp(0.0, n as f64 - 1.0) as usize;
+                            a..=b
+                        };
+                        let local = c - shift;
+                        for j in span(1, ny) {
+                            for i in span(0, nx) {
+                                let (blo, bhi) = p.node_box(level, i, j);
+                                if !region.meets(blo + shift, bhi + shift) {
+                                    continue;
+                                }
+                                let node = p.node(level, i, j)?;
+                                if !meets(&node.bounds) {
+                                    continue;
+                                }
+                                for (g, gb) in node.groups.iter().enumerate() {
+                                    if !meets(gb) {
+                                        continue;
+                                    }
+                                    for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
+                                        if meets(&lobe.support) {
+                                            if !narrow(&lobe.support) {
+                                                return None;
+                                            }
+                                            sum += footprint_lobe(lobe, local, cov, s, sr2);
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Some(if sum.is_finite() { sum.max(0.0) } else { 0.0 })
+    }
+}
+
+/// A lobe's share of `D(s)` under a footprint uniform over the period (times `W·H`).
+#[inline]
+fn uniform_lobe(lobe: &Lobe, s: DVec2, sr2: f64) -> f64 {
+    let [a, b, d] = lobe.normal_cov.map(f64::from);
+    let (a, d) = (a + sr2, d + sr2);
+    let det = a * d - b * b;
+    let e = s - DVec2::new(lobe.normal[0] as f64, lobe.normal[1] as f64);
+    let q = (d * e.x * e.x - 2.0 * b * e.x * e.y + a * e.y * e.y) / det;
+    lobe.mass as f64 * (-0.5 * q).exp() / (TAU * det.sqrt())
+}
+
+/// A lobe's share of `D(s)` under the footprint `N(c, Σp)` (see the module docs).
+#[inline]
+fn footprint_lobe(lobe: &Lobe, c: DVec2, cov: DMat2, s: DVec2, sr2: f64) -> f64 {
+    let [pxx, pxy, pyy] = lobe.pos_cov.map(f64::from);
+    let (a, b, d) = (pxx + cov.x_axis.x, pxy + cov.x_axis.y, pyy + cov.y_axis.y);
+    let det_a = a * d - b * b;
+    let inv = 1.0 / det_a;
+    let (ia, ib, id) = (d * inv, -b * inv, a * inv);
+    let dx = c - DVec2::new(lobe.pos[0] as f64, lobe.pos[1] as f64);
+    let qx = ia * dx.x * dx.x + 2.0 * ib * dx.x * dx.y + id * dx.y * dx.y;
+    // K = Σnx A⁻¹ (rows: normal s, t; columns: x, y).
+    let [sx, sy, tx, ty] = lobe.cross.map(f64::from);
+    let k = [
+        [sx * ia + sy * ib, sx * ib + sy * id],
+        [tx * ia + ty * ib, tx * ib + ty * id],
+    ];
+    let mean = DVec2::new(
+        lobe.normal[0] as f64 + k[0][0] * dx.x + k[0][1] * dx.y,
+        lobe.normal[1] as f64 + k[1][0] * dx.x + k[1][1] * dx.y,
+    );
+    // C' = Σnn − K Σxn + σr² I (Σxn = Σnxᵀ).
+    let [nss, nst, ntt] = lobe.normal_cov.map(f64::from);
+    let css = (nss - (k[0][0] * sx + k[0][1] * sy)).max(0.0) + sr2;
+    let cst = nst - (k[0][0] * tx + k[0][1] * ty);
+    let ctt = (ntt - (k[1][0] * tx + k[1][1] * ty)).max(0.0) + sr2;
+    let det_c = (css * ctt - cst * cst).max(sr2 * sr2);
+    let e = s - mean;
+    let qn = (ctt * e.x * e.x - 2.0 * cst * e.x * e.y + css * e.y * e.y) / det_c;
+    lobe.mass as f64 * (-0.5 * (qx + qn)).exp() / (TAU * TAU * (det_a * det_c).sqrt())
+}
+
+impl PndfEvaluator for PrefilteredEvaluator {
+    fn name(&self) -> &'static str {
+        "prefiltered"
+    }
+
+    fn capped_queries(&self) -> u64 {
+        self.fallback.capped_queries()
+    }
+
+    fn eval(&self, query: &PndfQuery) -> f64 {
+        match self
+            .plan(query)
+            .and_then(|p| self.eval_plan(query, p, f64::INFINITY))
+        {
+            Some(d) => d,
+            None => {
+                self.fallbacks.fetch_add(1, Ordering::Relaxed);
+                self.fallback.eval(query)
+            }
+        }
+    }
+
+    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            *o = self.eval(&PndfQuery {
+                footprint: *footprint,
+                sigma_r,
+                s: *p,
+            });
+        }
+    }
+}

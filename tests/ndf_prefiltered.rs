@@ -1,0 +1,205 @@
+//! The prefiltered method against closed forms and `exact`.
+
+use glam::DVec2;
+use glints::ndf::normal_map::Addressing;
+use glints::ndf::prefilter::set_prefilter_memory_budget;
+use glints::ndf::prefiltered::Plan;
+use glints::ndf::procedural::{generate, SurfaceKind};
+use glints::ndf::{
+    ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery,
+    PrefilteredEvaluator,
+};
+use std::sync::{Arc, Mutex};
+
+/// The prefilter budget is process-wide: tests that build pyramids take this lock.
+static BUDGET: Mutex<()> = Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    BUDGET.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Worst `|D_pf − D_exact|` over the points, relative to the largest exact `D` among them,
+/// per footprint; `s` drawn from the footprint's own normals.
+fn errors(
+    pf: &PrefilteredEvaluator,
+    exact: &ExactEvaluator,
+    sigma: f64,
+    sr: f64,
+    centres: &[DVec2],
+) -> Vec<f64> {
+    centres
+        .iter()
+        .map(|&c| {
+            let fp = Footprint::isotropic(c, sigma).unwrap();
+            let qs: Vec<PndfQuery> = (0..6)
+                .map(|k| {
+                    let at = c + DVec2::new(0.35 * k as f64, -0.25 * k as f64) * sigma;
+                    PndfQuery {
+                        footprint: fp,
+                        sigma_r: sr,
+                        s: exact.mesh().normal_at(at).unwrap(),
+                    }
+                })
+                .collect();
+            let want: Vec<f64> = qs.iter().map(|q| exact.eval(q)).collect();
+            let peak = want.iter().cloned().fold(0.0, f64::max);
+            qs.iter()
+                .zip(&want)
+                .map(|(q, w)| (pf.eval(q) - w).abs() / peak)
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+const CENTRES: [DVec2; 4] = [
+    DVec2::new(100.0, 130.0),
+    DVec2::new(30.5, 200.25),
+    DVec2::new(180.0, 40.0),
+    DVec2::new(250.0, 250.0),
+];
+
+/// Where the lobes are narrow against `σr` (a smooth bumpy map at `σr = 0.05`) the answers
+/// are within 0.1 % of exact's; at `σr = 0.005` the same lobes are several `σr` wide and the
+/// error passes 1 % (the negative control: why `auto` does not use the method yet), and a
+/// caller's width bound refuses them.
+#[test]
+fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let map = Arc::new(generate(SurfaceKind::Bumps, 256, 256, 1));
+    let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+    let pf = PrefilteredEvaluator::new(map, PndfConfig::default(), 0.01).unwrap();
+    let good = errors(&pf, &exact, 20.0, 0.05, &CENTRES);
+    assert!(good.iter().all(|&e| e < 1e-3), "{good:?}");
+    let bad = errors(&pf, &exact, 20.0, 0.005, &CENTRES);
+    assert!(bad.iter().any(|&e| e > 0.01), "{bad:?}");
+    let c = CENTRES[0];
+    let q = PndfQuery {
+        footprint: Footprint::isotropic(c, 20.0).unwrap(),
+        sigma_r: 0.005,
+        s: exact.mesh().normal_at(c).unwrap(),
+    };
+    let plan = pf.plan(&q).unwrap();
+    assert!(pf.eval_plan(&q, plan, f64::INFINITY).is_some());
+    assert_eq!(pf.eval_plan(&q, plan, 2.0 * 0.005), None);
+    assert_eq!(pf.fallback_queries(), 0);
+}
+
+/// A footprint uniform over a wrap map's period reads the whole period once.
+#[test]
+fn periodised_uniform_footprint_matches_exact() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let map = Arc::new(generate(SurfaceKind::Bumps, 64, 64, 2));
+    let exact = ExactEvaluator::new(map.clone(), PndfConfig::default()).unwrap();
+    let pf = PrefilteredEvaluator::new(map, PndfConfig::default(), 0.01).unwrap();
+    let fp = Footprint::rotated(DVec2::new(3.0, 7.0), 900.0, 300.0, 20.0).unwrap();
+    let qs: Vec<PndfQuery> = (0..8)
+        .map(|k| PndfQuery {
+            footprint: fp,
+            sigma_r: 0.05,
+            s: exact
+                .mesh()
+                .normal_at(DVec2::new(5.0 + 7.3 * k as f64, 11.0 * k as f64))
+                .unwrap(),
+        })
+        .collect();
+    assert!(matches!(pf.plan(&qs[0]), Some(Plan::Uniform { .. })));
+    let want: Vec<f64> = qs.iter().map(|q| exact.eval(q)).collect();
+    let peak = want.iter().cloned().fold(0.0, f64::max);
+    for (q, w) in qs.iter().zip(&want) {
+        let got = pf.eval(q);
+        assert!((got - w).abs() <= 1e-3 * peak, "{got} vs {w}");
+    }
+}
+
+/// Footprints the pyramid cannot serve go to `exact` within the tolerance, counted: too
+/// small, reaching a clamp map's stretched ring, or with the budget spent (then nothing is
+/// built).
+#[test]
+fn unserved_footprints_fall_back_to_exact_within_the_tolerance() {
+    let _g = lock();
+    let map =
+        Arc::new(generate(SurfaceKind::Bumps, 256, 256, 1).with_addressing(Addressing::Clamp));
+    let config = PndfConfig::default();
+    let fallback = ExactEvaluator::new(map.clone(), config)
+        .unwrap()
+        .within_tolerance(0.01);
+    let q = |c: DVec2, sigma: f64| PndfQuery {
+        footprint: Footprint::isotropic(c, sigma).unwrap(),
+        sigma_r: 0.05,
+        s: DVec2::new(0.05, -0.02),
+    };
+    set_prefilter_memory_budget(0);
+    let pf = PrefilteredEvaluator::new(map, config, 0.01).unwrap();
+    for query in [
+        q(DVec2::new(128.0, 128.0), 4.0),
+        q(DVec2::new(10.0, 128.0), 20.0),
+        q(DVec2::new(128.0, 128.0), 20.0),
+    ] {
+        assert_eq!(pf.eval(&query), fallback.eval(&query));
+    }
+    assert!(pf.plan(&q(DVec2::new(128.0, 128.0), 4.0)).is_none());
+    assert!(pf.plan(&q(DVec2::new(10.0, 128.0), 20.0)).is_none());
+    assert!(pf.plan(&q(DVec2::new(128.0, 128.0), 20.0)).is_some());
+    assert_eq!(pf.fallback_queries(), 3);
+    assert_eq!(pf.pyramids().memory_bytes(), 0);
+    set_prefilter_memory_budget(usize::MAX);
+    let inside = q(DVec2::new(128.0, 128.0), 20.0);
+    let got = pf.eval(&inside);
+    assert_eq!(pf.fallback_queries(), 3);
+    assert!(pf.pyramids().memory_bytes() > 0);
+    let want = fallback.eval(&inside);
+    assert!((got - want).abs() <= 0.01 * want, "{got} vs {want}");
+}
+
+/// A linear normal field `n(x) = n0 + g·x` (clamp map, footprint well inside): the P-NDF is
+/// the Gaussian `N(s; n0 + g c, g Σ gᵀ + σr² I)`, and every lobe's normals are an affine
+/// function of its positions, which the position–normal cross terms carry exactly.
+#[test]
+fn linear_field_matches_its_closed_form() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let size = 512;
+    let g = 4e-4;
+    let map = Arc::new(
+        NormalMap::from_fn(size, size, Addressing::Clamp, |i, j| {
+            let (x, y) = (i as f64 + 0.5 - 256.0, j as f64 + 0.5 - 256.0);
+            let (s, t) = (g * x, 0.5 * g * y);
+            [s as f32, t as f32, (1.0 - s * s - t * t).sqrt() as f32]
+        })
+        .unwrap(),
+    );
+    let pf = PrefilteredEvaluator::new(map.clone(), PndfConfig::default(), 0.01).unwrap();
+    let exact = ExactEvaluator::new(map, PndfConfig::default()).unwrap();
+    let sr = 0.005;
+    for sigma in [20.0, 40.0] {
+        let c = DVec2::new(250.0, 270.0);
+        let fp = Footprint::isotropic(c, sigma).unwrap();
+        for k in 0..5 {
+            let mean = DVec2::new(g * (c.x - 256.0), 0.5 * g * (c.y - 256.0));
+            let s = mean + DVec2::new(0.004 * k as f64, -0.002 * k as f64);
+            let q = PndfQuery {
+                footprint: fp,
+                sigma_r: sr,
+                s,
+            };
+            let (vx, vy) = (
+                g * g * sigma * sigma + sr * sr,
+                0.25 * g * g * sigma * sigma + sr * sr,
+            );
+            let d = s - mean;
+            let want = (-0.5 * (d.x * d.x / vx + d.y * d.y / vy)).exp()
+                / (std::f64::consts::TAU * (vx * vy).sqrt());
+            let peak = 1.0 / (std::f64::consts::TAU * (vx * vy).sqrt());
+            let got = pf.eval(&q);
+            let ex = exact.eval(&q);
+            assert!(pf.plan(&q).is_some());
+            assert!(
+                (got - want).abs() <= 1e-3 * peak,
+                "σ {sigma} k {k}: {got} vs {want}"
+            );
+            assert!((ex - want).abs() <= 1e-4 * peak, "exact: {ex} vs {want}");
+        }
+    }
+}
