@@ -140,6 +140,10 @@ fn glint_method_keys_parse_as_documented() {
         ("method = \"exact\"", Method::Exact),
         ("method = \"lod\"\nlod_threshold = 0.02", Method::Lod),
         ("method = \"auto\"\ntolerance = 0.05", Method::Auto),
+        (
+            "method = \"prefiltered\"\ntolerance = 0.05",
+            Method::Prefiltered,
+        ),
     ] {
         let (m, o) = method_of(&with(key));
         assert_eq!(m, want, "{key}");
