@@ -50,7 +50,8 @@ pub struct RenderSettings {
     pub threads: usize,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
-    /// Square tile size, pixels.
+    /// Largest square tile size, pixels; smaller where the pixel window would otherwise
+    /// have fewer than sixteen tiles per worker thread (balance where pixels cost unevenly).
     pub tile_size: usize,
 }
 
@@ -125,6 +126,9 @@ const CACHED_POOLS: usize = 4;
 /// The worker pool for renders on `threads` threads (0: one per core): made once and reused,
 /// so a render leaves no threads exiting behind it. The [`CACHED_POOLS`] most recently used
 /// counts are kept; an older pool is dropped (its threads exit once no render uses it).
+/// Fewest tiles per worker thread a render aims for (see [`RenderSettings::tile_size`]).
+const TILES_PER_THREAD: usize = 16;
+
 fn worker_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, RenderError> {
     static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
     let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());
@@ -210,13 +214,21 @@ pub fn render_window(
             window.x0, window.x1, window.y0, window.y1
         )));
     }
-    let tile = settings.tile_size.max(1);
+    let pool = worker_pool(settings.threads)?;
+    // At least sixteen tiles per worker where the window allows it (pixels are seeded by
+    // position, so the tiling does not change the image): a 16×16 window of costly pixels
+    // is otherwise one tile on one thread.
+    let per_thread = (window.width() * window.height()) as f64
+        / (TILES_PER_THREAD * pool.current_num_threads().max(1)) as f64;
+    let tile = settings
+        .tile_size
+        .max(1)
+        .min((per_thread.sqrt() as usize).max(1));
     let (x0, y0, x1, y1) = (window.x0, window.y0, window.x1, window.y1);
     let tiles: Vec<(usize, usize)> = (y0..y1)
         .step_by(tile)
         .flat_map(|ty| (x0..x1).step_by(tile).map(move |tx| (tx, ty)))
         .collect();
-    let pool = worker_pool(settings.threads)?;
     let bar = if settings.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let bar = ProgressBar::new(tiles.len() as u64);
         bar.set_style(
