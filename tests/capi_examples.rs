@@ -488,7 +488,8 @@ fn render_scene_matches_the_rust_api_shared_static_and_under_asan() {
         assert_eq!(f["image"], ["64", "48"], "{exe}");
         assert_eq!(
             f["progress"][..2],
-            ["calls".to_owned(), "12".to_owned()],
+            // 64×48 pixels in at least 64 tiles: 6-pixel tiles, 11 × 8 of them.
+            ["calls".to_owned(), "88".to_owned()],
             "{exe}"
         );
         assert_close(number(&f, "checksum"), want_sum, 1e-12, exe);

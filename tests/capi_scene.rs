@@ -300,7 +300,8 @@ unsafe extern "C" fn record(user: *mut c_void, fraction: f64) -> bool {
 
 #[test]
 fn progress_is_reported_in_order_and_can_cancel() {
-    let (w, h) = (40u32, 30u32); // 3 × 2 tiles of 16 pixels
+    // 1200 pixels in at least 64 tiles: 4-pixel tiles, 10 × 8 of them.
+    let (w, h) = (40u32, 30u32);
     let (scene, _) = both_scenes(w as usize, h as usize, 1);
     let settings = c_settings(w, h, 1);
     let mut rgb = vec![-1.0f32; (w * h * 3) as usize];
@@ -316,7 +317,7 @@ fn progress_is_reported_in_order_and_can_cancel() {
             user,
         ));
         let seen = state.lock().unwrap().0.clone();
-        assert_eq!(seen.len(), 6, "{seen:?}");
+        assert_eq!(seen.len(), 80, "{seen:?}");
         assert!(seen.windows(2).all(|p| p[0] < p[1]), "{seen:?}");
         assert_eq!(*seen.last().unwrap(), 1.0);
         assert!(rgb.iter().all(|v| *v >= 0.0 && v.is_finite()));

@@ -50,8 +50,8 @@ pub struct RenderSettings {
     pub threads: usize,
     /// Show a progress bar (only drawn when stderr is a terminal).
     pub progress: bool,
-    /// Largest square tile size, pixels; smaller where the pixel window would otherwise
-    /// have fewer than sixteen tiles per worker thread (balance where pixels cost unevenly).
+    /// Largest square tile size, pixels; smaller where the pixel window would otherwise have
+    /// fewer than 64 tiles (so costly pixels spread over every thread).
     pub tile_size: usize,
 }
 
@@ -126,8 +126,9 @@ const CACHED_POOLS: usize = 4;
 /// The worker pool for renders on `threads` threads (0: one per core): made once and reused,
 /// so a render leaves no threads exiting behind it. The [`CACHED_POOLS`] most recently used
 /// counts are kept; an older pool is dropped (its threads exit once no render uses it).
-/// Fewest tiles per worker thread a render aims for (see [`RenderSettings::tile_size`]).
-const TILES_PER_THREAD: usize = 16;
+/// Fewest tiles a render cuts its window into where the window allows (see
+/// [`RenderSettings::tile_size`]): sixteen per thread on a 4-core machine.
+const MIN_TILES: usize = 64;
 
 fn worker_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, RenderError> {
     static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
@@ -215,15 +216,14 @@ pub fn render_window(
         )));
     }
     let pool = worker_pool(settings.threads)?;
-    // At least sixteen tiles per worker where the window allows it (pixels are seeded by
-    // position, so the tiling does not change the image): a 16×16 window of costly pixels
-    // is otherwise one tile on one thread.
-    let per_thread = (window.width() * window.height()) as f64
-        / (TILES_PER_THREAD * pool.current_num_threads().max(1)) as f64;
+    // At least MIN_TILES tiles where the window allows it, whatever the core count (pixels
+    // are seeded by position, so the tiling does not change the image): a 16×16 window of
+    // costly pixels is otherwise one tile on one thread.
+    let per_tile = (window.width() * window.height()) as f64 / MIN_TILES as f64;
     let tile = settings
         .tile_size
         .max(1)
-        .min((per_thread.sqrt() as usize).max(1));
+        .min((per_tile.sqrt() as usize).max(1));
     let (x0, y0, x1, y1) = (window.x0, window.y0, window.x1, window.y1);
     let tiles: Vec<(usize, usize)> = (y0..y1)
         .step_by(tile)

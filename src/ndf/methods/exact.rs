@@ -419,6 +419,21 @@ pub(crate) fn shortest_dual_vector(cov: DMat2, w: usize, h: usize) -> f64 {
 /// it is so to `e⁻⁴⁰` relative (below `f64` resolution).
 pub(crate) const EXACT_UNIFORM_EXPONENT: f64 = 40.0;
 
+/// The footprint and roughness cut-off within an error tolerance `t` (relative to the
+/// peak): `κ` with `Q(κ) = t/40` (bisection), clamped to `[2.5, 5]`.
+pub(crate) fn tolerance_cutoff(t: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 10.0f64);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if std_normal_sf(mid) > t / 40.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi.clamp(2.5, 5.0)
+}
+
 /// The exponent `L` within an error tolerance `t` (relative to the peak): `ln(40/t)`, so the
 /// periodised footprint deviates from uniform by about `t/10`.
 pub(crate) fn uniform_exponent(tolerance: f64) -> f64 {
@@ -597,17 +612,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// The realised error is validated with `auto`'s (`tests/ndf_lod.rs`).
     pub fn within_tolerance(&self, tolerance: f64) -> Self {
         let t = tolerance.clamp(1e-9, 0.5);
-        // Q(κ) = t/40 by bisection (Q decreasing).
-        let (mut lo, mut hi) = (0.0f64, 10.0f64);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if std_normal_sf(mid) > t / 40.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let kappa = hi.clamp(2.5, 5.0);
+        let kappa = tolerance_cutoff(t);
         TriangleEvaluator {
             config: PndfConfig {
                 kappa_p: kappa,

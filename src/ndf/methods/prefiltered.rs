@@ -36,11 +36,15 @@
 //!   `κ σr` of `s` are skipped (`κ` from the tolerance, as `exact` within it).
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
-use crate::ndf::exact::{uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation};
+use crate::ndf::exact::{
+    tolerance_cutoff, uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation,
+};
 use crate::ndf::footprint::Footprint;
 use crate::ndf::gauss::std_normal_sf;
 use crate::ndf::map::index::TexelBoxTest;
-use crate::ndf::map::prefilter::{Lobe, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL};
+use crate::ndf::map::prefilter::{
+    Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
+};
 use crate::ndf::mesh::{MeshView, SubdivisionError};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
@@ -141,22 +145,12 @@ impl PrefilteredEvaluator {
         let key = 0x100 | mesh.subdiv() as u64;
         let set = map.derived(key, || PyramidSet::new(mesh));
         let t = tolerance.clamp(1e-9, 0.5);
-        // Q(κ) = t/40, as exact within the tolerance.
-        let (mut lo, mut hi) = (0.0f64, 10.0f64);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if std_normal_sf(mid) > t / 40.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
         PrefilteredEvaluator {
             set,
             fallback,
             level_ratio: DEFAULT_LEVEL_RATIO,
             bin_ratio: DEFAULT_BIN_RATIO,
-            kappa: hi.clamp(2.5, 5.0),
+            kappa: tolerance_cutoff(t),
             uniform_exponent: uniform_exponent(t),
             fallbacks: Arc::default(),
         }
@@ -274,22 +268,8 @@ impl PrefilteredEvaluator {
                 for j in 0..ny {
                     for i in 0..nx {
                         let node = p.node(LAST_LEVEL, i, j)?;
-                        if !meets(&node.bounds) {
-                            continue;
-                        }
-                        for (g, gb) in node.groups.iter().enumerate() {
-                            if !meets(gb) {
-                                continue;
-                            }
-                            for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
-                                if meets(&lobe.support) {
-                                    if !narrow(&lobe.support) {
-                                        return None;
-                                    }
-                                    sum += scale * uniform_lobe(lobe, s, sr2);
-                                }
-                            }
-                        }
+                        sum +=
+                            scale * node_sum(&node, &meets, &narrow, |l| uniform_lobe(l, s, sr2))?;
                     }
                 }
             }
@@ -329,22 +309,9 @@ impl PrefilteredEvaluator {
                                     continue;
                                 }
                                 let node = p.node(level, i, j)?;
-                                if !meets(&node.bounds) {
-                                    continue;
-                                }
-                                for (g, gb) in node.groups.iter().enumerate() {
-                                    if !meets(gb) {
-                                        continue;
-                                    }
-                                    for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
-                                        if meets(&lobe.support) {
-                                            if !narrow(&lobe.support) {
-                                                return None;
-                                            }
-                                            sum += footprint_lobe(lobe, local, cov, s, sr2);
-                                        }
-                                    }
-                                }
+                                sum += node_sum(&node, &meets, &narrow, |l| {
+                                    footprint_lobe(l, local, cov, s, sr2)
+                                })?;
                             }
                         }
                     }
@@ -353,6 +320,35 @@ impl PrefilteredEvaluator {
         }
         Some(if sum.is_finite() { sum.max(0.0) } else { 0.0 })
     }
+}
+
+/// `Σ value(lobe)` over a node's lobes whose support `meets` the query box (pruned by the
+/// node's and groups' unions); `None` if one of them is not `narrow`.
+#[inline]
+fn node_sum(
+    node: &NodeLobes<'_>,
+    meets: &impl Fn(&[f32; 4]) -> bool,
+    narrow: &impl Fn(&[f32; 4]) -> bool,
+    value: impl Fn(&Lobe) -> f64,
+) -> Option<f64> {
+    let mut sum = 0.0;
+    if !meets(&node.bounds) {
+        return Some(sum);
+    }
+    for (g, gb) in node.groups.iter().enumerate() {
+        if !meets(gb) {
+            continue;
+        }
+        for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
+            if meets(&lobe.support) {
+                if !narrow(&lobe.support) {
+                    return None;
+                }
+                sum += value(lobe);
+            }
+        }
+    }
+    Some(sum)
 }
 
 /// A lobe's share of `D(s)` under a footprint uniform over the period (times `W·H`).
