@@ -27,42 +27,31 @@
 //! is used for the query that built it and dropped, so queries there stay correct and pay
 //! the build again (about 50 µs per tile touched); kept tiles are never evicted.
 
+use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::mesh::{CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
-/// Bytes of index tiles the process may keep ([`set_index_memory_budget`]).
-static BUDGET: AtomicUsize = AtomicUsize::new(usize::MAX);
-/// Bytes of index tiles kept by every live index.
-static KEPT: AtomicUsize = AtomicUsize::new(0);
+/// Bytes of index tiles the process may keep ([`set_index_memory_budget`]) and keeps.
+static BUDGET: MemoryBudget = MemoryBudget::new(usize::MAX);
 
 /// Bounds the bytes of normal-index tiles the whole process keeps (every map, every
 /// material); `usize::MAX` (the default) for no bound. Tiles kept already stay; beyond the
 /// budget, tiles are built per query and dropped (same answers, slower).
 pub fn set_index_memory_budget(bytes: usize) {
-    BUDGET.store(bytes, Ordering::Relaxed);
+    BUDGET.set_limit(bytes);
 }
 
 /// The budget [`set_index_memory_budget`] set, bytes.
 pub fn index_memory_budget() -> usize {
-    BUDGET.load(Ordering::Relaxed)
+    BUDGET.limit()
 }
 
 /// Bytes of normal-index tiles kept by every live index in the process.
 pub fn index_memory_kept() -> usize {
-    KEPT.load(Ordering::Relaxed)
-}
-
-/// Takes `bytes` from the budget; false (nothing taken) when they do not fit.
-fn reserve(bytes: usize) -> bool {
-    let budget = BUDGET.load(Ordering::Relaxed);
-    KEPT.fetch_update(Ordering::AcqRel, Ordering::Acquire, |kept| {
-        kept.checked_add(bytes).filter(|&k| k <= budget)
-    })
-    .is_ok()
+    BUDGET.kept()
 }
 
 /// A tile a query reads: kept by the index, or built for this query alone.
@@ -274,7 +263,7 @@ impl Drop for NormalIndex {
             .filter_map(|t| t.get())
             .map(Tile::memory_bytes)
             .sum();
-        KEPT.fetch_sub(kept, Ordering::AcqRel);
+        BUDGET.release(kept);
     }
 }
 
@@ -316,14 +305,14 @@ impl NormalIndex {
         }
         let tile = self.build_tile(tx, ty);
         let bytes = tile.memory_bytes();
-        if !reserve(bytes) {
+        if !BUDGET.reserve(bytes) {
             return TileRef::Transient(tile);
         }
         match slot.set(tile) {
             Ok(()) => {}
             // Another query kept it first: give the bytes back.
             Err(_) => {
-                KEPT.fetch_sub(bytes, Ordering::AcqRel);
+                BUDGET.release(bytes);
             }
         }
         TileRef::Kept(slot.get().expect("the slot was just set"))

@@ -36,18 +36,16 @@
 //! [`DEFAULT_PREFILTER_BUDGET`]); beyond it a query that would read a new super-tile is
 //! answered by the triangle methods.
 
+use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::map::index::CellGrid;
 use crate::ndf::mesh::{CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
 /// Bytes of super-tiles every pyramid in the process may keep
-/// ([`set_prefilter_memory_budget`]).
-static BUDGET: AtomicUsize = AtomicUsize::new(DEFAULT_PREFILTER_BUDGET);
-/// Bytes of super-tiles kept by every live pyramid.
-static KEPT: AtomicUsize = AtomicUsize::new(0);
+/// ([`set_prefilter_memory_budget`]) and keeps.
+static BUDGET: MemoryBudget = MemoryBudget::new(DEFAULT_PREFILTER_BUDGET);
 
 /// The default budget of [`set_prefilter_memory_budget`]: 512 MiB.
 pub const DEFAULT_PREFILTER_BUDGET: usize = 512 << 20;
@@ -57,12 +55,12 @@ pub const DEFAULT_PREFILTER_BUDGET: usize = 512 << 20;
 /// would read one are answered by the triangle methods (the same answers within the
 /// tolerance, at their cost). Kept super-tiles stay.
 pub fn set_prefilter_memory_budget(bytes: usize) {
-    BUDGET.store(bytes, Ordering::Relaxed);
+    BUDGET.set_limit(bytes);
 }
 
 /// Bytes of prefiltered super-tiles kept by every live pyramid in the process.
 pub fn prefilter_memory_kept() -> usize {
-    KEPT.load(Ordering::Relaxed)
+    BUDGET.kept()
 }
 
 /// Cells per super-tile side (the largest node).
@@ -140,7 +138,7 @@ impl SuperTile {
 impl Drop for PrefilteredPyramid {
     /// Returns its super-tiles' bytes to the budget.
     fn drop(&mut self) {
-        KEPT.fetch_sub(self.memory_bytes(), Ordering::Relaxed);
+        BUDGET.release(self.memory_bytes());
     }
 }
 
@@ -301,21 +299,6 @@ impl PrefilteredPyramid {
         }
     }
 
-    /// The mesh.
-    pub fn mesh(&self) -> &MeshView<Arc<NormalMap>> {
-        &self.mesh
-    }
-
-    /// Class-0 bin width, disk units.
-    pub fn bin(&self) -> f64 {
-        self.bin
-    }
-
-    /// First cell and cells per axis covered.
-    pub fn cell_range(&self) -> ([i64; 2], [usize; 2]) {
-        (self.origin, self.cells)
-    }
-
     /// Texel-space box `[lo, hi]` the covered cells span (copy 0).
     pub fn extent(&self) -> (DVec2, DVec2) {
         let lo = DVec2::new(self.origin[0] as f64, self.origin[1] as f64) + 0.5;
@@ -348,15 +331,6 @@ impl PrefilteredPyramid {
             .sum()
     }
 
-    /// Builds every super-tile (in parallel) while the budget lasts; whether all were built.
-    pub fn build_all(&self) -> bool {
-        use rayon::prelude::*;
-        (0..self.supers.len())
-            .into_par_iter()
-            .map(|i| self.super_tile(i).is_some())
-            .reduce(|| true, |a, b| a && b)
-    }
-
     /// The lobes of node `(i, j)` at `level` (`FIRST_LEVEL..=LAST_LEVEL`, indices within
     /// [`Self::nodes`]), building its super-tile on first touch; `None` when it is not built
     /// and the process's budget ([`set_prefilter_memory_budget`]) is spent.
@@ -379,12 +353,12 @@ impl PrefilteredPyramid {
         if let Some(st) = slot.get() {
             return Some(st);
         }
-        if KEPT.load(Ordering::Relaxed) >= BUDGET.load(Ordering::Relaxed) {
+        if !BUDGET.has_room() {
             return None;
         }
         Some(slot.get_or_init(|| {
             let st = self.build_super(index);
-            KEPT.fetch_add(st.bytes(), Ordering::Relaxed);
+            BUDGET.take(st.bytes());
             st
         }))
     }

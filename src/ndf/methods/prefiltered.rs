@@ -10,7 +10,7 @@
 //! tied to where it runs).
 //!
 //! **Level.** Nodes are squares of `h = 2^l` cells with `h ≤ ρ·σmin` (`ρ`, the *level ratio*,
-//! default 1; `σmin` the footprint's minor standard deviation), so the footprint varies
+//! [`LEVEL_RATIO`]; `σmin` the footprint's minor standard deviation), so the footprint varies
 //! little over a node and a query reads about `(2κ/ρ)²` nodes whatever its size. Footprints
 //! with `ρ·σmin` under 16 cells are below the pyramid's finest kept level; they, a wrap map's
 //! footprint uniform along one axis, clamp footprints reaching the stretched outer ring, and
@@ -18,11 +18,11 @@
 //! within the same tolerance). A footprint uniform over a wrap map's period reads the
 //! coarsest level once, each lobe weighted `m / (W·H)`.
 //!
-//! **Bins.** The pyramid's class-0 bin width is `w ≤ β·σr` (`β`, the *bin ratio*, default 1;
+//! **Bins.** The pyramid's class-0 bin width is `w ≤ β·σr` (`β`, the *bin ratio*,
+//! [`BIN_RATIO`];
 //! `w` a power of two, so materials with similar roughness share one pyramid).
 //!
-//! **Error.** Three sources ([`PrefilteredEvaluator::estimate`] estimates the second and
-//! third, relative to the footprint's peak `D`; `tests/ndf_prefiltered.rs`):
+//! **Error.** Three sources, relative to the footprint's peak `D` (`tests/ndf_prefiltered.rs`):
 //! - *binning*: a lobe replaces its normals by a Gaussian with the same moments. Like the
 //!   triangle lobes of `exact` within a tolerance, the error falls fast with the lobe's
 //!   support relative to `σr`, and the support follows the triangles' own normal width
@@ -39,8 +39,6 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::{
     tolerance_cutoff, uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation,
 };
-use crate::ndf::footprint::Footprint;
-use crate::ndf::gauss::std_normal_sf;
 use crate::ndf::map::index::TexelBoxTest;
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
@@ -52,13 +50,10 @@ use std::f64::consts::TAU;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 
-/// Default level ratio `ρ`: nodes at most the footprint's minor deviation across.
-pub const DEFAULT_LEVEL_RATIO: f64 = 1.0;
-/// Default bin ratio `β`: class-0 bins at most `σr` wide.
-pub const DEFAULT_BIN_RATIO: f64 = 1.0;
-/// Within-node error at `h = σmin`, relative to the peak (its estimate scales with
-/// `(h/σmin)²`).
-const LEVEL_ERROR: f64 = 0.001;
+/// Level ratio `ρ`: nodes at most the footprint's minor deviation across.
+pub const LEVEL_RATIO: f64 = 1.0;
+/// Bin ratio `β`: class-0 bins at most `σr` wide.
+pub const BIN_RATIO: f64 = 1.0;
 /// Most nodes one query reads (else the triangle method answers it).
 pub const MAX_NODES: f64 = 16384.0;
 /// Bin exponents `e` (bin width `2^−e`) the pyramids cover.
@@ -97,7 +92,7 @@ impl PyramidSet {
 }
 
 /// How one query is answered from the pyramid.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub enum Plan {
     /// Nodes of `level` over the footprint's region.
     Nodes {
@@ -105,6 +100,8 @@ pub enum Plan {
         level: u32,
         /// Bin exponent.
         bin: usize,
+        /// The footprint's truncation region.
+        region: FootprintRegion,
     },
     /// The whole period at the coarsest level, uniformly weighted.
     Uniform {
@@ -118,8 +115,6 @@ pub enum Plan {
 pub struct PrefilteredEvaluator {
     set: Arc<PyramidSet>,
     fallback: ExactEvaluator,
-    level_ratio: f64,
-    bin_ratio: f64,
     /// Footprint and roughness cut-off.
     kappa: f64,
     uniform_exponent: f64,
@@ -148,28 +143,9 @@ impl PrefilteredEvaluator {
         PrefilteredEvaluator {
             set,
             fallback,
-            level_ratio: DEFAULT_LEVEL_RATIO,
-            bin_ratio: DEFAULT_BIN_RATIO,
             kappa: tolerance_cutoff(t),
             uniform_exponent: uniform_exponent(t),
             fallbacks: Arc::default(),
-        }
-    }
-
-    /// This evaluator with level ratio `rho` and bin ratio `beta` (benchmarks' knobs;
-    /// clamped to `[1/16, 4]`).
-    pub fn with_ratios(&self, rho: f64, beta: f64) -> Self {
-        let c = |v: f64, d: f64| {
-            if v.is_nan() {
-                d
-            } else {
-                v.clamp(1.0 / 16.0, 4.0)
-            }
-        };
-        PrefilteredEvaluator {
-            level_ratio: c(rho, DEFAULT_LEVEL_RATIO),
-            bin_ratio: c(beta, DEFAULT_BIN_RATIO),
-            ..self.clone()
         }
     }
 
@@ -189,7 +165,7 @@ impl PrefilteredEvaluator {
         if !(sr > 0.0 && sr.is_finite() && query.s.is_finite()) {
             return None;
         }
-        let bin = (1.0 / (self.bin_ratio * sr)).log2().ceil();
+        let bin = (1.0 / (BIN_RATIO * sr)).log2().ceil();
         if !(0.0..BIN_EXPONENTS as f64).contains(&bin) {
             return None;
         }
@@ -205,7 +181,7 @@ impl PrefilteredEvaluator {
             }
         }
         let sigma_min = fp.principal_axes().var_minor.sqrt();
-        let level = (self.level_ratio * sigma_min).log2().floor();
+        let level = (LEVEL_RATIO * sigma_min).log2().floor();
         if level.is_nan() || level < FIRST_LEVEL as f64 {
             return None;
         }
@@ -223,22 +199,7 @@ impl PrefilteredEvaluator {
                 return None;
             }
         }
-        Some(Plan::Nodes { level, bin })
-    }
-
-    /// The estimate of `plan`'s within-node and truncation error for `query`, relative to the
-    /// footprint's peak `D` (the binning error is bounded by the lobes' width instead; see
-    /// the module docs).
-    pub fn estimate(&self, query: &PndfQuery, plan: Plan) -> f64 {
-        let truncation = 4.0 * std_normal_sf(self.kappa);
-        match plan {
-            Plan::Uniform { .. } => truncation,
-            Plan::Nodes { level, .. } => {
-                let sigma_min = query.footprint.principal_axes().var_minor.sqrt();
-                let r = (1u64 << level) as f64 / sigma_min;
-                truncation + LEVEL_ERROR * r * r
-            }
-        }
+        Some(Plan::Nodes { level, bin, region })
     }
 
     /// `D(s)` by `plan` (from [`Self::plan`]); `None` when a super-tile it needs is not
@@ -273,27 +234,20 @@ impl PrefilteredEvaluator {
                     }
                 }
             }
-            Plan::Nodes { level, bin } => {
+            Plan::Nodes { level, bin, region } => {
                 let p = self.set.get(bin);
                 let fp = &query.footprint;
-                let region = FootprintRegion::new(fp, self.kappa);
                 let (rlo, rhi) = region.bounding_box();
-                let (elo, ehi) = p.extent();
-                let period = ehi - elo;
+                let (elo, _) = p.extent();
                 let [nx, ny] = p.nodes(level);
                 let hn = (1u64 << level) as f64;
-                let copies = |lo: f64, hi: f64, e0: f64, len: f64| {
-                    if map.addressing() == Addressing::Clamp {
-                        0..=0
-                    } else {
-                        ((lo - e0 - len) / len).ceil() as i64..=((hi - e0) / len).floor() as i64
-                    }
-                };
                 let cov = fp.cov();
                 let c = fp.center();
-                for qy in copies(rlo.y, rhi.y, elo.y, period.y) {
-                    for qx in copies(rlo.x, rhi.x, elo.x, period.x) {
-                        let shift = DVec2::new(qx as f64 * period.x, qy as f64 * period.y);
+                // The wrap map's periodic copies the region meets (one on a clamp map).
+                let (px, py) = self.fallback.copies(&region);
+                for qy in py {
+                    for qx in px.clone() {
+                        let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
                         let span = |axis: usize, n: usize| {
                             let a = ((rlo[axis] - shift[axis] - elo[axis]) / hn).floor();
                             let b = ((rhi[axis] - shift[axis] - elo[axis]) / hn).floor();
@@ -412,16 +366,6 @@ impl PndfEvaluator for PrefilteredEvaluator {
                 self.fallbacks.fetch_add(1, Ordering::Relaxed);
                 self.fallback.eval(query)
             }
-        }
-    }
-
-    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
-        for (p, o) in points.iter().zip(out.iter_mut()) {
-            *o = self.eval(&PndfQuery {
-                footprint: *footprint,
-                sigma_r,
-                s: *p,
-            });
         }
     }
 }
