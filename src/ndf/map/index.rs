@@ -28,7 +28,7 @@
 //! the build again (about 50 µs per tile touched); kept tiles are never evicted.
 
 use crate::ndf::map::budget::MemoryBudget;
-use crate::ndf::mesh::{CellVertices, MeshView};
+use crate::ndf::mesh::{BlockVertices, CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
 use rayon::prelude::*;
@@ -416,8 +416,6 @@ impl NormalIndex {
     /// Builds tile `(tx, ty)`: its cells' normal boxes, their Morton order and the tree.
     fn build_tile(&self, tx: usize, ty: usize) -> Tile {
         let k = self.mesh.subdiv();
-        let nv = (k + 1) * (k + 1);
-        let mut cv = CellVertices::default();
         let mut found: Vec<(u8, [f64; 4])> = Vec::with_capacity(TILE * TILE);
         let mut bounds = [
             f64::INFINITY,
@@ -425,27 +423,44 @@ impl NormalIndex {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        for lj in 0..TILE {
-            for li in 0..TILE {
-                let (i, j) = (tx * TILE + li, ty * TILE + lj);
-                if i >= self.grid.cells[0] || j >= self.grid.cells[1] {
-                    continue;
+        let (i0, j0) = (tx * TILE, ty * TILE);
+        let nx = TILE.min(self.grid.cells[0] - i0);
+        let ny = TILE.min(self.grid.cells[1] - j0);
+        let (ci0, cj0) = (
+            self.grid.origin[0] + i0 as i64,
+            self.grid.origin[1] + j0 as i64,
+        );
+        let mut add = |li: usize, lj: usize, b: [f64; 4]| {
+            bounds = [
+                bounds[0].min(b[0]),
+                bounds[1].min(b[1]),
+                bounds[2].max(b[2]),
+                bounds[3].max(b[3]),
+            ];
+            found.push(((lj * TILE + li) as u8, b));
+        };
+        if k >= 2 {
+            // One vertex grid for the tile: shared edges computed once.
+            let mut block = BlockVertices::default();
+            self.mesh.block_vertices(ci0, cj0, nx, ny, &mut block);
+            for lj in 0..ny {
+                for li in 0..nx {
+                    if let Some(b) = block.cell_box(li, lj) {
+                        add(li, lj, b);
+                    }
                 }
-                let (ci, cj) = (
-                    self.grid.origin[0] + i as i64,
-                    self.grid.origin[1] + j as i64,
-                );
-                if !self.mesh.cell_vertices(ci, cj, &mut cv) {
-                    continue;
+            }
+        } else {
+            let mut cv = CellVertices::default();
+            for lj in 0..ny {
+                for li in 0..nx {
+                    if self
+                        .mesh
+                        .cell_vertices(ci0 + li as i64, cj0 + lj as i64, &mut cv)
+                    {
+                        add(li, lj, cv.normal_box(4));
+                    }
                 }
-                let b = cv.normal_box(nv);
-                bounds = [
-                    bounds[0].min(b[0]),
-                    bounds[1].min(b[1]),
-                    bounds[2].max(b[2]),
-                    bounds[3].max(b[3]),
-                ];
-                found.push(((lj * TILE + li) as u8, b));
             }
         }
         if found.is_empty() {

@@ -73,6 +73,44 @@ impl CellVertices {
     }
 }
 
+/// The vertices of a block of cells on one grid, shared between neighbouring cells
+/// ([`MeshView::block_vertices`]); reusable between blocks.
+#[derive(Clone, Debug, Default)]
+pub struct BlockVertices {
+    k: usize,
+    /// Cells across and down.
+    cells: [usize; 2],
+    texels: Vec<DVec2>,
+    /// Vertex values, row-major over `(nx·k + 1) × (ny·k + 1)`.
+    n: Vec<DVec2>,
+    /// Per cell, row-major: whether its vertices are valid (all or none, `k ≥ 2`).
+    valid: Vec<bool>,
+}
+
+impl BlockVertices {
+    /// The normal box `[min s, min t, max s, max t]` of local cell `(li, lj)`'s vertices, or
+    /// `None` when the cell is ⊥: the box [`CellVertices::normal_box`] gives for it.
+    pub fn cell_box(&self, li: usize, lj: usize) -> Option<[f64; 4]> {
+        let [nx, _] = self.cells;
+        if !self.valid[lj * nx + li] {
+            return None;
+        }
+        let (k, vw) = (self.k, nx * self.k + 1);
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for r in lj * k..=lj * k + k {
+            for n in &self.n[r * vw + li * k..=r * vw + li * k + k] {
+                b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+            }
+        }
+        Some(b)
+    }
+}
+
 impl Default for CellVertices {
     fn default() -> Self {
         CellVertices {
@@ -205,6 +243,79 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         true
     }
 
+    /// Fills `out` with the shared vertex grid of the `nx × ny` cells from `(ci0, cj0)`
+    /// (`k ≥ 2`, `nx, ny ≥ 1`): each vertex computed once, with the same arithmetic as
+    /// [`Self::cell_vertices`], where neighbouring cells would each compute their shared
+    /// edge's vertices (those are the texel values themselves, the same from either cell).
+    pub fn block_vertices(
+        &self,
+        ci0: i64,
+        cj0: i64,
+        nx: usize,
+        ny: usize,
+        out: &mut BlockVertices,
+    ) {
+        let k = self.k;
+        assert!(
+            k >= 2 && nx >= 1 && ny >= 1,
+            "block_vertices needs k ≥ 2 and cells"
+        );
+        let map = &self.map;
+        let (tw, th) = (nx + 3, ny + 3);
+        let (vw, vh) = (nx * k + 1, ny * k + 1);
+        out.k = k;
+        out.cells = [nx, ny];
+        // Texels ci0−1 ..= ci0+nx+1 by cj0−1 ..= cj0+ny+1, ⊥ as zero (its cells are ⊥).
+        out.texels.clear();
+        out.texels.reserve(tw * th);
+        let mut invalid = Vec::new();
+        let cols: Vec<usize> = (0..tw).map(|l| map.column(ci0 - 1 + l as i64)).collect();
+        for m in 0..th {
+            let j = map.row(cj0 - 1 + m as i64);
+            for (l, &i) in cols.iter().enumerate() {
+                out.texels.push(match map.texel_at(i, j) {
+                    Texel::Valid([s, t]) => DVec2::new(s as f64, t as f64),
+                    Texel::Invalid => {
+                        invalid.push((l, m));
+                        DVec2::ZERO
+                    }
+                });
+            }
+        }
+        // A cell is ⊥ when any texel of its 4×4 stencil is.
+        out.valid.clear();
+        out.valid.resize(nx * ny, true);
+        for &(l, m) in &invalid {
+            for cj in m.saturating_sub(3)..=m.min(ny - 1) {
+                for ci in l.saturating_sub(3)..=l.min(nx - 1) {
+                    out.valid[cj * nx + ci] = false;
+                }
+            }
+        }
+        // Rows first: h[m][c] for vertex column c = li·k + a (the last column a = k).
+        let w = &self.weights;
+        let mut rows = vec![DVec2::ZERO; th * vw];
+        for m in 0..th {
+            let st = &out.texels[m * tw..(m + 1) * tw];
+            for (c, h) in rows[m * vw..(m + 1) * vw].iter_mut().enumerate() {
+                let li = (c / k).min(nx - 1);
+                let wa = &w[c - li * k];
+                *h = st[li] * wa[0] + st[li + 1] * wa[1] + st[li + 2] * wa[2] + st[li + 3] * wa[3];
+            }
+        }
+        out.n.clear();
+        out.n.reserve(vw * vh);
+        for r in 0..vh {
+            let lj = (r / k).min(ny - 1);
+            let wb = &w[r - lj * k];
+            let h = |m: usize| &rows[(lj + m) * vw..(lj + m + 1) * vw];
+            let columns = h(0).iter().zip(h(1)).zip(h(2).iter().zip(h(3)));
+            out.n.extend(columns.map(|((r0, r1), (r2, r3))| {
+                clamp_to_disk(*r0 * wb[0] + *r1 * wb[1] + *r2 * wb[2] + *r3 * wb[3])
+            }));
+        }
+    }
+
     /// The field `n(x)` at texel-space point `x` (any point of the plane), or `None` for ⊥.
     pub fn normal_at(&self, x: DVec2) -> Option<DVec2> {
         if !x.is_finite() {
@@ -329,6 +440,44 @@ mod tests {
         let (fx, fy) = (0.8, 0.6);
         let expect = cv.n[6] + (cv.n[5] - cv.n[6]) * (1.0 - fx) + (cv.n[1] - cv.n[6]) * (1.0 - fy);
         assert!((mesh.normal_at(x).unwrap() - expect).length() < 1e-12);
+    }
+
+    /// The shared grid gives every cell the box its own vertices give, ⊥ cells included,
+    /// for blocks crossing the map's edges under both addressings.
+    #[test]
+    fn block_vertices_give_each_cells_own_box() {
+        let mut texels: Vec<Texel> = generate(SurfaceKind::Bumps, 12, 10, 3).texels().collect();
+        texels[4 * 12 + 7] = Texel::Invalid;
+        texels[9 * 12] = Texel::Invalid;
+        for addressing in [Addressing::Wrap, Addressing::Clamp] {
+            let map = NormalMap::from_texels(12, 10, texels.clone(), addressing).unwrap();
+            for k in [2, 3, 4] {
+                let mesh = MeshView::new(&map, k).unwrap();
+                let (mut cv, mut block) = (CellVertices::default(), BlockVertices::default());
+                let nv = (k as usize + 1).pow(2);
+                for (ci0, cj0, nx, ny) in [(-2, -2, 16, 14), (5, 3, 1, 1), (9, 7, 6, 5)] {
+                    mesh.block_vertices(ci0, cj0, nx, ny, &mut block);
+                    let mut invalid = 0;
+                    for lj in 0..ny {
+                        for li in 0..nx {
+                            let (ci, cj) = (ci0 + li as i64, cj0 + lj as i64);
+                            let own = mesh
+                                .cell_vertices(ci, cj, &mut cv)
+                                .then(|| cv.normal_box(nv));
+                            invalid += usize::from(own.is_none());
+                            assert_eq!(
+                                block.cell_box(li, lj),
+                                own,
+                                "{addressing:?} k={k} ({ci}, {cj})"
+                            );
+                        }
+                    }
+                    if nx == 16 {
+                        assert!(invalid > 0, "the ⊥ texels reach the block");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

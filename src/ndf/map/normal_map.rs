@@ -523,6 +523,73 @@ fn check_size(width: usize, height: usize, got: usize) -> Result<(), NormalMapEr
     Ok(())
 }
 
+/// Quantises block `b` of a band of `rows ≤ BLOCK` rows (`band` row-major, `width` wide):
+/// its codes, row-major within the block, go to `codes`; returns the block's range.
+fn encode_block(
+    band: &[Texel],
+    width: usize,
+    rows: usize,
+    b: usize,
+    codes: &mut [u32],
+) -> [f32; 4] {
+    let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(width));
+    let mut texels = [Texel::Invalid; BLOCK * BLOCK];
+    let n = rows * (i1 - i0);
+    for (dst, r) in texels.chunks_mut(i1 - i0).zip(0..rows) {
+        dst.copy_from_slice(&band[r * width + i0..r * width + i1]);
+    }
+    quantise_block(&texels[..n], &mut codes[..n])
+}
+
+/// Copies block `b`'s codes (row-major within the block) into a band's row-major codes.
+fn scatter_block(band: &mut [u32], width: usize, rows: usize, b: usize, codes: &[u32]) {
+    let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(width));
+    for r in 0..rows {
+        band[r * width + i0..r * width + i1]
+            .copy_from_slice(&codes[r * (i1 - i0)..(r + 1) * (i1 - i0)]);
+    }
+}
+
+/// Rows of texels quantised into the compact code on the calling thread, so that bands can
+/// be encoded in parallel and appended in order ([`CompactBuilder::push_encoded`]).
+pub struct EncodedRows {
+    width: usize,
+    blocks: Vec<[f32; 4]>,
+    codes: Vec<u32>,
+    invalid: usize,
+}
+
+impl EncodedRows {
+    /// Encodes whole rows (`texels.len()` a multiple of `width`, `width ≥ 1`), a band of
+    /// [`BLOCK`] rows at a time.
+    pub fn encode(width: usize, texels: &[Texel]) -> Self {
+        let invalid = texels
+            .iter()
+            .filter(|t| matches!(t, Texel::Invalid))
+            .count();
+        let blocks_w = width.div_ceil(BLOCK);
+        let mut blocks = Vec::with_capacity(blocks_w * (texels.len() / width).div_ceil(BLOCK));
+        let mut codes = vec![0u32; texels.len()];
+        let mut block_codes = [0u32; BLOCK * BLOCK];
+        for (band, out) in texels
+            .chunks(BLOCK * width)
+            .zip(codes.chunks_mut(BLOCK * width))
+        {
+            let rows = band.len() / width;
+            for b in 0..blocks_w {
+                blocks.push(encode_block(band, width, rows, b, &mut block_codes));
+                scatter_block(out, width, rows, b, &block_codes);
+            }
+        }
+        EncodedRows {
+            width,
+            blocks,
+            codes,
+            invalid,
+        }
+    }
+}
+
 /// Builds a compact map from rows of decoded texels, a band of [`BLOCK`] rows at a time (a
 /// loader never holds more than one band of decoded texels).
 pub struct CompactBuilder {
@@ -565,6 +632,18 @@ impl CompactBuilder {
         }
     }
 
+    /// Appends rows already quantised by [`EncodedRows::encode`]: whole bands of [`BLOCK`]
+    /// rows, except the map's last band; no rows may be pending from [`Self::push_rows`].
+    pub fn push_encoded(&mut self, rows: EncodedRows) {
+        assert!(
+            self.pending.is_empty() && rows.width == self.width,
+            "encoded rows follow whole bands of the same width"
+        );
+        self.invalid += rows.invalid;
+        self.blocks.extend_from_slice(&rows.blocks);
+        self.codes.extend_from_slice(&rows.codes);
+    }
+
     /// Quantises the pending band (whole blocks of its rows; blocks in parallel).
     fn flush(&mut self) {
         use rayon::prelude::*;
@@ -579,28 +658,18 @@ impl CompactBuilder {
             .count();
         let (w, bw) = (self.width, self.blocks_w);
         let pending = &self.pending;
-        // Per block: gather its texels, quantise, scatter the codes back in row order.
         let per_block: Vec<([f32; 4], Vec<u32>)> = (0..bw)
             .into_par_iter()
             .map(|b| {
-                let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(w));
-                let texels: Vec<Texel> = (0..rows)
-                    .flat_map(|r| pending[r * w + i0..r * w + i1].iter().copied())
-                    .collect();
-                let mut codes = vec![0u32; texels.len()];
-                let block = quantise_block(&texels, &mut codes);
-                (block, codes)
+                let mut codes = vec![0u32; rows * (((b + 1) * BLOCK).min(w) - b * BLOCK)];
+                (encode_block(pending, w, rows, b, &mut codes), codes)
             })
             .collect();
         let start = self.codes.len();
         self.codes.resize(start + rows * w, 0);
         for (b, (block, codes)) in per_block.into_iter().enumerate() {
             self.blocks.push(block);
-            let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(w));
-            for r in 0..rows {
-                self.codes[start + r * w + i0..start + r * w + i1]
-                    .copy_from_slice(&codes[r * (i1 - i0)..(r + 1) * (i1 - i0)]);
-            }
+            scatter_block(&mut self.codes[start..], w, rows, b, &codes);
         }
         self.pending.clear();
     }

@@ -3,7 +3,9 @@
 //! the same on any number of threads (rows are generated in parallel, each texel by the same
 //! arithmetic).
 
-use crate::ndf::normal_map::{decode_normal, Addressing, CompactBuilder, NormalMap};
+use crate::ndf::normal_map::{
+    decode_normal, Addressing, CompactBuilder, EncodedRows, NormalMap, Texel,
+};
 use crate::ndf::rng::Pcg32;
 use rayon::prelude::*;
 use std::f64::consts::TAU;
@@ -79,22 +81,25 @@ pub fn generate_normals(
 ) -> Vec<[f32; 3]> {
     let generator = Generator::new(kind, width, height, seed);
     let mut normals = Vec::with_capacity(width * height);
-    generator.for_each_band(BAND_ROWS, |_, band| normals.extend_from_slice(band));
+    generator.for_each_band(BAND_ROWS, |_, band| band, |_, band| normals.extend(band));
     normals
 }
 
 /// A generated map as a [`NormalMap`] with wrap addressing, streamed band by band into the
-/// compact storage (no full-map buffer of slopes or normals).
+/// compact storage (no full-map buffer of slopes or normals); bands are decoded and
+/// quantised on the threads that compute them.
 pub fn generate(kind: SurfaceKind, width: usize, height: usize, seed: u64) -> NormalMap {
     let (width, height) = (width.max(1), height.max(1));
     let generator = Generator::new(kind, width, height, seed);
     let mut builder = CompactBuilder::new(width, height);
-    let mut texels = Vec::with_capacity(BAND_ROWS * width);
-    generator.for_each_band(BAND_ROWS, |_, band| {
-        texels.clear();
-        texels.extend(band.iter().map(|&n| decode_normal(n)));
-        builder.push_rows(&texels);
-    });
+    generator.for_each_band(
+        BAND_ROWS,
+        |_, band| {
+            let texels: Vec<Texel> = band.into_iter().map(decode_normal).collect();
+            EncodedRows::encode(width, &texels)
+        },
+        |_, rows| builder.push_encoded(rows),
+    );
     builder.finish(Addressing::Wrap)
 }
 
@@ -147,19 +152,25 @@ impl Generator {
         g
     }
 
-    /// Calls `f(first_row, normals)` for consecutive bands of up to `rows` rows from the top,
-    /// in order; bands are computed a few at a time in parallel.
-    fn for_each_band(&self, rows: usize, mut f: impl FnMut(usize, &[[f32; 3]])) {
+    /// For consecutive bands of up to `rows` rows from the top: `make(first_row, normals)`
+    /// on the band's normals, a few bands at a time in parallel, then `consume(first_row,
+    /// made)` in order on the calling thread.
+    fn for_each_band<T: Send>(
+        &self,
+        rows: usize,
+        make: impl Fn(usize, Vec<[f32; 3]>) -> T + Sync,
+        mut consume: impl FnMut(usize, T),
+    ) {
         let rows = rows.max(1);
         let starts: Vec<usize> = (0..self.height).step_by(rows).collect();
-        let in_flight = 2 * rayon::current_num_threads().max(1);
+        let in_flight = 4 * rayon::current_num_threads().max(1);
         for group in starts.chunks(in_flight) {
-            let bands: Vec<Vec<[f32; 3]>> = group
+            let bands: Vec<T> = group
                 .par_iter()
-                .map(|&j0| self.band(j0, (j0 + rows).min(self.height)))
+                .map(|&j0| make(j0, self.band(j0, (j0 + rows).min(self.height))))
                 .collect();
-            for (&j0, band) in group.iter().zip(&bands) {
-                f(j0, band);
+            for (&j0, band) in group.iter().zip(bands) {
+                consume(j0, band);
             }
         }
     }
@@ -565,22 +576,31 @@ impl Flakes {
                 let syw = wrap(sy, gh);
                 (syw as usize * gw, (sy - syw) as f64 / gh as f64 * h)
             });
+            // The 3×3 candidate sites (position in the unwrapped neighbour cell, slope) are
+            // the same for every texel of a grid column: gathered once per column.
+            let mut column = i64::MIN;
+            let mut candidates = [(0.0, 0.0, 0.0, 0.0); 9];
             for (i, out) in row.iter_mut().enumerate() {
                 let x = i as f64 + 0.5;
                 let gx = (x / cw) as i64;
-                let mut best = (f64::INFINITY, 0.0, 0.0);
-                for &(first, dy) in &rows {
-                    for ox in -1..=1 {
-                        let sx = gx + ox;
-                        let sxw = wrap(sx, gw);
-                        let site = self.sites[first + sxw as usize];
-                        // Site position in the (unwrapped) neighbour cell.
-                        let px = site.0 + (sx - sxw) as f64 / gw as f64 * w;
-                        let py = site.1 + dy;
-                        let d = (px - x).powi(2) + (py - y).powi(2);
-                        if d < best.0 {
-                            best = (d, site.2, site.3);
+                if gx != column {
+                    column = gx;
+                    let mut c = candidates.iter_mut();
+                    for &(first, dy) in &rows {
+                        for ox in -1..=1 {
+                            let sx = gx + ox;
+                            let sxw = wrap(sx, gw);
+                            let site = self.sites[first + sxw as usize];
+                            let px = site.0 + (sx - sxw) as f64 / gw as f64 * w;
+                            *c.next().expect("nine candidates") = (px, site.1 + dy, site.2, site.3);
                         }
+                    }
+                }
+                let mut best = (f64::INFINITY, 0.0, 0.0);
+                for &(px, py, tx, ty) in &candidates {
+                    let d = (px - x).powi(2) + (py - y).powi(2);
+                    if d < best.0 {
+                        best = (d, tx, ty);
                     }
                 }
                 *out = [best.1, best.2];
@@ -655,10 +675,14 @@ mod tests {
             for rows in [1, 7, 16, 100] {
                 let g = Generator::new(kind, w, h, 11);
                 let mut streamed = Vec::new();
-                g.for_each_band(rows, |j0, band| {
-                    assert_eq!(j0 * w, streamed.len());
-                    streamed.extend_from_slice(band);
-                });
+                g.for_each_band(
+                    rows,
+                    |_, band| band,
+                    |j0, band| {
+                        assert_eq!(j0 * w, streamed.len());
+                        streamed.extend(band);
+                    },
+                );
                 assert_eq!(streamed, whole, "{kind}, bands of {rows}");
             }
             let map = generate(kind, w, h, 11);
