@@ -1,5 +1,7 @@
 //! Build script: finds Debian's Embree (3 or 4), runs bindgen over its header, and compiles
-//! the OpenImageIO C++ shim.
+//! the OpenImageIO C++ shim into a small shared object that the crate embeds and loads on
+//! first use (`src/io/oiio.rs`), so a process that never reads or writes an image through
+//! OpenImageIO does not pay for loading its 260 libraries (about 0.6 s per start).
 //!
 //! Environment:
 //! - `EMBREE_INCLUDE_DIR`: directory that holds `embree3/rtcore.h` or `embree4/rtcore.h`
@@ -24,7 +26,7 @@ fn main() {
     }
     let out = PathBuf::from(env::var("OUT_DIR").expect("OUT_DIR"));
     embree(&out);
-    oiio();
+    oiio(&out);
 }
 
 /// Locates `embreeN/rtcore.h`; prefers Embree 4 when both are present.
@@ -75,19 +77,28 @@ fn embree(out: &Path) {
         .expect("cannot write Embree bindings");
 }
 
-fn oiio() {
+/// Builds `$OUT_DIR/libglints_oiio_shim.so`, linked against OpenImageIO.
+fn oiio(out: &Path) {
     let shim = "src/io/oiio_shim.cpp";
     println!("cargo:rerun-if-changed={shim}");
     let mut build = cc::Build::new();
-    build.cpp(true).std("c++17").file(shim).warnings(true);
+    build.cpp(true).std("c++17").pic(true).warnings(true);
     if let Ok(dir) = env::var("OIIO_INCLUDE_DIR") {
         build.include(dir);
     }
-    build.compile("glints_oiio_shim");
+    let mut cmd = build.get_compiler().to_command();
+    cmd.args(["-shared", "-g0", "-Wl,--as-needed", "-o"])
+        .arg(out.join("libglints_oiio_shim.so"))
+        .arg(shim);
     if let Ok(dir) = env::var("OIIO_LIB_DIR") {
-        println!("cargo:rustc-link-search=native={dir}");
+        cmd.arg(format!("-L{dir}"));
     }
-    println!("cargo:rustc-link-lib=dylib=OpenImageIO");
-    println!("cargo:rustc-link-lib=dylib=OpenImageIO_Util");
-    println!("cargo:rustc-link-lib=dylib=stdc++");
+    cmd.args(["-lOpenImageIO", "-lOpenImageIO_Util"]);
+    let status = cmd
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run the C++ compiler for {shim}: {e}"));
+    assert!(
+        status.success(),
+        "compiling {shim} into a shared object failed ({status}): is libopenimageio-dev installed?"
+    );
 }

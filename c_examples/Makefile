@@ -27,8 +27,9 @@ CFLAGS ?= -O2 -g -Wall -Wextra -Werror
 CXXFLAGS ?= -O2 -g -Wall -Wextra -Werror
 CPPFLAGS += -I$(GLINTS_INCLUDE_DIR)
 
-# What libglints.a needs besides itself (the Rust runtime, Embree, OpenImageIO, C++).
-GLINTS_STATIC_LIBS := -l$(EMBREE_LIB) -lOpenImageIO -lOpenImageIO_Util -lstdc++ -lgcc_s \
+# What libglints.a needs besides itself (the Rust runtime, Embree; OpenImageIO is loaded at
+# run time, on the first image read or written).
+GLINTS_STATIC_LIBS := -l$(EMBREE_LIB) -lgcc_s \
 	-lutil -lrt -lpthread -lm -ldl -lc
 SHARED_LINK := -L$(GLINTS_LIB_DIR) -lglints -Wl,-rpath,$(GLINTS_LIB_DIR) -lpthread -lm
 STATIC_LINK := $(GLINTS_LIB_DIR)/libglints.a $(GLINTS_STATIC_LIBS)

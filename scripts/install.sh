@@ -36,7 +36,7 @@ for dir in ${EMBREE_INCLUDE_DIR:-} /usr/include /usr/local/include; do
   if [ -f "$dir/embree4/rtcore.h" ]; then embree=embree4; break; fi
   if [ -f "$dir/embree3/rtcore.h" ]; then break; fi
 done
-private_libs=("$embree" OpenImageIO OpenImageIO_Util stdc++ gcc_s util rt pthread m dl c)
+private_libs=("$embree" gcc_s util rt pthread m dl c)
 libs_private="$(printf -- '-l%s ' "${private_libs[@]}")"
 cmake_private="$(IFS=';'; echo "${private_libs[*]}")"
 

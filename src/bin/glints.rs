@@ -46,7 +46,10 @@ enum Command {
 fn info() -> Result<(), String> {
     let device = glints::trace::Device::shared().map_err(|e| e.to_string())?;
     println!("glints {}", glints::VERSION);
-    println!("OpenImageIO {}", glints::io::oiio::oiio_version());
+    match glints::io::oiio::oiio_version() {
+        Ok(v) => println!("OpenImageIO {v}"),
+        Err(e) => println!("OpenImageIO unavailable: {e}"),
+    }
     println!(
         "{} (API {})",
         device.cpu_features(),

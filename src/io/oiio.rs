@@ -5,6 +5,9 @@
 //!   NUL-terminated message in a buffer this module owns (`ERR_CAP` bytes);
 //! - paths are passed as NUL-terminated UTF-8 (`CString`); a path that is not valid UTF-8
 //!   or contains NUL is rejected before any call;
+//! - the shim is a shared object embedded in the crate and loaded once, on first use
+//!   ([`shim`]); its entry points are resolved by name into typed pointers that stay valid
+//!   for the process (it is never unloaded);
 //! - a handle from `glints_oiio_open` or `glints_oiio_open_memory` is closed exactly once,
 //!   by [`Input`]'s `Drop`; one from memory borrows the bytes until then, which `Input`'s
 //!   lifetime ties to the slice;
@@ -14,6 +17,7 @@
 use std::ffi::{c_char, CStr, CString};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use super::atomic::TempTarget;
 use super::IoError;
@@ -24,56 +28,158 @@ struct RawInput {
     _private: [u8; 0],
 }
 
-extern "C" {
-    fn glints_oiio_version(buf: *mut c_char, cap: usize) -> i32;
-    fn glints_oiio_open(
-        path: *const c_char,
-        out: *mut *mut RawInput,
-        width: *mut i64,
-        height: *mut i64,
-        channels: *mut i32,
-        alpha_channel: *mut i32,
-        format: *mut i32,
-        err: *mut c_char,
-        err_cap: usize,
-    ) -> i32;
-    fn glints_oiio_open_memory(
-        data: *const u8,
-        len: usize,
-        format_name: *const c_char,
-        out: *mut *mut RawInput,
-        width: *mut i64,
-        height: *mut i64,
-        channels: *mut i32,
-        alpha_channel: *mut i32,
-        format: *mut i32,
-        err: *mut c_char,
-        err_cap: usize,
-    ) -> i32;
-    fn glints_oiio_read_rows(
-        handle: *mut RawInput,
-        row_begin: i64,
-        row_end: i64,
-        dst: *mut f32,
-        len: usize,
-        err: *mut c_char,
-        err_cap: usize,
-    ) -> i32;
-    fn glints_oiio_tile_height(handle: *mut RawInput) -> i32;
-    fn glints_oiio_format_name(handle: *mut RawInput, buf: *mut c_char, cap: usize) -> i32;
-    fn glints_oiio_close(handle: *mut RawInput);
-    fn glints_oiio_write(
-        path: *const c_char,
-        format_name: *const c_char,
-        width: i64,
-        height: i64,
-        channels: i32,
-        pixels: *const f32,
-        len: usize,
-        format: i32,
-        err: *mut c_char,
-        err_cap: usize,
-    ) -> i32;
+// The shim's entry points' types (`oiio_shim.cpp`).
+type VersionFn = unsafe extern "C" fn(buf: *mut c_char, cap: usize) -> i32;
+type OpenFn = unsafe extern "C" fn(
+    path: *const c_char,
+    out: *mut *mut RawInput,
+    width: *mut i64,
+    height: *mut i64,
+    channels: *mut i32,
+    alpha_channel: *mut i32,
+    format: *mut i32,
+    err: *mut c_char,
+    err_cap: usize,
+) -> i32;
+type OpenMemoryFn = unsafe extern "C" fn(
+    data: *const u8,
+    len: usize,
+    format_name: *const c_char,
+    out: *mut *mut RawInput,
+    width: *mut i64,
+    height: *mut i64,
+    channels: *mut i32,
+    alpha_channel: *mut i32,
+    format: *mut i32,
+    err: *mut c_char,
+    err_cap: usize,
+) -> i32;
+type ReadRowsFn = unsafe extern "C" fn(
+    handle: *mut RawInput,
+    row_begin: i64,
+    row_end: i64,
+    dst: *mut f32,
+    len: usize,
+    err: *mut c_char,
+    err_cap: usize,
+) -> i32;
+type TileHeightFn = unsafe extern "C" fn(handle: *mut RawInput) -> i32;
+type FormatNameFn =
+    unsafe extern "C" fn(handle: *mut RawInput, buf: *mut c_char, cap: usize) -> i32;
+type CloseFn = unsafe extern "C" fn(handle: *mut RawInput);
+type WriteFn = unsafe extern "C" fn(
+    path: *const c_char,
+    format_name: *const c_char,
+    width: i64,
+    height: i64,
+    channels: i32,
+    pixels: *const f32,
+    len: usize,
+    format: i32,
+    err: *mut c_char,
+    err_cap: usize,
+) -> i32;
+
+/// The shim's entry points, resolved from the shared object embedded at build time
+/// (`build.rs`), which links OpenImageIO. It is loaded on the first image read or written,
+/// never unloaded, and every pointer below stays valid for the process.
+struct Shim {
+    version: VersionFn,
+    open: OpenFn,
+    open_memory: OpenMemoryFn,
+    read_rows: ReadRowsFn,
+    tile_height: TileHeightFn,
+    format_name: FormatNameFn,
+    close: CloseFn,
+    write: WriteFn,
+}
+
+/// The shim object's bytes: the crate carries it so that no file has to be installed.
+static SHIM_OBJECT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/libglints_oiio_shim.so"));
+
+/// The loaded shim (loading OpenImageIO and its libraries on the first call), or why it
+/// could not be loaded.
+fn shim() -> Result<&'static Shim, String> {
+    static SHIM: OnceLock<Result<Shim, String>> = OnceLock::new();
+    SHIM.get_or_init(load_shim)
+        .as_ref()
+        .map_err(|e| format!("cannot load the OpenImageIO image loader: {e}"))
+}
+
+/// `dlopen`s the embedded shim from an anonymous memory file (or, where `memfd_create` is
+/// unavailable, a temporary file removed once loaded) and resolves its entry points.
+fn load_shim() -> Result<Shim, String> {
+    use std::io::Write;
+    use std::os::fd::{FromRawFd, OwnedFd};
+    // SAFETY: the name is NUL-terminated; the returned descriptor, if any, is owned here.
+    let fd = unsafe { libc::memfd_create(c"glints-oiio-shim".as_ptr(), libc::MFD_CLOEXEC) };
+    let handle = if fd >= 0 {
+        // SAFETY: `fd` is a fresh descriptor nothing else owns.
+        let file = std::fs::File::from(unsafe { OwnedFd::from_raw_fd(fd) });
+        (&file)
+            .write_all(SHIM_OBJECT)
+            .map_err(|e| format!("writing the shim to memory: {e}"))?;
+        dlopen(Path::new(&format!("/proc/self/fd/{fd}")))
+    } else {
+        let path = std::env::temp_dir().join(format!("glints-oiio-shim-{}.so", std::process::id()));
+        std::fs::write(&path, SHIM_OBJECT)
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+        let handle = dlopen(&path);
+        let _ = std::fs::remove_file(&path);
+        handle
+    }?;
+    let symbol = |name: &CStr| {
+        // SAFETY: `handle` is a live library handle (never closed); `name` is NUL-terminated.
+        let p = unsafe { libc::dlsym(handle, name.as_ptr()) };
+        if p.is_null() {
+            Err(format!("the shim lacks {}", name.to_string_lossy()))
+        } else {
+            Ok(p)
+        }
+    };
+    // SAFETY: each symbol is the shim's `extern "C"` function of exactly the signature of
+    // the field it is stored in (`oiio_shim.cpp`); a data pointer from `dlsym` converts to a
+    // function pointer on every platform with `dlopen`.
+    unsafe {
+        Ok(Shim {
+            version: std::mem::transmute::<*mut libc::c_void, VersionFn>(symbol(
+                c"glints_oiio_version",
+            )?),
+            open: std::mem::transmute::<*mut libc::c_void, OpenFn>(symbol(c"glints_oiio_open")?),
+            open_memory: std::mem::transmute::<*mut libc::c_void, OpenMemoryFn>(symbol(
+                c"glints_oiio_open_memory",
+            )?),
+            read_rows: std::mem::transmute::<*mut libc::c_void, ReadRowsFn>(symbol(
+                c"glints_oiio_read_rows",
+            )?),
+            tile_height: std::mem::transmute::<*mut libc::c_void, TileHeightFn>(symbol(
+                c"glints_oiio_tile_height",
+            )?),
+            format_name: std::mem::transmute::<*mut libc::c_void, FormatNameFn>(symbol(
+                c"glints_oiio_format_name",
+            )?),
+            close: std::mem::transmute::<*mut libc::c_void, CloseFn>(symbol(c"glints_oiio_close")?),
+            write: std::mem::transmute::<*mut libc::c_void, WriteFn>(symbol(c"glints_oiio_write")?),
+        })
+    }
+}
+
+/// `dlopen(path, RTLD_NOW | RTLD_LOCAL)`, or the loader's message.
+fn dlopen(path: &Path) -> Result<*mut libc::c_void, String> {
+    let cpath = c_path(path)?;
+    // SAFETY: `cpath` is NUL-terminated; the handle is kept for the process.
+    let handle = unsafe { libc::dlopen(cpath.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+    if handle.is_null() {
+        // SAFETY: `dlerror` returns NULL or a NUL-terminated message valid until the next
+        // `dl*` call on this thread.
+        let e = unsafe { libc::dlerror() };
+        return Err(if e.is_null() {
+            "dlopen failed".into()
+        } else {
+            unsafe { CStr::from_ptr(e) }.to_string_lossy().into_owned()
+        });
+    }
+    Ok(handle)
 }
 
 /// Shim return codes (see `oiio_shim.cpp`); any other non-zero code (1: cannot open,
@@ -191,13 +297,13 @@ pub struct ImageView<'a> {
 
 /// An open shim handle; closes it on drop (exactly once). `'a` is the lifetime of the bytes
 /// an in-memory handle reads.
-struct Input<'a>(*mut RawInput, PhantomData<&'a [u8]>);
+struct Input<'a>(*mut RawInput, &'static Shim, PhantomData<&'a [u8]>);
 
 impl Drop for Input<'_> {
     fn drop(&mut self) {
         // SAFETY: `self.0` came from a successful `glints_oiio_open(_memory)` and is closed
         // only here.
-        unsafe { glints_oiio_close(self.0) }
+        unsafe { (self.1.close)(self.0) }
     }
 }
 
@@ -335,7 +441,7 @@ pub fn read_image_rows(
     };
     let row_values = width * channels;
     // SAFETY: `input.0` is open.
-    let tile = unsafe { glints_oiio_tile_height(input.0) }.max(1) as usize;
+    let tile = unsafe { (input.1.tile_height)(input.0) }.max(1) as usize;
     let chunk_rows = (READ_CHUNK_VALUES / row_values).max(1).div_ceil(tile) * tile;
     let mut err = [0u8; ERR_CAP];
     let mut chunk: Vec<f32> = Vec::new();
@@ -358,7 +464,7 @@ pub fn read_image_rows(
         // SAFETY: `input.0` is open; `chunk` holds exactly `len` floats; `err` holds
         // `ERR_CAP` bytes.
         let code = unsafe {
-            glints_oiio_read_rows(
+            (input.1.read_rows)(
                 input.0,
                 row as i64,
                 end as i64,
@@ -418,6 +524,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
     let mut raw: *mut RawInput = std::ptr::null_mut();
     let (mut width, mut height, mut channels, mut alpha, mut format) = (0i64, 0i64, 0i32, 0, 0);
     let source_bytes: u64;
+    let shim: &'static Shim;
     let code = match source {
         ImageSource::File(file) => {
             // A FIFO or device would block or stream forever inside OpenImageIO: regular
@@ -435,9 +542,10 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
             }
             super::exr_header::check_file(file, source_bytes).map_err(not_readable)?;
             let cpath = c_path(file).map_err(not_readable)?;
+            shim = self::shim().map_err(not_readable)?;
             // SAFETY: all pointers point to live locals; `err` holds `ERR_CAP` bytes.
             unsafe {
-                glints_oiio_open(
+                (shim.open)(
                     cpath.as_ptr(),
                     &mut raw,
                     &mut width,
@@ -458,10 +566,11 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
             super::exr_header::check_bytes(bytes).map_err(not_readable)?;
             let cname = CString::new(name)
                 .map_err(|_| not_readable("the format name contains a NUL byte".into()))?;
+            shim = self::shim().map_err(not_readable)?;
             // SAFETY: `bytes` stays borrowed (and unchanged) for the returned handle's
             // lifetime ('a of `Input`); the other pointers point to live locals.
             unsafe {
-                glints_oiio_open_memory(
+                (shim.open_memory)(
                     bytes.as_ptr(),
                     bytes.len(),
                     cname.as_ptr(),
@@ -487,7 +596,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
             _ => not_readable(msg),
         });
     }
-    let input = Input(raw, PhantomData);
+    let input = Input(raw, shim, PhantomData);
     // The shim validated these as positive and w·h·c as not overflowing (in bytes).
     let (width, height, channels) = (width as usize, height as usize, channels as usize);
     let len = width * height * channels;
@@ -510,7 +619,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
     // hold is refused before OpenImageIO (which decodes a PNG whole) takes memory for it.
     let mut name = [0u8; 64];
     // SAFETY: `input.0` is open; `name` holds 64 bytes.
-    if unsafe { glints_oiio_format_name(input.0, name.as_mut_ptr().cast(), name.len()) } == OK
+    if unsafe { (input.1.format_name)(input.0, name.as_mut_ptr().cast(), name.len()) } == OK
         && message(&name) == "png"
     {
         let least_raw = height as u64 * (1 + (width as u64).div_ceil(8));
@@ -565,6 +674,10 @@ pub fn write_image(path: &Path, image: ImageView<'_>) -> Result<(), IoError> {
     let ci = i32::try_from(c).map_err(|_| too_big())?;
     let format_name = c_path(path.file_name().map(Path::new).unwrap_or(path)).map_err(invalid)?;
 
+    let shim = shim().map_err(|message| IoError::Write {
+        path: path.to_path_buf(),
+        message,
+    })?;
     let mut target = TempTarget::new(path)?;
     target.track();
     let ctemp = c_path(target.temp_path()).map_err(invalid)?;
@@ -572,7 +685,7 @@ pub fn write_image(path: &Path, image: ImageView<'_>) -> Result<(), IoError> {
     // SAFETY: strings are NUL-terminated and live; `pixels` holds `expected` floats; `err`
     // holds `ERR_CAP` bytes.
     let code = unsafe {
-        glints_oiio_write(
+        (shim.write)(
             ctemp.as_ptr(),
             format_name.as_ptr(),
             wi,
@@ -595,12 +708,14 @@ pub fn write_image(path: &Path, image: ImageView<'_>) -> Result<(), IoError> {
     target.commit()
 }
 
-/// The OpenImageIO version linked at run time, e.g. `"2.4.7"`.
-pub fn oiio_version() -> String {
+/// The OpenImageIO version loaded at run time, e.g. `"2.4.7"` (loading it), or why it
+/// cannot be loaded.
+pub fn oiio_version() -> Result<String, String> {
+    let shim = shim()?;
     let mut buf = [0u8; 64];
     // SAFETY: `buf` holds 64 bytes; the shim writes a NUL-terminated string into it.
-    unsafe { glints_oiio_version(buf.as_mut_ptr().cast(), buf.len()) };
-    message(&buf)
+    unsafe { (shim.version)(buf.as_mut_ptr().cast(), buf.len()) };
+    Ok(message(&buf))
 }
 
 #[cfg(test)]
@@ -609,7 +724,7 @@ mod tests {
 
     #[test]
     fn version_is_dotted_numbers() {
-        let v = oiio_version();
+        let v = oiio_version().unwrap();
         let parts: Vec<_> = v.split('.').collect();
         assert_eq!(parts.len(), 3, "{v}");
         assert!(parts.iter().all(|p| p.parse::<u32>().is_ok()), "{v}");
