@@ -1,6 +1,6 @@
 //! P-NDF query throughput (plain timing, one thread): `cargo bench --bench pndf`.
 //!
-//! Four parts (`PNDF_BENCH_PARTS`, comma-separated, default all):
+//! Five parts (`PNDF_BENCH_PARTS`, comma-separated, default all):
 //! - `index`: the position–normal index of a scratched map at 512², 2048² and 4096²: build
 //!   time (all tiles, rayon) and memory.
 //! - `dense`: a 2048² scratched map, σr = 0.005, `exact` at footprints σ = 1, 4, 16 texels.
@@ -11,6 +11,10 @@
 //!   at σ = 1, 4, 16, 64, 256: footprints with 8 half vectors each, error per footprint
 //!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
 //!   queries within 1 % and 2 %).
+//! - `overlaps`: what binning the interpolant's normals exactly would cost: per triangle
+//!   (k = 4) of the 2048² scratched and bumpy maps, the bins of width σr/2 and σr its normal
+//!   image covers (by area and by bounding box) at σr = 0.005 and 0.02, and the whole map's
+//!   triangle × bin overlaps (a sample of 256² cells, scaled).
 //!
 //! Half vectors are half drawn from the footprint's own normals (the interpolant at a point
 //! drawn from it) and half uniform on the disk of radius 0.95 (mostly outside its normal
@@ -40,12 +44,18 @@ fn env<T: std::str::FromStr>(name: &str, default: T) -> T {
 }
 
 fn main() {
-    let parts: String = env("PNDF_BENCH_PARTS", "index,dense,sparse,auto".to_string());
+    let parts: String = env(
+        "PNDF_BENCH_PARTS",
+        "index,dense,sparse,auto,overlaps".to_string(),
+    );
     let size: usize = env("PNDF_BENCH_SIZE", 2048);
     let queries: usize = env("PNDF_BENCH_QUERIES", 20000);
     let has = |p: &str| parts.split(',').any(|q| q == p);
     if has("index") {
         index_table();
+    }
+    if has("overlaps") {
+        overlaps_table();
     }
     if has("dense") || has("auto") {
         let map = timed_map(SurfaceKind::Scratches, size);
@@ -146,6 +156,51 @@ fn index_table() {
 
 /// This thread's CPU time (Linux `/proc/thread-self/schedstat`), which the other loads of a
 /// shared machine disturb less than wall time; `None` elsewhere.
+/// The `overlaps` part: bins per triangle and triangle × bin overlaps of an exact binning.
+fn overlaps_table() {
+    use glints::ndf::mesh::CellVertices;
+    let n = 2048usize;
+    let sample = 256usize;
+    let maps =
+        [SurfaceKind::Scratches, SurfaceKind::Bumps].map(|kind| (kind, built(&timed_map(kind, n))));
+    println!("\nnormal bins per k = 4 triangle, {n}² maps (a {sample}² sample of cells, scaled)");
+    println!("| map, σr | bin width | bins per triangle (image area / bounding box) | overlaps, whole map (by area / by box) |");
+    println!("|---|---|---|---|");
+    for (kind, exact) in &maps {
+        let mesh = exact.mesh();
+        let mut cv = CellVertices::default();
+        for sr in [0.005, 0.02] {
+            for (label, w) in [("σr / 2", sr / 2.0), ("σr", sr)] {
+                let (mut boxes, mut area, mut triangles) = (0.0f64, 0.0f64, 0.0f64);
+                for cj in 0..sample {
+                    for ci in 0..sample {
+                        // Cells spread over the map (7 is prime to 2048).
+                        mesh.cell_vertices((ci * 7) as i64, (cj * 7) as i64, &mut cv);
+                        for i00 in (0..4).flat_map(|b| (0..4).map(move |a| b * 5 + a)) {
+                            for t in [[i00, i00 + 1, i00 + 5], [i00 + 1, i00 + 6, i00 + 5]] {
+                                let p = t.map(|i| cv.n[i] / w);
+                                let (lo, hi) = (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2]));
+                                let span = hi.floor() - lo.floor() + DVec2::ONE;
+                                boxes += span.x * span.y;
+                                area += (p[1] - p[0]).perp_dot(p[2] - p[0]).abs() / 2.0;
+                                triangles += 1.0;
+                            }
+                        }
+                    }
+                }
+                let scale = (n * n) as f64 / (sample * sample) as f64;
+                println!(
+                    "| {kind}, {sr} | {label} | {:.1} / {:.0} | {:.1e} / {:.1e} |",
+                    area / triangles,
+                    boxes / triangles,
+                    area * scale,
+                    boxes * scale
+                );
+            }
+        }
+    }
+}
+
 fn thread_cpu_seconds() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
