@@ -839,28 +839,29 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                     DVec2::new(xa, yb),
                     DVec2::new(xb, yb),
                 );
-                for (tri, pos) in [
-                    ([i00, i10, i01], [p00, p10, p01]),
-                    ([i10, i11, i01], [p10, p11, p01]),
-                ] {
+                // The two triangles one after the other (not a loop over an array of them:
+                // building that array on the stack and reading it back stalled on
+                // store-to-load forwarding).
+                let mut triangle = |tri: [usize; 3], pos: [DVec2; 3]| {
                     let ok = cv.valid[tri[0]] && cv.valid[tri[1]] && cv.valid[tri[2]];
                     if ok != valid {
-                        continue;
+                        return;
                     }
                     if !valid {
                         f(pos, [DVec2::ZERO; 3]);
-                        continue;
+                        return;
                     }
                     let n = [cv.n[tri[0]], cv.n[tri[1]], cv.n[tri[2]]];
                     if let Some((slo, shi)) = s_box {
                         let (lo, hi) = normal_box(&n);
                         if !boxes_meet(lo, hi, slo, shi) || !triangle_meets_box(&n, slo, shi) {
-                            continue;
+                            return;
                         }
                     }
-                    // Both triangles' boxes are the sub-cell's, tested above.
                     f(pos, n);
-                }
+                };
+                triangle([i00, i10, i01], [p00, p10, p01]);
+                triangle([i10, i11, i01], [p10, p11, p01]);
             }
         }
     }
