@@ -8,7 +8,8 @@
 //!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
 //! - `auto`: `lod` (default θ), `auto` (1 %) and `prefiltered` (1 %, its super-tiles built
 //!   first, timed and measured apart, no memory budget) against `exact` on the scratched map
-//!   at σ = 1, 4, 16, 64, 256: footprints with 8 half vectors each, error per footprint
+//!   at σ = 1, 4, 16, 64, 256 (exact's footprint cut-off lowered where its κ = 5 region
+//!   would exceed the work cap, so the reference is never narrowed): footprints with 8 half vectors each, error per footprint
 //!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
 //!   queries within 1 % and 2 %).
 //! - `overlaps`: what binning the interpolant's normals exactly would cost: per triangle
@@ -323,8 +324,24 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
             })
             .collect();
         let mut reference = Vec::new();
+        // The reference must see the whole footprint: at σ = 256 on 2048² its κ = 5 region
+        // exceeds exact's work cap and would be narrowed, so κp is lowered until it fits.
+        let cap = glints::ndf::exact::MAX_REGION_TEXELS.max((size * size) as f64);
+        let kappa_p = (cap / (4.0 * sigma * sigma)).sqrt().min(5.0) * 0.999;
+        let fitted;
+        let reference_exact = if kappa_p < 5.0 * 0.999 {
+            println!("| {sigma} | exact: κp = {kappa_p:.2}, so its region fits the work cap | | | | | | | | |");
+            let config = PndfConfig {
+                kappa_p,
+                ..PndfConfig::default()
+            };
+            fitted = ExactEvaluator::with_index(exact.index().clone(), config);
+            &fitted
+        } else {
+            exact
+        };
         let methods: [(&str, &dyn PndfEvaluator); 4] = [
-            ("exact", exact),
+            ("exact", reference_exact),
             ("lod", lod.as_ref()),
             ("auto", auto.as_ref()),
             ("prefiltered", &prefiltered),
