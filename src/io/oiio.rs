@@ -121,10 +121,21 @@ fn load_shim() -> Result<Shim, String> {
             .map_err(|e| format!("writing the shim to memory: {e}"))?;
         dlopen(Path::new(&format!("/proc/self/fd/{fd}")))
     } else {
+        use std::os::unix::fs::OpenOptionsExt;
         let path = std::env::temp_dir().join(format!("glints-oiio-shim-{}.so", std::process::id()));
-        std::fs::write(&path, SHIM_OBJECT)
-            .map_err(|e| format!("writing {}: {e}", path.display()))?;
-        let handle = dlopen(&path);
+        // A new file only this user can write (never an existing one or a symlink planted
+        // at the name), so nothing else can change the code between writing and loading.
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o700)
+            .open(&path)
+            .map_err(|e| format!("creating {}: {e}", path.display()))?;
+        let written = file.write_all(SHIM_OBJECT);
+        let handle = match written {
+            Ok(()) => dlopen(&path),
+            Err(e) => Err(format!("writing {}: {e}", path.display())),
+        };
         let _ = std::fs::remove_file(&path);
         handle
     }?;

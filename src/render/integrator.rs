@@ -123,13 +123,13 @@ pub const MAX_RENDER_THREADS: usize = 256;
 /// How many worker pools (one per distinct thread count) are kept for later renders.
 const CACHED_POOLS: usize = 4;
 
-/// The worker pool for renders on `threads` threads (0: one per core): made once and reused,
-/// so a render leaves no threads exiting behind it. The [`CACHED_POOLS`] most recently used
-/// counts are kept; an older pool is dropped (its threads exit once no render uses it).
 /// Fewest tiles a render cuts its window into where the window allows (see
 /// [`RenderSettings::tile_size`]): sixteen per thread on a 4-core machine.
 const MIN_TILES: usize = 64;
 
+/// The worker pool for renders on `threads` threads (0: one per core): made once and reused,
+/// so a render leaves no threads exiting behind it. The [`CACHED_POOLS`] most recently used
+/// counts are kept; an older pool is dropped (its threads exit once no render uses it).
 fn worker_pool(threads: usize) -> Result<Arc<rayon::ThreadPool>, RenderError> {
     static POOLS: Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
     let mut pools = POOLS.lock().unwrap_or_else(|e| e.into_inner());

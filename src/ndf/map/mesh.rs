@@ -80,7 +80,6 @@ pub struct BlockVertices {
     k: usize,
     /// Cells across and down.
     cells: [usize; 2],
-    texels: Vec<DVec2>,
     /// Vertex values, row-major over `(nx·k + 1) × (ny·k + 1)`.
     n: Vec<DVec2>,
     /// Per cell, row-major: whether its vertices are valid (all or none, `k ≥ 2`).
@@ -266,14 +265,13 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         out.k = k;
         out.cells = [nx, ny];
         // Texels ci0−1 ..= ci0+nx+1 by cj0−1 ..= cj0+ny+1, ⊥ as zero (its cells are ⊥).
-        out.texels.clear();
-        out.texels.reserve(tw * th);
+        let mut texels = Vec::with_capacity(tw * th);
         let mut invalid = Vec::new();
         let cols: Vec<usize> = (0..tw).map(|l| map.column(ci0 - 1 + l as i64)).collect();
         for m in 0..th {
             let j = map.row(cj0 - 1 + m as i64);
             for (l, &i) in cols.iter().enumerate() {
-                out.texels.push(match map.texel_at(i, j) {
+                texels.push(match map.texel_at(i, j) {
                     Texel::Valid([s, t]) => DVec2::new(s as f64, t as f64),
                     Texel::Invalid => {
                         invalid.push((l, m));
@@ -296,7 +294,7 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         let w = &self.weights;
         let mut rows = vec![DVec2::ZERO; th * vw];
         for m in 0..th {
-            let st = &out.texels[m * tw..(m + 1) * tw];
+            let st = &texels[m * tw..(m + 1) * tw];
             for (c, h) in rows[m * vw..(m + 1) * vw].iter_mut().enumerate() {
                 let li = (c / k).min(nx - 1);
                 let wa = &w[c - li * k];
