@@ -6,8 +6,9 @@
 //! - `dense`: a 2048² scratched map, σr = 0.005, `exact` at footprints σ = 1, 4, 16 texels.
 //! - `sparse`: a 2048² rough map (a Gaussian random surface of 1024 cosines, slope std 0.4
 //!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
-//! - `auto`: `lod` (default θ), `auto` (1 %) and `prefiltered` (1 %, its super-tiles built
-//!   first, timed and measured apart, no memory budget) against `exact` on the scratched map
+//! - `auto`: `lod` (default θ), `auto` (1 %), `prefiltered` (1 %, its super-tiles built
+//!   first, timed and measured apart, no memory budget) and `auto` with `prefilter = true`
+//!   (the same super-tiles) against `exact` on the scratched map
 //!   at σ = 1, 4, 16, 64, 256 (exact's footprint cut-off lowered where its κ = 5 region
 //!   would exceed the work cap, so the reference is never narrowed): footprints with 8 half vectors each, error per footprint
 //!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
@@ -24,7 +25,9 @@
 //! `sparse` and `auto`, default 2048), `PNDF_BENCH_QUERIES` (queries per σ of `dense` and
 //! `sparse` at σ ≤ 4, default 20000; a tenth at 16, a hundredth at 64),
 //! `PNDF_BENCH_FOOTPRINTS` (footprints of `auto` at σ = 1 and 4, default 250; a tenth at 16,
-//! a hundredth at 64 and 256, at least 3), `PNDF_BENCH_DUMP` (a file to write every `dense`
+//! a hundredth at 64 and 256, at least 3), `PNDF_BENCH_AUTO_KIND` and
+//! `PNDF_BENCH_AUTO_SIGMA_R` (the map and σr of `auto`, default scratches and 0.005),
+//! `PNDF_BENCH_DUMP` (a file to write every `dense`
 //! answer to, one `σ index D` line per query with `D` in full precision, to compare builds).
 
 use glam::DVec2;
@@ -77,7 +80,15 @@ fn main() {
             );
         }
         if has("auto") {
-            lod_and_auto(&map, &exact, size);
+            let kind: SurfaceKind = env("PNDF_BENCH_AUTO_KIND", SurfaceKind::Scratches);
+            let sr: f64 = env("PNDF_BENCH_AUTO_SIGMA_R", 0.005);
+            println!("\nlod, auto and prefiltered, {size}² {kind}, σr = {sr}");
+            if kind == SurfaceKind::Scratches {
+                lod_and_auto(&map, &exact, size, sr);
+            } else {
+                let map = timed_map(kind, size);
+                lod_and_auto(&map, &built(&map), size, sr);
+            }
         }
     }
     if has("sparse") {
@@ -285,7 +296,7 @@ fn throughput_table(
 }
 
 /// `lod` and `auto` against `exact` on groups of 8 half vectors per footprint.
-fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
+fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f64) {
     let footprints: usize = env("PNDF_BENCH_FOOTPRINTS", 250);
     let options = MethodOptions::default();
     let t = Instant::now();
@@ -300,8 +311,13 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
     );
     let prefiltered = PrefilteredEvaluator::new(map.clone(), options.config, options.tolerance)
         .expect("default subdivision");
+    let with_prefilter = MethodOptions {
+        prefilter: true,
+        ..options
+    };
+    // Shares the pyramid `prefiltered` builds (one per map and bin width).
+    let auto_prefilter = method::build(Method::Auto, map.clone(), &with_prefilter).unwrap();
     glints::ndf::prefilter::set_prefilter_memory_budget(usize::MAX);
-    let sr = 0.005;
     println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % | within 2 % |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for (sigma, div) in [(1.0, 1), (4.0, 1), (16.0, 10), (64.0, 100), (256.0, 100)] {
@@ -340,11 +356,12 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize) {
         } else {
             exact
         };
-        let methods: [(&str, &dyn PndfEvaluator); 4] = [
+        let methods: [(&str, &dyn PndfEvaluator); 5] = [
             ("exact", reference_exact),
             ("lod", lod.as_ref()),
             ("auto", auto.as_ref()),
             ("prefiltered", &prefiltered),
+            ("auto, prefilter = true", auto_prefilter.as_ref()),
         ];
         for (name, ev) in methods {
             if name == "prefiltered" {

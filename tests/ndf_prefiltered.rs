@@ -3,12 +3,15 @@
 use glam::DVec2;
 use glints::ndf::normal_map::Addressing;
 use glints::ndf::prefilter::set_prefilter_memory_budget;
-use glints::ndf::prefiltered::Plan;
+use glints::ndf::prefiltered::{validated_wide_share, Plan, WIDE_RATIO};
 use glints::ndf::procedural::{generate, SurfaceKind};
+use glints::ndf::rng::Pcg32;
+use glints::ndf::AutoEvaluator;
 use glints::ndf::{
     ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery,
     PrefilteredEvaluator,
 };
+use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
 
 /// The prefilter budget is process-wide: tests that build pyramids take this lock.
@@ -59,9 +62,9 @@ const CENTRES: [DVec2; 4] = [
 ];
 
 /// Where the lobes are narrow against `σr` (a smooth bumpy map at `σr = 0.05`) the answers
-/// are within 0.1 % of exact's; at `σr = 0.005` the same lobes are several `σr` wide and the
-/// error passes 1 % (the negative control: why `auto` does not use the method yet), and a
-/// caller's width bound refuses them.
+/// are within 0.1 % of exact's; at `σr = 0.005` the same lobes are several `σr` wide, the
+/// error passes 1 %, and wide lobes carry most of `D`: `auto`'s check
+/// ([`validated_wide_share`]) hands such queries to the triangle method.
 #[test]
 fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
     let _g = lock();
@@ -80,9 +83,107 @@ fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
         s: exact.mesh().normal_at(c).unwrap(),
     };
     let plan = pf.plan(&q).unwrap();
-    assert!(pf.eval_plan(&q, plan, f64::INFINITY).is_some());
-    assert_eq!(pf.eval_plan(&q, plan, 2.0 * 0.005), None);
+    let all = pf.eval_plan(&q, plan, f64::INFINITY).unwrap();
+    assert!(all.d > 0.0 && all.wide == 0.0, "{all:?}");
+    let v = pf.eval_plan(&q, plan, WIDE_RATIO * 0.005).unwrap();
+    assert_eq!(v.d, all.d);
+    assert!(v.wide > 0.5 * v.d, "{v:?}");
     assert_eq!(pf.fallback_queries(), 0);
+    let checked = pf.clone().with_max_wide_share(validated_wide_share(0.01));
+    assert_eq!(checked.eval(&q), exact.within_tolerance(0.01).eval(&q));
+    assert_eq!(checked.fallback_queries(), 1);
+}
+
+/// `auto` with the prefilter at the footprints the pyramid serves (σ = 16 and 32 texels,
+/// anisotropic, on the four procedural maps at 256², σr = 0.005, 0.02 and 0.05): its
+/// realised error (`|ΔD| / max_s D` per footprint, against `exact` at κ = 4, whose own
+/// truncation is below 1e-4 of the peak) is within the tolerance
+/// on ≥ 95 % of queries while the pyramid answers most of them, and the pyramid answering
+/// every query (no wide-share check: a loose estimate) fails the same check.
+#[test]
+fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let tol = 0.01;
+    let config = PndfConfig {
+        kappa_p: 4.0,
+        kappa_r: 4.0,
+        ..PndfConfig::default()
+    };
+    // Per map: exact (the reference), the unchecked pyramid and auto with the prefilter.
+    let evaluators: Vec<_> = SurfaceKind::ALL
+        .iter()
+        .map(|&kind| {
+            let map = Arc::new(generate(kind, 256, 256, 3));
+            let exact = ExactEvaluator::new(map.clone(), config).unwrap();
+            let fallback = exact.within_tolerance(tol);
+            let pf = PrefilteredEvaluator::with_fallback(map.clone(), fallback.clone(), tol);
+            let accurate = PrefilteredEvaluator::for_auto(map.clone(), fallback, tol);
+            let auto = AutoEvaluator::new(map, accurate, tol).unwrap();
+            (exact, pf, auto)
+        })
+        .collect();
+    let mut cases = Vec::new();
+    for (m, (exact, _, _)) in evaluators.iter().enumerate() {
+        let mut rng = Pcg32::new(m as u64 + 21, 5);
+        for sigma in [16.0, 32.0] {
+            for sigma_r in [0.005, 0.02, 0.05] {
+                let c = DVec2::new(rng.next_f64(), rng.next_f64()) * 256.0;
+                let ratio = 1.0 + 0.5 * rng.next_f64();
+                let angle = rng.next_f64() * std::f64::consts::PI;
+                let r = glam::DMat2::from_angle(angle);
+                let d = glam::DMat2::from_diagonal(DVec2::new(ratio * ratio, 1.0));
+                let fp = Footprint::new(c, r * d * r.transpose() * (sigma * sigma)).unwrap();
+                let points: Vec<DVec2> = (0..12)
+                    .map(|_| {
+                        let (z1, z2) = rng.normal_pair();
+                        let (j1, j2) = rng.normal_pair();
+                        let n = exact.mesh().normal_at(c + DVec2::new(z1, z2) * sigma);
+                        n.unwrap() + DVec2::new(j1, j2) * sigma_r
+                    })
+                    .collect();
+                cases.push((m, fp, sigma_r, points));
+            }
+        }
+    }
+    let results: Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> = cases
+        .par_iter()
+        .map(|(m, fp, sr, points)| {
+            let eval = |e: &dyn PndfEvaluator| {
+                let mut out = vec![0.0; points.len()];
+                e.eval_many(fp, *sr, points, &mut out);
+                out
+            };
+            let (exact, pf, auto) = &evaluators[*m];
+            (eval(exact), eval(auto), eval(pf))
+        })
+        .collect();
+    let (mut good, mut loose, mut all) = (0usize, 0usize, 0usize);
+    for (want, a, p) in &results {
+        let peak = want.iter().cloned().fold(0.0, f64::max).max(1e-300);
+        for ((w, a), p) in want.iter().zip(a).zip(p) {
+            good += ((a - w).abs() <= tol * peak) as usize;
+            loose += ((p - w).abs() <= tol * peak) as usize;
+            all += 1;
+        }
+    }
+    let fallbacks: u64 = evaluators
+        .iter()
+        .map(|(_, _, a)| a.accurate().fallback_queries())
+        .sum();
+    let from_pyramid = all as u64 - fallbacks;
+    let (good, loose) = (good as f64 / all as f64, loose as f64 / all as f64);
+    let share = from_pyramid as f64 / all as f64;
+    eprintln!("within tolerance: auto {good}, unchecked pyramid {loose}; pyramid answered {share}");
+    assert!(good >= 0.95, "auto: only {good} of queries within {tol}");
+    assert!(
+        share >= 0.5,
+        "the pyramid answered only {share} of auto's queries"
+    );
+    assert!(
+        loose < 0.95,
+        "the unchecked pyramid passes too ({loose}): the check has no teeth"
+    );
 }
 
 /// A footprint uniform over a wrap map's period reads the whole period once.

@@ -26,7 +26,11 @@ fn plate() -> String {
 
 /// The plate rendered at 80×60 (footprints of ≈ 1–4 texels).
 fn render_plate(desc: &SceneDesc, device: &Device) -> Vec<f64> {
-    let (w, h) = (80, 60);
+    render_plate_at(desc, device, 80, 60)
+}
+
+/// The plate rendered at `w × h`.
+fn render_plate_at(desc: &SceneDesc, device: &Device, w: usize, h: usize) -> Vec<f64> {
     let scene = desc.build(device).unwrap();
     let camera = desc.camera.camera(w, h).unwrap();
     let settings = RenderSettings {
@@ -90,4 +94,44 @@ fn auto_image_is_within_its_tolerance_and_a_loose_budget_is_not() {
         err > 0.01,
         "the loose budget passes too ({err}): the check has no teeth"
     );
+}
+
+/// The `prefilter` key: the plate with a 512² bumpy map at σr = 0.05 rendered at 16×12, so
+/// its footprints span tens of texels. With `prefilter = true`, `auto` answers them from the
+/// prefiltered pyramid (it builds super-tiles; without the key it builds none) and the image
+/// is within 1 % of `exact`'s in relative L1.
+#[test]
+fn prefilter_key_renders_from_the_pyramid_within_the_tolerance() {
+    use glints::ndf::prefilter::prefilter_memory_kept;
+    let device = Device::new().unwrap();
+    let base = Path::new(".");
+    let text = plate()
+        .replace(
+            "kind = \"scratches\", size = 256",
+            "kind = \"bumps\", size = 512",
+        )
+        .replace("sigma_r = 0.005", "sigma_r = 0.05");
+    assert!(text.contains("bumps") && text.contains("0.05"), "{text}");
+    let on = text.replace("sigma_r = 0.05", "sigma_r = 0.05\nprefilter = true");
+    let (w, h) = (16, 12);
+    let exact_desc = parse_with_method(&text, base, Some(Method::Exact)).unwrap();
+    let exact = render_plate_at(&exact_desc, &device, w, h);
+    assert!(exact.iter().any(|&v| v > 0.0), "the plate is lit");
+    let before = prefilter_memory_kept();
+    let off = parse_with_method(&text, base, None).unwrap();
+    render_plate_at(&off, &device, w, h);
+    assert_eq!(
+        prefilter_memory_kept(),
+        before,
+        "auto without the key built a pyramid"
+    );
+    let on = parse_with_method(&on, base, None).unwrap();
+    let got = render_plate_at(&on, &device, w, h);
+    assert!(
+        prefilter_memory_kept() > before,
+        "auto with the key built no pyramid"
+    );
+    let err = rel_l1(&got, &exact);
+    eprintln!("auto, prefilter = true: relative L1 {err:e}");
+    assert!(err <= 0.01, "auto with the prefilter: relative L1 {err}");
 }

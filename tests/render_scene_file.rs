@@ -134,12 +134,13 @@ fn glint_method_keys_parse_as_documented() {
     };
     // The default is auto at 1 %.
     let (m, o) = method_of(GOOD);
-    assert_eq!((m, o.tolerance), (Method::Auto, 0.01));
+    assert_eq!((m, o.tolerance, o.prefilter), (Method::Auto, 0.01, false));
     for (key, want) in [
         ("method = \"smooth\"", Method::Smooth),
         ("method = \"exact\"", Method::Exact),
         ("method = \"lod\"\nlod_threshold = 0.02", Method::Lod),
         ("method = \"auto\"\ntolerance = 0.05", Method::Auto),
+        ("method = \"auto\"\nprefilter = true", Method::Auto),
         (
             "method = \"prefiltered\"\ntolerance = 0.05",
             Method::Prefiltered,
@@ -153,6 +154,7 @@ fn glint_method_keys_parse_as_documented() {
         if key.contains("tolerance") {
             assert_eq!(o.tolerance, 0.05);
         }
+        assert_eq!(o.prefilter, key.contains("prefilter"), "{key}");
     }
     let err = parse(&with("method = \"exakt\""), Path::new("."))
         .err()

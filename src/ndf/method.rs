@@ -116,6 +116,10 @@ pub struct MethodOptions {
     pub wu25_roughness: bool,
     /// Cluster threshold `θ` of `wu25` (see [`crate::ndf::wu25`]); 0 = no level of detail.
     pub wu25_lod_threshold: f64,
+    /// Whether `auto` also answers footprints of at least 16 texels from the prefiltered
+    /// pyramid, where its estimate allows ([`PrefilteredEvaluator::for_auto`]); default
+    /// false: building the pyramid costs more than a few queries over a region save.
+    pub prefilter: bool,
 }
 
 impl Default for MethodOptions {
@@ -129,6 +133,7 @@ impl Default for MethodOptions {
             yan16_rate: DEFAULT_RATE,
             wu25_roughness: false,
             wu25_lod_threshold: WU25_LOD_THRESHOLD,
+            prefilter: false,
         }
     }
 }
@@ -154,12 +159,16 @@ pub fn build(
         Method::Yan14 => Arc::new(Yan14Evaluator::new(map, options.config).map_err(subdiv_error)?),
         Method::Smooth => Arc::new(SmoothEvaluator::new(map)),
         Method::Auto => {
-            let accurate = ExactEvaluator::new(map.clone(), options.config)
+            let exact = ExactEvaluator::new(map.clone(), options.config)
                 .map_err(subdiv_error)?
                 .within_tolerance(options.tolerance);
-            Arc::new(
-                AutoEvaluator::new(map, accurate, options.tolerance).map_err(|e| e.to_string())?,
-            )
+            let tol = options.tolerance;
+            if options.prefilter {
+                let accurate = PrefilteredEvaluator::for_auto(map.clone(), exact, tol);
+                Arc::new(AutoEvaluator::new(map, accurate, tol).map_err(|e| e.to_string())?)
+            } else {
+                Arc::new(AutoEvaluator::new(map, exact, tol).map_err(|e| e.to_string())?)
+            }
         }
         Method::Prefiltered => {
             if !(options.tolerance > 0.0 && options.tolerance < 1.0) {

@@ -169,6 +169,8 @@ enum MaterialFile {
         tolerance: Option<f64>,
         lod_threshold: Option<f64>,
         wu25_lod_threshold: Option<f64>,
+        #[serde(default)]
+        prefilter: bool,
         #[serde(default = "default_subdivision")]
         subdivision: u32,
         #[serde(default = "default_true")]
@@ -1090,6 +1092,7 @@ fn build_material(
             tolerance,
             lod_threshold,
             wu25_lod_threshold,
+            prefilter,
             subdivision,
             shadowing,
             base: albedo,
@@ -1184,6 +1187,7 @@ fn build_material(
                 tolerance: tolerance.unwrap_or(defaults.tolerance),
                 lod_threshold: lod_threshold.unwrap_or(defaults.lod_threshold),
                 wu25_lod_threshold: wu25_lod_threshold.unwrap_or(defaults.wu25_lod_threshold),
+                prefilter: *prefilter,
                 ..defaults
             };
             let ior = build_ior(metal)?;

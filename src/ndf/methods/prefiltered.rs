@@ -39,6 +39,7 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::{
     tolerance_cutoff, uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation,
 };
+use crate::ndf::footprint::Footprint;
 use crate::ndf::map::index::TexelBoxTest;
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
@@ -56,6 +57,18 @@ pub const LEVEL_RATIO: f64 = 1.0;
 pub const BIN_RATIO: f64 = 1.0;
 /// Most nodes one query reads (else the triangle method answers it).
 pub const MAX_NODES: f64 = 16384.0;
+/// Lobes whose normal support is wider than this many `σr` are *wide*: their moment-matched
+/// Gaussian is where the pyramid's binning error comes from (see
+/// [`PrefilteredEvaluator::with_max_wide_share`]).
+pub const WIDE_RATIO: f64 = 4.0;
+
+/// The share of `D(s)` that wide lobes may carry for `auto` to take the pyramid's answer at
+/// `tolerance`: `10·tolerance` (0.1 at 1 %), at most 0.5. Validated with `auto`'s realised
+/// error in `tests/ndf_prefiltered.rs`.
+pub fn validated_wide_share(tolerance: f64) -> f64 {
+    (10.0 * tolerance).clamp(0.0, 0.5)
+}
+
 /// Bin exponents `e` (bin width `2^−e`) the pyramids cover.
 const BIN_EXPONENTS: usize = 25;
 
@@ -118,7 +131,10 @@ pub struct PrefilteredEvaluator {
     /// Footprint and roughness cut-off.
     kappa: f64,
     uniform_exponent: f64,
-    /// Queries the triangle method answered (no plan), shared by clones.
+    /// Largest share of `D(s)` that lobes wider than [`WIDE_RATIO`]` σr` may carry for the
+    /// pyramid's answer to be taken (else the triangle method answers); infinite: always.
+    max_wide_share: f64,
+    /// Queries the triangle method answered (no plan, or too wide a share), shared by clones.
     fallbacks: Arc<AtomicU64>,
 }
 
@@ -145,8 +161,43 @@ impl PrefilteredEvaluator {
             fallback,
             kappa: tolerance_cutoff(t),
             uniform_exponent: uniform_exponent(t),
+            max_wide_share: f64::INFINITY,
             fallbacks: Arc::default(),
         }
+    }
+
+    /// This evaluator answering from the pyramid only where lobes wider than
+    /// [`WIDE_RATIO`]` σr` carry at most `share` of `D(s)`, the triangle method elsewhere
+    /// (`auto`'s use: [`validated_wide_share`]; infinite or NaN: always the pyramid).
+    pub fn with_max_wide_share(self, share: f64) -> Self {
+        PrefilteredEvaluator {
+            max_wide_share: if share.is_nan() {
+                f64::INFINITY
+            } else {
+                share.max(0.0)
+            },
+            ..self
+        }
+    }
+
+    /// The accurate method `auto` is built with: the pyramid over `fallback` (`exact` within
+    /// `tolerance`), its answers taken where wide lobes carry at most
+    /// [`validated_wide_share`] of `D(s)`.
+    pub fn for_auto(map: Arc<NormalMap>, fallback: ExactEvaluator, tolerance: f64) -> Self {
+        Self::with_fallback(map, fallback, tolerance)
+            .with_max_wide_share(validated_wide_share(tolerance))
+    }
+
+    /// The triangle method it falls back to.
+    pub fn fallback(&self) -> &ExactEvaluator {
+        &self.fallback
+    }
+
+    /// `D(s)` from the pyramid, or `None` where the triangle method answers.
+    fn pyramid_answer(&self, query: &PndfQuery) -> Option<f64> {
+        let plan = self.plan(query)?;
+        let v = self.eval_plan(query, plan, WIDE_RATIO * query.sigma_r)?;
+        (v.wide <= self.max_wide_share * v.d || self.max_wide_share == f64::INFINITY).then_some(v.d)
     }
 
     /// The pyramids (for their memory).
@@ -202,11 +253,10 @@ impl PrefilteredEvaluator {
         Some(Plan::Nodes { level, bin, region })
     }
 
-    /// `D(s)` by `plan` (from [`Self::plan`]); `None` when a super-tile it needs is not
-    /// built and the prefilter budget is spent, or when a lobe that reaches `s` has a normal
-    /// support wider than `max_width` (disk units; `auto` passes the width up to which the
-    /// triangle lobes of `exact` within its tolerance are validated).
-    pub fn eval_plan(&self, query: &PndfQuery, plan: Plan, max_width: f64) -> Option<f64> {
+    /// `D(s)` by `plan` (from [`Self::plan`]) and the part of it carried by lobes whose
+    /// normal support is wider than `wide_width` (disk units); `None` when a super-tile it
+    /// needs is not built and the prefilter budget is spent.
+    pub fn eval_plan(&self, query: &PndfQuery, plan: Plan, wide_width: f64) -> Option<PlanValue> {
         let sr2 = query.sigma_r * query.sigma_r;
         let s = query.s;
         let reach = self.kappa * query.sigma_r;
@@ -217,10 +267,10 @@ impl PrefilteredEvaluator {
                 && (b[1] as f64) <= s_hi.y
                 && (b[3] as f64) >= s_lo.y
         };
-        let narrow = |b: &[f32; 4]| ((b[2] - b[0]).max(b[3] - b[1]) as f64) <= max_width;
+        let wide = |b: &[f32; 4]| ((b[2] - b[0]).max(b[3] - b[1]) as f64) > wide_width;
         let map = self.set.mesh.map();
         let (w, h) = (map.width(), map.height());
-        let mut sum = 0.0;
+        let mut sum = PlanValue::default();
         match plan {
             Plan::Uniform { bin } => {
                 let p = self.set.get(bin);
@@ -229,8 +279,9 @@ impl PrefilteredEvaluator {
                 for j in 0..ny {
                     for i in 0..nx {
                         let node = p.node(LAST_LEVEL, i, j)?;
-                        sum +=
-                            scale * node_sum(&node, &meets, &narrow, |l| uniform_lobe(l, s, sr2))?;
+                        let v = node_sum(&node, &meets, &wide, |l| uniform_lobe(l, s, sr2));
+                        sum.d += scale * v.d;
+                        sum.wide += scale * v.wide;
                     }
                 }
             }
@@ -263,31 +314,46 @@ impl PrefilteredEvaluator {
                                     continue;
                                 }
                                 let node = p.node(level, i, j)?;
-                                sum += node_sum(&node, &meets, &narrow, |l| {
+                                let v = node_sum(&node, &meets, &wide, |l| {
                                     footprint_lobe(l, local, cov, s, sr2)
-                                })?;
+                                });
+                                sum.d += v.d;
+                                sum.wide += v.wide;
                             }
                         }
                     }
                 }
             }
         }
-        Some(if sum.is_finite() { sum.max(0.0) } else { 0.0 })
+        let clean = |v: f64| if v.is_finite() { v.max(0.0) } else { 0.0 };
+        Some(PlanValue {
+            d: clean(sum.d),
+            wide: clean(sum.wide),
+        })
     }
 }
 
+/// What [`PrefilteredEvaluator::eval_plan`] returns.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlanValue {
+    /// `D(s)`.
+    pub d: f64,
+    /// The part of `d` carried by lobes wider than the width asked about.
+    pub wide: f64,
+}
+
 /// `Σ value(lobe)` over a node's lobes whose support `meets` the query box (pruned by the
-/// node's and groups' unions); `None` if one of them is not `narrow`.
+/// node's and groups' unions), and the part of it from lobes that are `wide`.
 #[inline]
 fn node_sum(
     node: &NodeLobes<'_>,
     meets: &impl Fn(&[f32; 4]) -> bool,
-    narrow: &impl Fn(&[f32; 4]) -> bool,
+    wide: &impl Fn(&[f32; 4]) -> bool,
     value: impl Fn(&Lobe) -> f64,
-) -> Option<f64> {
-    let mut sum = 0.0;
+) -> PlanValue {
+    let mut sum = PlanValue::default();
     if !meets(&node.bounds) {
-        return Some(sum);
+        return sum;
     }
     for (g, gb) in node.groups.iter().enumerate() {
         if !meets(gb) {
@@ -295,14 +361,15 @@ fn node_sum(
         }
         for lobe in node.lobes[g * GROUP..].iter().take(GROUP) {
             if meets(&lobe.support) {
-                if !narrow(&lobe.support) {
-                    return None;
+                let v = value(lobe);
+                sum.d += v;
+                if wide(&lobe.support) {
+                    sum.wide += v;
                 }
-                sum += value(lobe);
             }
         }
     }
-    Some(sum)
+    sum
 }
 
 /// A lobe's share of `D(s)` under a footprint uniform over the period (times `W·H`).
@@ -357,15 +424,51 @@ impl PndfEvaluator for PrefilteredEvaluator {
     }
 
     fn eval(&self, query: &PndfQuery) -> f64 {
-        match self
-            .plan(query)
-            .and_then(|p| self.eval_plan(query, p, f64::INFINITY))
-        {
+        match self.pyramid_answer(query) {
             Some(d) => d,
             None => {
                 self.fallbacks.fetch_add(1, Ordering::Relaxed);
                 self.fallback.eval(query)
             }
+        }
+    }
+
+    /// Footprints without a plan go to the triangle method's `eval_many` whole (its shared
+    /// traversal); otherwise each point is answered from the pyramid where it is accepted and
+    /// the rest by the triangle method together.
+    fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        let probe = PndfQuery {
+            footprint: *footprint,
+            sigma_r,
+            s: DVec2::ZERO,
+        };
+        if self.plan(&probe).is_none() {
+            self.fallbacks
+                .fetch_add(points.len() as u64, Ordering::Relaxed);
+            return self.fallback.eval_many(footprint, sigma_r, points, out);
+        }
+        let mut rest = Vec::new();
+        for (i, (&s, o)) in points.iter().zip(out.iter_mut()).enumerate() {
+            let query = PndfQuery {
+                footprint: *footprint,
+                sigma_r,
+                s,
+            };
+            match self.pyramid_answer(&query) {
+                Some(d) => *o = d,
+                None => rest.push(i),
+            }
+        }
+        if rest.is_empty() {
+            return;
+        }
+        self.fallbacks
+            .fetch_add(rest.len() as u64, Ordering::Relaxed);
+        let pts: Vec<DVec2> = rest.iter().map(|&i| points[i]).collect();
+        let mut vals = vec![0.0; pts.len()];
+        self.fallback.eval_many(footprint, sigma_r, &pts, &mut vals);
+        for (&i, v) in rest.iter().zip(vals) {
+            out[i] = v;
         }
     }
 }
