@@ -158,12 +158,17 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
         "yan16",
         "wu25",
         "reference",
+        "auto+prefilter",
+        "prefiltered",
     ] {
         let mut params: Vec<&str> = Vec::new();
         for r in rows.iter().filter(|r| r.method == method) {
             if !params.contains(&r.param.as_str()) {
                 params.push(&r.param);
             }
+        }
+        if params.is_empty() {
+            continue;
         }
         let points = params
             .iter()
@@ -179,19 +184,40 @@ pub fn speed_accuracy_curves(rows: &[Row]) -> Vec<Curve> {
                 )
             })
             .collect();
-        let label = match method {
-            "exact" | "yan14" => format!("{method} (κ = 2…5)"),
-            "auto" => "auto (tol 0.5 %…20 %)".to_string(),
-            "lod" => "lod (θ = 1e-4…3e-2)".to_string(),
-            "lobes" => "exact, flat triangles as lobes (τ = 1…8)".to_string(),
-            "yan16" => "yan16 (rate 1, 2, 4)".to_string(),
-            "wu25" => "wu25 (σr = 0 at θ = 0, 0.004; G_r 5×5)".to_string(),
-            "reference" => "reference MC (N = 1e3…1e5)".to_string(),
-            _ => method.to_string(),
-        };
+        let label = curve_label(method, &params);
         curves.push(Curve { label, points });
     }
     curves
+}
+
+/// A curve's legend: the method's display name and its parameters as measured (`κ = 2…5`
+/// when they share a name, else listed).
+fn curve_label(method: &str, params: &[&str]) -> String {
+    let name = match method {
+        "lobes" => "exact, flat triangles as lobes",
+        "reference" => "reference MC",
+        "auto+prefilter" => "auto, prefilter = true",
+        "prefiltered" => "prefiltered, bin ratio",
+        m => m,
+    };
+    let keyed: Vec<(&str, &str)> = params.iter().filter_map(|p| p.split_once('=')).collect();
+    let shared = keyed.len() == params.len()
+        && keyed.windows(2).all(|w| w[0].0 == w[1].0)
+        && !keyed.is_empty()
+        && !keyed.iter().any(|(_, v)| v.contains(' '));
+    let detail = match params {
+        [] | ["-"] => return name.to_string(),
+        _ if shared && keyed.len() == 1 => format!("{} = {}", keyed[0].0, keyed[0].1),
+        _ if shared => format!(
+            "{} = {}…{}",
+            keyed[0].0,
+            keyed[0].1,
+            keyed[keyed.len() - 1].1
+        ),
+        _ => params.join("; "),
+    };
+    let detail = detail.replace("β = ", "").replace("σr=0", "σr = 0");
+    format!("{name} ({detail})")
 }
 
 /// `glints chart` without `--scene`: the P-NDF workload (`quick`: the small one) measured,
@@ -222,6 +248,20 @@ pub fn run_pndf_charts(
         "mean of max|ΔD| / max D",
         &speed_accuracy_curves(&rows),
     )?;
+    // Large footprints, where the prefiltered pyramid serves queries.
+    let large = build_cases(&Workload::large(), cache)?;
+    let large_rows = run(&large, Sweep::Large)?;
+    print!("{}", table(&large_rows));
+    if let Some(p) = csv {
+        write_csv(&large_rows, &p.with_file_name(large_csv_name(p)))?;
+    }
+    log_log_chart(
+        &out.join("speed-accuracy-large.png"),
+        "P-NDF at footprints of 16–64 texels: error against time per query",
+        "seconds per query (1 thread)",
+        "mean of max|ΔD| / max D (against exact)",
+        &speed_accuracy_curves(&large_rows),
+    )?;
     let size = if quick { 128 } else { 512 };
     let sigmas: &[f64] = if quick {
         &[0.5, 1.0, 2.0, 4.0, 8.0]
@@ -250,6 +290,15 @@ pub fn run_pndf_charts(
         "seconds per query (1 thread)",
         &curves,
     )
+}
+
+/// The large-footprint table's CSV name beside `csv`: `NAME-large.csv`.
+fn large_csv_name(csv: &Path) -> String {
+    let stem = csv
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("speed-accuracy");
+    format!("{stem}-large.csv")
 }
 
 /// Brute-force rays per pixel of the chart.
@@ -283,6 +332,7 @@ pub fn run_scene_chart(
         (Method::Lod, 1),
         (Method::Yan16, 1),
         (Method::Wu25, 1),
+        (Method::Prefiltered, 1),
         (Method::Exact, 4),
     ];
     let rows = measure(width, height, reference_spp, &BRUTE_SPP, &pndf, cache_dir)?;
@@ -315,7 +365,16 @@ pub fn run_scene_chart(
             .map(|r| (r.render_seconds, r.rel_rmse))
             .collect(),
     }];
-    for m in ["exact", "yan14", "lod", "smooth", "auto", "yan16", "wu25"] {
+    for m in [
+        "exact",
+        "yan14",
+        "lod",
+        "smooth",
+        "auto",
+        "yan16",
+        "wu25",
+        "prefiltered",
+    ] {
         let label = match m {
             "exact" => "exact (1, 4 spp)".to_string(),
             "yan16" => "yan16 (rate 4, 1 spp)".to_string(),
@@ -423,4 +482,24 @@ pub fn lin_log_chart(
             .map_err(err)?;
         root.present().map_err(err)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::curve_label;
+
+    #[test]
+    fn curve_labels_name_the_parameters_measured() {
+        assert_eq!(curve_label("exact", &["κ=2", "κ=5"]), "exact (κ = 2…5)");
+        assert_eq!(curve_label("yan16", &["rate=4"]), "yan16 (rate = 4)");
+        assert_eq!(curve_label("smooth", &["-"]), "smooth");
+        assert_eq!(
+            curve_label("prefiltered", &["β=0.5", "β=2"]),
+            "prefiltered, bin ratio (0.5…2)"
+        );
+        assert_eq!(
+            curve_label("wu25", &["σr=0", "G_r 5×5"]),
+            "wu25 (σr = 0; G_r 5×5)"
+        );
+    }
 }

@@ -25,12 +25,12 @@ use crate::ndf::rng::Pcg32;
 use crate::ndf::smooth::SmoothEvaluator;
 use crate::ndf::wu25::DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD;
 use crate::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
-use crate::ndf::Wu25Evaluator;
 use crate::ndf::{method, Method, MethodOptions};
 use crate::ndf::{
     ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery, ReferenceEvaluator,
     Yan14Evaluator,
 };
+use crate::ndf::{PrefilteredEvaluator, Wu25Evaluator};
 use glam::DVec2;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -56,6 +56,11 @@ pub struct Workload {
     pub reference_samples: usize,
     /// Seed of the footprints.
     pub seed: u64,
+    /// Half vectors per footprint (half on its own normals, half on a grid of 8 per row).
+    pub points: usize,
+    /// Smallest ratio of a footprint's minor to major standard deviation (drawn uniformly
+    /// up to 1).
+    pub min_aspect: f64,
 }
 
 impl Workload {
@@ -68,6 +73,8 @@ impl Workload {
             sigma_r_range: (0.001, 0.02),
             reference_samples: 10_000_000,
             seed: 2014,
+            points: POINTS,
+            min_aspect: 0.25,
         }
     }
 
@@ -91,16 +98,38 @@ impl Workload {
         }
     }
 
+    /// Large footprints: 256², 3 footprints per map of 16–64 texels (minor at least 0.8 of
+    /// the major), σr 0.005–0.05, 16 half vectors, errors against `exact` (where the
+    /// prefiltered pyramid serves them).
+    pub fn large() -> Self {
+        Workload {
+            sizes: vec![256],
+            footprints: 3,
+            sigma_range: (16.0, 64.0),
+            min_aspect: 0.8,
+            sigma_r_range: (0.005, 0.05),
+            reference_samples: 0,
+            points: 16,
+            ..Workload::full()
+        }
+    }
+
     fn key(&self, kind: SurfaceKind, size: usize) -> String {
         format!(
-            "{kind}-{size}-f{}-s{}-{}-r{}-{}-n{}-seed{}-p{POINTS}v2",
+            "{kind}-{size}-f{}-s{}-{}-r{}-{}-n{}-seed{}-p{}{}v2",
             self.footprints,
             self.sigma_range.0,
             self.sigma_range.1,
             self.sigma_r_range.0,
             self.sigma_r_range.1,
             self.reference_samples,
-            self.seed
+            self.seed,
+            self.points,
+            if self.min_aspect == 0.25 {
+                String::new()
+            } else {
+                format!("-a{}", self.min_aspect)
+            }
         )
     }
 }
@@ -153,7 +182,7 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
             for _ in 0..w.footprints {
                 let c = DVec2::new(rng.next_f64(), rng.next_f64()) * size as f64;
                 let sx = log_uniform(&mut rng, w.sigma_range);
-                let sy = sx * (0.25 + 0.75 * rng.next_f64());
+                let sy = sx * (w.min_aspect + (1.0 - w.min_aspect) * rng.next_f64());
                 let angle = 180.0 * rng.next_f64();
                 let footprint = Footprint::rotated(c, sx, sy, angle).map_err(|e| e.to_string())?;
                 let sigma_r = log_uniform(&mut rng, w.sigma_r_range);
@@ -165,9 +194,10 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                 let l11 = cov.x_axis.x.sqrt();
                 let l21 = cov.x_axis.y / l11;
                 let l22 = (cov.y_axis.y - l21 * l21).max(0.0).sqrt();
-                let mut points = Vec::with_capacity(POINTS);
-                for _ in 0..1000 * POINTS {
-                    if points.len() == POINTS / 2 {
+                let n = w.points.max(2);
+                let mut points = Vec::with_capacity(n);
+                for _ in 0..1000 * n {
+                    if points.len() == n / 2 {
                         break;
                     }
                     let (z1, z2) = rng.normal_pair();
@@ -177,8 +207,14 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                         points.push(n + DVec2::new(j1, j2) * sigma_r);
                     }
                 }
-                for k in 0..POINTS - points.len() {
-                    let (i, j) = ((k % 8) as f64 / 7.0, (k / 8) as f64 / 3.0);
+                let rows = (n - points.len()).div_ceil(8);
+                for k in 0..n - points.len() {
+                    let j = if rows > 1 {
+                        (k / 8) as f64 / (rows - 1) as f64
+                    } else {
+                        0.5
+                    };
+                    let (i, j) = ((k % 8) as f64 / 7.0, j);
                     points.push(mu + DVec2::new(2.0 * i - 1.0, 2.0 * j - 1.0) * half);
                 }
                 cases.push(Case {
@@ -208,10 +244,11 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                 });
                 continue;
             }
+            let n_points = w.points.max(2);
             let path = cache_dir.join(format!("ref-{}.txt", w.key(kind, size)));
             let cached = std::fs::read_to_string(&path).ok().and_then(|text| {
                 let v: Vec<f64> = text.lines().filter_map(|l| l.parse().ok()).collect();
-                (v.len() == cases.len() * POINTS).then_some(v)
+                (v.len() == cases.len() * n_points).then_some(v)
             });
             let values = match cached {
                 Some(v) => v,
@@ -250,7 +287,7 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                     v
                 }
             };
-            for (case, chunk) in cases.iter_mut().zip(values.chunks(POINTS)) {
+            for (case, chunk) in cases.iter_mut().zip(values.chunks(n_points)) {
                 case.reference = chunk.to_vec();
             }
             out.push(MapCases {
@@ -360,6 +397,10 @@ pub enum Sweep {
     /// The peers against `smooth` and `exact` only: `yan16` at rates 2 and 4,
     /// `wu25` without and with its roughness quadrature.
     Peers,
+    /// Large footprints ([`Workload::large`]): exact at κ 3 and 5, lod, auto without and
+    /// with the prefilter at tolerances 1 %…20 %, `prefiltered` at bin ratios 0.5, 1, 2,
+    /// `yan16` (rate 4), `wu25` and `smooth`.
+    Large,
 }
 
 /// Runs every method over the workload.
@@ -367,29 +408,36 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
     let kappas: &[f64] = match sweep {
         Sweep::Defaults | Sweep::Peers => &[5.0],
         Sweep::Curves => &[2.0, 3.0, 4.0, 5.0],
+        Sweep::Large => &[3.0, 5.0],
     };
     let tolerances: &[f64] = match sweep {
         Sweep::Defaults => &[0.01],
         Sweep::Curves => &[0.005, 0.01, 0.05, 0.2],
+        Sweep::Large => &[0.01, 0.05, 0.2],
         Sweep::Peers => &[],
     };
     let thresholds: &[f64] = match sweep {
         Sweep::Defaults => &[DEFAULT_LOD_THRESHOLD],
         Sweep::Curves => &[1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2],
+        Sweep::Large => &[1e-3, 1e-2],
         Sweep::Peers => &[],
     };
     let lobe_ratios: &[f64] = match sweep {
-        Sweep::Defaults | Sweep::Peers => &[],
+        Sweep::Defaults | Sweep::Peers | Sweep::Large => &[],
         Sweep::Curves => &[1.0, 2.0, 4.0, 8.0],
     };
     let samples: &[usize] = match sweep {
         Sweep::Defaults => &[100_000],
         Sweep::Curves => &[1_000, 10_000, 100_000],
-        Sweep::Peers => &[],
+        Sweep::Peers | Sweep::Large => &[],
     };
     let rates: &[u32] = match sweep {
-        Sweep::Defaults => &[DEFAULT_RATE],
+        Sweep::Defaults | Sweep::Large => &[DEFAULT_RATE],
         Sweep::Curves | Sweep::Peers => &[1, 2, 4],
+    };
+    let bin_ratios: &[f64] = match sweep {
+        Sweep::Large => &[0.5, 1.0, 2.0],
+        _ => &[],
     };
     let mut rows = Vec::new();
     for m in maps {
@@ -416,7 +464,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             let mut row = measure(m, "exact", format!("κ={kappa}"), mem, &|q| exact.eval(q));
             row.setup_secs = setup;
             rows.push(row);
-            if sweep == Sweep::Peers {
+            if sweep == Sweep::Peers || sweep == Sweep::Large {
                 continue;
             }
             let yan = Yan14Evaluator::new(m.map.clone(), config).map_err(|e| e.to_string())?;
@@ -471,6 +519,46 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
                 .count();
             row.smooth_fraction = picks as f64 / m.cases.len().max(1) as f64;
             rows.push(row);
+            if sweep == Sweep::Large {
+                let accurate =
+                    PrefilteredEvaluator::for_auto(m.map.clone(), exact.within_tolerance(tol), tol);
+                let auto =
+                    AutoEvaluator::new(m.map.clone(), accurate, tol).map_err(|e| e.to_string())?;
+                // Built first (the pyramid is shared with `prefiltered` below), so the row times
+                // queries; the pyramid's memory is on top.
+                for c in &m.cases {
+                    let mut out = vec![0.0; c.points.len()];
+                    auto.eval_many(&c.footprint, c.sigma_r, &c.points, &mut out);
+                }
+                let mem = mem + auto.accurate().pyramids().memory_bytes();
+                rows.push(measure(
+                    m,
+                    "auto+prefilter",
+                    format!("tol={tol}"),
+                    mem,
+                    &|q| auto.eval(q),
+                ));
+            }
+        }
+        for &ratio in bin_ratios {
+            let pf = PrefilteredEvaluator::with_fallback(
+                m.map.clone(),
+                exact.within_tolerance(0.01),
+                0.01,
+            )
+            .with_bin_ratio(ratio);
+            for c in &m.cases {
+                let mut out = vec![0.0; c.points.len()];
+                pf.eval_many(&c.footprint, c.sigma_r, &c.points, &mut out);
+            }
+            let mem = pf.pyramids().memory_bytes();
+            rows.push(measure(
+                m,
+                "prefiltered",
+                format!("β={ratio}"),
+                mem,
+                &|q| pf.eval(q),
+            ));
         }
         for &n in samples {
             let reference =

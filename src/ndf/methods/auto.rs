@@ -9,7 +9,11 @@
 //! the tolerance (below); else the accurate method the registry builds it with, `exact`
 //! within the tolerance ([`crate::ndf::exact::TriangleEvaluator::within_tolerance`]:
 //! cut-offs from the tolerance, triangles with a narrow normal range as moment-matched
-//! Gaussian lobes, footprints uniform over a wrap map's period integrated over one period).
+//! Gaussian lobes, footprints uniform over a wrap map's period integrated over one period),
+//! or with `prefilter = true` ([`crate::ndf::MethodOptions::prefilter`]) the prefiltered
+//! pyramid over that `exact`
+//! ([`crate::ndf::prefiltered::PrefilteredEvaluator::for_auto`]: footprints of at least 16
+//! texels, where lobes wider than 4σr carry at most 10× the tolerance of `D(s)`).
 //! The realised error is validated in `tests/ndf_lod.rs`: within the tolerance on ≥ 95 %
 //! of a workload's queries over the four procedural maps, and a 100× looser budget fails
 //! the same check. Footprints wider than [`MAX_FOOTPRINT_SIGMA`] texels (and not

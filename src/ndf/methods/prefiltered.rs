@@ -28,8 +28,12 @@
 //!   support relative to `σr`, and the support follows the triangles' own normal width
 //!   (split at most 4 × 4): on a smooth bumpy map at σ = 20 texels it is 0.02 % of the peak
 //!   at `σr = 0.05`, 0.6 % at 0.02 and 7 % at 0.005, on the bench's scratched map 0.6 % at
-//!   0.005 (1024²). [`PrefilteredEvaluator::eval_plan`] can refuse lobes wider than a bound,
-//!   the check a caller with a tolerance applies;
+//!   0.005 (1024²). [`PrefilteredEvaluator::eval_plan`] reports the share of `D(s)` carried
+//!   by lobes wider than [`WIDE_RATIO`]` σr`; `auto` takes the pyramid's answer only where
+//!   that share is at most [`validated_wide_share`] (0.1 at 1 %). That check is an
+//!   estimate validated like `auto`'s others (`tests/ndf_prefiltered.rs`: on the four
+//!   procedural maps at σ = 16 and 32 texels and σr = 0.005–0.05, all queries within 1 %
+//!   while the pyramid answers 72 % of them; the pyramid answering every query: 91 %);
 //! - *within-node variation of `G_p`*: a lobe's positions are replaced by a Gaussian with
 //!   their moments, exact to second order in `h/σmin`;
 //! - *truncation*: nodes beyond the footprint's `κ` region and lobes whose support is beyond
@@ -134,6 +138,8 @@ pub struct PrefilteredEvaluator {
     /// Largest share of `D(s)` that lobes wider than [`WIDE_RATIO`]` σr` may carry for the
     /// pyramid's answer to be taken (else the triangle method answers); infinite: always.
     max_wide_share: f64,
+    /// Bin ratio `β` (class-0 bins at most `β·σr` wide; [`BIN_RATIO`] unless changed).
+    bin_ratio: f64,
     /// Queries the triangle method answered (no plan, or too wide a share), shared by clones.
     fallbacks: Arc<AtomicU64>,
 }
@@ -162,6 +168,7 @@ impl PrefilteredEvaluator {
             kappa: tolerance_cutoff(t),
             uniform_exponent: uniform_exponent(t),
             max_wide_share: f64::INFINITY,
+            bin_ratio: BIN_RATIO,
             fallbacks: Arc::default(),
         }
     }
@@ -175,6 +182,19 @@ impl PrefilteredEvaluator {
                 f64::INFINITY
             } else {
                 share.max(0.0)
+            },
+            ..self
+        }
+    }
+
+    /// This evaluator with bin ratio `ratio` (class-0 bins at most `ratio·σr` wide, in
+    /// `[1/64, 64]`; default [`BIN_RATIO`]): the knob of its speed–accuracy curve.
+    pub fn with_bin_ratio(self, ratio: f64) -> Self {
+        PrefilteredEvaluator {
+            bin_ratio: if ratio.is_nan() {
+                BIN_RATIO
+            } else {
+                ratio.clamp(1.0 / 64.0, 64.0)
             },
             ..self
         }
@@ -216,7 +236,7 @@ impl PrefilteredEvaluator {
         if !(sr > 0.0 && sr.is_finite() && query.s.is_finite()) {
             return None;
         }
-        let bin = (1.0 / (BIN_RATIO * sr)).log2().ceil();
+        let bin = (1.0 / (self.bin_ratio * sr)).log2().ceil();
         if !(0.0..BIN_EXPONENTS as f64).contains(&bin) {
             return None;
         }
