@@ -154,7 +154,7 @@ fn glint_method_keys_parse_as_documented() {
         if key.contains("tolerance") {
             assert_eq!(o.tolerance, 0.05);
         }
-        assert_eq!(o.prefilter, key.contains("prefilter"), "{key}");
+        assert_eq!(o.prefilter, key.contains("prefilter = true"), "{key}");
     }
     let err = parse(&with("method = \"exakt\""), Path::new("."))
         .err()

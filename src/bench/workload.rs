@@ -526,10 +526,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
                     AutoEvaluator::new(m.map.clone(), accurate, tol).map_err(|e| e.to_string())?;
                 // Built first (the pyramid is shared with `prefiltered` below), so the row times
                 // queries; the pyramid's memory is on top.
-                for c in &m.cases {
-                    let mut out = vec![0.0; c.points.len()];
-                    auto.eval_many(&c.footprint, c.sigma_r, &c.points, &mut out);
-                }
+                warm(m, &auto);
                 let mem = mem + auto.accurate().pyramids().memory_bytes();
                 rows.push(measure(
                     m,
@@ -547,10 +544,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
                 0.01,
             )
             .with_bin_ratio(ratio);
-            for c in &m.cases {
-                let mut out = vec![0.0; c.points.len()];
-                pf.eval_many(&c.footprint, c.sigma_r, &c.points, &mut out);
-            }
+            warm(m, &pf);
             let mem = pf.pyramids().memory_bytes();
             rows.push(measure(
                 m,
@@ -569,6 +563,14 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         }
     }
     Ok(rows)
+}
+
+/// Evaluates every case once, so what `ev` builds lazily is built before it is timed.
+fn warm(m: &MapCases, ev: &dyn PndfEvaluator) {
+    for c in &m.cases {
+        let mut out = vec![0.0; c.points.len()];
+        ev.eval_many(&c.footprint, c.sigma_r, &c.points, &mut out);
+    }
 }
 
 /// Rows of the peers' methods on one map: `yan16` at each rate (a rate whose elements exceed

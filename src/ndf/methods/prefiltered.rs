@@ -208,11 +208,6 @@ impl PrefilteredEvaluator {
             .with_max_wide_share(validated_wide_share(tolerance))
     }
 
-    /// The triangle method it falls back to.
-    pub fn fallback(&self) -> &ExactEvaluator {
-        &self.fallback
-    }
-
     /// `D(s)` from the pyramid, or `None` where the triangle method answers.
     fn pyramid_answer(&self, query: &PndfQuery) -> Option<f64> {
         let plan = self.plan(query)?;
