@@ -8,11 +8,11 @@
 //!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
 //! - `auto`: `lod` (default θ), `auto` (1 %), `prefiltered` (1 %, its super-tiles built
 //!   first, timed and measured apart, no memory budget) and `auto` with `prefilter = true`
-//!   (the same super-tiles) against `exact` on the scratched map
-//!   at σ = 1, 4, 16, 64, 256 (exact's footprint cut-off lowered where its κ = 5 region
-//!   would exceed the work cap, so the reference is never narrowed): footprints with 8 half vectors each, error per footprint
-//!   `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the share of
-//!   queries within 1 % and 2 %).
+//!   (the same super-tiles) against `exact` on the scratched map at σ = 1, 4, 16, 64, 256
+//!   (exact's footprint cut-off lowered where its κ = 5 region would exceed the work cap,
+//!   so the reference is never narrowed): footprints with 8 half vectors each, error per
+//!   footprint `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the
+//!   share of queries within 1 % and 2 %).
 //! - `overlaps`: what binning the interpolant's normals exactly would cost: per triangle
 //!   (k = 4) of the 2048² scratched and bumpy maps, the bins of width σr/2 and σr its normal
 //!   image covers (by area and by bounding box) at σr = 0.005 and 0.02, and the whole map's

@@ -167,6 +167,8 @@ fn log_uniform(rng: &mut Pcg32, (lo, hi): (f64, f64)) -> f64 {
 /// or written to `cache_dir`).
 pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, String> {
     let mut out = Vec::new();
+    // Half vectors per footprint.
+    let n_points = w.points.max(2);
     for &size in &w.sizes {
         for kind in [
             SurfaceKind::Scratches,
@@ -194,10 +196,9 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                 let l11 = cov.x_axis.x.sqrt();
                 let l21 = cov.x_axis.y / l11;
                 let l22 = (cov.y_axis.y - l21 * l21).max(0.0).sqrt();
-                let n = w.points.max(2);
-                let mut points = Vec::with_capacity(n);
-                for _ in 0..1000 * n {
-                    if points.len() == n / 2 {
+                let mut points = Vec::with_capacity(n_points);
+                for _ in 0..1000 * n_points {
+                    if points.len() == n_points / 2 {
                         break;
                     }
                     let (z1, z2) = rng.normal_pair();
@@ -207,8 +208,8 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                         points.push(n + DVec2::new(j1, j2) * sigma_r);
                     }
                 }
-                let rows = (n - points.len()).div_ceil(8);
-                for k in 0..n - points.len() {
+                let rows = (n_points - points.len()).div_ceil(8);
+                for k in 0..n_points - points.len() {
                     let j = if rows > 1 {
                         (k / 8) as f64 / (rows - 1) as f64
                     } else {
@@ -244,7 +245,6 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
                 });
                 continue;
             }
-            let n_points = w.points.max(2);
             let path = cache_dir.join(format!("ref-{}.txt", w.key(kind, size)));
             let cached = std::fs::read_to_string(&path).ok().and_then(|text| {
                 let v: Vec<f64> = text.lines().filter_map(|l| l.parse().ok()).collect();

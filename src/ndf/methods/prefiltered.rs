@@ -215,6 +215,13 @@ impl PrefilteredEvaluator {
         (v.wide <= self.max_wide_share * v.d || self.max_wide_share == f64::INFINITY).then_some(v.d)
     }
 
+    /// Points the pyramid does not answer, answered (and counted) by the triangle method.
+    fn refused(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
+        self.fallbacks
+            .fetch_add(points.len() as u64, Ordering::Relaxed);
+        self.fallback.eval_many(footprint, sigma_r, points, out);
+    }
+
     /// The pyramids (for their memory).
     pub fn pyramids(&self) -> &PyramidSet {
         &self.set
@@ -450,7 +457,8 @@ impl PndfEvaluator for PrefilteredEvaluator {
 
     /// Footprints without a plan go to the triangle method's `eval_many` whole (its shared
     /// traversal); otherwise each point is answered from the pyramid where it is accepted and
-    /// the rest by the triangle method together.
+    /// each run of consecutive refused points by the triangle method's `eval_many` (no
+    /// allocation).
     fn eval_many(&self, footprint: &Footprint, sigma_r: f64, points: &[DVec2], out: &mut [f64]) {
         let probe = PndfQuery {
             footprint: *footprint,
@@ -458,32 +466,30 @@ impl PndfEvaluator for PrefilteredEvaluator {
             s: DVec2::ZERO,
         };
         if self.plan(&probe).is_none() {
-            self.fallbacks
-                .fetch_add(points.len() as u64, Ordering::Relaxed);
-            return self.fallback.eval_many(footprint, sigma_r, points, out);
+            return self.refused(footprint, sigma_r, points, out);
         }
-        let mut rest = Vec::new();
-        for (i, (&s, o)) in points.iter().zip(out.iter_mut()).enumerate() {
+        let n = points.len().min(out.len());
+        let mut refused_from = None;
+        for i in 0..n {
             let query = PndfQuery {
                 footprint: *footprint,
                 sigma_r,
-                s,
+                s: points[i],
             };
             match self.pyramid_answer(&query) {
-                Some(d) => *o = d,
-                None => rest.push(i),
+                Some(d) => {
+                    if let Some(a) = refused_from.take() {
+                        self.refused(footprint, sigma_r, &points[a..i], &mut out[a..i]);
+                    }
+                    out[i] = d;
+                }
+                None => {
+                    refused_from.get_or_insert(i);
+                }
             }
         }
-        if rest.is_empty() {
-            return;
-        }
-        self.fallbacks
-            .fetch_add(rest.len() as u64, Ordering::Relaxed);
-        let pts: Vec<DVec2> = rest.iter().map(|&i| points[i]).collect();
-        let mut vals = vec![0.0; pts.len()];
-        self.fallback.eval_many(footprint, sigma_r, &pts, &mut vals);
-        for (&i, v) in rest.iter().zip(vals) {
-            out[i] = v;
+        if let Some(a) = refused_from {
+            self.refused(footprint, sigma_r, &points[a..n], &mut out[a..n]);
         }
     }
 }
