@@ -6,9 +6,9 @@
 //! - `dense`: a 2048² scratched map, σr = 0.005, `exact` at footprints σ = 1, 4, 16 texels.
 //! - `sparse`: a 2048² rough map (a Gaussian random surface of 1024 cosines, slope std 0.4
 //!   per axis), σr = 0.001, `exact` and `auto` at σ = 4, 16, 64 texels.
-//! - `auto`: `lod` (default θ), `auto` (1 %), `prefiltered` (1 %, its super-tiles built
-//!   first, timed and measured apart, no memory budget) and `auto` with `prefilter = true`
-//!   (the same super-tiles) against `exact` on the scratched map at σ = 1, 4, 16, 64, 256
+//! - `auto`: `lod` (default θ), `auto` (1 %), `prefiltered` (1 %, what its queries reach of
+//!   the pyramid built first, timed and measured apart, no memory budget) and `auto` with
+//!   `prefilter = true` (the same pyramid) against `exact` on the scratched map at σ = 1, 4, 16, 64, 256
 //!   (exact's footprint cut-off lowered where its κ = 5 region would exceed the work cap,
 //!   so the reference is never narrowed): footprints with 8 half vectors each, error per
 //!   footprint `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the
@@ -365,14 +365,14 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
         ];
         for (name, ev) in methods {
             if name == "prefiltered" {
-                // Build the super-tiles these footprints touch first (timed apart).
+                // Build what these queries reach of the pyramid first (timed apart).
                 let t = Instant::now();
                 let before = prefiltered.pyramids().memory_bytes();
                 for q in groups.iter().flatten() {
                     ev.eval(q);
                 }
                 println!(
-                    "| {sigma} | prefiltered: super-tiles built | {:.2} s | {:.1} MB | | | | | | |",
+                    "| {sigma} | prefiltered: pyramid built | {:.2} s | {:.1} MB | | | | | | |",
                     t.elapsed().as_secs_f64(),
                     (prefiltered.pyramids().memory_bytes() - before) as f64 / 1e6
                 );

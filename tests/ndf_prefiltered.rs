@@ -304,3 +304,58 @@ fn linear_field_matches_its_closed_form() {
         }
     }
 }
+
+/// The pyramid builds only the normal blocks queries reach, and its answers do not depend on
+/// the order queries come in (which blocks were built together): the same queries forwards
+/// on one map and backwards on an identical one give identical values, and after one query
+/// the pyramid holds a fraction of what every normal needs.
+#[test]
+fn blocks_follow_the_normals_queried_and_answers_do_not_depend_on_query_order() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let config = PndfConfig::default();
+    let make = || {
+        let map = Arc::new(generate(SurfaceKind::Bumps, 256, 256, 1));
+        PrefilteredEvaluator::new(map, config, 0.01).unwrap()
+    };
+    let sr = 0.02;
+    let mut rng = Pcg32::new(11, 3);
+    let queries: Vec<PndfQuery> = (0..24)
+        .map(|_| PndfQuery {
+            footprint: Footprint::isotropic(
+                DVec2::new(rng.next_f64(), rng.next_f64()) * 256.0,
+                16.0 + 16.0 * rng.next_f64(),
+            )
+            .unwrap(),
+            sigma_r: sr,
+            s: DVec2::new(rng.next_f64() - 0.5, rng.next_f64() - 0.5) * 0.8,
+        })
+        .collect();
+    let forwards = make();
+    let first = forwards.eval(&queries[0]);
+    let after_one = forwards.pyramids().memory_bytes();
+    let a: Vec<f64> = std::iter::once(first)
+        .chain(queries[1..].iter().map(|q| forwards.eval(q)))
+        .collect();
+    let backwards = make();
+    let mut b: Vec<f64> = queries.iter().rev().map(|q| backwards.eval(q)).collect();
+    b.reverse();
+    assert_eq!(a, b);
+    assert_eq!(forwards.fallback_queries(), 0);
+    // The first footprint at half vectors over the whole disk: most blocks.
+    let everywhere = make();
+    for i in 0..9 {
+        for j in 0..9 {
+            let s = DVec2::new(i as f64 - 4.0, j as f64 - 4.0) * 0.15;
+            let _ = everywhere.eval(&PndfQuery { s, ..queries[0] });
+        }
+    }
+    let full = everywhere.pyramids().memory_bytes();
+    let nonzero = a.iter().filter(|&&d| d > 0.0).count();
+    eprintln!("one query kept {after_one} bytes, every normal {full}; {nonzero} of 24 values > 0");
+    assert!(nonzero >= 12, "{a:?}");
+    assert!(
+        after_one > 0 && 4 * after_one < full,
+        "one query kept {after_one} bytes, every normal {full}"
+    );
+}

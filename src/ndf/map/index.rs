@@ -388,6 +388,45 @@ impl NormalIndex {
         }
     }
 
+    /// Calls `visit(ci, cj, box)` for every cell with a valid vertex among the `span` cells
+    /// per axis from absolute cell `first`, with its normal box `[s_lo, t_lo, s_hi, t_hi]`
+    /// as the index holds it (quantised outwards, so it contains the exact box).
+    pub fn visit_boxes(
+        &self,
+        first: [i64; 2],
+        span: [usize; 2],
+        mut visit: impl FnMut(i64, i64, [f64; 4]),
+    ) {
+        let o = self.grid.origin;
+        let r0 = [0, 1].map(|a| (first[a] - o[a]).max(0) as usize);
+        let r1 =
+            [0, 1].map(|a| ((first[a] - o[a]).max(0) as usize + span[a]).min(self.grid.cells[a]));
+        if r0[0] >= r1[0] || r0[1] >= r1[1] {
+            return;
+        }
+        for ty in r0[1] / TILE..=(r1[1] - 1) / TILE {
+            for tx in r0[0] / TILE..=(r1[0] - 1) / TILE {
+                let tile = self.tile(tx, ty);
+                let b = tile.bounds.map(f64::from);
+                let k = tile.scale();
+                for (&local, q) in tile.cells.iter().zip(tile.boxes.iter()) {
+                    let local = local as usize;
+                    let (i, j) = (tx * TILE + local % TILE, ty * TILE + local / TILE);
+                    if i < r0[0] || i >= r1[0] || j < r0[1] || j >= r1[1] {
+                        continue;
+                    }
+                    let cell_box = [
+                        b[0] + q[0] as f64 / k[0],
+                        b[1] + q[1] as f64 / k[1],
+                        b[0] + q[2] as f64 / k[0],
+                        b[1] + q[3] as f64 / k[1],
+                    ];
+                    visit(o[0] + i as i64, o[1] + j as i64, cell_box);
+                }
+            }
+        }
+    }
+
     /// Calls `visit(ci, cj)` for every cell whose texel box, shifted by `shift`, meets
     /// `footprint`, whatever its normals (⊥ cells too): the scan the index replaces.
     pub fn visit_all(

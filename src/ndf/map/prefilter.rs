@@ -27,21 +27,36 @@
 //!
 //! **Split triangles.** A triangle whose normals span more than `2w` is integrated as `m²`
 //! sub-triangles (`m ≤ 4`), so fewer lobes merge normals far wider than `σr`; a cell whose
-//! vertex normals span at most `2w` is one element (the sum of its triangles' moments).
+//! vertex normals span at most `2w` is one element (the sum of its triangles' moments). The
+//! sub-triangles of one split share the parent's central covariance over `m²` and differ
+//! only in their means, so each costs a few multiply–adds.
 //!
-//! **Lazy and bounded.** A super-tile (all its levels) is built on first touch: its cells'
-//! vertices and triangles once (levels from 4 cells up, the finest two dropped after use),
-//! then each level from the one below; about 6–15 µs per cell on one core (more where more triangles split). The super-tiles
-//! every pyramid keeps are bounded by [`set_prefilter_memory_budget`] (default
-//! [`DEFAULT_PREFILTER_BUDGET`]); beyond it a query that would read a new super-tile is
-//! answered by the triangle methods.
+//! **Normal blocks.** Elements at most `2w` wide (*narrow*: flat and narrow cells, and every
+//! triangle of at most `8w`, split) are kept by the *block* of their mean normal, a square
+//! of [`BLOCK_BINS`] class-0 bins; their supports lie within `2w` of the block. Elements of
+//! triangles wider than `8w` (*wide*) are kept per super-tile, whatever their normals. A
+//! query whose normal box is `[s_lo, s_hi]` thus reads the super-tile's wide lobes and the
+//! blocks within `2w` of its box: a few of the many a rough map's normals cover. Lobes do
+//! not depend on which blocks were built together, and a query sums the blocks in a fixed
+//! order, so answers do not depend on the order queries come in.
+//!
+//! **Lazy and bounded.** A super-tile's wide lobes are built on its first touch, from the
+//! cells whose box in the position–normal index ([`NormalIndex`], `exact`'s) is wider than
+//! `8w`; the blocks a query lacks are built then in one pass over the cells the index finds
+//! for them (so a build follows the normals queries ask for, not the super-tile's area).
+//! Each pass computes its cells' vertices and triangles once at nodes of 4 cells and merges
+//! them up the levels. A pass costs about 3–30 µs per cell it visits on one core (more where
+//! more triangles split). What every pyramid keeps is bounded by
+//! [`set_prefilter_memory_budget`] (default [`DEFAULT_PREFILTER_BUDGET`]); beyond it a query
+//! that needs something not built is answered by the triangle methods.
 
 use crate::ndf::map::budget::MemoryBudget;
-use crate::ndf::map::index::CellGrid;
+use crate::ndf::map::index::{CellGrid, NormalIndex, TexelBoxTest};
 use crate::ndf::mesh::{CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
-use std::sync::{Arc, OnceLock};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, RwLock};
 
 /// Bytes of super-tiles every pyramid in the process may keep
 /// ([`set_prefilter_memory_budget`]) and keeps.
@@ -74,6 +89,9 @@ pub const FIRST_LEVEL: u32 = 4;
 pub const LAST_LEVEL: u32 = 7;
 /// Lobes per pruning group inside a node.
 pub const GROUP: usize = 8;
+/// Class-0 bins per side of a normal block: a super-tile's lobes are built per block of
+/// normals, on the first query whose normals reach it.
+pub const BLOCK_BINS: usize = 8;
 /// A triangle whose normals span more than this many class-0 bins is split.
 const SPLIT_WIDTH: f64 = 2.0;
 /// Most sub-triangles per side of a split triangle.
@@ -116,13 +134,45 @@ struct Level {
     lobes: Vec<Lobe>,
 }
 
-/// All kept levels of one super-tile.
+/// All kept levels of one piece of a super-tile: its wide lobes, or one normal block's.
 #[derive(Debug)]
-struct SuperTile {
+struct Piece {
     levels: Vec<Level>,
 }
 
-impl SuperTile {
+/// A super-tile's state: its wide lobes and the normal blocks built so far.
+#[derive(Debug, Default)]
+struct SuperState {
+    /// The lobes of its triangles too wide to split narrow (built on first touch).
+    wide: Option<Piece>,
+    /// The narrow lobes of each normal block built that holds any.
+    pieces: Vec<Piece>,
+    /// Normal block → index into `pieces` of its lobes ([`EMPTY_BLOCK`] for none).
+    block_piece: HashMap<[i32; 2], u32>,
+}
+
+impl SuperState {
+    fn bytes(&self) -> usize {
+        self.wide.as_ref().map_or(0, Piece::bytes)
+            + self.pieces.iter().map(Piece::bytes).sum::<usize>()
+            + self.block_piece.capacity() * BLOCK_ENTRY_BYTES
+    }
+}
+
+/// One super-tile: its state, and a lock serialising its builds.
+#[derive(Debug, Default)]
+struct SuperSlot {
+    state: RwLock<SuperState>,
+    build: Mutex<()>,
+}
+
+/// The piece index of a block without lobes.
+const EMPTY_BLOCK: u32 = u32::MAX;
+
+/// Bytes of one entry of a super-tile's block map.
+const BLOCK_ENTRY_BYTES: usize = 16;
+
+impl Piece {
     fn bytes(&self) -> usize {
         self.levels
             .iter()
@@ -156,6 +206,8 @@ pub struct NodeLobes<'a> {
 /// The prefiltered pyramid of one mesh at one bin width (see the module docs).
 #[derive(Debug)]
 pub struct PrefilteredPyramid {
+    /// The map's position–normal index (the passes find their cells with it).
+    index: Arc<NormalIndex>,
     mesh: MeshView<Arc<NormalMap>>,
     /// Bin width `w` of class 0, disk units.
     bin: f64,
@@ -165,7 +217,7 @@ pub struct PrefilteredPyramid {
     cells: [usize; 2],
     /// Super-tiles per row.
     supers_x: usize,
-    supers: Vec<OnceLock<SuperTile>>,
+    supers: Vec<SuperSlot>,
 }
 
 /// Raw moments of a set of elements, relative to the super-tile origin.
@@ -276,9 +328,10 @@ impl Accumulator {
 }
 
 impl PrefilteredPyramid {
-    /// The (empty, lazily built) pyramid of `mesh` with class-0 bin width `bin` (disk
-    /// units, in `[2⁻²⁴, 1]`).
-    pub fn new(mesh: MeshView<Arc<NormalMap>>, bin: f64) -> Self {
+    /// The (empty, lazily built) pyramid of `index`'s mesh with class-0 bin width `bin`
+    /// (disk units, in `[2⁻²⁴, 1]`).
+    pub fn new(index: Arc<NormalIndex>, bin: f64) -> Self {
+        let mesh = index.mesh().clone();
         let grid = CellGrid::of(mesh.map());
         let (origin, cells) = match grid.addressing {
             Addressing::Wrap => (grid.origin, grid.cells),
@@ -290,12 +343,15 @@ impl PrefilteredPyramid {
         let supers_x = cells[0].div_ceil(SUPER);
         let supers_y = cells[1].div_ceil(SUPER);
         PrefilteredPyramid {
+            index,
             mesh,
             bin: bin.clamp(2f64.powi(-24), 1.0),
             origin,
             cells,
             supers_x,
-            supers: (0..supers_x * supers_y).map(|_| OnceLock::new()).collect(),
+            supers: (0..supers_x * supers_y)
+                .map(|_| SuperSlot::default())
+                .collect(),
         }
     }
 
@@ -322,60 +378,136 @@ impl PrefilteredPyramid {
         (a, (a + DVec2::splat(h as f64)).min(hi))
     }
 
-    /// Bytes of the super-tiles built so far.
+    /// Bytes of the super-tiles' headers and blocks built so far.
     pub fn memory_bytes(&self) -> usize {
         self.supers
             .iter()
-            .filter_map(|s| s.get())
-            .map(SuperTile::bytes)
+            .map(|s| s.state.read().unwrap_or_else(|e| e.into_inner()).bytes())
             .sum()
     }
 
-    /// The lobes of node `(i, j)` at `level` (`FIRST_LEVEL..=LAST_LEVEL`, indices within
-    /// [`Self::nodes`]), building its super-tile on first touch; `None` when it is not built
-    /// and the process's budget ([`set_prefilter_memory_budget`]) is spent.
-    pub fn node(&self, level: u32, i: usize, j: usize) -> Option<NodeLobes<'_>> {
+    /// Side of a normal block, disk units.
+    fn block_side(&self) -> f64 {
+        self.bin * BLOCK_BINS as f64
+    }
+
+    /// Calls `visit` with the lobes of node `(i, j)` at `level` (`FIRST_LEVEL..=LAST_LEVEL`,
+    /// indices within [`Self::nodes`]) that may have a support meeting the normal box
+    /// `[s_lo, s_hi]`: its wide lobes and those of every normal block within the split width
+    /// of the box, building the super-tile's wide lobes and the missing blocks (in one pass)
+    /// on first touch. `None` when something is missing and the process's budget
+    /// ([`set_prefilter_memory_budget`]) is spent.
+    pub fn node_lobes(
+        &self,
+        level: u32,
+        i: usize,
+        j: usize,
+        s_lo: DVec2,
+        s_hi: DVec2,
+        mut visit: impl FnMut(NodeLobes<'_>),
+    ) -> Option<()> {
         let per = SUPER >> level;
-        let st = self.super_tile((j / per) * self.supers_x + i / per)?;
-        let l = &st.levels[(level - FIRST_LEVEL) as usize];
-        let n = (j % per) * l.width + i % per;
-        let (a, b) = (l.lobe_start[n] as usize, l.lobe_start[n + 1] as usize);
-        let (ga, gb) = (l.group_start[n] as usize, l.group_start[n + 1] as usize);
-        Some(NodeLobes {
-            bounds: l.node_box[n],
-            groups: &l.groups[ga..gb],
-            lobes: &l.lobes[a..b],
-        })
-    }
-
-    fn super_tile(&self, index: usize) -> Option<&SuperTile> {
+        let index = (j / per) * self.supers_x + i / per;
         let slot = &self.supers[index];
-        if let Some(st) = slot.get() {
-            return Some(st);
+        let blocks = self.blocks_for(s_lo, s_hi);
+        let l = (level - FIRST_LEVEL) as usize;
+        let n = |width: usize| (j % per) * width + i % per;
+        let mut visit_node = |st: &Piece| {
+            let lv = &st.levels[l];
+            let k = n(lv.width);
+            let (a, b) = (lv.lobe_start[k] as usize, lv.lobe_start[k + 1] as usize);
+            if a < b {
+                let (ga, gb) = (lv.group_start[k] as usize, lv.group_start[k + 1] as usize);
+                visit(NodeLobes {
+                    bounds: lv.node_box[k],
+                    groups: &lv.groups[ga..gb],
+                    lobes: &lv.lobes[a..b],
+                });
+            }
+        };
+        for attempt in 0..2 {
+            {
+                let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
+                if state.has(&blocks) {
+                    if let Some(wide) = &state.wide {
+                        visit_node(wide);
+                    }
+                    for piece in state.pieces_in(&blocks) {
+                        visit_node(piece);
+                    }
+                    return Some(());
+                }
+            }
+            if attempt == 1 || !BUDGET.has_room() {
+                return None;
+            }
+            self.build_missing(index, slot, &blocks);
         }
-        if !BUDGET.has_room() {
-            return None;
-        }
-        Some(slot.get_or_init(|| {
-            let st = self.build_super(index);
-            BUDGET.take(st.bytes());
-            st
-        }))
+        None
     }
 
-    /// Key of an element with normal box width `width` and mean normal `mean`.
-    fn key(&self, width: f64, mean: DVec2) -> u64 {
-        let mut class = 0u32;
-        let mut w = self.bin;
-        while width > w && class < 30 {
-            w *= 2.0;
-            class += 1;
-        }
-        let b = |v: f64| ((v / w).floor() as i64 + (1 << 25)).clamp(0, (1 << 26) - 1) as u64;
-        (u64::from(class) << 52) | (b(mean.y) << 26) | b(mean.x)
+    /// The normal blocks whose lobes may meet the box `[s_lo, s_hi]`: a narrow lobe's mean
+    /// lies in its block and its support within the split width of its mean.
+    fn blocks_for(&self, s_lo: DVec2, s_hi: DVec2) -> BlockRange {
+        let side = self.block_side();
+        let margin = SPLIT_WIDTH * self.bin * (1.0 + 1e-6);
+        // Normals lie in the unit disk: blocks beyond it are empty.
+        let top = (1.0 / side).floor();
+        let index = |v: f64| (v / side).floor().clamp(-top - 1.0, top) as i32;
+        let lo = [index(s_lo.x - margin), index(s_lo.y - margin)];
+        let hi = [index(s_hi.x + margin), index(s_hi.y + margin)];
+        BlockRange { lo, hi }
     }
 
-    fn build_super(&self, index: usize) -> SuperTile {
+    /// Builds what super-tile `index` lacks for `blocks`: its first-touch state, then every
+    /// missing block of the range in one pass over its cells.
+    fn build_missing(&self, index: usize, slot: &SuperSlot, blocks: &BlockRange) {
+        let _build = slot.build.lock().unwrap_or_else(|e| e.into_inner());
+        let (has_header, missing) = {
+            let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
+            let missing: Vec<[i32; 2]> = blocks
+                .iter()
+                .filter(|b| !state.block_piece.contains_key(b))
+                .collect();
+            (state.wide.is_some(), missing)
+        };
+        if !has_header {
+            let wide = self.build_wide(index);
+            let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
+            let before = state.bytes();
+            state.wide = Some(wide);
+            BUDGET.take(state.bytes() - before);
+        }
+        if missing.is_empty() {
+            return;
+        }
+        let set = BlockSet::new(&missing, self.block_side());
+        let (c0, span) = self.super_cells(index);
+        let mut cells = Vec::new();
+        let rect = CellRect::of(c0, span);
+        let (lo, hi) = (
+            DVec2::new(set.bounds[0], set.bounds[1]),
+            DVec2::new(set.bounds[2], set.bounds[3]),
+        );
+        self.index
+            .visit(DVec2::ZERO, &rect, lo, hi, |ci, cj| cells.push([ci, cj]));
+        let pieces = self.build_pass(index, Route::Blocks(&set), cells);
+        let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
+        let before = state.bytes();
+        for (b, piece) in missing.into_iter().zip(pieces) {
+            let p = if piece.levels.iter().all(|l| l.lobes.is_empty()) {
+                EMPTY_BLOCK
+            } else {
+                state.pieces.push(piece);
+                state.pieces.len() as u32 - 1
+            };
+            state.block_piece.insert(b, p);
+        }
+        BUDGET.take(state.bytes() - before);
+    }
+
+    /// The first cell and the cell span of super-tile `index`.
+    fn super_cells(&self, index: usize) -> ([i64; 2], [usize; 2]) {
         let (sx, sy) = (index % self.supers_x, index / self.supers_x);
         let c0 = [
             self.origin[0] + (sx * SUPER) as i64,
@@ -385,35 +517,81 @@ impl PrefilteredPyramid {
             (self.cells[0] - sx * SUPER).min(SUPER),
             (self.cells[1] - sy * SUPER).min(SUPER),
         ];
+        (c0, span)
+    }
+
+    /// The wide lobes of super-tile `index`: the elements of its triangles too wide to
+    /// split narrow, from the cells whose box (as the index holds it) is that wide.
+    fn build_wide(&self, index: usize) -> Piece {
+        let (c0, span) = self.super_cells(index);
+        let splittable = MAX_SPLIT as f64 * SPLIT_WIDTH * self.bin;
+        let mut cells = Vec::new();
+        self.index.visit_boxes(c0, span, |ci, cj, b| {
+            if (b[2] - b[0]).max(b[3] - b[1]) > splittable {
+                cells.push([ci, cj]);
+            }
+        });
+        let mut pieces = self.build_pass(index, Route::Wide, cells);
+        pieces.pop().expect("the wide route builds one piece")
+    }
+
+    /// Class of an element whose normal box is `width` wide, and its bin width.
+    fn class(&self, width: f64) -> (u32, f64) {
+        let mut class = 0u32;
+        let mut w = self.bin;
+        while width > w && class < 30 {
+            w *= 2.0;
+            class += 1;
+        }
+        (class, w)
+    }
+
+    /// Key of an element of `class` (bin width `w`) with mean normal `mean`.
+    fn key_in(class: u32, w: f64, mean: DVec2) -> u64 {
+        let b = |v: f64| ((v / w).floor() as i64 + (1 << 25)).clamp(0, (1 << 26) - 1) as u64;
+        (u64::from(class) << 52) | (b(mean.y) << 26) | b(mean.x)
+    }
+
+    /// Key of an element with normal box width `width` and mean normal `mean`.
+    fn key(&self, width: f64, mean: DVec2) -> u64 {
+        let (class, w) = self.class(width);
+        Self::key_in(class, w, mean)
+    }
+
+    /// One pass over `cells` (absolute indices, in super-tile `index`): the lobes `route`
+    /// keeps, merged up its levels; one piece for the wide route, one per block (in the
+    /// set's order) for a block route.
+    fn build_pass(&self, index: usize, route: Route<'_>, mut cells: Vec<[i64; 2]>) -> Vec<Piece> {
+        let (c0, span) = self.super_cells(index);
         // Texel position of the super-tile's first cell corner: moments are relative to it.
         let offset = DVec2::new(c0[0] as f64 + 0.5, c0[1] as f64 + 0.5);
         let h0 = 1usize << BUILD_LEVEL;
         let (nw, nh) = (span[0].div_ceil(h0), span[1].div_ceil(h0));
         let mut cv = CellVertices::default();
+        let node_of = |c: &[i64; 2]| {
+            let (i, j) = ((c[0] - c0[0]) as usize, (c[1] - c0[1]) as usize);
+            (j / h0) * nw + i / h0
+        };
+        cells.sort_unstable_by_key(|c| (node_of(c), c[1], c[0]));
         let mut nodes: Vec<Vec<Moments>> = Vec::with_capacity(nw * nh);
         let mut acc = Accumulator::default();
-        let mut cell = Vec::new();
-        for nj in 0..nh {
-            for ni in 0..nw {
-                for cj in nj * h0..((nj + 1) * h0).min(span[1]) {
-                    for ci in ni * h0..((ni + 1) * h0).min(span[0]) {
-                        cell.clear();
-                        self.cell_moments(
-                            c0[0] + ci as i64,
-                            c0[1] + cj as i64,
-                            DVec2::new(ci as f64, cj as f64),
-                            &mut cv,
-                            &mut cell,
-                        );
-                        for m in &cell {
-                            acc.add(m);
-                        }
-                    }
-                }
-                nodes.push(acc.take());
+        let mut next = cells.iter().peekable();
+        for node in 0..nw * nh {
+            while let Some(c) = next.next_if(|c| node_of(c) == node) {
+                let cell = Cell {
+                    index: *c,
+                    corner: DVec2::new((c[0] - c0[0]) as f64, (c[1] - c0[1]) as f64),
+                };
+                self.cell_moments(&cell, &route, &mut cv, &mut acc);
             }
+            nodes.push(acc.take());
         }
-        let mut levels = Vec::new();
+        // One piece for the wide route, one per block for a block route.
+        let keys: Vec<Option<[i32; 2]>> = match &route {
+            Route::Wide => vec![None],
+            Route::Blocks(set) => set.blocks.iter().map(|&b| Some(b)).collect(),
+        };
+        let mut pieces: Vec<Piece> = keys.iter().map(|_| Piece { levels: Vec::new() }).collect();
         let (mut w, mut h) = (nw, nh);
         for level in BUILD_LEVEL + 1..=LAST_LEVEL {
             let (pw, ph) = (w.div_ceil(2), h.div_ceil(2));
@@ -434,33 +612,59 @@ impl PrefilteredPyramid {
             nodes = parents;
             (w, h) = (pw, ph);
             if level >= FIRST_LEVEL {
-                levels.push(finish(&nodes, w, offset));
+                let mut out: Vec<LevelBuilder> =
+                    keys.iter().map(|_| LevelBuilder::new(w)).collect();
+                for list in &nodes {
+                    for m in list {
+                        let p = match &route {
+                            Route::Wide => 0,
+                            Route::Blocks(set) => set.position(block_of_key(m.key)),
+                        };
+                        out[p].push(m, offset);
+                    }
+                    out.iter_mut().for_each(LevelBuilder::close_node);
+                }
+                for (piece, b) in pieces.iter_mut().zip(out) {
+                    piece.levels.push(b.finish());
+                }
             }
         }
-        SuperTile { levels }
+        pieces
     }
 
-    /// Appends the elements of cell `(ci, cj)` whose corner is at `corner` (relative to the
-    /// super-tile origin): one for a flat cell, else one per valid triangle.
+    /// Adds the elements of `cell` that `route` keeps to `acc`: one for a flat or narrow
+    /// cell, else its triangles (split where wide).
     fn cell_moments(
         &self,
-        ci: i64,
-        cj: i64,
-        corner: DVec2,
+        cell: &Cell,
+        route: &Route<'_>,
         cv: &mut CellVertices,
-        out: &mut Vec<Moments>,
+        acc: &mut Accumulator,
     ) {
-        if !self.mesh.cell_vertices(ci, cj, cv) {
+        if !self.mesh.cell_vertices(cell.index[0], cell.index[1], cv) {
             return;
         }
+        let corner = cell.corner;
         let k = self.mesh.subdiv();
         let stride = k + 1;
         let count = stride * stride;
         let all_valid = cv.valid[..count].iter().all(|&v| v);
         let b = cv.normal_box(count);
+        if b[0] > b[2] {
+            return;
+        }
         let width = (b[2] - b[0]).max(b[3] - b[1]);
+        // The widest triangle split into narrow sub-triangles.
+        let splittable = MAX_SPLIT as f64 * SPLIT_WIDTH * self.bin;
+        let kept = match route {
+            Route::Wide => width > splittable,
+            Route::Blocks(set) => set.meets(b),
+        };
+        if !kept {
+            return;
+        }
         if all_valid && width <= self.bin / 8.0 {
-            out.push(self.flat_cell(cv, k, corner, b));
+            route.add(acc, &self.flat_cell(cv, k, corner, b));
             return;
         }
         let hk = 1.0 / k as f64;
@@ -484,6 +688,9 @@ impl PrefilteredPyramid {
                         continue;
                     }
                     let n = tri.map(|t| cv.n[t]);
+                    if !narrow && !route.keeps_triangle(n, splittable) {
+                        continue;
+                    }
                     if narrow {
                         let t = self.triangle(pos, n, area);
                         match sum.as_mut() {
@@ -491,7 +698,7 @@ impl PrefilteredPyramid {
                             None => sum = Some(t),
                         }
                     } else {
-                        self.split_triangle(pos, n, area, out);
+                        self.split_triangle(pos, n, area, route, acc);
                     }
                 }
             }
@@ -499,44 +706,112 @@ impl PrefilteredPyramid {
         if let Some(mut m) = sum {
             let mean = DVec2::new(m.first[2], m.first[3]) / m.mass;
             m.key = self.key(width, mean);
-            out.push(m);
+            route.add(acc, &m);
         }
     }
 
-    /// Appends a triangle as `m²` sub-triangles (`m` from its normal width relative to the
-    /// split width, at most [`MAX_SPLIT`]), so each is narrow enough for its Gaussian.
-    fn split_triangle(&self, y: [DVec2; 3], n: [DVec2; 3], area: f64, out: &mut Vec<Moments>) {
+    /// Adds a triangle as `m²` sub-triangles (`m` from its normal width relative to the
+    /// split width, at most [`MAX_SPLIT`]), so each is narrow enough for its Gaussian. The
+    /// sub-triangles of a uniform split are translates and point reflections of one another:
+    /// they share the parent's central covariance over `m²`, their normal box's shape and
+    /// their class, and differ only in their means.
+    fn split_triangle(
+        &self,
+        y: [DVec2; 3],
+        n: [DVec2; 3],
+        area: f64,
+        route: &Route<'_>,
+        acc: &mut Accumulator,
+    ) {
         let lo = n[0].min(n[1]).min(n[2]);
         let hi = n[0].max(n[1]).max(n[2]);
         let width = (hi - lo).max_element();
         let m = ((width / (SPLIT_WIDTH * self.bin)).ceil() as usize).clamp(1, MAX_SPLIT);
+        let mut t = self.triangle(y, n, area);
         if m == 1 {
-            out.push(self.triangle(y, n, area));
+            t.key = self.key(width, (n[0] + n[1] + n[2]) * (1.0 / 3.0));
+            route.add(acc, &t);
             return;
         }
         let inv = 1.0 / m as f64;
         let sub = area * inv * inv;
-        // Barycentric grid: point (a, b) = v0 + a/m (v1 − v0) + b/m (v2 − v0).
-        let at = |a: usize, b: usize| {
-            let (u, v) = (a as f64 * inv, b as f64 * inv);
-            (
-                y[0] + (y[1] - y[0]) * u + (y[2] - y[0]) * v,
-                n[0] + (n[1] - n[0]) * u + (n[2] - n[0]) * v,
-            )
+        // Central covariance of one sub-triangle: the parent's, E[zzᵀ] − E[z]E[z]ᵀ, over m².
+        let mean = t.first.map(|v| v / area);
+        let mut cov = [0.0; 10];
+        for i in 0..4 {
+            for j in i..4 {
+                let u = upper(i, j);
+                cov[u] = (t.second[u] / area - mean[i] * mean[j]) * inv * inv;
+            }
+        }
+        let (class, w) = self.class(width * inv);
+        let z0 = [y[0].x, y[0].y, n[0].x, n[0].y];
+        let d1 = [
+            y[1].x - y[0].x,
+            y[1].y - y[0].y,
+            n[1].x - n[0].x,
+            n[1].y - n[0].y,
+        ]
+        .map(|v| v * inv);
+        let d2 = [
+            y[2].x - y[0].x,
+            y[2].y - y[0].y,
+            n[2].x - n[0].x,
+            n[2].y - n[0].y,
+        ]
+        .map(|v| v * inv);
+        let (e1, e2) = (DVec2::new(d1[2], d1[3]), DVec2::new(d2[2], d2[3]));
+        // Normal boxes relative to the lattice vertex (a, b): an up sub-triangle has its
+        // vertices at (a, b), (a + 1, b), (a, b + 1), a down one at (a + 1, b), (a + 1, b + 1),
+        // (a, b + 1).
+        let up = (DVec2::ZERO.min(e1).min(e2), DVec2::ZERO.max(e1).max(e2));
+        let down = (e1.min(e1 + e2).min(e2), e1.max(e1 + e2).max(e2));
+        let push = |acc: &mut Accumulator, mean: [f64; 4], boxed: (DVec2, DVec2)| {
+            let mut second = [0.0; 10];
+            for i in 0..4 {
+                for j in i..4 {
+                    let u = upper(i, j);
+                    second[u] = sub * (mean[i] * mean[j] + cov[u]);
+                }
+            }
+            let nm = DVec2::new(mean[2], mean[3]);
+            if !route.holds(nm) {
+                return;
+            }
+            let (blo, bhi) = (nm + boxed.0, nm + boxed.1);
+            acc.add(&Moments {
+                key: Self::key_in(class, w, nm),
+                mass: sub,
+                first: mean.map(|v| v * sub),
+                second,
+                support: [blo.x as f32, blo.y as f32, bhi.x as f32, bhi.y as f32],
+            });
         };
         for b in 0..m {
             for a in 0..m - b {
-                let (p0, p1, p2) = (at(a, b), at(a + 1, b), at(a, b + 1));
-                out.push(self.triangle([p0.0, p1.0, p2.0], [p0.1, p1.1, p2.1], sub));
+                let (fa, fb) = (a as f64, b as f64);
+                let at = |da: f64, db: f64| {
+                    std::array::from_fn::<f64, 4, _>(|c| {
+                        z0[c] + d1[c] * (fa + da) + d2[c] * (fb + db)
+                    })
+                };
+                // Means of the up and down sub-triangles: the lattice vertex plus a third or two
+                // thirds of (1, 1); their boxes from the vertex's normal.
+                let third = 1.0 / 3.0;
+                let mu = at(third, third);
+                let base = at(0.0, 0.0);
+                let nb = DVec2::new(base[2], base[3]) - DVec2::new(mu[2], mu[3]);
+                push(acc, mu, (nb + up.0, nb + up.1));
                 if a + b + 1 < m {
-                    let p3 = at(a + 1, b + 1);
-                    out.push(self.triangle([p1.0, p3.0, p2.0], [p1.1, p3.1, p2.1], sub));
+                    let md = at(2.0 * third, 2.0 * third);
+                    let nb = DVec2::new(base[2], base[3]) - DVec2::new(md[2], md[3]);
+                    push(acc, md, (nb + down.0, nb + down.1));
                 }
             }
         }
     }
 
-    /// The moments of one triangle (positions `y`, normals `n`, area `area`).
+    /// The moments of one triangle (positions `y`, normals `n`, area `area`), its key unset.
     fn triangle(&self, y: [DVec2; 3], n: [DVec2; 3], area: f64) -> Moments {
         let z = [
             [y[0].x, y[0].y, n[0].x, n[0].y],
@@ -559,10 +834,9 @@ impl PrefilteredPyramid {
         }
         let lo = n[0].min(n[1]).min(n[2]);
         let hi = n[0].max(n[1]).max(n[2]);
-        let mean = DVec2::new(s[2], s[3]) * (1.0 / 3.0);
         let a3 = area / 3.0;
         Moments {
-            key: self.key((hi - lo).max_element(), mean),
+            key: 0,
             mass: area,
             first: [s[0] * a3, s[1] * a3, s[2] * a3, s[3] * a3],
             second,
@@ -619,46 +893,264 @@ impl PrefilteredPyramid {
     }
 }
 
-/// One level from its nodes' merged moments (`width` nodes per row).
-fn finish(nodes: &[Vec<Moments>], width: usize, offset: DVec2) -> Level {
-    let mut level = Level {
-        width,
-        ..Level::default()
-    };
-    level.lobe_start.reserve_exact(nodes.len() + 1);
-    level.group_start.reserve_exact(nodes.len() + 1);
-    let total: usize = nodes.iter().map(Vec::len).sum();
-    level.lobes.reserve_exact(total);
-    level.lobe_start.push(0);
-    level.group_start.push(0);
-    let empty = [
-        f32::INFINITY,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::NEG_INFINITY,
-    ];
-    let union = |a: [f32; 4], b: [f32; 4]| {
-        [
-            a[0].min(b[0]),
-            a[1].min(b[1]),
-            a[2].max(b[2]),
-            a[3].max(b[3]),
-        ]
-    };
-    for list in nodes {
-        let mut node = empty;
-        for chunk in list.chunks(GROUP) {
-            let mut g = empty;
-            for m in chunk {
-                level.lobes.push(m.lobe(offset));
-                g = union(g, m.support);
-            }
-            level.groups.push(g);
-            node = union(node, g);
+/// Builds one level of one piece node by node (lobes in key order, cut into groups).
+struct LevelBuilder {
+    level: Level,
+    node: [f32; 4],
+    group: [f32; 4],
+    in_group: usize,
+}
+
+impl LevelBuilder {
+    fn new(width: usize) -> Self {
+        let mut level = Level {
+            width,
+            ..Level::default()
+        };
+        level.lobe_start.push(0);
+        level.group_start.push(0);
+        LevelBuilder {
+            level,
+            node: EMPTY,
+            group: EMPTY,
+            in_group: 0,
         }
-        level.node_box.push(node);
-        level.lobe_start.push(level.lobes.len() as u32);
-        level.group_start.push(level.groups.len() as u32);
     }
-    level
+
+    /// Appends a lobe to the current node.
+    fn push(&mut self, m: &Moments, offset: DVec2) {
+        if self.in_group == GROUP {
+            self.level.groups.push(self.group);
+            self.group = EMPTY;
+            self.in_group = 0;
+        }
+        self.level.lobes.push(m.lobe(offset));
+        self.group = union(self.group, m.support);
+        self.node = union(self.node, m.support);
+        self.in_group += 1;
+    }
+
+    /// Ends the current node.
+    fn close_node(&mut self) {
+        if self.in_group > 0 {
+            self.level.groups.push(self.group);
+        }
+        self.level.node_box.push(self.node);
+        self.level.lobe_start.push(self.level.lobes.len() as u32);
+        self.level.group_start.push(self.level.groups.len() as u32);
+        (self.node, self.group, self.in_group) = (EMPTY, EMPTY, 0);
+    }
+
+    fn finish(mut self) -> Level {
+        let l = &mut self.level;
+        l.lobes.shrink_to_fit();
+        l.groups.shrink_to_fit();
+        l.node_box.shrink_to_fit();
+        l.lobe_start.shrink_to_fit();
+        l.group_start.shrink_to_fit();
+        self.level
+    }
+}
+
+/// The normal block of a narrow lobe's key (its class's bins nest in blocks).
+fn block_of_key(key: u64) -> [i32; 2] {
+    let class = (key >> 52) as u32;
+    let bin = |shift: u32| ((key >> shift) & ((1 << 26) - 1)) as i64 - (1 << 25);
+    let block = |b: i64| (b << class).div_euclid(BLOCK_BINS as i64) as i32;
+    [block(bin(0)), block(bin(26))]
+}
+
+/// The empty normal box.
+const EMPTY: [f32; 4] = [
+    f32::INFINITY,
+    f32::INFINITY,
+    f32::NEG_INFINITY,
+    f32::NEG_INFINITY,
+];
+
+/// The union of two normal boxes `[s_lo, t_lo, s_hi, t_hi]`.
+fn union(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+    [
+        a[0].min(b[0]),
+        a[1].min(b[1]),
+        a[2].max(b[2]),
+        a[3].max(b[3]),
+    ]
+}
+
+/// A cell a build pass visits.
+struct Cell {
+    /// Cell index.
+    index: [i64; 2],
+    /// Its corner relative to the super-tile's origin, texels.
+    corner: DVec2,
+}
+
+/// What a build pass keeps.
+enum Route<'a> {
+    /// The elements of triangles too wide to split narrow (the wide lobes).
+    Wide,
+    /// A block pass: the narrow elements whose mean lies in one of the set's blocks.
+    Blocks(&'a BlockSet),
+}
+
+impl Route<'_> {
+    /// Whether the pass splits a (non-narrow-cell) triangle with normals `n` (`splittable`:
+    /// the widest triangle whose sub-triangles are narrow).
+    fn keeps_triangle(&self, n: [DVec2; 3], splittable: f64) -> bool {
+        let lo = n[0].min(n[1]).min(n[2]);
+        let hi = n[0].max(n[1]).max(n[2]);
+        let wide = (hi - lo).max_element() > splittable;
+        match self {
+            Route::Wide => wide,
+            Route::Blocks(set) => !wide && set.meets([lo.x, lo.y, hi.x, hi.y]),
+        }
+    }
+
+    /// Whether an element with mean normal `mean` of a kept triangle is kept.
+    fn holds(&self, mean: DVec2) -> bool {
+        match self {
+            Route::Wide => true,
+            Route::Blocks(set) => set.holds(mean),
+        }
+    }
+
+    /// Adds `m` to `acc` when the pass keeps it.
+    fn add(&self, acc: &mut Accumulator, m: &Moments) {
+        if self.holds(DVec2::new(m.first[2], m.first[3]) / m.mass) {
+            acc.add(m);
+        }
+    }
+}
+
+/// The normal blocks (squares of [`BLOCK_BINS`] class-0 bins, `[b·side, (b + 1)·side)`) a
+/// query may read, an inclusive range.
+#[derive(Clone, Copy, Debug)]
+struct BlockRange {
+    lo: [i32; 2],
+    hi: [i32; 2],
+}
+
+impl BlockRange {
+    fn iter(&self) -> impl Iterator<Item = [i32; 2]> + '_ {
+        (self.lo[1]..=self.hi[1]).flat_map(move |y| (self.lo[0]..=self.hi[0]).map(move |x| [x, y]))
+    }
+}
+
+impl SuperState {
+    /// Whether the wide lobes and every block of `range` are built.
+    fn has(&self, range: &BlockRange) -> bool {
+        self.wide.is_some() && range.iter().all(|b| self.block_piece.contains_key(&b))
+    }
+
+    /// The pieces of the blocks of `range` that hold lobes, in the range's order (so a sum
+    /// over them does not depend on the order they were built in).
+    fn pieces_in<'a>(&'a self, range: &'a BlockRange) -> impl Iterator<Item = &'a Piece> + 'a {
+        range.iter().filter_map(|b| match self.block_piece.get(&b) {
+            Some(&p) if p != EMPTY_BLOCK => Some(&self.pieces[p as usize]),
+            _ => None,
+        })
+    }
+}
+
+/// A set of normal blocks one pass builds.
+struct BlockSet {
+    side: f64,
+    /// The blocks, in the order their pieces are returned.
+    blocks: Vec<[i32; 2]>,
+    /// The blocks' bounding range.
+    range: BlockRange,
+    /// Whether each block of the range is in the set (row-major).
+    wanted: Vec<bool>,
+    /// Each wanted block's position in `blocks` (row-major over the range).
+    order: Vec<u32>,
+    /// The range's normal box `[s_lo, t_lo, s_hi, t_hi]`.
+    bounds: [f64; 4],
+}
+
+impl BlockSet {
+    fn new(blocks: &[[i32; 2]], side: f64) -> Self {
+        let lo = [0, 1].map(|a| blocks.iter().map(|b| b[a]).min().unwrap_or(0));
+        let hi = [0, 1].map(|a| blocks.iter().map(|b| b[a]).max().unwrap_or(-1));
+        let w = (hi[0] - lo[0] + 1).max(0) as usize;
+        let h = (hi[1] - lo[1] + 1).max(0) as usize;
+        let mut wanted = vec![false; w * h];
+        let mut order = vec![0; w * h];
+        for (n, b) in blocks.iter().enumerate() {
+            let at = (b[1] - lo[1]) as usize * w + (b[0] - lo[0]) as usize;
+            wanted[at] = true;
+            order[at] = n as u32;
+        }
+        BlockSet {
+            side,
+            blocks: blocks.to_vec(),
+            order,
+            range: BlockRange { lo, hi },
+            wanted,
+            bounds: [
+                lo[0] as f64 * side,
+                lo[1] as f64 * side,
+                (hi[0] + 1) as f64 * side,
+                (hi[1] + 1) as f64 * side,
+            ],
+        }
+    }
+
+    /// Whether the closed box `b` meets the range: an element whose normals lie in `b` can
+    /// have its mean in one of the set's blocks only then.
+    fn meets(&self, b: [f64; 4]) -> bool {
+        b[0] <= self.bounds[2]
+            && b[2] >= self.bounds[0]
+            && b[1] <= self.bounds[3]
+            && b[3] >= self.bounds[1]
+    }
+
+    /// The position of `block` (one of the set's) in [`Self::blocks`].
+    fn position(&self, block: [i32; 2]) -> usize {
+        let r = &self.range;
+        let w = (r.hi[0] - r.lo[0] + 1) as usize;
+        self.order[(block[1] - r.lo[1]) as usize * w + (block[0] - r.lo[0]) as usize] as usize
+    }
+
+    /// Whether a mean normal lies in one of the set's blocks.
+    fn holds(&self, mean: DVec2) -> bool {
+        let x = (mean.x / self.side).floor();
+        let y = (mean.y / self.side).floor();
+        let r = &self.range;
+        let w = (r.hi[0] - r.lo[0] + 1) as f64;
+        let h = (r.hi[1] - r.lo[1] + 1) as f64;
+        let (dx, dy) = (x - r.lo[0] as f64, y - r.lo[1] as f64);
+        if !(dx >= 0.0 && dx < w && dy >= 0.0 && dy < h) {
+            return false;
+        }
+        self.wanted[dy as usize * w as usize + dx as usize]
+    }
+}
+
+/// The cells of one super-tile as a texel-box test: a cell meets it when its texel box lies
+/// inside (cells outside share only an edge with it).
+struct CellRect {
+    lo: DVec2,
+    hi: DVec2,
+}
+
+impl CellRect {
+    fn of(first: [i64; 2], span: [usize; 2]) -> Self {
+        let lo = DVec2::new(first[0] as f64, first[1] as f64) + 0.5;
+        CellRect {
+            lo,
+            hi: lo + DVec2::new(span[0] as f64, span[1] as f64),
+        }
+    }
+}
+
+impl TexelBoxTest for CellRect {
+    fn meets(&self, lo: DVec2, hi: DVec2) -> bool {
+        let (a, b) = (lo.max(self.lo), hi.min(self.hi));
+        b.x - a.x > 0.5 && b.y - a.y > 0.5
+    }
+
+    fn bounding_box(&self) -> (DVec2, DVec2) {
+        (self.lo, self.hi)
+    }
 }

@@ -44,7 +44,7 @@ use crate::ndf::exact::{
     tolerance_cutoff, uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation,
 };
 use crate::ndf::footprint::Footprint;
-use crate::ndf::map::index::TexelBoxTest;
+use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
 };
@@ -80,14 +80,17 @@ const BIN_EXPONENTS: usize = 25;
 /// evaluator over the map through [`NormalMap::derived`]).
 #[derive(Debug)]
 pub struct PyramidSet {
+    /// The position–normal index the pyramids' passes find their cells with (`exact`'s).
+    index: Arc<NormalIndex>,
     mesh: MeshView<Arc<NormalMap>>,
     pyramids: [OnceLock<PrefilteredPyramid>; BIN_EXPONENTS],
 }
 
 impl PyramidSet {
-    fn new(mesh: MeshView<Arc<NormalMap>>) -> Self {
+    fn new(index: Arc<NormalIndex>) -> Self {
         PyramidSet {
-            mesh,
+            mesh: index.mesh().clone(),
+            index,
             pyramids: std::array::from_fn(|_| OnceLock::new()),
         }
     }
@@ -95,10 +98,10 @@ impl PyramidSet {
     /// The pyramid of bin width `2^−e`.
     pub fn get(&self, e: usize) -> &PrefilteredPyramid {
         self.pyramids[e]
-            .get_or_init(|| PrefilteredPyramid::new(self.mesh.clone(), 2f64.powi(-(e as i32))))
+            .get_or_init(|| PrefilteredPyramid::new(self.index.clone(), 2f64.powi(-(e as i32))))
     }
 
-    /// Bytes of every pyramid's built super-tiles.
+    /// Bytes of every pyramid's built parts.
     pub fn memory_bytes(&self) -> usize {
         self.pyramids
             .iter()
@@ -158,9 +161,9 @@ impl PrefilteredEvaluator {
 
     /// `prefiltered` over `map` with an existing triangle evaluator (its mesh's subdivision).
     pub fn with_fallback(map: Arc<NormalMap>, fallback: ExactEvaluator, tolerance: f64) -> Self {
-        let mesh = fallback.mesh().clone();
-        let key = 0x100 | mesh.subdiv() as u64;
-        let set = map.derived(key, || PyramidSet::new(mesh));
+        let index = fallback.index().clone();
+        let key = 0x100 | index.mesh().subdiv() as u64;
+        let set = map.derived(key, || PyramidSet::new(index));
         let t = tolerance.clamp(1e-9, 0.5);
         PrefilteredEvaluator {
             set,
@@ -276,8 +279,8 @@ impl PrefilteredEvaluator {
     }
 
     /// `D(s)` by `plan` (from [`Self::plan`]) and the part of it carried by lobes whose
-    /// normal support is wider than `wide_width` (disk units); `None` when a super-tile it
-    /// needs is not built and the prefilter budget is spent.
+    /// normal support is wider than `wide_width` (disk units); `None` when a part of the
+    /// pyramid it needs is not built and the prefilter budget is spent.
     pub fn eval_plan(&self, query: &PndfQuery, plan: Plan, wide_width: f64) -> Option<PlanValue> {
         let sr2 = query.sigma_r * query.sigma_r;
         let s = query.s;
@@ -300,10 +303,11 @@ impl PrefilteredEvaluator {
                 let scale = 1.0 / (w * h) as f64;
                 for j in 0..ny {
                     for i in 0..nx {
-                        let node = p.node(LAST_LEVEL, i, j)?;
-                        let v = node_sum(&node, &meets, &wide, |l| uniform_lobe(l, s, sr2));
-                        sum.d += scale * v.d;
-                        sum.wide += scale * v.wide;
+                        p.node_lobes(LAST_LEVEL, i, j, s_lo, s_hi, |node| {
+                            let v = node_sum(&node, &meets, &wide, |l| uniform_lobe(l, s, sr2));
+                            sum.d += scale * v.d;
+                            sum.wide += scale * v.wide;
+                        })?;
                     }
                 }
             }
@@ -335,12 +339,13 @@ impl PrefilteredEvaluator {
                                 if !region.meets(blo + shift, bhi + shift) {
                                     continue;
                                 }
-                                let node = p.node(level, i, j)?;
-                                let v = node_sum(&node, &meets, &wide, |l| {
-                                    footprint_lobe(l, local, cov, s, sr2)
-                                });
-                                sum.d += v.d;
-                                sum.wide += v.wide;
+                                p.node_lobes(level, i, j, s_lo, s_hi, |node| {
+                                    let v = node_sum(&node, &meets, &wide, |l| {
+                                        footprint_lobe(l, local, cov, s, sr2)
+                                    });
+                                    sum.d += v.d;
+                                    sum.wide += v.wide;
+                                })?;
                             }
                         }
                     }
