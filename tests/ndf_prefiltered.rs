@@ -61,9 +61,10 @@ const CENTRES: [DVec2; 4] = [
     DVec2::new(250.0, 250.0),
 ];
 
-/// Where the lobes are narrow against `σr` (a smooth bumpy map at `σr = 0.05`) the answers
-/// are within 0.1 % of exact's; at `σr = 0.005` the same lobes are several `σr` wide, the
-/// error passes 1 %, and wide lobes carry most of `D`: `auto`'s check
+/// Where the lobes are narrow against `σr` (a smooth bumpy map at `σr = 0.05`, and at
+/// `σr = 0.005` with its triangles split into up to 128 × 128) the answers are within 0.1 %
+/// and 0.3 % of exact's; at `σr = 0.0005` triangles wider than 256 bins become lobes several
+/// `σr` wide, the error passes 1 %, and they carry most of `D`: `auto`'s check
 /// ([`validated_wide_share`]) hands such queries to the triangle method.
 #[test]
 fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
@@ -74,18 +75,20 @@ fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
     let pf = PrefilteredEvaluator::new(map, PndfConfig::default(), 0.01).unwrap();
     let good = errors(&pf, &exact, 20.0, 0.05, &CENTRES);
     assert!(good.iter().all(|&e| e < 1e-3), "{good:?}");
-    let bad = errors(&pf, &exact, 20.0, 0.005, &CENTRES);
+    let split = errors(&pf, &exact, 20.0, 0.005, &CENTRES);
+    assert!(split.iter().all(|&e| e < 3e-3), "{split:?}");
+    let bad = errors(&pf, &exact, 20.0, 0.0005, &CENTRES);
     assert!(bad.iter().any(|&e| e > 0.01), "{bad:?}");
     let c = CENTRES[0];
     let q = PndfQuery {
         footprint: Footprint::isotropic(c, 20.0).unwrap(),
-        sigma_r: 0.005,
+        sigma_r: 0.0005,
         s: exact.mesh().normal_at(c).unwrap(),
     };
     let plan = pf.plan(&q).unwrap();
     let all = pf.eval_plan(&q, plan, f64::INFINITY).unwrap();
     assert!(all.d > 0.0 && all.wide == 0.0, "{all:?}");
-    let v = pf.eval_plan(&q, plan, WIDE_RATIO * 0.005).unwrap();
+    let v = pf.eval_plan(&q, plan, WIDE_RATIO * 0.0005).unwrap();
     assert_eq!(v.d, all.d);
     assert!(v.wide > 0.5 * v.d, "{v:?}");
     assert_eq!(pf.fallback_queries(), 0);
@@ -95,11 +98,12 @@ fn narrow_lobes_match_exact_and_wide_ones_fail_or_are_refused() {
 }
 
 /// `auto` with the prefilter at the footprints the pyramid serves (σ = 16 and 32 texels,
-/// anisotropic, on the four procedural maps at 256², σr = 0.005, 0.02 and 0.05): its
+/// anisotropic, on the four procedural maps at 256², σr = 0.0005, 0.005, 0.02 and 0.05): its
 /// realised error (`|ΔD| / max_s D` per footprint, against `exact` at κ = 4, whose own
-/// truncation is below 1e-4 of the peak) is within the tolerance
-/// on ≥ 95 % of queries while the pyramid answers most of them, and the pyramid answering
-/// every query (no wide-share check: a loose estimate) fails the same check.
+/// truncation is below 1e-4 of the peak) is within the tolerance on ≥ 95 % of queries while
+/// the pyramid answers most of them, and the pyramid answering every query (no wide-share
+/// check: a loose estimate) fails the same check where wide lobes are (σr = 0.0005, whose
+/// triangles are mostly wider than the 256 bins the pyramid splits them into).
 #[test]
 fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not() {
     let _g = lock();
@@ -127,7 +131,7 @@ fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not()
     for (m, (exact, _, _)) in evaluators.iter().enumerate() {
         let mut rng = Pcg32::new(m as u64 + 21, 5);
         for sigma in [16.0, 32.0] {
-            for sigma_r in [0.005, 0.02, 0.05] {
+            for sigma_r in [0.0005, 0.005, 0.02, 0.05] {
                 let c = DVec2::new(rng.next_f64(), rng.next_f64()) * 256.0;
                 let ratio = 1.0 + 0.5 * rng.next_f64();
                 let angle = rng.next_f64() * std::f64::consts::PI;
@@ -158,12 +162,15 @@ fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not()
             (eval(exact), eval(auto), eval(pf))
         })
         .collect();
-    let (mut good, mut loose, mut all) = (0usize, 0usize, 0usize);
-    for (want, a, p) in &results {
+    let (mut good, mut loose, mut all, mut wide_cases) = (0usize, 0usize, 0usize, 0usize);
+    for ((want, a, p), (_, _, sr, _)) in results.iter().zip(&cases) {
         let peak = want.iter().cloned().fold(0.0, f64::max).max(1e-300);
         for ((w, a), p) in want.iter().zip(a).zip(p) {
             good += ((a - w).abs() <= tol * peak) as usize;
-            loose += ((p - w).abs() <= tol * peak) as usize;
+            if *sr < 0.001 {
+                loose += ((p - w).abs() <= tol * peak) as usize;
+                wide_cases += 1;
+            }
             all += 1;
         }
     }
@@ -172,9 +179,11 @@ fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not()
         .map(|(_, _, a)| a.accurate().fallback_queries())
         .sum();
     let from_pyramid = all as u64 - fallbacks;
-    let (good, loose) = (good as f64 / all as f64, loose as f64 / all as f64);
+    let (good, loose) = (good as f64 / all as f64, loose as f64 / wide_cases as f64);
     let share = from_pyramid as f64 / all as f64;
-    eprintln!("within tolerance: auto {good}, unchecked pyramid {loose}; pyramid answered {share}");
+    eprintln!(
+        "within tolerance: auto {good}, unchecked pyramid at σr = 0.0005 {loose}; pyramid answered {share}"
+    );
     assert!(good >= 0.95, "auto: only {good} of queries within {tol}");
     assert!(
         share >= 0.5,
@@ -344,9 +353,9 @@ fn blocks_follow_the_normals_queried_and_answers_do_not_depend_on_query_order() 
     assert_eq!(forwards.fallback_queries(), 0);
     // The first footprint at half vectors over the whole disk: most blocks.
     let everywhere = make();
-    for i in 0..9 {
-        for j in 0..9 {
-            let s = DVec2::new(i as f64 - 4.0, j as f64 - 4.0) * 0.15;
+    for i in 0..5 {
+        for j in 0..5 {
+            let s = DVec2::new(i as f64 - 2.0, j as f64 - 2.0) * 0.3;
             let _ = everywhere.eval(&PndfQuery { s, ..queries[0] });
         }
     }

@@ -26,27 +26,31 @@
 //! so a query prunes by normal inside a node.
 //!
 //! **Split triangles.** A triangle whose normals span more than `2w` is integrated as `m²`
-//! sub-triangles (`m ≤ 4`), so fewer lobes merge normals far wider than `σr`; a cell whose
+//! sub-triangles, `m = ⌈width / 2w⌉`, so every element is at most `2w` wide; a cell whose
 //! vertex normals span at most `2w` is one element (the sum of its triangles' moments). The
 //! sub-triangles of one split share the parent's central covariance over `m²` and differ
-//! only in their means, so each costs a few multiply–adds.
+//! only in their means, which lie on a lattice: a pass makes only those whose mean lies in
+//! its blocks (per lattice row, the span crossing the blocks' box), so a split costs what
+//! the queried normals hold of it. Triangles wider than [`MAX_SPLIT`] splits (`256w`: at the
+//! default bin width, normals more than 256 σr apart on one triangle) are *wide*: split into
+//! 4 × 4 only, whose lobes are wider than `2w`.
 //!
-//! **Normal blocks.** Elements at most `2w` wide (*narrow*: flat and narrow cells, and every
-//! triangle of at most `8w`, split) are kept by the *block* of their mean normal, a square
-//! of [`BLOCK_BINS`] class-0 bins; their supports lie within `2w` of the block. Elements of
-//! triangles wider than `8w` (*wide*) are kept per super-tile, whatever their normals. A
-//! query whose normal box is `[s_lo, s_hi]` thus reads the super-tile's wide lobes and the
-//! blocks within `2w` of its box: a few of the many a rough map's normals cover. Lobes do
-//! not depend on which blocks were built together, and a query sums the blocks in a fixed
+//! **Normal blocks.** Narrow elements (at most `2w` wide) are kept by the *block* of their
+//! mean normal, a square of [`BLOCK_BINS`] class-0 bins; their supports lie within `2w` of
+//! the block. Wide elements are kept per super-tile, whatever their normals. A query whose
+//! normal box is `[s_lo, s_hi]` thus reads the super-tile's wide lobes and the blocks
+//! within `2w` of its box: a few of the many a rough map's normals cover. Lobes do not
+//! depend on which blocks were built together, and a query sums the blocks in a fixed
 //! order, so answers do not depend on the order queries come in.
 //!
 //! **Lazy and bounded.** A super-tile's wide lobes are built on its first touch, from the
 //! cells whose box in the position–normal index ([`NormalIndex`], `exact`'s) is wider than
-//! `8w`; the blocks a query lacks are built then in one pass over the cells the index finds
+//! `256w`; the blocks a query lacks are built then in one pass over the cells the index finds
 //! for them (so a build follows the normals queries ask for, not the super-tile's area).
 //! Each pass computes its cells' vertices and triangles once at nodes of 4 cells and merges
-//! them up the levels. A pass costs about 3–30 µs per cell it visits on one core (more where
-//! more triangles split). What every pyramid keeps is bounded by
+//! them up the levels. A pass costs about 3–10 µs per cell it visits on one core where the
+//! triangles are narrow against `w`, and up to ten times that where they span hundreds of
+//! bins (the elements are then that many more). What every pyramid keeps is bounded by
 //! [`set_prefilter_memory_budget`] (default [`DEFAULT_PREFILTER_BUDGET`]); beyond it a query
 //! that needs something not built is answered by the triangle methods.
 
@@ -94,8 +98,12 @@ pub const GROUP: usize = 8;
 pub const BLOCK_BINS: usize = 8;
 /// A triangle whose normals span more than this many class-0 bins is split.
 const SPLIT_WIDTH: f64 = 2.0;
-/// Most sub-triangles per side of a split triangle.
-const MAX_SPLIT: usize = 4;
+/// Most sub-triangles per side of a split triangle whose elements are narrow (so triangles
+/// up to `2·MAX_SPLIT` bins wide are split narrow).
+const MAX_SPLIT: usize = 128;
+/// Most sub-triangles per side of a triangle too wide to split narrow (its lobes are kept per
+/// super-tile).
+const WIDE_SPLIT: usize = 4;
 
 /// One lobe: a Gaussian in position × normal with the moments of the triangles it merges.
 /// Positions in texels (copy 0 of a wrap map), normals in disk units.
@@ -548,7 +556,7 @@ impl PrefilteredPyramid {
 
     /// Key of an element of `class` (bin width `w`) with mean normal `mean`.
     fn key_in(class: u32, w: f64, mean: DVec2) -> u64 {
-        let b = |v: f64| ((v / w).floor() as i64 + (1 << 25)).clamp(0, (1 << 26) - 1) as u64;
+        let b = |v: f64| (floor_i64(v / w) + (1 << 25)).clamp(0, (1 << 26) - 1) as u64;
         (u64::from(class) << 52) | (b(mean.y) << 26) | b(mean.x)
     }
 
@@ -711,10 +719,11 @@ impl PrefilteredPyramid {
     }
 
     /// Adds a triangle as `m²` sub-triangles (`m` from its normal width relative to the
-    /// split width, at most [`MAX_SPLIT`]), so each is narrow enough for its Gaussian. The
-    /// sub-triangles of a uniform split are translates and point reflections of one another:
-    /// they share the parent's central covariance over `m²`, their normal box's shape and
-    /// their class, and differ only in their means.
+    /// split width, at most [`MAX_SPLIT`] for a block pass and [`WIDE_SPLIT`] for the wide
+    /// lobes), so each is narrow enough for its Gaussian; a block pass adds only those whose
+    /// mean lies in its blocks. The sub-triangles of a uniform split are translates and point
+    /// reflections of one another: they share the parent's central covariance over `m²`, their
+    /// normal box's shape and their class, and differ only in their means.
     fn split_triangle(
         &self,
         y: [DVec2; 3],
@@ -726,7 +735,11 @@ impl PrefilteredPyramid {
         let lo = n[0].min(n[1]).min(n[2]);
         let hi = n[0].max(n[1]).max(n[2]);
         let width = (hi - lo).max_element();
-        let m = ((width / (SPLIT_WIDTH * self.bin)).ceil() as usize).clamp(1, MAX_SPLIT);
+        let cap = match route {
+            Route::Wide => WIDE_SPLIT,
+            Route::Blocks(_) => MAX_SPLIT,
+        };
+        let m = ((width / (SPLIT_WIDTH * self.bin)).ceil() as usize).clamp(1, cap);
         let mut t = self.triangle(y, n, area);
         if m == 1 {
             t.key = self.key(width, (n[0] + n[1] + n[2]) * (1.0 / 3.0));
@@ -746,20 +759,17 @@ impl PrefilteredPyramid {
         }
         let (class, w) = self.class(width * inv);
         let z0 = [y[0].x, y[0].y, n[0].x, n[0].y];
-        let d1 = [
-            y[1].x - y[0].x,
-            y[1].y - y[0].y,
-            n[1].x - n[0].x,
-            n[1].y - n[0].y,
-        ]
-        .map(|v| v * inv);
-        let d2 = [
-            y[2].x - y[0].x,
-            y[2].y - y[0].y,
-            n[2].x - n[0].x,
-            n[2].y - n[0].y,
-        ]
-        .map(|v| v * inv);
+        // One lattice step along each edge from vertex 0, in position × normal.
+        let step = |k: usize| {
+            [
+                y[k].x - y[0].x,
+                y[k].y - y[0].y,
+                n[k].x - n[0].x,
+                n[k].y - n[0].y,
+            ]
+            .map(|v| v * inv)
+        };
+        let (d1, d2) = (step(1), step(2));
         let (e1, e2) = (DVec2::new(d1[2], d1[3]), DVec2::new(d2[2], d2[3]));
         // Normal boxes relative to the lattice vertex (a, b): an up sub-triangle has its
         // vertices at (a, b), (a + 1, b), (a, b + 1), a down one at (a + 1, b), (a + 1, b + 1),
@@ -767,16 +777,16 @@ impl PrefilteredPyramid {
         let up = (DVec2::ZERO.min(e1).min(e2), DVec2::ZERO.max(e1).max(e2));
         let down = (e1.min(e1 + e2).min(e2), e1.max(e1 + e2).max(e2));
         let push = |acc: &mut Accumulator, mean: [f64; 4], boxed: (DVec2, DVec2)| {
+            let nm = DVec2::new(mean[2], mean[3]);
+            if !route.holds(nm) {
+                return;
+            }
             let mut second = [0.0; 10];
             for i in 0..4 {
                 for j in i..4 {
                     let u = upper(i, j);
                     second[u] = sub * (mean[i] * mean[j] + cov[u]);
                 }
-            }
-            let nm = DVec2::new(mean[2], mean[3]);
-            if !route.holds(nm) {
-                return;
             }
             let (blo, bhi) = (nm + boxed.0, nm + boxed.1);
             acc.add(&Moments {
@@ -787,25 +797,58 @@ impl PrefilteredPyramid {
                 support: [blo.x as f32, blo.y as f32, bhi.x as f32, bhi.y as f32],
             });
         };
-        for b in 0..m {
-            for a in 0..m - b {
-                let (fa, fb) = (a as f64, b as f64);
-                let at = |da: f64, db: f64| {
-                    std::array::from_fn::<f64, 4, _>(|c| {
-                        z0[c] + d1[c] * (fa + da) + d2[c] * (fb + db)
-                    })
-                };
-                // Means of the up and down sub-triangles: the lattice vertex plus a third or two
-                // thirds of (1, 1); their boxes from the vertex's normal.
-                let third = 1.0 / 3.0;
-                let mu = at(third, third);
-                let base = at(0.0, 0.0);
-                let nb = DVec2::new(base[2], base[3]) - DVec2::new(mu[2], mu[3]);
-                push(acc, mu, (nb + up.0, nb + up.1));
-                if a + b + 1 < m {
-                    let md = at(2.0 * third, 2.0 * third);
-                    let nb = DVec2::new(base[2], base[3]) - DVec2::new(md[2], md[3]);
-                    push(acc, md, (nb + down.0, nb + down.1));
+        // The sub-triangle means of row b: the lattice vertex (a, b) plus a third (up) or two
+        // thirds (down) of (1, 1).
+        let third = 1.0 / 3.0;
+        let at = |a: usize, b: usize, d: f64| {
+            let (fa, fb) = (a as f64 + d, b as f64 + d);
+            std::array::from_fn::<f64, 4, _>(|c| z0[c] + d1[c] * fa + d2[c] * fb)
+        };
+        let vertex_offset = |mean: &[f64; 4], a: usize, b: usize| {
+            let v = at(a, b, 0.0);
+            DVec2::new(v[2] - mean[2], v[3] - mean[3])
+        };
+        let emit = |acc: &mut Accumulator, a: usize, b: usize, is_up: bool| {
+            let mean = at(a, b, if is_up { third } else { 2.0 * third });
+            let nb = vertex_offset(&mean, a, b);
+            let shape = if is_up { up } else { down };
+            push(acc, mean, (nb + shape.0, nb + shape.1));
+        };
+        match route {
+            Route::Wide => {
+                for b in 0..m {
+                    for a in 0..m - b {
+                        emit(acc, a, b, true);
+                        if a + b + 1 < m {
+                            emit(acc, a, b, false);
+                        }
+                    }
+                }
+            }
+            Route::Blocks(set) => {
+                // Only the sub-triangles whose mean can lie in the set's box: per row, the
+                // interval of a where the row's line of means crosses it (widened a little;
+                // `push` tests each mean exactly).
+                let (lo, hi) = (
+                    DVec2::new(set.bounds[0], set.bounds[1]),
+                    DVec2::new(set.bounds[2], set.bounds[3]),
+                );
+                let n0 = DVec2::new(z0[2], z0[3]);
+                let (b0, b1) = lattice_rows(n0, e1, e2, lo, hi, m);
+                for b in b0..=b1 {
+                    for (is_up, d, count) in [(true, third, m - b), (false, 2.0 * third, m - b - 1)]
+                    {
+                        if count == 0 {
+                            continue;
+                        }
+                        let p = n0 + e1 * d + e2 * (b as f64 + d);
+                        let Some((a0, a1)) = lattice_span(p, e1, lo, hi, count) else {
+                            continue;
+                        };
+                        for a in a0..=a1 {
+                            emit(acc, a, b, is_up);
+                        }
+                    }
                 }
             }
         }
@@ -1114,8 +1157,8 @@ impl BlockSet {
 
     /// Whether a mean normal lies in one of the set's blocks.
     fn holds(&self, mean: DVec2) -> bool {
-        let x = (mean.x / self.side).floor();
-        let y = (mean.y / self.side).floor();
+        let x = floor_i64(mean.x / self.side) as f64;
+        let y = floor_i64(mean.y / self.side) as f64;
         let r = &self.range;
         let w = (r.hi[0] - r.lo[0] + 1) as f64;
         let h = (r.hi[1] - r.lo[1] + 1) as f64;
@@ -1153,4 +1196,56 @@ impl TexelBoxTest for CellRect {
     fn bounding_box(&self) -> (DVec2, DVec2) {
         (self.lo, self.hi)
     }
+}
+
+/// The lattice indices `a` in `0..count` whose point `p + e·a` may lie in the box `[lo, hi]`
+/// (the exact interval widened by a millionth of a step; `None` when it is empty).
+fn lattice_span(p: DVec2, e: DVec2, lo: DVec2, hi: DVec2, count: usize) -> Option<(usize, usize)> {
+    let (mut t0, mut t1) = (0.0f64, (count - 1) as f64);
+    for c in 0..2 {
+        let (pc, ec, l, h) = (p[c], e[c], lo[c], hi[c]);
+        if ec.abs() < 1e-300 {
+            if pc < l || pc > h {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((l - pc) / ec, (h - pc) / ec);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    let (a0, a1) = ((t0 - 1e-6).ceil().max(0.0), (t1 + 1e-6).floor());
+    (a0 <= a1 && a1 >= 0.0).then(|| (a0 as usize, (a1 as usize).min(count - 1)))
+}
+
+/// The rows `b` of an `m`-split triangle whose sub-triangle means (`n0 + e1·(a + d) +
+/// e2·(b + d)`, `d` a third or two thirds) may lie in the box `[lo, hi]`: from the box's
+/// corners mapped back through `[e1 e2]`, widened a little; every row when that map is
+/// near singular.
+fn lattice_rows(n0: DVec2, e1: DVec2, e2: DVec2, lo: DVec2, hi: DVec2, m: usize) -> (usize, usize) {
+    let all = (0, m - 1);
+    let det = e1.x * e2.y - e2.x * e1.y;
+    // Near singular (or NaN): every row.
+    if det.is_nan() || det.abs() <= 1e-9 * e1.length() * e2.length() {
+        return all;
+    }
+    let v = |q: DVec2| (e1.x * (q.y - n0.y) - e1.y * (q.x - n0.x)) / det;
+    let corners = [lo, DVec2::new(hi.x, lo.y), DVec2::new(lo.x, hi.y), hi].map(v);
+    let vmin = corners.iter().cloned().fold(f64::INFINITY, f64::min);
+    let vmax = corners.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let b0 = (vmin - 2.0 / 3.0 - 1e-6).floor().max(0.0);
+    let b1 = (vmax + 1e-6).floor().min((m - 1) as f64);
+    if b0.is_nan() || b1.is_nan() || b0 > b1 {
+        // No row: an empty range.
+        return (1, 0);
+    }
+    (b0 as usize, b1 as usize)
+}
+
+/// `⌊v⌋` as an integer, saturating (NaN: 0), without a call into libm (the build's hottest
+/// rounding).
+#[inline]
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t - i64::from((t as f64) > v)
 }

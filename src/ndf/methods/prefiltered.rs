@@ -25,15 +25,16 @@
 //! **Error.** Three sources, relative to the footprint's peak `D` (`tests/ndf_prefiltered.rs`):
 //! - *binning*: a lobe replaces its normals by a Gaussian with the same moments. Like the
 //!   triangle lobes of `exact` within a tolerance, the error falls fast with the lobe's
-//!   support relative to `σr`, and the support follows the triangles' own normal width
-//!   (split at most 4 × 4): on a smooth bumpy map at σ = 20 texels it is 0.02 % of the peak
-//!   at `σr = 0.05`, 0.6 % at 0.02 and 7 % at 0.005, on the bench's scratched map 0.6 % at
-//!   0.005 (1024²). [`PrefilteredEvaluator::eval_plan`] reports the share of `D(s)` carried
-//!   by lobes wider than [`WIDE_RATIO`]` σr`; `auto` takes the pyramid's answer only where
-//!   that share is at most [`validated_wide_share`] (0.1 at 1 %). That check is an
-//!   estimate validated like `auto`'s others (`tests/ndf_prefiltered.rs`: on the four
-//!   procedural maps at σ = 16 and 32 texels and σr = 0.005–0.05, all queries within 1 %
-//!   while the pyramid answers 72 % of them; the pyramid answering every query: 91 %);
+//!   support relative to `σr`. Triangles up to 256 bins wide are split into elements at
+//!   most two bins wide, so on a smooth bumpy map at σ = 20 texels the error is under 0.1 %
+//!   of the peak at `σr = 0.05` and 0.3 % at 0.005, and on the bench's 2048² scratched map
+//!   0.2 % at 0.005; triangles wider than that keep wider lobes (bumps at `σr = 0.0005`:
+//!   2–5 %). [`PrefilteredEvaluator::eval_plan`] reports the share of `D(s)` carried by
+//!   lobes wider than [`WIDE_RATIO`]` σr`; `auto` takes the pyramid's answer only where that
+//!   share is at most [`validated_wide_share`] (0.1 at 1 %). That check is an estimate
+//!   validated like `auto`'s others (`tests/ndf_prefiltered.rs`: on the four procedural maps
+//!   at σ = 16 and 32 texels and σr = 0.0005–0.05, all queries within 1 % while the pyramid
+//!   answers 76 % of them; the pyramid answering every query: 87 % at σr = 0.0005);
 //! - *within-node variation of `G_p`*: a lobe's positions are replaced by a Gaussian with
 //!   their moments, exact to second order in `h/σmin`;
 //! - *truncation*: nodes beyond the footprint's `κ` region and lobes whose support is beyond
