@@ -56,10 +56,11 @@
 
 use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::map::index::{CellGrid, NormalIndex, TexelBoxTest};
-use crate::ndf::mesh::{CellVertices, MeshView};
-use crate::ndf::normal_map::{Addressing, NormalMap};
+use crate::ndf::mesh::CellVertices;
+use crate::ndf::normal_map::Addressing;
 use glam::DVec2;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::{Arc, Mutex, RwLock};
 
 /// Bytes of super-tiles every pyramid in the process may keep
@@ -156,7 +157,7 @@ struct SuperState {
     /// The narrow lobes of each normal block built that holds any.
     pieces: Vec<Piece>,
     /// Normal block → index into `pieces` of its lobes ([`EMPTY_BLOCK`] for none).
-    block_piece: HashMap<[i32; 2], u32>,
+    block_piece: BlockMap,
 }
 
 impl SuperState {
@@ -172,6 +173,36 @@ impl SuperState {
 struct SuperSlot {
     state: RwLock<SuperState>,
     build: Mutex<()>,
+}
+
+/// A super-tile's map from normal block ([`block_key`]) to piece index.
+type BlockMap = HashMap<u64, u32, BuildHasherDefault<BlockHasher>>;
+
+/// A normal block's key in a [`BlockMap`]: its two indices packed.
+fn block_key(b: [i32; 2]) -> u64 {
+    (u64::from(b[0] as u32) << 32) | u64::from(b[1] as u32)
+}
+
+/// Hashes block keys with one multiply and a fold (queries look blocks up per node they
+/// read; the keys are small integers, not chosen by anyone).
+#[derive(Clone, Copy, Debug, Default)]
+struct BlockHasher(u64);
+
+impl Hasher for BlockHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        let h = (self.0 ^ v).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        self.0 = h ^ (h >> 32);
+    }
 }
 
 /// The piece index of a block without lobes.
@@ -216,7 +247,6 @@ pub struct NodeLobes<'a> {
 pub struct PrefilteredPyramid {
     /// The map's position–normal index (the passes find their cells with it).
     index: Arc<NormalIndex>,
-    mesh: MeshView<Arc<NormalMap>>,
     /// Bin width `w` of class 0, disk units.
     bin: f64,
     /// First cell per axis.
@@ -339,8 +369,7 @@ impl PrefilteredPyramid {
     /// The (empty, lazily built) pyramid of `index`'s mesh with class-0 bin width `bin`
     /// (disk units, in `[2⁻²⁴, 1]`).
     pub fn new(index: Arc<NormalIndex>, bin: f64) -> Self {
-        let mesh = index.mesh().clone();
-        let grid = CellGrid::of(mesh.map());
+        let grid = CellGrid::of(index.mesh().map());
         let (origin, cells) = match grid.addressing {
             Addressing::Wrap => (grid.origin, grid.cells),
             Addressing::Clamp => (
@@ -352,7 +381,6 @@ impl PrefilteredPyramid {
         let supers_y = cells[1].div_ceil(SUPER);
         PrefilteredPyramid {
             index,
-            mesh,
             bin: bin.clamp(2f64.powi(-24), 1.0),
             origin,
             cells,
@@ -475,7 +503,7 @@ impl PrefilteredPyramid {
             let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
             let missing: Vec<[i32; 2]> = blocks
                 .iter()
-                .filter(|b| !state.block_piece.contains_key(b))
+                .filter(|&b| !state.block_piece.contains_key(&block_key(b)))
                 .collect();
             (state.wide.is_some(), missing)
         };
@@ -509,7 +537,7 @@ impl PrefilteredPyramid {
                 state.pieces.push(piece);
                 state.pieces.len() as u32 - 1
             };
-            state.block_piece.insert(b, p);
+            state.block_piece.insert(block_key(b), p);
         }
         BUDGET.take(state.bytes() - before);
     }
@@ -649,11 +677,12 @@ impl PrefilteredPyramid {
         cv: &mut CellVertices,
         acc: &mut Accumulator,
     ) {
-        if !self.mesh.cell_vertices(cell.index[0], cell.index[1], cv) {
+        let mesh = self.index.mesh();
+        if !mesh.cell_vertices(cell.index[0], cell.index[1], cv) {
             return;
         }
         let corner = cell.corner;
-        let k = self.mesh.subdiv();
+        let k = mesh.subdiv();
         let stride = k + 1;
         let count = stride * stride;
         let all_valid = cv.valid[..count].iter().all(|&v| v);
@@ -1083,16 +1112,21 @@ impl BlockRange {
 impl SuperState {
     /// Whether the wide lobes and every block of `range` are built.
     fn has(&self, range: &BlockRange) -> bool {
-        self.wide.is_some() && range.iter().all(|b| self.block_piece.contains_key(&b))
+        self.wide.is_some()
+            && range
+                .iter()
+                .all(|b| self.block_piece.contains_key(&block_key(b)))
     }
 
     /// The pieces of the blocks of `range` that hold lobes, in the range's order (so a sum
     /// over them does not depend on the order they were built in).
     fn pieces_in<'a>(&'a self, range: &'a BlockRange) -> impl Iterator<Item = &'a Piece> + 'a {
-        range.iter().filter_map(|b| match self.block_piece.get(&b) {
-            Some(&p) if p != EMPTY_BLOCK => Some(&self.pieces[p as usize]),
-            _ => None,
-        })
+        range
+            .iter()
+            .filter_map(|b| match self.block_piece.get(&block_key(b)) {
+                Some(&p) if p != EMPTY_BLOCK => Some(&self.pieces[p as usize]),
+                _ => None,
+            })
     }
 }
 

@@ -49,7 +49,7 @@ use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
 };
-use crate::ndf::mesh::{MeshView, SubdivisionError};
+use crate::ndf::mesh::SubdivisionError;
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::{DMat2, DVec2};
 use std::f64::consts::TAU;
@@ -83,14 +83,12 @@ const BIN_EXPONENTS: usize = 25;
 pub struct PyramidSet {
     /// The position–normal index the pyramids' passes find their cells with (`exact`'s).
     index: Arc<NormalIndex>,
-    mesh: MeshView<Arc<NormalMap>>,
     pyramids: [OnceLock<PrefilteredPyramid>; BIN_EXPONENTS],
 }
 
 impl PyramidSet {
     fn new(index: Arc<NormalIndex>) -> Self {
         PyramidSet {
-            mesh: index.mesh().clone(),
             index,
             pyramids: std::array::from_fn(|_| OnceLock::new()),
         }
@@ -214,7 +212,11 @@ impl PrefilteredEvaluator {
 
     /// `D(s)` from the pyramid, or `None` where the triangle method answers.
     fn pyramid_answer(&self, query: &PndfQuery) -> Option<f64> {
-        let plan = self.plan(query)?;
+        self.planned_answer(query, self.plan(query)?)
+    }
+
+    /// [`Self::pyramid_answer`] by the plan of `query`'s footprint and roughness.
+    fn planned_answer(&self, query: &PndfQuery, plan: Plan) -> Option<f64> {
         let v = self.eval_plan(query, plan, WIDE_RATIO * query.sigma_r)?;
         (v.wide <= self.max_wide_share * v.d || self.max_wide_share == f64::INFINITY).then_some(v.d)
     }
@@ -247,7 +249,7 @@ impl PrefilteredEvaluator {
             return None;
         }
         let bin = bin as usize;
-        let map = self.set.mesh.map();
+        let map = self.set.index.mesh().map();
         let fp = query.footprint;
         let cov = fp.cov();
         if map.addressing() == Addressing::Wrap {
@@ -294,7 +296,7 @@ impl PrefilteredEvaluator {
                 && (b[3] as f64) >= s_lo.y
         };
         let wide = |b: &[f32; 4]| ((b[2] - b[0]).max(b[3] - b[1]) as f64) > wide_width;
-        let map = self.set.mesh.map();
+        let map = self.set.index.mesh().map();
         let (w, h) = (map.width(), map.height());
         let mut sum = PlanValue::default();
         match plan {
@@ -471,9 +473,10 @@ impl PndfEvaluator for PrefilteredEvaluator {
             sigma_r,
             s: DVec2::ZERO,
         };
-        if self.plan(&probe).is_none() {
+        // The plan depends on the footprint and σr alone (and on `s` only being finite).
+        let Some(plan) = self.plan(&probe) else {
             return self.refused(footprint, sigma_r, points, out);
-        }
+        };
         let n = points.len().min(out.len());
         let mut refused_from = None;
         for i in 0..n {
@@ -482,7 +485,12 @@ impl PndfEvaluator for PrefilteredEvaluator {
                 sigma_r,
                 s: points[i],
             };
-            match self.pyramid_answer(&query) {
+            let answer = query
+                .s
+                .is_finite()
+                .then(|| self.planned_answer(&query, plan))
+                .flatten();
+            match answer {
                 Some(d) => {
                     if let Some(a) = refused_from.take() {
                         self.refused(footprint, sigma_r, &points[a..i], &mut out[a..i]);
