@@ -28,6 +28,9 @@ impl PndfEvaluator for Counting {
     fn name(&self) -> &'static str {
         "counting"
     }
+    fn memory_bytes(&self) -> usize {
+        self.inner.memory_bytes()
+    }
     fn eval(&self, q: &PndfQuery) -> f64 {
         self.queries.fetch_add(1, Ordering::Relaxed);
         self.inner.eval(q)

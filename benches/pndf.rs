@@ -342,7 +342,7 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
         let mut reference = Vec::new();
         // The reference must see the whole footprint: at σ = 256 on 2048² its κ = 5 region
         // exceeds exact's work cap and would be narrowed, so κp is lowered until it fits.
-        let cap = glints::ndf::exact::MAX_REGION_TEXELS.max((size * size) as f64);
+        let cap = glints::ndf::MAX_REGION_TEXELS.max((size * size) as f64);
         let kappa_p = (cap / (4.0 * sigma * sigma)).sqrt().min(5.0) * 0.999;
         let fitted;
         let reference_exact = if kappa_p < 5.0 * 0.999 {

@@ -268,6 +268,9 @@ impl Probe {
 }
 
 impl PndfEvaluator for Probe {
+    fn memory_bytes(&self) -> usize {
+        0
+    }
     fn name(&self) -> &'static str {
         "probe"
     }
@@ -583,6 +586,9 @@ fn bad_queries_are_error_codes_and_leave_outputs_untouched() {
 /// A panicking evaluator: the panic becomes GLINTS_ERROR_INTERNAL, not an unwind into C.
 struct Panics;
 impl PndfEvaluator for Panics {
+    fn memory_bytes(&self) -> usize {
+        0
+    }
     fn name(&self) -> &'static str {
         "panics"
     }
@@ -666,6 +672,9 @@ fn error_names_and_version() {
 /// An evaluator that counts its drops, to watch a material's lifetime.
 struct DropCounter(Arc<AtomicUsize>);
 impl PndfEvaluator for DropCounter {
+    fn memory_bytes(&self) -> usize {
+        0
+    }
     fn name(&self) -> &'static str {
         "drop-counter"
     }

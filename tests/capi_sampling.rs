@@ -740,6 +740,9 @@ impl glints::ndf::PndfEvaluator for Counting {
     fn name(&self) -> &'static str {
         "counting"
     }
+    fn memory_bytes(&self) -> usize {
+        self.inner.memory_bytes()
+    }
     fn eval(&self, q: &glints::ndf::PndfQuery) -> f64 {
         self.queries
             .fetch_add(1, std::sync::atomic::Ordering::Relaxed);

@@ -1,5 +1,6 @@
-//! `lod` and the `auto` built on it, against `exact` (itself tested against the Monte Carlo
-//! reference in ndf_exact.rs). Error metric of `ndf::auto`: `|ΔD| / max_s D` per footprint.
+//! `lod` and `auto` (`smooth` where its bound allows, else `exact` within the tolerance)
+//! against `exact`, itself tested against the Monte Carlo reference in ndf_exact.rs. Error
+//! metric of `ndf::auto`: `|ΔD| / max_s D` per footprint.
 
 use glam::DVec2;
 use glints::ndf::auto::DEFAULT_TOLERANCE;
@@ -195,7 +196,7 @@ fn linear_field_patches_are_exact() {
                 sigma_r: 0.01,
                 s: n0 + ds,
             };
-            let (v, stats): (f64, LodStats) = lod.eval_stats(&q, 1e9, f64::INFINITY);
+            let (v, stats): (f64, LodStats) = lod.eval_stats(&q, 1e9);
             let want = lod.exact().eval(&q);
             assert!(stats.nodes + stats.cells > 0, "no patch used at σ={sigma}");
             assert!(

@@ -66,13 +66,11 @@ fn huge_footprints_return_finite_answers_and_caps_are_counted() {
         ));
         assert!(v.is_finite() && v >= 0.0, "{m}: {v}");
         // Long along a direction far from every short lattice direction: its periodisation
-        // is uniform to e⁻⁴⁰ (answered over one period, not counted), except by lod, whose
-        // test is the minor axis against the period (narrowed, counted).
+        // is uniform to e⁻⁴⁰ (answered over one period, not counted).
         let before = ev.capped_queries();
         let v = ev.eval(&query(rotated(0.3), DVec2::ZERO));
         assert!(v.is_finite() && v >= 0.0, "{m}: {v}");
-        let counted = u64::from(m == Method::Lod);
-        assert_eq!(ev.capped_queries(), before + counted, "{m} at 0.3 rad");
+        assert_eq!(ev.capped_queries(), before, "{m} at 0.3 rad");
         // Long along the lattice diagonal: the coefficient at k = (1, −1)/32 stays ≈ 1, so
         // neither uniform nor uniform along an axis: narrowed and counted by all.
         let before = ev.capped_queries();
@@ -185,8 +183,8 @@ fn extent(fp: &Footprint, kappa: f64, w: f64, h: f64) -> (f64, f64, f64) {
 
 #[test]
 fn bounded_footprints_stay_within_the_period_and_texel_caps() {
-    use glints::ndf::exact::{MAX_PERIODS, MAX_REGION_TEXELS};
     use glints::ndf::rng::Pcg32;
+    use glints::ndf::{MAX_PERIODS, MAX_REGION_TEXELS};
     let mut rng = Pcg32::new(7, 1);
     for (w, h) in [(8usize, 8usize), (64, 32), (512, 512)] {
         let map = Arc::new(generate(SurfaceKind::Bumps, w, h, 2));

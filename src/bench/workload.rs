@@ -460,7 +460,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             let exact = ExactEvaluator::new(m.map.clone(), config).map_err(|e| e.to_string())?;
             exact.index().build_all();
             let setup = start.elapsed().as_secs_f64();
-            let mem = exact.index().memory_bytes();
+            let mem = exact.memory_bytes();
             let mut row = measure(m, "exact", format!("κ={kappa}"), mem, &|q| exact.eval(q));
             row.setup_secs = setup;
             rows.push(row);
@@ -479,7 +479,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         let lod = LodEvaluator::new(m.map.clone(), PndfConfig::default(), DEFAULT_LOD_THRESHOLD)
             .map_err(|e| e.to_string())?;
         lod.exact().index().build_all();
-        let lod_mem = lod.memory_bytes() + lod.exact().index().memory_bytes();
+        let lod_mem = lod.memory_bytes();
         for &theta in thresholds {
             let ev = lod.with_threshold(theta).map_err(|e| e.to_string())?;
             rows.push(measure(m, "lod", format!("θ={theta}"), lod_mem, &|q| {
@@ -490,7 +490,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
         let exact =
             ExactEvaluator::new(m.map.clone(), PndfConfig::default()).map_err(|e| e.to_string())?;
         exact.index().build_all();
-        let exact_mem = exact.index().memory_bytes();
+        let exact_mem = exact.memory_bytes();
         for &ratio in lobe_ratios {
             let ev = exact.with_lobe_ratio(ratio);
             rows.push(measure(
@@ -502,9 +502,9 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             ));
         }
         for &tol in tolerances {
-            let auto = AutoEvaluator::new(m.map.clone(), exact.within_tolerance(tol), tol)
+            let auto = AutoEvaluator::standard(m.map.clone(), PndfConfig::default(), tol, false)
                 .map_err(|e| e.to_string())?;
-            let mem = auto.memory_bytes() + exact_mem;
+            let mem = auto.memory_bytes();
             let mut row = measure(m, "auto", format!("tol={tol}"), mem, &|q| auto.eval(q));
             let picks = m
                 .cases
@@ -520,14 +520,12 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             row.smooth_fraction = picks as f64 / m.cases.len().max(1) as f64;
             rows.push(row);
             if sweep == Sweep::Large {
-                let accurate =
-                    PrefilteredEvaluator::for_auto(m.map.clone(), exact.within_tolerance(tol), tol);
-                let auto =
-                    AutoEvaluator::new(m.map.clone(), accurate, tol).map_err(|e| e.to_string())?;
+                let auto = AutoEvaluator::standard(m.map.clone(), PndfConfig::default(), tol, true)
+                    .map_err(|e| e.to_string())?;
                 // Built first (the pyramid is shared with `prefiltered` below), so the row times
-                // queries; the pyramid's memory is on top.
+                // queries.
                 warm(m, &auto);
-                let mem = mem + auto.accurate().pyramids().memory_bytes();
+                let mem = auto.memory_bytes();
                 rows.push(measure(
                     m,
                     "auto+prefilter",
@@ -545,7 +543,7 @@ pub fn run(maps: &[MapCases], sweep: Sweep) -> Result<Vec<Row>, String> {
             )
             .with_bin_ratio(ratio);
             warm(m, &pf);
-            let mem = pf.pyramids().memory_bytes();
+            let mem = pf.memory_bytes();
             rows.push(measure(
                 m,
                 "prefiltered",

@@ -3,6 +3,7 @@
 //! Directions are in the local shading frame: `z` is the macro-surface normal. `D(m)` is
 //! normalised in the solid-angle convention, `∫ D(m) cos θm dω = 1`.
 
+use crate::ndf::gauss::{erf, erf_inv};
 use glam::DVec3;
 use std::f64::consts::PI;
 use std::fmt;
@@ -198,80 +199,6 @@ fn beckmann_visible_slope(tan_t: f64, u: f64) -> f64 {
     x
 }
 
-/// The inverse of [`erf`] on `(−1, 1)`, clamped to `[−6, 6]`: Giles' single-precision
-/// approximation refined by Newton steps on [`erf`] itself (so `erf(erf_inv(y)) ≈ y` to
-/// the accuracy of [`erf`]).
-pub fn erf_inv(y: f64) -> f64 {
-    if y.is_nan() || y <= -1.0 {
-        return -6.0;
-    }
-    if y >= 1.0 {
-        return 6.0;
-    }
-    let w = -((1.0 - y) * (1.0 + y)).ln();
-    let mut x = if w < 5.0 {
-        let w = w - 2.5;
-        let mut p = 2.810_226_36e-08;
-        for c in [
-            3.432_739_39e-07,
-            -3.523_387_7e-06,
-            -4.391_506_54e-06,
-            0.000_218_580_87,
-            -0.001_253_725_03,
-            -0.004_177_681_64,
-            0.246_640_727,
-            1.501_409_41,
-        ] {
-            p = c + p * w;
-        }
-        p * y
-    } else {
-        let w = w.sqrt() - 3.0;
-        let mut p = -0.000_200_214_257;
-        for c in [
-            0.000_100_950_558,
-            0.001_349_343_22,
-            -0.003_673_428_44,
-            0.005_739_507_73,
-            -0.007_622_461_3,
-            0.009_438_870_47,
-            1.001_674_06,
-            2.832_976_82,
-        ] {
-            p = c + p * w;
-        }
-        p * y
-    };
-    for _ in 0..3 {
-        let d = std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp();
-        if d < 1e-300 {
-            break;
-        }
-        x -= (erf(x) - y) / d;
-    }
-    x.clamp(-6.0, 6.0)
-}
-
-/// The error function, |error| < 1.2e-7 (Numerical Recipes' `erfc` Chebyshev fit).
-pub fn erf(x: f64) -> f64 {
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let poly = -z * z - 1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98
-                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-    let erfc = t * poly.exp();
-    if x >= 0.0 {
-        1.0 - erfc
-    } else {
-        erfc - 1.0
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -292,32 +219,6 @@ mod tests {
             }
         }
         sum
-    }
-
-    #[test]
-    fn erf_inv_inverts_erf() {
-        for x in [-3.5, -2.0, -0.7, -1e-3, 0.0, 0.4, 1.3, 2.9] {
-            let back = erf_inv(erf(x));
-            assert!((back - x).abs() < 1e-6 * (1.0 + x.abs()), "{x}: {back}");
-        }
-        assert_eq!(erf_inv(1.0), 6.0);
-        assert_eq!(erf_inv(-1.0), -6.0);
-        assert_eq!(erf_inv(f64::NAN), -6.0);
-    }
-
-    #[test]
-    fn erf_matches_known_values() {
-        for (x, e) in [
-            (0.0, 0.0),
-            (0.5, 0.520_499_877_8),
-            (1.0, 0.842_700_792_9),
-            (2.0, 0.995_322_265_0),
-        ] {
-            assert!(
-                (erf(x) - e).abs() < 2e-7 && (erf(-x) + e).abs() < 2e-7,
-                "erf({x})"
-            );
-        }
     }
 
     #[test]

@@ -14,7 +14,7 @@ pub use material::{
     equivalent_alpha, roughness_gaussian, Bitangent, GlintConductor, LightSpread, Material,
     NdfLookup, ReflectedLobe, SmoothConductor, UvTransform,
 };
-pub use microfacet::{erf_inv, Distribution, Microfacet};
+pub use microfacet::{Distribution, Microfacet};
 pub use plastic::{Coating, Plastic};
 pub use sample::{
     BsdfSample, FilmProjection, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,

@@ -256,7 +256,7 @@ pub const GLINTS_MAX_KAPPA: f64 = 40.0;
 /// resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
 /// whose own pdf, re-evaluated at the renormalised direction, was 0.
 pub const GLINTS_MIN_KAPPA: f64 = 1.0;
-const _: () = assert!(GLINTS_MAX_KAPPA == crate::ndf::exact::MAX_KAPPA);
+const _: () = assert!(GLINTS_MAX_KAPPA == crate::ndf::MAX_KAPPA);
 
 /// Most footprint samples per query the reference method accepts.
 pub const GLINTS_MAX_REFERENCE_SAMPLES: u64 = 100_000_000;

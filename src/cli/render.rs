@@ -372,8 +372,8 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
              wu25: footprints spanning more than {} periods or {} texels of a wrap map, and \
              not uniform over its period, are narrowed)",
             crate::ndf::auto::MAX_FOOTPRINT_SIGMA,
-            crate::ndf::exact::MAX_PERIODS,
-            crate::ndf::exact::MAX_REGION_TEXELS
+            crate::ndf::MAX_PERIODS,
+            crate::ndf::MAX_REGION_TEXELS
         );
     }
     Ok(total)

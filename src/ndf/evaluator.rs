@@ -17,14 +17,20 @@ pub struct PndfQuery {
 
 /// A P-NDF method: `(c, Σ, σr, s) → D(s)`, per unit area of the disk.
 ///
-/// Implementations are immutable after construction and may be shared between threads; a
-/// query allocates nothing.
+/// Implementations may be shared between threads. A query's answer depends only on the
+/// query, never on which queries came before: structures a method builds lazily (index
+/// tiles, pyramid blocks) are built the same whoever asks first.
 pub trait PndfEvaluator: Send + Sync {
     /// Short method name as used on the command line (`exact`, `reference`, ...).
     fn name(&self) -> &'static str;
 
     /// `D(s)` for one query. Always finite and non-negative.
     fn eval(&self, query: &PndfQuery) -> f64;
+
+    /// Bytes of the structures this evaluator reads besides the map itself (indices,
+    /// pyramids, fits, elements), those it shares with other evaluators over the same map
+    /// included; of a lazily built structure, the part built so far.
+    fn memory_bytes(&self) -> usize;
 
     /// Queries this evaluator (and its clones) answered by a coarser method because they
     /// were beyond its work cap, since it was built; 0 for methods without a cap.

@@ -84,8 +84,8 @@ impl Footprint {
         let (a, b, c, d) = (cov.x_axis.x, cov.y_axis.x, cov.x_axis.y, cov.y_axis.y);
         let finite = [a, b, c, d].iter().all(|v| v.is_finite());
         let sym = (b - c).abs() <= 1e-12 * (a.abs() + d.abs()).max(f64::MIN_POSITIVE);
-        // The determinant must be a positive, finite f64 (an overflowing one compares false
-        // as NaN and used to pass; found by fuzz/pndf_query as a hang).
+        // The determinant must be a positive, finite f64 (an overflowing one is NaN, which
+        // every comparison would let through, and its region would never end).
         let det = a * d - b * c;
         if !finite || !sym || a <= 0.0 || d <= 0.0 || !(det > 0.0 && det.is_finite()) {
             return Err(FootprintError::NotPositiveDefinite);

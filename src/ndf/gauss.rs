@@ -687,10 +687,89 @@ mod simd {
     }
 }
 
+/// The inverse of [`erf`] on `(−1, 1)`, clamped to `[−6, 6]`: Giles' single-precision
+/// approximation refined by Newton steps on [`erf`] itself (so `erf(erf_inv(y)) ≈ y`).
+pub fn erf_inv(y: f64) -> f64 {
+    if y.is_nan() || y <= -1.0 {
+        return -6.0;
+    }
+    if y >= 1.0 {
+        return 6.0;
+    }
+    let w = -((1.0 - y) * (1.0 + y)).ln();
+    let mut x = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_36e-08;
+        for c in [
+            3.432_739_39e-07,
+            -3.523_387_7e-06,
+            -4.391_506_54e-06,
+            0.000_218_580_87,
+            -0.001_253_725_03,
+            -0.004_177_681_64,
+            0.246_640_727,
+            1.501_409_41,
+        ] {
+            p = c + p * w;
+        }
+        p * y
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_257;
+        for c in [
+            0.000_100_950_558,
+            0.001_349_343_22,
+            -0.003_673_428_44,
+            0.005_739_507_73,
+            -0.007_622_461_3,
+            0.009_438_870_47,
+            1.001_674_06,
+            2.832_976_82,
+        ] {
+            p = c + p * w;
+        }
+        p * y
+    };
+    for _ in 0..3 {
+        let d = std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp();
+        if d < 1e-300 {
+            break;
+        }
+        x -= (erf(x) - y) / d;
+    }
+    x.clamp(-6.0, 6.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ndf::rng::Pcg32;
+
+    #[test]
+    fn erf_inv_inverts_erf() {
+        for x in [-3.5, -2.0, -0.7, -1e-3, 0.0, 0.4, 1.3, 2.9] {
+            let back = erf_inv(erf(x));
+            assert!((back - x).abs() < 1e-6 * (1.0 + x.abs()), "{x}: {back}");
+        }
+        assert_eq!(erf_inv(1.0), 6.0);
+        assert_eq!(erf_inv(-1.0), -6.0);
+        assert_eq!(erf_inv(f64::NAN), -6.0);
+    }
+
+    #[test]
+    fn erf_matches_known_values() {
+        for (x, e) in [
+            (0.0, 0.0),
+            (0.5, 0.520_499_877_8),
+            (1.0, 0.842_700_792_9),
+            (2.0, 0.995_322_265_0),
+        ] {
+            assert!(
+                (erf(x) - e).abs() < 2e-7 && (erf(-x) + e).abs() < 2e-7,
+                "erf({x})"
+            );
+        }
+    }
 
     /// Owen's T by a 4000-node composite Gauss–Legendre rule (200 panels of 20), for checks.
     fn owens_t_quadrature(h: f64, a: f64) -> f64 {

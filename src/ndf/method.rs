@@ -2,7 +2,8 @@
 
 use super::evaluator::PndfEvaluator;
 use crate::ndf::auto::{AutoEvaluator, InvalidTolerance, DEFAULT_TOLERANCE};
-use crate::ndf::exact::{ExactEvaluator, PndfConfig};
+use crate::ndf::exact::ExactEvaluator;
+use crate::ndf::kernel::PndfConfig;
 use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 use crate::ndf::normal_map::NormalMap;
 use crate::ndf::prefiltered::PrefilteredEvaluator;
@@ -39,8 +40,9 @@ pub enum Method {
     /// method, for comparison).
     Wu25,
     /// Position × normal Gaussian lobes of a pyramid over the map, at the level matching
-    /// the footprint (footprints under 16 texels across: `exact` within the tolerance).
-    /// Accurate where the lobes are narrow against `σr`; not used by `auto` yet.
+    /// the footprint (footprints whose minor deviation is under 16 texels: `exact` within the
+    /// tolerance). Accurate where the lobes are narrow against `σr`; `auto` answers from it
+    /// with the prefilter on ([`MethodOptions::prefilter`]).
     Prefiltered,
 }
 
@@ -158,18 +160,10 @@ pub fn build(
         Method::Exact => Arc::new(ExactEvaluator::new(map, options.config).map_err(subdiv_error)?),
         Method::Yan14 => Arc::new(Yan14Evaluator::new(map, options.config).map_err(subdiv_error)?),
         Method::Smooth => Arc::new(SmoothEvaluator::new(map)),
-        Method::Auto => {
-            let exact = ExactEvaluator::new(map.clone(), options.config)
-                .map_err(subdiv_error)?
-                .within_tolerance(options.tolerance);
-            let tol = options.tolerance;
-            if options.prefilter {
-                let accurate = PrefilteredEvaluator::for_auto(map.clone(), exact, tol);
-                Arc::new(AutoEvaluator::new(map, accurate, tol).map_err(|e| e.to_string())?)
-            } else {
-                Arc::new(AutoEvaluator::new(map, exact, tol).map_err(|e| e.to_string())?)
-            }
-        }
+        Method::Auto => Arc::new(
+            AutoEvaluator::standard(map, options.config, options.tolerance, options.prefilter)
+                .map_err(|e| e.to_string())?,
+        ),
         Method::Prefiltered => {
             if !(options.tolerance > 0.0 && options.tolerance < 1.0) {
                 return Err(InvalidTolerance(options.tolerance).to_string());

@@ -13,6 +13,7 @@ pub mod evaluator;
 pub mod flatland;
 pub mod footprint;
 pub mod gauss;
+pub mod kernel;
 pub mod map;
 pub mod method;
 pub mod methods;
@@ -24,10 +25,11 @@ pub use methods::{auto, exact, lod, prefiltered, reference, smooth, wu25, yan14,
 
 pub use auto::AutoEvaluator;
 pub use evaluator::{PndfEvaluator, PndfQuery};
-pub use exact::{ExactEvaluator, OwensT, PndfConfig, TriangleEvaluator, TriangleMass};
+pub use exact::{ExactEvaluator, TriangleEvaluator};
 pub use flatland::Flatland;
 pub use footprint::{Footprint, FootprintError, PrincipalAxes};
 pub use hierarchy::Hierarchy;
+pub use kernel::{OwensT, PndfConfig, TriangleMass, MAX_KAPPA, MAX_PERIODS, MAX_REGION_TEXELS};
 pub use lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 pub use mesh::MeshView;
 pub use method::{Method, MethodOptions};

@@ -320,7 +320,7 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
             return None;
         }
         // Far outside the map: bring the point back first, so the texel indices below
-        // cannot overflow (found by fuzz/pndf_query; the field repeats or is constant there).
+        // cannot overflow (the field repeats or is constant there).
         let x = if x.abs().max_element() <= 1e9 {
             x
         } else {

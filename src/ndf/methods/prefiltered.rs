@@ -41,10 +41,10 @@
 //!   `κ σr` of `s` are skipped (`κ` from the tolerance, as `exact` within it).
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
-use crate::ndf::exact::{
-    tolerance_cutoff, uniform_exponent, ExactEvaluator, FootprintRegion, Periodisation,
-};
+use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::footprint::Footprint;
+use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
+use crate::ndf::kernel::region::{tolerance_cutoff, FootprintRegion};
 use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
@@ -151,7 +151,7 @@ impl PrefilteredEvaluator {
     /// fallback `exact` within the same tolerance (built with `config`).
     pub fn new(
         map: Arc<NormalMap>,
-        config: crate::ndf::exact::PndfConfig,
+        config: crate::ndf::PndfConfig,
         tolerance: f64,
     ) -> Result<Self, SubdivisionError> {
         let fallback = ExactEvaluator::new(map.clone(), config)?.within_tolerance(tolerance);
@@ -228,7 +228,7 @@ impl PrefilteredEvaluator {
         self.fallback.eval_many(footprint, sigma_r, points, out);
     }
 
-    /// The pyramids (for their memory).
+    /// The pyramids (their memory apart from the index's: [`PyramidSet::memory_bytes`]).
     pub fn pyramids(&self) -> &PyramidSet {
         &self.set
     }
@@ -324,32 +324,28 @@ impl PrefilteredEvaluator {
                 let cov = fp.cov();
                 let c = fp.center();
                 // The wrap map's periodic copies the region meets (one on a clamp map).
-                let (px, py) = self.fallback.copies(&region);
-                for qy in py {
-                    for qx in px.clone() {
-                        let shift = DVec2::new(qx as f64 * w as f64, qy as f64 * h as f64);
-                        let span = |axis: usize, n: usize| {
-                            let a = ((rlo[axis] - shift[axis] - elo[axis]) / hn).floor();
-                            let b = ((rhi[axis] - shift[axis] - elo[axis]) / hn).floor();
-                            let a = a.clamp(0.0, n as f64 - 1.0) as usize;
-                            let b = b.clamp(0.0, n as f64 - 1.0) as usize;
-                            a..=b
-                        };
-                        let local = c - shift;
-                        for j in span(1, ny) {
-                            for i in span(0, nx) {
-                                let (blo, bhi) = p.node_box(level, i, j);
-                                if !region.meets(blo + shift, bhi + shift) {
-                                    continue;
-                                }
-                                p.node_lobes(level, i, j, s_lo, s_hi, |node| {
-                                    let v = node_sum(&node, &meets, &wide, |l| {
-                                        footprint_lobe(l, local, cov, s, sr2)
-                                    });
-                                    sum.d += v.d;
-                                    sum.wide += v.wide;
-                                })?;
+                for shift in self.fallback.walk().copies(&region).shifts() {
+                    let span = |axis: usize, n: usize| {
+                        let a = ((rlo[axis] - shift[axis] - elo[axis]) / hn).floor();
+                        let b = ((rhi[axis] - shift[axis] - elo[axis]) / hn).floor();
+                        let a = a.clamp(0.0, n as f64 - 1.0) as usize;
+                        let b = b.clamp(0.0, n as f64 - 1.0) as usize;
+                        a..=b
+                    };
+                    let local = c - shift;
+                    for j in span(1, ny) {
+                        for i in span(0, nx) {
+                            let (blo, bhi) = p.node_box(level, i, j);
+                            if !region.meets(blo + shift, bhi + shift) {
+                                continue;
                             }
+                            p.node_lobes(level, i, j, s_lo, s_hi, |node| {
+                                let v = node_sum(&node, &meets, &wide, |l| {
+                                    footprint_lobe(l, local, cov, s, sr2)
+                                });
+                                sum.d += v.d;
+                                sum.wide += v.wide;
+                            })?;
                         }
                     }
                 }
@@ -447,6 +443,11 @@ fn footprint_lobe(lobe: &Lobe, c: DVec2, cov: DMat2, s: DVec2, sr2: f64) -> f64 
 impl PndfEvaluator for PrefilteredEvaluator {
     fn name(&self) -> &'static str {
         "prefiltered"
+    }
+
+    /// The pyramids' built parts and the triangle method's index.
+    fn memory_bytes(&self) -> usize {
+        self.set.memory_bytes() + self.fallback.memory_bytes()
     }
 
     fn capped_queries(&self) -> u64 {

@@ -125,7 +125,7 @@ impl ReferenceEvaluator {
 
     /// `D̂(s)` with its standard error for one query (parallel over chunks).
     pub fn estimate(&self, query: &PndfQuery) -> Estimate {
-        // A non-finite half vector sees no normal (found by fuzz/pndf_query: it gave NaN).
+        // A non-finite half vector sees no normal (0, not NaN).
         if !query.s.is_finite() {
             return Estimate {
                 value: 0.0,
@@ -257,6 +257,11 @@ impl ReferenceEvaluator {
 impl PndfEvaluator for ReferenceEvaluator {
     fn name(&self) -> &'static str {
         "reference"
+    }
+
+    /// Nothing: the reference reads the map's interpolant directly.
+    fn memory_bytes(&self) -> usize {
+        0
     }
 
     fn eval(&self, query: &PndfQuery) -> f64 {

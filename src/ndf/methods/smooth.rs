@@ -94,15 +94,6 @@ impl SmoothEvaluator {
         }
     }
 
-    /// Bytes held by the pyramid (shared with every smooth evaluator over the same map).
-    pub fn memory_bytes(&self) -> usize {
-        self.pyramid
-            .stored
-            .iter()
-            .map(|l| l.len() * std::mem::size_of::<[f32; 6]>())
-            .sum()
-    }
-
     /// The moment texel `(i, j)` (wrapped or clamped) of `level`.
     #[inline]
     fn fetch(&self, level: usize, i: i64, j: i64) -> [f32; 6] {
@@ -250,6 +241,15 @@ impl SmoothEvaluator {
 impl PndfEvaluator for SmoothEvaluator {
     fn name(&self) -> &'static str {
         "smooth"
+    }
+
+    /// Bytes held by the pyramid (shared with every smooth evaluator over the same map).
+    fn memory_bytes(&self) -> usize {
+        self.pyramid
+            .stored
+            .iter()
+            .map(|l| l.len() * std::mem::size_of::<[f32; 6]>())
+            .sum()
     }
 
     fn eval(&self, q: &PndfQuery) -> f64 {

@@ -44,11 +44,12 @@
 //! block: the exact manifold, bit for bit. Blocks holding ⊥ or clamp's ring are never taken.
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
-use crate::ndf::exact::{
-    triangle_integral, ExactEvaluator, FootprintRegion, Gaussian2, OwensT, PndfConfig,
-};
+use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::hierarchy::{Hierarchy, NodeAction, NodeRef};
-use crate::ndf::lod::{build_fits, InvalidThreshold, NodeFit};
+use crate::ndf::kernel::region::FootprintRegion;
+use crate::ndf::kernel::triangle::{triangle_integral, Gaussian2};
+use crate::ndf::kernel::{OwensT, PndfConfig};
+use crate::ndf::map::fits::{build_fits, fits_memory_bytes, InvalidThreshold, NodeFit};
 use crate::ndf::mesh::{CellVertices, SubdivisionError};
 use crate::ndf::normal_map::NormalMap;
 use crate::ndf::smooth::SmoothEvaluator;
@@ -140,16 +141,6 @@ impl Wu25Evaluator {
         self.lod_threshold
     }
 
-    /// Heap bytes of the pyramid, the cluster fits and the fallback's moments.
-    pub fn memory_bytes(&self) -> usize {
-        let fits: usize = self
-            .fits
-            .iter()
-            .map(|l| l.len() * std::mem::size_of::<NodeFit>())
-            .sum();
-        self.tree.memory_bytes() + fits + self.fallback.memory_bytes()
-    }
-
     /// The manifold density `D₀(m)` (no roughness) for `footprint`, per unit disk area.
     pub fn density(&self, footprint: &crate::ndf::Footprint, m: DVec2) -> f64 {
         self.density_work(footprint, m).0
@@ -170,10 +161,6 @@ impl Wu25Evaluator {
         // ρ̄ < θ·σu·σv takes a cluster, σ clamped to [1, 128] texels per axis as in the paper.
         let clamp_sigma = |v: f64| v.sqrt().clamp(1.0, 128.0);
         let limit = self.lod_threshold * clamp_sigma(cov.x_axis.x) * clamp_sigma(cov.y_axis.y);
-        let (w, h) = (
-            self.exact.mesh().map().width() as f64,
-            self.exact.mesh().map().height() as f64,
-        );
         let mut cv = CellVertices::default();
         let g = Gaussian2::new(cov);
         let sum = Cell::new(0.0);
@@ -204,29 +191,26 @@ impl Wu25Evaluator {
             work.set(wk);
             NodeAction::Taken
         };
-        let (px, py) = self.exact.copies(&region);
-        for qy in py {
-            for qx in px.clone() {
-                let shift = DVec2::new(qx as f64 * w, qy as f64 * h);
-                self.tree
-                    .visit_nodes(shift, &region, m, m, &cluster, |ci, cj| {
-                        self.exact.for_each_triangle(
-                            &mut cv,
-                            ci,
-                            cj,
-                            shift,
-                            Some(&region),
-                            Some((m, m)),
-                            true,
-                            |y, n| {
-                                sum.set(sum.get() + triangle_density(y, n, m, c, p));
-                                let mut wk = work.get();
-                                wk.triangles += 1;
-                                work.set(wk);
-                            },
-                        );
-                    });
-            }
+        let walk = self.exact.walk();
+        for shift in walk.copies(&region).shifts() {
+            self.tree
+                .visit_nodes(shift, &region, m, m, &cluster, |ci, cj| {
+                    walk.for_each_triangle(
+                        &mut cv,
+                        ci,
+                        cj,
+                        shift,
+                        Some(&region),
+                        Some((m, m)),
+                        true,
+                        |y, n| {
+                            sum.set(sum.get() + triangle_density(y, n, m, c, p));
+                            let mut wk = work.get();
+                            wk.triangles += 1;
+                            work.set(wk);
+                        },
+                    );
+                });
         }
         let d = sum.get() * norm + clustered.get();
         (if d.is_finite() { d } else { 0.0 }, work.get())
@@ -302,6 +286,14 @@ fn triangle_density(y: [DVec2; 3], n: [DVec2; 3], m: DVec2, c: DVec2, p: DMat2) 
 impl PndfEvaluator for Wu25Evaluator {
     fn name(&self) -> &'static str {
         "wu25"
+    }
+
+    /// The pyramid, the cluster fits, the fallback's moments and the exact walk's index.
+    fn memory_bytes(&self) -> usize {
+        self.tree.memory_bytes()
+            + fits_memory_bytes(&self.fits)
+            + self.fallback.memory_bytes()
+            + self.exact.memory_bytes()
     }
 
     fn capped_queries(&self) -> u64 {

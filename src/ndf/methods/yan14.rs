@@ -19,7 +19,9 @@
 //! so the mass error is at most `2 · max|Φ̃ − Φ| · (Φ(xb) − Φ(xa)) ≤ 8.2e-3` (measured on random
 //! triangles with vertices in `[−2.5, 2.5]²`: mean 1.5e-3, worst 4.5e-3, see the tests).
 
-use crate::ndf::exact::{TriangleEvaluator, TriangleMass};
+use crate::ndf::exact::TriangleEvaluator;
+use crate::ndf::gauss::std_normal_cdf;
+use crate::ndf::kernel::TriangleMass;
 use glam::DVec2;
 use std::f64::consts::{FRAC_1_SQRT_2, SQRT_2};
 
@@ -117,12 +119,6 @@ fn cdf_piece(mid: f64) -> [f64; 3] {
 #[inline]
 fn std_normal_pdf(x: f64) -> f64 {
     (-0.5 * x * x).exp() * 0.398_942_280_401_432_7
-}
-
-/// Exact `Φ(x)` (libm).
-#[inline]
-fn std_normal_cdf(x: f64) -> f64 {
-    0.5 * libm::erfc(-x * FRAC_1_SQRT_2)
 }
 
 /// `∫_{x0}^{x1} φ(x) Φ̃(α + βx) dx` for `x0 ≤ x1`.

@@ -250,13 +250,6 @@ impl Yan16Evaluator {
         })
     }
 
-    /// Heap bytes of the elements, the tile boxes and the fallback's pyramid.
-    pub fn memory_bytes(&self) -> usize {
-        self.elements.len() * std::mem::size_of::<Element>()
-            + self.tile_bounds.len() * std::mem::size_of::<[f32; 4]>()
-            + self.fallback.memory_bytes()
-    }
-
     /// Wall-clock seconds the construction took.
     pub fn build_seconds(&self) -> f64 {
         self.build_seconds
@@ -315,6 +308,13 @@ impl Yan16Evaluator {
 impl PndfEvaluator for Yan16Evaluator {
     fn name(&self) -> &'static str {
         "yan16"
+    }
+
+    /// Heap bytes of the elements, the tile boxes and the fallback's pyramid.
+    fn memory_bytes(&self) -> usize {
+        self.elements.len() * std::mem::size_of::<Element>()
+            + self.tile_bounds.len() * std::mem::size_of::<[f32; 4]>()
+            + self.fallback.memory_bytes()
     }
 
     fn capped_queries(&self) -> u64 {
