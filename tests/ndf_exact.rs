@@ -1,5 +1,5 @@
 //! The exact P-NDF against the reference estimator, normalisation, pruning bounds and the
-//! stability cases of DESIGN.md §4.
+//! stability cases of docs/design.md §7.
 
 use glam::{DMat2, DVec2};
 use glints::ndf::gauss::std_normal_sf;

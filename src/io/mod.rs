@@ -3,7 +3,7 @@
 //! - [`oiio`]: the safe wrapper over the OpenImageIO shim (`oiio_shim.cpp`): read any image
 //!   OIIO reads as float pixels, write images (TIFF and friends).
 //! - [`environment_map`]: lat-long environment images as linear RGB.
-//! - [`normal_map`]: normal and height maps from image files, decoded as DESIGN.md §2 states.
+//! - [`normal_map`]: normal and height maps from image files, decoded as docs/design.md §2.2 states.
 //! - [`output`]: linear EXR (whole, or a data window inside a display window), sRGB PNG and
 //!   false-colour PNG output.
 //! - [`exr_window`]: an RGB EXR read with its data and display windows.

@@ -1,4 +1,4 @@
-//! Normal maps and height maps from image files (DESIGN.md §2).
+//! Normal maps and height maps from image files (docs/design.md §2.1, §2.2).
 //!
 //! Texel `(i, j)` is pixel column `i`, row `j` counted from the top of the file as stored.
 //! The tangent frame is the OpenGL convention: `+x` along increasing columns, `+y` up the

@@ -1,4 +1,4 @@
-//! The one interface every P-NDF method answers (DESIGN.md §5).
+//! The one interface every P-NDF method answers (docs/design.md §6.1).
 
 use super::footprint::Footprint;
 use glam::DVec2;

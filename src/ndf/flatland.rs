@@ -1,4 +1,4 @@
-//! Flatland: the 1-D P-NDF (DESIGN.md §3), `D(s) = ∫ N(x; c, σp²) N(n(x) − s; 0, σr²) dx` with
+//! Flatland: the 1-D P-NDF (docs/design.md §3.4), `D(s) = ∫ N(x; c, σp²) N(n(x) − s; 0, σr²) dx` with
 //! `n(x)` piecewise linear through nodes `(x_i, n_i)` and constant beyond the end nodes.
 //!
 //! On a linear piece `n = n_i + g (x − x_i)` the integrand is one Gaussian in `x`: its total

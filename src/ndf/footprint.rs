@@ -1,4 +1,4 @@
-//! The pixel footprint `G_p(x) = N(x; c, Σ)` in texel space (DESIGN.md §2).
+//! The pixel footprint `G_p(x) = N(x; c, Σ)` in texel space (docs/design.md §2.4).
 
 use glam::{DMat2, DVec2};
 use std::fmt;

@@ -1,5 +1,5 @@
 //! Gaussian special functions: `erf`/`erfc`, the standard normal CDF, Owen's T function and
-//! the standard bivariate normal mass of a triangle (DESIGN.md §3).
+//! the standard bivariate normal mass of a triangle (docs/design.md §3.2).
 
 use glam::DVec2;
 use std::f64::consts::{FRAC_1_SQRT_2, TAU};
@@ -240,7 +240,7 @@ const EDGE_NEGLIGIBLE_DISTANCE: f64 = 8.6;
 
 /// Standard bivariate normal mass `P[Z ∈ triangle(p0, p1, p2)]`, `Z ~ N(0, I)`.
 ///
-/// Edge decomposition (DESIGN.md §3): with the triangle oriented counter-clockwise,
+/// Edge decomposition (docs/design.md §3.2): with the triangle oriented counter-clockwise,
 /// `P = [0 ∈ T] − Σ_edges sign(O,P,Q) · F(P,Q)`, where `F(P,Q) = T(h, a_Q/h) − T(h, a_P/h)` is
 /// the mass of the wedge `(O,P,Q)` beyond the edge line (at distance `h`); the angular parts
 /// `Δφ/2π` of the brief's formula sum to the winding number `[0 ∈ T]` exactly, which avoids

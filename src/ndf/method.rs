@@ -16,7 +16,7 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
 
-/// A P-NDF method (DESIGN.md §5).
+/// A P-NDF method (docs/design.md §6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Method {
     /// Monte Carlo over the footprint: the ground truth, slow.
@@ -228,7 +228,7 @@ mod tests {
                 assert_eq!(got, 0.0);
                 continue;
             }
-            // yan14's approximate erf is good to about 1e-2 (DESIGN.md §5: the baseline).
+            // yan14's approximate erf is good to about 1e-2 (docs/design.md §6.4: the baseline).
             // yan16's ±3σ footprint box drops up to 1 − erf(3/√2)² = 0.54 % of the mass.
             // prefiltered answers this small footprint by exact within its tolerance, whose
             // κ = 3.48 region drops up to 4 Q(3.48) = 1e-3 of the mass.

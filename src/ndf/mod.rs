@@ -1,4 +1,4 @@
-//! The P-NDF: pure math, no I/O, no FFI (DESIGN.md §2–§5).
+//! The P-NDF: pure math, no I/O, no FFI (docs/design.md §2–§7).
 //!
 //! `D(s) = ∫ G_p(x) G_r(n(x) − s) dx`, the distribution of normals one pixel footprint sees
 //! on a normal-mapped surface, convolved with intrinsic roughness.

@@ -77,7 +77,7 @@ pub fn planes(rgb: &[f32]) -> [Vec<f32>; 3] {
 }
 
 /// The exact decode of a raw normal in f64: `(nx, ny) / |n|`, or ⊥ when `nz ≤ 0` (or not
-/// finite, or tiny), as DESIGN.md §2 states.
+/// finite, or tiny), as docs/design.md §2.2 states.
 pub fn expected_st(n: [f64; 3]) -> Option<[f64; 2]> {
     let [x, y, z] = n;
     if !(x.is_finite() && y.is_finite() && z.is_finite()) {

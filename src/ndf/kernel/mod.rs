@@ -1,4 +1,4 @@
-//! The P-NDF kernel every triangle method shares (docs/design.md §3): the closed-form
+//! The P-NDF kernel every triangle method shares (docs/design.md §3, §4): the closed-form
 //! integral of one triangle ([`triangle`]), the footprint's truncation region ([`region`]),
 //! footprints over a wrap map's periods and the work caps ([`periodisation`]), and the walk
 //! over the interpolant's triangles that a query reaches ([`traversal`]).

@@ -1,4 +1,4 @@
-//! Footprints over a wrap map's periods (docs/design.md §3): a footprint repeats with the
+//! Footprints over a wrap map's periods (docs/design.md §4.3, §4.5): a footprint repeats with the
 //! map, and where its periodised density is uniform over a period, or along one axis, one
 //! period is integrated instead of every copy ([`Periodisation`], the one uniformity test);
 //! and the work caps that keep every query's region bounded ([`bounded_footprint`]).

@@ -1,5 +1,5 @@
 //! The footprint's truncation region: where a query's footprint Gaussian is integrated
-//! (its mass outside is dropped, a bounded error: docs/design.md §3), and the cut-offs `κ`
+//! (its mass outside is dropped, a bounded error: docs/design.md §4.1), and the cut-offs `κ`
 //! that size it.
 
 use crate::ndf::footprint::Footprint;

@@ -1,4 +1,4 @@
-//! The walk over the interpolant's triangles that a query reaches (docs/design.md §3): the
+//! The walk over the interpolant's triangles that a query reaches (docs/design.md §4.4): the
 //! periodic copies of a wrap map the footprint region meets, the cells the position–normal
 //! index finds for a normal box, and per cell the (sub-)triangles that pass the region and
 //! normal-box tests. Every triangle method visits triangles through [`TriangleWalk`].

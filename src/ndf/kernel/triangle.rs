@@ -1,4 +1,4 @@
-//! One triangle's share of the P-NDF in closed form (docs/design.md §3): on a triangle the
+//! One triangle's share of the P-NDF in closed form (docs/design.md §3.1–§3.3): on a triangle the
 //! interpolant is affine, `n(y) = J y + b`, so the footprint Gaussian times the roughness
 //! Gaussian is one Gaussian in `y`, and its integral over the triangle is a constant times
 //! the standard bivariate normal mass of the whitened triangle ([`TriangleMass`]: Owen's T

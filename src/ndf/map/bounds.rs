@@ -1,4 +1,4 @@
-//! Min–max bounds of a map's texel normals over any box of texels (docs/design.md §4): a
+//! Min–max bounds of a map's texel normals over any box of texels (docs/design.md §5.5): a
 //! pyramid whose finest stored level has nodes of 16 texels per side, read by `auto` to bound
 //! the normals a footprint can see.
 

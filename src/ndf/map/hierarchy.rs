@@ -1,4 +1,4 @@
-//! Min–max quadtree over mesh cells (DESIGN.md §3, pruning): bounds only, no vertex values.
+//! Min–max quadtree over mesh cells (docs/design.md §5.4; the dropped mass: §4.1): bounds only, no vertex values.
 //!
 //! Leaves are tiles of `LEAF × LEAF` cells; every node stores the min/max of `s` and `t` over
 //! the valid vertices of its cells (f32, rounded outwards by 1e-6), empty when all are ⊥.

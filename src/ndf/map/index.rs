@@ -1,7 +1,7 @@
 //! The position–normal index: which mesh cells can hold a triangle whose normals come near a
 //! point `s`, inside a footprint, without walking the footprint's cells.
 //!
-//! **Layout.** The cells (DESIGN.md §2; wrap: `W × H` from cell 0, clamp: `(W + 3) × (H + 3)`
+//! **Layout.** The cells (docs/design.md §2.3, §4.2; wrap: `W × H` from cell 0, clamp: `(W + 3) × (H + 3)`
 //! from cell −2, the outer ring stretched) are grouped in tiles of [`TILE`]` × `[`TILE`]. A
 //! tile stores the normal box of its cells' valid vertices and, for every cell with a valid
 //! vertex, that cell's own box, quantised to 8 bits per bound relative to the tile's box
@@ -190,7 +190,7 @@ impl Tile {
     }
 }
 
-/// The mesh's cells as the pruning structures address them (DESIGN.md §2): a wrap map's
+/// The mesh's cells as the pruning structures address them (docs/design.md §2.3, §4.2): a wrap map's
 /// `W × H` from cell 0; a clamp map's `(W + 3) × (H + 3)` from cell −2, its outer ring
 /// stretched to ±∞.
 #[derive(Clone, Copy, Debug)]

@@ -1,4 +1,4 @@
-//! The piecewise-linear normal field `n(x)` of DESIGN.md §2, computed on demand from texels.
+//! The piecewise-linear normal field `n(x)` of docs/design.md §2.3, computed on demand from texels.
 //!
 //! Cells: cell `(ci, cj)` (any integers; lookups go through the map's addressing) spans
 //! `[ci + 0.5, ci + 1.5] × [cj + 0.5, cj + 1.5]` texels, between four texel centres. It holds
@@ -131,7 +131,7 @@ impl std::fmt::Display for SubdivisionError {
 
 impl std::error::Error for SubdivisionError {}
 
-/// A view of a normal map as the triangle mesh of DESIGN.md §2, with vertex values computed
+/// A view of a normal map as the triangle mesh of docs/design.md §2.3, with vertex values computed
 /// on demand (no stored mesh). `M` is `&NormalMap`, `Arc<NormalMap>` or anything that derefs
 /// to a map.
 #[derive(Clone, Debug)]

@@ -1,4 +1,4 @@
-//! A tangent-space normal map in texel space (DESIGN.md §2).
+//! A tangent-space normal map in texel space (docs/design.md §2.1, §5.1).
 //!
 //! Texel `(i, j)` is column `i`, row `j`, rows counted from the top of the image as stored;
 //! its value sits at the texel centre `(i + 0.5, j + 0.5)`. A texel holds either a valid
@@ -65,7 +65,7 @@ impl fmt::Display for NormalMapError {
 
 impl std::error::Error for NormalMapError {}
 
-/// Decodes one tangent-space normal as DESIGN.md §2 states: normalised, ⊥ when any component
+/// Decodes one tangent-space normal as docs/design.md §2.2 states: normalised, ⊥ when any component
 /// is not finite, `|n| < 1e-6`, or `nz ≤ 0`.
 pub fn decode_normal(n: [f32; 3]) -> Texel {
     let [x, y, z] = n.map(f64::from);

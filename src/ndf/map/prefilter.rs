@@ -2,7 +2,7 @@
 //! mesh cells, into Gaussian lobes in position × normal, so a footprint of many texels sums a
 //! bounded number of lobes at the level matching its size instead of its triangles.
 //!
-//! **Lobes.** Each valid triangle (DESIGN.md §2) is an affine map from a triangle in texel
+//! **Lobes.** Each valid triangle (docs/design.md §2.3) is an affine map from a triangle in texel
 //! space to normals, so its joint `(x, n)` distribution (uniform over the triangle) has the
 //! closed-form moments `E[z] = Σzᵢ/3`, `E[zzᵀ] = (Σ zᵢzᵢᵀ + S Sᵀ)/12` with `S = Σzᵢ`. A
 //! triangle's *class* is the smallest `j ≥ 0` with its normal box at most `w·2^j` wide, and

@@ -1,5 +1,5 @@
 //! The `auto` method: per query, the cheapest method whose error bound is under a tolerance
-//! ("model no more than the scene needs", DESIGN.md §5).
+//! ("model no more than the scene needs", docs/design.md §6.10).
 //!
 //! **Error metric.** For a footprint and roughness, the error of a method is
 //! `max_s |D_method(s) − D(s)| / max_s D(s)`: the worst absolute deviation over all half

@@ -1,4 +1,4 @@
-//! The exact P-NDF (`exact`, docs/design.md §3): every triangle of the interpolant the
+//! The exact P-NDF (`exact`, docs/design.md §3, §6.3): every triangle of the interpolant the
 //! footprint region and the roughness box reach, integrated in closed form (the Gaussian
 //! product times the bivariate normal mass of the whitened triangle, Owen's T), found through
 //! the position–normal index. The pieces are the kernel's ([`crate::ndf::kernel`]); this file
@@ -30,7 +30,7 @@ use std::sync::Arc;
 pub const GROUP_MAX: usize = 8;
 
 /// A P-NDF evaluator that integrates the footprint × roughness Gaussian over the
-/// interpolant's triangles in closed form, with min–max pruning (DESIGN.md §3); `K` computes
+/// interpolant's triangles in closed form, with min–max pruning (docs/design.md §3, §4.4); `K` computes
 /// each triangle's Gaussian mass.
 #[derive(Debug)]
 pub struct TriangleEvaluator<K: TriangleMass> {

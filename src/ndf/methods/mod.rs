@@ -1,4 +1,4 @@
-//! The P-NDF methods (DESIGN.md §5), one file each, all behind
+//! The P-NDF methods (docs/design.md §6), one file each, all behind
 //! [`crate::ndf::PndfEvaluator`].
 
 pub mod auto;

@@ -1,4 +1,4 @@
-//! The reference estimator (DESIGN.md §2): `D̂(s) = (1/N) Σ G_r(n(x_i) − s)`, `x_i ~ G_p`,
+//! The reference estimator (docs/design.md §2.7): `D̂(s) = (1/N) Σ G_r(n(x_i) − s)`, `x_i ~ G_p`,
 //! ⊥ samples contributing 0. Unbiased, seedable, slow: the ground truth for the tests.
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
