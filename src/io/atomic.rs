@@ -213,8 +213,9 @@ mod signal {
     }
 }
 
-/// Writes `text` to `path` atomically (see [`TempTarget`]); the directory must exist.
-pub(crate) fn write_text(path: &Path, text: &str) -> Result<(), IoError> {
+/// Writes `text` to `path` atomically, as the image writers do: a temporary file next to
+/// `path`, synced, then renamed over it (removed on error). The directory must exist.
+pub fn write_text(path: &Path, text: &str) -> Result<(), IoError> {
     let mut target = TempTarget::new(path)?;
     let mut file = target.create()?;
     file.write_all(text.as_bytes())

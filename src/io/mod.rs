@@ -22,8 +22,7 @@ pub mod oiio;
 pub mod output;
 pub mod tonemap;
 
-pub(crate) use atomic::write_text;
-pub use atomic::{check_writable, remove_temporaries_on_signal, same_file};
+pub use atomic::{check_writable, remove_temporaries_on_signal, same_file, write_text};
 pub use environment_map::load_environment_map;
 pub use error::IoError;
 pub use exr_window::{read_exr_rgb_window, WindowedRgb};
