@@ -10,15 +10,13 @@
 //! - [`scene`]: camera, meshes, scene files, the built-in demo.
 //! - [`import`]: Mitsuba 2/3 XML scenes, and loading either scene format by extension.
 //! - [`render`]: the renderer (pixels, tiles, film around an integrator).
-//! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
-//!   `glints bench` and `glints chart`.
-//! - [`cli`]: the `glints` subcommands (`render`, `stitch`, `gen-normalmap`, `ndf`, `bench`,
-//!   `chart`).
+//!
+//! The `glints` command line and its benchmarks are not part of the library: they live with
+//! the binary, in `src/bin/glints/` (`cli/` one module per subcommand, `bench/` the
+//! measurements behind `glints bench`, `glints chart` and `glints flicker`).
 
-pub mod bench;
 pub mod bsdf;
 pub mod capi;
-pub mod cli;
 pub mod import;
 pub mod integrators;
 pub mod io;

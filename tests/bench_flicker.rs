@@ -4,7 +4,12 @@
 //! written without temporaries left, brute force at few rays flickering more than exact),
 //! its bad arguments, and the committed `scenes/seed-plate-moving.toml`.
 
-use glints::bench::flicker::flicker_stats;
+/// The binary's benchmark modules, compiled in: they are not part of the library.
+#[allow(dead_code)]
+#[path = "../src/bin/glints/bench/mod.rs"]
+mod bench;
+
+use bench::flicker::flicker_stats;
 use glints::scene::file;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,7 +3,12 @@
 //! library and through the built binary; the glint-pixel mask; bad arguments; and the
 //! committed `scenes/seed-plate.toml`.
 
-use glints::bench::scene::{run_scene_bench, FilmSize};
+/// The binary's benchmark modules, compiled in: they are not part of the library.
+#[allow(dead_code)]
+#[path = "../src/bin/glints/bench/mod.rs"]
+mod bench;
+
+use bench::scene::{run_scene_bench, FilmSize};
 use glints::bsdf::Material;
 use glints::ndf::Method;
 use glints::render::integrator::{primary_materials, render, Mode, RenderSettings};
@@ -313,7 +318,7 @@ fn cli_benches_the_built_in_demo() {
 
 #[test]
 fn charts_never_replace_a_non_regular_file_or_leave_a_temporary() {
-    use glints::bench::chart::{log_log_chart, Curve};
+    use crate::bench::chart::{log_log_chart, Curve};
     let dir = tempfile::tempdir().unwrap();
     let curves = [Curve {
         label: "a".into(),

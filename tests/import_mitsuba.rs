@@ -3,6 +3,15 @@
 //! comparison scenes against their closed form and Mitsuba 3's recorded means and block
 //! means (scripts/mitsuba_agreement.py), and the errors.
 
+/// `glints render`'s entry point, compiled in from the binary: the CLI is not part of the
+/// library.
+#[allow(dead_code)]
+#[path = "../src/bin/glints/cli"]
+mod cli {
+    pub mod farm;
+    pub mod render;
+}
+
 use glam::{DMat2, DVec2, DVec3, Vec3};
 use glints::bsdf::{
     Bitangent, Coating, ComplexIor, Distribution, Material, Metal, SmoothConductor, UvTransform,
@@ -577,14 +586,14 @@ fn cli_renders_xml_with_defines() {
     let dir = tempfile::tempdir().unwrap();
     let xml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba/diffuse-constant.xml");
     let out = dir.path().join("x.exr");
-    let args = glints::cli::render::RenderArgs {
+    let args = cli::render::RenderArgs {
         scene: Some(xml),
         output: out.clone(),
         quiet: true,
         defines: vec!["width=16".into(), "height=8".into(), "spp=2".into()],
         ..Default::default()
     };
-    glints::cli::render::run_render(&args).unwrap();
+    cli::render::run_render(&args).unwrap();
     let img = glints::io::read_image(&out).unwrap();
     assert_eq!((img.width, img.height), (16, 8));
     let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/example.toml");

@@ -2,7 +2,16 @@
 //! OBJ mesh written here: both load, render tiny through the CLI entry point, and give a
 //! lit image with glints (P-NDF queries made, non-black pixels) and both output files.
 
-use glints::cli::render::{run_render, RenderArgs};
+/// `glints render`'s entry point, compiled in from the binary: the CLI is not part of the
+/// library.
+#[allow(dead_code)]
+#[path = "../src/bin/glints/cli"]
+mod cli {
+    pub mod farm;
+    pub mod render;
+}
+
+use cli::render::{run_render, RenderArgs};
 use std::path::{Path, PathBuf};
 
 fn args(scene: PathBuf, output: PathBuf) -> RenderArgs {

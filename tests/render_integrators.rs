@@ -4,8 +4,17 @@
 
 mod render_support;
 
+/// `glints render`'s entry point, compiled in from the binary: the CLI is not part of the
+/// library.
+#[allow(dead_code)]
+#[path = "../src/bin/glints/cli"]
+mod cli {
+    pub mod farm;
+    pub mod render;
+}
+
+use cli::render::{run_render, RenderArgs};
 use glam::DVec3;
-use glints::cli::render::{run_render, RenderArgs};
 use glints::integrators::path;
 use glints::integrators::{Counters, LookupKind, Strategy};
 use glints::ndf::rng::Pcg32;

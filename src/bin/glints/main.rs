@@ -1,13 +1,24 @@
 //! The `glints` command line: renders scenes, evaluates P-NDFs, benchmarks methods.
+//!
+//! - [`cli`]: the subcommands, one module each; this file parses and dispatches.
+//! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
+//!   `glints bench`, `glints chart` and `glints flicker`.
+//!
+//! Both live with the binary, not in the library: `libglints` carries neither them nor
+//! clap or plotters. The tests that call them directly compile the modules in with
+//! `#[path]`.
+
+mod bench;
+mod cli;
 
 use clap::{Parser, Subcommand};
-use glints::cli::bench::{run_bench, BenchArgs};
-use glints::cli::chart::{run_chart, ChartArgs};
-use glints::cli::flicker::{run_flicker_command, FlickerArgs};
-use glints::cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
-use glints::cli::ndf::NdfArgs;
-use glints::cli::render::{run_render, RenderArgs};
-use glints::cli::stitch::{run_stitch, StitchArgs};
+use cli::bench::{run_bench, BenchArgs};
+use cli::chart::{run_chart, ChartArgs};
+use cli::flicker::{run_flicker_command, FlickerArgs};
+use cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
+use cli::ndf::NdfArgs;
+use cli::render::{run_render, RenderArgs};
+use cli::stitch::{run_stitch, StitchArgs};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -66,7 +77,7 @@ fn main() -> ExitCode {
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),
         Some(Command::Stitch(args)) => run_stitch(&args),
         Some(Command::GenNormalmap(args)) => run_gen_normalmap(&args),
-        Some(Command::Ndf(args)) => glints::cli::ndf::run(&args),
+        Some(Command::Ndf(args)) => cli::ndf::run(&args),
         Some(Command::Bench(args)) => run_bench(&args),
         Some(Command::Chart(args)) => run_chart(&args),
         Some(Command::Flicker(args)) => run_flicker_command(&args),

@@ -5,8 +5,8 @@ use super::farm::parse_crop;
 use crate::bench::chart::{lin_log_chart, Curve};
 use crate::bench::flicker::{flicker_table, run_flicker, write_report_csv, FlickerConfig};
 use crate::bench::scene::FilmSize;
-use crate::ndf::Method;
-use crate::render::PixelWindow;
+use glints::ndf::Method;
+use glints::render::PixelWindow;
 use std::path::PathBuf;
 
 /// `glints flicker SCENE ...`
@@ -56,7 +56,7 @@ pub struct FlickerArgs {
 pub fn run_flicker_command(args: &FlickerArgs) -> Result<(), String> {
     // Before any work: the outputs must be writable.
     for p in [&args.csv, &args.chart].into_iter().flatten() {
-        crate::io::check_writable(p).map_err(|e| e.to_string())?;
+        glints::io::check_writable(p).map_err(|e| e.to_string())?;
     }
     let config = FlickerConfig {
         scene: args.scene.clone(),

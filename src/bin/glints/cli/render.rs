@@ -2,18 +2,18 @@
 //! film, a crop or a tile; one frame or a sequence) and writes the EXR and PNG.
 
 use super::farm::{check_crop, frame_path, parse_crop, parse_frames, tile_band, FrameRange};
-use crate::import::{load_any, LoadOptions};
-use crate::integrators::estimator::describe_lights;
-use crate::io::tonemap::{preview, MAX_EXPOSURE_EV};
-use crate::io::{
+use clap::Args;
+use glints::import::{load_any, LoadOptions};
+use glints::integrators::estimator::describe_lights;
+use glints::io::tonemap::{preview, MAX_EXPOSURE_EV};
+use glints::io::{
     check_writable, same_file, stage_exr_rgb_window, stage_png_srgb, ExrWindow, Tonemap,
 };
-use crate::ndf::Method;
-use crate::render::{render_window, Film, Mode, PixelWindow, RenderSettings, RenderSummary};
-use crate::scene::animation::Animation;
-use crate::scene::{demo, Integrator, RenderScene, SceneDesc};
-use crate::trace::Device;
-use clap::Args;
+use glints::ndf::Method;
+use glints::render::{render_window, Film, Mode, PixelWindow, RenderSettings, RenderSummary};
+use glints::scene::animation::Animation;
+use glints::scene::{demo, Integrator, RenderScene, SceneDesc};
+use glints::trace::Device;
 use std::path::{Path, PathBuf};
 
 /// `glints render [SCENE] ...`
@@ -220,7 +220,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
                 "--index-memory must be a finite number of MB ≥ 0, got {mb}"
             ));
         }
-        crate::ndf::map::index::set_index_memory_budget((mb * 1e6).min(usize::MAX as f64) as usize);
+        glints::ndf::map::index::set_index_memory_budget((mb * 1e6).min(usize::MAX as f64) as usize);
     }
     let start = std::time::Instant::now();
     let (mut desc, animation): (SceneDesc, Option<Animation>) = match &args.scene {
@@ -289,7 +289,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     } else {
         desc.film.spp
     });
-    crate::scene::check_film(width, height, spp)?;
+    glints::scene::check_film(width, height, spp)?;
     let window = match (args.crop, args.tiles, args.tile_index) {
         (Some(crop), _, _) => {
             check_crop(crop, width, height)?;
@@ -371,9 +371,9 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
              coarser (auto: footprints wider than {} texels use smooth; exact, yan14, lod, \
              wu25: footprints spanning more than {} periods or {} texels of a wrap map, and \
              not uniform over its period, are narrowed)",
-            crate::ndf::auto::MAX_FOOTPRINT_SIGMA,
-            crate::ndf::exact::MAX_PERIODS,
-            crate::ndf::exact::MAX_REGION_TEXELS
+            glints::ndf::auto::MAX_FOOTPRINT_SIGMA,
+            glints::ndf::exact::MAX_PERIODS,
+            glints::ndf::exact::MAX_REGION_TEXELS
         );
     }
     Ok(total)

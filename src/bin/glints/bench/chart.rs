@@ -5,7 +5,7 @@ use super::scene::{equal_error, equal_error_table, measure, scene_table, time_at
 use super::workload::{
     build_cases, footprint_timings, run, table, write_csv, Row, Sweep, Workload,
 };
-use crate::ndf::Method;
+use glints::ndf::Method;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 use std::path::Path;
@@ -70,7 +70,7 @@ fn bounds(
 /// Runs `draw` on a temporary PNG beside `path` and renames it into place; refuses a
 /// missing directory or a non-regular target first, and removes the temporary on failure.
 fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
-    crate::io::check_writable(path).map_err(|e| e.to_string())?;
+    glints::io::check_writable(path).map_err(|e| e.to_string())?;
     let tmp = path.with_extension("tmp.png");
     let drawn = draw(&tmp)
         .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display())));

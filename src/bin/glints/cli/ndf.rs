@@ -1,12 +1,12 @@
 //! `glints ndf`: an image of one P-NDF, `D(s)` over a window of the projected disk.
 
-use crate::io::{load_normal_map, output, Encoding, NormalMapOptions};
-use crate::ndf::method::{self, Method, MethodOptions};
-use crate::ndf::{
-    Addressing, Footprint, PndfConfig, PndfQuery, ReferenceEvaluator, ReferenceWindow,
-};
 use clap::Args;
 use glam::DVec2;
+use glints::io::{load_normal_map, output, Encoding, NormalMapOptions};
+use glints::ndf::method::{self, Method, MethodOptions};
+use glints::ndf::{
+    Addressing, Footprint, PndfConfig, PndfQuery, ReferenceEvaluator, ReferenceWindow,
+};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -37,16 +37,16 @@ pub struct NdfArgs {
     #[arg(long, default_value_t = 10_000_000)]
     pub samples: usize,
     /// Error tolerance of `--method auto`, relative to the footprint's peak D.
-    #[arg(long, default_value_t = crate::ndf::auto::DEFAULT_TOLERANCE)]
+    #[arg(long, default_value_t = glints::ndf::auto::DEFAULT_TOLERANCE)]
     pub tolerance: f64,
     /// Seed of the reference method.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Elements per texel side of `--method yan16`.
-    #[arg(long, default_value_t = crate::ndf::yan16::DEFAULT_RATE)]
+    #[arg(long, default_value_t = glints::ndf::yan16::DEFAULT_RATE)]
     pub yan16_rate: u32,
     /// Cluster threshold θ of `--method wu25` (0: no level of detail).
-    #[arg(long, default_value_t = crate::ndf::wu25::DEFAULT_LOD_THRESHOLD)]
+    #[arg(long, default_value_t = glints::ndf::wu25::DEFAULT_LOD_THRESHOLD)]
     pub wu25_lod_threshold: f64,
     /// Window `S0,T0,HALF`: the square `[S0−HALF, S0+HALF] × [T0−HALF, T0+HALF]`.
     #[arg(long, value_name = "S0,T0,HALF", default_value = "0,0,1", value_parser = parse_list::<3, 3>)]
@@ -133,7 +133,7 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         "signed" => Encoding::Signed,
         e => return Err(format!("--encoding: '{e}' is not auto, unorm or signed")),
     };
-    let min = crate::scene::file::MIN_ROUGHNESS;
+    let min = glints::scene::file::MIN_ROUGHNESS;
     if !(min..1.0).contains(&args.roughness) {
         return Err(format!(
             "--roughness must be in [{min:e}, 1), got {:?}",
@@ -238,7 +238,7 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
 pub fn run(args: &NdfArgs) -> Result<(), String> {
     // Outputs are checked before the work and replaced together after it.
     if let Some(png) = &args.png {
-        if crate::io::same_file(png, &args.output) {
+        if glints::io::same_file(png, &args.output) {
             return Err(format!(
                 "-o '{}' and --png '{}' are the same file",
                 args.output.display(),
@@ -247,7 +247,7 @@ pub fn run(args: &NdfArgs) -> Result<(), String> {
         }
     }
     for p in std::iter::once(&args.output).chain(&args.png) {
-        crate::io::check_writable(p).map_err(|e| e.to_string())?;
+        glints::io::check_writable(p).map_err(|e| e.to_string())?;
     }
     let img = compute(args)?;
     let exr = output::stage_exr_luminance(&args.output, img.res, img.res, &img.values)

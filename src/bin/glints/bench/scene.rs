@@ -20,13 +20,13 @@
 //! shading, all threads), and separately with scene setup (procedural maps, the method's
 //! evaluators, Embree build).
 
-use crate::bsdf::Material;
-use crate::io::{read_image, write_exr_rgb, write_png_srgb};
-use crate::ndf::Method;
-use crate::render::film::Film;
-use crate::render::integrator::{primary_materials, render, Mode, RenderSettings, RenderSummary};
-use crate::scene::{demo, file, RenderScene, SceneDesc};
-use crate::trace::Device;
+use glints::bsdf::Material;
+use glints::io::{read_image, write_exr_rgb, write_png_srgb};
+use glints::ndf::Method;
+use glints::render::film::Film;
+use glints::render::integrator::{primary_materials, render, Mode, RenderSettings, RenderSummary};
+use glints::scene::{demo, file, RenderScene, SceneDesc};
+use glints::trace::Device;
 use std::fmt::{self, Write as _};
 use std::path::Path;
 use std::str::FromStr;
@@ -381,7 +381,7 @@ impl FromStr for FilmSize {
             w.trim().parse().map_err(|_| bad())?,
             h.trim().parse().map_err(|_| bad())?,
         );
-        crate::scene::check_film(width, height, 1)
+        glints::scene::check_film(width, height, 1)
             .map_err(|e| format!("film size '{s}' refused: {e}"))?;
         Ok(FilmSize { width, height })
     }

@@ -1,4 +1,4 @@
-//! The `glints` subcommands, one module each; `src/bin/glints.rs` parses and dispatches.
+//! The `glints` subcommands, one module each; `main.rs` parses and dispatches.
 //! Modules here use the library; nothing in the library uses them.
 
 pub mod bench;

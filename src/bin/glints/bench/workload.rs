@@ -11,29 +11,29 @@
 //! (`μ ± 3√(C + σr²)` from the smooth moments).
 //!
 //! **Error.** Per footprint `max_s |D − D_ref| / max_s D_ref` over its points (the metric of
-//! [`crate::ndf::auto`]); the table gives its mean and maximum over footprints. `D_ref` is
+//! [`glints::ndf::auto`]); the table gives its mean and maximum over footprints. `D_ref` is
 //! the Monte Carlo reference with `reference_samples` samples shared by the points (default
 //! 1e7), cached under
 //! `target/glints-cache/` keyed by every workload parameter.
 //!
 //! **Time.** Every method's queries run on one thread (a one-thread rayon pool).
 
-use crate::ndf::auto::{AutoChoice, AutoEvaluator};
-use crate::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
-use crate::ndf::procedural::{generate, SurfaceKind};
-use crate::ndf::rng::Pcg32;
-use crate::ndf::smooth::SmoothEvaluator;
-use crate::ndf::wu25::DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD;
-use crate::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
-use crate::ndf::{method, Method, MethodOptions};
-use crate::ndf::{
+use glam::DVec2;
+use glints::ndf::auto::{AutoChoice, AutoEvaluator};
+use glints::ndf::lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
+use glints::ndf::procedural::{generate, SurfaceKind};
+use glints::ndf::rng::Pcg32;
+use glints::ndf::smooth::SmoothEvaluator;
+use glints::ndf::wu25::DEFAULT_LOD_THRESHOLD as WU25_LOD_THRESHOLD;
+use glints::ndf::yan16::{Yan16Evaluator, DEFAULT_RATE};
+use glints::ndf::{method, Method, MethodOptions};
+use glints::ndf::{
     ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery, ReferenceEvaluator,
     Yan14Evaluator,
 };
-use crate::ndf::{PrefilteredEvaluator, Wu25Evaluator};
-use glam::DVec2;
+use glints::ndf::{PrefilteredEvaluator, Wu25Evaluator};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -178,7 +178,7 @@ pub fn build_cases(w: &Workload, cache_dir: &Path) -> Result<Vec<MapCases>, Stri
         ] {
             let map = Arc::new(generate(kind, size, size, 1));
             let smooth = SmoothEvaluator::new(map.clone());
-            let mesh = crate::ndf::MeshView::new(map.clone(), 4).map_err(|e| e.to_string())?;
+            let mesh = glints::ndf::MeshView::new(map.clone(), 4).map_err(|e| e.to_string())?;
             let mut rng = Pcg32::new(w.seed, kind as u64 * 1000 + size as u64);
             let mut cases = Vec::new();
             for _ in 0..w.footprints {
@@ -306,7 +306,7 @@ fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
-    crate::io::write_text(path, text).map_err(|e| e.to_string())
+    glints::io::write_text(path, text).map_err(|e| e.to_string())
 }
 
 /// One row of the benchmark table.
@@ -690,11 +690,6 @@ pub fn write_csv(rows: &[Row], path: &Path) -> Result<(), String> {
     write_atomically(path, &csv(rows))
 }
 
-/// The default cache directory (`target/glints-cache`).
-pub fn default_cache_dir() -> PathBuf {
-    PathBuf::from("target/glints-cache")
-}
-
 /// One cell of the stability table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StabilityRow {
@@ -723,7 +718,7 @@ type StabilityCase = (
 
 /// The failure cases of DESIGN.md §4.
 fn stability_cases() -> Vec<StabilityCase> {
-    use crate::ndf::Addressing;
+    use glints::ndf::Addressing;
     let bumps = Arc::new(generate(SurfaceKind::Bumps, 32, 32, 3));
     let constant = Arc::new(
         NormalMap::from_fn(16, 16, Addressing::Wrap, |_, _| [0.2, 0.1, 0.97]).expect("map"),

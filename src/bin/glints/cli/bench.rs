@@ -8,7 +8,7 @@ use crate::bench::scene::{
 use crate::bench::workload::{
     build_cases, run, stability, stability_table, table, write_csv, Sweep, Workload,
 };
-use crate::ndf::Method;
+use glints::ndf::Method;
 use std::path::PathBuf;
 
 /// `glints bench` options.
@@ -72,7 +72,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
         );
         print!("{}", scene_bench_table(&rows));
         if let Some(p) = &args.csv {
-            crate::io::write_text(p, &scene_bench_csv(&rows)).map_err(|e| e.to_string())?;
+            glints::io::write_text(p, &scene_bench_csv(&rows)).map_err(|e| e.to_string())?;
         }
         return Ok(());
     }

@@ -1,9 +1,9 @@
 //! `glints stitch OUT.exr IN.exr…`: crops and tiles (EXRs whose data window is part of their
 //! display window) assembled into the whole image.
 
-use crate::io::{check_writable, read_exr_rgb_window, stage_exr_rgb, ExrWindow};
-use crate::scene::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
 use clap::Args;
+use glints::io::{check_writable, read_exr_rgb_window, stage_exr_rgb, ExrWindow};
+use glints::scene::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
 use std::path::PathBuf;
 
 /// Most input files of one stitch.

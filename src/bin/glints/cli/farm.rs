@@ -1,7 +1,7 @@
 //! Splitting renders for a farm: pixel crops, tile bands and frame ranges on the command
 //! line, and the file names of a frame sequence.
 
-use crate::render::PixelWindow;
+use glints::render::PixelWindow;
 use std::path::{Path, PathBuf};
 
 /// `--crop X0,Y0,X1,Y1`: columns `X0..X1` of rows `Y0..Y1` (half-open, pixels).

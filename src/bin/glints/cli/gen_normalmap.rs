@@ -1,8 +1,8 @@
 //! `glints gen-normalmap`: a procedural normal map written as an EXR.
 
-use crate::io::write_exr_rgb;
-use crate::ndf::procedural::{generate_normals, SurfaceKind};
 use clap::Args;
+use glints::io::write_exr_rgb;
+use glints::ndf::procedural::{generate_normals, SurfaceKind};
 use std::path::PathBuf;
 
 /// `glints gen-normalmap --kind K --size N -o map.exr`

@@ -20,12 +20,12 @@
 //! the converged sequence's own noise `c/√M` (see [`super::scene::noise_constant`]).
 
 use super::scene::noise_constant;
-use crate::ndf::Method;
-use crate::render::integrator::{render_window, Mode, RenderSettings, RenderSummary};
-use crate::render::{Film, PixelWindow};
-use crate::scene::animation::Animation;
-use crate::scene::{file, SceneDesc};
-use crate::trace::Device;
+use glints::ndf::Method;
+use glints::render::integrator::{render_window, Mode, RenderSettings, RenderSummary};
+use glints::render::{Film, PixelWindow};
+use glints::scene::animation::Animation;
+use glints::scene::{file, SceneDesc};
+use glints::trace::Device;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -199,7 +199,7 @@ fn frame_setup(
         ));
     }
     let (w, h) = config.size.unwrap_or((desc.film.width, desc.film.height));
-    crate::scene::check_film(w, h, 1)?;
+    glints::scene::check_film(w, h, 1)?;
     let window = config.crop.unwrap_or(PixelWindow::full(w, h));
     if !window.fits(w, h) {
         return Err(format!(
@@ -502,7 +502,7 @@ pub fn flicker_csv(report: &FlickerReport) -> String {
 
 /// Writes [`flicker_csv`] to `path` atomically (a temporary name, then a rename).
 pub fn write_report_csv(path: &Path, report: &FlickerReport) -> Result<(), String> {
-    crate::io::write_text(path, &flicker_csv(report)).map_err(|e| e.to_string())
+    glints::io::write_text(path, &flicker_csv(report)).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
