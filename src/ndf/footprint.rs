@@ -1,14 +1,19 @@
-//! The pixel footprint `G_p(x) = N(x; c, Σ)` in texel space (docs/design.md §2.4).
+//! The pixel footprint in texel space (docs/design.md §2.4): the Gaussian
+//! `G_p(x) = N(x; c, Σ)` of the positions a pixel sees, and how the half vector turns across
+//! it.
 
 use glam::{DMat2, DVec2};
 use std::fmt;
 
-/// A normalised 2-D Gaussian over texel space: centre `c` (texels) and symmetric
-/// positive-definite covariance `Σ` (texels²).
+/// A pixel's footprint: the normalised 2-D Gaussian over texel space it sees, centre `c`
+/// (texels) and symmetric positive-definite covariance `Σ` (texels²), and the half vector's
+/// gradient `H` across it, so that the P-NDF's target at `x` is `h₀ + H (x − c)`
+/// ([`Footprint::half_vector_gradient`]; zero unless set: the constant half vector).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Footprint {
     center: DVec2,
     cov: DMat2,
+    half_vector_gradient: DMat2,
 }
 
 /// Principal axes of a symmetric positive semi-definite 2×2 matrix (a covariance).
@@ -58,6 +63,8 @@ pub enum FootprintError {
     /// The covariance is not finite, not symmetric, or not positive definite with a finite
     /// determinant.
     NotPositiveDefinite,
+    /// The half vector's gradient has a non-finite entry.
+    NonFiniteGradient,
 }
 
 impl fmt::Display for FootprintError {
@@ -69,6 +76,9 @@ impl fmt::Display for FootprintError {
                 "footprint covariance must be finite, symmetric and positive definite with a \
                  finite determinant"
             ),
+            FootprintError::NonFiniteGradient => {
+                write!(f, "footprint half-vector gradient is not finite")
+            }
         }
     }
 }
@@ -94,6 +104,27 @@ impl Footprint {
         Ok(Footprint {
             center,
             cov: DMat2::from_cols(DVec2::new(a, off), DVec2::new(off, d)),
+            half_vector_gradient: DMat2::ZERO,
+        })
+    }
+
+    /// This footprint with the half vector's gradient `h`: `∂h/∂x`, `∂h/∂y` as its columns,
+    /// `h` the half vector's tangent-space `(x, y)` (disk units) and `x`, `y` texels.
+    pub fn with_half_vector_gradient(self, h: DMat2) -> Result<Self, FootprintError> {
+        if !h.is_finite() {
+            return Err(FootprintError::NonFiniteGradient);
+        }
+        Ok(Footprint {
+            half_vector_gradient: h,
+            ..self
+        })
+    }
+
+    /// This footprint with covariance `cov` instead (same centre and gradient).
+    pub fn with_cov(&self, cov: DMat2) -> Result<Self, FootprintError> {
+        Ok(Footprint {
+            half_vector_gradient: self.half_vector_gradient,
+            ..Footprint::new(self.center, cov)?
         })
     }
 
@@ -124,6 +155,12 @@ impl Footprint {
     /// Covariance in texels² (symmetric).
     pub fn cov(&self) -> DMat2 {
         self.cov
+    }
+
+    /// The half vector's gradient `H` across the footprint (disk units per texel; columns
+    /// `∂h/∂x`, `∂h/∂y`; zero: the half vector is constant over the footprint).
+    pub fn half_vector_gradient(&self) -> DMat2 {
+        self.half_vector_gradient
     }
 
     /// The covariance's principal axes.

@@ -7,6 +7,7 @@
 
 pub mod periodisation;
 pub mod region;
+pub mod target;
 pub mod traversal;
 pub mod triangle;
 

@@ -148,6 +148,13 @@ pub fn bounded_footprint(
         a > limit(w) && det / d >= uniform * w * w,
         d > limit(h) && det / a >= uniform * h * h,
     );
+    // The replacement keeps the periodised density, not the half vector's spread across the
+    // footprint: with a gradient, a footprint over the caps is narrowed (and counted).
+    let (ux, uy) = if footprint.half_vector_gradient() == DMat2::ZERO {
+        (ux, uy)
+    } else {
+        (false, false)
+    };
     let replaced = match (ux, uy) {
         (true, true) => DMat2::from_diagonal(DVec2::splat(2.13 * p * p)),
         (true, false) => DMat2::from_diagonal(DVec2::new(2.13 * w * w, d)),
@@ -155,10 +162,7 @@ pub fn bounded_footprint(
         (false, false) => cov,
     };
     if within(replaced) {
-        return (
-            Footprint::new(footprint.center(), replaced).unwrap_or(*footprint),
-            false,
-        );
+        return (footprint.with_cov(replaced).unwrap_or(*footprint), false);
     }
     let axes = PrincipalAxes::of(replaced);
     let mut minor = axes.var_minor.min(period_limit);
@@ -172,10 +176,7 @@ pub fn bounded_footprint(
     let (u, v) = (axes.major, axes.major.perp());
     let m = |x: DVec2, y: DVec2| DMat2::from_cols(x * y.x, x * y.y);
     let narrowed = m(u, u) * major + m(v, v) * minor;
-    (
-        Footprint::new(footprint.center(), narrowed).unwrap_or(*footprint),
-        true,
-    )
+    (footprint.with_cov(narrowed).unwrap_or(*footprint), true)
 }
 
 #[cfg(test)]

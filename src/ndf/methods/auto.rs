@@ -50,6 +50,7 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
+use crate::ndf::kernel::target::periodisation_cov;
 use crate::ndf::kernel::PndfConfig;
 use crate::ndf::map::bounds::NormalBounds;
 use crate::ndf::mesh::SubdivisionError;
@@ -106,6 +107,28 @@ impl fmt::Display for InvalidTolerance {
 }
 
 impl std::error::Error for InvalidTolerance {}
+
+/// How much a half vector turning across the footprint tightens smooth's criterion: the
+/// truth's peak falls to `G_r(0) / √det(I + HΣHᵀ/σr²)` while the first-order error terms stay
+/// `∝ G_r(0)`, and smooth's covariance of `n − H x` carries the cross term `cov(n, x) Hᵀ` of
+/// size up to `(R/2)·|H|·σmax` (see the module docs); 1 for a constant half vector.
+fn turning_factor(footprint: &Footprint, sr: f64) -> f64 {
+    let h = footprint.half_vector_gradient();
+    if h == DMat2::ZERO {
+        return 1.0;
+    }
+    let cov = footprint.cov();
+    let spread = h * cov * h.transpose() * (1.0 / (sr * sr));
+    let peak = (spread + DMat2::IDENTITY).determinant().max(1.0).sqrt();
+    let norm = (h.x_axis.length_squared() + h.y_axis.length_squared()).sqrt();
+    let cross = 1.0 + norm * PrincipalAxes::of(cov).var_major.sqrt() / sr;
+    let f = peak * cross;
+    if f.is_finite() {
+        f
+    } else {
+        f64::INFINITY
+    }
+}
 
 /// The accurate method of `auto` as the registry builds it: `exact` within the tolerance, or
 /// with the prefilter the prefiltered pyramid over that `exact`.
@@ -265,7 +288,7 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         }
         let ext = DVec2::new((b.hi[0] - b.lo[0]) as f64, (b.hi[1] - b.lo[1]) as f64);
         let diagonal = ext.length() * (1.0 + 2.0 * CATMULL_ROM_OVERSHOOT);
-        if diagonal <= self.max_spread * sr {
+        if diagonal * turning_factor(&query.footprint, sr) <= self.max_spread * sr {
             AutoChoice::Smooth
         } else {
             AutoChoice::Accurate
@@ -279,7 +302,8 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         let cov = query.footprint.cov();
         let cap = MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA;
         let periodic = if self.wrap {
-            Periodisation::of(cov, self.size.0, self.size.1, self.uniform_exponent)
+            let judged = periodisation_cov(&query.footprint, query.sigma_r);
+            Periodisation::of(judged, self.size.0, self.size.1, self.uniform_exponent)
         } else {
             Periodisation::None
         };

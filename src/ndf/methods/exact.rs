@@ -12,6 +12,7 @@ use crate::ndf::kernel::periodisation::{
     MAX_REGION_TEXELS, UNIFORM_PROXY_RADIUS,
 };
 use crate::ndf::kernel::region::{tolerance_cutoff, FootprintRegion, MAX_KAPPA};
+use crate::ndf::kernel::target::{periodisation_cov, TargetModel};
 use crate::ndf::kernel::traversal::{
     boxes_meet, normal_box, triangle_meets_box, Copies, TriangleWalk,
 };
@@ -148,15 +149,17 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         }
         out
     }
+
     /// How `footprint`'s periodisation over the map simplifies at this evaluator's exponent
-    /// (always [`Periodisation::None`] on a clamp map).
-    pub fn periodisation(&self, footprint: &Footprint) -> Periodisation {
+    /// and roughness `sigma_r` (always [`Periodisation::None`] on a clamp map; judged by
+    /// [`periodisation_cov`], the footprint's own covariance for a constant half vector).
+    pub fn periodisation(&self, footprint: &Footprint, sigma_r: f64) -> Periodisation {
         let map = self.mesh().map();
         if map.addressing() != Addressing::Wrap {
             return Periodisation::None;
         }
         Periodisation::of(
-            footprint.cov(),
+            periodisation_cov(footprint, sigma_r),
             map.width(),
             map.height(),
             self.uniform_exponent,
@@ -166,7 +169,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// The footprint a query is integrated with: `footprint` itself where its periodisation is
     /// uniform, or uniform along one axis with the region across it within the caps (one
     /// period is integrated, see [`Periodisation`]); else [`Self::bounded_footprint`].
-    fn effective_footprint(&self, footprint: &Footprint, kappa: f64) -> Footprint {
+    fn effective_footprint(&self, footprint: &Footprint, kappa: f64, sigma_r: f64) -> Footprint {
         let map = self.mesh().map();
         let (w, h) = (map.width() as f64, map.height() as f64);
         let cov = footprint.cov();
@@ -174,7 +177,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             let half = kappa.min(MAX_KAPPA) * var.sqrt();
             half <= MAX_PERIODS * across && 2.0 * half * period <= MAX_REGION_TEXELS.max(w * h)
         };
-        match self.periodisation(footprint) {
+        match self.periodisation(footprint, sigma_r) {
             Periodisation::Uniform => *footprint,
             Periodisation::Along(0) if fits_across(cov.y_axis.y, h, w) => *footprint,
             Periodisation::Along(1) if fits_across(cov.x_axis.x, w, h) => *footprint,
@@ -218,7 +221,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (kappa_p, kappa_r) = (kappa_p.min(MAX_KAPPA), kappa_r.min(MAX_KAPPA));
         let mut out = [0.0];
         self.eval_group(
-            &self.effective_footprint(&query.footprint, kappa_p),
+            &self.effective_footprint(&query.footprint, kappa_p, query.sigma_r),
             query.sigma_r,
             (kappa_p, kappa_r),
             indexed,
@@ -246,7 +249,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let (kappa_p, kappa_r) = (kappa_p.min(MAX_KAPPA), kappa_r.min(MAX_KAPPA));
         let n = points.len().min(out.len());
         let (points, out) = (&points[..n], &mut out[..n]);
-        let footprint = &self.effective_footprint(footprint, kappa_p);
+        let footprint = &self.effective_footprint(footprint, kappa_p, sigma_r);
         // A point joins the current group while the group's union box stays within two
         // box widths per axis (beyond that, separate traversals prune better).
         let reach = 2.0 * (2.0 * kappa_r * sigma_r);
@@ -278,7 +281,8 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     /// `out[i] = D(points[i])` with one traversal for all the points (at most
     /// [`GROUP_MAX`]; the union of their roughness boxes prunes the hierarchy, each point's
     /// own box selects its triangles, so every point sees the triangles and the summation
-    /// order [`TriangleEvaluator::eval_with`] gives it alone).
+    /// order [`TriangleEvaluator::eval_with`] gives it alone). The footprint's half-vector
+    /// gradient enters through the [`TargetModel`].
     fn eval_group(
         &self,
         footprint: &Footprint,
@@ -294,20 +298,55 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             return;
         }
         let sr2 = sr * sr;
+        let map = self.mesh().map();
+        let (w, h) = (map.width(), map.height());
+        let cov = footprint.cov();
+        let c = footprint.center();
+        let periodic = self.periodisation(footprint, sr);
+        // The region a query walks: the open plane (uniform), the band across a uniform axis,
+        // or the footprint's truncation region.
+        let region = match periodic {
+            Periodisation::Uniform => {
+                FootprintRegion::open(DVec2::ZERO, DVec2::splat(f64::INFINITY))
+            }
+            Periodisation::Along(axis) => {
+                let other = 1 - axis;
+                let mut half = DVec2::splat(f64::INFINITY);
+                half[other] = kappa_p * cov.col(other)[other].sqrt();
+                let mut centre = c;
+                centre[axis] = 0.0;
+                FootprintRegion::open(centre, half)
+            }
+            Periodisation::None => FootprintRegion::new(footprint, kappa_p),
+        };
+        let (rlo, rhi) = region.bounding_box();
+        let target = TargetModel::new(
+            footprint.half_vector_gradient(),
+            cov,
+            periodic,
+            0.5 * (rhi - rlo),
+            sr,
+            kappa_r,
+        );
+        // Per point: the box its triangles' (mapped) normals must meet, and the union of the
+        // original-space boxes that can reach it (what the index prunes with).
         let mut boxes = [(DVec2::ZERO, DVec2::ZERO); GROUP_MAX];
+        let mut mapped = [DVec2::ZERO; GROUP_MAX];
         let mut live = [false; GROUP_MAX];
         let mut union = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        let reach = target.reach();
         for (i, s) in points.iter().enumerate() {
             if !s.is_finite() {
                 continue;
             }
-            let b = (
-                *s - DVec2::splat(kappa_r * sr),
-                *s + DVec2::splat(kappa_r * sr),
+            let ms = target.point(*s);
+            mapped[i] = ms;
+            boxes[i] = (
+                ms - DVec2::splat(kappa_r * sr),
+                ms + DVec2::splat(kappa_r * sr),
             );
-            boxes[i] = b;
             live[i] = true;
-            union = (union.0.min(b.0), union.1.max(b.1));
+            union = (union.0.min(*s - reach), union.1.max(*s + reach));
         }
         if !live.iter().any(|&l| l) {
             return;
@@ -321,9 +360,12 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         } else {
             -1.0
         };
-        let lobe_size = 0.5 * PrincipalAxes::of(footprint.cov()).var_minor.sqrt();
-        // Adds one triangle's integral to every point whose box its normal box meets.
-        let add = |out: &mut [f64], y: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2| {
+        let lobe_size = 0.5 * PrincipalAxes::of(cov).var_minor.sqrt();
+        // Adds one triangle's integral to every point whose box its normal box meets; `y`
+        // are the positions the target model expects, `p` those the footprint Gaussian `g`
+        // weights (the centroid-relative ones in the periodised modes).
+        let add = |out: &mut [f64], y: [DVec2; 3], p: [DVec2; 3], n: [DVec2; 3], g: &Gaussian2| {
+            let n = target.normals(y, n);
             let (lo, hi) = normal_box(&n);
             // Whether the triangle's normals come within point `i`'s box.
             let reaches = |i: usize| {
@@ -331,127 +373,93 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                     && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
                     && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
             };
-            let size = (y[0].max(y[1]).max(y[2]) - y[0].min(y[1]).min(y[2])).max_element();
+            let size = (p[0].max(p[1]).max(p[2]) - p[0].min(p[1]).min(p[2])).max_element();
             if (hi - lo).max_element() <= lobe_width && size <= lobe_size {
-                let lobe = TriangleLobe::new(y, n, g, sr2);
+                let lobe = TriangleLobe::new(p, n, g, sr2);
                 for i in (0..m).filter(|&i| reaches(i)) {
-                    out[i] += lobe.at(points[i]);
+                    out[i] += lobe.at(mapped[i]);
                 }
                 return;
             }
             let mut prep: Option<Option<TrianglePrep>> = None;
             for i in (0..m).filter(|&i| reaches(i)) {
-                let t = prep.get_or_insert_with(|| TrianglePrep::new(y, n, g, sr2));
+                let t = prep.get_or_insert_with(|| TrianglePrep::new(p, n, g, sr2));
                 if let Some(t) = t {
-                    out[i] += t.integral::<K>(points[i], g);
+                    out[i] += t.integral::<K>(mapped[i], g);
                 }
             }
         };
-        let map = self.mesh().map();
-        let (w, h) = (map.width(), map.height());
         let mut cv = CellVertices::default();
-        let cov = footprint.cov();
-        let periodic = if map.addressing() == Addressing::Wrap {
-            Periodisation::of(cov, w, h, self.uniform_exponent)
-        } else {
-            Periodisation::None
-        };
-        // Adds every triangle the cells of `region` reach in each periodic copy `(qx, qy)`,
-        // placed relative to the footprint's centre (along `uniform`, if given, to the
-        // triangle's own centroid: the footprint is uniform that way).
-        let c = footprint.center();
         let walk = &self.walk;
-        let mut visit = |out: &mut [f64],
-                         region: &FootprintRegion,
-                         copies: Copies,
-                         g: &Gaussian2,
-                         uniform: Option<usize>| {
+        // Adds every triangle the cells of `region` reach in each periodic copy, weighted by
+        // `g` relative to the footprint's centre (along `uniform`, if given, to the triangle's
+        // own centroid: the footprint is uniform that way).
+        let mut visit = |out: &mut [f64], copies: Copies, g: &Gaussian2, uniform: Option<usize>| {
+            let clipped = (periodic != Periodisation::Uniform).then_some(&region);
             for shift in copies.shifts() {
-                walk.cells(indexed, shift, region, union, |ci, cj| {
+                walk.cells(indexed, shift, &region, union, |ci, cj| {
                     walk.for_each_triangle(
                         &mut cv,
                         ci,
                         cj,
                         shift,
-                        Some(region),
+                        clipped,
                         Some(union),
                         true,
                         |y, n| {
                             let mut o = c;
-                            if let Some(a) = uniform {
-                                o[a] = (y[0][a] + y[1][a] + y[2][a]) / 3.0;
+                            match uniform {
+                                // Uniform over the period: positions relative to the centroid.
+                                Some(2) => o = (y[0] + y[1] + y[2]) / 3.0,
+                                Some(a) => o[a] = (y[0][a] + y[1][a] + y[2][a]) / 3.0,
+                                _ => {}
                             }
-                            add(out, [y[0] - o, y[1] - o, y[2] - o], n, g);
+                            let p = [y[0] - o, y[1] - o, y[2] - o];
+                            let y = if target.is_constant() {
+                                p
+                            } else {
+                                [y[0] - c, y[1] - c, y[2] - c]
+                            };
+                            add(out, y, p, n, g);
                         },
                     );
                 });
             }
         };
+        let scale = target.scale();
         match periodic {
             Periodisation::Uniform => {
                 let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
                 let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r2)));
-                let open = FootprintRegion::open(DVec2::ZERO, DVec2::splat(f64::INFINITY));
-                walk.cells(indexed, DVec2::ZERO, &open, union, |ci, cj| {
-                    walk.for_each_triangle(
-                        &mut cv,
-                        ci,
-                        cj,
-                        DVec2::ZERO,
-                        None,
-                        Some(union),
-                        true,
-                        |y, n| {
-                            let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                            add(
-                                out,
-                                [y[0] - centroid, y[1] - centroid, y[2] - centroid],
-                                n,
-                                &g,
-                            );
-                        },
-                    );
-                });
+                visit(out, Copies::origin(), &g, Some(2));
                 for o in out.iter_mut() {
-                    *o = (*o * TAU * r2 / (w * h) as f64).max(0.0);
+                    *o = (*o * TAU * r2 / (w * h) as f64 * scale).max(0.0);
                 }
-                return;
             }
             Periodisation::Along(axis) => {
                 // The footprint is uniform along `axis` over its period for every position
                 // across it: the weight is the other marginal over one period, 1/period along
                 // `axis` (a local proxy Gaussian of radius R per triangle, × √(2π)R/period).
                 let other = 1 - axis;
-                let var = if other == 0 {
-                    cov.x_axis.x
-                } else {
-                    cov.y_axis.y
-                };
                 let r = UNIFORM_PROXY_RADIUS;
                 let mut diag = DVec2::splat(r * r);
-                diag[other] = var;
+                diag[other] = cov.col(other)[other];
                 let g = Gaussian2::new(DMat2::from_diagonal(diag));
-                let mut half = DVec2::splat(f64::INFINITY);
-                half[other] = kappa_p * var.sqrt();
-                let mut centre = c;
-                centre[axis] = 0.0;
-                let region = FootprintRegion::open(centre, half);
                 let copies = walk.copies(&region).at_origin_along(axis);
-                visit(out, &region, copies, &g, Some(axis));
+                visit(out, copies, &g, Some(axis));
                 let period = [w as f64, h as f64];
-                let scale = (TAU).sqrt() * r / period[axis];
+                let norm = (TAU).sqrt() * r / period[axis];
+                for o in out.iter_mut() {
+                    *o = (*o * norm * scale).max(0.0);
+                }
+            }
+            Periodisation::None => {
+                let copies = walk.copies(&region);
+                visit(out, copies, &Gaussian2::new(cov), None);
                 for o in out.iter_mut() {
                     *o = (*o * scale).max(0.0);
                 }
-                return;
             }
-            Periodisation::None => {}
-        }
-        let region = FootprintRegion::new(footprint, kappa_p);
-        let copies = walk.copies(&region);
-        visit(out, &region, copies, &Gaussian2::new(cov), None);
-        for o in out.iter_mut() {
-            *o = o.max(0.0);
         }
     }
 

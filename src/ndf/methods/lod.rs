@@ -31,6 +31,7 @@ use crate::ndf::kernel::periodisation::{
     Periodisation, EXACT_UNIFORM_EXPONENT, UNIFORM_PROXY_RADIUS,
 };
 use crate::ndf::kernel::region::FootprintRegion;
+use crate::ndf::kernel::target::{periodisation_cov, TargetModel};
 use crate::ndf::kernel::traversal::Copies;
 use crate::ndf::kernel::triangle::{triangle_integral, Gaussian2};
 use crate::ndf::kernel::{OwensT, PndfConfig};
@@ -104,66 +105,94 @@ impl Weighting {
     }
 
     /// `∫ weight · G_{σ'}(n̂ − s)` over the box `[lo, hi]` with the affine field `fit` about
-    /// the box centre.
-    fn patch(&self, fit: &Affine, lo: DVec2, hi: DVec2, s: DVec2, sr2: f64) -> f64 {
+    /// the box centre, the target as `target` models it (`s` already mapped).
+    fn patch(
+        &self,
+        target: &TargetModel,
+        fit: &Affine,
+        lo: DVec2,
+        hi: DVec2,
+        s: DVec2,
+        sr2: f64,
+    ) -> f64 {
         let mid = 0.5 * (lo + hi);
         let corners = [lo, DVec2::new(hi.x, lo.y), DVec2::new(lo.x, hi.y), hi];
         let n = corners.map(|p| fit.at(p - mid));
         let tris = [[0usize, 1, 2], [1, 3, 2]];
+        let scale = target.scale();
         match self {
-            Weighting::Footprint { g, center, .. } => tris
-                .iter()
-                .map(|t| {
-                    triangle_integral::<OwensT>(
-                        t.map(|i| corners[i] - *center),
-                        t.map(|i| n[i]),
-                        s,
-                        g,
-                        sr2,
-                    )
-                })
-                .sum(),
+            Weighting::Footprint { g, center, .. } => {
+                let sum: f64 = tris
+                    .iter()
+                    .map(|t| {
+                        let y = t.map(|i| corners[i] - *center);
+                        triangle_integral::<OwensT>(
+                            y,
+                            target.normals(y, t.map(|i| n[i])),
+                            s,
+                            g,
+                            sr2,
+                        )
+                    })
+                    .sum();
+                sum * scale
+            }
             Weighting::Uniform { texels, .. } => {
                 let r = UNIFORM_PROXY_RADIUS * (hi - lo).max_element().max(1.0);
                 let g = Gaussian2::new(DMat2::from_diagonal(DVec2::splat(r * r)));
                 let sum: f64 = tris
                     .iter()
                     .map(|t| {
+                        let y = t.map(|i| corners[i] - mid);
                         triangle_integral::<OwensT>(
-                            t.map(|i| corners[i] - mid),
-                            t.map(|i| n[i]),
+                            y,
+                            target.normals(y, t.map(|i| n[i])),
                             s,
                             &g,
                             sr2,
                         )
                     })
                     .sum();
-                sum * TAU * r * r / texels
+                sum * TAU * r * r / texels * scale
             }
         }
     }
 
-    /// One exact sub-triangle.
+    /// One exact sub-triangle (`s` already mapped by `target`).
     #[inline]
-    fn triangle(&self, y: [DVec2; 3], n: [DVec2; 3], s: DVec2, sr2: f64) -> f64 {
+    fn triangle(
+        &self,
+        target: &TargetModel,
+        y: [DVec2; 3],
+        n: [DVec2; 3],
+        s: DVec2,
+        sr2: f64,
+    ) -> f64 {
         match self {
             Weighting::Footprint { g, center, .. } => {
-                triangle_integral::<OwensT>(y.map(|p| p - *center), n, s, g, sr2)
+                let y = y.map(|p| p - *center);
+                triangle_integral::<OwensT>(y, target.normals(y, n), s, g, sr2) * target.scale()
             }
             Weighting::Uniform { texels, proxy } => {
                 let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
                 let centroid = (y[0] + y[1] + y[2]) / 3.0;
-                triangle_integral::<OwensT>(y.map(|p| p - centroid), n, s, proxy, sr2) * TAU * r2
+                let y = y.map(|p| p - centroid);
+                triangle_integral::<OwensT>(y, target.normals(y, n), s, proxy, sr2) * TAU * r2
                     / texels
+                    * target.scale()
             }
         }
     }
 }
 
 /// A patch's integral, or 0 when `s` is beyond `κr·σ'` of every normal of the patch (its
-/// corners bound it: the field is affine), as `exact` prunes triangles.
+/// corners bound it: the field is affine), as `exact` prunes triangles (`s` and the normals
+/// as `target` maps them; `centre` the footprint's, which the target's positions are from).
+#[allow(clippy::too_many_arguments)]
 fn patch_pruned(
     weighting: &Weighting,
+    target: &TargetModel,
+    centre: DVec2,
     fit: &Affine,
     lo: DVec2,
     hi: DVec2,
@@ -172,6 +201,7 @@ fn patch_pruned(
     kr: f64,
 ) -> f64 {
     let h = 0.5 * (hi - lo);
+    let mid = 0.5 * (lo + hi);
     let (mut nlo, mut nhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
     for c in [
         DVec2::new(-h.x, -h.y),
@@ -179,7 +209,7 @@ fn patch_pruned(
         DVec2::new(-h.x, h.y),
         h,
     ] {
-        let n = fit.at(c);
+        let n = target.normal(c + mid - centre, fit.at(c));
         nlo = nlo.min(n);
         nhi = nhi.max(n);
     }
@@ -187,7 +217,7 @@ fn patch_pruned(
     if s.x < nlo.x - reach || s.x > nhi.x + reach || s.y < nlo.y - reach || s.y > nhi.y + reach {
         return 0.0;
     }
-    weighting.patch(fit, lo, hi, s, sr2)
+    weighting.patch(target, fit, lo, hi, s, sr2)
 }
 
 /// What one `lod` query did (for benchmarks and the tests of the criterion).
@@ -262,9 +292,21 @@ impl LodEvaluator {
         let map = self.exact.mesh().map();
         let clamp = map.addressing() == Addressing::Clamp;
         let (w, h) = (map.width(), map.height());
-        let uniform = !clamp
-            && Periodisation::of(query.footprint.cov(), w, h, EXACT_UNIFORM_EXPONENT)
-                == Periodisation::Uniform;
+        let judged = periodisation_cov(&query.footprint, sr);
+        let periodic = if clamp {
+            Periodisation::None
+        } else {
+            Periodisation::of(judged, w, h, EXACT_UNIFORM_EXPONENT)
+        };
+        // Uniform along one axis: lod walks the copies of a footprint replaced by one with the
+        // same periodised density, which keeps a constant half vector's answer but not a
+        // turning one's spread along that axis; exact integrates one period and keeps it.
+        if matches!(periodic, Periodisation::Along(_))
+            && query.footprint.half_vector_gradient() != DMat2::ZERO
+        {
+            return (self.exact.eval(query), stats);
+        }
+        let uniform = periodic == Periodisation::Uniform;
         let footprint = if uniform {
             query.footprint
         } else {
@@ -272,11 +314,28 @@ impl LodEvaluator {
                 .bounded_footprint(&query.footprint, config.kappa_p)
         };
         let sr2 = sr * sr;
-        let s = query.s;
-        let s_box = (
-            s - DVec2::splat(config.kappa_r * sr),
-            s + DVec2::splat(config.kappa_r * sr),
+        let region = (!uniform).then(|| FootprintRegion::new(&footprint, config.kappa_p));
+        let half = region.map_or(DVec2::ZERO, |r| {
+            let (lo, hi) = r.bounding_box();
+            0.5 * (hi - lo)
+        });
+        let periodic = if uniform {
+            periodic
+        } else {
+            Periodisation::None
+        };
+        let target = TargetModel::new(
+            footprint.half_vector_gradient(),
+            footprint.cov(),
+            periodic,
+            half,
+            sr,
+            config.kappa_r,
         );
+        let reach = target.reach();
+        let s_box = (query.s - reach, query.s + reach);
+        let s = target.point(query.s);
+        let centre = footprint.center();
         let mesh = self.exact.mesh();
         let tree = &self.tree;
         let k = mesh.subdiv();
@@ -289,25 +348,19 @@ impl LodEvaluator {
                     || ci == origin[0] + cells[0] as i64 - 1
                     || cj == origin[1] + cells[1] as i64 - 1)
         };
-        let (weighting, region) = if uniform {
-            (
-                Weighting::Uniform {
-                    texels: (w * h) as f64,
-                    proxy: Gaussian2::new(DMat2::from_diagonal(DVec2::splat(
-                        UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS,
-                    ))),
-                },
-                None,
-            )
+        let weighting = if uniform {
+            Weighting::Uniform {
+                texels: (w * h) as f64,
+                proxy: Gaussian2::new(DMat2::from_diagonal(DVec2::splat(
+                    UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS,
+                ))),
+            }
         } else {
-            (
-                Weighting::Footprint {
-                    g: Gaussian2::new(cov),
-                    center: footprint.center(),
-                    bound: MassBound::new(&footprint),
-                },
-                Some(FootprintRegion::new(&footprint, config.kappa_p)),
-            )
+            Weighting::Footprint {
+                g: Gaussian2::new(cov),
+                center: centre,
+                bound: MassBound::new(&footprint),
+            }
         };
         let open = FootprintRegion::new(
             &Footprint::isotropic(DVec2::ZERO, 1.0).expect("unit footprint"),
@@ -346,7 +399,8 @@ impl LodEvaluator {
                         return NodeAction::Descend;
                     }
                     let fit = from_node_fit(f);
-                    let v = weighting.patch(&fit, node.lo, node.hi, s, sr2 + 0.5 * f.rms2 as f64);
+                    let widened = sr2 + 0.5 * f.rms2 as f64;
+                    let v = weighting.patch(&target, &fit, node.lo, node.hi, s, widened);
                     st.nodes += 1;
                     st.estimate += est;
                     acc.set((t + v, st));
@@ -365,7 +419,17 @@ impl LodEvaluator {
                         let (fit, rms2, rmax) = cell_fit(&cv, k);
                         let est = weighting.mass_bound(lo, hi) * rmax * rmax * inv_sr2;
                         if est <= theta {
-                            let v = patch_pruned(&weighting, &fit, lo, hi, s, sr2 + 0.5 * rms2, kr);
+                            let v = patch_pruned(
+                                &weighting,
+                                &target,
+                                centre,
+                                &fit,
+                                lo,
+                                hi,
+                                s,
+                                sr2 + 0.5 * rms2,
+                                kr,
+                            );
                             st.cells += 1;
                             st.estimate += est;
                             acc.set((t + v, st));
@@ -381,7 +445,7 @@ impl LodEvaluator {
                         region.as_ref(),
                         Some(s_box),
                         true,
-                        |y, n| add += weighting.triangle(y, n, s, sr2),
+                        |y, n| add += weighting.triangle(&target, y, n, s, sr2),
                     );
                     acc.set((t + add, st));
                 },

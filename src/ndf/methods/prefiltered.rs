@@ -45,6 +45,7 @@ use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::footprint::Footprint;
 use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
 use crate::ndf::kernel::region::{tolerance_cutoff, FootprintRegion};
+use crate::ndf::kernel::target::periodisation_cov;
 use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
@@ -251,9 +252,9 @@ impl PrefilteredEvaluator {
         let bin = bin as usize;
         let map = self.set.index.mesh().map();
         let fp = query.footprint;
-        let cov = fp.cov();
         if map.addressing() == Addressing::Wrap {
-            match Periodisation::of(cov, map.width(), map.height(), self.uniform_exponent) {
+            let judged = periodisation_cov(&fp, sr);
+            match Periodisation::of(judged, map.width(), map.height(), self.uniform_exponent) {
                 Periodisation::Uniform => return Some(Plan::Uniform { bin }),
                 Periodisation::Along(_) => return None,
                 Periodisation::None => {}
@@ -287,8 +288,24 @@ impl PrefilteredEvaluator {
     pub fn eval_plan(&self, query: &PndfQuery, plan: Plan, wide_width: f64) -> Option<PlanValue> {
         let sr2 = query.sigma_r * query.sigma_r;
         let s = query.s;
-        let reach = self.kappa * query.sigma_r;
-        let (s_lo, s_hi) = (s - DVec2::splat(reach), s + DVec2::splat(reach));
+        let fp = &query.footprint;
+        let hv = fp.half_vector_gradient();
+        // A turning half vector: lobes of `n − H (x − c)`, reached from normals up to
+        // `|H|·half` further away (half: the region's, none over a uniform period).
+        let turning = hv != DMat2::ZERO;
+        let widen = match plan {
+            Plan::Nodes { region, .. } if turning => {
+                let (lo, hi) = region.bounding_box();
+                let half = 0.5 * (hi - lo);
+                DVec2::new(
+                    hv.x_axis.x.abs() * half.x + hv.y_axis.x.abs() * half.y,
+                    hv.x_axis.y.abs() * half.x + hv.y_axis.y.abs() * half.y,
+                )
+            }
+            _ => DVec2::ZERO,
+        };
+        let reach = DVec2::splat(self.kappa * query.sigma_r) + widen;
+        let (s_lo, s_hi) = (s - reach, s + reach);
         let meets = |b: &[f32; 4]| {
             (b[0] as f64) <= s_hi.x
                 && (b[2] as f64) >= s_lo.x
@@ -304,10 +321,13 @@ impl PrefilteredEvaluator {
                 let p = self.set.get(bin);
                 let [nx, ny] = p.nodes(LAST_LEVEL);
                 let scale = 1.0 / (w * h) as f64;
+                // Over a uniform period the turning adds `N(0, H Σ Hᵀ)` to the roughness.
+                let spread = turning.then(|| hv * fp.cov() * hv.transpose());
                 for j in 0..ny {
                     for i in 0..nx {
                         p.node_lobes(LAST_LEVEL, i, j, s_lo, s_hi, |node| {
-                            let v = node_sum(&node, &meets, &wide, |l| uniform_lobe(l, s, sr2));
+                            let v =
+                                node_sum(&node, &meets, &wide, |l| uniform_lobe(l, s, sr2, spread));
                             sum.d += scale * v.d;
                             sum.wide += scale * v.wide;
                         })?;
@@ -316,7 +336,6 @@ impl PrefilteredEvaluator {
             }
             Plan::Nodes { level, bin, region } => {
                 let p = self.set.get(bin);
-                let fp = &query.footprint;
                 let (rlo, rhi) = region.bounding_box();
                 let (elo, _) = p.extent();
                 let [nx, ny] = p.nodes(level);
@@ -341,7 +360,9 @@ impl PrefilteredEvaluator {
                             }
                             p.node_lobes(level, i, j, s_lo, s_hi, |node| {
                                 let v = node_sum(&node, &meets, &wide, |l| {
-                                    footprint_lobe(l, local, cov, s, sr2)
+                                    let m = LobeMoments::of(l);
+                                    let m = if turning { m.turned(hv, local) } else { m };
+                                    footprint_lobe(&m, local, cov, s, sr2)
                                 });
                                 sum.d += v.d;
                                 sum.wide += v.wide;
@@ -398,46 +419,105 @@ fn node_sum(
     sum
 }
 
-/// A lobe's share of `D(s)` under a footprint uniform over the period (times `W·H`).
+/// A lobe's share of `D(s)` under a footprint uniform over the period (times `W·H`), the
+/// roughness widened by `spread` where the half vector turns.
 #[inline]
-fn uniform_lobe(lobe: &Lobe, s: DVec2, sr2: f64) -> f64 {
+fn uniform_lobe(lobe: &Lobe, s: DVec2, sr2: f64, spread: Option<DMat2>) -> f64 {
     let [a, b, d] = lobe.normal_cov.map(f64::from);
     let (a, d) = (a + sr2, d + sr2);
+    let (a, b, d) = match spread {
+        Some(m) => (a + m.x_axis.x, b + m.x_axis.y, d + m.y_axis.y),
+        None => (a, b, d),
+    };
     let det = a * d - b * b;
     let e = s - DVec2::new(lobe.normal[0] as f64, lobe.normal[1] as f64);
     let q = (d * e.x * e.x - 2.0 * b * e.x * e.y + a * e.y * e.y) / det;
     lobe.mass as f64 * (-0.5 * q).exp() / (TAU * det.sqrt())
 }
 
+/// A lobe's moments in `f64`: position–normal Gaussian of [`Lobe`].
+#[derive(Clone, Copy, Debug)]
+struct LobeMoments {
+    mass: f64,
+    pos: DVec2,
+    /// `[xx, xy, yy]`.
+    pos_cov: [f64; 3],
+    normal: DVec2,
+    /// `[ss, st, tt]`.
+    normal_cov: [f64; 3],
+    /// `cov(n, x)`: `[s·x, s·y, t·x, t·y]`.
+    cross: [f64; 4],
+}
+
+impl LobeMoments {
+    #[inline]
+    fn of(l: &Lobe) -> Self {
+        LobeMoments {
+            mass: l.mass as f64,
+            pos: DVec2::new(l.pos[0] as f64, l.pos[1] as f64),
+            pos_cov: l.pos_cov.map(f64::from),
+            normal: DVec2::new(l.normal[0] as f64, l.normal[1] as f64),
+            normal_cov: l.normal_cov.map(f64::from),
+            cross: l.cross.map(f64::from),
+        }
+    }
+
+    /// The moments of `(x, n − H (x − c))`, the lobe a turning half vector sees: mean
+    /// `n̄ − H (x̄ − c)`, cross `X − H P`, normal covariance `N − X Hᵀ − H Xᵀ + H P Hᵀ`.
+    #[inline]
+    fn turned(self, h: DMat2, c: DVec2) -> Self {
+        let [pxx, pxy, pyy] = self.pos_cov;
+        let p = DMat2::from_cols(DVec2::new(pxx, pxy), DVec2::new(pxy, pyy));
+        let [sx, sy, tx, ty] = self.cross;
+        // Columns x, y; rows s, t.
+        let x = DMat2::from_cols(DVec2::new(sx, tx), DVec2::new(sy, ty));
+        let [nss, nst, ntt] = self.normal_cov;
+        let n = DMat2::from_cols(DVec2::new(nss, nst), DVec2::new(nst, ntt));
+        let hp = h * p;
+        let x2 = x - hp;
+        let n2 = n - x * h.transpose() - h * x.transpose() + hp * h.transpose();
+        LobeMoments {
+            normal: self.normal - h * (self.pos - c),
+            cross: [x2.x_axis.x, x2.y_axis.x, x2.x_axis.y, x2.y_axis.y],
+            normal_cov: [
+                n2.x_axis.x.max(0.0),
+                0.5 * (n2.x_axis.y + n2.y_axis.x),
+                n2.y_axis.y.max(0.0),
+            ],
+            ..self
+        }
+    }
+}
+
 /// A lobe's share of `D(s)` under the footprint `N(c, Σp)` (see the module docs).
 #[inline]
-fn footprint_lobe(lobe: &Lobe, c: DVec2, cov: DMat2, s: DVec2, sr2: f64) -> f64 {
-    let [pxx, pxy, pyy] = lobe.pos_cov.map(f64::from);
+fn footprint_lobe(lobe: &LobeMoments, c: DVec2, cov: DMat2, s: DVec2, sr2: f64) -> f64 {
+    let [pxx, pxy, pyy] = lobe.pos_cov;
     let (a, b, d) = (pxx + cov.x_axis.x, pxy + cov.x_axis.y, pyy + cov.y_axis.y);
     let det_a = a * d - b * b;
     let inv = 1.0 / det_a;
     let (ia, ib, id) = (d * inv, -b * inv, a * inv);
-    let dx = c - DVec2::new(lobe.pos[0] as f64, lobe.pos[1] as f64);
+    let dx = c - lobe.pos;
     let qx = ia * dx.x * dx.x + 2.0 * ib * dx.x * dx.y + id * dx.y * dx.y;
     // K = Σnx A⁻¹ (rows: normal s, t; columns: x, y).
-    let [sx, sy, tx, ty] = lobe.cross.map(f64::from);
+    let [sx, sy, tx, ty] = lobe.cross;
     let k = [
         [sx * ia + sy * ib, sx * ib + sy * id],
         [tx * ia + ty * ib, tx * ib + ty * id],
     ];
     let mean = DVec2::new(
-        lobe.normal[0] as f64 + k[0][0] * dx.x + k[0][1] * dx.y,
-        lobe.normal[1] as f64 + k[1][0] * dx.x + k[1][1] * dx.y,
+        lobe.normal.x + k[0][0] * dx.x + k[0][1] * dx.y,
+        lobe.normal.y + k[1][0] * dx.x + k[1][1] * dx.y,
     );
     // C' = Σnn − K Σxn + σr² I (Σxn = Σnxᵀ).
-    let [nss, nst, ntt] = lobe.normal_cov.map(f64::from);
+    let [nss, nst, ntt] = lobe.normal_cov;
     let css = (nss - (k[0][0] * sx + k[0][1] * sy)).max(0.0) + sr2;
     let cst = nst - (k[0][0] * tx + k[0][1] * ty);
     let ctt = (ntt - (k[1][0] * tx + k[1][1] * ty)).max(0.0) + sr2;
     let det_c = (css * ctt - cst * cst).max(sr2 * sr2);
     let e = s - mean;
     let qn = (ctt * e.x * e.x - 2.0 * cst * e.x * e.y + css * e.y * e.y) / det_c;
-    lobe.mass as f64 * (-0.5 * (qx + qn)).exp() / (TAU * TAU * (det_a * det_c).sqrt())
+    lobe.mass * (-0.5 * (qx + qn)).exp() / (TAU * TAU * (det_a * det_c).sqrt())
 }
 
 impl PndfEvaluator for PrefilteredEvaluator {

@@ -1,5 +1,6 @@
 //! The reference estimator (docs/design.md §2.7): `D̂(s) = (1/N) Σ G_r(n(x_i) − s)`, `x_i ~ G_p`,
-//! ⊥ samples contributing 0. Unbiased, seedable, slow: the ground truth for the tests.
+//! ⊥ samples contributing 0; with the footprint's half-vector gradient `H` each sample's
+//! target is `s + H (x_i − c)`. Unbiased, seedable, slow: the ground truth for the tests.
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::footprint::Footprint;
@@ -116,10 +117,17 @@ impl ReferenceEvaluator {
             ^ (chunk as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
         let mut rng = Pcg32::new(chunk_seed, chunk as u64);
         out.clear();
+        let h = footprint.half_vector_gradient();
         for _ in 0..count {
             let (z1, z2) = rng.normal_pair();
-            let x = c + DVec2::new(l11 * z1, l21 * z1 + l22 * z2);
-            out.push(self.mesh.normal_at(x));
+            let d = DVec2::new(l11 * z1, l21 * z1 + l22 * z2);
+            let n = self.mesh.normal_at(c + d);
+            // `G_r(n − s − H d)`: the sample's normal taken relative to its own target.
+            out.push(if h == glam::DMat2::ZERO {
+                n
+            } else {
+                n.map(|n| n - h * d)
+            });
         }
     }
 

@@ -195,6 +195,19 @@ impl SmoothEvaluator {
 
     /// The footprint's validity-weighted normal moments `(w, μ, C)`.
     pub fn moments(&self, center: DVec2, cov: DMat2) -> (f64, DVec2, DMat2) {
+        let (w, mu, c, _) = self.moments_and_cross(center, cov, false);
+        (w, mu, c)
+    }
+
+    /// [`Self::moments`] and, with `cross`, the covariance `X = cov(n, x)` of the normals with
+    /// the positions as far as the taps along the major axis resolve it (columns: x, y; zero
+    /// for a footprint one tap covers).
+    fn moments_and_cross(
+        &self,
+        center: DVec2,
+        cov: DMat2,
+        cross: bool,
+    ) -> (f64, DVec2, DMat2, DMat2) {
         let axes = PrincipalAxes::of(cov);
         let (major_dir, var_major, var_minor) = (axes.major, axes.var_major, axes.var_minor);
         // Box of 2^l texels has variance 4^l / 12 per axis.
@@ -208,6 +221,8 @@ impl SmoothEvaluator {
         let taps = (half_taps as usize * 2 + 1).clamp(1, MAX_TAPS);
         let mut acc = [0.0; 6];
         let mut wsum = 0.0;
+        // Σ weight · (normal sum at the tap) · (tap offset along the major axis).
+        let mut moment_u = DVec2::ZERO;
         for k in 0..taps {
             let u = if taps == 1 {
                 0.0
@@ -220,20 +235,26 @@ impl SmoothEvaluator {
                 acc[i] += wgt * m[i];
             }
             wsum += wgt;
+            if cross {
+                moment_u += DVec2::new(m[1], m[2]) * (wgt * u * sigma_rest);
+            }
         }
         let m: Moments = acc.map(|v| v / wsum);
         let w = m[0];
         if w <= 1e-12 {
-            return (0.0, DVec2::ZERO, DMat2::ZERO);
+            return (0.0, DVec2::ZERO, DMat2::ZERO, DMat2::ZERO);
         }
         let mu = DVec2::new(m[1], m[2]) / w;
         let sxx = (m[3] / w - mu.x * mu.x).max(0.0);
         let syy = (m[5] / w - mu.y * mu.y).max(0.0);
         let sxy = (m[4] / w - mu.x * mu.y).clamp(-(sxx * syy).sqrt(), (sxx * syy).sqrt());
+        // cov(n, u) along the major axis: the taps' offsets have mean zero by symmetry.
+        let nu = moment_u / (wsum * w);
         (
             w,
             mu,
             DMat2::from_cols(DVec2::new(sxx, sxy), DVec2::new(sxy, syy)),
+            DMat2::from_cols(nu * major_dir.x, nu * major_dir.y),
         )
     }
 }
@@ -252,11 +273,22 @@ impl PndfEvaluator for SmoothEvaluator {
             .sum()
     }
 
+    /// With a half-vector gradient `H` the lobe is that of `n − H (x − c)`: covariance
+    /// `C − X Hᵀ − H Xᵀ + H Σ Hᵀ` (`X` as the taps resolve it), the same mean.
     fn eval(&self, q: &PndfQuery) -> f64 {
-        let (w, mu, c) = self.moments(q.footprint.center(), q.footprint.cov());
+        let h = q.footprint.half_vector_gradient();
+        let turning = h != DMat2::ZERO;
+        let (w, mu, c, x) =
+            self.moments_and_cross(q.footprint.center(), q.footprint.cov(), turning);
         if w == 0.0 {
             return 0.0;
         }
+        let c = if turning {
+            let spread = h * q.footprint.cov() * h.transpose();
+            positive_part(c - x * h.transpose() - h * x.transpose() + spread)
+        } else {
+            c
+        };
         let r2 = q.sigma_r * q.sigma_r;
         let cov = c + DMat2::from_diagonal(DVec2::splat(r2));
         let det = cov.determinant();
@@ -273,6 +305,17 @@ impl PndfEvaluator for SmoothEvaluator {
             0.0
         }
     }
+}
+
+/// The symmetric matrix `m` with negative eigenvalues (rounding) raised to 0.
+fn positive_part(m: DMat2) -> DMat2 {
+    let axes = PrincipalAxes::of(DMat2::from_cols(
+        DVec2::new(m.x_axis.x, 0.5 * (m.x_axis.y + m.y_axis.x)),
+        DVec2::new(0.5 * (m.x_axis.y + m.y_axis.x), m.y_axis.y),
+    ));
+    let (u, v) = (axes.major, axes.major.perp());
+    let outer = |a: DVec2| DMat2::from_cols(a * a.x, a * a.y);
+    outer(u) * axes.var_major.max(0.0) + outer(v) * axes.var_minor.max(0.0)
 }
 
 #[cfg(test)]

@@ -1,0 +1,221 @@
+//! The query's target across the footprint (docs/design.md §2.6): the half vector turns
+//! across a pixel, so the P-NDF a pixel sees is
+//! `D = ∫ G_p(x) G_r(n(x) − h₀ − H (x − c)) dx` with `H` the half vector's gradient
+//! ([`crate::ndf::Footprint::half_vector_gradient`]). On a triangle `n(x) − H (x − c)` is
+//! still affine, so the closed-form integral carries over with the vertex values
+//! `n − H y` (`y = x − c`); `H = 0` is the constant half vector of Yan et al. 2014.
+//!
+//! Where a wrap map's footprint is integrated over one period ([`Periodisation`]), the part
+//! of `H (x − c)` that the periodisation averages out is a Gaussian in normal space: over a
+//! uniform footprint `N(0, H Σ Hᵀ)`, along a uniform axis `a` the conditional spread
+//! `v_a (H eₐ)(H eₐ)ᵀ` (the rest, `(H e_o + β H eₐ) y_o` with `β = Σ_ao/Σ_oo`, stays with the
+//! position across it). It widens the roughness to `R = σr² I + that`, which a linear map of
+//! normal space `T` (`T R Tᵀ = σr² I`) turns back into the isotropic roughness the kernel
+//! integrates, at the price of the factor `|det T|`.
+
+use crate::ndf::footprint::Footprint;
+use crate::ndf::kernel::periodisation::Periodisation;
+use glam::{DMat2, DVec2};
+
+/// The covariance a footprint's periodisation is judged by ([`Periodisation::of`]): its own
+/// `Σ` for a constant target, else the positions that a target turning by `H` leaves within
+/// reach of one half vector, `(Σ⁻¹ + HᵀH/σr²)⁻¹` (the integrand's Gaussian in `x`). Where that
+/// spans the period, the sum over copies is the integral the periodised modes take.
+pub(crate) fn periodisation_cov(footprint: &Footprint, sr: f64) -> DMat2 {
+    let (cov, h) = (footprint.cov(), footprint.half_vector_gradient());
+    if h == DMat2::ZERO || !(sr > 0.0 && sr.is_finite()) || !h.is_finite() {
+        return cov;
+    }
+    let precision = cov.inverse() + h.transpose() * h * (1.0 / (sr * sr));
+    let out = precision.inverse();
+    if out.is_finite() {
+        out
+    } else {
+        cov
+    }
+}
+
+/// How one query's target enters the triangle integrals: vertex values `n` at positions `y`
+/// (relative to the footprint centre, or to the triangle's centroid along a uniform axis)
+/// become `T (n − G y)`, an evaluation point `s` becomes `T s`, the roughness stays `σr`, and
+/// every integral is multiplied by [`TargetModel::scale`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TargetModel {
+    /// `G`: the gradient left on the positions (disk units per texel).
+    g: DMat2,
+    /// `T`: the normal-space map that makes the widened roughness isotropic.
+    t: DMat2,
+    /// `|det T|`.
+    scale: f64,
+    /// Per axis, how far (disk units) an original-space normal may lie from `s` and still
+    /// come within `κr σr` of it after the map: `κr σr · Σⱼ |T⁻¹ₖⱼ| + Σⱼ |Gₖⱼ| halfⱼ`.
+    reach: DVec2,
+    /// `H = 0`: nothing changes (bit for bit the constant target).
+    constant: bool,
+}
+
+impl TargetModel {
+    /// The model of a footprint with covariance `cov` and half-vector gradient `h`, integrated
+    /// as `periodic` says over a region of axis half-extents `half` (texels; infinite along a
+    /// uniform axis), at roughness `σr` and cut-off `κr`.
+    pub(crate) fn new(
+        h: DMat2,
+        cov: DMat2,
+        periodic: Periodisation,
+        half: DVec2,
+        sr: f64,
+        kappa_r: f64,
+    ) -> Self {
+        let box_half = kappa_r * sr;
+        if h == DMat2::ZERO || !h.is_finite() {
+            return TargetModel {
+                g: DMat2::ZERO,
+                t: DMat2::IDENTITY,
+                scale: 1.0,
+                reach: DVec2::splat(box_half),
+                constant: true,
+            };
+        }
+        let (g, spread) = match periodic {
+            Periodisation::None => (h, DMat2::ZERO),
+            Periodisation::Uniform => (DMat2::ZERO, h * cov * h.transpose()),
+            Periodisation::Along(a) => {
+                let o = 1 - a;
+                let (ha, ho) = (h.col(a), h.col(o));
+                let (saa, sao, soo) = (cov.col(a)[a], cov.col(a)[o], cov.col(o)[o]);
+                let beta = sao / soo;
+                let v = (saa - sao * beta).max(0.0);
+                let mut g = DMat2::ZERO;
+                *g.col_mut(o) = ho + ha * beta;
+                (g, outer(ha, ha) * v)
+            }
+        };
+        let (t, t_inv) = isotropic_map(spread, sr * sr);
+        let row = |m: DMat2, k: usize, w: DVec2| {
+            let mut r = 0.0;
+            for j in 0..2 {
+                let e = m.col(j)[k].abs();
+                if e > 0.0 {
+                    r += e * w[j];
+                }
+            }
+            r
+        };
+        let reach = DVec2::new(
+            row(t_inv, 0, DVec2::splat(box_half)) + row(g, 0, half),
+            row(t_inv, 1, DVec2::splat(box_half)) + row(g, 1, half),
+        );
+        TargetModel {
+            g,
+            t,
+            scale: t.determinant().abs(),
+            reach,
+            constant: false,
+        }
+    }
+
+    /// Whether the target is constant over the footprint (`H = 0`).
+    #[inline]
+    pub(crate) fn is_constant(&self) -> bool {
+        self.constant
+    }
+
+    /// The factor every integral is multiplied by (`|det T|`; 1 for a constant target).
+    #[inline]
+    pub(crate) fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// Per axis, the half-width of the original-space normal box around an evaluation point
+    /// that holds every normal the query can reach (`κr σr` for a constant target).
+    #[inline]
+    pub(crate) fn reach(&self) -> DVec2 {
+        self.reach
+    }
+
+    /// The vertex values `T (n − G y)` the integral sees.
+    #[inline]
+    pub(crate) fn normals(&self, y: [DVec2; 3], n: [DVec2; 3]) -> [DVec2; 3] {
+        if self.constant {
+            return n;
+        }
+        [0, 1, 2].map(|i| self.t * (n[i] - self.g * y[i]))
+    }
+
+    /// One vertex value `T (n − G y)`.
+    #[inline]
+    pub(crate) fn normal(&self, y: DVec2, n: DVec2) -> DVec2 {
+        if self.constant {
+            return n;
+        }
+        self.t * (n - self.g * y)
+    }
+
+    /// The evaluation point `T s` the integral sees.
+    #[inline]
+    pub(crate) fn point(&self, s: DVec2) -> DVec2 {
+        if self.constant {
+            s
+        } else {
+            self.t * s
+        }
+    }
+}
+
+/// `a bᵀ`.
+fn outer(a: DVec2, b: DVec2) -> DMat2 {
+    DMat2::from_cols(a * b.x, a * b.y)
+}
+
+/// `T` and `T⁻¹` with `T (σ² I + S) Tᵀ = σ² I` for a symmetric positive semi-definite `S`:
+/// `T = σ (σ² I + S)^(−1/2)` through the eigenvectors of `S`.
+fn isotropic_map(s: DMat2, sr2: f64) -> (DMat2, DMat2) {
+    let (a, b, d) = (s.x_axis.x, 0.5 * (s.x_axis.y + s.y_axis.x), s.y_axis.y);
+    if !(a.is_finite() && b.is_finite() && d.is_finite()) || a + d <= 0.0 {
+        return (DMat2::IDENTITY, DMat2::IDENTITY);
+    }
+    let mean = 0.5 * (a + d);
+    let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let (l1, l2) = (mean + disc, (mean - disc).max(0.0));
+    let u = if b.abs() > 1e-300 * (a.abs() + d.abs()) {
+        DVec2::new(l1 - d, b).normalize()
+    } else if a >= d {
+        DVec2::X
+    } else {
+        DVec2::Y
+    };
+    let v = u.perp();
+    let (f1, f2) = ((sr2 / (sr2 + l1)).sqrt(), (sr2 / (sr2 + l2)).sqrt());
+    let t = outer(u, u) * f1 + outer(v, v) * f2;
+    let t_inv = outer(u, u) * (1.0 / f1) + outer(v, v) * (1.0 / f2);
+    (t, t_inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_map_makes_the_widened_roughness_isotropic() {
+        let sr2 = 0.01f64.powi(2);
+        for s in [
+            DMat2::from_cols(DVec2::new(3e-4, 5e-5), DVec2::new(5e-5, 2e-5)),
+            DMat2::from_diagonal(DVec2::new(0.0, 5e-3)),
+            DMat2::ZERO,
+        ] {
+            let (t, t_inv) = isotropic_map(s, sr2);
+            let r = DMat2::from_diagonal(DVec2::splat(sr2)) + s;
+            let back = t * r * t.transpose();
+            for (got, want) in [
+                (back.x_axis.x, sr2),
+                (back.y_axis.y, sr2),
+                (back.x_axis.y, 0.0),
+            ] {
+                assert!((got - want).abs() < 1e-12 * sr2 + 1e-18, "{s:?}: {back:?}");
+            }
+            let id = t * t_inv - DMat2::IDENTITY;
+            let worst = id.x_axis.abs().max(id.y_axis.abs()).max_element();
+            assert!(worst < 1e-12, "{id:?}");
+        }
+    }
+}
