@@ -7,7 +7,7 @@
 //! points to the viewer, `wi` to the light. BRDF values are per steradian, RGB.
 
 use super::fresnel::ComplexIor;
-use super::microfacet::{Distribution, Microfacet};
+use super::microfacet::{brdf_denominator, half_vector, Distribution, LightSpread, Microfacet};
 use super::plastic::Plastic;
 use crate::ndf::method::{self, Method, MethodOptions};
 use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery};
@@ -143,13 +143,6 @@ pub struct ReflectedLobe {
     /// `2α`, `α` the map's [`equivalent_alpha`]: the width of the whole lobe, all the map's
     /// normals together.
     pub lobe: f64,
-}
-
-/// Extra width one light adds to the NDF lookup, in disk units (see `scene::light`).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LightSpread {
-    /// `σlight`, disk units; 0 for a point or an ideal directional light.
-    pub sigma: f64,
 }
 
 /// The 2-D isotropic Gaussian `G_r(d) = exp(−|d|²/(2σ²)) / (2πσ²)` (DESIGN.md §2).
@@ -405,14 +398,6 @@ impl GlintConductor {
     }
 }
 
-/// The microfacet BRDF's `4 (n·i)(n·o)`, at least `4e-12`: for grazing directions whose
-/// cosines' product underflows, `G D / 0` was NaN or infinite (found by fuzz/capi_sequence);
-/// the clamp keeps `f` finite and changes nothing above cosines of ~1e-6.
-#[inline]
-pub(crate) fn brdf_denominator(wi: DVec3, wo: DVec3) -> f64 {
-    (4.0 * wi.z * wo.z).max(4e-12)
-}
-
 impl SmoothConductor {
     /// `f(wo, wi)`; the light's spread widens `α` to `√(α² + 2σlight²)`.
     pub fn eval(&self, wo: DVec3, wi: DVec3, light: LightSpread) -> DVec3 {
@@ -486,16 +471,10 @@ impl Material {
     }
 }
 
-/// The unit half vector of two directions above the surface, `None` if degenerate.
-pub(super) fn half_vector(wo: DVec3, wi: DVec3) -> Option<DVec3> {
-    let h = (wo + wi).normalize_or_zero();
-    (h.z > 0.0).then_some(h)
-}
-
 #[cfg(test)]
 mod light_batch_tests {
     use super::*;
-    use crate::bsdf::Metal;
+    use crate::bsdf::fresnel::Metal;
     use crate::ndf::procedural::{generate, SurfaceKind};
 
     /// Shading several lights at once gives each light's `eval` bit for bit (lights with

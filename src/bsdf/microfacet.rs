@@ -1,4 +1,6 @@
-//! Analytic microfacet distributions (Beckmann, GGX) and Smith shadowing.
+//! Analytic microfacet distributions (Beckmann, GGX), Smith shadowing, and the terms every
+//! microfacet BRDF shares: the half vector, the denominator `4 (n·i)(n·o)` and the widening a
+//! light's extent adds to the lobe ([`LightSpread`]).
 //!
 //! Directions are in the local shading frame: `z` is the macro-surface normal. `D(m)` is
 //! normalised in the solid-angle convention, `∫ D(m) cos θm dω = 1`.
@@ -270,6 +272,27 @@ pub fn erf(x: f64) -> f64 {
     } else {
         erfc - 1.0
     }
+}
+
+/// Extra width one light adds to the NDF lookup, in disk units (see `scene::light`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightSpread {
+    /// `σlight`, disk units; 0 for a point or an ideal directional light.
+    pub sigma: f64,
+}
+
+/// The microfacet BRDF's `4 (n·i)(n·o)`, at least `4e-12`: for grazing directions whose
+/// cosines' product underflows, `G D / 0` was NaN or infinite (found by fuzz/capi_sequence);
+/// the clamp keeps `f` finite and changes nothing above cosines of ~1e-6.
+#[inline]
+pub(crate) fn brdf_denominator(wi: DVec3, wo: DVec3) -> f64 {
+    (4.0 * wi.z * wo.z).max(4e-12)
+}
+
+/// The unit half vector of two directions above the surface, `None` if degenerate.
+pub(super) fn half_vector(wo: DVec3, wi: DVec3) -> Option<DVec3> {
+    let h = (wo + wi).normalize_or_zero();
+    (h.z > 0.0).then_some(h)
 }
 
 #[cfg(test)]

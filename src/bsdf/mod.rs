@@ -11,10 +11,10 @@ pub use fresnel::{
     fresnel_conductor, fresnel_dielectric, fresnel_diffuse_reflectance, ComplexIor, Metal,
 };
 pub use material::{
-    equivalent_alpha, roughness_gaussian, Bitangent, GlintConductor, LightSpread, Material,
-    NdfLookup, ReflectedLobe, SmoothConductor, UvTransform,
+    equivalent_alpha, roughness_gaussian, Bitangent, GlintConductor, Material, NdfLookup,
+    ReflectedLobe, SmoothConductor, UvTransform,
 };
-pub use microfacet::{erf_inv, Distribution, Microfacet};
+pub use microfacet::{erf_inv, Distribution, LightSpread, Microfacet};
 pub use plastic::{Coating, Plastic};
 pub use sample::{
     BsdfSample, FilmProjection, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,

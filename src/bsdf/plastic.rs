@@ -24,8 +24,7 @@
 //! the light; values per steradian, RGB.
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::material::{brdf_denominator, half_vector, LightSpread};
-use super::microfacet::Microfacet;
+use super::microfacet::{brdf_denominator, half_vector, LightSpread, Microfacet};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -333,7 +332,7 @@ fn legendre(n: usize, x: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bsdf::Distribution;
+    use crate::bsdf::microfacet::Distribution;
 
     #[test]
     fn gauss_legendre_integrates_polynomials_exactly() {

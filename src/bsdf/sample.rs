@@ -21,10 +21,8 @@
 //! it.
 
 use super::fresnel::{fresnel_dielectric, ComplexIor};
-use super::material::{
-    brdf_denominator, half_vector, GlintConductor, LightSpread, Material, NdfLookup,
-};
-use super::microfacet::Microfacet;
+use super::material::{GlintConductor, Material, NdfLookup};
+use super::microfacet::{brdf_denominator, half_vector, LightSpread, Microfacet};
 use crate::ndf::rng::Pcg32;
 use crate::ndf::Footprint;
 use glam::{DMat2, DVec2, DVec3};
