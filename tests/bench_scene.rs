@@ -6,7 +6,7 @@
 use glints::bench::scene::{run_scene_bench, FilmSize};
 use glints::bsdf::Material;
 use glints::ndf::Method;
-use glints::render::integrator::{primary_materials, render, Mode, RenderSettings};
+use glints::render::renderer::{primary_materials, render, Mode, RenderSettings};
 use glints::scene::file;
 use glints::trace::Device;
 use std::path::{Path, PathBuf};

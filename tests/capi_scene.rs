@@ -12,7 +12,7 @@ use glints::ndf::procedural::{generate_normals, SurfaceKind};
 use glints::ndf::{Addressing, NormalMap};
 use glints::render::{render, Mode, RenderSettings};
 use glints::scene::light::Light;
-use glints::scene::{mesh, CameraSpec, FilmSpec, Object, SceneDesc};
+use glints::scene::{meshes as mesh, CameraSpec, FilmSpec, Object, SceneDesc};
 use glints::trace::{Device, TriangleMesh};
 use std::ffi::{c_void, CStr};
 use std::ptr::{null, null_mut};

@@ -10,7 +10,7 @@ use glints::bsdf::{
 use glints::import::mitsuba::{parse, EQUAL_ENERGY_SRGB, MIRROR_ALPHA};
 use glints::import::{load_any, LoadOptions};
 use glints::lights::{Environment, Light};
-use glints::render::integrator::{render, Mode, RenderSettings};
+use glints::render::renderer::{render, Mode, RenderSettings};
 use glints::scene::file::MAX_SCENE_OBJ_BYTES;
 use glints::scene::{Integrator, SceneDesc};
 use glints::trace::Device;
@@ -597,7 +597,7 @@ fn cli_renders_xml_with_defines() {
 /// takes `mesh = "file.ply"`.
 #[test]
 fn ply_meshes() {
-    use glints::scene::ply::parse_ply;
+    use glints::scene::meshes::parse_ply;
     let verts = [
         [0.0f32, 0.0, 0.0],
         [1.0, 0.0, 0.0],

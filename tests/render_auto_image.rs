@@ -6,7 +6,7 @@
 
 use glints::bsdf::Material;
 use glints::ndf::{AutoEvaluator, ExactEvaluator, Method, PndfConfig};
-use glints::render::integrator::{render, Mode, RenderSettings};
+use glints::render::renderer::{render, Mode, RenderSettings};
 use glints::scene::file::parse_with_method;
 use glints::scene::SceneDesc;
 use glints::trace::Device;

@@ -4,7 +4,7 @@
 use glam::{DMat2, DVec2, DVec3};
 use glints::integrators::footprint::{surface_differentials, texel_jacobian, triangle_uv_tangents};
 use glints::scene::camera::Camera;
-use glints::scene::mesh;
+use glints::scene::meshes as mesh;
 use glints::trace::{Device, Ray};
 
 #[test]

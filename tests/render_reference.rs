@@ -9,7 +9,7 @@ use glints::ndf::procedural::{generate, SurfaceKind};
 use glints::ndf::{Method, MethodOptions};
 use glints::render::{render, Mode, RenderSettings};
 use glints::scene::light::Light;
-use glints::scene::{mesh, CameraSpec, FilmSpec, Object, SceneDesc};
+use glints::scene::{meshes as mesh, CameraSpec, FilmSpec, Object, SceneDesc};
 use glints::trace::Device;
 use std::sync::Arc;
 

@@ -2,7 +2,7 @@
 //! leave exactly the pool's threads behind (not one exiting pool per render), give identical
 //! images, and `RenderSettings::threads` beyond the cap is refused by `render` itself.
 
-use glints::render::integrator::{render, Mode, RenderSettings, MAX_RENDER_THREADS};
+use glints::render::renderer::{render, Mode, RenderSettings, MAX_RENDER_THREADS};
 use glints::scene::file::parse;
 use glints::scene::SceneDesc;
 use glints::trace::Device;

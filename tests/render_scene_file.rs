@@ -382,8 +382,8 @@ fn non_regular_and_huge_files_are_refused() {
 fn scene_totals_and_the_lens_are_bounded() {
     // The count used before building is the built sphere's.
     for seg in [0, 3, 7, 96, 4096] {
-        let built = glints::scene::mesh::sphere(seg).indices.len();
-        assert_eq!(glints::scene::mesh::sphere_triangles(seg), built, "{seg}");
+        let built = glints::scene::meshes::sphere(seg).indices.len();
+        assert_eq!(glints::scene::meshes::sphere_triangles(seg), built, "{seg}");
     }
     // 5 spheres of 4096 segments: each within its cap, together over 2^26 triangles;
     // refused before any is built.

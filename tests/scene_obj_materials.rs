@@ -6,7 +6,7 @@
 mod render_support;
 
 use glints::scene::file::{parse, validate};
-use glints::scene::mesh::load_obj_parts;
+use glints::scene::meshes::load_obj_parts;
 use render_support::render_desc;
 use std::path::Path;
 

@@ -21,7 +21,7 @@
 
 use super::scene::noise_constant;
 use crate::ndf::Method;
-use crate::render::integrator::{render_window, Mode, RenderSettings, RenderSummary};
+use crate::render::renderer::{render_window, Mode, RenderSettings, RenderSummary};
 use crate::render::{Film, PixelWindow};
 use crate::scene::animation::Animation;
 use crate::scene::{file, SceneDesc};

@@ -24,7 +24,7 @@ use crate::bsdf::Material;
 use crate::io::{read_image, write_exr_rgb, write_png_srgb};
 use crate::ndf::Method;
 use crate::render::film::Film;
-use crate::render::integrator::{primary_materials, render, Mode, RenderSettings, RenderSummary};
+use crate::render::renderer::{primary_materials, render, Mode, RenderSettings, RenderSummary};
 use crate::scene::{demo, file, RenderScene, SceneDesc};
 use crate::trace::Device;
 use std::fmt::{self, Write as _};

@@ -103,7 +103,7 @@ pub enum GlintsIntegrator {
 
 /// Most path segments `GlintsRenderSettings.max_depth` accepts.
 pub const GLINTS_MAX_DEPTH: u32 = 1024;
-const _: () = assert!(GLINTS_MAX_DEPTH == crate::scene::integrator::MAX_DEPTH_LIMIT);
+const _: () = assert!(GLINTS_MAX_DEPTH == crate::scene::integrator_choice::MAX_DEPTH_LIMIT);
 
 impl Default for GlintsRenderSettings {
     fn default() -> Self {
@@ -116,7 +116,7 @@ impl Default for GlintsRenderSettings {
             filter_sigma: 0.5,
             background: [0.0; 3],
             integrator: GlintsIntegrator::Direct as u32,
-            max_depth: crate::scene::integrator::DEFAULT_MAX_DEPTH,
+            max_depth: crate::scene::integrator_choice::DEFAULT_MAX_DEPTH,
         }
     }
 }

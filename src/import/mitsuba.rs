@@ -29,9 +29,9 @@ use crate::scene::file::{
     MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS,
     MAX_SCENE_TRIANGLES, MIN_ROUGHNESS,
 };
-use crate::scene::integrator::MAX_DEPTH_LIMIT;
+use crate::scene::integrator_choice::MAX_DEPTH_LIMIT;
 use crate::scene::{
-    check_film, mesh, within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc,
+    check_film, meshes, within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc,
     SetupTimes, MAX_COORD,
 };
 use crate::trace::TriangleMesh;
@@ -554,7 +554,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 continue;
             };
             let bytes =
-                mesh::mesh_file_size(&self.base.join(&file)).map_err(|e| self.error(node, &e))?;
+                meshes::mesh_file_size(&self.base.join(&file)).map_err(|e| self.error(node, &e))?;
             total = total.saturating_add(bytes);
             if total > MAX_SCENE_OBJ_BYTES {
                 return Err(self.error(
@@ -1050,7 +1050,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                     .string(self, "filename")?
                     .ok_or_else(|| self.error(node, "needs <string name=\"filename\">"))?;
                 let path = self.base.join(&file);
-                if mesh::is_ply(&path) != (kind == "ply") {
+                if meshes::is_ply(&path) != (kind == "ply") {
                     return Err(self.error(node, &format!("'{file}' is not a .{kind} file")));
                 }
                 // Mitsuba flips v when flip_tex_coords is set: by default for an OBJ, not
@@ -1058,7 +1058,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 flip_v = !props
                     .bool(self, "flip_tex_coords")?
                     .unwrap_or(kind == "obj");
-                let mut m = mesh::load_mesh_file(&path).map_err(|e| self.error(node, &e))?;
+                let mut m = meshes::load_mesh_file(&path).map_err(|e| self.error(node, &e))?;
                 if props.bool(self, "face_normals")?.unwrap_or(false) {
                     m.normals = None;
                 }
@@ -1073,7 +1073,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             "cube" => {
                 props.bool(self, "face_normals")?;
                 flip_v = false;
-                mesh::cube()
+                meshes::cube()
             }
             "sphere" => {
                 let center = props.vector("center").unwrap_or(DVec3::ZERO);
@@ -1083,13 +1083,13 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                         self.error(node, &format!("radius must be in (0, 1e7], got {radius}"))
                     );
                 }
-                let mut m = mesh::sphere(SPHERE_SEGMENTS);
+                let mut m = meshes::sphere(SPHERE_SEGMENTS);
                 // Our sphere's pole is +y, Mitsuba's +z (u = φ/2π about z, v = θ/π): a
                 // quarter turn about x maps one on the other, UVs included.
                 let local = DMat4::from_translation(center)
                     * DMat4::from_scale(DVec3::splat(radius))
                     * DMat4::from_rotation_x(PI / 2.0);
-                mesh::transform_mesh(&mut m, local);
+                meshes::transform_mesh(&mut m, local);
                 flip_v = false;
                 m
             }
@@ -1117,7 +1117,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 &format!("the shapes exceed {MAX_SCENE_TRIANGLES} triangles together"),
             ));
         }
-        mesh::transform_mesh(&mut m, to_world);
+        meshes::transform_mesh(&mut m, to_world);
         if to_world.determinant() < 0.0 {
             // A mirroring transform turns the winding; Mitsuba's normals follow the matrix.
             reverse_winding(&mut m);

@@ -1,9 +1,9 @@
 //! The renderer: pixels, tiles and film around an integrator ([`crate::integrators`]).
 
 pub mod film;
-pub mod integrator;
+pub mod renderer;
 
 pub use film::{Film, PixelWindow};
-pub use integrator::{
+pub use renderer::{
     render, render_window, render_with_progress, Mode, RenderError, RenderSettings, RenderSummary,
 };

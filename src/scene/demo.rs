@@ -5,7 +5,7 @@
 //! Procedural 512² maps keep the evaluator builds short; the tilings put about 1–2.5 texels
 //! under a pixel at 800×600, so the footprints stay small (σ ≈ 0.5–1.5 texels).
 
-use super::mesh;
+use super::meshes;
 use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::bsdf::{GlintConductor, Material, Metal, UvTransform};
 use crate::lights::{Environment, EnvironmentMap, Light, Sky};
@@ -176,31 +176,36 @@ fn demo_objects(width: usize, height: usize) -> Result<SceneDesc, String> {
         )?,
     ];
     let place = |mut m: crate::trace::TriangleMesh, t: [f64; 3], r: [f64; 3], s: f64| {
-        mesh::transform_mesh(
+        meshes::transform_mesh(
             &mut m,
-            mesh::transform_matrix(DVec3::from_array(t), DVec3::from_array(r), DVec3::splat(s)),
+            meshes::transform_matrix(DVec3::from_array(t), DVec3::from_array(r), DVec3::splat(s)),
         );
         m
     };
     let objects = vec![
         Object {
             name: "scratched plate".into(),
-            mesh: place(mesh::plane(), [0.0, 0.0, 0.0], [0.0, 20.0, 0.0], 3.0),
+            mesh: place(meshes::plane(), [0.0, 0.0, 0.0], [0.0, 20.0, 0.0], 3.0),
             material: 0,
         },
         Object {
             name: "brushed sphere".into(),
-            mesh: place(mesh::sphere(128), [-1.0, 0.75, 0.0], [0.0, 0.0, 0.0], 0.75),
+            mesh: place(
+                meshes::sphere(128),
+                [-1.0, 0.75, 0.0],
+                [0.0, 0.0, 0.0],
+                0.75,
+            ),
             material: 1,
         },
         Object {
             name: "flake sphere".into(),
-            mesh: place(mesh::sphere(128), [0.9, 0.6, 0.3], [0.0, 0.0, 0.0], 0.6),
+            mesh: place(meshes::sphere(128), [0.9, 0.6, 0.3], [0.0, 0.0, 0.0], 0.6),
             material: 2,
         },
         Object {
             name: "bumpy cube".into(),
-            mesh: place(mesh::cube(), [-1.2, 0.2, 1.6], [0.0, 35.0, 0.0], 0.2),
+            mesh: place(meshes::cube(), [-1.2, 0.2, 1.6], [0.0, 35.0, 0.0], 0.2),
             material: 3,
         },
     ];

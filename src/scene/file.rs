@@ -6,7 +6,7 @@
 //! the scene file.
 
 use super::animation::{Animation, Key, MAX_KEYS};
-use super::mesh;
+use super::meshes;
 use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::bsdf::{
     ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, SmoothConductor,
@@ -509,7 +509,7 @@ const VALIDATE_SPHERE_SEGMENTS: u32 = 8;
 
 /// Most bytes of OBJ files one scene may reference together, checked on their sizes before
 /// any is read.
-pub const MAX_SCENE_OBJ_BYTES: u64 = mesh::MAX_OBJ_BYTES;
+pub const MAX_SCENE_OBJ_BYTES: u64 = meshes::MAX_OBJ_BYTES;
 
 fn parse_scene(
     text: &str,
@@ -635,7 +635,7 @@ fn parse_scene(
             continue;
         }
         let bytes =
-            mesh::mesh_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
+            meshes::mesh_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
         obj_bytes = obj_bytes.saturating_add(bytes);
         if obj_bytes > MAX_SCENE_OBJ_BYTES {
             return Err(at(
@@ -661,7 +661,7 @@ fn parse_scene(
             ));
         }
         if o_ref.mesh.get_ref() == "sphere" {
-            triangles += mesh::sphere_triangles(o_ref.segments);
+            triangles += meshes::sphere_triangles(o_ref.segments);
             if triangles > MAX_SCENE_TRIANGLES {
                 return Err(at(
                     o.span(),
@@ -702,7 +702,8 @@ fn parse_scene(
         let mut by_usemtl: Vec<(&str, usize)> = Vec::new();
         if let Some(map) = &o.materials {
             let file = o.mesh.get_ref();
-            if matches!(file.as_str(), "plane" | "sphere" | "cube") || mesh::is_ply(Path::new(file))
+            if matches!(file.as_str(), "plane" | "sphere" | "cube")
+                || meshes::is_ply(Path::new(file))
             {
                 return Err(at(
                     map.span(),
@@ -743,18 +744,19 @@ fn parse_scene(
         // Checked above: without `materials` an object has a material.
         let one = |m: TriangleMesh| vec![(name.clone(), m, material.expect("a material"))];
         let parts: Vec<(String, TriangleMesh, usize)> = match (o.mesh.get_ref().as_str(), depth) {
-            ("plane", _) => one(mesh::plane()),
-            ("sphere", Depth::Build) => one(mesh::sphere(o.segments)),
-            ("sphere", Depth::Validate) => one(mesh::sphere(VALIDATE_SPHERE_SEGMENTS)),
-            ("cube", _) => one(mesh::cube()),
+            ("plane", _) => one(meshes::plane()),
+            ("sphere", Depth::Build) => one(meshes::sphere(o.segments)),
+            ("sphere", Depth::Validate) => one(meshes::sphere(VALIDATE_SPHERE_SEGMENTS)),
+            ("cube", _) => one(meshes::cube()),
             (file, Depth::Build) => match &o.materials {
                 Some(map) => {
-                    let loaded =
-                        mesh::load_obj_parts(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?;
+                    let loaded = meshes::load_obj_parts(&base.join(file))
+                        .map_err(|e| at(o.mesh.span(), e))?;
                     obj_parts(&name, loaded, &by_usemtl, material).map_err(|e| at(map.span(), e))?
                 }
                 None => {
-                    one(mesh::load_mesh_file(&base.join(file)).map_err(|e| at(o.mesh.span(), e))?)
+                    one(meshes::load_mesh_file(&base.join(file))
+                        .map_err(|e| at(o.mesh.span(), e))?)
                 }
             },
             // Sized above; its content is only known by reading it.
@@ -790,7 +792,7 @@ fn parse_scene(
         if !DVec3::from_array(o.rotate).is_finite() {
             return Err(at(span, format!("{name}: rotate must be finite")));
         }
-        let t = mesh::transform_matrix(
+        let t = meshes::transform_matrix(
             DVec3::from_array(o.translate),
             DVec3::from_array(o.rotate),
             scale,
@@ -802,7 +804,7 @@ fn parse_scene(
                     format!("{name}: a glint material needs UVs, and the mesh has none"),
                 ));
             }
-            mesh::transform_mesh(&mut m, t);
+            meshes::transform_mesh(&mut m, t);
             if let Some(p) = m
                 .positions
                 .iter()
@@ -885,13 +887,13 @@ fn parse_scene(
     Ok((desc, animation))
 }
 
-/// An OBJ's parts ([`mesh::load_obj_parts`]) with their materials: a part's `usemtl` name
+/// An OBJ's parts ([`meshes::load_obj_parts`]) with their materials: a part's `usemtl` name
 /// mapped by `by_usemtl` (an object's `materials`), else the object's `material`. Errors
 /// name a `usemtl` name that neither gives a material, and a mapped name the file does not
 /// use (a typo would otherwise go unnoticed).
 fn obj_parts(
     name: &str,
-    parts: Vec<mesh::ObjPart>,
+    parts: Vec<meshes::ObjPart>,
     by_usemtl: &[(&str, usize)],
     material: Option<usize>,
 ) -> Result<Vec<(String, TriangleMesh, usize)>, String> {

@@ -8,9 +8,8 @@ pub mod animation;
 pub mod camera;
 pub mod demo;
 pub mod file;
-pub mod integrator;
-pub mod mesh;
-pub mod ply;
+pub mod integrator_choice;
+pub mod meshes;
 /// The light sources, re-exported from [`crate::lights`] under their former path.
 pub use crate::lights as light;
 
@@ -20,7 +19,7 @@ use crate::ndf::Method;
 use crate::trace::{Device, Scene as TraceScene, TriangleMesh};
 use camera::Camera;
 use glam::DVec3;
-pub use integrator::Integrator;
+pub use integrator_choice::Integrator;
 
 /// Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
 /// look_at, lights, mesh vertices after their transform): Embree traces in f32, and beyond

@@ -16,13 +16,13 @@
 mod device;
 mod error;
 mod ffi;
-mod mesh;
 mod scene;
+mod triangle_mesh;
 
 pub use device::{flush_denormals_enabled, set_flush_denormals, Device};
 pub use error::TraceError;
-pub use mesh::TriangleMesh;
 pub use scene::{Hit, Ray, Scene, SceneBuilder};
+pub use triangle_mesh::TriangleMesh;
 
 /// The Embree major version this build links (3 or 4).
 pub const EMBREE_MAJOR: u32 = if cfg!(embree_major = "4") { 4 } else { 3 };

@@ -9,6 +9,7 @@
 //! Work is bounded by the file size: every element count is checked against the bytes left
 //! before anything is allocated.
 
+use super::format::mesh_file_size;
 use crate::trace::TriangleMesh;
 use glam::{Vec2, Vec3};
 use std::path::Path;
@@ -362,9 +363,9 @@ fn list_length(body: &mut Body, count_type: Scalar) -> Result<usize, String> {
     Ok(n as usize)
 }
 
-/// Loads a PLY file (a regular file of at most [`super::mesh::MAX_OBJ_BYTES`]).
+/// Loads a PLY file (a regular file of at most [`super::MAX_OBJ_BYTES`]).
 pub fn load_ply(path: &Path) -> Result<TriangleMesh, String> {
-    super::mesh::mesh_file_size(path)?;
+    mesh_file_size(path)?;
     let data =
         std::fs::read(path).map_err(|e| format!("cannot load PLY '{}': {e}", path.display()))?;
     parse_ply(&data).map_err(|e| format!("cannot load PLY '{}': {e}", path.display()))
