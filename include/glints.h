@@ -71,35 +71,10 @@
 #define GLINTS_VERSION_PATCH 0
 
 /**
- * Smallest glint `sigma_r` and smooth-conductor `alpha` accepted (as in scene files):
- * sharper lobes are narrower than a double's resolution of a direction, so sampling and
- * evaluation disagree, and overflow under bright lights.
- */
-#define GLINTS_MIN_ROUGHNESS 1e-4
-
-/**
- * Largest smooth-conductor `alpha` accepted (as in scene files).
- */
-#define GLINTS_MAX_ALPHA 10.0
-
-/**
  * Cut-offs `kappa_p`, `kappa_r` above this act as it (the Gaussian tail beyond 38.6
  * standard deviations is below the smallest normal double).
  */
 #define GLINTS_MAX_KAPPA 40.0
-
-/**
- * Smallest cut-off `kappa_p`, `kappa_r` accepted. A cut-off within one standard deviation
- * drops most of the Gaussian, and one far below it leaves a lobe narrower than a double
- * resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
- * whose own pdf, re-evaluated at the renormalised direction, was 0.
- */
-#define GLINTS_MIN_KAPPA 1.0
-
-/**
- * Most footprint samples per query the reference method accepts.
- */
-#define GLINTS_MAX_REFERENCE_SAMPLES 100000000
 
 /**
  * Uniform random numbers `glints_material_sample_brdf` takes per sample: `u[0]` chooses the
@@ -110,36 +85,64 @@
 #define GLINTS_BRDF_SAMPLE_DIMENSIONS 5
 
 /**
- * Most path segments `GlintsRenderSettings.max_depth` accepts.
- */
-#define GLINTS_MAX_DEPTH 1024
-
-/**
- * Largest image side `glints_scene_render` accepts, pixels (as the CLI).
- */
-#define GLINTS_MAX_IMAGE_SIDE 32768
-
-/**
- * Most samples per pixel `glints_scene_render` accepts.
- */
-#define GLINTS_MAX_SPP 65536
-
-/**
- * Most worker threads `glints_scene_render` accepts.
- */
-#define GLINTS_MAX_THREADS 256
-
-/**
- * Largest coordinate (absolute value, world units) of mesh vertices, lights and the camera:
- * positions stay far inside `float` range for tracing (as scene files).
+ * Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
+ * look-at point, lights, mesh vertices after their transform): rays are traced in single
+ * precision, and beyond this they lose the precision to hit anything.
  */
 #define GLINTS_MAX_COORD 1e7
 
 /**
- * Largest light intensity, irradiance, background radiance or albedo component accepted:
- * far below where products of them overflow the `float` image.
+ * Largest light intensity, irradiance, radiance or background component, per RGB channel
+ * (and largest albedo component the C API takes; scene files keep albedos in [0, 1]): far
+ * below where products of them overflow the single-precision image.
  */
 #define GLINTS_MAX_RADIANCE 1e12
+
+/**
+ * Largest film side, pixels.
+ */
+#define GLINTS_MAX_IMAGE_SIDE 32768
+
+/**
+ * Most samples (or reference rays) per pixel.
+ */
+#define GLINTS_MAX_SPP 65536
+
+/**
+ * Most path segments a path-traced camera ray may have (1 = emitters only, 2 = direct
+ * lighting): bounds the work per camera ray.
+ */
+#define GLINTS_MAX_DEPTH 1024
+
+/**
+ * Most worker threads one render takes (0 asks for one per core).
+ */
+#define GLINTS_MAX_THREADS 256
+
+/**
+ * Smallest glint `sigma_r` and smooth-conductor roughness `alpha`: sharper lobes are
+ * narrower than a double resolves a direction, so sampling and evaluation disagree, and
+ * they overflow under bright lights.
+ */
+#define GLINTS_MIN_ROUGHNESS 1e-4
+
+/**
+ * Largest smooth-conductor roughness `alpha`.
+ */
+#define GLINTS_MAX_ALPHA 10.0
+
+/**
+ * Smallest footprint and roughness cut-off (`kappa_p`, `kappa_r`), in standard deviations:
+ * within one the cut-off drops most of the Gaussian, and far below it the lobe is narrower
+ * than a double resolves a direction, so a sample's pdf re-evaluated at its own direction
+ * can read 0.
+ */
+#define GLINTS_MIN_KAPPA 1.0
+
+/**
+ * Most footprint samples per query the reference method takes.
+ */
+#define GLINTS_MAX_REFERENCE_SAMPLES 100000000
 
 /**
  * The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value

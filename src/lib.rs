@@ -8,6 +8,7 @@
 //! - [`lights`]: point, directional, sphere, environment, rectangle and mesh lights and
 //!   their sampling.
 //! - [`scene`]: camera, meshes, scene files, the built-in demo.
+//! - [`limits`]: every value limit the scene file, the Mitsuba import and the C API check.
 //! - [`import`]: Mitsuba 2/3 XML scenes, and loading either scene format by extension.
 //! - [`render`]: the renderer (pixels, tiles, film around an integrator).
 //! - [`bench`](mod@bench): P-NDF and scene-level speed against accuracy, measured for
@@ -23,6 +24,7 @@ pub mod import;
 pub mod integrators;
 pub mod io;
 pub mod lights;
+pub mod limits;
 pub mod ndf;
 pub mod render;
 pub mod scene;

@@ -10,8 +10,8 @@ use glints::bsdf::{
 use glints::import::mitsuba::{parse, EQUAL_ENERGY_SRGB, MIRROR_ALPHA};
 use glints::import::{load_any, LoadOptions};
 use glints::lights::{Environment, Light};
+use glints::limits::MAX_SCENE_MESH_BYTES as MAX_SCENE_OBJ_BYTES;
 use glints::render::renderer::{render, Mode, RenderSettings};
-use glints::scene::file::MAX_SCENE_OBJ_BYTES;
 use glints::scene::{Integrator, SceneDesc};
 use glints::trace::Device;
 use std::path::Path;
@@ -778,7 +778,7 @@ fn remaining_subset_and_bounds() {
     // Bounds: XML node count, substituted value size.
     let many = format!(
         "<scene version=\"3.0.0\">{}</scene>",
-        "<a/>".repeat(glints::import::mitsuba::MAX_XML_NODES as usize)
+        "<a/>".repeat(glints::limits::MAX_XML_NODES as usize)
     );
     assert!(load_err(&many).contains("invalid XML"));
     let big = scene(&format!(

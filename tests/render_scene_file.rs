@@ -373,7 +373,7 @@ fn non_regular_and_huge_files_are_refused() {
     // Larger than the cap: refused before reading.
     let big = dir.path().join("big.toml");
     let f = std::fs::File::create(&big).unwrap();
-    f.set_len(glints::scene::file::MAX_SCENE_BYTES + 1).unwrap();
+    f.set_len(glints::limits::MAX_SCENE_BYTES + 1).unwrap();
     let e = load(&big).err().unwrap();
     assert!(e.contains("more than"), "{e}");
 }

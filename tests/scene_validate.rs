@@ -3,7 +3,8 @@
 //! image pixels or reading of OBJ files. Also the scene totals refused before any asset is
 //! loaded: normal-map texels from the image headers, OBJ bytes from the file sizes.
 
-use glints::scene::file::{parse, validate, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS};
+use glints::limits::{MAX_SCENE_MESH_BYTES as MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS};
+use glints::scene::file::{parse, validate};
 use std::path::Path;
 
 mod io_support;

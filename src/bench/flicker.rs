@@ -199,7 +199,7 @@ fn frame_setup(
         ));
     }
     let (w, h) = config.size.unwrap_or((desc.film.width, desc.film.height));
-    crate::scene::check_film(w, h, 1)?;
+    crate::limits::check_film(w, h, 1)?;
     let window = config.crop.unwrap_or(PixelWindow::full(w, h));
     if !window.fits(w, h) {
         return Err(format!(

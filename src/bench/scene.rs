@@ -381,7 +381,7 @@ impl FromStr for FilmSize {
             w.trim().parse().map_err(|_| bad())?,
             h.trim().parse().map_err(|_| bad())?,
         );
-        crate::scene::check_film(width, height, 1)
+        crate::limits::check_film(width, height, 1)
             .map_err(|e| format!("film size '{s}' refused: {e}"))?;
         Ok(FilmSize { width, height })
     }

@@ -7,6 +7,7 @@
 //! bug (as with `free`).
 
 use super::error::Failure;
+use crate::limits::MAX_DESC_STRUCT_SIZE;
 use std::sync::Arc;
 
 /// Moves `value` into a new handle with a reference count of 1.
@@ -135,15 +136,11 @@ pub(crate) unsafe fn slice_mut<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
 }
 
-/// Largest `struct_size` [`read_desc`] accepts: far above any glints desc struct, so a
-/// garbage size is refused without reading that far.
-const MAX_STRUCT_SIZE: u32 = 4096;
-
 /// Reads the caller's desc struct `T` at `ptr` (named `argument`) by the `struct_size` rule.
 /// Its first field, a `u32`, is the size of the struct the caller compiled against (set by
 /// the `_default` function `fill`). Equal to this library's `size_of::<T>()`: read as is.
 /// Smaller (an older or foreign header): refused, nothing past `struct_size` read. Larger (a
-/// newer header, at most [`MAX_STRUCT_SIZE`]): accepted when every byte past this library's
+/// newer header, at most [`MAX_DESC_STRUCT_SIZE`]): accepted when every byte past this library's
 /// struct is zero — newer fields left at zero, their "not used" value — else refused.
 ///
 /// # Safety
@@ -175,8 +172,10 @@ pub(crate) unsafe fn read_desc<T: Copy>(
             "a smaller struct (an older header) is refused".into(),
         ));
     }
-    if size > MAX_STRUCT_SIZE {
-        return Err(refuse(format!("sizes above {MAX_STRUCT_SIZE} are refused")));
+    if size > MAX_DESC_STRUCT_SIZE {
+        return Err(refuse(format!(
+            "sizes above {MAX_DESC_STRUCT_SIZE} are refused"
+        )));
     }
     // SAFETY: the caller's struct is `size` readable bytes (contract), `want` of them ours.
     let tail =

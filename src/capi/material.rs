@@ -8,6 +8,9 @@ use crate::bsdf::{
     ComplexIor, GlintConductor, HostUniforms, LightSpread, Lobe, LobeSample, Material, Metal,
     NdfLookup, UvTransform, BRDF_SAMPLE_DIMENSIONS,
 };
+use crate::limits::{
+    MAX_REFERENCE_SAMPLES, MAX_SUBDIV, MAX_TOLERANCE, MIN_KAPPA, MIN_ROUGHNESS, MIN_TOLERANCE,
+};
 use crate::ndf::method::{Method, MethodOptions};
 use crate::ndf::{Footprint, NormalMap, PndfConfig, PndfQuery};
 use glam::{DMat2, DVec2, DVec3};
@@ -237,29 +240,10 @@ impl Default for GlintsMaterialDesc {
     }
 }
 
-/// Smallest glint `sigma_r` and smooth-conductor `alpha` accepted (as in scene files):
-/// sharper lobes are narrower than a double's resolution of a direction, so sampling and
-/// evaluation disagree, and overflow under bright lights.
-pub const GLINTS_MIN_ROUGHNESS: f64 = 1e-4;
-const _: () = assert!(GLINTS_MIN_ROUGHNESS == crate::scene::file::MIN_ROUGHNESS);
-
-/// Largest smooth-conductor `alpha` accepted (as in scene files).
-pub const GLINTS_MAX_ALPHA: f64 = 10.0;
-const _: () = assert!(GLINTS_MAX_ALPHA == crate::scene::file::MAX_ROUGHNESS);
-
 /// Cut-offs `kappa_p`, `kappa_r` above this act as it (the Gaussian tail beyond 38.6
 /// standard deviations is below the smallest normal double).
 pub const GLINTS_MAX_KAPPA: f64 = 40.0;
-
-/// Smallest cut-off `kappa_p`, `kappa_r` accepted. A cut-off within one standard deviation
-/// drops most of the Gaussian, and one far below it leaves a lobe narrower than a double
-/// resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
-/// whose own pdf, re-evaluated at the renormalised direction, was 0.
-pub const GLINTS_MIN_KAPPA: f64 = 1.0;
 const _: () = assert!(GLINTS_MAX_KAPPA == crate::ndf::exact::MAX_KAPPA);
-
-/// Most footprint samples per query the reference method accepts.
-pub const GLINTS_MAX_REFERENCE_SAMPLES: u64 = 100_000_000;
 
 /// The glint conductor `desc` asks for over `map`, after checking its parameters (the
 /// method's precomputation included). Messages name the field.
@@ -268,7 +252,7 @@ fn conductor_for(
     desc: &GlintsMaterialDesc,
 ) -> Result<GlintConductor, Failure> {
     let cutoff = |v: f64, name: &str| {
-        if v.is_finite() && v >= GLINTS_MIN_KAPPA {
+        if v.is_finite() && v >= MIN_KAPPA {
             Ok(v)
         } else {
             Err(Failure::invalid(format!(
@@ -287,9 +271,9 @@ fn conductor_for(
             )))
         }
     };
-    if !(GLINTS_MIN_ROUGHNESS..1.0).contains(&desc.sigma_r) {
+    if !(MIN_ROUGHNESS..1.0).contains(&desc.sigma_r) {
         return Err(Failure::invalid(format!(
-            "desc->sigma_r = {} must be in [{GLINTS_MIN_ROUGHNESS:e}, 1)",
+            "desc->sigma_r = {} must be in [{MIN_ROUGHNESS:e}, 1)",
             num(desc.sigma_r)
         )));
     }
@@ -297,9 +281,9 @@ fn conductor_for(
     let method = GlintsMethod::from_c(desc.method).map_err(member("desc->"))?;
     // Read by the reference method only; the others ignore it (any value).
     let reference_samples = if method == Method::Reference {
-        if !(1..=GLINTS_MAX_REFERENCE_SAMPLES).contains(&desc.reference_samples) {
+        if !(1..=MAX_REFERENCE_SAMPLES).contains(&desc.reference_samples) {
             return Err(Failure::invalid(format!(
-                "desc->reference_samples = {} must be in 1..={GLINTS_MAX_REFERENCE_SAMPLES} \
+                "desc->reference_samples = {} must be in 1..={MAX_REFERENCE_SAMPLES} \
                  for the reference method",
                 desc.reference_samples
             )));
@@ -321,7 +305,7 @@ fn conductor_for(
         wu25_lod_threshold: desc.wu25_lod_threshold,
         ..MethodOptions::default()
     };
-    if !(desc.tolerance > 0.001 && desc.tolerance < 1.0) {
+    if !(desc.tolerance > MIN_TOLERANCE && desc.tolerance < MAX_TOLERANCE) {
         return Err(Failure::invalid(format!(
             "desc->tolerance = {} must be in (0.001, 1)",
             num(desc.tolerance)
@@ -345,7 +329,7 @@ fn conductor_for(
         positive(desc.tiling[0], "tiling[0]")?,
         positive(desc.tiling[1], "tiling[1]")?,
     );
-    let max = crate::ndf::mesh::MAX_SUBDIV as u32;
+    let max = MAX_SUBDIV as u32;
     if !(1..=max).contains(&desc.subdivision) {
         return Err(Failure::invalid(format!(
             "desc->subdivision = {} is outside 1..={max}",

@@ -19,11 +19,27 @@ mod material;
 mod normal_map;
 mod scene;
 
+// The header's limit macros (`GLINTS_MAX_*`, `GLINTS_MIN_*`) are `crate::limits`' constants:
+// cbindgen reads that file through this declaration and `cbindgen.toml` gives the C names;
+// rustc never compiles it here (`any()` is never true).
+#[cfg(any())]
+#[path = "../limits.rs"]
+mod limits;
+
 // Everything public in the submodules is the C API (types and `extern "C"` functions).
 pub use error::{GlintsError, GlintsErrorCallback};
 pub use material::*;
 pub use normal_map::*;
 pub use scene::*;
+
+/// The limits the header exposes, under their C names.
+pub use crate::limits::{
+    MAX_COORD as GLINTS_MAX_COORD, MAX_DEPTH as GLINTS_MAX_DEPTH,
+    MAX_FILM_SIDE as GLINTS_MAX_IMAGE_SIDE, MAX_RADIANCE as GLINTS_MAX_RADIANCE,
+    MAX_REFERENCE_SAMPLES as GLINTS_MAX_REFERENCE_SAMPLES, MAX_ROUGHNESS as GLINTS_MAX_ALPHA,
+    MAX_SPP as GLINTS_MAX_SPP, MAX_THREADS as GLINTS_MAX_THREADS, MIN_KAPPA as GLINTS_MIN_KAPPA,
+    MIN_ROUGHNESS as GLINTS_MIN_ROUGHNESS,
+};
 
 use error::{guard_value, last_error};
 use std::ffi::{c_char, c_void};

@@ -4,15 +4,17 @@
 
 use super::error::{guard, guard_value, num, nums, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, slice_mut, write_out};
-use super::material::{
-    albedo, member, unit_vector, GlintsFresnel, GlintsMaterial, GLINTS_MAX_ALPHA,
-    GLINTS_MIN_ROUGHNESS,
-};
+use super::material::{albedo, member, unit_vector, GlintsFresnel, GlintsMaterial};
 use crate::bsdf::{Distribution, Material, Microfacet, SmoothConductor};
 use crate::lights::Environment;
+use crate::limits::{
+    within_coord_bound, MAX_ANGULAR_RADIUS_DEG, MAX_COORD, MAX_DEPTH, MAX_FILM_SIDE,
+    MAX_FILTER_SIGMA, MAX_MESH_ELEMENTS, MAX_RADIANCE, MAX_ROUGHNESS, MAX_SPP, MAX_THREADS,
+    MIN_ROUGHNESS, MIN_UP_SINE,
+};
 use crate::render::{render_with_progress, Mode, RenderError, RenderSettings};
 use crate::scene::light::Light;
-use crate::scene::{within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
+use crate::scene::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc};
 use crate::trace::{Device, TriangleMesh};
 use glam::{DVec3, Vec2, Vec3};
 use std::ffi::c_void;
@@ -101,10 +103,6 @@ pub enum GlintsIntegrator {
     Path = 1,
 }
 
-/// Most path segments `GlintsRenderSettings.max_depth` accepts.
-pub const GLINTS_MAX_DEPTH: u32 = 1024;
-const _: () = assert!(GLINTS_MAX_DEPTH == crate::scene::integrator_choice::MAX_DEPTH_LIMIT);
-
 impl Default for GlintsRenderSettings {
     fn default() -> Self {
         GlintsRenderSettings {
@@ -155,37 +153,18 @@ impl GlintsScene {
     }
 }
 
-/// Largest image side `glints_scene_render` accepts, pixels (as the CLI).
-pub const GLINTS_MAX_IMAGE_SIDE: u32 = 32768;
-/// Most samples per pixel `glints_scene_render` accepts.
-pub const GLINTS_MAX_SPP: u32 = 65536;
-/// Most worker threads `glints_scene_render` accepts.
-pub const GLINTS_MAX_THREADS: u32 = 256;
-/// Largest coordinate (absolute value, world units) of mesh vertices, lights and the camera:
-/// positions stay far inside `float` range for tracing (as scene files).
-pub const GLINTS_MAX_COORD: f64 = 1e7;
-const _: () = assert!(GLINTS_MAX_COORD == crate::scene::MAX_COORD);
-/// Largest light intensity, irradiance, background radiance or albedo component accepted:
-/// far below where products of them overflow the `float` image.
-pub const GLINTS_MAX_RADIANCE: f64 = 1e12;
-
-const MAX_IMAGE_SIDE: usize = GLINTS_MAX_IMAGE_SIDE as usize;
-const MAX_SPP: u32 = GLINTS_MAX_SPP;
-const MAX_THREADS: u32 = GLINTS_MAX_THREADS;
-/// The Gaussian pixel filter's σ is at most this many pixels (wider is not a pixel filter).
-const MAX_FILTER_SIGMA: f64 = 1e3;
 /// Bytes a render allocates per pixel (film and tile results).
 const RENDER_BYTES_PER_PIXEL: usize = 48;
 
 /// `v` (named `name`) if every entry is finite, ≥ 0 and ≤ [`GLINTS_MAX_RADIANCE`].
 pub(crate) fn radiance(v: [f64; 3], name: &str) -> Result<DVec3, Failure> {
     if v.iter()
-        .all(|x| x.is_finite() && (0.0..=GLINTS_MAX_RADIANCE).contains(x))
+        .all(|x| x.is_finite() && (0.0..=MAX_RADIANCE).contains(x))
     {
         Ok(DVec3::from_array(v))
     } else {
         Err(Failure::invalid(format!(
-            "{name} = {} must be finite, ≥ 0 and ≤ {GLINTS_MAX_RADIANCE:e}",
+            "{name} = {} must be finite, ≥ 0 and ≤ {MAX_RADIANCE:e}",
             nums(&v)
         )))
     }
@@ -219,7 +198,7 @@ unsafe fn point(v: *const f64, argument: &str) -> Result<DVec3, Failure> {
         Ok(p)
     } else {
         Err(Failure::invalid(format!(
-            "`{argument}` = {} is outside ±{GLINTS_MAX_COORD:e}",
+            "`{argument}` = {} is outside ±{MAX_COORD:e}",
             nums(&p.to_array())
         )))
     }
@@ -375,9 +354,9 @@ pub unsafe extern "C" fn glints_scene_add_smooth_conductor(
                 )))
             }
         };
-        if !(GLINTS_MIN_ROUGHNESS..=GLINTS_MAX_ALPHA).contains(&desc.alpha) {
+        if !(MIN_ROUGHNESS..=MAX_ROUGHNESS).contains(&desc.alpha) {
             return Err(Failure::invalid(format!(
-                "desc->alpha = {} must be in [{GLINTS_MIN_ROUGHNESS:e}, {GLINTS_MAX_ALPHA}]",
+                "desc->alpha = {} must be in [{MIN_ROUGHNESS:e}, {MAX_ROUGHNESS}]",
                 num(desc.alpha)
             )));
         }
@@ -520,7 +499,7 @@ fn check_mesh_arrays(mesh: &TriangleMesh) -> Result<(), Failure> {
         .find(|(_, p)| !within_coord_bound(p.as_dvec3()))
     {
         return Err(Failure::invalid(format!(
-            "`positions`: vertex {i} = {} is not finite or outside ±{GLINTS_MAX_COORD:e}",
+            "`positions`: vertex {i} = {} is not finite or outside ±{MAX_COORD:e}",
             nums(&p.as_dvec3().to_array())
         )));
     }
@@ -542,9 +521,6 @@ fn check_mesh_arrays(mesh: &TriangleMesh) -> Result<(), Failure> {
     }
     Ok(())
 }
-
-/// The most vertices or triangles one mesh may have: ids are 32-bit.
-const MAX_MESH_ELEMENTS: usize = u32::MAX as usize;
 
 /// Copies the C array `v` (a whole number of `N`-element chunks) into a new vector, one
 /// `convert`ed element per chunk; an allocation failure is `GLINTS_ERROR_OUT_OF_MEMORY`,
@@ -662,7 +638,7 @@ pub unsafe extern "C" fn glints_scene_add_directional_light(
                 nums(&direction.to_array())
             ))
         })?;
-        if !(0.0..std::f64::consts::FRAC_PI_2).contains(&angular_radius) {
+        if !(0.0..MAX_ANGULAR_RADIUS_DEG.to_radians()).contains(&angular_radius) {
             return Err(Failure::invalid(format!(
                 "angular_radius = {} must be in [0, π/2)",
                 num(angular_radius)
@@ -751,7 +727,7 @@ pub unsafe extern "C" fn glints_scene_set_camera(
         let up = unit_vector(up).ok_or_else(|| {
             Failure::invalid(format!("`up` = {} must be nonzero", nums(&up.to_array())))
         })?;
-        if forward.cross(up).length() < 1e-6 {
+        if forward.cross(up).length() < MIN_UP_SINE {
             return Err(Failure::invalid(format!(
                 "`up` = {} is parallel to the viewing direction {}",
                 nums(&up.to_array()),
@@ -843,9 +819,9 @@ pub unsafe extern "C" fn glints_scene_render(
         };
         let (w, h) = (settings.width as usize, settings.height as usize);
         for (v, name) in [(w, "width"), (h, "height")] {
-            if !(1..=MAX_IMAGE_SIDE).contains(&v) {
+            if !(1..=MAX_FILM_SIDE).contains(&v) {
                 return Err(Failure::invalid(format!(
-                    "settings->{name} = {v} must be in 1..={MAX_IMAGE_SIDE}"
+                    "settings->{name} = {v} must be in 1..={MAX_FILM_SIDE}"
                 )));
             }
         }
@@ -877,9 +853,9 @@ pub unsafe extern "C" fn glints_scene_render(
         let integrator = match settings.integrator {
             v if v == GlintsIntegrator::Direct as u32 => Integrator::Direct,
             v if v == GlintsIntegrator::Path as u32 => {
-                if !(1..=GLINTS_MAX_DEPTH).contains(&settings.max_depth) {
+                if !(1..=MAX_DEPTH).contains(&settings.max_depth) {
                     return Err(Failure::invalid(format!(
-                        "settings->max_depth = {} must be in 1..={GLINTS_MAX_DEPTH} for the \
+                        "settings->max_depth = {} must be in 1..={MAX_DEPTH} for the \
                          path integrator",
                         settings.max_depth
                     )));

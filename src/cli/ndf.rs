@@ -133,7 +133,7 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         "signed" => Encoding::Signed,
         e => return Err(format!("--encoding: '{e}' is not auto, unorm or signed")),
     };
-    let min = crate::scene::file::MIN_ROUGHNESS;
+    let min = crate::limits::MIN_ROUGHNESS;
     if !(min..1.0).contains(&args.roughness) {
         return Err(format!(
             "--roughness must be in [{min:e}, 1), got {:?}",

@@ -289,7 +289,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     } else {
         desc.film.spp
     });
-    crate::scene::check_film(width, height, spp)?;
+    crate::limits::check_film(width, height, spp)?;
     let window = match (args.crop, args.tiles, args.tile_index) {
         (Some(crop), _, _) => {
             check_crop(crop, width, height)?;

@@ -2,7 +2,7 @@
 //! display window) assembled into the whole image.
 
 use crate::io::{check_writable, read_exr_rgb_window, stage_exr_rgb, ExrWindow};
-use crate::scene::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
+use crate::limits::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
 use clap::Args;
 use std::path::PathBuf;
 

@@ -23,17 +23,15 @@ use crate::bsdf::{
 use crate::integrators::path::ROULETTE_FROM_VERTEX;
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter};
+use crate::limits::{
+    check_film, check_uv_transform, radiance, reflectance, rgb_in, within_coord_bound, MAX_COORD,
+    MAX_DEPTH, MAX_ENV_SCALE, MAX_FILTER_SIGMA, MAX_FOV_DEG, MAX_IOR, MAX_PLUGIN_DEPTH,
+    MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_MESH_BYTES, MAX_SCENE_TEXELS,
+    MAX_SCENE_TRIANGLES, MAX_SUBSTITUTED_BYTES, MAX_XML_NODES, MIN_ROUGHNESS,
+};
 use crate::ndf::{Addressing, MethodOptions, NormalMap};
-use crate::scene::file::{
-    check_uv_transform, radiance, read_regular_file, reflectance, rgb_in, MAX_ENV_SCALE, MAX_IOR,
-    MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES, MAX_SCENE_OBJ_BYTES, MAX_SCENE_TEXELS,
-    MAX_SCENE_TRIANGLES, MIN_ROUGHNESS,
-};
-use crate::scene::integrator_choice::MAX_DEPTH_LIMIT;
-use crate::scene::{
-    check_film, meshes, within_coord_bound, CameraSpec, FilmSpec, Integrator, Object, SceneDesc,
-    SetupTimes, MAX_COORD,
-};
+use crate::scene::file::read_regular_file;
+use crate::scene::{meshes, CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::trace::TriangleMesh;
 use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node, NodeId};
@@ -43,13 +41,6 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// Most XML nodes (elements, text, comments) a scene may have.
-pub const MAX_XML_NODES: u32 = 1 << 20;
-/// Deepest nesting of plugins through `<ref>`s (e.g. twosided → normalmap → roughconductor
-/// is 3); deeper is refused, which also ends reference cycles.
-pub const MAX_PLUGIN_DEPTH: usize = 16;
-/// Longest attribute value after `$name` substitution, bytes.
-pub const MAX_SUBSTITUTED_BYTES: usize = 1 << 16;
 /// Longitude segments of a `sphere` (latitude: half as many): 256 gives 65 024 triangles.
 pub const SPHERE_SEGMENTS: u32 = 256;
 /// Segments of a `disk`.
@@ -535,7 +526,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
     }
 
     /// Sizes every OBJ and PLY file the scene's shapes name before any is read: each a
-    /// regular file, all of them together at most [`MAX_SCENE_OBJ_BYTES`].
+    /// regular file, all of them together at most [`MAX_SCENE_MESH_BYTES`].
     fn size_meshes(&self, root: Node<'a, 'i>) -> Result<(), String> {
         let mut total = 0u64;
         for node in root.children().filter(|n| n.has_tag_name("shape")) {
@@ -556,10 +547,10 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             let bytes =
                 meshes::mesh_file_size(&self.base.join(&file)).map_err(|e| self.error(node, &e))?;
             total = total.saturating_add(bytes);
-            if total > MAX_SCENE_OBJ_BYTES {
+            if total > MAX_SCENE_MESH_BYTES {
                 return Err(self.error(
                     node,
-                    &format!("the mesh files exceed {MAX_SCENE_OBJ_BYTES} bytes together"),
+                    &format!("the mesh files exceed {MAX_SCENE_MESH_BYTES} bytes together"),
                 ));
             }
         }
@@ -636,7 +627,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         }
         // Mitsuba's default integrator is the path tracer without a depth limit.
         let integrator = integrator.unwrap_or(Integrator::Path {
-            max_depth: MAX_DEPTH_LIMIT,
+            max_depth: MAX_DEPTH,
         });
         Ok(Loaded {
             animation: None,
@@ -686,12 +677,12 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                     ),
                 )?;
                 let max_depth = match depth {
-                    -1 => MAX_DEPTH_LIMIT,
-                    d if (1..=MAX_DEPTH_LIMIT as i64).contains(&d) => d as u32,
+                    -1 => MAX_DEPTH,
+                    d if (1..=MAX_DEPTH as i64).contains(&d) => d as u32,
                     d => {
                         return Err(self.error(
                             node,
-                            &format!("max_depth must be -1 or in 1..={MAX_DEPTH_LIMIT}, got {d}"),
+                            &format!("max_depth must be -1 or in 1..={MAX_DEPTH}, got {d}"),
                         ))
                     }
                 };
@@ -826,7 +817,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         self.finish(&props)?;
         let (width, height) = width_height;
         let aspect = width as f64 / height as f64;
-        if !(fov > 0.0 && fov < 180.0) {
+        if !(fov > 0.0 && fov < MAX_FOV_DEG) {
             return Err(self.error(node, &format!("fov must be in (0, 180) degrees, got {fov}")));
         }
         let tan_half = (fov.to_radians() / 2.0).tan();
@@ -952,7 +943,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             "box" => filter_variance(|_| 1.0, 0.5).sqrt(),
             "tent" => {
                 let radius = props.float(self, "radius")?.unwrap_or(1.0);
-                if !(radius > 0.0 && radius <= 1e3) {
+                if !(radius > 0.0 && radius <= MAX_FILTER_SIGMA) {
                     return Err(
                         self.error(node, &format!("radius must be in (0, 1e3], got {radius}"))
                     );
@@ -987,7 +978,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 ))
             }
         };
-        if !(sigma > 0.0 && sigma <= 1e3) {
+        if !(sigma > 0.0 && sigma <= MAX_FILTER_SIGMA) {
             return Err(self.error(node, &format!("stddev must be in (0, 1e3], got {sigma}")));
         }
         if kind != "gaussian" {

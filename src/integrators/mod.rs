@@ -18,7 +18,7 @@ pub mod surface;
 
 use crate::ndf::rng::Pcg32;
 use crate::scene::camera::RayDifferential;
-pub use crate::scene::integrator_choice::{Integrator, DEFAULT_MAX_DEPTH, MAX_DEPTH_LIMIT};
+pub use crate::scene::integrator_choice::{Integrator, DEFAULT_MAX_DEPTH};
 use crate::scene::RenderScene;
 use glam::DVec3;
 pub use surface::LookupKind;

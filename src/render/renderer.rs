@@ -117,8 +117,9 @@ pub enum RenderError {
     Cancelled,
 }
 
-/// Most worker threads a render accepts ([`RenderSettings::threads`]).
-pub const MAX_RENDER_THREADS: usize = 256;
+/// Most worker threads a render accepts ([`RenderSettings::threads`]): the limit
+/// [`crate::limits::MAX_THREADS`] as a count.
+pub const MAX_RENDER_THREADS: usize = crate::limits::MAX_THREADS as usize;
 
 /// How many worker pools (one per distinct thread count) are kept for later renders.
 const CACHED_POOLS: usize = 4;

@@ -6,15 +6,10 @@
 //! its first key and after its last it holds that key's value; a channel no key sets keeps
 //! the scene's value. A frame depends only on its number, never on the frames before it.
 
-use super::{within_coord_bound, SceneDesc, MAX_COORD};
+use super::SceneDesc;
 use crate::lights::Light;
+use crate::limits::{within_coord_bound, MAX_COORD, MAX_FRAMES, MAX_KEYS};
 use glam::DVec3;
-
-/// Most frames of one animation.
-pub const MAX_FRAMES: u32 = 1_000_000;
-
-/// Most keys of one animation.
-pub const MAX_KEYS: usize = 10_000;
 
 /// One keyframe: what it sets at `frame`.
 #[derive(Clone, Copy, Debug, PartialEq)]

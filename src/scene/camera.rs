@@ -3,6 +3,7 @@
 //! Pixel coordinates are continuous: `x ∈ [0, W)` left to right, `y ∈ [0, H)` top to
 //! bottom; pixel `(i, j)` covers `[i, i+1) × [j, j+1)`, its centre at `(i + 0.5, j + 0.5)`.
 
+use crate::limits::{within_coord_bound, MAX_COORD, MAX_FOV_DEG, MIN_UP_SINE};
 use crate::trace::Ray;
 use glam::DVec3;
 
@@ -58,9 +59,6 @@ impl RayDifferential {
     }
 }
 
-/// Smallest sine of the angle between `up` and the viewing direction [`Camera::new`] takes.
-pub const MIN_UP_SINE: f64 = 1e-6;
-
 impl Camera {
     /// A pinhole camera for a `width × height` pixel film. Errors name the bad parameter.
     pub fn new(
@@ -72,11 +70,11 @@ impl Camera {
         height: usize,
     ) -> Result<Camera, String> {
         for (v, what) in [(position, "position"), (look_at, "look_at")] {
-            if !super::within_coord_bound(v) {
+            if !within_coord_bound(v) {
                 return Err(format!(
                     "camera: {what} {v} must be finite with every coordinate within ±{:e} \
                      scene units (rays are traced in f32)",
-                    super::MAX_COORD
+                    MAX_COORD
                 ));
             }
         }
@@ -95,7 +93,7 @@ impl Camera {
             );
         }
         let right = right.normalize();
-        if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
+        if !(fov_y_deg > 0.0 && fov_y_deg < MAX_FOV_DEG) {
             return Err(format!(
                 "camera: fov must be in (0, 180) degrees, got {fov_y_deg:?}"
             ));
@@ -119,7 +117,7 @@ impl Camera {
 
     /// The same camera with a thin lens of aperture radius `radius` focused at `distance`.
     pub fn with_thin_lens(mut self, radius: f64, distance: f64) -> Result<Camera, String> {
-        let max = super::MAX_COORD;
+        let max = MAX_COORD;
         if !((0.0..=max).contains(&radius) && distance > 0.0 && distance <= max) {
             return Err(format!(
                 "camera: aperture radius must be in [0, {max:e}] and focus distance in \

@@ -5,7 +5,7 @@
 //! loads assets, naming the file, line and field of anything wrong. Paths are relative to
 //! the scene file.
 
-use super::animation::{Animation, Key, MAX_KEYS};
+use super::animation::{Animation, Key};
 use super::meshes;
 use super::{reference_render, CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
 use crate::bsdf::{
@@ -14,7 +14,13 @@ use crate::bsdf::{
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::lights::{Environment, EnvironmentMap, Light, MeshEmitter, Rectangle, Sky};
-use crate::ndf::mesh::MAX_SUBDIV;
+use crate::limits::{
+    check_film, check_uv_transform, radiance, reflectance, rgb_in, within_coord_bound,
+    MAX_ANGULAR_RADIUS_DEG, MAX_COORD, MAX_ENV_ROTATION_DEG, MAX_ENV_SCALE, MAX_FILTER_SIGMA,
+    MAX_IOR, MAX_KEYS, MAX_PROCEDURAL_SIZE, MAX_RADIANCE, MAX_ROUGHNESS, MAX_SCENE_BYTES,
+    MAX_SCENE_MESH_BYTES, MAX_SCENE_TEXELS, MAX_SCENE_TRIANGLES, MAX_SEGMENTS, MAX_SUBDIV,
+    MAX_TILING, MAX_TOLERANCE, MIN_ROUGHNESS, MIN_TOLERANCE, SUN_RADIUS_DEG,
+};
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
 use crate::text::{num, nums};
@@ -343,58 +349,6 @@ fn default_sun_radiance() -> Vec3OrScalar {
     Vec3OrScalar::Scalar(0.0)
 }
 
-/// Largest scene file read, in bytes (16 MiB).
-pub const MAX_SCENE_BYTES: u64 = 16 << 20;
-/// Largest sphere `segments` (longitude divisions; 4096 gives ≈ 16.8 M triangles).
-pub const MAX_SEGMENTS: u32 = 4096;
-/// Largest `tiling` (map repeats per UV unit): keeps texel coordinates exact in f32/f64
-/// for maps up to 8192 texels wide.
-pub const MAX_TILING: f64 = 1e4;
-/// Checks a UV transform: every entry of `A` and `b` finite and within ±[`MAX_TILING`] (map
-/// repeats), and `A` invertible (`|det A| > 1e-9 · max|aᵢⱼ|²`: a singular map would squash
-/// the texture onto a line).
-pub fn check_uv_transform(t: &UvTransform) -> Result<(), String> {
-    let entries = [t.linear.to_cols_array().as_slice(), &t.offset.to_array()].concat();
-    if let Some(v) = entries
-        .iter()
-        .find(|v| !(v.is_finite() && v.abs() <= MAX_TILING))
-    {
-        return Err(format!(
-            "entry {} is not finite or outside ±{MAX_TILING:e}",
-            num(*v)
-        ));
-    }
-    let largest = t
-        .linear
-        .to_cols_array()
-        .iter()
-        .fold(0f64, |m, v| m.max(v.abs()));
-    if t.linear.determinant().abs() <= 1e-9 * largest * largest {
-        return Err("the linear part is singular (it would squash the map onto a line)".into());
-    }
-    Ok(())
-}
-
-/// Largest light intensity, irradiance and background radiance (per channel): keeps every
-/// pixel finite in f32.
-pub const MAX_RADIANCE: f64 = 1e12;
-/// Smallest smooth `roughness` α and glint `sigma_r`: sharper lobes overflow to Inf/NaN
-/// pixels under bright lights.
-pub const MIN_ROUGHNESS: f64 = 1e-4;
-/// Largest smooth `roughness` α.
-pub const MAX_ROUGHNESS: f64 = 10.0;
-/// Largest number of triangles of all objects together (2^26, ≈ 67 M).
-pub const MAX_SCENE_TRIANGLES: usize = 1 << 26;
-/// Largest number of normal-map texels of all glint materials together (2^28).
-pub const MAX_SCENE_TEXELS: usize = 1 << 28;
-/// Largest complex index of refraction component (`eta`, `k`).
-pub const MAX_IOR: f64 = 1e3;
-/// Sky `sun_radius` range, degrees: below 0.5° the disk falls between the pixels of the
-/// table the sky is sampled from ([`crate::lights::environment::SKY_ROWS`]).
-pub const SUN_RADIUS_DEG: std::ops::RangeInclusive<f64> = 0.5..=30.0;
-/// Largest environment-map `scale`.
-pub const MAX_ENV_SCALE: f64 = 1e6;
-
 /// Reads a file of at most `max` bytes as UTF-8, refusing anything but a regular file (a
 /// FIFO or device would block or never end). `what` names it in errors.
 pub(crate) fn read_regular_file(path: &Path, max: u64, what: &str) -> Result<String, String> {
@@ -507,10 +461,6 @@ enum Depth {
 /// vertices include the six axis points of the unit sphere, as every built sphere's do.
 const VALIDATE_SPHERE_SEGMENTS: u32 = 8;
 
-/// Most bytes of OBJ files one scene may reference together, checked on their sizes before
-/// any is read.
-pub const MAX_SCENE_OBJ_BYTES: u64 = meshes::MAX_OBJ_BYTES;
-
 fn parse_scene(
     text: &str,
     base: &Path,
@@ -538,13 +488,13 @@ fn parse_scene(
         focus_distance: c.focus_distance,
     };
     let f = &spec.film;
-    if !(f.filter_sigma > 0.0 && f.filter_sigma <= 1e3) {
+    if !(f.filter_sigma > 0.0 && f.filter_sigma <= MAX_FILTER_SIGMA) {
         return Err(format!(
             " [film]: filter_sigma must be in (0, 1e3] pixels, got {}",
             num(f.filter_sigma)
         ));
     }
-    crate::scene::check_film(f.width, f.height, f.spp).map_err(|e| format!(" [film]: {e}"))?;
+    check_film(f.width, f.height, f.spp).map_err(|e| format!(" [film]: {e}"))?;
     let film = FilmSpec {
         width: f.width,
         height: f.height,
@@ -637,11 +587,11 @@ fn parse_scene(
         let bytes =
             meshes::mesh_file_size(&base.join(file)).map_err(|e| at(o.get_ref().mesh.span(), e))?;
         obj_bytes = obj_bytes.saturating_add(bytes);
-        if obj_bytes > MAX_SCENE_OBJ_BYTES {
+        if obj_bytes > MAX_SCENE_MESH_BYTES {
             return Err(at(
                 o.span(),
                 format!(
-                    "objects[{i}] ({file}): the mesh files (OBJ, PLY) exceed {MAX_SCENE_OBJ_BYTES} \
+                    "objects[{i}] ({file}): the mesh files (OBJ, PLY) exceed {MAX_SCENE_MESH_BYTES} \
                      bytes together"
                 ),
             ));
@@ -780,12 +730,12 @@ fn parse_scene(
             ));
         }
         let translate = DVec3::from_array(o.translate);
-        if !crate::scene::within_coord_bound(translate) {
+        if !within_coord_bound(translate) {
             return Err(at(
                 span,
                 format!(
                     "{name}: translate must be finite and within ±{:e}",
-                    crate::scene::MAX_COORD
+                    MAX_COORD
                 ),
             ));
         }
@@ -808,14 +758,14 @@ fn parse_scene(
             if let Some(p) = m
                 .positions
                 .iter()
-                .find(|p| !crate::scene::within_coord_bound(p.as_dvec3()))
+                .find(|p| !within_coord_bound(p.as_dvec3()))
             {
                 return Err(at(
                     span,
                     format!(
                         "{name}: vertex {p} (after scale, rotate, translate) is not finite or \
                          outside ±{:e} scene units",
-                        crate::scene::MAX_COORD
+                        MAX_COORD
                     ),
                 ));
             }
@@ -972,29 +922,6 @@ fn parse_animation(
     })
 }
 
-/// An RGB triple with every channel in `[0, max]`; errors name `what`.
-pub(crate) fn rgb_in(v: [f64; 3], max: f64, what: &str) -> Result<DVec3, String> {
-    let v = DVec3::from_array(v);
-    if v.is_finite() && v.min_element() >= 0.0 && v.max_element() <= max {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{what} must be finite and in [0, {max:e}], got {}",
-            nums(&v.to_array())
-        ))
-    }
-}
-
-/// A reflectance (albedo, base): every channel in `[0, 1]`.
-pub(crate) fn reflectance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
-    rgb_in(v, 1.0, what)
-}
-
-/// A radiometric quantity (intensity, irradiance, background): in `[0, MAX_RADIANCE]`.
-pub(crate) fn radiance(v: [f64; 3], what: &str) -> Result<DVec3, String> {
-    rgb_in(v, MAX_RADIANCE, what)
-}
-
 fn build_ior(m: &MetalFile) -> Result<ComplexIor, String> {
     match (&m.metal, m.eta, m.k) {
         (Some(name), None, None) => Ok(name.parse::<Metal>()?.ior()),
@@ -1119,7 +1046,7 @@ fn build_material(
                 }
                 (None, Some(p)) => {
                     let kind: SurfaceKind = p.kind.parse()?;
-                    if p.size == 0 || p.size > 8192 {
+                    if p.size == 0 || p.size > MAX_PROCEDURAL_SIZE {
                         return Err(format!(
                             "procedural size must be in 1..=8192, got {}",
                             p.size
@@ -1161,7 +1088,7 @@ fn build_material(
             let own: Method = method.parse()?;
             let method = method_override.unwrap_or(own);
             if let Some(t) = tolerance {
-                if !(*t > 0.001 && *t < 1.0) {
+                if !(*t > MIN_TOLERANCE && *t < MAX_TOLERANCE) {
                     return Err(format!("tolerance must be in (0.001, 1), got {}", num(*t)));
                 }
             }
@@ -1244,12 +1171,12 @@ fn load_map_file(path: &Path, encoding: Encoding, flip_y: bool) -> Result<Normal
 fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
     let pos = |v: [f64; 3], what: &str| {
         let v = DVec3::from_array(v);
-        if crate::scene::within_coord_bound(v) {
+        if within_coord_bound(v) {
             Ok(v)
         } else {
             Err(format!(
                 "{what} must be finite and within ±{:e} scene units, got {}",
-                crate::scene::MAX_COORD,
+                MAX_COORD,
                 nums(&v.to_array())
             ))
         }
@@ -1271,7 +1198,7 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
             if d == DVec3::ZERO || !d.is_finite() {
                 return Err("direction must be a non-zero vector".into());
             }
-            if !(*angular_radius >= 0.0 && *angular_radius < 90.0) {
+            if !(*angular_radius >= 0.0 && *angular_radius < MAX_ANGULAR_RADIUS_DEG) {
                 return Err(format!(
                     "angular_radius must be in [0, 90) degrees, got {}",
                     num(*angular_radius)
@@ -1288,10 +1215,10 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
             radius,
             intensity,
         } => {
-            if !(*radius > 0.0 && *radius <= crate::scene::MAX_COORD) {
+            if !(*radius > 0.0 && *radius <= MAX_COORD) {
                 return Err(format!(
                     "radius must be in (0, {:e}], got {}",
-                    crate::scene::MAX_COORD,
+                    MAX_COORD,
                     num(*radius)
                 ));
             }
@@ -1321,7 +1248,7 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
                 Vec3OrScalar::Scalar(y) => DVec3::new(0.0, y, 0.0),
                 Vec3OrScalar::Vec(v) => DVec3::from_array(v),
             };
-            if !(rotation.is_finite() && rotation.abs().max_element() <= 360.0) {
+            if !(rotation.is_finite() && rotation.abs().max_element() <= MAX_ENV_ROTATION_DEG) {
                 return Err(format!(
                     "rotation must be degrees in [-360, 360], got {}",
                     nums(&rotation.to_array())

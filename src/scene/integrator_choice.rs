@@ -1,10 +1,9 @@
 //! Which integrator a scene asks for (implemented in [`crate::integrators`]).
 
+use crate::limits::MAX_DEPTH;
 use std::fmt;
 use std::str::FromStr;
 
-/// The longest path `--max-depth` takes, in segments (bounds the work per camera ray).
-pub const MAX_DEPTH_LIMIT: u32 = 1024;
 /// The path integrator's default `max_depth`.
 pub const DEFAULT_MAX_DEPTH: u32 = 8;
 
@@ -14,7 +13,7 @@ pub enum Integrator {
     /// Direct lighting: paths of two segments (camera → surface → light).
     Direct,
     /// Path tracing with paths of at most `max_depth` segments (1 = emitters only,
-    /// 2 = direct lighting), `1 ≤ max_depth ≤` [`MAX_DEPTH_LIMIT`].
+    /// 2 = direct lighting), `1 ≤ max_depth ≤` [`MAX_DEPTH`].
     Path { max_depth: u32 },
 }
 
@@ -53,9 +52,9 @@ impl Integrator {
             if integrator == Integrator::Direct {
                 return Err("max_depth applies to the path integrator only".into());
             }
-            if !(1..=MAX_DEPTH_LIMIT).contains(&d) {
+            if !(1..=MAX_DEPTH).contains(&d) {
                 return Err(format!(
-                    "max_depth must be in [1, {MAX_DEPTH_LIMIT}] segments, got {d}"
+                    "max_depth must be in [1, {MAX_DEPTH}] segments, got {d}"
                 ));
             }
         }

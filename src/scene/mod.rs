@@ -21,16 +21,6 @@ use camera::Camera;
 use glam::DVec3;
 pub use integrator_choice::Integrator;
 
-/// Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
-/// look_at, lights, mesh vertices after their transform): Embree traces in f32, and beyond
-/// this rays lose the precision to hit anything (and at 1e20 Embree aborts).
-pub const MAX_COORD: f64 = 1e7;
-
-/// Whether every coordinate of `v` is finite and within ±[`MAX_COORD`].
-pub fn within_coord_bound(v: DVec3) -> bool {
-    v.is_finite() && v.abs().max_element() <= MAX_COORD
-}
-
 /// Where the camera is and what it sees; the film size gives the aspect ratio.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraSpec {
@@ -61,33 +51,6 @@ impl CameraSpec {
             Ok(cam)
         }
     }
-}
-
-/// Largest film side, pixels.
-pub const MAX_FILM_SIDE: usize = 1 << 15;
-/// Largest film area, pixels (2^25, e.g. 8192×4096): the film and its outputs take about
-/// 100 bytes a pixel.
-pub const MAX_FILM_PIXELS: usize = 1 << 25;
-/// Largest samples (or reference rays) per pixel.
-pub const MAX_SPP: u32 = 1 << 16;
-
-/// Checks a film size and sample count against [`MAX_FILM_SIDE`], [`MAX_FILM_PIXELS`] and
-/// [`MAX_SPP`].
-pub fn check_film(width: usize, height: usize, spp: u32) -> Result<(), String> {
-    if width == 0 || height == 0 || width > MAX_FILM_SIDE || height > MAX_FILM_SIDE {
-        return Err(format!(
-            "film size {width}×{height} must be in 1..={MAX_FILM_SIDE} per side"
-        ));
-    }
-    if width * height > MAX_FILM_PIXELS {
-        return Err(format!(
-            "film size {width}×{height} exceeds {MAX_FILM_PIXELS} pixels"
-        ));
-    }
-    if spp == 0 || spp > MAX_SPP {
-        return Err(format!("spp must be in 1..={MAX_SPP}, got {spp}"));
-    }
-    Ok(())
 }
 
 /// Film settings.

@@ -1,10 +1,8 @@
 //! Which format a mesh file is read as (by its extension) and the size check every mesh
 //! file passes before it is read.
 
+use crate::limits::MAX_SCENE_MESH_BYTES;
 use std::path::Path;
-
-/// Largest mesh file (OBJ or PLY) [`super::load_mesh_file`] reads, in bytes (1 GiB).
-pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 
 /// `"PLY"` for a `.ply` path, else `"OBJ"`: the format [`super::load_mesh_file`] reads it as.
 fn mesh_format(path: &Path) -> &'static str {
@@ -22,7 +20,7 @@ pub fn is_ply(path: &Path) -> bool {
 }
 
 /// The size in bytes of the mesh file at `path`, which must be a regular file of at most
-/// [`MAX_OBJ_BYTES`] (what [`super::load_mesh_file`] checks before reading).
+/// [`MAX_SCENE_MESH_BYTES`] (what [`super::load_mesh_file`] checks before reading).
 pub fn mesh_file_size(path: &Path) -> Result<u64, String> {
     let what = mesh_format(path);
     let meta = std::fs::metadata(path)
@@ -33,9 +31,9 @@ pub fn mesh_file_size(path: &Path) -> Result<u64, String> {
             path.display()
         ));
     }
-    if meta.len() > MAX_OBJ_BYTES {
+    if meta.len() > MAX_SCENE_MESH_BYTES {
         return Err(format!(
-            "cannot load {what} '{}': it is {} bytes, more than the {MAX_OBJ_BYTES} allowed",
+            "cannot load {what} '{}': it is {} bytes, more than the {MAX_SCENE_MESH_BYTES} allowed",
             path.display(),
             meta.len()
         ));

@@ -8,7 +8,7 @@ mod ply;
 mod transform;
 
 pub use builtin::{cube, plane, sphere, sphere_triangles};
-pub use format::{is_ply, mesh_file_size, MAX_OBJ_BYTES};
+pub use format::{is_ply, mesh_file_size};
 pub use obj::{load_obj, load_obj_parts, ObjPart};
 pub use ply::{load_ply, parse_ply, MAX_FACE_VERTICES};
 pub use transform::{transform_matrix, transform_mesh};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// Loads every model of a Wavefront OBJ file into one triangle mesh (triangulated, one
 /// index per vertex), whatever their `usemtl` materials. UVs and normals are kept when every
-/// model has them. Only regular files of at most [`super::format::MAX_OBJ_BYTES`] are read.
+/// model has them. Only regular files of at most [`crate::limits::MAX_SCENE_MESH_BYTES`] are read.
 pub fn load_obj(path: &Path) -> Result<TriangleMesh, String> {
     let models = obj_models(path)?;
     merge_models(path, models.iter().map(|(_, m)| m))

@@ -363,7 +363,7 @@ fn list_length(body: &mut Body, count_type: Scalar) -> Result<usize, String> {
     Ok(n as usize)
 }
 
-/// Loads a PLY file (a regular file of at most [`super::MAX_OBJ_BYTES`]).
+/// Loads a PLY file (a regular file of at most [`crate::limits::MAX_SCENE_MESH_BYTES`]).
 pub fn load_ply(path: &Path) -> Result<TriangleMesh, String> {
     mesh_file_size(path)?;
     let data =
