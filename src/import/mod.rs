@@ -1,32 +1,13 @@
 //! Scenes in other renderers' formats: Mitsuba 2/3 XML ([`mitsuba`]), and
 //! [`load_any`], which picks the TOML or the XML loader by the file's extension.
 
+mod loaded;
 pub mod mitsuba;
 
-use crate::ndf::Method;
-use crate::scene::animation::Animation;
-use crate::scene::{file, SceneDesc};
+pub use loaded::{LoadOptions, Loaded};
+
+use crate::scene::file;
 use std::path::Path;
-
-/// How a scene file is read by [`load_any`].
-#[derive(Clone, Debug, Default)]
-pub struct LoadOptions {
-    /// Every glint material built with this method instead of its own.
-    pub method: Option<Method>,
-    /// `name=value` parameters for `$name` in Mitsuba XML (`-D`; override `<default>`s).
-    pub defines: Vec<String>,
-    /// Mitsuba XML: every warning (a parameter that changes how the image is computed or
-    /// stored, not what it converges to) is an error instead.
-    pub strict: bool,
-}
-
-/// A loaded scene and the warnings its import gave (Mitsuba imports only).
-pub struct Loaded {
-    pub scene: SceneDesc,
-    /// A TOML scene's `[animation]` (Mitsuba scenes have none).
-    pub animation: Option<Animation>,
-    pub warnings: Vec<String>,
-}
 
 /// Loads a scene file: Mitsuba XML ([`mitsuba::load`]) for an `.xml` extension (any case),
 /// else the TOML scene format ([`file::load_animated`]), which takes no `defines` and
