@@ -871,36 +871,6 @@ uint64_t glints_set_index_memory_budget(uint64_t bytes);
 enum GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
 
 /**
- * Creates a glint material over `map` as `desc` says. Building may take a while for large
- * maps (the method's acceleration structure); queries are then fast.
- *
- * `map`: borrowed; the material keeps its own reference to the map's texels, so the caller
- * may release `map` at once. `desc`: borrowed; null means the defaults
- * (`glints_material_desc_default`). `out_material`: borrowed, written with a new handle
- * (reference count 1) that the caller owns and frees with `glints_material_release`;
- * untouched on failure.
- */
-enum GlintsError glints_material_new(const struct GlintsNormalMap *map,
-                                     const struct GlintsMaterialDesc *desc,
-                                     struct GlintsMaterial **out_material);
-
-/**
- * Adds a reference to `material` (null is ignored). Thread-safe.
- *
- * `material`: borrowed; the caller owns one more reference afterwards.
- */
-void glints_material_retain(struct GlintsMaterial *material);
-
-/**
- * Drops a reference to `material`, freeing it with the last one (null is ignored).
- * Thread-safe, but no query may be using `material` through this reference at the same
- * time.
- *
- * `material`: taken (this reference).
- */
-void glints_material_release(struct GlintsMaterial *material);
-
-/**
  * The P-NDF `D(h)` of `material` seen through `footprint`, for the tangent-space half
  * vector `half_vector` (normalised by glints). `D` is per unit area of the projected disk,
  * which equals the microfacet NDF value `D(m)` in the solid-angle convention
@@ -980,6 +950,52 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
                                                  const struct GlintsBrdfQuery *queries,
                                                  size_t count,
                                                  double *out_rgb);
+
+/**
+ * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
+ * (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
+ * Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
+ * weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
+ * integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
+ * may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+ * length). `out_rgb`: borrowed, 3 doubles, written on success.
+ */
+enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
+                                        const struct GlintsFootprint *footprint,
+                                        const double *wo,
+                                        double *out_rgb);
+
+/**
+ * Creates a glint material over `map` as `desc` says. Building may take a while for large
+ * maps (the method's acceleration structure); queries are then fast.
+ *
+ * `map`: borrowed; the material keeps its own reference to the map's texels, so the caller
+ * may release `map` at once. `desc`: borrowed; null means the defaults
+ * (`glints_material_desc_default`). `out_material`: borrowed, written with a new handle
+ * (reference count 1) that the caller owns and frees with `glints_material_release`;
+ * untouched on failure.
+ */
+enum GlintsError glints_material_new(const struct GlintsNormalMap *map,
+                                     const struct GlintsMaterialDesc *desc,
+                                     struct GlintsMaterial **out_material);
+
+/**
+ * Adds a reference to `material` (null is ignored). Thread-safe.
+ *
+ * `material`: borrowed; the caller owns one more reference afterwards.
+ */
+void glints_material_retain(struct GlintsMaterial *material);
+
+/**
+ * Drops a reference to `material`, freeing it with the last one (null is ignored).
+ * Thread-safe, but no query may be using `material` through this reference at the same
+ * time.
+ *
+ * `material`: taken (this reference).
+ */
+void glints_material_release(struct GlintsMaterial *material);
 
 /**
  * Draws a direction `wi` for the viewer direction `wo` from `material`'s BRDF seen through
@@ -1081,22 +1097,6 @@ enum GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *mat
                                                 const struct GlintsBrdfQuery *queries,
                                                 size_t count,
                                                 double *out_pdfs);
-
-/**
- * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
- * (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
- * Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
- * weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
- * integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
- * may run concurrently with any other query on the same material.
- *
- * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
- * length). `out_rgb`: borrowed, 3 doubles, written on success.
- */
-enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
-                                        const struct GlintsFootprint *footprint,
-                                        const double *wo,
-                                        double *out_rgb);
 
 /**
  * Fills `out_desc` with the defaults: auto encoding, no flip, wrap addressing.
@@ -1217,6 +1217,44 @@ void glints_normal_map_retain(struct GlintsNormalMap *map);
 void glints_normal_map_release(struct GlintsNormalMap *map);
 
 /**
+ * Sets the pinhole camera: at `position`, looking at `look_at` (both within
+ * ±`GLINTS_MAX_COORD`), `up` roughly up (any
+ * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
+ * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
+ * camera.
+ *
+ * `scene`: borrowed. `position`, `look_at`, `up`: borrowed, 3 doubles each.
+ */
+enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
+                                         const double *position,
+                                         const double *look_at,
+                                         const double *up,
+                                         double fov_y_deg);
+
+/**
+ * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
+ * `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
+ * space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
+ * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
+ * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
+ * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
+ * `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
+ * fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
+ *
+ * `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
+ * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
+ * `3·vertex_count` floats. `indices`: borrowed, copied, `3·triangle_count` values.
+ */
+enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
+                                       const float *positions,
+                                       size_t vertex_count,
+                                       const float *uvs,
+                                       const float *normals,
+                                       const uint32_t *indices,
+                                       size_t triangle_count,
+                                       uint32_t material);
+
+/**
  * Creates an empty scene. Every scene shares the process's one Embree device, created by
  * the first `glints_scene_new` (`GLINTS_ERROR_UNSUPPORTED` if that fails; the next call
  * tries again).
@@ -1242,61 +1280,6 @@ void glints_scene_retain(struct GlintsScene *scene);
  * `scene`: taken (this reference).
  */
 void glints_scene_release(struct GlintsScene *scene);
-
-/**
- * Adds the glint material `material` to `scene` and writes its material index to
- * `out_index`. Meshes using it need texture coordinates.
- *
- * `scene`: borrowed. `material`: borrowed; the scene keeps what it needs (the caller may
- * release `material` at once). `out_index`: borrowed, written on success.
- */
-enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
-                                                 const struct GlintsMaterial *material,
-                                                 uint32_t *out_index);
-
-/**
- * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
- * its material index to `out_index`.
- *
- * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
- * success.
- */
-enum GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
-                                                   const double *albedo_rgb,
-                                                   uint32_t *out_index);
-
-/**
- * Adds a smooth (analytic microfacet) conductor to `scene` and writes its material index
- * to `out_index`.
- *
- * `scene`: borrowed. `desc`: borrowed. `out_index`: borrowed, written on success.
- */
-enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
-                                                   const struct GlintsSmoothConductorDesc *desc,
-                                                   uint32_t *out_index);
-
-/**
- * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
- * `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
- * space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
- * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
- * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
- * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
- * `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
- * fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
- *
- * `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
- * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
- * `3·vertex_count` floats. `indices`: borrowed, copied, `3·triangle_count` values.
- */
-enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
-                                       const float *positions,
-                                       size_t vertex_count,
-                                       const float *uvs,
-                                       const float *normals,
-                                       const uint32_t *indices,
-                                       size_t triangle_count,
-                                       uint32_t material);
 
 /**
  * Adds an isotropic point light at `position` (world space, within ±`GLINTS_MAX_COORD`) of radiant intensity
@@ -1346,27 +1329,44 @@ enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
                                                const double *intensity);
 
 /**
- * Sets the pinhole camera: at `position`, looking at `look_at` (both within
- * ±`GLINTS_MAX_COORD`), `up` roughly up (any
- * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
- * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
- * camera.
- *
- * `scene`: borrowed. `position`, `look_at`, `up`: borrowed, 3 doubles each.
- */
-enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
-                                         const double *position,
-                                         const double *look_at,
-                                         const double *up,
-                                         double fov_y_deg);
-
-/**
  * Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
  * `struct_size`.
  *
  * `out_desc`: borrowed, written.
  */
 enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
+
+/**
+ * Adds the glint material `material` to `scene` and writes its material index to
+ * `out_index`. Meshes using it need texture coordinates.
+ *
+ * `scene`: borrowed. `material`: borrowed; the scene keeps what it needs (the caller may
+ * release `material` at once). `out_index`: borrowed, written on success.
+ */
+enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
+                                                 const struct GlintsMaterial *material,
+                                                 uint32_t *out_index);
+
+/**
+ * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
+ * its material index to `out_index`.
+ *
+ * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
+ * success.
+ */
+enum GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
+                                                   const double *albedo_rgb,
+                                                   uint32_t *out_index);
+
+/**
+ * Adds a smooth (analytic microfacet) conductor to `scene` and writes its material index
+ * to `out_index`.
+ *
+ * `scene`: borrowed. `desc`: borrowed. `out_index`: borrowed, written on success.
+ */
+enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
+                                                   const struct GlintsSmoothConductorDesc *desc,
+                                                   uint32_t *out_index);
 
 /**
  * Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per

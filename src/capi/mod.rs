@@ -13,6 +13,7 @@
 // (which cbindgen copies into the header), not a `# Safety` section.
 #![allow(clippy::missing_safety_doc)]
 
+mod arguments;
 mod error;
 mod handle;
 mod material;

@@ -1,0 +1,395 @@
+//! Sampling a material's BRDF through a footprint from the host's uniforms (one, a batch,
+//! with or without the density) and the density of a direction.
+
+use super::super::arguments::{member, unit, unit_vector, within};
+use super::super::error::{guard, num, Failure, GlintsError};
+use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
+use super::evaluation::GlintsBrdfQuery;
+use super::footprint::GlintsFootprint;
+use super::glints_material::GlintsMaterial;
+use crate::bsdf::{HostUniforms, Lobe, LobeSample, NdfLookup, BRDF_SAMPLE_DIMENSIONS};
+use crate::ndf::Footprint;
+use glam::DVec3;
+
+/// Uniform random numbers `glints_material_sample_brdf` takes per sample: `u[0]` chooses the
+/// lobe (specular or the Lambert base); `u[1]`, `u[2]` place the footprint position and
+/// `u[3]`, `u[4]` the roughness offset (each pair mapped to two normals by Box–Muller), or
+/// `u[1]`, `u[2]` give the cosine-weighted direction of the base.
+pub const GLINTS_BRDF_SAMPLE_DIMENSIONS: usize = 5;
+const _: () = assert!(GLINTS_BRDF_SAMPLE_DIMENSIONS == BRDF_SAMPLE_DIMENSIONS);
+
+/// The lobe a BRDF sample came from. Values are stable across versions.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlintsLobe {
+    /// The P-NDF conductor lobe.
+    Specular = 0,
+    /// The Lambert base (`desc.base_albedo`).
+    Diffuse = 1,
+}
+
+/// One sampled direction from `glints_material_sample_brdf` (or
+/// `glints_material_sample_brdf_without_pdf`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GlintsBrdfSample {
+    /// Towards the light, unit, tangent frame, `wi[2] > 0` (zero when lost).
+    pub wi: [f64; 3],
+    /// `f(wo, wi)·cos θi / pdf`, RGB (every lobe of `f`; zero when lost): multiply the
+    /// radiance arriving along `wi` by it. (Without pdf: the chosen lobe's share of `f`
+    /// over the lobe's probability and density.)
+    pub weight: [f64; 3],
+    /// The solid-angle density (per steradian of `wi`) the direction was drawn with, > 0;
+    /// equal to `glints_material_pdf_brdf` for `wi` (for MIS). Zero when lost, and from
+    /// `glints_material_sample_brdf_without_pdf` (not computed).
+    pub pdf: f64,
+    /// A `GlintsLobe` value (0 when lost).
+    pub lobe: u32,
+    /// 1 for a sample, 0 for a lost one (contributes nothing; the other fields are zero).
+    pub valid: u32,
+}
+
+/// One query for `glints_material_sample_brdf_batch`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct GlintsBrdfSampleQuery {
+    /// The pixel footprint.
+    pub footprint: GlintsFootprint,
+    /// Towards the viewer, tangent frame (any nonzero length; glints normalises it).
+    pub wo: [f64; 3],
+    /// The sample's uniforms in [0, 1), as `glints_material_sample_brdf`'s `u`.
+    pub u: [f64; GLINTS_BRDF_SAMPLE_DIMENSIONS],
+}
+
+/// The host's uniforms `u`, each finite and in `[0, 1)`. Messages name the entry.
+fn uniforms(u: &[f64; BRDF_SAMPLE_DIMENSIONS]) -> Result<[f64; BRDF_SAMPLE_DIMENSIONS], Failure> {
+    match u.iter().position(|x| !(0.0..1.0).contains(x)) {
+        Some(i) => Err(Failure::invalid(format!(
+            "[{i}] = {} must be in [0, 1)",
+            num(u[i])
+        ))),
+        None => Ok(*u),
+    }
+}
+
+impl GlintsMaterial {
+    /// One BRDF sample for a validated footprint, unit `wo` and checked uniforms. The
+    /// direction is drawn without `D`; its `pdf` and `f` are evaluated together (one P-NDF
+    /// query) exactly as `glints_material_pdf_brdf` and `glints_material_eval_brdf` see the
+    /// returned direction (renormalised), and the weight is `f·cos θi / pdf` of those; a
+    /// sample whose pdf is not positive is lost. (A lobe cut off at its truncation, or a
+    /// pdf near underflow, can change between a direction and its renormalised copy: found
+    /// by fuzz/capi_sequence with `lod` at a footprint covariance of 1e300.)
+    fn sample(
+        &self,
+        footprint: Footprint,
+        wo: DVec3,
+        u: [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample {
+        let lookup = NdfLookup::Pndf(footprint);
+        let sample = self
+            .conductor()
+            .sample_lobe(wo, &lookup, None, &mut HostUniforms::new(u))
+            .and_then(|s| {
+                let wi = unit_vector(s.wi)?;
+                let mut queries = 0;
+                let (f, pdf) = self
+                    .material
+                    .eval_and_pdf(wo, wi, Some(&lookup), &mut queries);
+                let weight = f * (wi.z / pdf);
+                (pdf > 0.0 && pdf.is_finite() && weight.is_finite())
+                    .then_some(LobeSample { weight, ..s })
+                    .map(|s| (s, pdf))
+            });
+        match sample {
+            Some((s, pdf)) => brdf_sample(&s, pdf),
+            None => GlintsBrdfSample::default(),
+        }
+    }
+
+    /// One BRDF sample without its pdf (no P-NDF query): the lobe-by-lobe sample of
+    /// [`crate::bsdf::GlintConductor::sample_lobe`], `pdf` 0.
+    fn sample_without_pdf(
+        &self,
+        footprint: Footprint,
+        wo: DVec3,
+        u: [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample {
+        self.conductor()
+            .sample_lobe(
+                wo,
+                &NdfLookup::Pndf(footprint),
+                None,
+                &mut HostUniforms::new(u),
+            )
+            .map_or_else(GlintsBrdfSample::default, |s| brdf_sample(&s, 0.0))
+    }
+
+    /// The sampling density of `wi` for a validated footprint and unit directions.
+    fn sample_pdf(&self, footprint: Footprint, wi: DVec3, wo: DVec3) -> f64 {
+        let mut queries = 0;
+        self.material
+            .pdf(wo, wi, Some(&NdfLookup::Pndf(footprint)), &mut queries)
+    }
+}
+
+/// The C record of a valid sample with density `pdf` (0: not computed).
+fn brdf_sample(s: &LobeSample, pdf: f64) -> GlintsBrdfSample {
+    GlintsBrdfSample {
+        wi: s.wi.to_array(),
+        weight: s.weight.to_array(),
+        pdf,
+        lobe: match s.lobe {
+            Lobe::Specular => GlintsLobe::Specular as u32,
+            Lobe::Diffuse => GlintsLobe::Diffuse as u32,
+        },
+        valid: 1,
+    }
+}
+
+/// Draws a direction `wi` for the viewer direction `wo` from `material`'s BRDF seen through
+/// `footprint`: the half vector exactly from the footprint's P-NDF (a position in the
+/// footprint's Gaussian, its interpolated map normal, a Gaussian roughness offset `σr`),
+/// mirrored about it; with a Lambert base, the base is chosen by `u[0]` with probability
+/// `1 − p`, `p = clamp(F̄/(F̄ + b̄), 0.05, 0.95)` (`docs/sampling.md`). The random numbers
+/// come from the host: `u` holds `GLINTS_BRDF_SAMPLE_DIMENSIONS` uniforms in [0, 1) from
+/// its own sampler (QMC or pseudo-random), used in the documented order, so the same `u`
+/// gives the same sample.
+///
+/// A **lost** sample (the direction would leave below the horizon, the half vector fell
+/// outside the disk or faces away from `wo`, the footprint position landed on an invalid
+/// texel, or `wo[2] ≤ 0`) is not an error: the call returns `GLINTS_OK` with
+/// `out_sample->valid = 0` and every other field zero, and the path ends there (its
+/// contribution is 0; the valid directions' density integrates to 1 − the lost probability,
+/// so the estimate stays unbiased). Otherwise `valid = 1`, `weight = f·cos θi / pdf` and
+/// `pdf` equals `glints_material_pdf_brdf(wi, wo)`. Makes one P-NDF query (`D` at the
+/// returned direction, for `pdf` and the weight's `f`; drawing the direction needs none);
+/// allocation-free except for the reference method; may run concurrently with any other
+/// query on the same material. A host that does not weight BRDF samples against light
+/// samples needs no pdf: `glints_material_sample_brdf_without_pdf` makes no P-NDF query.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+/// length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+/// `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf", || {
+        // SAFETY: the pointers as the contract above states.
+        unsafe {
+            sample_one(
+                material,
+                footprint,
+                wo,
+                u,
+                out_sample,
+                GlintsMaterial::sample,
+            )
+        }
+    })
+}
+
+/// Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
+/// `wi` and lobe), without its density: no P-NDF query at all, for hosts that do not
+/// combine BRDF samples with light samples by multiple importance sampling. The weight is
+/// the chosen lobe's alone: `F(wi·h) G |wo·h| / (wo[2] cos θh) / p` for the specular lobe
+/// (`D` cancels, so it is unbiased for the exact P-NDF whatever the method) and
+/// `base_albedo / (1 − p)` for the base, `p` the specular lobe's probability; its mean over
+/// `u` is the albedo, as the mixture weight's is. `out_sample->pdf` is 0 (not computed).
+/// Lost samples as for `glints_material_sample_brdf` (except that the P-NDF's truncation
+/// never loses one: `D` is not evaluated). Allocation-free; may run concurrently with any
+/// other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+/// length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
+/// `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_without_pdf", || {
+        // SAFETY: the pointers as the contract above states.
+        unsafe {
+            sample_one(
+                material,
+                footprint,
+                wo,
+                u,
+                out_sample,
+                GlintsMaterial::sample_without_pdf,
+            )
+        }
+    })
+}
+
+/// The checks and conversions both single-sample calls share, then `draw` and the write.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint` and `out_sample` for
+/// one value, `wo` for 3 doubles, `u` for `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles.
+unsafe fn sample_one(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+    draw: impl FnOnce(
+        &GlintsMaterial,
+        Footprint,
+        DVec3,
+        [f64; BRDF_SAMPLE_DIMENSIONS],
+    ) -> GlintsBrdfSample,
+) -> Result<(), Failure> {
+    check_out(out_sample, "out_sample")?;
+    // SAFETY: each pointer is null or valid for the call (the caller's contract).
+    let (m, fp, wo, u) = unsafe {
+        (
+            borrow(material, "material")?,
+            borrow(footprint, "footprint")?,
+            borrow(wo.cast::<[f64; 3]>(), "wo")?,
+            borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
+        )
+    };
+    let fp = m.footprint(fp).map_err(within("footprint"))?;
+    let wo = unit(wo).map_err(within("wo"))?;
+    let u = uniforms(u).map_err(member("u"))?;
+    let sample = draw(m, fp, wo, u);
+    // SAFETY: checked non-null above.
+    unsafe { write_out(out_sample, sample) };
+    Ok(())
+}
+
+/// `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
+/// query is validated before any is sampled; on failure the message names the first bad
+/// index and `out_samples` is untouched. Lost samples have `valid = 0`. Allocation-free
+/// except for the reference method; runs on the calling thread and may run concurrently
+/// with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_samples`: borrowed, `count` elements, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfSampleQuery,
+    count: usize,
+    out_samples: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_batch", || {
+        // SAFETY: each pointer is null or valid for the call and its length (contract).
+        let (m, queries, out) = unsafe {
+            (
+                borrow(material, "material")?,
+                slice(queries, count, "queries")?,
+                slice_mut(out_samples, count, "out_samples")?,
+            )
+        };
+        let checked = |i: usize, q: &GlintsBrdfSampleQuery| -> Result<_, Failure> {
+            let at = |field: &str| format!("queries[{i}].{field}");
+            Ok((
+                m.footprint(&q.footprint)
+                    .map_err(|e| within(&at("footprint"))(e))?,
+                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+                uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
+            ))
+        };
+        for (i, q) in queries.iter().enumerate() {
+            checked(i, q)?;
+        }
+        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
+            let (fp, wo, u) = checked(i, q)?;
+            *o = m.sample(fp, wo, u);
+        }
+        Ok(())
+    })
+}
+
+/// The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
+/// draws `wi` for `wo` through `footprint`: `p·D(h) cos θh / (4 |wo·h|) + (1 − p) cos θi/π`
+/// (`p` = 1 without a base), with `D` from the material's method (one P-NDF query; the
+/// exact sampling density for the exact method, that method's approximation otherwise).
+/// 0 if either direction has `z ≤ 0`. What a host needs to weight its light samples
+/// against BRDF sampling with multiple importance sampling. Allocation-free except for the
+/// reference method; may run concurrently with any other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each (any
+/// nonzero length). `out_pdf`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_pdf_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    wi: *const f64,
+    wo: *const f64,
+    out_pdf: *mut f64,
+) -> GlintsError {
+    guard("glints_material_pdf_brdf", || {
+        check_out(out_pdf, "out_pdf")?;
+        // SAFETY: each pointer is null or valid for the call (contract above).
+        let (m, fp, wi, wo) = unsafe {
+            (
+                borrow(material, "material")?,
+                borrow(footprint, "footprint")?,
+                borrow(wi.cast::<[f64; 3]>(), "wi")?,
+                borrow(wo.cast::<[f64; 3]>(), "wo")?,
+            )
+        };
+        let fp = m.footprint(fp).map_err(within("footprint"))?;
+        let wi = unit(wi).map_err(within("wi"))?;
+        let wo = unit(wo).map_err(within("wo"))?;
+        let pdf = m.sample_pdf(fp, wi, wo);
+        // SAFETY: checked non-null above.
+        unsafe { write_out(out_pdf, pdf) };
+        Ok(())
+    })
+}
+
+/// `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
+/// validated before any is evaluated; on failure the message names the first bad index and
+/// `out_pdfs` is untouched. Allocation-free except for the reference method; runs on the
+/// calling thread and may run concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_pdfs`: borrowed, `count` doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_pdf_brdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    count: usize,
+    out_pdfs: *mut f64,
+) -> GlintsError {
+    guard("glints_material_pdf_brdf_batch", || {
+        // SAFETY: each pointer is null or valid for the call and its length (contract).
+        let (m, queries, out) = unsafe {
+            (
+                borrow(material, "material")?,
+                slice(queries, count, "queries")?,
+                slice_mut(out_pdfs, count, "out_pdfs")?,
+            )
+        };
+        let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
+            let at = |field: &str| format!("queries[{i}].{field}");
+            Ok((
+                m.footprint(&q.footprint)
+                    .map_err(|e| within(&at("footprint"))(e))?,
+                unit(&q.wi).map_err(|e| within(&at("wi"))(e))?,
+                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+            ))
+        };
+        for (i, q) in queries.iter().enumerate() {
+            checked(i, q)?;
+        }
+        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
+            let (fp, wi, wo) = checked(i, q)?;
+            *o = m.sample_pdf(fp, wi, wo);
+        }
+        Ok(())
+    })
+}
