@@ -147,9 +147,14 @@
 /**
  * The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value
  * means the call did nothing observable except write the per-thread error message
- * (`glints_last_error_message`) and invoke the error callback, if one is set.
+ * (`glints_last_error_message`) and invoke the error callback, if one is set. A `uint32_t`
+ * in C, as every enum of the API.
  */
-typedef enum GlintsError {
+enum GlintsError
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
     /**
      * Success.
      */
@@ -182,7 +187,14 @@ typedef enum GlintsError {
      * A bug in glints (an internal panic was caught); the message says where.
      */
     GLINTS_ERROR_INTERNAL = 7,
-} GlintsError;
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsError GlintsError;
+#else
+typedef uint32_t GlintsError;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
 
 /**
  * How stored channel values become normal components.
@@ -267,7 +279,8 @@ typedef uint32_t GlintsSpace;
 #endif // __cplusplus
 
 /**
- * How a material evaluates its P-NDF. Values are stable across versions.
+ * How a material evaluates its P-NDF. Values are stable across versions: 3 and 4 were never
+ * assigned and stay free (passing them is an error), since values are never renumbered.
  */
 enum GlintsMethod
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -295,9 +308,9 @@ enum GlintsMethod
      */
     GLINTS_METHOD_SMOOTH = 5,
     /**
-     * Per query, `smooth` where its error bound is under `tolerance` (relative to the
-     * footprint's peak `D`), else `lod` with its summed error estimate capped at
-     * `tolerance` (`exact` where no patch fits): the default. Allocation-free.
+     * Per query, `smooth` where its proven error bound is under `tolerance` (relative to
+     * the footprint's peak `D`), else `exact` within `tolerance`: the default.
+     * Allocation-free.
      */
     GLINTS_METHOD_AUTO = 6,
     /**
@@ -472,7 +485,7 @@ typedef struct GlintsScene GlintsScene;
  * `glints_set_error_callback` (e.g. to remove itself) but no other glints function that can
  * fail, and must return normally: no C++ exception or `longjmp` may leave it.
  */
-typedef void (*GlintsErrorCallback)(void *user, enum GlintsError code, const char *message);
+typedef void (*GlintsErrorCallback)(void *user, GlintsError code, const char *message);
 
 /**
  * The Fresnel term of a conductor: unpolarised reflectance of `eta + i·k` per RGB channel,
@@ -514,7 +527,7 @@ typedef struct GlintsMaterialDesc {
      */
     double sigma_r;
     /**
-     * Exact and reference: sub-cells per texel side of the interpolated mesh, 1..=8.
+     * Exact and reference: sub-cells per texel side of the interpolated mesh, in [1, 8].
      */
     uint32_t subdivision;
     /**
@@ -528,7 +541,7 @@ typedef struct GlintsMaterialDesc {
      */
     double kappa_r;
     /**
-     * Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
+     * Reference: footprint samples per query, in [1, `GLINTS_MAX_REFERENCE_SAMPLES`] (1e8);
      * ignored by the other methods.
      */
     uint64_t reference_samples;
@@ -763,15 +776,15 @@ typedef struct GlintsRenderSettings {
      */
     uint32_t struct_size;
     /**
-     * Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+     * Image width in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
      */
     uint32_t width;
     /**
-     * Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+     * Image height in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
      */
     uint32_t height;
     /**
-     * Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
+     * Samples per pixel, in [1, `GLINTS_MAX_SPP`] (65536). With 1, each pixel's P-NDF footprint carries the whole
      * pixel filter; with more, jittered samples and footprints share it.
      */
     uint32_t spp;
@@ -792,7 +805,7 @@ typedef struct GlintsRenderSettings {
      */
     uint32_t integrator;
     /**
-     * Path tracing: the most segments of a path, 1..=`GLINTS_MAX_DEPTH` (1 = emitters and
+     * Path tracing: the most segments of a path, in [1, `GLINTS_MAX_DEPTH`] (1 = emitters and
      * the environment only, 2 = direct lighting); default 8. Ignored by direct lighting.
      */
     uint32_t max_depth;
@@ -824,7 +837,7 @@ const char *glints_version(void);
  * The code of the last failing glints call on this thread (`GLINTS_OK` if none has failed).
  * Successful calls do not reset it.
  */
-enum GlintsError glints_last_error(void);
+GlintsError glints_last_error(void);
 
 /**
  * The message of the last failing glints call on this thread: UTF-8, NUL-terminated, naming
@@ -837,7 +850,8 @@ const char *glints_last_error_message(void);
  * The enumerator name of `code` (`"GLINTS_OK"`, `"GLINTS_ERROR_IO"`, ...; static storage),
  * or `"unknown"` for a value that is not a `GlintsError`.
  *
- * `code` is taken as a plain integer, so any value is safe to pass.
+ * `code`: a `GlintsError` value, taken as `uint32_t` as every enum-valued argument, so any
+ * value is safe to pass.
  */
 const char *glints_error_name(uint32_t code);
 
@@ -862,13 +876,13 @@ void glints_set_error_callback(GlintsErrorCallback callback, void *user);
 uint64_t glints_set_index_memory_budget(uint64_t bytes);
 
 /**
- * Fills `out_desc` with the defaults: method exact, `sigma_r` = 0.01, subdivision 4,
+ * Fills `out_desc` with the defaults: method auto, `sigma_r` = 0.01, subdivision 4,
  * `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
  * on, no base, tiling 1 × 1.
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
+GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
 
 /**
  * The P-NDF `D(h)` of `material` seen through `footprint`, for the tangent-space half
@@ -881,10 +895,10 @@ enum GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_des
  * aligned.
  * `out_value`: borrowed, written on success.
  */
-enum GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material,
-                                           const struct GlintsFootprint *footprint,
-                                           const double *half_vector,
-                                           double *out_value);
+GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material,
+                                      const struct GlintsFootprint *footprint,
+                                      const double *half_vector,
+                                      double *out_value);
 
 /**
  * `out_values[i]` = `D` for `queries[i]`, `i < count`, as `glints_material_eval_pndf`.
@@ -895,10 +909,10 @@ enum GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_values`: borrowed, `count` doubles, written on success.
  */
-enum GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *material,
-                                                 const struct GlintsPndfQuery *queries,
-                                                 size_t count,
-                                                 double *out_values);
+GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *material,
+                                            const struct GlintsPndfQuery *queries,
+                                            size_t count,
+                                            double *out_values);
 
 /**
  * `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
@@ -911,11 +925,11 @@ enum GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *ma
  * 8-byte aligned (may be null when `count` is 0). `out_values`: borrowed, `count` doubles,
  * written on success.
  */
-enum GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *material,
-                                                  const struct GlintsFootprint *footprint,
-                                                  const double *points,
-                                                  size_t count,
-                                                  double *out_values);
+GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *material,
+                                             const struct GlintsFootprint *footprint,
+                                             const double *points,
+                                             size_t count,
+                                             double *out_values);
 
 /**
  * The BRDF `f(wo, wi)` of `material` seen through `footprint`, RGB per steradian, **not**
@@ -930,11 +944,11 @@ enum GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *m
  * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each,
  * 8-byte aligned. `out_rgb`: borrowed, 3 doubles, written on success.
  */
-enum GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material,
-                                           const struct GlintsFootprint *footprint,
-                                           const double *wi,
-                                           const double *wo,
-                                           double *out_rgb);
+GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material,
+                                      const struct GlintsFootprint *footprint,
+                                      const double *wi,
+                                      const double *wo,
+                                      double *out_rgb);
 
 /**
  * `out_rgb[3i..3i+3]` = `f` for `queries[i]`, `i < count`, as `glints_material_eval_brdf`.
@@ -946,10 +960,10 @@ enum GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_rgb`: borrowed, `3·count` doubles, written on success.
  */
-enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *material,
-                                                 const struct GlintsBrdfQuery *queries,
-                                                 size_t count,
-                                                 double *out_rgb);
+GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *material,
+                                            const struct GlintsBrdfQuery *queries,
+                                            size_t count,
+                                            double *out_rgb);
 
 /**
  * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
@@ -962,10 +976,10 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
  * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
  * length). `out_rgb`: borrowed, 3 doubles, written on success.
  */
-enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
-                                        const struct GlintsFootprint *footprint,
-                                        const double *wo,
-                                        double *out_rgb);
+GlintsError glints_material_albedo(const struct GlintsMaterial *material,
+                                   const struct GlintsFootprint *footprint,
+                                   const double *wo,
+                                   double *out_rgb);
 
 /**
  * Creates a glint material over `map` as `desc` says. Building may take a while for large
@@ -977,9 +991,9 @@ enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
  * (reference count 1) that the caller owns and frees with `glints_material_release`;
  * untouched on failure.
  */
-enum GlintsError glints_material_new(const struct GlintsNormalMap *map,
-                                     const struct GlintsMaterialDesc *desc,
-                                     struct GlintsMaterial **out_material);
+GlintsError glints_material_new(const struct GlintsNormalMap *map,
+                                const struct GlintsMaterialDesc *desc,
+                                struct GlintsMaterial **out_material);
 
 /**
  * Adds a reference to `material` (null is ignored). Thread-safe.
@@ -1023,11 +1037,11 @@ void glints_material_release(struct GlintsMaterial *material);
  * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
  * `out_sample`: borrowed, written on success.
  */
-enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
-                                             const struct GlintsFootprint *footprint,
-                                             const double *wo,
-                                             const double *u,
-                                             struct GlintsBrdfSample *out_sample);
+GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
+                                        const struct GlintsFootprint *footprint,
+                                        const double *wo,
+                                        const double *u,
+                                        struct GlintsBrdfSample *out_sample);
 
 /**
  * Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
@@ -1045,11 +1059,11 @@ enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *materi
  * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
  * `out_sample`: borrowed, written on success.
  */
-enum GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial *material,
-                                                         const struct GlintsFootprint *footprint,
-                                                         const double *wo,
-                                                         const double *u,
-                                                         struct GlintsBrdfSample *out_sample);
+GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial *material,
+                                                    const struct GlintsFootprint *footprint,
+                                                    const double *wo,
+                                                    const double *u,
+                                                    struct GlintsBrdfSample *out_sample);
 
 /**
  * `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
@@ -1061,10 +1075,10 @@ enum GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMate
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_samples`: borrowed, `count` elements, written on success.
  */
-enum GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *material,
-                                                   const struct GlintsBrdfSampleQuery *queries,
-                                                   size_t count,
-                                                   struct GlintsBrdfSample *out_samples);
+GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *material,
+                                              const struct GlintsBrdfSampleQuery *queries,
+                                              size_t count,
+                                              struct GlintsBrdfSample *out_samples);
 
 /**
  * The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
@@ -1078,11 +1092,11 @@ enum GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *
  * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each (any
  * nonzero length). `out_pdf`: borrowed, written on success.
  */
-enum GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
-                                          const struct GlintsFootprint *footprint,
-                                          const double *wi,
-                                          const double *wo,
-                                          double *out_pdf);
+GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
+                                     const struct GlintsFootprint *footprint,
+                                     const double *wi,
+                                     const double *wo,
+                                     double *out_pdf);
 
 /**
  * `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
@@ -1093,17 +1107,17 @@ enum GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_pdfs`: borrowed, `count` doubles, written on success.
  */
-enum GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material,
-                                                const struct GlintsBrdfQuery *queries,
-                                                size_t count,
-                                                double *out_pdfs);
+GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material,
+                                           const struct GlintsBrdfQuery *queries,
+                                           size_t count,
+                                           double *out_pdfs);
 
 /**
  * Fills `out_desc` with the defaults: auto encoding, no flip, wrap addressing.
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_desc);
+GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_desc);
 
 /**
  * Creates a normal map from a caller's float buffer.
@@ -1120,21 +1134,21 @@ enum GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_
  * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns
  * and frees with `glints_normal_map_release`; untouched on failure.
  */
-enum GlintsError glints_normal_map_new_from_buffer(const float *data,
-                                                   uint32_t width,
-                                                   uint32_t height,
-                                                   uint32_t channels,
-                                                   size_t row_stride_bytes,
-                                                   const struct GlintsNormalMapDesc *desc,
-                                                   struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_new_from_buffer(const float *data,
+                                              uint32_t width,
+                                              uint32_t height,
+                                              uint32_t channels,
+                                              size_t row_stride_bytes,
+                                              const struct GlintsNormalMapDesc *desc,
+                                              struct GlintsNormalMap **out_map);
 
 /**
  * Writes the map's size, invalid-texel count and addressing to `out_info`.
  *
  * `map`: borrowed. `out_info`: borrowed, written.
  */
-enum GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
-                                            struct GlintsNormalMapInfo *out_info);
+GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
+                                       struct GlintsNormalMapInfo *out_info);
 
 /**
  * Loads a tangent-space normal map from an image file through OpenImageIO (PNG, TIFF,
@@ -1150,9 +1164,9 @@ enum GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
  * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns;
  * untouched on failure.
  */
-enum GlintsError glints_normal_map_load(const char *path,
-                                        const struct GlintsNormalMapDesc *desc,
-                                        struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load(const char *path,
+                                   const struct GlintsNormalMapDesc *desc,
+                                   struct GlintsNormalMap **out_map);
 
 /**
  * As `glints_normal_map_load`, from an image file's `size` bytes at `data`, in the file
@@ -1164,11 +1178,11 @@ enum GlintsError glints_normal_map_load(const char *path,
  * `desc`: borrowed; null means the defaults. `out_map`: borrowed, written with a new handle
  * (reference count 1) that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_from_memory(const void *data,
-                                                    size_t size,
-                                                    const char *format,
-                                                    const struct GlintsNormalMapDesc *desc,
-                                                    struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_from_memory(const void *data,
+                                               size_t size,
+                                               const char *format,
+                                               const struct GlintsNormalMapDesc *desc,
+                                               struct GlintsNormalMap **out_map);
 
 /**
  * Loads a height map (first colour channel; unsigned integer files read as `[0, 1]`) and
@@ -1181,10 +1195,10 @@ enum GlintsError glints_normal_map_load_from_memory(const void *data,
  * also used for the differences at the edges. `out_map`: borrowed, written with a new
  * handle that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_height(const char *path,
-                                               double scale,
-                                               uint32_t addressing,
-                                               struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_height(const char *path,
+                                          double scale,
+                                          uint32_t addressing,
+                                          struct GlintsNormalMap **out_map);
 
 /**
  * As `glints_normal_map_load_height`, from an image file's `size` bytes at `data` in the
@@ -1194,12 +1208,12 @@ enum GlintsError glints_normal_map_load_height(const char *path,
  * `addressing`: a `GlintsAddressing` value. `out_map`: borrowed, written with a new handle
  * that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_height_from_memory(const void *data,
-                                                           size_t size,
-                                                           const char *format,
-                                                           double scale,
-                                                           uint32_t addressing,
-                                                           struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_height_from_memory(const void *data,
+                                                      size_t size,
+                                                      const char *format,
+                                                      double scale,
+                                                      uint32_t addressing,
+                                                      struct GlintsNormalMap **out_map);
 
 /**
  * Adds a reference to `map` (null is ignored). Thread-safe.
@@ -1225,11 +1239,11 @@ void glints_normal_map_release(struct GlintsNormalMap *map);
  *
  * `scene`: borrowed. `position`, `look_at`, `up`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
-                                         const double *position,
-                                         const double *look_at,
-                                         const double *up,
-                                         double fov_y_deg);
+GlintsError glints_scene_set_camera(struct GlintsScene *scene,
+                                    const double *position,
+                                    const double *look_at,
+                                    const double *up,
+                                    double fov_y_deg);
 
 /**
  * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
@@ -1245,14 +1259,14 @@ enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
  * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
  * `3·vertex_count` floats. `indices`: borrowed, copied, `3·triangle_count` values.
  */
-enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
-                                       const float *positions,
-                                       size_t vertex_count,
-                                       const float *uvs,
-                                       const float *normals,
-                                       const uint32_t *indices,
-                                       size_t triangle_count,
-                                       uint32_t material);
+GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
+                                  const float *positions,
+                                  size_t vertex_count,
+                                  const float *uvs,
+                                  const float *normals,
+                                  const uint32_t *indices,
+                                  size_t triangle_count,
+                                  uint32_t material);
 
 /**
  * Creates an empty scene. Every scene shares the process's one Embree device, created by
@@ -1262,7 +1276,7 @@ enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
  * `out_scene`: borrowed, written with a new handle (reference count 1) that the caller
  * owns and frees with `glints_scene_release`; untouched on failure.
  */
-enum GlintsError glints_scene_new(struct GlintsScene **out_scene);
+GlintsError glints_scene_new(struct GlintsScene **out_scene);
 
 /**
  * Adds a reference to `scene` (null is ignored). Thread-safe.
@@ -1287,9 +1301,9 @@ void glints_scene_release(struct GlintsScene *scene);
  *
  * `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
-                                              const double *position,
-                                              const double *intensity);
+GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
+                                         const double *position,
+                                         const double *intensity);
 
 /**
  * Adds a constant environment: radiance `radiance` (W/(m²·sr), RGB, in
@@ -1300,8 +1314,8 @@ enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
  *
  * `scene`: borrowed. `radiance`: borrowed, 3 doubles.
  */
-enum GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene,
-                                                       const double *radiance);
+GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene,
+                                                  const double *radiance);
 
 /**
  * Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
@@ -1311,10 +1325,10 @@ enum GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene
  *
  * `scene`: borrowed. `direction`, `irradiance`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
-                                                    const double *direction,
-                                                    const double *irradiance,
-                                                    double angular_radius);
+GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
+                                               const double *direction,
+                                               const double *irradiance,
+                                               double angular_radius);
 
 /**
  * Adds a small spherical light of radius `radius` (> 0) at `center` (within ±`GLINTS_MAX_COORD`), radiant intensity
@@ -1323,10 +1337,10 @@ enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
  *
  * `scene`: borrowed. `center`, `intensity`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
-                                               const double *center,
-                                               double radius,
-                                               const double *intensity);
+GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
+                                          const double *center,
+                                          double radius,
+                                          const double *intensity);
 
 /**
  * Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
@@ -1334,7 +1348,7 @@ enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
+GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
 
 /**
  * Adds the glint material `material` to `scene` and writes its material index to
@@ -1343,9 +1357,9 @@ enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConduct
  * `scene`: borrowed. `material`: borrowed; the scene keeps what it needs (the caller may
  * release `material` at once). `out_index`: borrowed, written on success.
  */
-enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
-                                                 const struct GlintsMaterial *material,
-                                                 uint32_t *out_index);
+GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
+                                            const struct GlintsMaterial *material,
+                                            uint32_t *out_index);
 
 /**
  * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
@@ -1354,9 +1368,9 @@ enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
  * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
  * success.
  */
-enum GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
-                                                   const double *albedo_rgb,
-                                                   uint32_t *out_index);
+GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
+                                              const double *albedo_rgb,
+                                              uint32_t *out_index);
 
 /**
  * Adds a smooth (analytic microfacet) conductor to `scene` and writes its material index
@@ -1364,9 +1378,9 @@ enum GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
  *
  * `scene`: borrowed. `desc`: borrowed. `out_index`: borrowed, written on success.
  */
-enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
-                                                   const struct GlintsSmoothConductorDesc *desc,
-                                                   uint32_t *out_index);
+GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
+                                              const struct GlintsSmoothConductorDesc *desc,
+                                              uint32_t *out_index);
 
 /**
  * Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per
@@ -1375,7 +1389,7 @@ enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
  *
  * `out_settings`: borrowed, written.
  */
-enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out_settings);
+GlintsError glints_render_settings_default(struct GlintsRenderSettings *out_settings);
 
 /**
  * Renders `scene` into `rgb_out`: linear RGB radiance, `width·height` pixels row by row
@@ -1397,11 +1411,11 @@ enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out
  * written on success. `progress`: may be null (no progress reports). `user`: passed to
  * `progress` untouched.
  */
-enum GlintsError glints_scene_render(const struct GlintsScene *scene,
-                                     const struct GlintsRenderSettings *settings,
-                                     float *rgb_out,
-                                     GlintsProgressCallback progress,
-                                     void *user);
+GlintsError glints_scene_render(const struct GlintsScene *scene,
+                                const struct GlintsRenderSettings *settings,
+                                float *rgb_out,
+                                GlintsProgressCallback progress,
+                                void *user);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -10,9 +10,10 @@ use std::sync::{Once, RwLock};
 
 /// The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value
 /// means the call did nothing observable except write the per-thread error message
-/// (`glints_last_error_message`) and invoke the error callback, if one is set.
+/// (`glints_last_error_message`) and invoke the error callback, if one is set. A `uint32_t`
+/// in C, as every enum of the API.
 /// cbindgen:prefix-with-name=false
-#[repr(C)]
+#[repr(u32)]
 #[allow(non_camel_case_types)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GlintsError {

@@ -103,7 +103,8 @@ pub extern "C" fn glints_last_error_message() -> *const c_char {
 /// The enumerator name of `code` (`"GLINTS_OK"`, `"GLINTS_ERROR_IO"`, ...; static storage),
 /// or `"unknown"` for a value that is not a `GlintsError`.
 ///
-/// `code` is taken as a plain integer, so any value is safe to pass.
+/// `code`: a `GlintsError` value, taken as `uint32_t` as every enum-valued argument, so any
+/// value is safe to pass.
 #[no_mangle]
 pub extern "C" fn glints_error_name(code: u32) -> *const c_char {
     use GlintsError::*;

@@ -13,7 +13,8 @@ use crate::ndf::{NormalMap, PndfConfig};
 use glam::{DVec2, DVec3};
 use std::sync::Arc;
 
-/// How a material evaluates its P-NDF. Values are stable across versions.
+/// How a material evaluates its P-NDF. Values are stable across versions: 3 and 4 were never
+/// assigned and stay free (passing them is an error), since values are never renumbered.
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GlintsMethod {
@@ -29,9 +30,9 @@ pub enum GlintsMethod {
     /// One anisotropic Gaussian lobe from the footprint's normal moments (O(1) per query via
     /// a moment pyramid; no glints, right only when the footprint covers many features).
     Smooth = 5,
-    /// Per query, `smooth` where its error bound is under `tolerance` (relative to the
-    /// footprint's peak `D`), else `lod` with its summed error estimate capped at
-    /// `tolerance` (`exact` where no patch fits): the default. Allocation-free.
+    /// Per query, `smooth` where its proven error bound is under `tolerance` (relative to
+    /// the footprint's peak `D`), else `exact` within `tolerance`: the default.
+    /// Allocation-free.
     Auto = 6,
     /// `exact` with least-squares linear patches where a node's footprint share ×
     /// (residual/σr)² is at most `lod_threshold` (0 = exact). Allocation-free.
@@ -160,7 +161,7 @@ pub struct GlintsMaterialDesc {
     /// Intrinsic roughness `σr` in disk units, in [`GLINTS_MIN_ROUGHNESS` = 1e-4, 1): the
     /// standard deviation of the Gaussian every microfacet normal is blurred by.
     pub sigma_r: f64,
-    /// Exact and reference: sub-cells per texel side of the interpolated mesh, 1..=8.
+    /// Exact and reference: sub-cells per texel side of the interpolated mesh, in [1, 8].
     pub subdivision: u32,
     /// Exact: footprint cut-off in standard deviations (finite, ≥ `GLINTS_MIN_KAPPA` = 1;
     /// above `GLINTS_MAX_KAPPA` = 40 it acts as 40, the same answer in double precision).
@@ -168,7 +169,7 @@ pub struct GlintsMaterialDesc {
     /// Exact: roughness cut-off in multiples of `sigma_r` (finite, ≥ `GLINTS_MIN_KAPPA`;
     /// above `GLINTS_MAX_KAPPA` it acts as `GLINTS_MAX_KAPPA`).
     pub kappa_r: f64,
-    /// Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
+    /// Reference: footprint samples per query, in [1, `GLINTS_MAX_REFERENCE_SAMPLES`] (1e8);
     /// ignored by the other methods.
     pub reference_samples: u64,
     /// Reference: random seed (the same seed gives the same values).
@@ -325,7 +326,7 @@ pub(super) fn conductor_for(
     Ok(conductor)
 }
 
-/// Fills `out_desc` with the defaults: method exact, `sigma_r` = 0.01, subdivision 4,
+/// Fills `out_desc` with the defaults: method auto, `sigma_r` = 0.01, subdivision 4,
 /// `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
 /// on, no base, tiling 1 × 1.
 ///

@@ -19,11 +19,11 @@ pub struct GlintsRenderSettings {
     /// refused, a larger one (newer header) accepted only if its extra bytes are zero (see
     /// the conventions).
     pub struct_size: u32,
-    /// Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+    /// Image width in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
     pub width: u32,
-    /// Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+    /// Image height in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
     pub height: u32,
-    /// Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
+    /// Samples per pixel, in [1, `GLINTS_MAX_SPP`] (65536). With 1, each pixel's P-NDF footprint carries the whole
     /// pixel filter; with more, jittered samples and footprints share it.
     pub spp: u32,
     /// Worker threads, ≤ `GLINTS_MAX_THREADS` (256); 0 means one per core.
@@ -34,7 +34,7 @@ pub struct GlintsRenderSettings {
     pub background: [f64; 3],
     /// A `GlintsIntegrator` value; 0 (direct lighting) by default.
     pub integrator: u32,
-    /// Path tracing: the most segments of a path, 1..=`GLINTS_MAX_DEPTH` (1 = emitters and
+    /// Path tracing: the most segments of a path, in [1, `GLINTS_MAX_DEPTH`] (1 = emitters and
     /// the environment only, 2 = direct lighting); default 8. Ignored by direct lighting.
     pub max_depth: u32,
 }
