@@ -4,7 +4,7 @@ use crate::ndf::Method;
 use crate::scene::animation::Animation;
 use crate::scene::SceneDesc;
 
-/// How a scene file is read by [`load_any`].
+/// How a scene file is read by [`super::load_any`].
 #[derive(Clone, Debug, Default)]
 pub struct LoadOptions {
     /// Every glint material built with this method instead of its own.

@@ -1,6 +1,6 @@
 //! Mitsuba 2 and 3 XML scenes (`<scene version="2.x|3.x">`), the subset and mapping listed
 //! in `docs/mitsuba-import.md`: this module holds the entry points, the importer, a plugin's
-//! parameters ([`Props`]) and the scene and integrator elements; `xml` reads elements,
+//! parameters (`Props`) and the scene and integrator elements; `xml` reads elements,
 //! values, `$name`s, references and transforms; one module per plugin kind builds the rest
 //! (`sensor`: sensor, film, filter, sampler; `shape`; `emitter`; `bsdf`).
 //!
