@@ -71,35 +71,10 @@
 #define GLINTS_VERSION_PATCH 0
 
 /**
- * Smallest glint `sigma_r` and smooth-conductor `alpha` accepted (as in scene files):
- * sharper lobes are narrower than a double's resolution of a direction, so sampling and
- * evaluation disagree, and overflow under bright lights.
- */
-#define GLINTS_MIN_ROUGHNESS 1e-4
-
-/**
- * Largest smooth-conductor `alpha` accepted (as in scene files).
- */
-#define GLINTS_MAX_ALPHA 10.0
-
-/**
  * Cut-offs `kappa_p`, `kappa_r` above this act as it (the Gaussian tail beyond 38.6
  * standard deviations is below the smallest normal double).
  */
 #define GLINTS_MAX_KAPPA 40.0
-
-/**
- * Smallest cut-off `kappa_p`, `kappa_r` accepted. A cut-off within one standard deviation
- * drops most of the Gaussian, and one far below it leaves a lobe narrower than a double
- * resolves a direction: fuzz/capi_sequence found a yan14 BRDF sample at `kappa_r = 1e-229`
- * whose own pdf, re-evaluated at the renormalised direction, was 0.
- */
-#define GLINTS_MIN_KAPPA 1.0
-
-/**
- * Most footprint samples per query the reference method accepts.
- */
-#define GLINTS_MAX_REFERENCE_SAMPLES 100000000
 
 /**
  * Uniform random numbers `glints_material_sample_brdf` takes per sample: `u[0]` chooses the
@@ -110,43 +85,76 @@
 #define GLINTS_BRDF_SAMPLE_DIMENSIONS 5
 
 /**
- * Most path segments `GlintsRenderSettings.max_depth` accepts.
- */
-#define GLINTS_MAX_DEPTH 1024
-
-/**
- * Largest image side `glints_scene_render` accepts, pixels (as the CLI).
- */
-#define GLINTS_MAX_IMAGE_SIDE 32768
-
-/**
- * Most samples per pixel `glints_scene_render` accepts.
- */
-#define GLINTS_MAX_SPP 65536
-
-/**
- * Most worker threads `glints_scene_render` accepts.
- */
-#define GLINTS_MAX_THREADS 256
-
-/**
- * Largest coordinate (absolute value, world units) of mesh vertices, lights and the camera:
- * positions stay far inside `float` range for tracing (as scene files).
+ * Largest coordinate magnitude, in scene units, of any position the tracer sees (camera,
+ * look-at point, lights, mesh vertices after their transform): rays are traced in single
+ * precision, and beyond this they lose the precision to hit anything.
  */
 #define GLINTS_MAX_COORD 1e7
 
 /**
- * Largest light intensity, irradiance, background radiance or albedo component accepted:
- * far below where products of them overflow the `float` image.
+ * Largest light intensity, irradiance, radiance or background component, per RGB channel
+ * (and largest albedo component the C API takes; scene files keep albedos in [0, 1]): far
+ * below where products of them overflow the single-precision image.
  */
 #define GLINTS_MAX_RADIANCE 1e12
 
 /**
+ * Largest film side, pixels.
+ */
+#define GLINTS_MAX_IMAGE_SIDE 32768
+
+/**
+ * Most samples (or reference rays) per pixel.
+ */
+#define GLINTS_MAX_SPP 65536
+
+/**
+ * Most path segments a path-traced camera ray may have (1 = emitters only, 2 = direct
+ * lighting): bounds the work per camera ray.
+ */
+#define GLINTS_MAX_DEPTH 1024
+
+/**
+ * Most worker threads one render takes (0 asks for one per core).
+ */
+#define GLINTS_MAX_THREADS 256
+
+/**
+ * Smallest glint `sigma_r` and smooth-conductor roughness `alpha`: sharper lobes are
+ * narrower than a double resolves a direction, so sampling and evaluation disagree, and
+ * they overflow under bright lights.
+ */
+#define GLINTS_MIN_ROUGHNESS 1e-4
+
+/**
+ * Largest smooth-conductor roughness `alpha`.
+ */
+#define GLINTS_MAX_ALPHA 10.0
+
+/**
+ * Smallest footprint and roughness cut-off (`kappa_p`, `kappa_r`), in standard deviations:
+ * within one the cut-off drops most of the Gaussian, and far below it the lobe is narrower
+ * than a double resolves a direction, so a sample's pdf re-evaluated at its own direction
+ * can read 0.
+ */
+#define GLINTS_MIN_KAPPA 1.0
+
+/**
+ * Most footprint samples per query the reference method takes.
+ */
+#define GLINTS_MAX_REFERENCE_SAMPLES 100000000
+
+/**
  * The result of every fallible glints call. `GLINTS_OK` (0) means success; any other value
  * means the call did nothing observable except write the per-thread error message
- * (`glints_last_error_message`) and invoke the error callback, if one is set.
+ * (`glints_last_error_message`) and invoke the error callback, if one is set. A `uint32_t`
+ * in C, as every enum of the API.
  */
-typedef enum GlintsError {
+enum GlintsError
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
     /**
      * Success.
      */
@@ -179,7 +187,14 @@ typedef enum GlintsError {
      * A bug in glints (an internal panic was caught); the message says where.
      */
     GLINTS_ERROR_INTERNAL = 7,
-} GlintsError;
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsError GlintsError;
+#else
+typedef uint32_t GlintsError;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
 
 /**
  * How stored channel values become normal components.
@@ -264,7 +279,8 @@ typedef uint32_t GlintsSpace;
 #endif // __cplusplus
 
 /**
- * How a material evaluates its P-NDF. Values are stable across versions.
+ * How a material evaluates its P-NDF. Values are stable across versions: 3 and 4 were never
+ * assigned and stay free (passing them is an error), since values are never renumbered.
  */
 enum GlintsMethod
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -292,9 +308,9 @@ enum GlintsMethod
      */
     GLINTS_METHOD_SMOOTH = 5,
     /**
-     * Per query, `smooth` where its error bound is under `tolerance` (relative to the
-     * footprint's peak `D`), else `lod` with its summed error estimate capped at
-     * `tolerance` (`exact` where no patch fits): the default. Allocation-free.
+     * Per query, `smooth` where its proven error bound is under `tolerance` (relative to
+     * the footprint's peak `D`), else `exact` within `tolerance`: the default.
+     * Allocation-free.
      */
     GLINTS_METHOD_AUTO = 6,
     /**
@@ -469,7 +485,7 @@ typedef struct GlintsScene GlintsScene;
  * `glints_set_error_callback` (e.g. to remove itself) but no other glints function that can
  * fail, and must return normally: no C++ exception or `longjmp` may leave it.
  */
-typedef void (*GlintsErrorCallback)(void *user, enum GlintsError code, const char *message);
+typedef void (*GlintsErrorCallback)(void *user, GlintsError code, const char *message);
 
 /**
  * The Fresnel term of a conductor: unpolarised reflectance of `eta + i·k` per RGB channel,
@@ -511,7 +527,7 @@ typedef struct GlintsMaterialDesc {
      */
     double sigma_r;
     /**
-     * Exact and reference: sub-cells per texel side of the interpolated mesh, 1..=8.
+     * Exact and reference: sub-cells per texel side of the interpolated mesh, in [1, 8].
      */
     uint32_t subdivision;
     /**
@@ -525,7 +541,7 @@ typedef struct GlintsMaterialDesc {
      */
     double kappa_r;
     /**
-     * Reference: footprint samples per query, 1..=`GLINTS_MAX_REFERENCE_SAMPLES` (1e8);
+     * Reference: footprint samples per query, in [1, `GLINTS_MAX_REFERENCE_SAMPLES`] (1e8);
      * ignored by the other methods.
      */
     uint64_t reference_samples;
@@ -760,15 +776,15 @@ typedef struct GlintsRenderSettings {
      */
     uint32_t struct_size;
     /**
-     * Image width in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+     * Image width in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
      */
     uint32_t width;
     /**
-     * Image height in pixels, 1..=`GLINTS_MAX_IMAGE_SIDE` (32768).
+     * Image height in pixels, in [1, `GLINTS_MAX_IMAGE_SIDE`] (32768).
      */
     uint32_t height;
     /**
-     * Samples per pixel, 1..=`GLINTS_MAX_SPP` (65536). With 1, each pixel's P-NDF footprint carries the whole
+     * Samples per pixel, in [1, `GLINTS_MAX_SPP`] (65536). With 1, each pixel's P-NDF footprint carries the whole
      * pixel filter; with more, jittered samples and footprints share it.
      */
     uint32_t spp;
@@ -789,7 +805,7 @@ typedef struct GlintsRenderSettings {
      */
     uint32_t integrator;
     /**
-     * Path tracing: the most segments of a path, 1..=`GLINTS_MAX_DEPTH` (1 = emitters and
+     * Path tracing: the most segments of a path, in [1, `GLINTS_MAX_DEPTH`] (1 = emitters and
      * the environment only, 2 = direct lighting); default 8. Ignored by direct lighting.
      */
     uint32_t max_depth;
@@ -821,7 +837,7 @@ const char *glints_version(void);
  * The code of the last failing glints call on this thread (`GLINTS_OK` if none has failed).
  * Successful calls do not reset it.
  */
-enum GlintsError glints_last_error(void);
+GlintsError glints_last_error(void);
 
 /**
  * The message of the last failing glints call on this thread: UTF-8, NUL-terminated, naming
@@ -834,7 +850,8 @@ const char *glints_last_error_message(void);
  * The enumerator name of `code` (`"GLINTS_OK"`, `"GLINTS_ERROR_IO"`, ...; static storage),
  * or `"unknown"` for a value that is not a `GlintsError`.
  *
- * `code` is taken as a plain integer, so any value is safe to pass.
+ * `code`: a `GlintsError` value, taken as `uint32_t` as every enum-valued argument, so any
+ * value is safe to pass.
  */
 const char *glints_error_name(uint32_t code);
 
@@ -859,13 +876,110 @@ void glints_set_error_callback(GlintsErrorCallback callback, void *user);
 uint64_t glints_set_index_memory_budget(uint64_t bytes);
 
 /**
- * Fills `out_desc` with the defaults: method exact, `sigma_r` = 0.01, subdivision 4,
+ * Fills `out_desc` with the defaults: method auto, `sigma_r` = 0.01, subdivision 4,
  * `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
  * on, no base, tiling 1 × 1.
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
+GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
+
+/**
+ * The P-NDF `D(h)` of `material` seen through `footprint`, for the tangent-space half
+ * vector `half_vector` (normalised by glints). `D` is per unit area of the projected disk,
+ * which equals the microfacet NDF value `D(m)` in the solid-angle convention
+ * (`∫ D(m) cos θm dω = 1` for a map without invalid texels). A half vector with `z ≤ 0`
+ * gives 0. Allocation-free; may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector`: borrowed, 3 doubles, 8-byte
+ * aligned.
+ * `out_value`: borrowed, written on success.
+ */
+GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material,
+                                      const struct GlintsFootprint *footprint,
+                                      const double *half_vector,
+                                      double *out_value);
+
+/**
+ * `out_values[i]` = `D` for `queries[i]`, `i < count`, as `glints_material_eval_pndf`.
+ * Every query is validated before any is evaluated; on failure the message names the first
+ * bad index and `out_values` is untouched. Allocation-free; runs on the calling thread and
+ * may run concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_values`: borrowed, `count` doubles, written on success.
+ */
+GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *material,
+                                            const struct GlintsPndfQuery *queries,
+                                            size_t count,
+                                            double *out_values);
+
+/**
+ * `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
+ * the P-NDF as a function on the projected disk, `(s, t)` = the half vector's tangent-space
+ * `(x, y)`. Points outside the unit disk are allowed (their value is the roughness tail).
+ * Cheaper than the batch call when many points share a footprint. Allocation-free; may run
+ * concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `points`: borrowed, `2·count` doubles,
+ * 8-byte aligned (may be null when `count` is 0). `out_values`: borrowed, `count` doubles,
+ * written on success.
+ */
+GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *material,
+                                             const struct GlintsFootprint *footprint,
+                                             const double *points,
+                                             size_t count,
+                                             double *out_values);
+
+/**
+ * The BRDF `f(wo, wi)` of `material` seen through `footprint`, RGB per steradian, **not**
+ * multiplied by `cos θi`: `F(wi·h) G(wi, wo) D(h) / (4 cos θi cos θo) + base/π`, with
+ * `h` the half vector, `D` the P-NDF (as `glints_material_eval_pndf`), `F` the desc's
+ * Fresnel term, `G` its shadowing (or 1) and `base` its Lambert albedo. `wi` (towards the
+ * light) and `wo` (towards the viewer) are in the tangent frame (x along +u, y along +v,
+ * z the shading normal), any nonzero length (glints normalises them); if either has
+ * `z ≤ 0` the value is 0. Allocation-free for the exact and smooth methods; may run
+ * concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each,
+ * 8-byte aligned. `out_rgb`: borrowed, 3 doubles, written on success.
+ */
+GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material,
+                                      const struct GlintsFootprint *footprint,
+                                      const double *wi,
+                                      const double *wo,
+                                      double *out_rgb);
+
+/**
+ * `out_rgb[3i..3i+3]` = `f` for `queries[i]`, `i < count`, as `glints_material_eval_brdf`.
+ * Every query is validated before any is evaluated; on failure the message names the first
+ * bad index and `out_rgb` is untouched. Allocation-free for the exact and smooth methods;
+ * runs on the calling thread and may run concurrently with other queries on the same
+ * material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_rgb`: borrowed, `3·count` doubles, written on success.
+ */
+GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *material,
+                                            const struct GlintsBrdfQuery *queries,
+                                            size_t count,
+                                            double *out_rgb);
+
+/**
+ * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
+ * (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
+ * Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
+ * weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
+ * integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
+ * may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
+ * length). `out_rgb`: borrowed, 3 doubles, written on success.
+ */
+GlintsError glints_material_albedo(const struct GlintsMaterial *material,
+                                   const struct GlintsFootprint *footprint,
+                                   const double *wo,
+                                   double *out_rgb);
 
 /**
  * Creates a glint material over `map` as `desc` says. Building may take a while for large
@@ -877,9 +991,9 @@ enum GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_des
  * (reference count 1) that the caller owns and frees with `glints_material_release`;
  * untouched on failure.
  */
-enum GlintsError glints_material_new(const struct GlintsNormalMap *map,
-                                     const struct GlintsMaterialDesc *desc,
-                                     struct GlintsMaterial **out_material);
+GlintsError glints_material_new(const struct GlintsNormalMap *map,
+                                const struct GlintsMaterialDesc *desc,
+                                struct GlintsMaterial **out_material);
 
 /**
  * Adds a reference to `material` (null is ignored). Thread-safe.
@@ -896,87 +1010,6 @@ void glints_material_retain(struct GlintsMaterial *material);
  * `material`: taken (this reference).
  */
 void glints_material_release(struct GlintsMaterial *material);
-
-/**
- * The P-NDF `D(h)` of `material` seen through `footprint`, for the tangent-space half
- * vector `half_vector` (normalised by glints). `D` is per unit area of the projected disk,
- * which equals the microfacet NDF value `D(m)` in the solid-angle convention
- * (`∫ D(m) cos θm dω = 1` for a map without invalid texels). A half vector with `z ≤ 0`
- * gives 0. Allocation-free; may run concurrently with any other query on the same material.
- *
- * `material`: borrowed. `footprint`: borrowed. `half_vector`: borrowed, 3 doubles, 8-byte
- * aligned.
- * `out_value`: borrowed, written on success.
- */
-enum GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material,
-                                           const struct GlintsFootprint *footprint,
-                                           const double *half_vector,
-                                           double *out_value);
-
-/**
- * `out_values[i]` = `D` for `queries[i]`, `i < count`, as `glints_material_eval_pndf`.
- * Every query is validated before any is evaluated; on failure the message names the first
- * bad index and `out_values` is untouched. Allocation-free; runs on the calling thread and
- * may run concurrently with other queries on the same material.
- *
- * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
- * 0). `out_values`: borrowed, `count` doubles, written on success.
- */
-enum GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *material,
-                                                 const struct GlintsPndfQuery *queries,
-                                                 size_t count,
-                                                 double *out_values);
-
-/**
- * `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
- * the P-NDF as a function on the projected disk, `(s, t)` = the half vector's tangent-space
- * `(x, y)`. Points outside the unit disk are allowed (their value is the roughness tail).
- * Cheaper than the batch call when many points share a footprint. Allocation-free; may run
- * concurrently with other queries on the same material.
- *
- * `material`: borrowed. `footprint`: borrowed. `points`: borrowed, `2·count` doubles,
- * 8-byte aligned (may be null when `count` is 0). `out_values`: borrowed, `count` doubles,
- * written on success.
- */
-enum GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *material,
-                                                  const struct GlintsFootprint *footprint,
-                                                  const double *points,
-                                                  size_t count,
-                                                  double *out_values);
-
-/**
- * The BRDF `f(wo, wi)` of `material` seen through `footprint`, RGB per steradian, **not**
- * multiplied by `cos θi`: `F(wi·h) G(wi, wo) D(h) / (4 cos θi cos θo) + base/π`, with
- * `h` the half vector, `D` the P-NDF (as `glints_material_eval_pndf`), `F` the desc's
- * Fresnel term, `G` its shadowing (or 1) and `base` its Lambert albedo. `wi` (towards the
- * light) and `wo` (towards the viewer) are in the tangent frame (x along +u, y along +v,
- * z the shading normal), any nonzero length (glints normalises them); if either has
- * `z ≤ 0` the value is 0. Allocation-free for the exact and smooth methods; may run
- * concurrently with any other query on the same material.
- *
- * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each,
- * 8-byte aligned. `out_rgb`: borrowed, 3 doubles, written on success.
- */
-enum GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material,
-                                           const struct GlintsFootprint *footprint,
-                                           const double *wi,
-                                           const double *wo,
-                                           double *out_rgb);
-
-/**
- * `out_rgb[3i..3i+3]` = `f` for `queries[i]`, `i < count`, as `glints_material_eval_brdf`.
- * Every query is validated before any is evaluated; on failure the message names the first
- * bad index and `out_rgb` is untouched. Allocation-free for the exact and smooth methods;
- * runs on the calling thread and may run concurrently with other queries on the same
- * material.
- *
- * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
- * 0). `out_rgb`: borrowed, `3·count` doubles, written on success.
- */
-enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *material,
-                                                 const struct GlintsBrdfQuery *queries,
-                                                 size_t count,
-                                                 double *out_rgb);
 
 /**
  * Draws a direction `wi` for the viewer direction `wo` from `material`'s BRDF seen through
@@ -1004,11 +1037,11 @@ enum GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *ma
  * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
  * `out_sample`: borrowed, written on success.
  */
-enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
-                                             const struct GlintsFootprint *footprint,
-                                             const double *wo,
-                                             const double *u,
-                                             struct GlintsBrdfSample *out_sample);
+GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
+                                        const struct GlintsFootprint *footprint,
+                                        const double *wo,
+                                        const double *u,
+                                        struct GlintsBrdfSample *out_sample);
 
 /**
  * Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
@@ -1026,11 +1059,11 @@ enum GlintsError glints_material_sample_brdf(const struct GlintsMaterial *materi
  * length). `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in [0, 1).
  * `out_sample`: borrowed, written on success.
  */
-enum GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial *material,
-                                                         const struct GlintsFootprint *footprint,
-                                                         const double *wo,
-                                                         const double *u,
-                                                         struct GlintsBrdfSample *out_sample);
+GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial *material,
+                                                    const struct GlintsFootprint *footprint,
+                                                    const double *wo,
+                                                    const double *u,
+                                                    struct GlintsBrdfSample *out_sample);
 
 /**
  * `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
@@ -1042,10 +1075,10 @@ enum GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMate
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_samples`: borrowed, `count` elements, written on success.
  */
-enum GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *material,
-                                                   const struct GlintsBrdfSampleQuery *queries,
-                                                   size_t count,
-                                                   struct GlintsBrdfSample *out_samples);
+GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *material,
+                                              const struct GlintsBrdfSampleQuery *queries,
+                                              size_t count,
+                                              struct GlintsBrdfSample *out_samples);
 
 /**
  * The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
@@ -1059,11 +1092,11 @@ enum GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *
  * `material`: borrowed. `footprint`: borrowed. `wi`, `wo`: borrowed, 3 doubles each (any
  * nonzero length). `out_pdf`: borrowed, written on success.
  */
-enum GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
-                                          const struct GlintsFootprint *footprint,
-                                          const double *wi,
-                                          const double *wo,
-                                          double *out_pdf);
+GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
+                                     const struct GlintsFootprint *footprint,
+                                     const double *wi,
+                                     const double *wo,
+                                     double *out_pdf);
 
 /**
  * `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
@@ -1074,33 +1107,17 @@ enum GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
  * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
  * 0). `out_pdfs`: borrowed, `count` doubles, written on success.
  */
-enum GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material,
-                                                const struct GlintsBrdfQuery *queries,
-                                                size_t count,
-                                                double *out_pdfs);
-
-/**
- * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
- * (RGB, in [0, 1] up to the base): the reflected fraction of uniform incident light, for
- * Russian roulette and energy checks. The base albedo plus the specular lobe's mean sample
- * weight over a fixed 4096-point Halton rule (deterministic; within about 2e-3 of the true
- * integral; no P-NDF query, 4096 map-normal lookups). 0 for `wo[2] ≤ 0`. Allocation-free;
- * may run concurrently with any other query on the same material.
- *
- * `material`: borrowed. `footprint`: borrowed. `wo`: borrowed, 3 doubles (any nonzero
- * length). `out_rgb`: borrowed, 3 doubles, written on success.
- */
-enum GlintsError glints_material_albedo(const struct GlintsMaterial *material,
-                                        const struct GlintsFootprint *footprint,
-                                        const double *wo,
-                                        double *out_rgb);
+GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material,
+                                           const struct GlintsBrdfQuery *queries,
+                                           size_t count,
+                                           double *out_pdfs);
 
 /**
  * Fills `out_desc` with the defaults: auto encoding, no flip, wrap addressing.
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_desc);
+GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_desc);
 
 /**
  * Creates a normal map from a caller's float buffer.
@@ -1117,21 +1134,21 @@ enum GlintsError glints_normal_map_desc_default(struct GlintsNormalMapDesc *out_
  * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns
  * and frees with `glints_normal_map_release`; untouched on failure.
  */
-enum GlintsError glints_normal_map_new_from_buffer(const float *data,
-                                                   uint32_t width,
-                                                   uint32_t height,
-                                                   uint32_t channels,
-                                                   size_t row_stride_bytes,
-                                                   const struct GlintsNormalMapDesc *desc,
-                                                   struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_new_from_buffer(const float *data,
+                                              uint32_t width,
+                                              uint32_t height,
+                                              uint32_t channels,
+                                              size_t row_stride_bytes,
+                                              const struct GlintsNormalMapDesc *desc,
+                                              struct GlintsNormalMap **out_map);
 
 /**
  * Writes the map's size, invalid-texel count and addressing to `out_info`.
  *
  * `map`: borrowed. `out_info`: borrowed, written.
  */
-enum GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
-                                            struct GlintsNormalMapInfo *out_info);
+GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
+                                       struct GlintsNormalMapInfo *out_info);
 
 /**
  * Loads a tangent-space normal map from an image file through OpenImageIO (PNG, TIFF,
@@ -1147,9 +1164,9 @@ enum GlintsError glints_normal_map_get_info(const struct GlintsNormalMap *map,
  * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns;
  * untouched on failure.
  */
-enum GlintsError glints_normal_map_load(const char *path,
-                                        const struct GlintsNormalMapDesc *desc,
-                                        struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load(const char *path,
+                                   const struct GlintsNormalMapDesc *desc,
+                                   struct GlintsNormalMap **out_map);
 
 /**
  * As `glints_normal_map_load`, from an image file's `size` bytes at `data`, in the file
@@ -1161,11 +1178,11 @@ enum GlintsError glints_normal_map_load(const char *path,
  * `desc`: borrowed; null means the defaults. `out_map`: borrowed, written with a new handle
  * (reference count 1) that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_from_memory(const void *data,
-                                                    size_t size,
-                                                    const char *format,
-                                                    const struct GlintsNormalMapDesc *desc,
-                                                    struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_from_memory(const void *data,
+                                               size_t size,
+                                               const char *format,
+                                               const struct GlintsNormalMapDesc *desc,
+                                               struct GlintsNormalMap **out_map);
 
 /**
  * Loads a height map (first colour channel; unsigned integer files read as `[0, 1]`) and
@@ -1178,10 +1195,10 @@ enum GlintsError glints_normal_map_load_from_memory(const void *data,
  * also used for the differences at the edges. `out_map`: borrowed, written with a new
  * handle that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_height(const char *path,
-                                               double scale,
-                                               uint32_t addressing,
-                                               struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_height(const char *path,
+                                          double scale,
+                                          uint32_t addressing,
+                                          struct GlintsNormalMap **out_map);
 
 /**
  * As `glints_normal_map_load_height`, from an image file's `size` bytes at `data` in the
@@ -1191,12 +1208,12 @@ enum GlintsError glints_normal_map_load_height(const char *path,
  * `addressing`: a `GlintsAddressing` value. `out_map`: borrowed, written with a new handle
  * that the caller owns; untouched on failure.
  */
-enum GlintsError glints_normal_map_load_height_from_memory(const void *data,
-                                                           size_t size,
-                                                           const char *format,
-                                                           double scale,
-                                                           uint32_t addressing,
-                                                           struct GlintsNormalMap **out_map);
+GlintsError glints_normal_map_load_height_from_memory(const void *data,
+                                                      size_t size,
+                                                      const char *format,
+                                                      double scale,
+                                                      uint32_t addressing,
+                                                      struct GlintsNormalMap **out_map);
 
 /**
  * Adds a reference to `map` (null is ignored). Thread-safe.
@@ -1214,6 +1231,44 @@ void glints_normal_map_retain(struct GlintsNormalMap *map);
 void glints_normal_map_release(struct GlintsNormalMap *map);
 
 /**
+ * Sets the pinhole camera: at `position`, looking at `look_at` (both within
+ * ±`GLINTS_MAX_COORD`), `up` roughly up (any
+ * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
+ * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
+ * camera.
+ *
+ * `scene`: borrowed. `position`, `look_at`, `up`: borrowed, 3 doubles each.
+ */
+GlintsError glints_scene_set_camera(struct GlintsScene *scene,
+                                    const double *position,
+                                    const double *look_at,
+                                    const double *up,
+                                    double fov_y_deg);
+
+/**
+ * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
+ * `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
+ * space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
+ * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
+ * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
+ * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
+ * `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
+ * fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
+ *
+ * `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
+ * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
+ * `3·vertex_count` floats. `indices`: borrowed, copied, `3·triangle_count` values.
+ */
+GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
+                                  const float *positions,
+                                  size_t vertex_count,
+                                  const float *uvs,
+                                  const float *normals,
+                                  const uint32_t *indices,
+                                  size_t triangle_count,
+                                  uint32_t material);
+
+/**
  * Creates an empty scene. Every scene shares the process's one Embree device, created by
  * the first `glints_scene_new` (`GLINTS_ERROR_UNSUPPORTED` if that fails; the next call
  * tries again).
@@ -1221,7 +1276,7 @@ void glints_normal_map_release(struct GlintsNormalMap *map);
  * `out_scene`: borrowed, written with a new handle (reference count 1) that the caller
  * owns and frees with `glints_scene_release`; untouched on failure.
  */
-enum GlintsError glints_scene_new(struct GlintsScene **out_scene);
+GlintsError glints_scene_new(struct GlintsScene **out_scene);
 
 /**
  * Adds a reference to `scene` (null is ignored). Thread-safe.
@@ -1241,69 +1296,14 @@ void glints_scene_retain(struct GlintsScene *scene);
 void glints_scene_release(struct GlintsScene *scene);
 
 /**
- * Adds the glint material `material` to `scene` and writes its material index to
- * `out_index`. Meshes using it need texture coordinates.
- *
- * `scene`: borrowed. `material`: borrowed; the scene keeps what it needs (the caller may
- * release `material` at once). `out_index`: borrowed, written on success.
- */
-enum GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
-                                                 const struct GlintsMaterial *material,
-                                                 uint32_t *out_index);
-
-/**
- * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
- * its material index to `out_index`.
- *
- * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
- * success.
- */
-enum GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
-                                                   const double *albedo_rgb,
-                                                   uint32_t *out_index);
-
-/**
- * Adds a smooth (analytic microfacet) conductor to `scene` and writes its material index
- * to `out_index`.
- *
- * `scene`: borrowed. `desc`: borrowed. `out_index`: borrowed, written on success.
- */
-enum GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
-                                                   const struct GlintsSmoothConductorDesc *desc,
-                                                   uint32_t *out_index);
-
-/**
- * Adds a triangle mesh to `scene`, shaded with material `material` (an index written by
- * `glints_scene_add_glint_material`, `_diffuse_material` or `_smooth_conductor`). Vertex `i` is at `positions[3i..3i+3]` (world
- * space, finite, within ±`GLINTS_MAX_COORD`), with texture coordinates `uvs[2i..2i+2]` (needed for glint materials; `v` = 0 is
- * the bottom row of the map) and shading normal `normals[3i..3i+3]` (any length; null for
- * flat shading); triangle `k` is `indices[3k..3k+3]`. Surfaces are two-sided. Every array
- * is copied; indices are checked to be `< vertex_count`. `vertex_count` and
- * `triangle_count` are ≥ 1 and ≤ 4294967295 (32-bit ids); a copy that cannot be allocated
- * fails with `GLINTS_ERROR_OUT_OF_MEMORY`.
- *
- * `scene`: borrowed. `positions`: borrowed, copied, `3·vertex_count` floats. `uvs`: null
- * or borrowed, copied, `2·vertex_count` floats. `normals`: null or borrowed, copied,
- * `3·vertex_count` floats. `indices`: borrowed, copied, `3·triangle_count` values.
- */
-enum GlintsError glints_scene_add_mesh(struct GlintsScene *scene,
-                                       const float *positions,
-                                       size_t vertex_count,
-                                       const float *uvs,
-                                       const float *normals,
-                                       const uint32_t *indices,
-                                       size_t triangle_count,
-                                       uint32_t material);
-
-/**
  * Adds an isotropic point light at `position` (world space, within ±`GLINTS_MAX_COORD`) of radiant intensity
  * `intensity` (W/sr, RGB, in [0, `GLINTS_MAX_RADIANCE`]).
  *
  * `scene`: borrowed. `position`, `intensity`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
-                                              const double *position,
-                                              const double *intensity);
+GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
+                                         const double *position,
+                                         const double *intensity);
 
 /**
  * Adds a constant environment: radiance `radiance` (W/(m²·sr), RGB, in
@@ -1314,8 +1314,8 @@ enum GlintsError glints_scene_add_point_light(struct GlintsScene *scene,
  *
  * `scene`: borrowed. `radiance`: borrowed, 3 doubles.
  */
-enum GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene,
-                                                       const double *radiance);
+GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene,
+                                                  const double *radiance);
 
 /**
  * Adds a distant light: light arrives from `direction` (pointing *towards* the light, any
@@ -1325,10 +1325,10 @@ enum GlintsError glints_scene_add_constant_environment(struct GlintsScene *scene
  *
  * `scene`: borrowed. `direction`, `irradiance`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
-                                                    const double *direction,
-                                                    const double *irradiance,
-                                                    double angular_radius);
+GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
+                                               const double *direction,
+                                               const double *irradiance,
+                                               double angular_radius);
 
 /**
  * Adds a small spherical light of radius `radius` (> 0) at `center` (within ±`GLINTS_MAX_COORD`), radiant intensity
@@ -1337,25 +1337,10 @@ enum GlintsError glints_scene_add_directional_light(struct GlintsScene *scene,
  *
  * `scene`: borrowed. `center`, `intensity`: borrowed, 3 doubles each.
  */
-enum GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
-                                               const double *center,
-                                               double radius,
-                                               const double *intensity);
-
-/**
- * Sets the pinhole camera: at `position`, looking at `look_at` (both within
- * ±`GLINTS_MAX_COORD`), `up` roughly up (any
- * nonzero length, at least 1e-6 radians from the viewing direction), vertical field of view `fov_y_deg` degrees in
- * (0, 180). The image's aspect ratio comes from the render settings. Replaces any earlier
- * camera.
- *
- * `scene`: borrowed. `position`, `look_at`, `up`: borrowed, 3 doubles each.
- */
-enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
-                                         const double *position,
-                                         const double *look_at,
-                                         const double *up,
-                                         double fov_y_deg);
+GlintsError glints_scene_add_sphere_light(struct GlintsScene *scene,
+                                          const double *center,
+                                          double radius,
+                                          const double *intensity);
 
 /**
  * Fills `out_desc` with the defaults: aluminium, Beckmann, `alpha` = 0.1, no base, and
@@ -1363,7 +1348,39 @@ enum GlintsError glints_scene_set_camera(struct GlintsScene *scene,
  *
  * `out_desc`: borrowed, written.
  */
-enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
+GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConductorDesc *out_desc);
+
+/**
+ * Adds the glint material `material` to `scene` and writes its material index to
+ * `out_index`. Meshes using it need texture coordinates.
+ *
+ * `scene`: borrowed. `material`: borrowed; the scene keeps what it needs (the caller may
+ * release `material` at once). `out_index`: borrowed, written on success.
+ */
+GlintsError glints_scene_add_glint_material(struct GlintsScene *scene,
+                                            const struct GlintsMaterial *material,
+                                            uint32_t *out_index);
+
+/**
+ * Adds a Lambert material of albedo `albedo_rgb` (RGB, finite, in [0, `GLINTS_MAX_RADIANCE`]) to `scene` and writes
+ * its material index to `out_index`.
+ *
+ * `scene`: borrowed. `albedo_rgb`: borrowed, 3 doubles. `out_index`: borrowed, written on
+ * success.
+ */
+GlintsError glints_scene_add_diffuse_material(struct GlintsScene *scene,
+                                              const double *albedo_rgb,
+                                              uint32_t *out_index);
+
+/**
+ * Adds a smooth (analytic microfacet) conductor to `scene` and writes its material index
+ * to `out_index`.
+ *
+ * `scene`: borrowed. `desc`: borrowed. `out_index`: borrowed, written on success.
+ */
+GlintsError glints_scene_add_smooth_conductor(struct GlintsScene *scene,
+                                              const struct GlintsSmoothConductorDesc *desc,
+                                              uint32_t *out_index);
 
 /**
  * Fills `out_settings` with the defaults: 640 × 480, 1 sample per pixel, one thread per
@@ -1372,7 +1389,7 @@ enum GlintsError glints_smooth_conductor_desc_default(struct GlintsSmoothConduct
  *
  * `out_settings`: borrowed, written.
  */
-enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out_settings);
+GlintsError glints_render_settings_default(struct GlintsRenderSettings *out_settings);
 
 /**
  * Renders `scene` into `rgb_out`: linear RGB radiance, `width·height` pixels row by row
@@ -1394,11 +1411,11 @@ enum GlintsError glints_render_settings_default(struct GlintsRenderSettings *out
  * written on success. `progress`: may be null (no progress reports). `user`: passed to
  * `progress` untouched.
  */
-enum GlintsError glints_scene_render(const struct GlintsScene *scene,
-                                     const struct GlintsRenderSettings *settings,
-                                     float *rgb_out,
-                                     GlintsProgressCallback progress,
-                                     void *user);
+GlintsError glints_scene_render(const struct GlintsScene *scene,
+                                const struct GlintsRenderSettings *settings,
+                                float *rgb_out,
+                                GlintsProgressCallback progress,
+                                void *user);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -11,7 +11,7 @@ mod bench;
 use bench::scene::{run_scene_bench, FilmSize};
 use glints::bsdf::Material;
 use glints::ndf::Method;
-use glints::render::integrator::{primary_materials, render, Mode, RenderSettings};
+use glints::render::renderer::{primary_materials, render, Mode, RenderSettings};
 use glints::scene::file;
 use glints::trace::Device;
 use std::path::{Path, PathBuf};

@@ -13,17 +13,34 @@
 // (which cbindgen copies into the header), not a `# Safety` section.
 #![allow(clippy::missing_safety_doc)]
 
+mod arguments;
 mod error;
 mod handle;
 mod material;
 mod normal_map;
 mod scene;
 
+// The header's limit macros (`GLINTS_MAX_*`, `GLINTS_MIN_*`) are `crate::limits`' constants:
+// cbindgen reads that file through this declaration and `cbindgen.toml` gives the C names;
+// rustc never compiles it here (`any()` is never true).
+#[cfg(any())]
+#[path = "../limits.rs"]
+mod limits;
+
 // Everything public in the submodules is the C API (types and `extern "C"` functions).
 pub use error::{GlintsError, GlintsErrorCallback};
 pub use material::*;
 pub use normal_map::*;
 pub use scene::*;
+
+/// The limits the header exposes, under their C names.
+pub use crate::limits::{
+    MAX_COORD as GLINTS_MAX_COORD, MAX_DEPTH as GLINTS_MAX_DEPTH,
+    MAX_FILM_SIDE as GLINTS_MAX_IMAGE_SIDE, MAX_RADIANCE as GLINTS_MAX_RADIANCE,
+    MAX_REFERENCE_SAMPLES as GLINTS_MAX_REFERENCE_SAMPLES, MAX_ROUGHNESS as GLINTS_MAX_ALPHA,
+    MAX_SPP as GLINTS_MAX_SPP, MAX_THREADS as GLINTS_MAX_THREADS, MIN_KAPPA as GLINTS_MIN_KAPPA,
+    MIN_ROUGHNESS as GLINTS_MIN_ROUGHNESS,
+};
 
 use error::{guard_value, last_error};
 use std::ffi::{c_char, c_void};
@@ -86,7 +103,8 @@ pub extern "C" fn glints_last_error_message() -> *const c_char {
 /// The enumerator name of `code` (`"GLINTS_OK"`, `"GLINTS_ERROR_IO"`, ...; static storage),
 /// or `"unknown"` for a value that is not a `GlintsError`.
 ///
-/// `code` is taken as a plain integer, so any value is safe to pass.
+/// `code`: a `GlintsError` value, taken as `uint32_t` as every enum-valued argument, so any
+/// value is safe to pass.
 #[no_mangle]
 pub extern "C" fn glints_error_name(code: u32) -> *const c_char {
     use GlintsError::*;

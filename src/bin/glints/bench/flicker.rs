@@ -21,7 +21,7 @@
 
 use super::scene::noise_constant;
 use glints::ndf::Method;
-use glints::render::integrator::{render_window, Mode, RenderSettings, RenderSummary};
+use glints::render::renderer::{render_window, Mode, RenderSettings, RenderSummary};
 use glints::render::{Film, PixelWindow};
 use glints::scene::animation::Animation;
 use glints::scene::{file, SceneDesc};
@@ -199,7 +199,7 @@ fn frame_setup(
         ));
     }
     let (w, h) = config.size.unwrap_or((desc.film.width, desc.film.height));
-    glints::scene::check_film(w, h, 1)?;
+    glints::limits::check_film(w, h, 1)?;
     let window = config.crop.unwrap_or(PixelWindow::full(w, h));
     if !window.fits(w, h) {
         return Err(format!(

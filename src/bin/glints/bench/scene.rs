@@ -24,7 +24,7 @@ use glints::bsdf::Material;
 use glints::io::{read_image, write_exr_rgb, write_png_srgb};
 use glints::ndf::Method;
 use glints::render::film::Film;
-use glints::render::integrator::{primary_materials, render, Mode, RenderSettings, RenderSummary};
+use glints::render::renderer::{primary_materials, render, Mode, RenderSettings, RenderSummary};
 use glints::scene::{demo, file, RenderScene, SceneDesc};
 use glints::trace::Device;
 use std::fmt::{self, Write as _};
@@ -381,7 +381,7 @@ impl FromStr for FilmSize {
             w.trim().parse().map_err(|_| bad())?,
             h.trim().parse().map_err(|_| bad())?,
         );
-        glints::scene::check_film(width, height, 1)
+        glints::limits::check_film(width, height, 1)
             .map_err(|e| format!("film size '{s}' refused: {e}"))?;
         Ok(FilmSize { width, height })
     }

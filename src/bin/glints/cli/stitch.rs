@@ -3,7 +3,7 @@
 
 use clap::Args;
 use glints::io::{check_writable, read_exr_rgb_window, stage_exr_rgb, ExrWindow};
-use glints::scene::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
+use glints::limits::{MAX_FILM_PIXELS, MAX_FILM_SIDE};
 use std::path::PathBuf;
 
 /// Most input files of one stitch.
