@@ -469,7 +469,10 @@ fn glint_lobe_sampler_draws_the_same_directions_and_weighs_each_lobe_alone() {
             }
             let expect = match a.lobe {
                 Lobe::Specular => {
-                    let (f, pdf) = g.specular_eval_and_pdf(wo, a.wi, &lookup, &mut q).unwrap();
+                    let light = glints::bsdf::LightSpread::default();
+                    let (f, pdf) = g
+                        .specular_eval_and_pdf(wo, a.wi, &lookup, light, &mut q)
+                        .unwrap();
                     if pdf == 0.0 {
                         continue; // beyond the evaluator's truncation: Material::sample loses it
                     }

@@ -298,6 +298,7 @@ fn material_with(
         map,
         uv_transform: glints::bsdf::UvTransform::IDENTITY,
         bitangent: glints::bsdf::Bitangent::AlongV,
+        half_vector_turns: true,
         sigma_r,
         shadowing: None,
         base: glam::DVec3::ZERO,

@@ -233,7 +233,8 @@ fn film_offsets_land_where_their_rays_meet_the_plane() {
             let p = on_plane(ray.origin, ray.dir);
             let diff = surface_differentials(p, DVec3::Y, &ray, tangents);
             let juv = texel_jacobian(&diff, uv_to_texel);
-            let film = film_projection(DVec3::Y, &ray, juv, sigma, |v| v).unwrap();
+            let film =
+                film_projection(DVec3::Y, &ray, juv, [diff.dpdx, diff.dpdy], sigma, |v| v).unwrap();
             let c = texel_of(uv_of(p));
             for i in -3..=3 {
                 for j in -3..=3 {

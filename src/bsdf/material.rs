@@ -9,6 +9,7 @@
 use super::fresnel::ComplexIor;
 use super::microfacet::{brdf_denominator, half_vector, Distribution, LightSpread, Microfacet};
 use super::plastic::Plastic;
+use super::turning::PixelMotion;
 use crate::ndf::method::{self, Method, MethodOptions};
 use crate::ndf::{Footprint, MeshView, NormalMap, PndfEvaluator, PndfQuery};
 use glam::{DMat2, DVec2, DVec3};
@@ -46,6 +47,9 @@ pub struct GlintConductor {
     pub shadowing: Option<Microfacet>,
     /// Lambert albedo added to the specular lobe (RGB, 0 for a bare metal).
     pub base: DVec3,
+    /// Whether a camera pixel's half vector turns across its footprint (the default), or is
+    /// held constant over it as in Yan et al. 2014 (`half_vector = "constant"`).
+    pub half_vector_turns: bool,
 }
 
 /// Which way a glint material's map `+t` (the normals' `y`) runs on the surface; `+s` runs
@@ -126,11 +130,41 @@ pub enum Material {
 /// How the glint material's `D(h)` is found at one shading point.
 #[derive(Clone, Copy, Debug)]
 pub enum NdfLookup {
-    /// The P-NDF over this pixel footprint (texel space).
+    /// The P-NDF over this pixel footprint (texel space), with the half-vector gradient the
+    /// footprint carries.
     Pndf(Footprint),
+    /// The P-NDF over a camera pixel's footprint whose half vector turns across it as the
+    /// pixel's rays move ([`PixelMotion`]): each lookup takes the gradient of its own
+    /// directions and light distance.
+    PixelPndf(Footprint, PixelMotion),
     /// The brute-force reference: the roughness Gaussian around the single interpolated map
     /// normal `s` the ray hit (`None` for ⊥, which reflects nothing).
     PointNormal(Option<DVec2>),
+}
+
+impl NdfLookup {
+    /// The footprint a P-NDF lookup is evaluated with for the unit directions `wo`, `wi` and a
+    /// light at `light_distance` (its own for [`NdfLookup::Pndf`], with the half vector's
+    /// gradient for [`NdfLookup::PixelPndf`]); `None` for a point normal.
+    pub fn footprint_for(&self, wo: DVec3, wi: DVec3, light_distance: f64) -> Option<Footprint> {
+        match self {
+            NdfLookup::Pndf(fp) => Some(*fp),
+            NdfLookup::PixelPndf(fp, motion) => {
+                let h = motion.half_vector_gradient(wo, wi, light_distance);
+                Some(fp.with_half_vector_gradient(h).unwrap_or(*fp))
+            }
+            NdfLookup::PointNormal(_) => None,
+        }
+    }
+
+    /// The footprint of a P-NDF lookup as it is at the pixel's centre (no gradient applied);
+    /// `None` for a point normal.
+    pub fn footprint(&self) -> Option<&Footprint> {
+        match self {
+            NdfLookup::Pndf(fp) | NdfLookup::PixelPndf(fp, _) => Some(fp),
+            NdfLookup::PointNormal(_) => None,
+        }
+    }
 }
 
 /// The angular widths (radians of reflected direction) of a glint material's lobe, which
@@ -191,6 +225,7 @@ impl GlintConductor {
             map,
             uv_transform: UvTransform::IDENTITY,
             bitangent: Bitangent::AlongV,
+            half_vector_turns: true,
             sigma_r,
             base: DVec3::ZERO,
         })
@@ -283,25 +318,38 @@ impl GlintConductor {
         let Some(h) = half_vector(wo, wi) else {
             return DVec3::ZERO;
         };
-        let d = self.ndf(h, lookup, self.lookup_sigma(light), queries);
+        let d = self.ndf(wo, wi, h, lookup, light, queries);
         self.brdf_with_d(wo, wi, h, d)
     }
 
-    /// `D(h)` (solid-angle convention, per unit disk area) through `lookup` with roughness
-    /// `sigma` (disk units); `queries` counts P-NDF evaluations.
-    pub(super) fn ndf(&self, h: DVec3, lookup: &NdfLookup, sigma: f64, queries: &mut u64) -> f64 {
+    /// `D(h)` (solid-angle convention, per unit disk area) for the directions `wo`, `wi` and
+    /// their half vector `h` through `lookup`, the roughness widened by `light`'s spread and,
+    /// for a pixel's lookup, the half vector turning with `light`'s distance; `queries` counts
+    /// P-NDF evaluations.
+    pub(super) fn ndf(
+        &self,
+        wo: DVec3,
+        wi: DVec3,
+        h: DVec3,
+        lookup: &NdfLookup,
+        light: LightSpread,
+        queries: &mut u64,
+    ) -> f64 {
         let s = DVec2::new(h.x, h.y);
-        match lookup {
-            NdfLookup::Pndf(footprint) => {
+        let sigma = self.lookup_sigma(light);
+        match lookup.footprint_for(wo, wi, light.distance) {
+            Some(footprint) => {
                 *queries += 1;
                 self.evaluator.eval(&PndfQuery {
-                    footprint: *footprint,
+                    footprint,
                     sigma_r: sigma,
                     s,
                 })
             }
-            NdfLookup::PointNormal(Some(n)) => roughness_gaussian(s - *n, sigma),
-            NdfLookup::PointNormal(None) => 0.0,
+            None => match lookup {
+                NdfLookup::PointNormal(Some(n)) => roughness_gaussian(s - *n, sigma),
+                _ => 0.0,
+            },
         }
     }
 
@@ -320,6 +368,7 @@ impl GlintConductor {
         queries: &mut u64,
         out: &mut [DVec3],
     ) {
+        // A pixel's lookup turns differently for every light: one query each.
         let NdfLookup::Pndf(footprint) = lookup else {
             for ((wi, spread), o) in wis.iter().zip(spreads).zip(out.iter_mut()) {
                 *o = if wo.z <= 0.0 || wi.z <= 0.0 {
@@ -507,8 +556,13 @@ mod light_batch_tests {
                 }
             })
             .collect();
-        let spreads: Vec<LightSpread> =
-            spreads.iter().map(|&sigma| LightSpread { sigma }).collect();
+        let spreads: Vec<LightSpread> = spreads
+            .iter()
+            .map(|&sigma| LightSpread {
+                sigma,
+                ..LightSpread::default()
+            })
+            .collect();
         let fp = Footprint::isotropic(DVec2::new(20.5, 30.25), 3.0).unwrap();
         let mut nonzero = 0;
         for lookup in [

@@ -201,11 +201,26 @@ fn beckmann_visible_slope(tan_t: f64, u: f64) -> f64 {
     x
 }
 
-/// Extra width one light adds to the NDF lookup, in disk units (see `scene::light`).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// What one light sample adds to the NDF lookup: the width its extent adds (disk units, see
+/// `lights::point`) and how far its point is, which sets how fast its direction turns as the
+/// shading point moves across a pixel ([`crate::bsdf::PixelMotion`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightSpread {
     /// `σlight`, disk units; 0 for a point or an ideal directional light.
     pub sigma: f64,
+    /// Distance to the light's point (world units); infinite for a directional light and
+    /// for a direction with no light point (its direction turns only with the view).
+    pub distance: f64,
+}
+
+impl Default for LightSpread {
+    /// No extent, no light point.
+    fn default() -> Self {
+        LightSpread {
+            sigma: 0.0,
+            distance: f64::INFINITY,
+        }
+    }
 }
 
 /// The microfacet BRDF's `4 (n·i)(n·o)`, at least `4e-12`: for grazing directions whose

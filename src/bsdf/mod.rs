@@ -6,6 +6,7 @@ pub mod material;
 pub mod microfacet;
 pub mod plastic;
 pub mod sample;
+pub mod turning;
 
 pub use fresnel::{
     fresnel_conductor, fresnel_dielectric, fresnel_diffuse_reflectance, ComplexIor, Metal,
@@ -20,3 +21,4 @@ pub use sample::{
     BsdfSample, FilmProjection, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,
     BRDF_SAMPLE_DIMENSIONS, MIN_LOBE_PROBABILITY,
 };
+pub use turning::PixelMotion;

@@ -23,6 +23,7 @@
 use super::fresnel::{fresnel_dielectric, ComplexIor};
 use super::material::{GlintConductor, Material, NdfLookup};
 use super::microfacet::{brdf_denominator, half_vector, LightSpread, Microfacet};
+use super::turning::PixelMotion;
 use crate::ndf::rng::Pcg32;
 use crate::ndf::Footprint;
 use glam::{DMat2, DVec2, DVec3};
@@ -81,6 +82,27 @@ pub struct FilmProjection {
     /// The ray through the offset: its direction at `z = 0`, and its change per unit of
     /// `z.x` and of `z.y`.
     pub view: [DVec3; 3],
+    /// Where the offset lands on the plane, to first order: the point's motion (world units,
+    /// local frame) per unit of `z.x` and of `z.y`.
+    pub points: [DVec3; 2],
+}
+
+impl FilmProjection {
+    /// How the pixel's rays move at `z = 0`, for the half vector's gradient
+    /// ([`PixelMotion`]): texels and points as above, the unit view direction's change from
+    /// `view`.
+    pub fn motion(&self) -> PixelMotion {
+        let v = self.view[0];
+        let len = v.length();
+        let u = v / len;
+        // wo = −v/|v|: dwo = −(I − u uᵀ) dv / |v|.
+        let turn = |dv: DVec3| -(dv - u * u.dot(dv)) / len;
+        PixelMotion {
+            texels: self.texels,
+            points: self.points,
+            views: [turn(self.view[1]), turn(self.view[2])],
+        }
+    }
 }
 
 /// The specular lobe's probability is clamped into `[MIN_LOBE_PROBABILITY,
@@ -189,7 +211,7 @@ impl Material {
         let p_spec = self.specular_probability(wo, lookup);
         let (wi, lobe) = if rng.next_uniform() < p_spec {
             let m = match (self, lookup) {
-                (Material::Glint(g), Some(lookup)) => g.draw_half_vector(lookup, rng)?,
+                (Material::Glint(g), Some(lookup)) => g.draw_half_vector(wo, lookup, rng)?,
                 (Material::Smooth(s), _) => {
                     let u1 = rng.next_uniform();
                     s.microfacet.sample_visible(wo, u1, rng.next_uniform())
@@ -246,7 +268,7 @@ impl Material {
                 for i in 0..ALBEDO_POINTS {
                     let (z1, z2) = box_muller(radical_inverse(2, i), radical_inverse(3, i));
                     let (z3, z4) = box_muller(radical_inverse(5, i), radical_inverse(7, i));
-                    if let Some(h) = g.sample_half_vector(lookup, [z1, z2, z3, z4]) {
+                    if let Some(h) = g.sample_half_vector(wo, lookup, [z1, z2, z3, z4]) {
                         if let Some(wi) = reflect(wo, h) {
                             sum += g.specular_weight(wo, wi, h).unwrap_or(DVec3::ZERO);
                         }
@@ -314,7 +336,8 @@ impl Material {
         }
         let (f, pdf_spec) = match (self, lookup) {
             (Material::Glint(g), Some(lookup)) => {
-                let Some((f, pdf)) = g.specular_eval_and_pdf(wo, wi, lookup, queries) else {
+                let light = LightSpread::default();
+                let Some((f, pdf)) = g.specular_eval_and_pdf(wo, wi, lookup, light, queries) else {
                     return (DVec3::ZERO, 0.0);
                 };
                 (f + g.base / PI, pdf)
@@ -371,10 +394,10 @@ impl GlintConductor {
         let p = self.specular_probability(wo);
         if rng.next_uniform() < p {
             let (h, wo) = match (lookup, film) {
-                (NdfLookup::Pndf(footprint), Some(film)) => {
+                (NdfLookup::Pndf(footprint) | NdfLookup::PixelPndf(footprint, _), Some(film)) => {
                     self.draw_through_film(footprint, film, rng)?
                 }
-                _ => (self.draw_half_vector(lookup, rng)?, wo),
+                _ => (self.draw_half_vector(wo, lookup, rng)?, wo),
             };
             let wi = reflect(wo, h)?;
             Some(LobeSample {
@@ -395,23 +418,23 @@ impl GlintConductor {
     /// specular sampler's density `pdf_spec = D cosθh / (4 |wo·h|)` (per steradian, not
     /// multiplied by the lobe's probability), from one `D` lookup counted in `queries`.
     /// `None` unless both directions are above the surface.
+    ///
+    /// `light` is the light sample's (its spread widens the roughness, its distance turns a
+    /// pixel's half vector); `LightSpread::default()` for a direction with no light point,
+    /// as the BSDF sampler's own density takes it.
     pub fn specular_eval_and_pdf(
         &self,
         wo: DVec3,
         wi: DVec3,
         lookup: &NdfLookup,
+        light: LightSpread,
         queries: &mut u64,
     ) -> Option<(DVec3, f64)> {
         if !(wo.z > 0.0 && wi.z > 0.0) {
             return None;
         }
         let h = half_vector(wo, wi)?;
-        let d = self.ndf(
-            h,
-            lookup,
-            self.lookup_sigma(LightSpread::default()),
-            queries,
-        );
+        let d = self.ndf(wo, wi, h, lookup, light, queries);
         Some((
             self.specular_with_d(wo, wi, h, d),
             d * h.z / jacobian_denominator(wo, h),
@@ -455,10 +478,15 @@ impl GlintConductor {
     /// The half vector the sampler draws for `lookup` from the next four uniforms of `rng`
     /// (two Box–Muller pairs: footprint position, roughness offset); see
     /// [`Self::sample_half_vector`].
-    fn draw_half_vector(&self, lookup: &NdfLookup, rng: &mut impl UniformSource) -> Option<DVec3> {
+    fn draw_half_vector(
+        &self,
+        wo: DVec3,
+        lookup: &NdfLookup,
+        rng: &mut impl UniformSource,
+    ) -> Option<DVec3> {
         let (z1, z2) = normal_pair(rng);
         let (z3, z4) = normal_pair(rng);
-        self.sample_half_vector(lookup, [z1, z2, z3, z4])
+        self.sample_half_vector(wo, lookup, [z1, z2, z3, z4])
     }
 
     /// The half vector the sampler draws for `lookup` from four standard normal variates:
@@ -466,14 +494,37 @@ impl GlintConductor {
     /// interpolated normal `n(x)` is offset by `σr·z[2..4]`; `None` for a ⊥ position (or
     /// a ⊥ point normal) and for `|s| ≥ 1`. Positions anywhere on the plane are valid:
     /// [`crate::ndf::MeshView::normal_at`] applies the map's wrap or clamp addressing.
-    fn sample_half_vector(&self, lookup: &NdfLookup, z: [f64; 4]) -> Option<DVec3> {
-        let normal = match lookup {
-            NdfLookup::Pndf(footprint) => self
-                .interpolant
-                .normal_at(footprint_point(footprint, z[0], z[1]))?,
-            NdfLookup::PointNormal(n) => (*n)?,
+    ///
+    /// Where the half vector turns across the footprint the drawn target is
+    /// `n(x) − H (x − c)` (the P-NDF's density): with the footprint's own gradient `H`, or
+    /// for a pixel's lookup the gradient of the drawn direction itself (light point unknown:
+    /// it turns with the view), found by two fixed-point steps from `H = 0` — its density is
+    /// then the P-NDF's to first order in how `H` changes with the direction.
+    fn sample_half_vector(&self, wo: DVec3, lookup: &NdfLookup, z: [f64; 4]) -> Option<DVec3> {
+        let (footprint, motion) = match lookup {
+            NdfLookup::Pndf(fp) => (fp, None),
+            NdfLookup::PixelPndf(fp, motion) => (fp, Some(motion)),
+            NdfLookup::PointNormal(n) => return self.roughened((*n)?, z[2], z[3]),
         };
-        self.roughened(normal, z[2], z[3])
+        let x = footprint_point(footprint, z[0], z[1]);
+        let normal = self.interpolant.normal_at(x)?;
+        let d = x - footprint.center();
+        let Some(motion) = motion else {
+            let h = footprint.half_vector_gradient();
+            let target = if h == DMat2::ZERO {
+                normal
+            } else {
+                normal - h * d
+            };
+            return self.roughened(target, z[2], z[3]);
+        };
+        let mut half = self.roughened(normal, z[2], z[3])?;
+        for _ in 0..2 {
+            let wi = reflect(wo, half)?;
+            let h = motion.half_vector_gradient(wo, wi, f64::INFINITY);
+            half = self.roughened(normal - h * d, z[2], z[3])?;
+        }
+        Some(half)
     }
 
     /// The half vector of map normal `normal` (disk units) offset by `σr·(z3, z4)`; `None`

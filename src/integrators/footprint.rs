@@ -99,7 +99,9 @@ pub fn texel_jacobian(diff: &SurfaceDifferentials, uv_to_texel: DMat2) -> DMat2 
 
 /// Where film offsets around `ray` land on the plane through its hit `p` with unit normal
 /// `n` ([`FilmProjection`]), for a footprint carrying `sigma_f` pixels of the filter with
-/// texels per pixel `juv`; `to_local` turns world directions into the shading frame.
+/// texels per pixel `juv` and world units per pixel `dp` (the auxiliary rays' secants, as
+/// [`surface_differentials`] gives them); `to_local` turns world directions into the shading
+/// frame.
 /// Through one lens point the scaled directions `g = d / (d·forward)` are affine in the film
 /// position, so the auxiliary rays give `g` and its change per pixel exactly, and the ray
 /// through the offset `(a, b)` meets the plane at `p + (a ∂p/∂x + b ∂p/∂y) / (1 + a kx + b ky)`
@@ -109,6 +111,7 @@ pub fn film_projection(
     n: DVec3,
     ray: &RayDifferential,
     juv: DMat2,
+    dp: [DVec3; 2],
     sigma_f: f64,
     to_local: impl Fn(DVec3) -> DVec3,
 ) -> Option<FilmProjection> {
@@ -124,6 +127,10 @@ pub fn film_projection(
         texels: juv * secant * sigma_f,
         perspective: k * sigma_f,
         view: [to_local(g), to_local(gx * sigma_f), to_local(gy * sigma_f)],
+        points: [
+            to_local(dp[0] * (secant.x_axis.x * sigma_f)),
+            to_local(dp[1] * (secant.y_axis.y * sigma_f)),
+        ],
     };
     (depth != 0.0 && k.is_finite() && film.texels.is_finite()).then_some(film)
 }

@@ -76,11 +76,16 @@ impl GlintLobes<'_> {
         (1.0 - self.p_spec) * wi.z.max(0.0) / PI
     }
 
-    /// The BSDF sample's density for the P-NDF lobe at local `wi`, `p · pdf_spec`: one P-NDF
+    /// The BSDF sample's density for the P-NDF lobe at local `wi`, `p · pdf_spec`, towards a
+    /// light point at `light_distance`, as the light sample's weight takes it: one P-NDF
     /// query, counted in `queries`.
-    fn specular_pdf(&self, wo: DVec3, wi: DVec3, queries: &mut u64) -> f64 {
+    fn specular_pdf(&self, wo: DVec3, wi: DVec3, light_distance: f64, queries: &mut u64) -> f64 {
+        let light = LightSpread {
+            distance: light_distance,
+            ..LightSpread::default()
+        };
         self.conductor
-            .specular_eval_and_pdf(wo, wi, self.lookup, queries)
+            .specular_eval_and_pdf(wo, wi, self.lookup, light, queries)
             .map_or(0.0, |(_, pdf)| self.p_spec * pdf)
     }
 }
@@ -224,10 +229,13 @@ fn glint_light_sample(
     };
     let mut f = DVec3::ZERO;
     if let Some(est) = specular {
-        if let Some((f_spec, pdf_spec)) =
-            g.conductor
-                .specular_eval_and_pdf(sp.wo, wi, g.lookup, &mut counters.pndf_queries)
-        {
+        if let Some((f_spec, pdf_spec)) = g.conductor.specular_eval_and_pdf(
+            sp.wo,
+            wi,
+            g.lookup,
+            light_point(ls),
+            &mut counters.pndf_queries,
+        ) {
             let w = match est {
                 LightEstimator::Mis => power_heuristic(ls.pdf, g.p_spec * pdf_spec),
                 _ => 1.0,
@@ -239,6 +247,15 @@ fn glint_light_sample(
         f += g.conductor.base / PI * power_heuristic(ls.pdf, g.base_pdf(wi));
     }
     f * ls.value * wi.z
+}
+
+/// The light sample's spread as the P-NDF lobe's density takes it: its distance alone (the
+/// BSDF sample's density has no light extent; see [`GlintLobes::specular_pdf`]).
+fn light_point(ls: &LightSample) -> LightSpread {
+    LightSpread {
+        distance: ls.spread.distance,
+        ..LightSpread::default()
+    }
 }
 
 /// The local direction of light sample `ls` when it lights `sp` (above both the geometric
@@ -360,12 +377,13 @@ fn sample_glint_lobe(
         .sample_lobe(sp.wo, g.lookup, sp.film.as_ref(), rng)?;
     let (dir, hit) = trace_bounce(scene, sp, sample.wi, counters)?;
     let queries = &mut counters.pndf_queries;
-    // The P-NDF lobe's weight for a light part of estimator `est` and density `pdf_light`.
-    let mut specular = |est: LightEstimator, pdf_light: f64| match est {
+    // The P-NDF lobe's weight for a light part of estimator `est`, density `pdf_light` and
+    // distance `d`.
+    let mut specular = |est: LightEstimator, pdf_light: f64, d: f64| match est {
         LightEstimator::LightSampling => 0.0,
         LightEstimator::BsdfSampling => 1.0,
         LightEstimator::Mis => {
-            power_heuristic(g.specular_pdf(sp.wo, sample.wi, queries), pdf_light)
+            power_heuristic(g.specular_pdf(sp.wo, sample.wi, d, queries), pdf_light)
         }
     };
     let base = |pdf_light: f64| power_heuristic(g.base_pdf(sample.wi), pdf_light);
@@ -379,7 +397,7 @@ fn sample_glint_lobe(
                     match m.peaks() {
                         Some(p) if peak != DVec3::ZERO => {
                             let est = LightEstimator::for_radius(p.angular_radius(), &g.lobe);
-                            rest + peak * specular(est, m.pdf_peaks(dir))
+                            rest + peak * specular(est, m.pdf_peaks(dir), f64::INFINITY)
                         }
                         _ => rest,
                     }
@@ -401,6 +419,7 @@ fn sample_glint_lobe(
                         Lobe::Specular => specular(
                             LightEstimator::for_radius(angular_radius(light, sp.p), &g.lobe),
                             pdf_light,
+                            (q - sp.p).length(),
                         ),
                     }
                 }

@@ -112,12 +112,14 @@ impl<'a> SurfacePoint<'a> {
                 let diff = surface_differentials(p, ng, ray, tangents);
                 let juv = texel_jacobian(&diff, g.uv_to_texel());
                 let local = |v: DVec3| DVec3::new(v.dot(tx), v.dot(ty), v.dot(ns));
-                film = film_projection(ng, ray, juv, filter_sigma, local);
-                Some(NdfLookup::Pndf(texel_footprint(
-                    g.texel_position(uv),
-                    juv,
-                    filter_sigma,
-                )))
+                film = film_projection(ng, ray, juv, [diff.dpdx, diff.dpdy], filter_sigma, local);
+                let footprint = texel_footprint(g.texel_position(uv), juv, filter_sigma);
+                // The half vector turns across the footprint as its rays move (unless the
+                // material holds it constant, Yan et al. 2014's model).
+                Some(match film {
+                    Some(f) if g.half_vector_turns => NdfLookup::PixelPndf(footprint, f.motion()),
+                    _ => NdfLookup::Pndf(footprint),
+                })
             }
             (Material::Glint(g), LookupKind::PointNormal) => {
                 let uv = hit.uv.map_or(DVec2::ZERO, |uv| uv.as_dvec2());
@@ -128,7 +130,9 @@ impl<'a> SurfacePoint<'a> {
             _ => None,
         };
         let pndf_lobe = match lookup {
-            Some(NdfLookup::Pndf(_)) => scene.reflected_lobes.get(index).copied().flatten(),
+            Some(NdfLookup::Pndf(_) | NdfLookup::PixelPndf(..)) => {
+                scene.reflected_lobes.get(index).copied().flatten()
+            }
             _ => None,
         };
         let eps = 1e-4 * p.abs().max_element().max(1.0);

@@ -88,7 +88,10 @@ impl Light {
             distance,
             value: le / pdf,
             pdf,
-            spread: LightSpread::default(),
+            spread: LightSpread {
+                distance,
+                ..LightSpread::default()
+            },
         };
         match self {
             Light::Point { .. } | Light::Directional { .. } | Light::Sphere { .. } => {

@@ -28,7 +28,10 @@ pub(super) fn sample_delta(light: &Light, p: DVec3) -> Option<LightSample> {
                 distance: dist2.sqrt(),
                 value: intensity / dist2,
                 pdf: 0.0,
-                spread: LightSpread::default(),
+                spread: LightSpread {
+                    distance: dist2.sqrt(),
+                    ..LightSpread::default()
+                },
             })
         }
         Light::Directional {
@@ -42,6 +45,7 @@ pub(super) fn sample_delta(light: &Light, p: DVec3) -> Option<LightSample> {
             pdf: 0.0,
             spread: LightSpread {
                 sigma: angular_radius / 4.0,
+                distance: f64::INFINITY,
             },
         }),
         Light::Sphere {
@@ -58,6 +62,7 @@ pub(super) fn sample_delta(light: &Light, p: DVec3) -> Option<LightSample> {
                 pdf: 0.0,
                 spread: LightSpread {
                     sigma: (radius / dist).asin() / 4.0,
+                    distance: dist,
                 },
             })
         }

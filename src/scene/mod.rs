@@ -197,6 +197,16 @@ impl SceneDesc {
         Ok(())
     }
 
+    /// Whether every glint material's pixel half vector turns across its footprint (`true`,
+    /// the default) or is held constant over it (Yan et al. 2014's model).
+    pub fn set_half_vector_turns(&mut self, turns: bool) {
+        for m in &mut self.materials {
+            if let Material::Glint(g) = m {
+                g.half_vector_turns = turns;
+            }
+        }
+    }
+
     /// P-NDF queries of every glint material answered by a coarser method because of a work
     /// cap (see [`crate::ndf::auto::MAX_FOOTPRINT_SIGMA`]).
     pub fn capped_queries(&self) -> u64 {

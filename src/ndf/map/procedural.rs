@@ -1,5 +1,5 @@
 //! Procedural, seamlessly tiling normal maps: the surface kinds the project tests and
-//! renders (bumps, brushed, scratches, flakes, rough). Deterministic for a given seed, and
+//! renders (bumps, brushed, scratches, flakes, rough, hammered). Deterministic for a given seed, and
 //! the same on any number of threads (rows are generated in parallel, each texel by the same
 //! arithmetic).
 
@@ -29,10 +29,16 @@ pub enum SurfaceKind {
     /// standard deviation 0.4 per axis. Its normals spread over much of the disk, so a small
     /// `σr` sees sparse glints.
     Rough,
+    /// Hammered metal: smooth, shallow dents — 256 cosines, wavelengths log-uniform in
+    /// 32–256 texels, slope standard deviation 0.06 per axis. Its normals change little from
+    /// one texel to the next, so a pixel sees a nearly linear field: the regime where the
+    /// half vector's turning across the pixel matters most.
+    Hammered,
 }
 
 impl SurfaceKind {
-    /// All kinds, in a fixed order.
+    /// The kinds the tests and benchmarks sweep, in a fixed order (every kind but
+    /// [`SurfaceKind::Hammered`], which the image-space comparisons use).
     pub const ALL: [SurfaceKind; 5] = [
         SurfaceKind::Bumps,
         SurfaceKind::Brushed,
@@ -49,6 +55,7 @@ impl SurfaceKind {
             SurfaceKind::Scratches => "scratches",
             SurfaceKind::Flakes => "flakes",
             SurfaceKind::Rough => "rough",
+            SurfaceKind::Hammered => "hammered",
         }
     }
 }
@@ -64,9 +71,13 @@ impl FromStr for SurfaceKind {
     fn from_str(s: &str) -> Result<Self, String> {
         SurfaceKind::ALL
             .into_iter()
+            .chain([SurfaceKind::Hammered])
             .find(|k| k.name() == s)
             .ok_or_else(|| {
-                format!("unknown surface kind '{s}' (bumps, brushed, scratches, flakes, rough)")
+                format!(
+                    "unknown surface kind '{s}' (bumps, brushed, scratches, flakes, rough, \
+                     hammered)"
+                )
             })
     }
 }
@@ -147,6 +158,9 @@ impl Generator {
             SurfaceKind::Flakes => g.flakes = Some(Flakes::new(width, height, &mut rng)),
             SurfaceKind::Rough => {
                 g.waves = log_uniform_waves(&mut rng, 1024, w, h, (16.0, 256.0), 0.4);
+            }
+            SurfaceKind::Hammered => {
+                g.waves = log_uniform_waves(&mut rng, 256, w, h, (32.0, 256.0), 0.06);
             }
         }
         g

@@ -47,6 +47,9 @@ pub(super) enum MaterialFile {
         wu25_lod_threshold: Option<f64>,
         #[serde(default)]
         prefilter: bool,
+        /// `"turning"` (the default) or `"constant"`: how a pixel's half vector is taken
+        /// across its footprint.
+        half_vector: Option<String>,
         #[serde(default = "default_subdivision")]
         subdivision: u32,
         #[serde(default = "default_true")]
@@ -296,6 +299,7 @@ fn build_material(
             lod_threshold,
             wu25_lod_threshold,
             prefilter,
+            half_vector,
             subdivision,
             shadowing,
             base: albedo,
@@ -404,6 +408,13 @@ fn build_material(
                 check_uv_transform(&transform).map_err(|e| format!("uv_transform: {e}"))?;
             }
             let mut g = GlintConductor::new(ior, map, *sigma_r, method, &options)?;
+            g.half_vector_turns = match half_vector.as_deref() {
+                None | Some("turning") => true,
+                Some("constant") => false,
+                Some(other) => {
+                    return Err(format!("unknown half_vector '{other}' (turning, constant)"))
+                }
+            };
             g.uv_transform = transform.then(&UvTransform::tiling(tiling));
             g.base = base;
             if !shadowing {

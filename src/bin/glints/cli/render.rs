@@ -65,6 +65,10 @@ pub struct RenderArgs {
     /// (default 0.01).
     #[arg(long)]
     pub tolerance: Option<f64>,
+    /// Hold each pixel's half vector constant over its footprint (Yan et al. 2014's model)
+    /// instead of letting it turn as the pixel's rays move, for every glint material.
+    #[arg(long)]
+    pub constant_half_vector: bool,
     /// Threshold θ of `--method lod` (default 0.001; 0 is exact): a node of the normal map
     /// is integrated as one linear patch when its footprint share × (residual/σr)² ≤ θ.
     #[arg(long)]
@@ -142,6 +146,7 @@ impl Default for RenderArgs {
             spp: None,
             method: None,
             tolerance: None,
+            constant_half_vector: false,
             lod_threshold: None,
             integrator: None,
             max_depth: None,
@@ -250,6 +255,9 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     };
     if let Some(t) = args.tolerance {
         desc.set_tolerance(t)?;
+    }
+    if args.constant_half_vector {
+        desc.set_half_vector_turns(false);
     }
     if let Some(t) = args.lod_threshold {
         desc.set_lod_threshold(t)?;
