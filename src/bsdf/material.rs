@@ -179,7 +179,7 @@ pub struct ReflectedLobe {
     pub lobe: f64,
 }
 
-/// The 2-D isotropic Gaussian `G_r(d) = exp(−|d|²/(2σ²)) / (2πσ²)` (DESIGN.md §2).
+/// The 2-D isotropic Gaussian `G_r(d) = exp(−|d|²/(2σ²)) / (2πσ²)` (docs/design.md §2.5).
 pub fn roughness_gaussian(d: DVec2, sigma: f64) -> f64 {
     let s2 = sigma * sigma;
     (-d.length_squared() / (2.0 * s2)).exp() / (2.0 * PI * s2)

@@ -1,4 +1,4 @@
-//! The pixel footprint of a hit in texel space, from ray differentials (DESIGN.md §6).
+//! The pixel footprint of a hit in texel space, from ray differentials (docs/design.md §8.2).
 //!
 //! The auxiliary rays are intersected with the tangent plane at the hit; their offsets from
 //! the main ray's intersection, over the rays' film step, give ∂p/∂x and ∂p/∂y (world units

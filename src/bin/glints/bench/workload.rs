@@ -1,6 +1,6 @@
 //! The P-NDF workload of `glints bench` and `glints chart`: queries per second, error
 //! against a converged reference and memory per method over a fixed, seeded workload; the
-//! stability table (`--stability`): the failure cases of DESIGN.md §4.
+//! stability table (`--stability`): the failure cases of docs/design.md §7.
 //!
 //! **Workload.** For each map (`scratches`, `brushed`, `bumps`, `flakes`, each at every size
 //! asked for, seed 1) `footprints` footprints: centre uniform on the map, major standard
@@ -691,7 +691,7 @@ pub fn write_csv(rows: &[Row], path: &Path) -> Result<(), String> {
 /// One cell of the stability table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StabilityRow {
-    /// The failure case (DESIGN.md §4).
+    /// The failure case (docs/design.md §7).
     pub case: &'static str,
     /// Method name.
     pub method: &'static str,
@@ -714,7 +714,7 @@ type StabilityCase = (
     f64,
 );
 
-/// The failure cases of DESIGN.md §4.
+/// The failure cases of docs/design.md §7.
 fn stability_cases() -> Vec<StabilityCase> {
     use glints::ndf::Addressing;
     let bumps = Arc::new(generate(SurfaceKind::Bumps, 32, 32, 3));
@@ -804,7 +804,7 @@ fn registry_methods(map: &Arc<NormalMap>) -> Result<Vec<NamedEvaluator>, String>
         .collect()
 }
 
-/// Runs every method on every failure case of DESIGN.md §4.
+/// Runs every method on every failure case of docs/design.md §7.
 pub fn stability() -> Result<Vec<StabilityRow>, String> {
     let mut rows = Vec::new();
     for (case, map, footprint, sigma_r, points, step) in stability_cases() {

@@ -25,7 +25,7 @@ pub struct BenchArgs {
     /// `wu25` (σr = 0 at cluster thresholds θ = 0 and the default 0.004, and with roughness) at 512² and 2048², errors against `exact`.
     #[arg(long, conflicts_with_all = ["quick", "stability"])]
     pub peers: bool,
-    /// Run the stability table (DESIGN.md §4 failure cases) instead.
+    /// Run the stability table (the hard inputs of docs/design.md §7) instead.
     #[arg(long)]
     pub stability: bool,
     /// Scene level instead: render this scene file (`demo`: the built-in demo) at each of
