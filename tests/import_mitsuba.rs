@@ -423,6 +423,8 @@ fn normalmap_is_a_glint_material() {
         "{s} {t}"
     );
     assert_eq!(g.bitangent, Bitangent::NormalCrossTangent);
+    // A camera pixel's half vector turns across its footprint, as in every front end.
+    assert!(g.half_vector_turns);
     // Without raw = true: a warning (read raw all the same), an error with --strict.
     let text = scene(
         r#"<shape type="rectangle"><bsdf type="normalmap"><texture type="bitmap" name="normalmap">

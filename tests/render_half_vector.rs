@@ -6,31 +6,32 @@
 
 mod render_support;
 
+use glints::io::read_exr_rgb_window;
 use glints::render::{Film, Mode};
 use glints::scene::file::parse;
 use glints::scene::SceneDesc;
 use render_support::render_desc_with;
 use std::path::Path;
 
-/// A 32×24 view of a hammered plate around a point light's reflection; `tiling` sets the
-/// texels per pixel.
-fn plate(tiling: f64, sigma_r: f64, half_vector: &str) -> SceneDesc {
-    let text = format!(
+/// A `width × height` view of a hammered plate (a `size`² map) around a point light's
+/// reflection; `tiling` sets the texels per pixel, `half_vector` is the material's key line.
+fn plate_text(size: usize, tiling: f64, sigma_r: f64, half_vector: &str, width: usize) -> String {
+    format!(
         r#"
 [camera]
 position = [0.0, 2.6, 2.0]
 look_at = [0.17, 0.0, 0.19]
 fov = 5
 [film]
-width = 32
-height = 24
+width = {width}
+height = {height}
 [materials.plate]
 type = "glint"
 metal = "aluminium"
-procedural = {{ kind = "hammered", size = 1024, seed = 3 }}
+procedural = {{ kind = "hammered", size = {size}, seed = 3 }}
 sigma_r = {sigma_r}
 tiling = {tiling}
-half_vector = "{half_vector}"
+{half_vector}
 [[objects]]
 mesh = "plane"
 material = "plate"
@@ -38,9 +39,19 @@ material = "plate"
 type = "point"
 position = [0.3, 2.0, -1.2]
 intensity = 20
-"#
-    );
-    parse(&text, Path::new(".")).unwrap()
+"#,
+        height = width * 3 / 4
+    )
+}
+
+/// The 32×24 plate of a 1024² map with `half_vector = "{half_vector}"`.
+fn plate(tiling: f64, sigma_r: f64, half_vector: &str) -> SceneDesc {
+    let line = format!("half_vector = \"{half_vector}\"");
+    parse(
+        &plate_text(1024, tiling, sigma_r, &line, 32),
+        Path::new("."),
+    )
+    .unwrap()
 }
 
 /// The relative RMS error of `image` against the reference `truth` over the luminance of
@@ -102,4 +113,40 @@ fn one_sample_images_follow_the_per_ray_reference_when_the_half_vector_turns() {
              ({e_turn}) passes"
         );
     }
+}
+
+/// The CLI turns the half vector by default, as `half_vector = "turning"` does, and
+/// `--constant-half-vector` renders what `half_vector = "constant"` does.
+#[test]
+fn the_cli_turns_the_half_vector_by_default_and_holds_it_constant_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = |half_vector: &str| {
+        let path = dir.path().join(format!("{}.toml", half_vector.len()));
+        std::fs::write(&path, plate_text(256, 0.25, 0.005, half_vector, 16)).unwrap();
+        path
+    };
+    let render = |scene: &Path, out: &str, flag: Option<&str>| {
+        let out = dir.path().join(out);
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_glints"));
+        cmd.arg("render")
+            .arg(scene)
+            .arg("-o")
+            .arg(&out)
+            .arg("--quiet");
+        if let Some(f) = flag {
+            cmd.arg(f);
+        }
+        assert!(cmd.status().unwrap().success());
+        read_exr_rgb_window(&out).unwrap().rgb
+    };
+    let default = render(&scene(""), "default.exr", None);
+    let turning = render(&scene("half_vector = \"turning\""), "turning.exr", None);
+    let constant_key = render(&scene("half_vector = \"constant\""), "key.exr", None);
+    let constant_flag = render(&scene(""), "flag.exr", Some("--constant-half-vector"));
+    assert_eq!(default, turning);
+    assert_eq!(constant_key, constant_flag);
+    assert_ne!(
+        default, constant_flag,
+        "the half vector's turning changes nothing here"
+    );
 }

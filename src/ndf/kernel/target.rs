@@ -13,7 +13,7 @@
 //! normal space `T` (`T R Tᵀ = σr² I`) turns back into the isotropic roughness the kernel
 //! integrates, at the price of the factor `|det T|`.
 
-use crate::ndf::footprint::Footprint;
+use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::kernel::periodisation::Periodisation;
 use glam::{DMat2, DVec2};
 
@@ -170,22 +170,13 @@ fn outer(a: DVec2, b: DVec2) -> DMat2 {
 /// `T` and `T⁻¹` with `T (σ² I + S) Tᵀ = σ² I` for a symmetric positive semi-definite `S`:
 /// `T = σ (σ² I + S)^(−1/2)` through the eigenvectors of `S`.
 fn isotropic_map(s: DMat2, sr2: f64) -> (DMat2, DMat2) {
-    let (a, b, d) = (s.x_axis.x, 0.5 * (s.x_axis.y + s.y_axis.x), s.y_axis.y);
-    if !(a.is_finite() && b.is_finite() && d.is_finite()) || a + d <= 0.0 {
+    if !s.is_finite() || s.x_axis.x + s.y_axis.y <= 0.0 {
         return (DMat2::IDENTITY, DMat2::IDENTITY);
     }
-    let mean = 0.5 * (a + d);
-    let disc = (0.25 * (a - d) * (a - d) + b * b).sqrt();
-    let (l1, l2) = (mean + disc, (mean - disc).max(0.0));
-    let u = if b.abs() > 1e-300 * (a.abs() + d.abs()) {
-        DVec2::new(l1 - d, b).normalize()
-    } else if a >= d {
-        DVec2::X
-    } else {
-        DVec2::Y
-    };
-    let v = u.perp();
-    let (f1, f2) = ((sr2 / (sr2 + l1)).sqrt(), (sr2 / (sr2 + l2)).sqrt());
+    let axes = PrincipalAxes::of(s);
+    let (u, v) = (axes.major, axes.major.perp());
+    let f1 = (sr2 / (sr2 + axes.var_major)).sqrt();
+    let f2 = (sr2 / (sr2 + axes.var_minor)).sqrt();
     let t = outer(u, u) * f1 + outer(v, v) * f2;
     let t_inv = outer(u, u) * (1.0 / f1) + outer(v, v) * (1.0 / f2);
     (t, t_inv)

@@ -32,7 +32,7 @@ use crate::ndf::kernel::periodisation::{
 };
 use crate::ndf::kernel::region::FootprintRegion;
 use crate::ndf::kernel::target::{periodisation_cov, TargetModel};
-use crate::ndf::kernel::traversal::Copies;
+use crate::ndf::kernel::traversal::{boxes_meet, normal_box, triangle_meets_box, Copies};
 use crate::ndf::kernel::triangle::{triangle_integral, Gaussian2};
 use crate::ndf::kernel::{OwensT, PndfConfig};
 use crate::ndf::map::fits::{
@@ -158,27 +158,41 @@ impl Weighting {
         }
     }
 
-    /// One exact sub-triangle (`s` already mapped by `target`).
+    /// One exact sub-triangle (`s` already mapped by `target`), pruned as `exact` prunes:
+    /// its mapped normals must meet `s_box` (the mapped point's `κr σr` box).
     #[inline]
     fn triangle(
         &self,
         target: &TargetModel,
+        s_box: (DVec2, DVec2),
         y: [DVec2; 3],
         n: [DVec2; 3],
         s: DVec2,
         sr2: f64,
     ) -> f64 {
+        let reaches = |n: &[DVec2; 3]| {
+            let (lo, hi) = normal_box(n);
+            target.is_constant()
+                || (boxes_meet(lo, hi, s_box.0, s_box.1) && triangle_meets_box(n, s_box.0, s_box.1))
+        };
         match self {
             Weighting::Footprint { g, center, .. } => {
                 let y = y.map(|p| p - *center);
-                triangle_integral::<OwensT>(y, target.normals(y, n), s, g, sr2) * target.scale()
+                let n = target.normals(y, n);
+                if !reaches(&n) {
+                    return 0.0;
+                }
+                triangle_integral::<OwensT>(y, n, s, g, sr2) * target.scale()
             }
             Weighting::Uniform { texels, proxy } => {
                 let r2 = UNIFORM_PROXY_RADIUS * UNIFORM_PROXY_RADIUS;
                 let centroid = (y[0] + y[1] + y[2]) / 3.0;
                 let y = y.map(|p| p - centroid);
-                triangle_integral::<OwensT>(y, target.normals(y, n), s, proxy, sr2) * TAU * r2
-                    / texels
+                let n = target.normals(y, n);
+                if !reaches(&n) {
+                    return 0.0;
+                }
+                triangle_integral::<OwensT>(y, n, s, proxy, sr2) * TAU * r2 / texels
                     * target.scale()
             }
         }
@@ -335,6 +349,10 @@ impl LodEvaluator {
         let reach = target.reach();
         let s_box = (query.s - reach, query.s + reach);
         let s = target.point(query.s);
+        let mapped_box = (
+            s - DVec2::splat(config.kappa_r * sr),
+            s + DVec2::splat(config.kappa_r * sr),
+        );
         let centre = footprint.center();
         let mesh = self.exact.mesh();
         let tree = &self.tree;
@@ -445,7 +463,7 @@ impl LodEvaluator {
                         region.as_ref(),
                         Some(s_box),
                         true,
-                        |y, n| add += weighting.triangle(&target, y, n, s, sr2),
+                        |y, n| add += weighting.triangle(&target, mapped_box, y, n, s, sr2),
                     );
                     acc.set((t + add, st));
                 },
