@@ -25,6 +25,18 @@ pub enum Periodisation {
     None,
 }
 
+impl Periodisation {
+    /// Whether `cov` may simplify at all: uniform needs `Σxx/W² ≥ L/2π²` (the dual vector
+    /// `(1/W, 0)`), uniform along x needs `var(x | y) ≤ Σxx` to reach `L W²/2π²`, and likewise
+    /// along y; so both variances below their bounds mean [`Periodisation::None`]. A covariance
+    /// below `cov` (in the positive semi-definite order) may not simplify either.
+    pub fn may_simplify(cov: DMat2, w: usize, h: usize, l: f64) -> bool {
+        let k = l / (2.0 * std::f64::consts::PI.powi(2));
+        let (wf, hf) = (w as f64, h as f64);
+        !(cov.x_axis.x < k * wf * wf && cov.y_axis.y < k * hf * hf)
+    }
+}
+
 /// `min kᵀΣk` over the non-zero vectors `k = (i/W, j/H)` of the dual lattice of a `w × h`
 /// period (Lagrange–Gauss reduction of the basis `(1/W, 0)`, `(0, 1/H)` in the metric `Σ`);
 /// 0 for a non-finite or degenerate metric.
@@ -66,7 +78,7 @@ pub(crate) fn uniform_exponent(tolerance: f64) -> f64 {
 impl Periodisation {
     /// The simplification of covariance `cov` on a `w × h` wrap map at exponent `l`.
     pub fn of(cov: DMat2, w: usize, h: usize, l: f64) -> Self {
-        if !cov.is_finite() {
+        if !cov.is_finite() || !Self::may_simplify(cov, w, h, l) {
             return Periodisation::None;
         }
         let k = l / (2.0 * std::f64::consts::PI.powi(2));

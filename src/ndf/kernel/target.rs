@@ -17,11 +17,26 @@ use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::kernel::periodisation::Periodisation;
 use glam::{DMat2, DVec2};
 
-/// The covariance a footprint's periodisation is judged by ([`Periodisation::of`]): its own
-/// `Σ` for a constant target, else the positions that a target turning by `H` leaves within
-/// reach of one half vector, `(Σ⁻¹ + HᵀH/σr²)⁻¹` (the integrand's Gaussian in `x`). Where that
-/// spans the period, the sum over copies is the integral the periodised modes take.
-pub(crate) fn periodisation_cov(footprint: &Footprint, sr: f64) -> DMat2 {
+/// How `footprint`'s periodisation on a `w × h` wrap map simplifies at exponent `l` and
+/// roughness `sr`: [`Periodisation::of`] the covariance it is judged by — its own `Σ` for a
+/// constant target, else the positions that a target turning by `H` leaves within reach of
+/// one half vector, `(Σ⁻¹ + HᵀH/σr²)⁻¹` (the integrand's Gaussian in `x`, below `Σ`). Where
+/// that spans the period, the sum over copies is the integral the periodised modes take.
+pub(crate) fn periodisation_of(
+    footprint: &Footprint,
+    sr: f64,
+    w: usize,
+    h: usize,
+    l: f64,
+) -> Periodisation {
+    if !Periodisation::may_simplify(footprint.cov(), w, h, l) {
+        return Periodisation::None;
+    }
+    Periodisation::of(periodisation_cov(footprint, sr), w, h, l)
+}
+
+/// The covariance of [`periodisation_of`].
+fn periodisation_cov(footprint: &Footprint, sr: f64) -> DMat2 {
     let (cov, h) = (footprint.cov(), footprint.half_vector_gradient());
     if h == DMat2::ZERO || !(sr > 0.0 && sr.is_finite()) || !h.is_finite() {
         return cov;

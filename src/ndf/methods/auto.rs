@@ -50,7 +50,7 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
-use crate::ndf::kernel::target::periodisation_cov;
+use crate::ndf::kernel::target::periodisation_of;
 use crate::ndf::kernel::PndfConfig;
 use crate::ndf::map::bounds::NormalBounds;
 use crate::ndf::mesh::SubdivisionError;
@@ -302,8 +302,8 @@ impl<E: PndfEvaluator> AutoEvaluator<E> {
         let cov = query.footprint.cov();
         let cap = MAX_FOOTPRINT_SIGMA * MAX_FOOTPRINT_SIGMA;
         let periodic = if self.wrap {
-            let judged = periodisation_cov(&query.footprint, query.sigma_r);
-            Periodisation::of(judged, self.size.0, self.size.1, self.uniform_exponent)
+            let (w, h) = self.size;
+            periodisation_of(&query.footprint, query.sigma_r, w, h, self.uniform_exponent)
         } else {
             Periodisation::None
         };

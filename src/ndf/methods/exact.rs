@@ -12,7 +12,7 @@ use crate::ndf::kernel::periodisation::{
     MAX_REGION_TEXELS, UNIFORM_PROXY_RADIUS,
 };
 use crate::ndf::kernel::region::{tolerance_cutoff, FootprintRegion, MAX_KAPPA};
-use crate::ndf::kernel::target::{periodisation_cov, TargetModel};
+use crate::ndf::kernel::target::{periodisation_of, TargetModel};
 use crate::ndf::kernel::traversal::{
     boxes_meet, normal_box, triangle_meets_box, Copies, TriangleWalk,
 };
@@ -151,19 +151,15 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     }
 
     /// How `footprint`'s periodisation over the map simplifies at this evaluator's exponent
-    /// and roughness `sigma_r` (always [`Periodisation::None`] on a clamp map; judged by
-    /// [`periodisation_cov`], the footprint's own covariance for a constant half vector).
+    /// and roughness `sigma_r` (always [`Periodisation::None`] on a clamp map; see
+    /// [`periodisation_of`]: the footprint's own covariance for a constant half vector).
     pub fn periodisation(&self, footprint: &Footprint, sigma_r: f64) -> Periodisation {
         let map = self.mesh().map();
         if map.addressing() != Addressing::Wrap {
             return Periodisation::None;
         }
-        Periodisation::of(
-            periodisation_cov(footprint, sigma_r),
-            map.width(),
-            map.height(),
-            self.uniform_exponent,
-        )
+        let (w, h) = (map.width(), map.height());
+        periodisation_of(footprint, sigma_r, w, h, self.uniform_exponent)
     }
 
     /// The footprint a query is integrated with: `footprint` itself where its periodisation is

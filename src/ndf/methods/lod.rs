@@ -31,7 +31,7 @@ use crate::ndf::kernel::periodisation::{
     Periodisation, EXACT_UNIFORM_EXPONENT, UNIFORM_PROXY_RADIUS,
 };
 use crate::ndf::kernel::region::FootprintRegion;
-use crate::ndf::kernel::target::{periodisation_cov, TargetModel};
+use crate::ndf::kernel::target::{periodisation_of, TargetModel};
 use crate::ndf::kernel::traversal::{boxes_meet, normal_box, triangle_meets_box, Copies};
 use crate::ndf::kernel::triangle::{triangle_integral, Gaussian2};
 use crate::ndf::kernel::{OwensT, PndfConfig};
@@ -306,11 +306,10 @@ impl LodEvaluator {
         let map = self.exact.mesh().map();
         let clamp = map.addressing() == Addressing::Clamp;
         let (w, h) = (map.width(), map.height());
-        let judged = periodisation_cov(&query.footprint, sr);
         let periodic = if clamp {
             Periodisation::None
         } else {
-            Periodisation::of(judged, w, h, EXACT_UNIFORM_EXPONENT)
+            periodisation_of(&query.footprint, sr, w, h, EXACT_UNIFORM_EXPONENT)
         };
         // Uniform along one axis: lod walks the copies of a footprint replaced by one with the
         // same periodised density, which keeps a constant half vector's answer but not a

@@ -45,7 +45,7 @@ use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::footprint::Footprint;
 use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
 use crate::ndf::kernel::region::{tolerance_cutoff, FootprintRegion};
-use crate::ndf::kernel::target::periodisation_cov;
+use crate::ndf::kernel::target::periodisation_of;
 use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
 use crate::ndf::map::prefilter::{
     Lobe, NodeLobes, PrefilteredPyramid, FIRST_LEVEL, GROUP, LAST_LEVEL,
@@ -253,8 +253,8 @@ impl PrefilteredEvaluator {
         let map = self.set.index.mesh().map();
         let fp = query.footprint;
         if map.addressing() == Addressing::Wrap {
-            let judged = periodisation_cov(&fp, sr);
-            match Periodisation::of(judged, map.width(), map.height(), self.uniform_exponent) {
+            let (w, h) = (map.width(), map.height());
+            match periodisation_of(&fp, sr, w, h, self.uniform_exponent) {
                 Periodisation::Uniform => return Some(Plan::Uniform { bin }),
                 Periodisation::Along(_) => return None,
                 Periodisation::None => {}
