@@ -11,13 +11,8 @@ use std::ptr::{null, null_mut};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-fn last_message() -> String {
-    // SAFETY: glints_last_error_message returns a valid NUL-terminated string.
-    unsafe { CStr::from_ptr(glints_last_error_message()) }
-        .to_str()
-        .unwrap()
-        .to_owned()
-}
+mod capi_support;
+use capi_support::last_message;
 
 /// Creates a map from a float buffer through the C API.
 fn map_from(

@@ -9,56 +9,24 @@ use glints::bsdf::{HostUniforms, Lobe, Material, NdfLookup, BRDF_SAMPLE_DIMENSIO
 use glints::capi::*;
 use glints::ndf::rng::Pcg32;
 use glints::ndf::Footprint;
-use std::ffi::CStr;
 use std::ptr::{null, null_mut};
+
+mod capi_support;
+use capi_support::{bumps_material, last_message, ok};
 
 type Uniforms = [f64; BRDF_SAMPLE_DIMENSIONS];
 
 /// A host's sampler: the uniforms of sample `i`.
 type Sampler = Box<dyn FnMut(usize) -> Uniforms>;
 
-fn last_message() -> String {
-    // SAFETY: glints_last_error_message returns a valid NUL-terminated string.
-    unsafe { CStr::from_ptr(glints_last_error_message()) }
-        .to_str()
-        .unwrap()
-        .to_owned()
-}
-
-fn ok(code: GlintsError) {
-    assert_eq!(code, GlintsError::GLINTS_OK, "{}", last_message());
-}
-
 /// A C glint material over 24×20 bumps (auto method, σr = 0.05, aluminium, shadowing) with
 /// a Lambert base of albedo `base`, and the Rust material it holds.
 fn material(base: f64) -> (*mut GlintsMaterial, Material) {
-    use glints::ndf::procedural::{generate_normals, SurfaceKind};
-    let normals = generate_normals(SurfaceKind::Bumps, 24, 20, 5);
-    let mut map = null_mut();
-    // SAFETY: the buffer holds 24·20 packed RGB normals; valid out-pointers.
-    ok(unsafe {
-        glints_normal_map_new_from_buffer(
-            normals.as_flattened().as_ptr(),
-            24,
-            20,
-            3,
-            0,
-            null(),
-            &mut map,
-        )
-    });
-    let desc = GlintsMaterialDesc {
+    bumps_material(&GlintsMaterialDesc {
         sigma_r: 0.05,
         base_albedo: [base; 3],
         ..Default::default()
-    };
-    let mut mat = null_mut();
-    // SAFETY: live map, valid desc and out-pointer; the map reference is ours to drop.
-    ok(unsafe { glints_material_new(map, &desc, &mut mat) });
-    unsafe { glints_normal_map_release(map) };
-    // SAFETY: a live handle points to its GlintsMaterial (an Arc's contents).
-    let rust = Material::Glint(unsafe { &*mat }.conductor().clone());
-    (mat, rust)
+    })
 }
 
 const FOOTPRINT: GlintsFootprint = GlintsFootprint {

@@ -14,21 +14,12 @@ use glints::render::{render, Mode, RenderSettings};
 use glints::scene::light::Light;
 use glints::scene::{meshes as mesh, CameraSpec, FilmSpec, Object, SceneDesc};
 use glints::trace::{Device, TriangleMesh};
-use std::ffi::{c_void, CStr};
+use std::ffi::c_void;
 use std::ptr::{null, null_mut};
 use std::sync::{Arc, Mutex};
 
-fn last_message() -> String {
-    // SAFETY: glints_last_error_message returns a valid NUL-terminated string.
-    unsafe { CStr::from_ptr(glints_last_error_message()) }
-        .to_str()
-        .unwrap()
-        .to_owned()
-}
-
-fn ok(code: GlintsError) {
-    assert_eq!(code, GlintsError::GLINTS_OK, "{}", last_message());
-}
+mod capi_support;
+use capi_support::{last_message, ok};
 
 /// Adds `m` to the C scene (every attribute it has).
 fn add_mesh(scene: *mut GlintsScene, m: &TriangleMesh, material: u32) -> GlintsError {
