@@ -823,6 +823,53 @@ typedef struct GlintsRenderSettings {
  */
 typedef bool (*GlintsProgressCallback)(void *user, double fraction);
 
+/**
+ * How a pixel's rays move from one pixel to the next, in x and in y (per pixel step): what
+ * `glints_half_vector_gradient` needs. Fill with `glints_pixel_motion_default` (all zero:
+ * no motion, a zero gradient), then set every field from the host's ray differentials:
+ * with pbrt's names, `footprint_dx = (dudx, dvdx)` (for a `GLINTS_SPACE_UV` footprint;
+ * times the texels per uv for `GLINTS_SPACE_TEXELS`), `point_dx` = `dpdx` and `view_dx` =
+ * the change of the unit direction towards the viewer between the main ray and the
+ * auxiliary ray through the next pixel in x, `−normalize(rxDirection) − wo`; likewise
+ * for y. Vectors are in the tangent frame of the queries (x along +u, y along +v, z the
+ * shading normal): `(v·T, v·B, v·N)` for a world vector `v`.
+ */
+typedef struct GlintsPixelMotion {
+    /**
+     * `sizeof(GlintsPixelMotion)`, set by `glints_pixel_motion_default`; a smaller size is
+     * refused, a larger one (newer header) accepted only if its extra bytes are zero (see
+     * the conventions).
+     */
+    uint32_t struct_size;
+    /**
+     * The footprint centre's change per pixel step in x: `(∂u/∂x, ∂v/∂x)` in uv per pixel,
+     * or `(∂x/∂x, ∂y/∂x)` in texels per pixel, the space of the footprint the gradient is
+     * passed with (the gradient comes out per unit of this space).
+     */
+    double footprint_dx[2];
+    /**
+     * The same per pixel step in y.
+     */
+    double footprint_dy[2];
+    /**
+     * The shading point's motion per pixel step in x, world units, tangent frame (`dpdx`).
+     */
+    double point_dx[3];
+    /**
+     * The same per pixel step in y (`dpdy`).
+     */
+    double point_dy[3];
+    /**
+     * The change of the unit direction towards the viewer per pixel step in x, tangent
+     * frame (perpendicular to `wo` to first order).
+     */
+    double view_dx[3];
+    /**
+     * The same per pixel step in y.
+     */
+    double view_dy[3];
+} GlintsPixelMotion;
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -901,6 +948,26 @@ GlintsError glints_material_eval_pndf(const struct GlintsMaterial *material,
                                       double *out_value);
 
 /**
+ * As `glints_material_eval_pndf`, with the half vector turning across the footprint:
+ * `D = ∫ G_p(x) G_r(n(x) − s₀ − H (x − c)) dx`, `s₀` the disk point of `half_vector` (the
+ * half vector at the footprint's centre `c`) and `H` = `half_vector_gradient`, 4 doubles
+ * `[∂s/∂x, ∂t/∂x, ∂s/∂y, ∂t/∂y]`: how the half vector's disk coordinates `(s, t)` change
+ * per texel (`GLINTS_SPACE_TEXELS`) or per unit of `(u, v)` (`GLINTS_SPACE_UV`) across the
+ * footprint; `glints_half_vector_gradient` computes it from a pixel's ray differentials.
+ * Every entry must be finite. A zero gradient gives `glints_material_eval_pndf`'s value
+ * bit for bit. The `yan16` and `wu25` methods ignore the gradient (as published).
+ * Allocation-free; may run concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `half_vector`: borrowed, 3 doubles. `out_value`: borrowed, written on success.
+ */
+GlintsError glints_material_eval_pndf_turning(const struct GlintsMaterial *material,
+                                              const struct GlintsFootprint *footprint,
+                                              const double *half_vector_gradient,
+                                              const double *half_vector,
+                                              double *out_value);
+
+/**
  * `out_values[i]` = `D` for `queries[i]`, `i < count`, as `glints_material_eval_pndf`.
  * Every query is validated before any is evaluated; on failure the message names the first
  * bad index and `out_values` is untouched. Allocation-free; runs on the calling thread and
@@ -913,6 +980,24 @@ GlintsError glints_material_eval_pndf_batch(const struct GlintsMaterial *materia
                                             const struct GlintsPndfQuery *queries,
                                             size_t count,
                                             double *out_values);
+
+/**
+ * `out_values[i]` = `glints_material_eval_pndf_turning` for `queries[i]` with the gradient
+ * `half_vector_gradients[4i..4i+4]`, `i < count`: the half vector turns across each query's
+ * footprint (a zero gradient: `glints_material_eval_pndf_batch`'s value bit for bit). Every
+ * query is validated before any is evaluated; on failure the message names the first bad
+ * index and `out_values` is untouched. Allocation-free; runs on the calling thread and may
+ * run concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+ * borrowed, `4·count` doubles (both may be null when `count` is 0). `out_values`: borrowed,
+ * `count` doubles, written on success.
+ */
+GlintsError glints_material_eval_pndf_batch_turning(const struct GlintsMaterial *material,
+                                                    const struct GlintsPndfQuery *queries,
+                                                    const double *half_vector_gradients,
+                                                    size_t count,
+                                                    double *out_values);
 
 /**
  * `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
@@ -930,6 +1015,24 @@ GlintsError glints_material_eval_pndf_points(const struct GlintsMaterial *materi
                                              const double *points,
                                              size_t count,
                                              double *out_values);
+
+/**
+ * As `glints_material_eval_pndf_points`, with the half vector turning across the
+ * footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+ * takes them): each point `(s, t)` is the half vector's disk point at the footprint's
+ * centre. A zero gradient gives `glints_material_eval_pndf_points`' values bit for bit.
+ * Allocation-free; may run concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `points`: borrowed, `2·count` doubles, 8-byte aligned (may be null when `count` is 0).
+ * `out_values`: borrowed, `count` doubles, written on success.
+ */
+GlintsError glints_material_eval_pndf_points_turning(const struct GlintsMaterial *material,
+                                                     const struct GlintsFootprint *footprint,
+                                                     const double *half_vector_gradient,
+                                                     const double *points,
+                                                     size_t count,
+                                                     double *out_values);
 
 /**
  * The BRDF `f(wo, wi)` of `material` seen through `footprint`, RGB per steradian, **not**
@@ -951,6 +1054,24 @@ GlintsError glints_material_eval_brdf(const struct GlintsMaterial *material,
                                       double *out_rgb);
 
 /**
+ * As `glints_material_eval_brdf`, with `D` the P-NDF of a half vector turning across the
+ * footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+ * takes them): the gradient of this `wi` and `wo` and of the light `wi` points at, from
+ * `glints_half_vector_gradient`. A zero gradient gives `glints_material_eval_brdf`'s value
+ * bit for bit. Allocation-free for the exact and smooth methods; may run concurrently with
+ * any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `wi`, `wo`: borrowed, 3 doubles each. `out_rgb`: borrowed, 3 doubles, written on success.
+ */
+GlintsError glints_material_eval_brdf_turning(const struct GlintsMaterial *material,
+                                              const struct GlintsFootprint *footprint,
+                                              const double *half_vector_gradient,
+                                              const double *wi,
+                                              const double *wo,
+                                              double *out_rgb);
+
+/**
  * `out_rgb[3i..3i+3]` = `f` for `queries[i]`, `i < count`, as `glints_material_eval_brdf`.
  * Every query is validated before any is evaluated; on failure the message names the first
  * bad index and `out_rgb` is untouched. Allocation-free for the exact and smooth methods;
@@ -964,6 +1085,24 @@ GlintsError glints_material_eval_brdf_batch(const struct GlintsMaterial *materia
                                             const struct GlintsBrdfQuery *queries,
                                             size_t count,
                                             double *out_rgb);
+
+/**
+ * `out_rgb[3i..3i+3]` = `glints_material_eval_brdf_turning` for `queries[i]` with the
+ * gradient `half_vector_gradients[4i..4i+4]`, `i < count` (a zero gradient:
+ * `glints_material_eval_brdf_batch`'s value bit for bit). Every query is validated before
+ * any is evaluated; on failure the message names the first bad index and `out_rgb` is
+ * untouched. Allocation-free for the exact and smooth methods; runs on the calling thread
+ * and may run concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+ * borrowed, `4·count` doubles (both may be null when `count` is 0). `out_rgb`: borrowed,
+ * `3·count` doubles, written on success.
+ */
+GlintsError glints_material_eval_brdf_batch_turning(const struct GlintsMaterial *material,
+                                                    const struct GlintsBrdfQuery *queries,
+                                                    const double *half_vector_gradients,
+                                                    size_t count,
+                                                    double *out_rgb);
 
 /**
  * The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`
@@ -1044,6 +1183,31 @@ GlintsError glints_material_sample_brdf(const struct GlintsMaterial *material,
                                         struct GlintsBrdfSample *out_sample);
 
 /**
+ * As `glints_material_sample_brdf`, with the half vector turning across the footprint by
+ * `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning` takes them):
+ * the specular lobe's half vector is drawn from that P-NDF exactly, the target at the
+ * footprint position `x` being `n(x) − H (x − c)`, so `out_sample->pdf` equals
+ * `glints_material_pdf_brdf_turning` with the same gradient, and the weight is
+ * `f·cos θi / pdf` with `f` from `glints_material_eval_brdf_turning` with it. The direction
+ * is not known before the draw, so the gradient is the host's choice for the sample: the
+ * gradient of the mirror direction `(−wo[0], −wo[1], wo[2])` with no light point
+ * (`light_distance` = +infinity) is a good one; pass the same gradient to
+ * `glints_material_pdf_brdf_turning` when weighting light samples against this strategy.
+ * A zero gradient gives `glints_material_sample_brdf`'s sample bit for bit. Lost samples,
+ * cost and concurrency as for `glints_material_sample_brdf`.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `wo`: borrowed, 3 doubles. `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in
+ * [0, 1). `out_sample`: borrowed, written on success.
+ */
+GlintsError glints_material_sample_brdf_turning(const struct GlintsMaterial *material,
+                                                const struct GlintsFootprint *footprint,
+                                                const double *half_vector_gradient,
+                                                const double *wo,
+                                                const double *u,
+                                                struct GlintsBrdfSample *out_sample);
+
+/**
  * Draws a direction as `glints_material_sample_brdf` does from the same `u` (the same
  * `wi` and lobe), without its density: no P-NDF query at all, for hosts that do not
  * combine BRDF samples with light samples by multiple importance sampling. The weight is
@@ -1064,6 +1228,25 @@ GlintsError glints_material_sample_brdf_without_pdf(const struct GlintsMaterial 
                                                     const double *wo,
                                                     const double *u,
                                                     struct GlintsBrdfSample *out_sample);
+
+/**
+ * As `glints_material_sample_brdf_without_pdf`, with the half vector turning across the
+ * footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+ * takes them): the same `wi` and lobe as `glints_material_sample_brdf_turning` draws from
+ * the same `u` and gradient, no P-NDF query, `pdf` 0. A zero gradient gives
+ * `glints_material_sample_brdf_without_pdf`'s sample bit for bit. Allocation-free; may run
+ * concurrently with any other query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `wo`: borrowed, 3 doubles. `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in
+ * [0, 1). `out_sample`: borrowed, written on success.
+ */
+GlintsError glints_material_sample_brdf_without_pdf_turning(const struct GlintsMaterial *material,
+                                                            const struct GlintsFootprint *footprint,
+                                                            const double *half_vector_gradient,
+                                                            const double *wo,
+                                                            const double *u,
+                                                            struct GlintsBrdfSample *out_sample);
 
 /**
  * `out_samples[i]` = `glints_material_sample_brdf` for `queries[i]`, `i < count`. Every
@@ -1097,6 +1280,26 @@ GlintsError glints_material_pdf_brdf(const struct GlintsMaterial *material,
                                      const double *wi,
                                      const double *wo,
                                      double *out_pdf);
+
+/**
+ * The density with which `glints_material_sample_brdf_turning` draws `wi` for `wo` through
+ * `footprint` with the gradient `half_vector_gradient` (4 doubles, as
+ * `glints_material_eval_pndf_turning` takes them): `glints_material_pdf_brdf`'s formula
+ * with `D` the turning P-NDF (one P-NDF query). Pass the gradient the BRDF samples are
+ * drawn with (not the light sample's own) when weighting a light sample against BRDF
+ * sampling. A zero gradient gives `glints_material_pdf_brdf`'s value bit for bit.
+ * Allocation-free except for the reference method; may run concurrently with any other
+ * query on the same material.
+ *
+ * `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+ * `wi`, `wo`: borrowed, 3 doubles each. `out_pdf`: borrowed, written on success.
+ */
+GlintsError glints_material_pdf_brdf_turning(const struct GlintsMaterial *material,
+                                             const struct GlintsFootprint *footprint,
+                                             const double *half_vector_gradient,
+                                             const double *wi,
+                                             const double *wo,
+                                             double *out_pdf);
 
 /**
  * `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
@@ -1416,6 +1619,39 @@ GlintsError glints_scene_render(const struct GlintsScene *scene,
                                 float *rgb_out,
                                 GlintsProgressCallback progress,
                                 void *user);
+
+/**
+ * Fills `out_motion` with the defaults: `struct_size` set, every other field zero (no
+ * motion: its gradient is zero, the constant half vector).
+ *
+ * `out_motion`: borrowed, written.
+ */
+GlintsError glints_pixel_motion_default(struct GlintsPixelMotion *out_motion);
+
+/**
+ * The half vector's gradient across a pixel's footprint, for the `_turning` queries: how
+ * the disk coordinates `(s, t)` of the half vector of `wo` and `wi` change across the
+ * footprint as the pixel's rays move (`motion`): the view direction turns, and so does the
+ * direction to a light at `light_distance` as the shading point moves. Writes
+ * `[∂s/∂x, ∂t/∂x, ∂s/∂y, ∂t/∂y]` to `out_gradient`, per unit of the space
+ * `motion->footprint_dx` is given in (texels, or uv): pass it with a footprint in that
+ * space. The same computation as glints' own renderer makes per light. Zero where it is
+ * undefined: `wo + wi` vanishing, or a singular `footprint_dx`, `footprint_dy` (e.g. the
+ * defaults). Allocation-free; any thread.
+ *
+ * `wo`, `wi`: towards the viewer and towards the light, tangent frame, any nonzero length
+ * (glints normalises them). `light_distance`: from the shading point to the light, world
+ * units (as `motion->point_dx`), > 0; `INFINITY` for a directional light, an environment,
+ * or a direction with no light point (a BRDF sample's).
+ *
+ * `motion`: borrowed. `wo`, `wi`: borrowed, 3 doubles each. `out_gradient`: borrowed, 4
+ * doubles, written on success.
+ */
+GlintsError glints_half_vector_gradient(const struct GlintsPixelMotion *motion,
+                                        const double *wo,
+                                        const double *wi,
+                                        double light_distance,
+                                        double *out_gradient);
 
 #ifdef __cplusplus
 }  // extern "C"

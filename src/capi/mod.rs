@@ -19,6 +19,7 @@ mod handle;
 mod material;
 mod normal_map;
 mod scene;
+mod turning;
 
 // The header's limit macros (`GLINTS_MAX_*`, `GLINTS_MIN_*`) are `crate::limits`' constants:
 // cbindgen reads that file through this declaration and `cbindgen.toml` gives the C names;
@@ -32,6 +33,7 @@ pub use error::{GlintsError, GlintsErrorCallback};
 pub use material::*;
 pub use normal_map::*;
 pub use scene::*;
+pub use turning::*;
 
 /// The limits the header exposes, under their C names.
 pub use crate::limits::{

@@ -4,7 +4,7 @@
 use super::super::arguments::{unit, within};
 use super::super::error::{guard, Failure, GlintsError};
 use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
-use super::footprint::GlintsFootprint;
+use super::footprint::{batch_gradients, FootprintArgs, GlintsFootprint, Gradient};
 use super::glints_material::GlintsMaterial;
 use crate::bsdf::{LightSpread, NdfLookup};
 use crate::ndf::{Footprint, PndfQuery};
@@ -94,22 +94,73 @@ pub unsafe extern "C" fn glints_material_eval_pndf(
     out_value: *mut f64,
 ) -> GlintsError {
     guard("glints_material_eval_pndf", || {
-        check_out(out_value, "out_value")?;
-        // SAFETY: each pointer is null or valid for the call (contract above).
-        let (m, fp, h) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                borrow(half_vector.cast::<[f64; 3]>(), "half_vector")?,
+        // SAFETY: the pointers as the contract above states.
+        unsafe {
+            eval_pndf(
+                material,
+                footprint,
+                Gradient::Constant,
+                half_vector,
+                out_value,
             )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        let s = disk_point(h).map_err(within("half_vector"))?;
-        let d = m.pndf(fp, s);
-        // SAFETY: checked non-null above.
-        unsafe { write_out(out_value, d) };
-        Ok(())
+        }
     })
+}
+
+/// As `glints_material_eval_pndf`, with the half vector turning across the footprint:
+/// `D = ∫ G_p(x) G_r(n(x) − s₀ − H (x − c)) dx`, `s₀` the disk point of `half_vector` (the
+/// half vector at the footprint's centre `c`) and `H` = `half_vector_gradient`, 4 doubles
+/// `[∂s/∂x, ∂t/∂x, ∂s/∂y, ∂t/∂y]`: how the half vector's disk coordinates `(s, t)` change
+/// per texel (`GLINTS_SPACE_TEXELS`) or per unit of `(u, v)` (`GLINTS_SPACE_UV`) across the
+/// footprint; `glints_half_vector_gradient` computes it from a pixel's ray differentials.
+/// Every entry must be finite. A zero gradient gives `glints_material_eval_pndf`'s value
+/// bit for bit. The `yan16` and `wu25` methods ignore the gradient (as published).
+/// Allocation-free; may run concurrently with any other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `half_vector`: borrowed, 3 doubles. `out_value`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_pndf_turning(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
+    half_vector: *const f64,
+    out_value: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_pndf_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_pndf(material, footprint, gradient, half_vector, out_value) }
+    })
+}
+
+/// The body of `glints_material_eval_pndf` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint`, `out_value` for one
+/// value, `gradient` for 4 doubles, `half_vector` for 3.
+unsafe fn eval_pndf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    gradient: Gradient<*const f64>,
+    half_vector: *const f64,
+    out_value: *mut f64,
+) -> Result<(), Failure> {
+    check_out(out_value, "out_value")?;
+    // SAFETY: each pointer is null or valid for the call (the caller's contract).
+    let (m, fp, h) = unsafe {
+        (
+            borrow(material, "material")?,
+            FootprintArgs::borrow(footprint, gradient)?,
+            borrow(half_vector.cast::<[f64; 3]>(), "half_vector")?,
+        )
+    };
+    let fp = m.query_footprint(fp)?;
+    let s = disk_point(h).map_err(within("half_vector"))?;
+    let d = m.pndf(fp, s);
+    // SAFETY: checked non-null above.
+    unsafe { write_out(out_value, d) };
+    Ok(())
 }
 
 /// `out_values[i]` = `D` for `queries[i]`, `i < count`, as `glints_material_eval_pndf`.
@@ -127,25 +178,72 @@ pub unsafe extern "C" fn glints_material_eval_pndf_batch(
     out_values: *mut f64,
 ) -> GlintsError {
     guard("glints_material_eval_pndf_batch", || {
-        // SAFETY: each pointer is null or valid for the call and its length (contract).
-        let (m, queries, out) = unsafe {
-            (
-                borrow(material, "material")?,
-                slice(queries, count, "queries")?,
-                slice_mut(out_values, count, "out_values")?,
-            )
-        };
-        for (i, q) in queries.iter().enumerate() {
-            m.footprint(&q.footprint)
-                .map_err(|e| within(&format!("queries[{i}].footprint"))(e))?;
-            disk_point(&q.half_vector)
-                .map_err(|e| within(&format!("queries[{i}].half_vector"))(e))?;
-        }
-        for (q, o) in queries.iter().zip(out.iter_mut()) {
-            *o = m.pndf(m.footprint(&q.footprint)?, disk_point(&q.half_vector)?);
-        }
-        Ok(())
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_pndf_batch(material, queries, Gradient::Constant, count, out_values) }
     })
+}
+
+/// `out_values[i]` = `glints_material_eval_pndf_turning` for `queries[i]` with the gradient
+/// `half_vector_gradients[4i..4i+4]`, `i < count`: the half vector turns across each query's
+/// footprint (a zero gradient: `glints_material_eval_pndf_batch`'s value bit for bit). Every
+/// query is validated before any is evaluated; on failure the message names the first bad
+/// index and `out_values` is untouched. Allocation-free; runs on the calling thread and may
+/// run concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+/// borrowed, `4·count` doubles (both may be null when `count` is 0). `out_values`: borrowed,
+/// `count` doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_pndf_batch_turning(
+    material: *const GlintsMaterial,
+    queries: *const GlintsPndfQuery,
+    half_vector_gradients: *const f64,
+    count: usize,
+    out_values: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_pndf_batch_turning", || {
+        let gradients = Gradient::Turning(half_vector_gradients);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_pndf_batch(material, queries, gradients, count, out_values) }
+    })
+}
+
+/// The body of `glints_material_eval_pndf_batch` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call and its length: `queries` and `out_values`
+/// `count` elements, `gradients` `4·count` doubles.
+unsafe fn eval_pndf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsPndfQuery,
+    gradients: Gradient<*const f64>,
+    count: usize,
+    out_values: *mut f64,
+) -> Result<(), Failure> {
+    // SAFETY: each pointer is null or valid for the call and its length (contract).
+    let (m, queries, gradients, out) = unsafe {
+        (
+            borrow(material, "material")?,
+            slice(queries, count, "queries")?,
+            batch_gradients(gradients, count)?,
+            slice_mut(out_values, count, "out_values")?,
+        )
+    };
+    let checked = |i: usize, q: &GlintsPndfQuery| -> Result<_, Failure> {
+        Ok((
+            m.batch_footprint(FootprintArgs::of_batch(&q.footprint, gradients, i), i)?,
+            disk_point(&q.half_vector)
+                .map_err(|e| within(&format!("queries[{i}].half_vector"))(e))?,
+        ))
+    };
+    for (i, q) in queries.iter().enumerate() {
+        checked(i, q)?;
+    }
+    for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
+        let (fp, s) = checked(i, q)?;
+        *o = m.pndf(fp, s);
+    }
+    Ok(())
 }
 
 /// `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
@@ -166,30 +264,72 @@ pub unsafe extern "C" fn glints_material_eval_pndf_points(
     out_values: *mut f64,
 ) -> GlintsError {
     guard("glints_material_eval_pndf_points", || {
-        // SAFETY: each pointer is null or valid for the call and its length (contract); a
-        // DVec2 is two f64 (asserted at compile time), so `2·count` doubles are `count`
-        // DVec2s.
-        let (m, fp, points, out) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                slice(points.cast::<DVec2>(), count, "points")?,
-                slice_mut(out_values, count, "out_values")?,
-            )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        if let Some(i) = points.iter().position(|p| !p.is_finite()) {
-            return Err(Failure::invalid(format!(
-                "points[{}], points[{}] = {:?} is not finite",
-                2 * i,
-                2 * i + 1,
-                points[i]
-            )));
-        }
-        let c = m.conductor();
-        c.evaluator.eval_many(&fp, c.sigma_r, points, out);
-        Ok(())
+        let gradient = Gradient::Constant;
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_pndf_points(material, footprint, gradient, points, count, out_values) }
     })
+}
+
+/// As `glints_material_eval_pndf_points`, with the half vector turning across the
+/// footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+/// takes them): each point `(s, t)` is the half vector's disk point at the footprint's
+/// centre. A zero gradient gives `glints_material_eval_pndf_points`' values bit for bit.
+/// Allocation-free; may run concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `points`: borrowed, `2·count` doubles, 8-byte aligned (may be null when `count` is 0).
+/// `out_values`: borrowed, `count` doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_pndf_points_turning(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
+    points: *const f64,
+    count: usize,
+    out_values: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_pndf_points_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_pndf_points(material, footprint, gradient, points, count, out_values) }
+    })
+}
+
+/// The body of `glints_material_eval_pndf_points` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call and its length: `material`, `footprint` one
+/// value, `gradient` 4 doubles, `points` `2·count` doubles, `out_values` `count` doubles.
+unsafe fn eval_pndf_points(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    gradient: Gradient<*const f64>,
+    points: *const f64,
+    count: usize,
+    out_values: *mut f64,
+) -> Result<(), Failure> {
+    // SAFETY: each pointer is null or valid for the call and its length (contract); a
+    // DVec2 is two f64 (asserted at compile time), so `2·count` doubles are `count` DVec2s.
+    let (m, fp, points, out) = unsafe {
+        (
+            borrow(material, "material")?,
+            FootprintArgs::borrow(footprint, gradient)?,
+            slice(points.cast::<DVec2>(), count, "points")?,
+            slice_mut(out_values, count, "out_values")?,
+        )
+    };
+    let fp = m.query_footprint(fp)?;
+    if let Some(i) = points.iter().position(|p| !p.is_finite()) {
+        return Err(Failure::invalid(format!(
+            "points[{}], points[{}] = {:?} is not finite",
+            2 * i,
+            2 * i + 1,
+            points[i]
+        )));
+    }
+    let c = m.conductor();
+    c.evaluator.eval_many(&fp, c.sigma_r, points, out);
+    Ok(())
 }
 
 /// The BRDF `f(wo, wi)` of `material` seen through `footprint`, RGB per steradian, **not**
@@ -212,22 +352,64 @@ pub unsafe extern "C" fn glints_material_eval_brdf(
     out_rgb: *mut f64,
 ) -> GlintsError {
     guard("glints_material_eval_brdf", || {
-        // SAFETY: each pointer is null or valid for the call (contract above).
-        let (m, fp, wi, wo, out) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                borrow(wi.cast::<[f64; 3]>(), "wi")?,
-                borrow(wo.cast::<[f64; 3]>(), "wo")?,
-                slice_mut(out_rgb, 3, "out_rgb")?,
-            )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        let wi = unit(wi).map_err(within("wi"))?;
-        let wo = unit(wo).map_err(within("wo"))?;
-        out.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
-        Ok(())
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf(material, footprint, Gradient::Constant, wi, wo, out_rgb) }
     })
+}
+
+/// As `glints_material_eval_brdf`, with `D` the P-NDF of a half vector turning across the
+/// footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+/// takes them): the gradient of this `wi` and `wo` and of the light `wi` points at, from
+/// `glints_half_vector_gradient`. A zero gradient gives `glints_material_eval_brdf`'s value
+/// bit for bit. Allocation-free for the exact and smooth methods; may run concurrently with
+/// any other query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `wi`, `wo`: borrowed, 3 doubles each. `out_rgb`: borrowed, 3 doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_brdf_turning(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
+    wi: *const f64,
+    wo: *const f64,
+    out_rgb: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_brdf_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf(material, footprint, gradient, wi, wo, out_rgb) }
+    })
+}
+
+/// The body of `glints_material_eval_brdf` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint` one value,
+/// `gradient` 4 doubles, `wi`, `wo` and `out_rgb` 3 doubles.
+unsafe fn eval_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    gradient: Gradient<*const f64>,
+    wi: *const f64,
+    wo: *const f64,
+    out_rgb: *mut f64,
+) -> Result<(), Failure> {
+    // SAFETY: each pointer is null or valid for the call (contract above).
+    let (m, fp, wi, wo, out) = unsafe {
+        (
+            borrow(material, "material")?,
+            FootprintArgs::borrow(footprint, gradient)?,
+            borrow(wi.cast::<[f64; 3]>(), "wi")?,
+            borrow(wo.cast::<[f64; 3]>(), "wo")?,
+            slice_mut(out_rgb, 3, "out_rgb")?,
+        )
+    };
+    let fp = m.query_footprint(fp)?;
+    let wi = unit(wi).map_err(within("wi"))?;
+    let wo = unit(wo).map_err(within("wo"))?;
+    out.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
+    Ok(())
 }
 
 /// `out_rgb[3i..3i+3]` = `f` for `queries[i]`, `i < count`, as `glints_material_eval_brdf`.
@@ -246,35 +428,81 @@ pub unsafe extern "C" fn glints_material_eval_brdf_batch(
     out_rgb: *mut f64,
 ) -> GlintsError {
     guard("glints_material_eval_brdf_batch", || {
-        let len = count
-            .checked_mul(3)
-            .ok_or_else(|| Failure::invalid(format!("count = {count} is too large")))?;
-        // SAFETY: each pointer is null or valid for the call and its length (contract).
-        let (m, queries, out) = unsafe {
-            (
-                borrow(material, "material")?,
-                slice(queries, count, "queries")?,
-                slice_mut(out_rgb, len, "out_rgb")?,
-            )
-        };
-        let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
-            let at = |field: &str| format!("queries[{i}].{field}");
-            Ok((
-                m.footprint(&q.footprint)
-                    .map_err(|e| within(&at("footprint"))(e))?,
-                unit(&q.wi).map_err(|e| within(&at("wi"))(e))?,
-                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
-            ))
-        };
-        for (i, q) in queries.iter().enumerate() {
-            checked(i, q)?;
-        }
-        for (i, (q, o)) in queries.iter().zip(out.chunks_exact_mut(3)).enumerate() {
-            let (fp, wi, wo) = checked(i, q)?;
-            o.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
-        }
-        Ok(())
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf_batch(material, queries, Gradient::Constant, count, out_rgb) }
     })
+}
+
+/// `out_rgb[3i..3i+3]` = `glints_material_eval_brdf_turning` for `queries[i]` with the
+/// gradient `half_vector_gradients[4i..4i+4]`, `i < count` (a zero gradient:
+/// `glints_material_eval_brdf_batch`'s value bit for bit). Every query is validated before
+/// any is evaluated; on failure the message names the first bad index and `out_rgb` is
+/// untouched. Allocation-free for the exact and smooth methods; runs on the calling thread
+/// and may run concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+/// borrowed, `4·count` doubles (both may be null when `count` is 0). `out_rgb`: borrowed,
+/// `3·count` doubles, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_brdf_batch_turning(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    half_vector_gradients: *const f64,
+    count: usize,
+    out_rgb: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_brdf_batch_turning", || {
+        let gradients = Gradient::Turning(half_vector_gradients);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf_batch(material, queries, gradients, count, out_rgb) }
+    })
+}
+
+/// The body of `glints_material_eval_brdf_batch` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call and its length: `queries` `count` elements,
+/// `gradients` `4·count` doubles, `out_rgb` `3·count` doubles.
+unsafe fn eval_brdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    gradients: Gradient<*const f64>,
+    count: usize,
+    out_rgb: *mut f64,
+) -> Result<(), Failure> {
+    let len = count
+        .checked_mul(3)
+        .ok_or_else(|| Failure::invalid(format!("count = {count} is too large")))?;
+    // SAFETY: each pointer is null or valid for the call and its length (contract).
+    let (m, queries, gradients, out) = unsafe {
+        (
+            borrow(material, "material")?,
+            slice(queries, count, "queries")?,
+            batch_gradients(gradients, count)?,
+            slice_mut(out_rgb, len, "out_rgb")?,
+        )
+    };
+    let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
+        let fp = FootprintArgs::of_batch(&q.footprint, gradients, i);
+        Ok((m.batch_footprint(fp, i)?, directions(i, q)?))
+    };
+    for (i, q) in queries.iter().enumerate() {
+        checked(i, q)?;
+    }
+    for (i, (q, o)) in queries.iter().zip(out.chunks_exact_mut(3)).enumerate() {
+        let (fp, (wi, wo)) = checked(i, q)?;
+        o.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
+    }
+    Ok(())
+}
+
+/// Query `i`'s unit `wi` and `wo`; messages name `queries[i].wi` or `.wo`.
+pub(super) fn directions(i: usize, q: &GlintsBrdfQuery) -> Result<(DVec3, DVec3), Failure> {
+    let at = |field: &str| format!("queries[{i}].{field}");
+    Ok((
+        unit(&q.wi).map_err(|e| within(&at("wi"))(e))?,
+        unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+    ))
 }
 
 /// The directional albedo `∫ f(wo, wi) cos θi dωi` of `material` seen through `footprint`

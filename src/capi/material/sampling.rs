@@ -4,8 +4,8 @@
 use super::super::arguments::{member, unit, unit_vector, within};
 use super::super::error::{guard, num, Failure, GlintsError};
 use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
-use super::evaluation::GlintsBrdfQuery;
-use super::footprint::GlintsFootprint;
+use super::evaluation::{directions, GlintsBrdfQuery};
+use super::footprint::{FootprintArgs, GlintsFootprint, Gradient};
 use super::glints_material::GlintsMaterial;
 use crate::bsdf::{HostUniforms, Lobe, LobeSample, NdfLookup, BRDF_SAMPLE_DIMENSIONS};
 use crate::ndf::Footprint;
@@ -180,17 +180,41 @@ pub unsafe extern "C" fn glints_material_sample_brdf(
     out_sample: *mut GlintsBrdfSample,
 ) -> GlintsError {
     guard("glints_material_sample_brdf", || {
+        let gradient = Gradient::Constant;
         // SAFETY: the pointers as the contract above states.
-        unsafe {
-            sample_one(
-                material,
-                footprint,
-                wo,
-                u,
-                out_sample,
-                GlintsMaterial::sample,
-            )
-        }
+        unsafe { sample_one(material, footprint, gradient, wo, u, out_sample, SAMPLE) }
+    })
+}
+
+/// As `glints_material_sample_brdf`, with the half vector turning across the footprint by
+/// `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning` takes them):
+/// the specular lobe's half vector is drawn from that P-NDF exactly, the target at the
+/// footprint position `x` being `n(x) − H (x − c)`, so `out_sample->pdf` equals
+/// `glints_material_pdf_brdf_turning` with the same gradient, and the weight is
+/// `f·cos θi / pdf` with `f` from `glints_material_eval_brdf_turning` with it. The direction
+/// is not known before the draw, so the gradient is the host's choice for the sample: the
+/// gradient of the mirror direction `(−wo[0], −wo[1], wo[2])` with no light point
+/// (`light_distance` = +infinity) is a good one; pass the same gradient to
+/// `glints_material_pdf_brdf_turning` when weighting light samples against this strategy.
+/// A zero gradient gives `glints_material_sample_brdf`'s sample bit for bit. Lost samples,
+/// cost and concurrency as for `glints_material_sample_brdf`.
+///
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `wo`: borrowed, 3 doubles. `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in
+/// [0, 1). `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_turning(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { sample_one(material, footprint, gradient, wo, u, out_sample, SAMPLE) }
     })
 }
 
@@ -217,49 +241,69 @@ pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf(
     out_sample: *mut GlintsBrdfSample,
 ) -> GlintsError {
     guard("glints_material_sample_brdf_without_pdf", || {
+        let gradient = Gradient::Constant;
         // SAFETY: the pointers as the contract above states.
-        unsafe {
-            sample_one(
-                material,
-                footprint,
-                wo,
-                u,
-                out_sample,
-                GlintsMaterial::sample_without_pdf,
-            )
-        }
+        unsafe { sample_one(material, footprint, gradient, wo, u, out_sample, NO_PDF) }
     })
 }
 
-/// The checks and conversions both single-sample calls share, then `draw` and the write.
+/// As `glints_material_sample_brdf_without_pdf`, with the half vector turning across the
+/// footprint by `half_vector_gradient` (4 doubles, as `glints_material_eval_pndf_turning`
+/// takes them): the same `wi` and lobe as `glints_material_sample_brdf_turning` draws from
+/// the same `u` and gradient, no P-NDF query, `pdf` 0. A zero gradient gives
+/// `glints_material_sample_brdf_without_pdf`'s sample bit for bit. Allocation-free; may run
+/// concurrently with any other query on the same material.
 ///
-/// # Safety
-/// Each pointer is null or valid for the call: `material`, `footprint` and `out_sample` for
-/// one value, `wo` for 3 doubles, `u` for `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles.
-unsafe fn sample_one(
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `wo`: borrowed, 3 doubles. `u`: borrowed, `GLINTS_BRDF_SAMPLE_DIMENSIONS` doubles in
+/// [0, 1). `out_sample`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf_turning(
     material: *const GlintsMaterial,
     footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
     wo: *const f64,
     u: *const f64,
     out_sample: *mut GlintsBrdfSample,
-    draw: impl FnOnce(
-        &GlintsMaterial,
-        Footprint,
-        DVec3,
-        [f64; BRDF_SAMPLE_DIMENSIONS],
-    ) -> GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_without_pdf_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { sample_one(material, footprint, gradient, wo, u, out_sample, NO_PDF) }
+    })
+}
+
+/// How a single-sample call draws: with the pdf (one P-NDF query) or without.
+type Draw =
+    fn(&GlintsMaterial, Footprint, DVec3, [f64; BRDF_SAMPLE_DIMENSIONS]) -> GlintsBrdfSample;
+const SAMPLE: Draw = GlintsMaterial::sample;
+const NO_PDF: Draw = GlintsMaterial::sample_without_pdf;
+
+/// The checks and conversions every single-sample call shares, then `draw` and the write.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint` and `out_sample` for
+/// one value, `gradient` for 4 doubles, `wo` for 3, `u` for `GLINTS_BRDF_SAMPLE_DIMENSIONS`.
+unsafe fn sample_one(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    gradient: Gradient<*const f64>,
+    wo: *const f64,
+    u: *const f64,
+    out_sample: *mut GlintsBrdfSample,
+    draw: Draw,
 ) -> Result<(), Failure> {
     check_out(out_sample, "out_sample")?;
     // SAFETY: each pointer is null or valid for the call (the caller's contract).
     let (m, fp, wo, u) = unsafe {
         (
             borrow(material, "material")?,
-            borrow(footprint, "footprint")?,
+            FootprintArgs::borrow(footprint, gradient)?,
             borrow(wo.cast::<[f64; 3]>(), "wo")?,
             borrow(u.cast::<[f64; BRDF_SAMPLE_DIMENSIONS]>(), "u")?,
         )
     };
-    let fp = m.footprint(fp).map_err(within("footprint"))?;
+    let fp = m.query_footprint(fp)?;
     let wo = unit(wo).map_err(within("wo"))?;
     let u = uniforms(u).map_err(member("u"))?;
     let sample = draw(m, fp, wo, u);
@@ -294,9 +338,9 @@ pub unsafe extern "C" fn glints_material_sample_brdf_batch(
         };
         let checked = |i: usize, q: &GlintsBrdfSampleQuery| -> Result<_, Failure> {
             let at = |field: &str| format!("queries[{i}].{field}");
+            let fp = FootprintArgs::of_batch(&q.footprint, Gradient::Constant, i);
             Ok((
-                m.footprint(&q.footprint)
-                    .map_err(|e| within(&at("footprint"))(e))?,
+                m.batch_footprint(fp, i)?,
                 unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
                 uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
             ))
@@ -331,24 +375,68 @@ pub unsafe extern "C" fn glints_material_pdf_brdf(
     out_pdf: *mut f64,
 ) -> GlintsError {
     guard("glints_material_pdf_brdf", || {
-        check_out(out_pdf, "out_pdf")?;
-        // SAFETY: each pointer is null or valid for the call (contract above).
-        let (m, fp, wi, wo) = unsafe {
-            (
-                borrow(material, "material")?,
-                borrow(footprint, "footprint")?,
-                borrow(wi.cast::<[f64; 3]>(), "wi")?,
-                borrow(wo.cast::<[f64; 3]>(), "wo")?,
-            )
-        };
-        let fp = m.footprint(fp).map_err(within("footprint"))?;
-        let wi = unit(wi).map_err(within("wi"))?;
-        let wo = unit(wo).map_err(within("wo"))?;
-        let pdf = m.sample_pdf(fp, wi, wo);
-        // SAFETY: checked non-null above.
-        unsafe { write_out(out_pdf, pdf) };
-        Ok(())
+        // SAFETY: the pointers as the contract above states.
+        unsafe { pdf_brdf(material, footprint, Gradient::Constant, wi, wo, out_pdf) }
     })
+}
+
+/// The density with which `glints_material_sample_brdf_turning` draws `wi` for `wo` through
+/// `footprint` with the gradient `half_vector_gradient` (4 doubles, as
+/// `glints_material_eval_pndf_turning` takes them): `glints_material_pdf_brdf`'s formula
+/// with `D` the turning P-NDF (one P-NDF query). Pass the gradient the BRDF samples are
+/// drawn with (not the light sample's own) when weighting a light sample against BRDF
+/// sampling. A zero gradient gives `glints_material_pdf_brdf`'s value bit for bit.
+/// Allocation-free except for the reference method; may run concurrently with any other
+/// query on the same material.
+///
+/// `material`: borrowed. `footprint`: borrowed. `half_vector_gradient`: borrowed, 4 doubles.
+/// `wi`, `wo`: borrowed, 3 doubles each. `out_pdf`: borrowed, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_pdf_brdf_turning(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    half_vector_gradient: *const f64,
+    wi: *const f64,
+    wo: *const f64,
+    out_pdf: *mut f64,
+) -> GlintsError {
+    guard("glints_material_pdf_brdf_turning", || {
+        let gradient = Gradient::Turning(half_vector_gradient);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { pdf_brdf(material, footprint, gradient, wi, wo, out_pdf) }
+    })
+}
+
+/// The body of `glints_material_pdf_brdf` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call: `material`, `footprint` and `out_pdf` one
+/// value, `gradient` 4 doubles, `wi` and `wo` 3 doubles.
+unsafe fn pdf_brdf(
+    material: *const GlintsMaterial,
+    footprint: *const GlintsFootprint,
+    gradient: Gradient<*const f64>,
+    wi: *const f64,
+    wo: *const f64,
+    out_pdf: *mut f64,
+) -> Result<(), Failure> {
+    check_out(out_pdf, "out_pdf")?;
+    // SAFETY: each pointer is null or valid for the call (contract above).
+    let (m, fp, wi, wo) = unsafe {
+        (
+            borrow(material, "material")?,
+            FootprintArgs::borrow(footprint, gradient)?,
+            borrow(wi.cast::<[f64; 3]>(), "wi")?,
+            borrow(wo.cast::<[f64; 3]>(), "wo")?,
+        )
+    };
+    let fp = m.query_footprint(fp)?;
+    let wi = unit(wi).map_err(within("wi"))?;
+    let wo = unit(wo).map_err(within("wo"))?;
+    let pdf = m.sample_pdf(fp, wi, wo);
+    // SAFETY: checked non-null above.
+    unsafe { write_out(out_pdf, pdf) };
+    Ok(())
 }
 
 /// `out_pdfs[i]` = `glints_material_pdf_brdf` for `queries[i]`, `i < count`. Every query is
@@ -375,19 +463,14 @@ pub unsafe extern "C" fn glints_material_pdf_brdf_batch(
             )
         };
         let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
-            let at = |field: &str| format!("queries[{i}].{field}");
-            Ok((
-                m.footprint(&q.footprint)
-                    .map_err(|e| within(&at("footprint"))(e))?,
-                unit(&q.wi).map_err(|e| within(&at("wi"))(e))?,
-                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
-            ))
+            let fp = FootprintArgs::of_batch(&q.footprint, Gradient::Constant, i);
+            Ok((m.batch_footprint(fp, i)?, directions(i, q)?))
         };
         for (i, q) in queries.iter().enumerate() {
             checked(i, q)?;
         }
         for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
-            let (fp, wi, wo) = checked(i, q)?;
+            let (fp, (wi, wo)) = checked(i, q)?;
             *o = m.sample_pdf(fp, wi, wo);
         }
         Ok(())
