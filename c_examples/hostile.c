@@ -437,6 +437,172 @@ static void sampling(GlintsMaterial *m) {
     TRUE(isfinite(pdfs[0]) && pdfs[0] >= 0.0);
 }
 
+/* The turning half vector: the gradient helper and the _turning queries. */
+static void turning(GlintsMaterial *m) {
+    GlintsFootprint fp = {{4.0, 4.0}, {1.0, 0.0, 1.0}, GLINTS_SPACE_TEXELS};
+    double wo[3] = {-0.1, 0.0, 1.0}, wi[3] = {0.1, 0.0, 1.0}, h[3] = {0.0, 0.0, 1.0};
+    double z3[3] = {0.0, 0.0, 0.0}, nan3[3] = {0.0, NAN, 1.0};
+
+    GlintsPixelMotion motion, bad;
+    EXPECT(glints_pixel_motion_default(NULL), NUL, "out_motion");
+    OK(glints_pixel_motion_default(&motion));
+    TRUE(motion.struct_size == sizeof motion && motion.point_dx[0] == 0.0);
+    double g[4] = {-1.0, -1.0, -1.0, -1.0};
+    /* No motion (the defaults): a zero gradient. */
+    OK(glints_half_vector_gradient(&motion, wo, wi, 2.0, g));
+    TRUE(g[0] == 0.0 && g[1] == 0.0 && g[2] == 0.0 && g[3] == 0.0);
+    motion.footprint_dx[0] = 2.0, motion.footprint_dy[1] = 2.0;
+    motion.point_dx[0] = 0.01, motion.point_dy[1] = 0.01;
+    motion.view_dx[0] = 0.004, motion.view_dy[1] = 0.004;
+    g[0] = -1.0;
+    EXPECT(glints_half_vector_gradient(NULL, wo, wi, 2.0, g), NUL, "motion");
+    EXPECT(glints_half_vector_gradient(&motion, NULL, wi, 2.0, g), NUL, "wo");
+    EXPECT(glints_half_vector_gradient(&motion, wo, NULL, 2.0, g), NUL, "wi");
+    EXPECT(glints_half_vector_gradient(&motion, wo, wi, 2.0, NULL), NUL, "out_gradient");
+    EXPECT(glints_half_vector_gradient(&motion, z3, wi, 2.0, g), BAD, "wo");
+    EXPECT(glints_half_vector_gradient(&motion, wo, nan3, 2.0, g), BAD, "wi");
+    EXPECT(glints_half_vector_gradient(&motion, wo, wi, 0.0, g), BAD, "light_distance");
+    EXPECT(glints_half_vector_gradient(&motion, wo, wi, -INFINITY, g), BAD, "light_distance");
+    EXPECT(glints_half_vector_gradient(&motion, wo, wi, NAN, g), BAD, "light_distance");
+    bad = motion, bad.struct_size = 4;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "struct_size");
+    bad = motion, bad.struct_size = 0;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "struct_size");
+    bad = motion, bad.struct_size = UINT32_MAX;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "struct_size");
+    bad = motion, bad.footprint_dy[0] = NAN;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "footprint_dy");
+    bad = motion, bad.point_dx[2] = INFINITY;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "point_dx");
+    bad = motion, bad.view_dy[1] = -INFINITY;
+    EXPECT(glints_half_vector_gradient(&bad, wo, wi, 2.0, g), BAD, "view_dy");
+    EXPECT(glints_half_vector_gradient((const GlintsPixelMotion *)((const char *)&motion + 1), wo,
+                                       wi, 2.0, g), BAD, "aligned");
+    TRUE(g[0] == -1.0); /* untouched on failure */
+    OK(glints_half_vector_gradient(&motion, wo, wi, INFINITY, g));
+    OK(glints_half_vector_gradient(&motion, wo, wi, 1e300, g));
+    OK(glints_half_vector_gradient(&motion, wo, wi, 2.0, g));
+    TRUE(isfinite(g[0]) && isfinite(g[3]) && (g[0] != 0.0 || g[3] != 0.0));
+    /* Huge and tiny motions answer finite gradients (or zero where undefined). */
+    bad = motion, bad.footprint_dx[0] = 1e-300, bad.footprint_dy[1] = 1e-300;
+    OK(glints_half_vector_gradient(&bad, wo, wi, 2.0, g));
+    TRUE(isfinite(g[0]) && isfinite(g[1]) && isfinite(g[2]) && isfinite(g[3]));
+    bad = motion, bad.point_dx[0] = 1e300, bad.view_dy[1] = -1e300;
+    OK(glints_half_vector_gradient(&bad, wo, wi, 1e-300, g));
+    TRUE(isfinite(g[0]) && isfinite(g[1]) && isfinite(g[2]) && isfinite(g[3]));
+    OK(glints_half_vector_gradient(&motion, wo, wi, 2.0, g));
+
+    double gz[4] = {0.0, 0.0, 0.0, 0.0}, gn[4] = {0.0, NAN, 0.0, 0.0};
+    double gh[4] = {1e300, -1e300, 1e300, DBL_MAX};
+    double v = -1.0, c = -2.0, rgb[3] = {-1.0, -1.0, -1.0};
+    /* The gradient's own checks; the other arguments are checked as by the constant calls,
+       and the footprint before its gradient. */
+    EXPECT(glints_material_eval_pndf_turning(m, &fp, NULL, h, &v), NUL, "half_vector_gradient");
+    EXPECT(glints_material_eval_pndf_turning(m, &fp, gn, h, &v), BAD, "half_vector_gradient");
+    const double *unaligned = (const double *)((const char *)g + 1);
+    EXPECT(glints_material_eval_pndf_turning(m, &fp, unaligned, h, &v), BAD, "aligned");
+    GlintsFootprint badfp = fp;
+    badfp.cov[1] = 2.0;
+    EXPECT(glints_material_eval_pndf_turning(m, &badfp, gn, h, &v), BAD, "footprint");
+    TRUE(v == -1.0);
+    EXPECT(glints_material_eval_pndf_turning(NULL, &fp, g, h, &v), NUL, "material");
+    EXPECT(glints_material_eval_pndf_turning(m, &fp, g, z3, &v), BAD, "half_vector");
+    EXPECT(glints_material_eval_pndf_turning(m, &fp, g, h, NULL), NUL, "out_value");
+    TRUE(v == -1.0);
+    /* A zero gradient is the constant half vector, bit for bit; huge ones stay finite. */
+    OK(glints_material_eval_pndf_turning(m, &fp, gz, h, &v));
+    OK(glints_material_eval_pndf(m, &fp, h, &c));
+    TRUE(v == c);
+    OK(glints_material_eval_pndf_turning(m, &fp, gh, h, &v));
+    TRUE(isfinite(v) && v >= 0.0);
+    OK(glints_material_eval_pndf_turning(m, &fp, g, h, &v));
+    TRUE(isfinite(v) && v >= 0.0);
+
+    double pts[4] = {0.0, 0.0, NAN, 0.5}, out[2] = {-1.0, -1.0};
+    OK(glints_material_eval_pndf_points_turning(m, &fp, g, NULL, 0, NULL));
+    EXPECT(glints_material_eval_pndf_points_turning(m, &fp, NULL, pts, 1, out), NUL,
+           "half_vector_gradient");
+    EXPECT(glints_material_eval_pndf_points_turning(m, &fp, gn, pts, 1, out), BAD,
+           "half_vector_gradient");
+    EXPECT(glints_material_eval_pndf_points_turning(m, &fp, g, pts, 2, out), BAD, "points");
+    EXPECT(glints_material_eval_pndf_points_turning(m, &fp, g, pts, SIZE_MAX / 2, out), BAD,
+           "overflow");
+    TRUE(out[0] == -1.0);
+    OK(glints_material_eval_pndf_points_turning(m, &fp, g, pts, 1, out));
+
+    GlintsPndfQuery q[2] = {{fp, {0.0, 0.0, 1.0}}, {fp, {0.1, 0.0, 1.0}}};
+    double gs[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    memcpy(gs + 4, gn, sizeof gn);
+    out[0] = out[1] = -1.0;
+    OK(glints_material_eval_pndf_batch_turning(m, NULL, NULL, 0, NULL));
+    EXPECT(glints_material_eval_pndf_batch_turning(NULL, q, gs, 1, out), NUL, "material");
+    EXPECT(glints_material_eval_pndf_batch_turning(m, NULL, gs, 1, out), NUL, "queries");
+    EXPECT(glints_material_eval_pndf_batch_turning(m, q, NULL, 1, out), NUL,
+           "half_vector_gradients");
+    EXPECT(glints_material_eval_pndf_batch_turning(m, q, gs, 1, NULL), NUL, "out_values");
+    EXPECT(glints_material_eval_pndf_batch_turning(m, q, gs, SIZE_MAX / 8, out), BAD, "overflow");
+    EXPECT(glints_material_eval_pndf_batch_turning(m, q, gs, 2, out), BAD,
+           "half_vector_gradients[1]");
+    TRUE(out[0] == -1.0); /* untouched when any query is bad */
+    OK(glints_material_eval_pndf_batch_turning(m, q, gs, 1, out));
+
+    EXPECT(glints_material_eval_brdf_turning(m, &fp, NULL, wi, wo, rgb), NUL,
+           "half_vector_gradient");
+    EXPECT(glints_material_eval_brdf_turning(m, &fp, gn, wi, wo, rgb), BAD,
+           "half_vector_gradient");
+    EXPECT(glints_material_eval_brdf_turning(m, &fp, g, nan3, wo, rgb), BAD, "wi");
+    EXPECT(glints_material_eval_brdf_turning(m, &fp, g, wi, z3, rgb), BAD, "wo");
+    EXPECT(glints_material_eval_brdf_turning(m, &fp, g, wi, wo, NULL), NUL, "out_rgb");
+    TRUE(rgb[0] == -1.0);
+    OK(glints_material_eval_brdf_turning(m, &fp, g, wi, wo, rgb));
+    TRUE(isfinite(rgb[0]) && rgb[0] >= 0.0);
+
+    GlintsBrdfQuery bq[2] = {{fp, {0.1, 0.0, 1.0}, {-0.1, 0.0, 1.0}},
+                             {fp, {0.1, 0.0, 1.0}, {-0.1, 0.0, 1.0}}};
+    double brgb[6] = {-1.0, -1.0, -1.0, -1.0, -1.0, -1.0};
+    OK(glints_material_eval_brdf_batch_turning(m, NULL, NULL, 0, NULL));
+    EXPECT(glints_material_eval_brdf_batch_turning(m, bq, NULL, 2, brgb), NUL,
+           "half_vector_gradients");
+    EXPECT(glints_material_eval_brdf_batch_turning(m, bq, gs, 2, brgb), BAD,
+           "half_vector_gradients[1]");
+    EXPECT(glints_material_eval_brdf_batch_turning(m, bq, gs, SIZE_MAX / 4, brgb), BAD, "");
+    TRUE(brgb[0] == -1.0);
+    OK(glints_material_eval_brdf_batch_turning(m, bq, gs, 1, brgb));
+
+    double u[GLINTS_BRDF_SAMPLE_DIMENSIONS] = {0.5, 0.5, 0.5, 0.5, 0.5};
+    GlintsBrdfSample smp, nopdf;
+    memset(&smp, 0, sizeof smp);
+    smp.valid = 7;
+    nopdf = smp;
+    EXPECT(glints_material_sample_brdf_turning(m, &fp, NULL, wo, u, &smp), NUL,
+           "half_vector_gradient");
+    EXPECT(glints_material_sample_brdf_turning(m, &fp, gn, wo, u, &smp), BAD,
+           "half_vector_gradient");
+    EXPECT(glints_material_sample_brdf_turning(m, &fp, g, wo, u, NULL), NUL, "out_sample");
+    EXPECT(glints_material_sample_brdf_without_pdf_turning(m, &fp, NULL, wo, u, &nopdf), NUL,
+           "half_vector_gradient");
+    EXPECT(glints_material_sample_brdf_without_pdf_turning(m, &fp, gn, wo, u, &nopdf), BAD,
+           "half_vector_gradient");
+    EXPECT(glints_material_sample_brdf_without_pdf_turning(m, &fp, g, nan3, u, &nopdf), BAD,
+           "wo");
+    TRUE(smp.valid == 7 && nopdf.valid == 7); /* untouched on failure */
+    OK(glints_material_sample_brdf_turning(m, &fp, g, wo, u, &smp));
+    OK(glints_material_sample_brdf_without_pdf_turning(m, &fp, g, wo, u, &nopdf));
+    TRUE(smp.valid <= 1 && nopdf.valid == smp.valid && nopdf.pdf == 0.0);
+    double p = -1.0;
+    EXPECT(glints_material_pdf_brdf_turning(m, &fp, NULL, wi, wo, &p), NUL,
+           "half_vector_gradient");
+    EXPECT(glints_material_pdf_brdf_turning(m, &fp, gn, wi, wo, &p), BAD, "half_vector_gradient");
+    EXPECT(glints_material_pdf_brdf_turning(m, &fp, g, wi, wo, NULL), NUL, "out_pdf");
+    TRUE(p == -1.0);
+    if (smp.valid) {
+        OK(glints_material_pdf_brdf_turning(m, &fp, g, smp.wi, wo, &p));
+        TRUE(p > 0.0 && p == smp.pdf);
+    }
+    OK(glints_material_pdf_brdf_turning(m, &fp, gh, wi, wo, &p));
+    TRUE(isfinite(p) && p >= 0.0);
+}
+
 /* A unit quad at y = 0 with UVs, material `mat`. */
 static GlintsError add_quad(GlintsScene *s, uint32_t mat) {
     const float pos[12] = {-1, 0, -1, 1, 0, -1, 1, 0, 1, -1, 0, 1};
@@ -628,6 +794,7 @@ int main(void) {
     glints_material_retain(m);
     queries(m);
     sampling(m);
+    turning(m);
     glints_material_release(m);
     scenes(m);
     glints_material_release(m);

@@ -7,20 +7,28 @@
  * Per pixel, N jittered samples (Gaussian, sigma 0.5/sqrt 2 pixels, the pixel filter
  * shared between jitter and footprint as glints' own renderer does). At the hit, one
  * environment sample (uniform over the sphere) and one BRDF sample
- * (glints_material_sample_brdf with the host's uniforms) combined by MIS with the power
- * heuristic, glints_material_eval_brdf and glints_material_pdf_brdf weighting the light
- * sample: three P-NDF queries per sample. Rays leaving the plane upwards escape (nothing
- * else is in the scene), so this is the complete path tracer for it: every path has two
- * segments.
+ * (glints_material_sample_brdf_turning with the host's uniforms) combined by MIS with the
+ * power heuristic: glints_material_eval_brdf_turning gives f for both (each direction with
+ * its own half-vector gradient) and glints_material_pdf_brdf_turning the BRDF density of
+ * the light sample: four P-NDF queries per sample. Rays leaving the plane upwards escape
+ * (nothing else is in the scene), so this is the complete path tracer for it: every path
+ * has two segments.
  *
  * --no-mis: the other mode, for a host without MIS: the BRDF sample alone
- * (glints_material_sample_brdf_without_pdf, no P-NDF query at all) reaches the
+ * (glints_material_sample_brdf_without_pdf_turning, no P-NDF query at all) reaches the
  * environment, weight 1. A constant environment is the widest light there is, so this is
  * the estimator glints' own renderer picks for it (docs/sampling.md).
  *
  * Footprint: the host intersects the ray differentials through pixels (x + 1, y) and
  * (x, y + 1) with the plane, takes the UV change per pixel J = d(u, v)/d(pixel) and passes
  * the Gaussian N(uv, sigma_f^2 J J^T), sigma_f = 0.5/sqrt 2 pixel, in UV space.
+ *
+ * The half vector turns across the footprint: the same differentials (the UV change, the
+ * hit point's motion and the view direction's change per pixel, in the tangent frame) fill
+ * a GlintsPixelMotion, and glints_half_vector_gradient gives the gradient for each pair of
+ * directions (the environment has no light point: light_distance = INFINITY). BRDF samples
+ * are drawn with the gradient of the mirror direction, and the light sample's MIS weight
+ * uses the density of that same draw.
  *
  * --wrong-pdf: the light samples' MIS weight ignores the BRDF's density (as if its pdf were
  * 0), so the two strategies' weights no longer sum to one: a biased image the Rust test
@@ -112,29 +120,53 @@ static void to_local(const double v[3], double l[3]) {
     l[2] = v[1];
 }
 
-/* One path's radiance through film point (x, y); *lost counts lost BRDF samples. */
+/* The half vector's gradient across the footprint for the unit directions wo, wi (tangent
+ * frame) under a light with no point (the environment, a BRDF sample's direction). */
+static void gradient(const GlintsPixelMotion *motion, const double wo[3], const double wi[3],
+                     double g[4]) {
+    CHECK(glints_half_vector_gradient(motion, wo, wi, INFINITY, g));
+}
+
+/* One path's radiance through film point (x, y); *lost counts lost BRDF samples, and at a
+ * hit turning[0] adds the sampling gradient's largest entry and turning[1] counts it. */
 static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double y,
                   double sigma_f, int wrong_pdf, int no_mis, uint64_t *rng, double out[3],
-                  long *lost) {
+                  long *lost, double turning[2]) {
     double d[3], p[3];
     camera_dir(cam, x, y, d);
     if (!plane_point(d, p) || fabs(p[0]) > PLANE_HALF || fabs(p[2]) > PLANE_HALF) {
         memcpy(out, ENV_RADIANCE, sizeof ENV_RADIANCE); /* the environment, seen directly */
         return;
     }
-    /* Footprint from ray differentials, in UV space. */
+    double neg_d[3] = {-d[0], -d[1], -d[2]}, wo[3];
+    to_local(neg_d, wo);
+    /* Footprint from ray differentials, in UV space, and how the pixel's rays move: per
+     * pixel step, the UV change, the hit point's motion and the unit view direction's change
+     * (tangent frame). A neighbour ray missing the plane leaves that step zero (no extent,
+     * no turning). */
     double uv[2], duv[2][2];
+    GlintsPixelMotion motion;
+    CHECK(glints_pixel_motion_default(&motion));
+    double *point_d[2] = {motion.point_dx, motion.point_dy};
+    double *view_d[2] = {motion.view_dx, motion.view_dy};
     plane_uv(p, uv);
     for (int k = 0; k < 2; ++k) {
         double dk[3], pk[3], uvk[2];
         camera_dir(cam, x + (k == 0), y + (k == 1), dk);
-        duv[k][0] = duv[k][1] = 0.0; /* a neighbour ray missing the plane: no extent */
+        duv[k][0] = duv[k][1] = 0.0;
         if (plane_point(dk, pk)) {
             plane_uv(pk, uvk);
             duv[k][0] = uvk[0] - uv[0];
             duv[k][1] = uvk[1] - uv[1];
+            double dp[3] = {pk[0] - p[0], pk[1] - p[1], pk[2] - p[2]};
+            double neg_dk[3] = {-dk[0], -dk[1], -dk[2]}, wok[3];
+            to_local(dp, point_d[k]);
+            to_local(neg_dk, wok);
+            for (int i = 0; i < 3; ++i) view_d[k][i] = wok[i] - wo[i];
         }
     }
+    memcpy(motion.footprint_dx, duv[0], sizeof duv[0]);
+    memcpy(motion.footprint_dy, duv[1], sizeof duv[1]);
     /* Plus a tiny isotropic floor (1e-12 uv^2, a few hundredths of a texel wide) so the
      * covariance stays positive definite. */
     double s2 = sigma_f * sigma_f;
@@ -144,8 +176,14 @@ static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double
          s2 * (duv[0][0] * duv[0][1] + duv[1][0] * duv[1][1]),
          s2 * (duv[0][1] * duv[0][1] + duv[1][1] * duv[1][1]) + 1e-12},
         GLINTS_SPACE_UV};
-    double neg_d[3] = {-d[0], -d[1], -d[2]}, wo[3];
-    to_local(neg_d, wo);
+    /* BRDF samples are drawn with the gradient of the mirror direction (the sampled one is
+     * not known before the draw); their density is that draw's. */
+    double mirror[3] = {-wo[0], -wo[1], wo[2]}, g_sample[4];
+    gradient(&motion, wo, mirror, g_sample);
+    double largest = 0.0;
+    for (int i = 0; i < 4; ++i) largest = fmax(largest, fabs(g_sample[i]));
+    turning[0] += largest;
+    turning[1] += 1.0;
     const double pdf_light = 1.0 / (4.0 * PI); /* uniform sphere */
     out[0] = out[1] = out[2] = 0.0;
     double u[GLINTS_BRDF_SAMPLE_DIMENSIONS];
@@ -154,7 +192,7 @@ static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double
     if (no_mis) {
         /* The BRDF sample alone, without its pdf: the lobe's weight times the light. */
         for (int k = 0; k < GLINTS_BRDF_SAMPLE_DIMENSIONS; ++k) u[k] = uniform(rng);
-        CHECK(glints_material_sample_brdf_without_pdf(mat, &fp, wo, u, &s));
+        CHECK(glints_material_sample_brdf_without_pdf_turning(mat, &fp, g_sample, wo, u, &s));
         if (!s.valid) {
             ++*lost;
             return;
@@ -163,30 +201,36 @@ static void trace(const GlintsMaterial *mat, const Camera *cam, double x, double
         return;
     }
 
-    /* Light sample: a uniform direction on the sphere, MIS-weighted against the BRDF. */
+    /* Light sample: a uniform direction on the sphere, MIS-weighted against the BRDF; f
+     * with the light direction's own gradient, the BRDF density with the sampling one. */
     double z = 1.0 - 2.0 * uniform(rng), phi = 2.0 * PI * uniform(rng);
     double r = sqrt(fmax(0.0, 1.0 - z * z));
     double w_world[3] = {r * cos(phi), z, r * sin(phi)}, wi[3];
     to_local(w_world, wi);
     if (wi[2] > 0.0) {
-        double f[3], pdf_brdf;
-        CHECK(glints_material_eval_brdf(mat, &fp, wi, wo, f));
-        CHECK(glints_material_pdf_brdf(mat, &fp, wi, wo, &pdf_brdf));
+        double f[3], pdf_brdf, g_light[4];
+        gradient(&motion, wo, wi, g_light);
+        CHECK(glints_material_eval_brdf_turning(mat, &fp, g_light, wi, wo, f));
+        CHECK(glints_material_pdf_brdf_turning(mat, &fp, g_sample, wi, wo, &pdf_brdf));
         if (wrong_pdf) pdf_brdf = 0.0;
         double mis = pdf_light * pdf_light / (pdf_light * pdf_light + pdf_brdf * pdf_brdf);
         for (int c = 0; c < 3; ++c)
             out[c] += ENV_RADIANCE[c] * f[c] * wi[2] / pdf_light * mis;
     }
 
-    /* BRDF sample with the host's uniforms; the direction leaves upwards and escapes. */
+    /* BRDF sample with the host's uniforms; the direction leaves upwards and escapes. Its f
+     * with its own gradient, as the light sample's, over the density it was drawn with. */
     for (int k = 0; k < GLINTS_BRDF_SAMPLE_DIMENSIONS; ++k) u[k] = uniform(rng);
-    CHECK(glints_material_sample_brdf(mat, &fp, wo, u, &s));
+    CHECK(glints_material_sample_brdf_turning(mat, &fp, g_sample, wo, u, &s));
     if (!s.valid) {
         ++*lost; /* contributes nothing */
         return;
     }
+    double f[3], g_own[4];
+    gradient(&motion, wo, s.wi, g_own);
+    CHECK(glints_material_eval_brdf_turning(mat, &fp, g_own, s.wi, wo, f));
     double mis = s.pdf * s.pdf / (s.pdf * s.pdf + pdf_light * pdf_light);
-    for (int c = 0; c < 3; ++c) out[c] += ENV_RADIANCE[c] * s.weight[c] * mis;
+    for (int c = 0; c < 3; ++c) out[c] += ENV_RADIANCE[c] * f[c] * s.wi[2] / s.pdf * mis;
 }
 
 /* Writes a little-endian PFM (bottom row first) of W x H RGB floats given top row first. */
@@ -247,6 +291,7 @@ int main(int argc, char **argv) {
     }
     double total[3] = {0.0, 0.0, 0.0};
     long lost = 0;
+    double turning[2] = {0.0, 0.0};
     for (int y = 0; y < H; ++y) {
         for (int x = 0; x < W; ++x) {
             uint64_t rng = 0x6c696e7473ull * (uint64_t)(y * W + x + 1);
@@ -258,7 +303,7 @@ int main(int argc, char **argv) {
                 double jx = rr * cos(2.0 * PI * u2), jy = rr * sin(2.0 * PI * u2);
                 double l[3];
                 trace(mat, &cam, x + 0.5 + jitter * jx, y + 0.5 + jitter * jy, sigma_f,
-                      wrong_pdf, no_mis, &rng, l, &lost);
+                      wrong_pdf, no_mis, &rng, l, &lost, turning);
                 for (int c = 0; c < 3; ++c) {
                     sum[c] += l[c];
                     sum2[c] += l[c] * l[c];
@@ -293,6 +338,7 @@ int main(int argc, char **argv) {
     printf("mean %.9g %.9g %.9g\n", total[0] / (W * H), total[1] / (W * H), total[2] / (W * H));
     printf("lost %.6g\n", (double)lost / ((double)W * H * spp));
     printf("albedo %.9g %.9g %.9g\n", albedo[0], albedo[1], albedo[2]);
+    printf("gradient %.9g\n", turning[1] > 0.0 ? turning[0] / turning[1] : 0.0);
     free(mean);
     free(var);
     glints_material_release(mat);

@@ -740,9 +740,11 @@ fn block_z(width: usize, a: (&[f32], &[f32]), b: (&[f32], &[f32])) -> (f64, [f64
 #[test]
 fn path_tracer_host_matches_the_rust_path_integrator_within_noise() {
     // A C host using glints only as a BRDF (its own tracer, environment light, RNG, MIS and
-    // footprints; glints_material_sample_brdf, _eval_brdf, _pdf_brdf, _albedo; and in its
-    // --no-mis mode glints_material_sample_brdf_without_pdf alone) against glints' path
-    // integrator on the same scene. 48 block-channel z-scores (4×4 blocks of a
+    // footprints, the half vector turning across them by glints_half_vector_gradient of its
+    // ray differentials; glints_material_sample_brdf_turning, _eval_brdf_turning,
+    // _pdf_brdf_turning, _albedo; and in its --no-mis mode
+    // glints_material_sample_brdf_without_pdf_turning alone) against glints' path
+    // integrator on the same scene (whose camera pixels turn the half vector too). 48 block-channel z-scores (4×4 blocks of a
     // 32×24 image, 16 spp) and 3 image-mean ones: |z| < 5 each (Gaussian, family-wise
     // false alarm below 3e-5). Negative control: the host's --wrong-pdf (MIS weights that do
     // not sum to one) is rejected by the same test.
@@ -777,6 +779,10 @@ fn path_tracer_host_matches_the_rust_path_integrator_within_noise() {
     );
     let lost = number(&f, "lost");
     assert!((0.0..0.05).contains(&lost), "lost fraction {lost}");
+    // The host's gradients are there: the view turns by about 0.03 rad a pixel, over about
+    // 0.01 uv a pixel (disk units per uv unit).
+    let gradient = number(&f, "gradient");
+    assert!((0.1..100.0).contains(&gradient), "mean gradient {gradient}");
 
     // The mode for hosts without MIS: BRDF samples alone, without their pdf (no P-NDF
     // query), match the same reference (the constant environment is the widest light).
