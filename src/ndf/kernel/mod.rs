@@ -1,7 +1,8 @@
-//! The P-NDF kernel every triangle method shares (docs/design.md §3, §4): the closed-form
-//! integral of one triangle ([`triangle`]), the footprint's truncation region ([`region`]),
-//! footprints over a wrap map's periods and the work caps ([`periodisation`]), and the walk
-//! over the interpolant's triangles that a query reaches ([`traversal`]).
+//! The P-NDF kernel every triangle method shares (docs/design.md §2.6, §3, §4): the
+//! closed-form integral of one triangle ([`triangle`]), the footprint's truncation region
+//! ([`region`]), footprints over a wrap map's periods and the work caps ([`periodisation`]),
+//! the walk over the interpolant's triangles that a query reaches ([`traversal`]), and how
+//! the half vector turning across the footprint enters all of them ([`target`]).
 //!
 //! The methods in [`crate::ndf::methods`] assemble these; each holds only its own logic.
 
