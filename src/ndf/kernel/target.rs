@@ -105,7 +105,13 @@ impl TargetModel {
                 (g, outer(ha, ha) * v)
             }
         };
-        let (t, t_inv) = isotropic_map(spread, sr * sr);
+        // Without roughness there is nothing to widen: the averaged part is dropped (the
+        // map needs `σr > 0`).
+        let (t, t_inv) = if sr > 0.0 {
+            isotropic_map(spread, sr * sr)
+        } else {
+            (DMat2::IDENTITY, DMat2::IDENTITY)
+        };
         let row = |m: DMat2, k: usize, w: DVec2| {
             let mut r = 0.0;
             for j in 0..2 {

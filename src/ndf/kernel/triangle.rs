@@ -229,3 +229,24 @@ impl TriangleMass for OwensT {
         bvn_triangle_probability_fast(p0, p1, p2)
     }
 }
+
+/// The triangle's share of the manifold density, the P-NDF's limit as `σr → 0`:
+/// `exp(−½ (u − c)ᵀ P (u − c)) / |det J_T|` at the point `u` of triangle `(y, n)` whose normal
+/// is `m` (`P` the footprint's precision; times the footprint's normalisation it is the
+/// density), or 0 when `m` is outside the triangle's normal image or the triangle is flat (a
+/// flat triangle's normals are an atom, with no density away from it).
+pub(crate) fn manifold_density(y: [DVec2; 3], n: [DVec2; 3], m: DVec2, c: DVec2, p: DMat2) -> f64 {
+    let mn = DMat2::from_cols(n[1] - n[0], n[2] - n[0]);
+    let det_n = mn.determinant();
+    if det_n.abs() < 1e-18 {
+        return 0.0;
+    }
+    let l = mn.inverse() * (m - n[0]);
+    if l.x < 0.0 || l.y < 0.0 || l.x + l.y > 1.0 {
+        return 0.0;
+    }
+    let my = DMat2::from_cols(y[1] - y[0], y[2] - y[0]);
+    let u = y[0] + my * l - c;
+    // |det J_T| = |det M_n| / |det M_y|.
+    (-0.5 * u.dot(p * u)).exp() * my.determinant().abs() / det_n.abs()
+}

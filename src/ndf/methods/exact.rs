@@ -16,7 +16,9 @@ use crate::ndf::kernel::target::{periodisation_of, TargetModel};
 use crate::ndf::kernel::traversal::{
     boxes_meet, normal_box, triangle_meets_box, Copies, TriangleWalk,
 };
-use crate::ndf::kernel::triangle::{Gaussian2, OwensT, TriangleLobe, TriangleMass, TrianglePrep};
+use crate::ndf::kernel::triangle::{
+    manifold_density, Gaussian2, OwensT, TriangleLobe, TriangleMass, TrianglePrep,
+};
 use crate::ndf::kernel::PndfConfig;
 use crate::ndf::map::index::NormalIndex;
 use crate::ndf::mesh::{CellVertices, MeshView, SubdivisionError};
@@ -290,7 +292,7 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
     ) {
         debug_assert!(points.len() <= GROUP_MAX && points.len() == out.len());
         out.fill(0.0);
-        if !(sr > 0.0 && sr.is_finite()) {
+        if !(sr >= 0.0 && sr.is_finite()) {
             return;
         }
         let sr2 = sr * sr;
@@ -369,6 +371,14 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                     && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
                     && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
             };
+            if sr == 0.0 {
+                // No roughness: the normal field's own (manifold) density.
+                let norm = 1.0 / (TAU * g.det.sqrt());
+                for i in (0..m).filter(|&i| reaches(i)) {
+                    out[i] += manifold_density(p, n, mapped[i], DVec2::ZERO, g.inv) * norm;
+                }
+                return;
+            }
             let size = (p[0].max(p[1]).max(p[2]) - p[0].min(p[1]).min(p[2])).max_element();
             if (hi - lo).max_element() <= lobe_width && size <= lobe_size {
                 let lobe = TriangleLobe::new(p, n, g, sr2);

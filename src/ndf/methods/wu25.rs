@@ -47,7 +47,7 @@ use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::ExactEvaluator;
 use crate::ndf::hierarchy::{Hierarchy, NodeAction, NodeRef};
 use crate::ndf::kernel::region::FootprintRegion;
-use crate::ndf::kernel::triangle::{triangle_integral, Gaussian2};
+use crate::ndf::kernel::triangle::{manifold_density, triangle_integral, Gaussian2};
 use crate::ndf::kernel::{OwensT, PndfConfig};
 use crate::ndf::map::fits::{build_fits, fits_memory_bytes, InvalidThreshold, NodeFit};
 use crate::ndf::mesh::{CellVertices, SubdivisionError};
@@ -204,7 +204,7 @@ impl Wu25Evaluator {
                         Some((m, m)),
                         true,
                         |y, n| {
-                            sum.set(sum.get() + triangle_density(y, n, m, c, p));
+                            sum.set(sum.get() + manifold_density(y, n, m, c, p));
                             let mut wk = work.get();
                             wk.triangles += 1;
                             work.set(wk);
@@ -263,24 +263,6 @@ fn cluster_density(
     }
     let u = mid + d - c;
     norm * (-0.5 * u.dot(p * u)).exp() / det.abs()
-}
-
-/// `exp(−½ (u − c)ᵀ P (u − c)) / |det J_T|` at the point `u` of triangle `(y, n)` whose normal
-/// is `m`, or 0 when `m` is outside the triangle's normal image or the triangle is flat.
-fn triangle_density(y: [DVec2; 3], n: [DVec2; 3], m: DVec2, c: DVec2, p: DMat2) -> f64 {
-    let mn = DMat2::from_cols(n[1] - n[0], n[2] - n[0]);
-    let det_n = mn.determinant();
-    if det_n.abs() < 1e-18 {
-        return 0.0;
-    }
-    let l = mn.inverse() * (m - n[0]);
-    if l.x < 0.0 || l.y < 0.0 || l.x + l.y > 1.0 {
-        return 0.0;
-    }
-    let my = DMat2::from_cols(y[1] - y[0], y[2] - y[0]);
-    let u = y[0] + my * l - c;
-    // |det J_T| = |det M_n| / |det M_y|.
-    (-0.5 * u.dot(p * u)).exp() * my.determinant().abs() / det_n.abs()
 }
 
 impl PndfEvaluator for Wu25Evaluator {
