@@ -19,9 +19,14 @@
  *   - The error state is per thread; a successful call does not clear it.
  *   - Desc structs start with struct_size, the sizeof the caller's header declares: fill
  *     them with their _default function (which sets it). A smaller struct_size than the
- *     library's struct is refused (nothing past it read); a larger one (a newer header, at
- *     most 4096) is accepted only if the bytes past the library's struct are zero.
- *     _default writes the library's sizeof: pass a struct at least that large.
+ *     library's struct is refused (nothing past it read), except an earlier version's size
+ *     a struct lists (GlintsMaterialDesc: GLINTS_MATERIAL_DESC_SIZE_V1), read with the
+ *     later fields at their defaults; a larger one (a newer header, at most 4096) is
+ *     accepted only if the bytes past the library's struct are zero. _default writes the
+ *     library's sizeof: pass a struct at least that large. glints_material_desc_default is
+ *     a macro for glints_material_desc_init(desc, sizeof(GlintsMaterialDesc)), which writes
+ *     struct_size bytes and no more (the function itself, for programs built against a
+ *     version-1 header, writes GLINTS_MATERIAL_DESC_SIZE_V1).
  *   - Callbacks must return normally (no C++ exception, no longjmp); the progress callback
  *     returns true to continue, false to cancel. Paths are NUL-terminated bytes (UTF-8
  *     recommended). Limits: the GLINTS_MAX_* macros.
@@ -69,6 +74,13 @@
  * Patch version.
  */
 #define GLINTS_VERSION_PATCH 0
+
+/**
+ * `struct_size` of a version-1 `GlintsMaterialDesc` (the fields up to
+ * `wu25_lod_threshold`), which `glints_material_new` still takes, the version-2 fields at
+ * their defaults.
+ */
+#define GLINTS_MATERIAL_DESC_SIZE_V1 184
 
 /**
  * Cut-offs `kappa_p`, `kappa_r` above this act as it (the Gaussian tail beyond 38.6
@@ -328,12 +340,90 @@ enum GlintsMethod
      * method; ignores `sigma_r`, drops the delta of flat regions).
      */
     GLINTS_METHOD_WU25 = 9,
+    /**
+     * Position × normal Gaussian lobes of the prefiltered pyramid at the level matching the
+     * footprint, within `tolerance` (footprints whose minor standard deviation is under 16
+     * texels: `exact` within `tolerance`). Accurate where the lobes are narrow against
+     * `sigma_r`. The pyramid is built on first touch, per region, and kept (up to 512 MiB
+     * for the process): queries allocate and lock while they build it. `auto` answers from
+     * it with `prefilter` on.
+     */
+    GLINTS_METHOD_PREFILTERED = 10,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
 typedef enum GlintsMethod GlintsMethod;
 #else
 typedef uint32_t GlintsMethod;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * How `glints_scene_render` takes a camera pixel's half vector across its footprint on a
+ * glint material (the scene file's `half_vector`). Values are stable across versions.
+ */
+enum GlintsHalfVector
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+    /**
+     * The half vector turns across the footprint as the pixel's rays move (its gradient
+     * from the camera's ray differentials, per light): the default.
+     */
+    GLINTS_HALF_VECTOR_TURNING = 0,
+    /**
+     * One half vector for the whole footprint (Yan et al. 2014's model).
+     */
+    GLINTS_HALF_VECTOR_CONSTANT = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsHalfVector GlintsHalfVector;
+#else
+typedef uint32_t GlintsHalfVector;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * A procedural surface `glints_normal_map_new_procedural` generates (the scene file's
+ * `procedural` `kind`). Values are stable across versions.
+ */
+enum GlintsSurfaceKind
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+    /**
+     * Isotropic smooth bumps: a sum of random cosine waves.
+     */
+    GLINTS_SURFACE_KIND_BUMPS = 0,
+    /**
+     * Brushed metal: many fine grooves along the y axis.
+     */
+    GLINTS_SURFACE_KIND_BRUSHED = 1,
+    /**
+     * Scratched metal: a flat base with random thin grooves in all directions.
+     */
+    GLINTS_SURFACE_KIND_SCRATCHES = 2,
+    /**
+     * Metallic flakes: Voronoi cells, each a flat mirror with its own random tilt.
+     */
+    GLINTS_SURFACE_KIND_FLAKES = 3,
+    /**
+     * A Gaussian random surface with wide slopes (sandblasted metal).
+     */
+    GLINTS_SURFACE_KIND_ROUGH = 4,
+    /**
+     * Hammered metal: smooth, shallow dents.
+     */
+    GLINTS_SURFACE_KIND_HAMMERED = 5,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum GlintsSurfaceKind GlintsSurfaceKind;
+#else
+typedef uint32_t GlintsSurfaceKind;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -509,12 +599,17 @@ typedef struct GlintsFresnel {
 /**
  * How to build a glint material. Fill with `glints_material_desc_default`, then change
  * fields.
+ *
+ * Version 2 appended `prefilter`, `half_vector` and `uv_transform`; version 1 (the fields
+ * up to `wu25_lod_threshold`, `GLINTS_MATERIAL_DESC_SIZE_V1` bytes) is still taken.
  */
 typedef struct GlintsMaterialDesc {
     /**
-     * `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; a smaller size is
-     * refused, a larger one (newer header) accepted only if its extra bytes are zero (see
-     * the conventions).
+     * `sizeof(GlintsMaterialDesc)` as the caller's header declares it, set by
+     * `glints_material_desc_default`. `GLINTS_MATERIAL_DESC_SIZE_V1` (a version-1 header's)
+     * is read with the later fields at their defaults; other smaller sizes are refused, a
+     * larger one (newer header) accepted only if its extra bytes are zero (see the
+     * conventions).
      */
     uint32_t struct_size;
     /**
@@ -584,6 +679,28 @@ typedef struct GlintsMaterialDesc {
      * deviations in texels) replaces its triangles; default 0.004.
      */
     double wu25_lod_threshold;
+    /**
+     * Auto (version 2): nonzero to also answer footprints of at least 16 texels (minor
+     * standard deviation) from the prefiltered pyramid where its check allows, as
+     * `GLINTS_METHOD_PREFILTERED` builds it (queries then allocate and lock while they build
+     * it); default 0. Ignored by the other methods.
+     */
+    uint32_t prefilter;
+    /**
+     * Version 2: a `GlintsHalfVector` value, how `glints_scene_render` takes a camera
+     * pixel's half vector on this material; default `GLINTS_HALF_VECTOR_TURNING`. The query
+     * calls do not read it: the constant calls hold the half vector constant, the
+     * `_turning` calls turn it by the gradient they are given.
+     */
+    uint32_t half_vector;
+    /**
+     * Version 2: rows `[a, b, c]`, `[d, e, f]` of the affine map of `(u, 1 − v)` applied
+     * before `tiling`: a UV footprint and scene rendering place the texel at
+     * `(W·s, H·t)`, `(s, t) = tiling ⊙ (A·(u, 1 − v) + (c, f))`, `A = [[a, b], [d, e]]`, and
+     * map the footprint with `A`. Every entry finite and within ±1e4, `A` invertible
+     * (`|det A| > 1e-9·max|aᵢⱼ|²`); default the identity `[[1, 0, 0], [0, 1, 0]]`.
+     */
+    double uv_transform[2][3];
 } GlintsMaterialDesc;
 
 /**
@@ -923,13 +1040,30 @@ void glints_set_error_callback(GlintsErrorCallback callback, void *user);
 uint64_t glints_set_index_memory_budget(uint64_t bytes);
 
 /**
- * Fills `out_desc` with the defaults: method auto, `sigma_r` = 0.01, subdivision 4,
- * `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
- * on, no base, tiling 1 × 1.
+ * Fills `out_desc`, a version-1 desc (`GLINTS_MATERIAL_DESC_SIZE_V1` bytes, `struct_size`
+ * set to that), with the defaults: method auto, `sigma_r` = 0.01, subdivision 4, `kappa_p`
+ * = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing on, no base,
+ * tiling 1 × 1. This header defines a macro of the same name that calls
+ * `glints_material_desc_init(out_desc, sizeof(GlintsMaterialDesc))` instead, so C code
+ * compiled against it fills the whole struct; the function itself serves programs built
+ * against a version-1 header, whose struct it never writes past.
  *
- * `out_desc`: borrowed, written.
+ * `out_desc`: borrowed, written (`GLINTS_MATERIAL_DESC_SIZE_V1` bytes).
  */
 GlintsError glints_material_desc_default(struct GlintsMaterialDesc *out_desc);
+
+/**
+ * Fills `out_desc`, a desc of `struct_size` bytes (pass `sizeof(GlintsMaterialDesc)`),
+ * with the defaults of `glints_material_desc_default` and, from version 2, no prefilter,
+ * the turning half vector and the identity UV transform; writes `struct_size` to its
+ * first field and nothing past `struct_size` bytes. Sizes taken: this library's
+ * `sizeof(GlintsMaterialDesc)`, `GLINTS_MATERIAL_DESC_SIZE_V1` (the version-1 fields
+ * only), or a newer header's larger size up to 4096 (the fields this library does not know
+ * are written as zero); others are `GLINTS_ERROR_INVALID_ARGUMENT` naming `struct_size`.
+ *
+ * `out_desc`: borrowed, written (`struct_size` bytes).
+ */
+GlintsError glints_material_desc_init(struct GlintsMaterialDesc *out_desc, uint32_t struct_size);
 
 /**
  * The P-NDF `D(h)` of `material` seen through `footprint`, for the tangent-space half
@@ -1346,6 +1480,20 @@ GlintsError glints_normal_map_new_from_buffer(const float *data,
                                               struct GlintsNormalMap **out_map);
 
 /**
+ * Creates a `size × size` normal map of the procedural surface `kind` (a
+ * `GlintsSurfaceKind` value) from `seed`, the map a scene file's
+ * `procedural = { kind, size, seed }` makes: the same texels for the same arguments, on any
+ * number of threads; wrap addressing (it tiles seamlessly). `size` in [1, 8192].
+ *
+ * `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns
+ * and frees with `glints_normal_map_release`; untouched on failure.
+ */
+GlintsError glints_normal_map_new_procedural(uint32_t kind,
+                                             uint32_t size,
+                                             uint64_t seed,
+                                             struct GlintsNormalMap **out_map);
+
+/**
  * Writes the map's size, invalid-texel count and addressing to `out_info`.
  *
  * `map`: borrowed. `out_info`: borrowed, written.
@@ -1658,3 +1806,12 @@ GlintsError glints_half_vector_gradient(const struct GlintsPixelMotion *motion,
 #endif  // __cplusplus
 
 #endif  /* GLINTS_H */
+
+#ifndef GLINTS_H_DESC_DEFAULTS
+#define GLINTS_H_DESC_DEFAULTS
+/* glints_material_desc_default(out_desc) fills the GlintsMaterialDesc this header declares:
+   its sizeof goes to glints_material_desc_init. The function of that name (for programs
+   built against a version-1 header) writes GLINTS_MATERIAL_DESC_SIZE_V1 bytes. */
+#define glints_material_desc_default(out_desc) \
+    glints_material_desc_init((out_desc), (uint32_t)sizeof(GlintsMaterialDesc))
+#endif  /* GLINTS_H_DESC_DEFAULTS */

@@ -11,7 +11,7 @@
 
 use crate::bsdf::UvTransform;
 use crate::text::{num, nums};
-use glam::DVec3;
+use glam::{DMat2, DVec2, DVec3};
 
 // ---- Positions and colours ----
 
@@ -143,9 +143,33 @@ pub const MAX_REFERENCE_SAMPLES: u64 = 100_000_000;
 /// Largest side of a generated (procedural) normal map, texels.
 pub const MAX_PROCEDURAL_SIZE: usize = 8192;
 
+/// Checks a generated map's side (`procedural` `size`, the C API's
+/// `glints_normal_map_new_procedural`) against [`MAX_PROCEDURAL_SIZE`].
+pub fn check_procedural_size(size: usize) -> Result<(), String> {
+    if size == 0 || size > MAX_PROCEDURAL_SIZE {
+        return Err(format!(
+            "procedural size must be in 1..={MAX_PROCEDURAL_SIZE}, got {size}"
+        ));
+    }
+    Ok(())
+}
+
 /// Sub-cells per texel side of the interpolated normal mesh (`subdivision`), at most this:
 /// the exact method's per-cell buffers are sized for it.
 pub use crate::ndf::mesh::MAX_SUBDIV;
+
+/// The UV transform of the rows `[a, b, c]`, `[d, e, f]` that a scene file's `uv_transform`
+/// and the C desc's give: `A = [[a, b], [d, e]]` acting on `(u, 1 − v)`, offset `(c, f)`;
+/// checked by [`check_uv_transform`].
+pub fn uv_transform_rows(rows: &[[f64; 3]; 2]) -> Result<UvTransform, String> {
+    let [[a, b, c], [d, e, f]] = *rows;
+    let transform = UvTransform {
+        linear: DMat2::from_cols(DVec2::new(a, d), DVec2::new(b, e)),
+        offset: DVec2::new(c, f),
+    };
+    check_uv_transform(&transform)?;
+    Ok(transform)
+}
 
 /// Checks a UV transform: every entry of `A` and `b` finite and within ±[`MAX_TILING`] (map
 /// repeats), and `A` invertible (`|det A| > 1e-9 · max|aᵢⱼ|²`: a singular map would squash

@@ -905,7 +905,10 @@ fn materials_use_the_method_they_name() {
     // Bad descriptions are refused with the field named.
     let bad: [(GlintsMaterialDesc, &str); 12] = [
         (GlintsMaterialDesc { method: 3, ..desc }, "method = 3"),
-        (GlintsMaterialDesc { method: 10, ..desc }, "8 yan16, 9 wu25"),
+        (
+            GlintsMaterialDesc { method: 11, ..desc },
+            "9 wu25, 10 prefiltered",
+        ),
         (
             GlintsMaterialDesc {
                 tolerance: 1.5,
@@ -1364,6 +1367,9 @@ fn material_bounds_are_documented_and_messages_short() {
         tolerance: 0.0,
         lod_threshold: 0.0,
         wu25_lod_threshold: 0.0,
+        prefilter: 0,
+        half_vector: 0,
+        uv_transform: [[0.0; 3]; 2],
     };
     // SAFETY: valid out-pointer.
     assert_eq!(

@@ -150,6 +150,50 @@ pub(crate) unsafe fn read_desc<T: Copy>(
     argument: &str,
     fill: &str,
 ) -> Result<T, Failure> {
+    // SAFETY: the caller's contract.
+    let size = unsafe { desc_size(ptr, argument) }?;
+    // SAFETY: as above; no earlier versions.
+    unsafe { read_sized_desc(ptr, size, argument, fill, &[]) }
+}
+
+/// [`read_desc`] for a desc struct that has grown: a `struct_size` equal to one of
+/// `earlier` (the sizes of its earlier versions, each a field boundary below
+/// `size_of::<T>()`) is also accepted, its `struct_size` bytes read over `T::default()` so
+/// the fields added since take their defaults; nothing past `struct_size` is read.
+///
+/// # Safety
+/// As for [`read_desc`]; `T` is plain data (every byte pattern of its fields is a value).
+pub(crate) unsafe fn read_versioned_desc<T: Copy + Default>(
+    ptr: *const T,
+    argument: &str,
+    fill: &str,
+    earlier: &[u32],
+) -> Result<T, Failure> {
+    // SAFETY: the caller's contract.
+    let size = unsafe { desc_size(ptr, argument) }?;
+    if !(earlier.contains(&size) && (size as usize) < std::mem::size_of::<T>()) {
+        // SAFETY: as above.
+        return unsafe { read_sized_desc(ptr, size, argument, fill, earlier) };
+    }
+    let mut value = T::default();
+    // SAFETY: the caller's struct is `size` readable bytes (contract), fewer than `T`'s; `T`
+    // is plain data, so any bytes over its leading fields make a value.
+    unsafe {
+        std::ptr::copy_nonoverlapping(
+            ptr.cast::<u8>(),
+            (&mut value as *mut T).cast::<u8>(),
+            size as usize,
+        )
+    };
+    Ok(value)
+}
+
+/// The `struct_size` of the caller's desc struct at `ptr`, after checking it is non-null and
+/// aligned.
+///
+/// # Safety
+/// `ptr` is null or readable for its first 4 bytes.
+unsafe fn desc_size<T>(ptr: *const T, argument: &str) -> Result<u32, Failure> {
     if ptr.is_null() {
         return Err(Failure::null(argument));
     }
@@ -159,7 +203,32 @@ pub(crate) unsafe fn read_desc<T: Copy>(
         )));
     }
     // SAFETY: non-null, aligned, and every desc struct starts with its `u32` size.
-    let size = unsafe { ptr.cast::<u32>().read() };
+    Ok(unsafe { ptr.cast::<u32>().read() })
+}
+
+/// The sizes a desc struct of `want` bytes with `earlier` versions takes, for messages:
+/// `184 (an earlier version) or 240`.
+fn known_sizes(earlier: &[u32], want: usize) -> String {
+    let mut sizes: Vec<String> = earlier
+        .iter()
+        .map(|s| format!("{s} (an earlier version)"))
+        .collect();
+    sizes.push(want.to_string());
+    sizes.join(" or ")
+}
+
+/// The [`read_desc`] rule for the caller's struct at `ptr` of `size` bytes (its
+/// `struct_size`, checked here), `earlier` naming the earlier versions' sizes in messages.
+///
+/// # Safety
+/// As for [`read_desc`].
+unsafe fn read_sized_desc<T: Copy>(
+    ptr: *const T,
+    size: u32,
+    argument: &str,
+    fill: &str,
+    earlier: &[u32],
+) -> Result<T, Failure> {
     let want = std::mem::size_of::<T>();
     let refuse = |why: String| {
         Failure::invalid(format!(
@@ -168,9 +237,14 @@ pub(crate) unsafe fn read_desc<T: Copy>(
         ))
     };
     if (size as usize) < want {
-        return Err(refuse(
-            "a smaller struct (an older header) is refused".into(),
-        ));
+        return Err(refuse(if earlier.is_empty() {
+            "a smaller struct (an older header) is refused".into()
+        } else {
+            format!(
+                "a smaller struct is refused unless it is an earlier version's (sizes taken: {})",
+                known_sizes(earlier, want)
+            )
+        }));
     }
     if size > MAX_DESC_STRUCT_SIZE {
         return Err(refuse(format!(
@@ -188,4 +262,50 @@ pub(crate) unsafe fn read_desc<T: Copy>(
     }
     // SAFETY: at least `size_of::<T>()` readable bytes, aligned; `T` is plain data.
     Ok(unsafe { ptr.read() })
+}
+
+/// Writes `value` (a desc struct whose first field is its `u32` size) to the caller's
+/// struct at `out` (named `argument`) of `size` bytes, the sizes [`read_versioned_desc`]
+/// takes: this library's `size_of::<T>()` (the whole struct); one of `earlier` (its leading
+/// `size` bytes, the fields of that version); or larger, up to [`MAX_DESC_STRUCT_SIZE`] (a
+/// newer header: the whole struct, then zeros, the newer fields' "not used" value). The
+/// written `struct_size` is `size`, so the struct reads back as it was written; nothing past
+/// `size` bytes is written.
+///
+/// # Safety
+/// `out` is null or writable for `size` bytes.
+pub(crate) unsafe fn write_desc_sized<T: Copy>(
+    out: *mut T,
+    value: T,
+    size: u32,
+    argument: &str,
+    earlier: &[u32],
+) -> Result<(), Failure> {
+    check_out(out, argument)?;
+    if !out.is_aligned() {
+        return Err(Failure::invalid(format!(
+            "`{argument}` is not aligned for its type"
+        )));
+    }
+    let want = std::mem::size_of::<T>();
+    let n = size as usize;
+    if !(earlier.contains(&size) && n < want || (want..=MAX_DESC_STRUCT_SIZE as usize).contains(&n))
+    {
+        return Err(Failure::invalid(format!(
+            "struct_size = {size} is not a size of this struct (sizes taken: {}, or a newer \
+             header's, at most {MAX_DESC_STRUCT_SIZE})",
+            known_sizes(earlier, want)
+        )));
+    }
+    let bytes = out.cast::<u8>();
+    // SAFETY: `out` is writable for `size` bytes (contract) and aligned; `value` is `want`
+    // readable bytes, of which the first `min(size, want)` are copied, then zeros up to `size`.
+    unsafe {
+        std::ptr::copy_nonoverlapping((&value as *const T).cast::<u8>(), bytes, n.min(want));
+        if n > want {
+            std::ptr::write_bytes(bytes.add(want), 0, n - want);
+        }
+        out.cast::<u32>().write(size);
+    }
+    Ok(())
 }

@@ -1,8 +1,11 @@
-//! Normal maps from a caller's float buffer (and, with the io module, from image files).
+//! Normal maps from a caller's float buffer, from the procedural surfaces scene files
+//! generate, and (with the io module) from image files.
 
 use super::error::{guard, guard_value, num, Failure, GlintsError};
 use super::handle::{self, borrow, check_out, slice, write_out};
 use crate::io::{self, IoError, NormalMapOptions};
+use crate::limits::check_procedural_size;
+use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{decode_normal, Addressing, NormalMap, Texel};
 use std::ffi::{c_char, c_void, CStr, OsStr};
 use std::os::unix::ffi::OsStrExt;
@@ -30,6 +33,45 @@ pub enum GlintsAddressing {
     Wrap = 0,
     /// Positions are clamped to the edge texels.
     Clamp = 1,
+}
+
+/// A procedural surface `glints_normal_map_new_procedural` generates (the scene file's
+/// `procedural` `kind`). Values are stable across versions.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlintsSurfaceKind {
+    /// Isotropic smooth bumps: a sum of random cosine waves.
+    Bumps = 0,
+    /// Brushed metal: many fine grooves along the y axis.
+    Brushed = 1,
+    /// Scratched metal: a flat base with random thin grooves in all directions.
+    Scratches = 2,
+    /// Metallic flakes: Voronoi cells, each a flat mirror with its own random tilt.
+    Flakes = 3,
+    /// A Gaussian random surface with wide slopes (sandblasted metal).
+    Rough = 4,
+    /// Hammered metal: smooth, shallow dents.
+    Hammered = 5,
+}
+
+impl GlintsSurfaceKind {
+    /// The surface a C value names (values are stable; an unknown value is an error).
+    fn from_c(value: u32) -> Result<SurfaceKind, Failure> {
+        Ok(match value {
+            0 => SurfaceKind::Bumps,
+            1 => SurfaceKind::Brushed,
+            2 => SurfaceKind::Scratches,
+            3 => SurfaceKind::Flakes,
+            4 => SurfaceKind::Rough,
+            5 => SurfaceKind::Hammered,
+            v => {
+                return Err(Failure::invalid(format!(
+                    "kind = {v} is not a GlintsSurfaceKind (0 bumps, 1 brushed, 2 scratches, \
+                     3 flakes, 4 rough, 5 hammered)"
+                )))
+            }
+        })
+    }
 }
 
 /// How to decode a normal map. Fill with `glints_normal_map_desc_default`, then change
@@ -270,6 +312,32 @@ pub unsafe extern "C" fn glints_normal_map_new_from_buffer(
         // SAFETY: the caller guarantees the extent of `data` (documented above).
         let map =
             unsafe { map_from_buffer(data, width, height, channels, row_stride_bytes, &decoding) }?;
+        // SAFETY: checked non-null above.
+        unsafe { publish(map, out_map) };
+        Ok(())
+    })
+}
+
+/// Creates a `size × size` normal map of the procedural surface `kind` (a
+/// `GlintsSurfaceKind` value) from `seed`, the map a scene file's
+/// `procedural = { kind, size, seed }` makes: the same texels for the same arguments, on any
+/// number of threads; wrap addressing (it tiles seamlessly). `size` in [1, 8192].
+///
+/// `out_map`: borrowed, written with a new handle (reference count 1) that the caller owns
+/// and frees with `glints_normal_map_release`; untouched on failure.
+#[no_mangle]
+pub unsafe extern "C" fn glints_normal_map_new_procedural(
+    kind: u32,
+    size: u32,
+    seed: u64,
+    out_map: *mut *mut GlintsNormalMap,
+) -> GlintsError {
+    guard("glints_normal_map_new_procedural", || {
+        check_out(out_map, "out_map")?;
+        let kind = GlintsSurfaceKind::from_c(kind)?;
+        let size = size as usize;
+        check_procedural_size(size).map_err(|e| Failure::invalid(format!("size: {e}")))?;
+        let map = procedural::generate(kind, size, size, seed);
         // SAFETY: checked non-null above.
         unsafe { publish(map, out_map) };
         Ok(())

@@ -3,10 +3,11 @@
 
 use super::super::arguments::{albedo, member};
 use super::super::error::{guard, num, Failure, GlintsError};
-use super::super::handle::{check_out, write_out};
+use super::super::handle::{read_versioned_desc, write_desc_sized};
 use crate::bsdf::{ComplexIor, GlintConductor, Metal, UvTransform};
 use crate::limits::{
-    MAX_REFERENCE_SAMPLES, MAX_SUBDIV, MAX_TOLERANCE, MIN_KAPPA, MIN_ROUGHNESS, MIN_TOLERANCE,
+    uv_transform_rows, MAX_REFERENCE_SAMPLES, MAX_SUBDIV, MAX_TOLERANCE, MIN_KAPPA, MIN_ROUGHNESS,
+    MIN_TOLERANCE,
 };
 use crate::ndf::method::{Method, MethodOptions};
 use crate::ndf::{NormalMap, PndfConfig};
@@ -43,6 +44,13 @@ pub enum GlintsMethod {
     /// Wu et al. 2025's position-normal manifold without intrinsic roughness (a peer's
     /// method; ignores `sigma_r`, drops the delta of flat regions).
     Wu25 = 9,
+    /// Position × normal Gaussian lobes of the prefiltered pyramid at the level matching the
+    /// footprint, within `tolerance` (footprints whose minor standard deviation is under 16
+    /// texels: `exact` within `tolerance`). Accurate where the lobes are narrow against
+    /// `sigma_r`. The pyramid is built on first touch, per region, and kept (up to 512 MiB
+    /// for the process): queries allocate and lock while they build it. `auto` answers from
+    /// it with `prefilter` on.
+    Prefiltered = 10,
 }
 
 impl GlintsMethod {
@@ -57,13 +65,39 @@ impl GlintsMethod {
             v if v == GlintsMethod::Lod as u32 => Method::Lod,
             v if v == GlintsMethod::Yan16 as u32 => Method::Yan16,
             v if v == GlintsMethod::Wu25 as u32 => Method::Wu25,
+            v if v == GlintsMethod::Prefiltered as u32 => Method::Prefiltered,
             v => {
                 return Err(Failure::invalid(format!(
                     "method = {v} is not a GlintsMethod (0 exact, 1 reference, 2 yan14, \
-                     5 smooth, 6 auto, 7 lod, 8 yan16, 9 wu25)"
+                     5 smooth, 6 auto, 7 lod, 8 yan16, 9 wu25, 10 prefiltered)"
                 )))
             }
         })
+    }
+}
+
+/// How `glints_scene_render` takes a camera pixel's half vector across its footprint on a
+/// glint material (the scene file's `half_vector`). Values are stable across versions.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlintsHalfVector {
+    /// The half vector turns across the footprint as the pixel's rays move (its gradient
+    /// from the camera's ray differentials, per light): the default.
+    Turning = 0,
+    /// One half vector for the whole footprint (Yan et al. 2014's model).
+    Constant = 1,
+}
+
+impl GlintsHalfVector {
+    /// Whether the C value `value` turns the half vector (an unknown value is an error).
+    fn turns(value: u32) -> Result<bool, Failure> {
+        match value {
+            v if v == GlintsHalfVector::Turning as u32 => Ok(true),
+            v if v == GlintsHalfVector::Constant as u32 => Ok(false),
+            v => Err(Failure::invalid(format!(
+                "half_vector = {v} is not a GlintsHalfVector (0 turning, 1 constant)"
+            ))),
+        }
     }
 }
 
@@ -149,12 +183,17 @@ impl GlintsFresnel {
 
 /// How to build a glint material. Fill with `glints_material_desc_default`, then change
 /// fields.
+///
+/// Version 2 appended `prefilter`, `half_vector` and `uv_transform`; version 1 (the fields
+/// up to `wu25_lod_threshold`, `GLINTS_MATERIAL_DESC_SIZE_V1` bytes) is still taken.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct GlintsMaterialDesc {
-    /// `sizeof(GlintsMaterialDesc)`, set by `glints_material_desc_default`; a smaller size is
-    /// refused, a larger one (newer header) accepted only if its extra bytes are zero (see
-    /// the conventions).
+    /// `sizeof(GlintsMaterialDesc)` as the caller's header declares it, set by
+    /// `glints_material_desc_default`. `GLINTS_MATERIAL_DESC_SIZE_V1` (a version-1 header's)
+    /// is read with the later fields at their defaults; other smaller sizes are refused, a
+    /// larger one (newer header) accepted only if its extra bytes are zero (see the
+    /// conventions).
     pub struct_size: u32,
     /// A `GlintsMethod` value.
     pub method: u32,
@@ -195,6 +234,46 @@ pub struct GlintsMaterialDesc {
     /// whose least-squares linear fit has RMS residual `< θ·σu·σv` (footprint standard
     /// deviations in texels) replaces its triangles; default 0.004.
     pub wu25_lod_threshold: f64,
+    /// Auto (version 2): nonzero to also answer footprints of at least 16 texels (minor
+    /// standard deviation) from the prefiltered pyramid where its check allows, as
+    /// `GLINTS_METHOD_PREFILTERED` builds it (queries then allocate and lock while they build
+    /// it); default 0. Ignored by the other methods.
+    pub prefilter: u32,
+    /// Version 2: a `GlintsHalfVector` value, how `glints_scene_render` takes a camera
+    /// pixel's half vector on this material; default `GLINTS_HALF_VECTOR_TURNING`. The query
+    /// calls do not read it: the constant calls hold the half vector constant, the
+    /// `_turning` calls turn it by the gradient they are given.
+    pub half_vector: u32,
+    /// Version 2: rows `[a, b, c]`, `[d, e, f]` of the affine map of `(u, 1 − v)` applied
+    /// before `tiling`: a UV footprint and scene rendering place the texel at
+    /// `(W·s, H·t)`, `(s, t) = tiling ⊙ (A·(u, 1 − v) + (c, f))`, `A = [[a, b], [d, e]]`, and
+    /// map the footprint with `A`. Every entry finite and within ±1e4, `A` invertible
+    /// (`|det A| > 1e-9·max|aᵢⱼ|²`); default the identity `[[1, 0, 0], [0, 1, 0]]`.
+    pub uv_transform: [[f64; 3]; 2],
+}
+
+/// `struct_size` of a version-1 `GlintsMaterialDesc` (the fields up to
+/// `wu25_lod_threshold`), which `glints_material_new` still takes, the version-2 fields at
+/// their defaults.
+pub const GLINTS_MATERIAL_DESC_SIZE_V1: u32 = 184;
+const _: () = assert!(
+    std::mem::offset_of!(GlintsMaterialDesc, prefilter) == GLINTS_MATERIAL_DESC_SIZE_V1 as usize
+);
+
+/// The earlier versions' sizes of `GlintsMaterialDesc` the library takes.
+const EARLIER_SIZES: [u32; 1] = [GLINTS_MATERIAL_DESC_SIZE_V1];
+
+impl GlintsMaterialDesc {
+    /// Reads the caller's desc at `desc` (named `desc`) by its `struct_size`: this
+    /// version's, an earlier version's (the later fields at their defaults) or a newer
+    /// header's (its extra bytes zero).
+    ///
+    /// # Safety
+    /// `desc` is null or readable for its `struct_size` bytes.
+    pub(super) unsafe fn read(desc: *const GlintsMaterialDesc) -> Result<Self, Failure> {
+        // SAFETY: the caller's contract; the desc is plain data.
+        unsafe { read_versioned_desc(desc, "desc", "glints_material_desc_default", &EARLIER_SIZES) }
+    }
 }
 
 impl Default for GlintsMaterialDesc {
@@ -216,6 +295,9 @@ impl Default for GlintsMaterialDesc {
             tolerance: crate::ndf::auto::DEFAULT_TOLERANCE,
             lod_threshold: crate::ndf::DEFAULT_LOD_THRESHOLD,
             wu25_lod_threshold: crate::ndf::wu25::DEFAULT_LOD_THRESHOLD,
+            prefilter: 0,
+            half_vector: GlintsHalfVector::Turning as u32,
+            uv_transform: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
         }
     }
 }
@@ -283,6 +365,7 @@ pub(super) fn conductor_for(
         tolerance: desc.tolerance,
         lod_threshold: desc.lod_threshold,
         wu25_lod_threshold: desc.wu25_lod_threshold,
+        prefilter: desc.prefilter != 0,
         ..MethodOptions::default()
     };
     if !(desc.tolerance > MIN_TOLERANCE && desc.tolerance < MAX_TOLERANCE) {
@@ -316,9 +399,13 @@ pub(super) fn conductor_for(
             desc.subdivision
         )));
     }
+    let transform = uv_transform_rows(&desc.uv_transform)
+        .map_err(|e| Failure::invalid(format!("desc->uv_transform: {e}")))?;
+    let half_vector_turns = GlintsHalfVector::turns(desc.half_vector).map_err(member("desc->"))?;
     let mut conductor = GlintConductor::new(ior, map.clone(), sigma_r, method, &options)
         .map_err(|e| Failure::invalid(format!("desc: {e}")))?;
-    conductor.uv_transform = UvTransform::tiling(tiling);
+    conductor.uv_transform = transform.then(&UvTransform::tiling(tiling));
+    conductor.half_vector_turns = half_vector_turns;
     conductor.base = base;
     if desc.shadowing == 0 {
         conductor.shadowing = None;
@@ -326,19 +413,51 @@ pub(super) fn conductor_for(
     Ok(conductor)
 }
 
-/// Fills `out_desc` with the defaults: method auto, `sigma_r` = 0.01, subdivision 4,
-/// `kappa_p` = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing
-/// on, no base, tiling 1 × 1.
+/// Fills `out_desc`, a version-1 desc (`GLINTS_MATERIAL_DESC_SIZE_V1` bytes, `struct_size`
+/// set to that), with the defaults: method auto, `sigma_r` = 0.01, subdivision 4, `kappa_p`
+/// = `kappa_r` = 5, 65536 reference samples, seed 0; BRDF: aluminium, shadowing on, no base,
+/// tiling 1 × 1. This header defines a macro of the same name that calls
+/// `glints_material_desc_init(out_desc, sizeof(GlintsMaterialDesc))` instead, so C code
+/// compiled against it fills the whole struct; the function itself serves programs built
+/// against a version-1 header, whose struct it never writes past.
 ///
-/// `out_desc`: borrowed, written.
+/// `out_desc`: borrowed, written (`GLINTS_MATERIAL_DESC_SIZE_V1` bytes).
 #[no_mangle]
 pub unsafe extern "C" fn glints_material_desc_default(
     out_desc: *mut GlintsMaterialDesc,
 ) -> GlintsError {
     guard("glints_material_desc_default", || {
-        check_out(out_desc, "out_desc")?;
-        // SAFETY: checked non-null; the caller passes a writable struct.
-        unsafe { write_out(out_desc, GlintsMaterialDesc::default()) };
-        Ok(())
+        let size = GLINTS_MATERIAL_DESC_SIZE_V1;
+        // SAFETY: a non-null `out_desc` is a writable version-1 struct (at least that large).
+        unsafe {
+            write_desc_sized(
+                out_desc,
+                GlintsMaterialDesc::default(),
+                size,
+                "out_desc",
+                &EARLIER_SIZES,
+            )
+        }
+    })
+}
+
+/// Fills `out_desc`, a desc of `struct_size` bytes (pass `sizeof(GlintsMaterialDesc)`),
+/// with the defaults of `glints_material_desc_default` and, from version 2, no prefilter,
+/// the turning half vector and the identity UV transform; writes `struct_size` to its
+/// first field and nothing past `struct_size` bytes. Sizes taken: this library's
+/// `sizeof(GlintsMaterialDesc)`, `GLINTS_MATERIAL_DESC_SIZE_V1` (the version-1 fields
+/// only), or a newer header's larger size up to 4096 (the fields this library does not know
+/// are written as zero); others are `GLINTS_ERROR_INVALID_ARGUMENT` naming `struct_size`.
+///
+/// `out_desc`: borrowed, written (`struct_size` bytes).
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_desc_init(
+    out_desc: *mut GlintsMaterialDesc,
+    struct_size: u32,
+) -> GlintsError {
+    guard("glints_material_desc_init", || {
+        let desc = GlintsMaterialDesc::default();
+        // SAFETY: a non-null `out_desc` is writable for `struct_size` bytes (contract).
+        unsafe { write_desc_sized(out_desc, desc, struct_size, "out_desc", &EARLIER_SIZES) }
     })
 }

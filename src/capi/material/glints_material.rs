@@ -74,7 +74,7 @@ pub unsafe extern "C" fn glints_material_new(
             GlintsMaterialDesc::default()
         } else {
             // SAFETY: as above.
-            unsafe { handle::read_desc(desc, "desc", "glints_material_desc_default") }?
+            unsafe { GlintsMaterialDesc::read(desc) }?
         };
         let material = GlintsMaterial::new(conductor_for(&map, &desc)?)
             .map_err(|e| Failure::invalid(format!("desc->{e}")))?;

@@ -8,14 +8,14 @@ use crate::bsdf::{
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::limits::{
-    check_uv_transform, reflectance, rgb_in, MAX_IOR, MAX_PROCEDURAL_SIZE, MAX_ROUGHNESS,
+    check_procedural_size, reflectance, rgb_in, uv_transform_rows, MAX_IOR, MAX_ROUGHNESS,
     MAX_SCENE_TEXELS, MAX_SUBDIV, MAX_TILING, MAX_TOLERANCE, MIN_ROUGHNESS, MIN_TOLERANCE,
 };
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
 use crate::scene::{reference_render, SetupTimes};
 use crate::text::{num, nums};
-use glam::{DMat2, DVec2};
+use glam::DVec2;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -324,12 +324,7 @@ fn build_material(
                 }
                 (None, Some(p)) => {
                     let kind: SurfaceKind = p.kind.parse()?;
-                    if p.size == 0 || p.size > MAX_PROCEDURAL_SIZE {
-                        return Err(format!(
-                            "procedural size must be in 1..=8192, got {}",
-                            p.size
-                        ));
-                    }
+                    check_procedural_size(p.size)?;
                     match src.depth {
                         Depth::Build => maps
                             .get(MapSource::Procedural(kind, p.size, p.seed), || {
@@ -399,14 +394,10 @@ fn build_material(
             };
             let ior = build_ior(metal)?;
             let base = reflectance(*albedo, "base")?;
-            let mut transform = UvTransform::IDENTITY;
-            if let Some(&[[a, b, c], [d, e, f]]) = uv_transform.as_deref() {
-                transform = UvTransform {
-                    linear: DMat2::from_cols(DVec2::new(a, d), DVec2::new(b, e)),
-                    offset: DVec2::new(c, f),
-                };
-                check_uv_transform(&transform).map_err(|e| format!("uv_transform: {e}"))?;
-            }
+            let transform = match uv_transform.as_deref() {
+                Some(rows) => uv_transform_rows(rows).map_err(|e| format!("uv_transform: {e}"))?,
+                None => UvTransform::IDENTITY,
+            };
             let mut g = GlintConductor::new(ior, map, *sigma_r, method, &options)?;
             g.half_vector_turns = match half_vector.as_deref() {
                 None | Some("turning") => true,
