@@ -19,34 +19,7 @@ use std::ptr::{null, null_mut};
 use std::sync::{Arc, Mutex};
 
 mod capi_support;
-use capi_support::{last_message, ok};
-
-/// Adds `m` to the C scene (every attribute it has).
-fn add_mesh(scene: *mut GlintsScene, m: &TriangleMesh, material: u32) -> GlintsError {
-    let pos: Vec<f32> = m.positions.iter().flat_map(|p| p.to_array()).collect();
-    let uv: Option<Vec<f32>> = m
-        .uvs
-        .as_ref()
-        .map(|u| u.iter().flat_map(|t| t.to_array()).collect());
-    let n: Option<Vec<f32>> = m
-        .normals
-        .as_ref()
-        .map(|n| n.iter().flat_map(|v| v.to_array()).collect());
-    let idx: Vec<u32> = m.indices.as_flattened().to_vec();
-    // SAFETY: every array holds the documented number of elements.
-    unsafe {
-        glints_scene_add_mesh(
-            scene,
-            pos.as_ptr(),
-            m.positions.len(),
-            uv.as_ref().map_or(null(), |v| v.as_ptr()),
-            n.as_ref().map_or(null(), |v| v.as_ptr()),
-            idx.as_ptr(),
-            m.indices.len(),
-            material,
-        )
-    }
-}
+use capi_support::{add_mesh, last_message, ok};
 
 fn placed(mut m: TriangleMesh, t: [f64; 3], s: f64) -> TriangleMesh {
     let matrix = mesh::transform_matrix(DVec3::from_array(t), DVec3::ZERO, DVec3::splat(s));

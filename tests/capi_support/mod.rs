@@ -1,9 +1,11 @@
-//! What the `capi_*` tests share: reading the C API's last error and checking codes, and
-//! the glint material over a small bump map that several of them query.
+//! What the `capi_*` tests share: reading the C API's last error and checking codes, the
+//! glint material over a small bump map that several of them query, and adding a Rust mesh
+//! to a C scene.
 #![allow(dead_code)]
 
 use glints::bsdf::Material;
 use glints::capi::*;
+use glints::trace::TriangleMesh;
 use std::ffi::CStr;
 use std::ptr::{null, null_mut};
 
@@ -47,4 +49,31 @@ pub fn bumps_material(desc: &GlintsMaterialDesc) -> (*mut GlintsMaterial, Materi
     // SAFETY: a live handle points to its GlintsMaterial (an Arc's contents).
     let rust = Material::Glint(unsafe { &*mat }.conductor().clone());
     (mat, rust)
+}
+
+/// Adds `m` to the C scene (every attribute it has).
+pub fn add_mesh(scene: *mut GlintsScene, m: &TriangleMesh, material: u32) -> GlintsError {
+    let pos: Vec<f32> = m.positions.iter().flat_map(|p| p.to_array()).collect();
+    let uv: Option<Vec<f32>> = m
+        .uvs
+        .as_ref()
+        .map(|u| u.iter().flat_map(|t| t.to_array()).collect());
+    let n: Option<Vec<f32>> = m
+        .normals
+        .as_ref()
+        .map(|n| n.iter().flat_map(|v| v.to_array()).collect());
+    let idx: Vec<u32> = m.indices.as_flattened().to_vec();
+    // SAFETY: every array holds the documented number of elements.
+    unsafe {
+        glints_scene_add_mesh(
+            scene,
+            pos.as_ptr(),
+            m.positions.len(),
+            uv.as_ref().map_or(null(), |v| v.as_ptr()),
+            n.as_ref().map_or(null(), |v| v.as_ptr()),
+            idx.as_ptr(),
+            m.indices.len(),
+            material,
+        )
+    }
 }
