@@ -188,6 +188,92 @@ static void normal_maps(GlintsNormalMap **out_map) {
     *out_map = m;
 }
 
+/* The version-2 fields (prefilter, half_vector, uv_transform), the sizes the material desc
+   takes, and procedural maps. `d` is a filled default desc. */
+static void versions(GlintsNormalMap *map, const GlintsMaterialDesc *d) {
+    GlintsMaterialDesc b;
+    GlintsMaterial *m = NULL;
+    TRUE(d->struct_size == sizeof(GlintsMaterialDesc));
+    TRUE(d->prefilter == 0 && d->half_vector == GLINTS_HALF_VECTOR_TURNING);
+    TRUE(d->uv_transform[0][0] == 1.0 && d->uv_transform[1][1] == 1.0 &&
+         d->uv_transform[0][2] == 0.0);
+#define BAD_V2(field, value, needle)                           \
+    do {                                                       \
+        b = *d;                                                \
+        b.field = value;                                       \
+        EXPECT(glints_material_new(map, &b, &m), BAD, needle); \
+    } while (0)
+    BAD_V2(uv_transform[0][0], NAN, "uv_transform: entry NaN is not finite");
+    BAD_V2(uv_transform[1][2], INFINITY, "uv_transform: entry inf is not finite");
+    BAD_V2(uv_transform[0][1], 2e4, "is not finite or outside");
+    BAD_V2(uv_transform[1][1], 0.0, "the linear part is singular");
+    BAD_V2(half_vector, 2, "half_vector = 2 is not a GlintsHalfVector");
+    BAD_V2(half_vector, UINT32_MAX, "half_vector");
+    BAD_V2(method, 4, "10 prefiltered");
+    BAD_V2(method, GLINTS_METHOD_PREFILTERED + 1, "method = 11");
+    /* Swapping u and 1 − v mirrors the map: invertible, taken. */
+    b = *d, b.uv_transform[0][0] = 0.0, b.uv_transform[0][1] = 1.0;
+    b.uv_transform[1][0] = 1.0, b.uv_transform[1][1] = 0.0;
+    OK(glints_material_new(map, &b, &m));
+    glints_material_release(m), m = NULL;
+    b = *d, b.method = GLINTS_METHOD_PREFILTERED, b.tolerance = 1e-4;
+    EXPECT(glints_material_new(map, &b, &m), BAD, "tolerance");
+    b.tolerance = 0.05, b.prefilter = 7; /* any nonzero value turns the prefilter on */
+    OK(glints_material_new(map, &b, &m));
+    glints_material_release(m), m = NULL;
+    /* Sizes: a version-1 desc is read as such (its later bytes never looked at); sizes
+       between the versions and past the library's, with a non-zero tail, are refused. */
+    b = *d, b.struct_size = GLINTS_MATERIAL_DESC_SIZE_V1;
+    b.half_vector = 99, b.uv_transform[0][0] = NAN;
+    OK(glints_material_new(map, &b, &m));
+    glints_material_release(m), m = NULL;
+    BAD_V2(struct_size, GLINTS_MATERIAL_DESC_SIZE_V1 - 8, "an earlier version's");
+    BAD_V2(struct_size, GLINTS_MATERIAL_DESC_SIZE_V1 + 8, "struct_size");
+    BAD_V2(struct_size, sizeof(GlintsMaterialDesc) - 4, "struct_size");
+#undef BAD_V2
+    EXPECT(glints_material_desc_init(NULL, sizeof b), NUL, "out_desc");
+    memset(&b, 0x5A, sizeof b);
+    EXPECT(glints_material_desc_init(&b, 0), BAD, "struct_size = 0");
+    EXPECT(glints_material_desc_init(&b, GLINTS_MATERIAL_DESC_SIZE_V1 + 4), BAD, "struct_size");
+    EXPECT(glints_material_desc_init(&b, 4097), BAD, "at most 4096");
+    TRUE(b.struct_size == 0x5A5A5A5Au); /* untouched */
+    OK(glints_material_desc_init(&b, GLINTS_MATERIAL_DESC_SIZE_V1));
+    TRUE(b.struct_size == GLINTS_MATERIAL_DESC_SIZE_V1 && b.prefilter == 0x5A5A5A5Au);
+    {
+        struct {
+            GlintsMaterialDesc known;
+            unsigned char tail[16];
+        } newer;
+        memset(&newer, 0x5A, sizeof newer);
+        OK(glints_material_desc_init(&newer.known, (uint32_t)sizeof newer));
+        TRUE(newer.known.struct_size == sizeof newer && newer.tail[15] == 0);
+        OK(glints_material_new(map, &newer.known, &m));
+        glints_material_release(m), m = NULL;
+        newer.tail[3] = 1;
+        EXPECT(glints_material_new(map, &newer.known, &m), BAD, "is not zero");
+    }
+    TRUE(m == NULL);
+
+    /* Procedural maps. */
+    GlintsNormalMap *p = NULL;
+    GlintsNormalMapInfo info;
+    EXPECT(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_BUMPS, 8, 1, NULL), NUL,
+           "out_map");
+    EXPECT(glints_normal_map_new_procedural(6, 8, 1, &p), BAD, "GlintsSurfaceKind");
+    EXPECT(glints_normal_map_new_procedural(UINT32_MAX, 8, 1, &p), BAD, "kind");
+    EXPECT(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_FLAKES, 0, 1, &p), BAD,
+           "size: procedural size must be in 1..=8192, got 0");
+    EXPECT(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_FLAKES, 8193, 1, &p), BAD,
+           "got 8193");
+    EXPECT(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_FLAKES, UINT32_MAX, 1, &p), BAD,
+           "size");
+    TRUE(p == NULL);
+    OK(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_HAMMERED, 1, UINT64_MAX, &p));
+    OK(glints_normal_map_get_info(p, &info));
+    TRUE(info.width == 1 && info.height == 1 && info.addressing == GLINTS_ADDRESSING_WRAP);
+    glints_normal_map_release(p);
+}
+
 static GlintsMaterial *materials(GlintsNormalMap *map) {
     GlintsMaterialDesc d, b;
     GlintsMaterial *m = NULL;
@@ -248,6 +334,7 @@ static GlintsMaterial *materials(GlintsNormalMap *map) {
         glints_material_release(huge);
         glints_material_release(cap);
     }
+    versions(map, &d);
     OK(glints_material_new(map, &d, &m));
     return m;
 }

@@ -1,5 +1,6 @@
 /* render_scene: builds a small scene with the glints C API -- a glinty aluminium plane (with
- * a dull Lambert base) and a glinty gold sphere (both over the 64x64 procedural map of common.h, exact method, set explicitly), lit
+ * a dull Lambert base, its map turned a quarter and shifted by a UV transform) and a glinty
+ * gold sphere (both over the 64x64 procedural map of common.h, exact method, set explicitly), lit
  * by one point light -- renders it at 64x48 and writes a PFM.
  *
  *   render_scene [out.pfm]     (default: render_scene.pfm)
@@ -101,8 +102,15 @@ int main(int argc, char **argv) {
     desc.sigma_r = 0.02;
     desc.tiling[0] = desc.tiling[1] = 3.0;
     desc.base_albedo[0] = desc.base_albedo[1] = desc.base_albedo[2] = 0.05; /* a dull base */
+    /* The plate's map turned a quarter and shifted before tiling: (s, t) = tiling ⊙
+       (A·(u, 1 − v) + offset), rows [a, b, offset_s] and [d, e, offset_t] (a scene file's
+       uv_transform = [[0, -1, 0.25], [1, 0, 0.5]]). */
+    const double quarter_turn[2][3] = {{0.0, -1.0, 0.25}, {1.0, 0.0, 0.5}};
+    memcpy(desc.uv_transform, quarter_turn, sizeof quarter_turn);
     GlintsMaterial *plate = NULL, *ball = NULL;
     CHECK(glints_material_new(map, &desc, &plate));
+    const double identity[2][3] = {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}};
+    memcpy(desc.uv_transform, identity, sizeof identity);
     desc.base_albedo[0] = desc.base_albedo[1] = desc.base_albedo[2] = 0.0;
     desc.fresnel.metal = GLINTS_METAL_GOLD;
     desc.tiling[0] = 4.0;

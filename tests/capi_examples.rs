@@ -313,7 +313,7 @@ fn render_scene_image() -> Vec<f32> {
     use std::f64::consts::PI;
 
     let map = Arc::new(example_map());
-    let glint = |metal: Metal, tiling: DVec2, base: f64| {
+    let glint = |metal: Metal, rows: [[f64; 3]; 2], tiling: DVec2, base: f64| {
         let options = MethodOptions {
             reference_samples: 1 << 16,
             seed: 0,
@@ -321,7 +321,8 @@ fn render_scene_image() -> Vec<f32> {
         };
         let mut g =
             GlintConductor::new(metal.ior(), map.clone(), 0.02, Method::Exact, &options).unwrap();
-        g.uv_transform = UvTransform::tiling(tiling);
+        let transform = glints::limits::uv_transform_rows(&rows).unwrap();
+        g.uv_transform = transform.then(&UvTransform::tiling(tiling));
         g.base = DVec3::splat(base);
         Material::Glint(g)
     };
@@ -418,8 +419,18 @@ fn render_scene_image() -> Vec<f32> {
             },
         ],
         materials: vec![
-            glint(Metal::Aluminium, DVec2::splat(3.0), 0.05),
-            glint(Metal::Gold, DVec2::new(4.0, 2.0), 0.0),
+            glint(
+                Metal::Aluminium,
+                [[0.0, -1.0, 0.25], [1.0, 0.0, 0.5]],
+                DVec2::splat(3.0),
+                0.05,
+            ),
+            glint(
+                Metal::Gold,
+                [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+                DVec2::new(4.0, 2.0),
+                0.0,
+            ),
         ],
         lights: vec![Light::Point {
             position: DVec3::new(1.0, 2.5, -0.5),

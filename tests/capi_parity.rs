@@ -300,9 +300,19 @@ fn every_documented_scene_key_has_a_c_twin() {
     );
     assert_eq!(
         example_keys(&scene_format, "[camera]"),
-        ["position", "look_at", "up", "fov", "aperture", "focus_distance"]
+        [
+            "position",
+            "look_at",
+            "up",
+            "fov",
+            "aperture",
+            "focus_distance"
+        ]
     );
-    assert_eq!(example_keys(&scene_format, "[integrator]"), ["type", "max_depth"]);
+    assert_eq!(
+        example_keys(&scene_format, "[integrator]"),
+        ["type", "max_depth"]
+    );
     let reader = reader_glint_keys(&material_rs);
     assert!(
         reader.len() >= 20 && reader.iter().any(|k| k == "eta"),

@@ -1,7 +1,8 @@
 //! Input bytes decoded into a sequence of C API calls through the `extern "C"` functions:
-//! normal maps from buffers (any size up to 8×8, channel count, stride, desc), materials
-//! (any method and desc numbers), retain/release, P-NDF and BRDF queries (single, batch,
-//! points; any footprint and direction), BRDF sampling, pdfs and albedos, scenes with
+//! normal maps from buffers (any size up to 8×8, channel count, stride, desc) and procedural
+//! ones, materials (any method and desc numbers, version-1 and version-2 descs),
+//! retain/release, P-NDF and BRDF queries (single, batch, points; any footprint and
+//! direction), BRDF sampling, pdfs and albedos, scenes with
 //! materials, meshes, lights (a constant environment too) and camera, and tiny renders
 //! (either integrator). Descs sit in front of a zeroed 4096-byte tail, so any `struct_size`
 //! the library accepts describes harness memory. The harness keeps its own reference counts, so it never over-releases
@@ -201,11 +202,35 @@ fuzz_target!(|data: &[u8]| {
                             assert!(out.is_null());
                         }
                     }
+                    // Sometimes also a procedural map (small: its size is at most 40).
+                    if b.u8() % 4 == 0 {
+                        let mut out = null_mut();
+                        let (kind, size) = (b.u32() % 7, b.u8() as u32 % 41);
+                        let code =
+                            glints_normal_map_new_procedural(kind, size, b.u32().into(), &mut out);
+                        if checked(code, "glints_normal_map_new_procedural") {
+                            maps.push(Owned { ptr: out, refs: 1 });
+                        } else {
+                            assert!(out.is_null());
+                        }
+                    }
                 }
                 1 => {
                     let mut desc = std::mem::zeroed::<GlintsMaterialDesc>();
-                    checked(glints_material_desc_default(&mut desc), "desc_default");
-                    desc.method = [0, 1, 2, 5, 6, 7, 3, b.u32()][b.u8() as usize % 8];
+                    if b.u8() % 2 == 0 {
+                        // A version-1 desc: the version-2 fields are never read.
+                        checked(glints_material_desc_default(&mut desc), "desc_default");
+                    } else {
+                        let size = std::mem::size_of::<GlintsMaterialDesc>() as u32;
+                        checked(glints_material_desc_init(&mut desc, size), "desc_init");
+                        desc.prefilter = b.u8() as u32 % 2;
+                        desc.half_vector = [0, 1, b.u32()][b.u8() as usize % 3];
+                        if b.u8() % 2 == 0 {
+                            desc.uv_transform =
+                                [[b.num(), b.num(), b.num()], [b.num(), b.num(), b.num()]];
+                        }
+                    }
+                    desc.method = [0, 1, 2, 5, 6, 7, 10, 3, b.u32()][b.u8() as usize % 9];
                     desc.sigma_r = if b.u8() % 2 == 0 { 0.05 } else { b.num() };
                     desc.subdivision = b.u8() as u32 % 10;
                     if b.u8() % 2 == 0 {
