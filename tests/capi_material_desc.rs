@@ -604,11 +604,13 @@ fn render_plate(mat: *mut GlintsMaterial) -> Vec<f32> {
             [0.2, 0.4, 0.3].as_ptr(),
             [2.0; 3].as_ptr(),
         ));
+        // Looking at the light's mirror point on the plate, up along +y.
+        let (eye, at, up) = ([0.0, 0.6, 0.8], [0.12, 0.0, 0.5], [0.0, 1.0, 0.0]);
         ok(glints_scene_set_camera(
             scene,
-            [0.0, 0.6, 0.8].as_ptr(),
-            [0.12, 0.0, 0.5].as_ptr(),
-            [0.0, 1.0, 0.0].as_ptr(),
+            eye.as_ptr(),
+            at.as_ptr(),
+            up.as_ptr(),
             30.0,
         ));
         let mut settings = GlintsRenderSettings::default();
@@ -616,14 +618,9 @@ fn render_plate(mat: *mut GlintsMaterial) -> Vec<f32> {
         settings.width = w;
         settings.height = h;
         settings.threads = 2;
-        ok(glints_scene_render(
-            scene,
-            &settings,
-            rgb.as_mut_ptr(),
-            None,
-            null_mut(),
-        ));
+        let rendered = glints_scene_render(scene, &settings, rgb.as_mut_ptr(), None, null_mut());
         glints_scene_release(scene);
+        ok(rendered);
     }
     rgb
 }

@@ -104,7 +104,8 @@ pub unsafe extern "C" fn glints_render_settings_default(
 /// `settings->max_depth` segments (where bounces off glint materials shade with their
 /// smooth baseline: no footprint after the camera ray). Glint materials evaluate their
 /// P-NDF over each camera sample's pixel footprint (from ray differentials and the mesh's
-/// UVs). The scene needs a camera. Runs on
+/// UVs), the half vector turning across it per light unless the material's desc asked for
+/// `GLINTS_HALF_VECTOR_CONSTANT`. The scene needs a camera. Runs on
 /// `settings->threads` worker threads and returns when the image is done, or cancelled by
 /// `progress` (then `GLINTS_ERROR_CANCELLED`). `rgb_out` is written only on success, and
 /// then every value is finite and ≥ 0 (a scene whose radiance overflows `float` fails with
