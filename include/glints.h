@@ -132,9 +132,9 @@
 #define GLINTS_MAX_THREADS 256
 
 /**
- * Smallest glint `sigma_r` and smooth-conductor roughness `alpha`: sharper lobes are
- * narrower than a double resolves a direction, so sampling and evaluation disagree, and
- * they overflow under bright lights.
+ * Smallest smooth-conductor roughness `alpha` (and the smallest `sigma_r` a Mitsuba
+ * roughness maps to): sharper analytic lobes are narrower than a double resolves a
+ * direction, so sampling and evaluation disagree, and they overflow under bright lights.
  */
 #define GLINTS_MIN_ROUGHNESS 1e-4
 
@@ -617,7 +617,7 @@ typedef struct GlintsMaterialDesc {
      */
     uint32_t method;
     /**
-     * Intrinsic roughness `σr` in disk units, in [`GLINTS_MIN_ROUGHNESS` = 1e-4, 1): the
+     * Intrinsic roughness `σr` in disk units, in [0, 1) (0: the normal field's own density): the
      * standard deviation of the Gaussian every microfacet normal is blurred by.
      */
     double sigma_r;

@@ -110,10 +110,14 @@ pub const MAX_THREADS: u32 = 256;
 
 // ---- Materials ----
 
-/// Smallest glint `sigma_r` and smooth-conductor roughness `alpha`: sharper lobes are
-/// narrower than a double resolves a direction, so sampling and evaluation disagree, and
-/// they overflow under bright lights.
+/// Smallest smooth-conductor roughness `alpha` (and the smallest `sigma_r` a Mitsuba
+/// roughness maps to): sharper analytic lobes are narrower than a double resolves a
+/// direction, so sampling and evaluation disagree, and they overflow under bright lights.
 pub const MIN_ROUGHNESS: f64 = 1e-4;
+
+/// Smallest glint `sigma_r`: 0, where the P-NDF is the normal field's own (manifold)
+/// density, finite wherever the field is not folded (docs/design.md §6.3).
+pub const MIN_SIGMA_R: f64 = 0.0;
 
 /// Largest smooth-conductor roughness `alpha`.
 pub const MAX_ROUGHNESS: f64 = 10.0;

@@ -932,10 +932,10 @@ fn materials_use_the_method_they_name() {
         ),
         (
             GlintsMaterialDesc {
-                sigma_r: 0.0,
+                sigma_r: -0.5,
                 ..desc
             },
-            "sigma_r = 0",
+            "sigma_r = -0.5",
         ),
         (
             GlintsMaterialDesc {
@@ -1389,17 +1389,20 @@ fn material_bounds_are_documented_and_messages_short() {
             Err((code, last_message()))
         }
     };
-    // Below GLINTS_MIN_ROUGHNESS: fuzz/capi_sequence found a yan14 BRDF sample at
-    // σr = 4e-53 whose own pdf, re-evaluated at the returned (renormalised) direction, was 0:
-    // the lobe is narrower than a double resolves a direction.
-    for sigma_r in [1e300, 1.0, 0.0, -1e-300, 4.2554e-53, 9.9e-5] {
+    // σr in [0, 1): down to 0, the normal field's own density (tests/ndf_zero_roughness.rs
+    // checks a sample's density against the density at its direction there).
+    for sigma_r in [1e300, 1.0, -1e-300, f64::NAN] {
         let (code, msg) = new(&GlintsMaterialDesc { sigma_r, ..desc }).unwrap_err();
         assert_eq!(code, GlintsError::GLINTS_ERROR_INVALID_ARGUMENT);
         assert!(
-            msg.contains("desc->sigma_r = ") && msg.contains("must be in [1e-4, 1)"),
+            msg.contains("desc->sigma_r = ") && msg.contains("must be in [0, 1)"),
             "{msg}"
         );
         assert!(msg.len() < 120, "{msg}");
+    }
+    for sigma_r in [0.0, 4.2554e-53, 9.9e-5] {
+        let built = new(&GlintsMaterialDesc { sigma_r, ..desc });
+        assert!(built.is_ok(), "σr = {sigma_r}: {built:?}");
     }
     let (_, msg) = new(&GlintsMaterialDesc {
         sigma_r: 1e300,

@@ -221,9 +221,9 @@ fn devices_fifos_huge_inputs_and_clashing_outputs_are_refused() {
         ],
     );
     assert!(e.contains("--samples must be in 1..=1000000000"), "{e}");
-    // A roughness so small that every value came out 0.
-    let e = run(&map, &["-o", o, "--roughness", "1e-300"]);
-    assert!(e.contains("--roughness must be in [1e-4, 1)"), "{e}");
+    // A roughness of a whole disk unit.
+    let e = run(&map, &["-o", o, "--roughness", "1"]);
+    assert!(e.contains("--roughness must be in [0, 1)"), "{e}");
     // The PNG clashes with the EXR, or cannot be written: nothing is computed or written.
     let e = run(
         &map,

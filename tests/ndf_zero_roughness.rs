@@ -4,6 +4,8 @@
 //! density; its answers at small `σr` approach it; a constant map's roughness Gaussian is
 //! matched down to `σr = 1e-6`; every method stays finite at `σr = 0`.
 
+mod render_support;
+
 use glam::DVec2;
 use glints::ndf::method::{self, Method, MethodOptions};
 use glints::ndf::procedural::{generate, SurfaceKind};
@@ -164,4 +166,89 @@ fn every_method_is_finite_at_zero_roughness() {
             }
         }
     }
+}
+
+/// Rendering at `σr = 0` (and below the resolved roughness, `σr = 4e-53`, which shades as
+/// 0): a BRDF sample's density equals the density re-evaluated at its own (renormalised)
+/// direction, and its weight is finite — a lobe narrower than a double resolves a direction
+/// once disagreed with itself there.
+#[test]
+fn brdf_samples_agree_with_their_density_at_zero_roughness() {
+    use glints::bsdf::{GlintConductor, Material, Metal, NdfLookup};
+    use glints::ndf::rng::Pcg32;
+    let map = Arc::new(generate(SurfaceKind::Hammered, 64, 64, 1));
+    let fp = Footprint::rotated(DVec2::new(20.0, 30.0), 2.0, 1.2, 20.0).unwrap();
+    let lookup = NdfLookup::Pndf(fp);
+    let mut checked = 0;
+    for method in [Method::Exact, Method::Yan14, Method::Auto] {
+        for sigma_r in [0.0, 4.2554e-53] {
+            let g = GlintConductor::new(
+                Metal::Aluminium.ior(),
+                map.clone(),
+                sigma_r,
+                method,
+                &MethodOptions::default(),
+            )
+            .unwrap();
+            let material = Material::Glint(g);
+            let mut rng = Pcg32::new(5, 5);
+            let wo = glam::DVec3::new(0.3, -0.2, 0.93).normalize();
+            for _ in 0..200 {
+                let mut q = 0;
+                let Some(s) = material.sample(wo, Some(&lookup), &mut rng, &mut q) else {
+                    continue;
+                };
+                let pdf = material.pdf(wo, s.wi, Some(&lookup), &mut q);
+                assert!(
+                    s.pdf > 0.0 && (pdf / s.pdf - 1.0).abs() < 1e-9,
+                    "{method} σr {sigma_r}: sample density {} against {pdf}",
+                    s.pdf
+                );
+                assert!(s.weight.is_finite());
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 600, "{checked} samples");
+}
+
+/// A render at `σr = 0` (a scene file's `sigma_r = 0`, the turning half vector, a point
+/// light and a sphere light) has finite, non-negative pixels, some of them lit.
+#[test]
+fn rendering_at_zero_roughness_gives_finite_pixels() {
+    let text = r#"
+[camera]
+position = [0.0, 2.2, 3.2]
+look_at = [0.0, 0.0, 0.0]
+fov = 40
+[film]
+width = 24
+height = 18
+[materials.plate]
+type = "glint"
+metal = "aluminium"
+procedural = { kind = "hammered", size = 128, seed = 7 }
+sigma_r = 0
+[[objects]]
+mesh = "plane"
+material = "plate"
+scale = 2
+[[lights]]
+type = "point"
+position = [0.0, 2.0, -2.0]
+intensity = 30
+[[lights]]
+type = "sphere"
+center = [0.5, 1.5, -1.0]
+radius = 0.05
+intensity = 10
+"#;
+    let desc = glints::scene::file::parse(text, std::path::Path::new(".")).unwrap();
+    let film = render_support::render_desc(&desc);
+    assert!(film
+        .rgb
+        .iter()
+        .flatten()
+        .all(|v| v.is_finite() && *v >= 0.0));
+    assert!(film.rgb.iter().flatten().any(|v| *v > 0.0), "nothing lit");
 }

@@ -70,7 +70,7 @@ fn bad_keys_fail_validation_with_the_parse_message() {
         ("albedo = 0.5", "albedo = 2"),
         ("scale = 2", "scale = 0"),
         ("radius = 0.1", "radius = -1"),
-        ("tiling = [2, 1]", "tiling = [2, 1]\nsigma_r = 1e-9"),
+        ("tiling = [2, 1]", "tiling = [2, 1]\nsigma_r = -1e-9"),
         ("material = \"plate\"", "material = \"nothere\""),
         ("size = 32", "size = 9000"),
         ("kind = \"scratches\"", "kind = \"nope\""),

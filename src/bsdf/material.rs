@@ -127,6 +127,12 @@ pub enum Material {
     Diffuse(DVec3),
 }
 
+/// The narrowest lookup roughness a material shades with: a lobe narrower than this is finer
+/// than a double resolves a direction (a sample's half vector, renormalised from its
+/// direction, would fall outside it), so it shades as `σr = 0`, the normal field's own
+/// density, which differs from it by `O(σ²)`.
+pub const RESOLVED_ROUGHNESS: f64 = 1e-10;
+
 /// How the glint material's `D(h)` is found at one shading point.
 #[derive(Clone, Copy, Debug)]
 pub enum NdfLookup {
@@ -210,8 +216,8 @@ impl GlintConductor {
         method: Method,
         options: &MethodOptions,
     ) -> Result<Self, String> {
-        if !(sigma_r > 0.0 && sigma_r < 1.0) {
-            return Err(format!("sigma_r must be in (0, 1), got {sigma_r:?}"));
+        if !(sigma_r >= 0.0 && sigma_r < 1.0) {
+            return Err(format!("sigma_r must be in [0, 1), got {sigma_r:?}"));
         }
         let interpolant =
             Arc::new(MeshView::new(map.clone(), options.config.subdiv).map_err(|e| e.to_string())?);
@@ -427,10 +433,16 @@ impl GlintConductor {
         }
     }
 
-    /// The NDF lookup's roughness for one light: `√(σr² + σlight²)`.
+    /// The NDF lookup's roughness for one light: `√(σr² + σlight²)`, or 0 below
+    /// [`RESOLVED_ROUGHNESS`].
     #[inline]
     pub(super) fn lookup_sigma(&self, light: LightSpread) -> f64 {
-        (self.sigma_r * self.sigma_r + light.sigma * light.sigma).sqrt()
+        let sigma = (self.sigma_r * self.sigma_r + light.sigma * light.sigma).sqrt();
+        if sigma < RESOLVED_ROUGHNESS {
+            0.0
+        } else {
+            sigma
+        }
     }
 
     /// `F G D / (4 (n·i)(n·o))` plus the Lambert base, given the half vector and `D(h)`.

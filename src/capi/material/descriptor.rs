@@ -6,7 +6,7 @@ use super::super::error::{guard, num, Failure, GlintsError};
 use super::super::handle::{read_versioned_desc, write_desc_sized};
 use crate::bsdf::{ComplexIor, GlintConductor, Metal, UvTransform};
 use crate::limits::{
-    uv_transform_rows, MAX_REFERENCE_SAMPLES, MAX_SUBDIV, MAX_TOLERANCE, MIN_KAPPA, MIN_ROUGHNESS,
+    uv_transform_rows, MAX_REFERENCE_SAMPLES, MAX_SUBDIV, MAX_TOLERANCE, MIN_KAPPA, MIN_SIGMA_R,
     MIN_TOLERANCE,
 };
 use crate::ndf::method::{Method, MethodOptions};
@@ -197,7 +197,7 @@ pub struct GlintsMaterialDesc {
     pub struct_size: u32,
     /// A `GlintsMethod` value.
     pub method: u32,
-    /// Intrinsic roughness `σr` in disk units, in [`GLINTS_MIN_ROUGHNESS` = 1e-4, 1): the
+    /// Intrinsic roughness `σr` in disk units, in [0, 1) (0: the normal field's own density): the
     /// standard deviation of the Gaussian every microfacet normal is blurred by.
     pub sigma_r: f64,
     /// Exact and reference: sub-cells per texel side of the interpolated mesh, in [1, 8].
@@ -333,9 +333,9 @@ pub(super) fn conductor_for(
             )))
         }
     };
-    if !(MIN_ROUGHNESS..1.0).contains(&desc.sigma_r) {
+    if !(MIN_SIGMA_R..1.0).contains(&desc.sigma_r) {
         return Err(Failure::invalid(format!(
-            "desc->sigma_r = {} must be in [{MIN_ROUGHNESS:e}, 1)",
+            "desc->sigma_r = {} must be in [{MIN_SIGMA_R}, 1)",
             num(desc.sigma_r)
         )));
     }

@@ -23,8 +23,8 @@ impl GlintsMaterial {
     /// in a [`GlintConductor`] and box the result with [`GlintsMaterial::into_handle`].
     pub fn new(conductor: GlintConductor) -> Result<Self, String> {
         let c = &conductor;
-        if !(c.sigma_r.is_finite() && c.sigma_r > 0.0) {
-            return Err(format!("sigma_r = {:?} must be finite and > 0", c.sigma_r));
+        if !(c.sigma_r.is_finite() && c.sigma_r >= 0.0) {
+            return Err(format!("sigma_r = {:?} must be finite and ≥ 0", c.sigma_r));
         }
         let t = c.uv_transform;
         if !(t.linear.is_finite() && t.offset.is_finite() && t.linear.determinant() != 0.0) {

@@ -107,7 +107,7 @@ impl TargetModel {
         };
         // Without roughness there is nothing to widen: the averaged part is dropped (the
         // map needs `σr > 0`).
-        let (t, t_inv) = if sr > 0.0 {
+        let (t, t_inv) = if sr * sr > 0.0 {
             isotropic_map(spread, sr * sr)
         } else {
             (DMat2::IDENTITY, DMat2::IDENTITY)

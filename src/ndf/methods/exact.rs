@@ -371,8 +371,9 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                     && boxes_meet(lo, hi, boxes[i].0, boxes[i].1)
                     && triangle_meets_box(&n, boxes[i].0, boxes[i].1)
             };
-            if sr == 0.0 {
-                // No roughness: the normal field's own (manifold) density.
+            if sr2 == 0.0 {
+                // No roughness (or one whose square underflows): the normal field's own
+                // (manifold) density.
                 let norm = 1.0 / (TAU * g.det.sqrt());
                 for i in (0..m).filter(|&i| reaches(i)) {
                     out[i] += manifold_density(p, n, mapped[i], DVec2::ZERO, g.inv) * norm;

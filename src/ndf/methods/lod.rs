@@ -299,7 +299,7 @@ impl LodEvaluator {
     pub fn eval_stats(&self, query: &PndfQuery, theta: f64) -> (f64, LodStats) {
         let mut stats = LodStats::default();
         let sr = query.sigma_r;
-        if sr == 0.0 {
+        if sr * sr == 0.0 {
             // No roughness to widen a patch's residual into: exact's manifold density.
             return (self.exact.eval(query), stats);
         }

@@ -9,7 +9,8 @@ use crate::bsdf::{
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::limits::{
     check_procedural_size, reflectance, rgb_in, uv_transform_rows, MAX_IOR, MAX_ROUGHNESS,
-    MAX_SCENE_TEXELS, MAX_SUBDIV, MAX_TILING, MAX_TOLERANCE, MIN_ROUGHNESS, MIN_TOLERANCE,
+    MAX_SCENE_TEXELS, MAX_SUBDIV, MAX_TILING, MAX_TOLERANCE, MIN_ROUGHNESS, MIN_SIGMA_R,
+    MIN_TOLERANCE,
 };
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
@@ -304,9 +305,9 @@ fn build_material(
             shadowing,
             base: albedo,
         } => {
-            if !(MIN_ROUGHNESS..1.0).contains(sigma_r) {
+            if !(MIN_SIGMA_R..1.0).contains(sigma_r) {
                 return Err(format!(
-                    "sigma_r must be in [{MIN_ROUGHNESS:e}, 1), got {}",
+                    "sigma_r must be in [{MIN_SIGMA_R}, 1), got {}",
                     num(*sigma_r)
                 ));
             }

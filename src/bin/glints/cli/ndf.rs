@@ -133,10 +133,10 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         "signed" => Encoding::Signed,
         e => return Err(format!("--encoding: '{e}' is not auto, unorm or signed")),
     };
-    let min = glints::limits::MIN_ROUGHNESS;
+    let min = glints::limits::MIN_SIGMA_R;
     if !(min..1.0).contains(&args.roughness) {
         return Err(format!(
-            "--roughness must be in [{min:e}, 1), got {:?}",
+            "--roughness must be in [{min}, 1), got {:?}",
             args.roughness
         ));
     }
