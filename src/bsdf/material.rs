@@ -216,7 +216,7 @@ impl GlintConductor {
         method: Method,
         options: &MethodOptions,
     ) -> Result<Self, String> {
-        if !(sigma_r >= 0.0 && sigma_r < 1.0) {
+        if !(0.0..1.0).contains(&sigma_r) {
             return Err(format!("sigma_r must be in [0, 1), got {sigma_r:?}"));
         }
         let interpolant =
