@@ -1,6 +1,7 @@
-//! `glints render SCENE.toml` on the example scene under `scenes/`, and on a scene with an
-//! OBJ mesh written here: both load, render tiny through the CLI entry point, and give a
-//! lit image with glints (P-NDF queries made, non-black pixels) and both output files.
+//! `glints render SCENE.toml` on the example scene under `scenes/`, the half-vector scenes
+//! and a scene with an OBJ mesh written here: they load, render tiny through the CLI entry
+//! point, and give a lit image with glints (P-NDF queries made, non-black pixels) and both
+//! output files.
 
 /// `glints render`'s entry point, compiled in from the binary: the CLI is not part of the
 /// library.
@@ -52,6 +53,28 @@ fn example_scene_renders() {
     );
     let mean = exr_mean(&out);
     assert!(mean > 1e-3 && mean.is_finite(), "image mean {mean}");
+}
+
+/// The half-vector scenes (`glints bench --image`'s, docs/PERFORMANCE.md "The half vector
+/// across a pixel") load and render at 48×36 (their 160×120 view through larger pixels)
+/// with glints: one P-NDF query per pixel, and a few pixels far brighter than the mean.
+#[test]
+fn half_vector_scenes_render_with_glints() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["glinty", "magnified", "slopes"] {
+        let scene =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/half-vector-{name}.toml"));
+        let out = dir.path().join(format!("{name}.exr"));
+        let summary = run_render(&args(scene, out.clone())).unwrap();
+        assert_eq!(summary.pndf_queries, 48 * 36, "{name}: {summary}");
+        let mean = exr_mean(&out);
+        let brightest = exr_pixels(&out).into_iter().fold(0.0f32, f32::max) as f64;
+        assert!(mean > 0.0 && mean.is_finite(), "{name}: image mean {mean}");
+        assert!(
+            brightest > 20.0 * mean,
+            "{name}: brightest {brightest}, mean {mean}"
+        );
+    }
 }
 
 #[test]

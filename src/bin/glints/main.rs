@@ -45,7 +45,9 @@ enum Command {
     /// Evaluate one P-NDF over a window of the disk and write it as an EXR.
     Ndf(NdfArgs),
     /// P-NDF queries/s, error and memory per method; `--stability` for the failure cases;
-    /// `--scene FILE` for render time and image error per film size and method.
+    /// `--scene FILE` for render time and image error per film size and method; `--image
+    /// FILE` for the image error of the turning and the constant half vector against the
+    /// per-ray reference.
     Bench(BenchArgs),
     /// Speed–accuracy charts (PNG).
     Chart(ChartArgs),

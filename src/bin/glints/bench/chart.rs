@@ -1,14 +1,18 @@
 //! `glints chart`: speed–accuracy charts as PNG (plotters, bitmap backend, DejaVu Sans), at
-//! the P-NDF level (from [`super::workload`]) and the scene level (from [`super::scene`]).
+//! the P-NDF level (from [`super::workload`]) and the scene level (from [`super::scene`]);
+//! and the half-vector chart, the image error of the constant and the turning half vector
+//! per scene (from [`super::image`]).
 
+use super::image::{image_csv, image_table, percent, resolved, run_image_bench, ImageBench, BLOCK};
 use super::scene::{equal_error, equal_error_table, measure, scene_table, time_at_spp};
 use super::workload::{
     build_cases, footprint_timings, run, table, write_csv, Row, Sweep, Workload,
 };
 use glints::ndf::Method;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Where the chart font is read from (Debian package `fonts-dejavu-core`).
 pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
@@ -484,9 +488,310 @@ pub fn lin_log_chart(
     })
 }
 
+/// One scene on the half-vector chart: its label and, at full resolution and for the block
+/// means, the error of the constant and of the turning half vector and the smallest error
+/// the reference resolves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HalfVectorBars {
+    pub label: String,
+    /// `[full resolution, block means]`.
+    pub constant: [f64; 2],
+    pub turning: [f64; 2],
+    pub resolution: [f64; 2],
+}
+
+impl HalfVectorBars {
+    /// The bars of `bench`'s one-sample `auto` rows, labelled `label`; `None` without them.
+    pub fn from_bench(label: &str, bench: &ImageBench) -> Option<HalfVectorBars> {
+        let row = |turning: bool| {
+            bench
+                .rows
+                .iter()
+                .find(|r| r.method == Method::Auto && r.spp == 1 && r.turning == turning)
+                .map(|r| [r.rel_rmse, r.rel_rmse_blocks])
+        };
+        Some(HalfVectorBars {
+            label: label.to_string(),
+            constant: row(false)?,
+            turning: row(true)?,
+            resolution: [bench.resolution, bench.resolution_blocks],
+        })
+    }
+}
+
+/// A percentage for a log axis's tick: whole from 1 %, else with the decimals it needs.
+fn axis_percent(v: f64) -> String {
+    let p = 100.0 * v;
+    if p >= 0.995 {
+        format!("{p:.0} %")
+    } else if p >= 0.0995 {
+        format!("{p:.1} %")
+    } else {
+        format!("{p:.2} %")
+    }
+}
+
+/// Labels for scene files: their stems, less the prefix up to a `-` they all share.
+pub fn scene_labels(scenes: &[PathBuf]) -> Vec<String> {
+    let stems: Vec<String> = scenes
+        .iter()
+        .map(|p| {
+            p.file_stem()
+                .map_or_else(|| p.display().to_string(), |s| s.to_string_lossy().into())
+        })
+        .collect();
+    let shared = match stems.as_slice() {
+        [first, rest @ ..] if !rest.is_empty() => {
+            let common = first
+                .char_indices()
+                .find(|&(i, c)| rest.iter().any(|s| !s[i..].starts_with(c)))
+                .map_or(first.len(), |(i, _)| i);
+            first[..common].rfind('-').map_or(0, |i| i + 1)
+        }
+        _ => 0,
+    };
+    stems.iter().map(|s| s[shared..].to_string()).collect()
+}
+
+/// Bar colours of the half-vector chart: constant (red), turning (blue); block means in the
+/// [`lighter`] shade.
+const CONSTANT: RGBColor = RGBColor(214, 39, 40);
+const TURNING: RGBColor = RGBColor(31, 119, 180);
+
+/// The half-vector chart: per scene, four bars on a log axis — the constant and the turning
+/// half vector's error at full resolution, then of the block means — each labelled with its
+/// value, the smallest error the reference resolves as a dashed line over each pair, the
+/// legend to the right of the plot. An error below that is a marker under the line.
+pub fn half_vector_chart(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    bars: &[HalfVectorBars],
+) -> Result<(), String> {
+    load_font()?;
+    let values = bars
+        .iter()
+        .flat_map(|b| b.constant.iter().chain(&b.turning).chain(&b.resolution))
+        .copied()
+        .filter(|&v| v > 0.0 && v.is_finite());
+    let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if bars.is_empty() || hi <= 0.0 {
+        return Err(format!("chart {title}: nothing to plot"));
+    }
+    let (y0, y1) = (lo / 2.5, hi * 2.5);
+    let n = bars.len() as f64;
+    write_png(path, |tmp| {
+        let root = BitMapBackend::new(tmp, (1150, 650)).into_drawing_area();
+        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
+        root.fill(&WHITE).map_err(err)?;
+        let (plot, legend) = root.split_horizontally(840);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(60)
+            .y_label_area_size(80)
+            .build_cartesian_2d(-0.5..n - 0.5, (y0..y1).log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(0)
+            .x_label_formatter(&|_| String::new())
+            .y_desc(y_label)
+            .label_style(("sans-serif", 16))
+            .y_label_formatter(&|v| axis_percent(*v))
+            .draw()
+            .map_err(err)?;
+        let label_style = TextStyle::from(("sans-serif", 13).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Bottom));
+        let width = 0.17;
+        for (i, b) in bars.iter().enumerate() {
+            let x = i as f64;
+            // Full resolution left, block means right; constant then turning in each.
+            for (k, (scale, offsets)) in [(0usize, [-0.36, -0.18]), (1, [0.04, 0.22])]
+                .into_iter()
+                .enumerate()
+            {
+                let shade = |c: RGBColor| if k == 0 { c } else { lighter(c) };
+                for (value, color, dx) in [
+                    (b.constant[scale], CONSTANT, offsets[0]),
+                    (b.turning[scale], TURNING, offsets[1]),
+                ] {
+                    let (left, right) = (x + dx, x + dx + width);
+                    let centre = (left + right) / 2.0;
+                    let limit = b.resolution[scale];
+                    if value < limit {
+                        // Not resolved: a marker pointing down from the limit.
+                        let (px, py) = chart.backend_coord(&(centre, limit));
+                        plot.draw(&Polygon::new(
+                            vec![(px - 7, py + 5), (px + 7, py + 5), (px, py + 17)],
+                            color.filled(),
+                        ))
+                        .map_err(err)?;
+                        plot.draw(&Text::new(
+                            resolved(value, limit),
+                            (px, py + 20),
+                            TextStyle::from(("sans-serif", 13).into_font())
+                                .pos(Pos::new(HPos::Center, VPos::Top)),
+                        ))
+                        .map_err(err)?;
+                        continue;
+                    }
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [(left, y0), (right, value)],
+                            shade(color).filled(),
+                        )))
+                        .map_err(err)?;
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            percent(value),
+                            (centre, value * 1.08),
+                            label_style.clone(),
+                        )))
+                        .map_err(err)?;
+                }
+                let (a, z) = (x + offsets[0] - 0.02, x + offsets[1] + width + 0.02);
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(a, b.resolution[scale]), (z, b.resolution[scale])],
+                        6,
+                        4,
+                        BLACK.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+            }
+            let (px, py) = chart.backend_coord(&(x, y0));
+            for (line, (text, size)) in [(b.label.as_str(), 18), ("per pixel | 8×8 blocks", 14)]
+                .into_iter()
+                .enumerate()
+            {
+                plot.draw(&Text::new(
+                    text.to_string(),
+                    (px, py + 8 + 22 * line as i32),
+                    TextStyle::from(("sans-serif", size).into_font())
+                        .pos(Pos::new(HPos::Center, VPos::Top)),
+                ))
+                .map_err(err)?;
+            }
+        }
+        let entries: [(&str, ShapeStyle); 5] = [
+            ("constant half vector, per pixel", CONSTANT.filled()),
+            ("turning half vector, per pixel", TURNING.filled()),
+            ("constant, 8×8 block means", lighter(CONSTANT).filled()),
+            ("turning, 8×8 block means", lighter(TURNING).filled()),
+            (
+                "smallest error the reference resolves",
+                BLACK.stroke_width(2),
+            ),
+        ];
+        let text = TextStyle::from(("sans-serif", 16).into_font());
+        for (k, (label, style)) in entries.into_iter().enumerate() {
+            let y = 90 + 34 * k as i32;
+            if k == 4 {
+                legend
+                    .draw(&PathElement::new(vec![(10, y + 9), (20, y + 9)], style))
+                    .map_err(err)?;
+                legend
+                    .draw(&PathElement::new(vec![(26, y + 9), (36, y + 9)], style))
+                    .map_err(err)?;
+            } else {
+                legend
+                    .draw(&Rectangle::new([(10, y), (36, y + 18)], style))
+                    .map_err(err)?;
+            }
+            legend
+                .draw(&Text::new(label.to_string(), (46, y), text.clone()))
+                .map_err(err)?;
+        }
+        let y = 90 + 34 * 5;
+        legend
+            .draw(&Polygon::new(
+                vec![(16, y + 3), (30, y + 3), (23, y + 15)],
+                BLACK.filled(),
+            ))
+            .map_err(err)?;
+        legend
+            .draw(&Text::new(
+                "below it: not resolved".to_string(),
+                (46, y),
+                text.clone(),
+            ))
+            .map_err(err)?;
+        legend
+            .draw(&Text::new(
+                format!("{BLOCK}×{BLOCK} blocks: errors of the block means"),
+                (10, y + 44),
+                TextStyle::from(("sans-serif", 14).into_font()),
+            ))
+            .map_err(err)?;
+        root.present().map_err(err)
+    })
+}
+
+/// `color` at 45 % over white: the block means' shade.
+fn lighter(color: RGBColor) -> RGBColor {
+    let RGBColor(r, g, b) = color;
+    let over = |c: u8| (c as f64 * 0.45 + 255.0 * 0.55).round() as u8;
+    RGBColor(over(r), over(g), over(b))
+}
+
+/// `glints chart --image`: [`run_image_bench`] on every scene (references cached in
+/// `cache_dir`), each table printed, the rows written as CSV to `csv`, and
+/// `half-vector.png` in `out`: per scene, the one-sample `auto` image's error with the
+/// constant and the turning half vector ([`half_vector_chart`]).
+pub fn run_image_chart(
+    scenes: &[PathBuf],
+    reference_spp: u32,
+    out: &Path,
+    cache_dir: &Path,
+    csv: Option<&Path>,
+) -> Result<(), String> {
+    let mut benches = Vec::new();
+    for scene in scenes {
+        let bench = run_image_bench(scene, reference_spp, cache_dir)?;
+        println!("{}", image_table(&bench));
+        benches.push(bench);
+    }
+    if let Some(p) = csv {
+        glints::io::write_text(p, &image_csv(&benches)).map_err(|e| e.to_string())?;
+    }
+    let bars = scene_labels(scenes)
+        .iter()
+        .zip(&benches)
+        .map(|(label, b)| {
+            HalfVectorBars::from_bench(label, b)
+                .ok_or_else(|| "chart --image: no one-sample auto rows".to_string())
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    half_vector_chart(
+        &out.join("half-vector.png"),
+        "One sample per pixel (auto): constant against turning half vector",
+        &format!("relative RMSE vs the per-ray reference ({reference_spp} rays/px)"),
+        &bars,
+    )
+}
+
 #[cfg(test)]
 mod tests {
-    use super::curve_label;
+    use super::{axis_percent, curve_label, scene_labels};
+    use std::path::PathBuf;
+
+    #[test]
+    fn scene_labels_drop_the_shared_prefix() {
+        let paths =
+            ["scenes/half-vector-glinty.toml", "half-vector-slopes.toml"].map(PathBuf::from);
+        assert_eq!(scene_labels(&paths), ["glinty", "slopes"]);
+        assert_eq!(scene_labels(&paths[..1]), ["half-vector-glinty"]);
+        let unrelated = ["a-x.toml", "b-x.toml"].map(PathBuf::from);
+        assert_eq!(scene_labels(&unrelated), ["a-x", "b-x"]);
+        assert_eq!(axis_percent(0.1), "10 %");
+        assert_eq!(axis_percent(0.005), "0.5 %");
+        assert_eq!(axis_percent(0.0002), "0.02 %");
+    }
 
     #[test]
     fn curve_labels_name_the_parameters_measured() {

@@ -55,7 +55,24 @@ pub struct SceneRow {
 /// `√(mean (x − ref)²) / mean(ref)` over every pixel and channel; `None` for mismatched
 /// sizes, an empty image or a reference whose mean is not positive.
 pub fn relative_rmse(image: &[[f32; 3]], reference: &[[f32; 3]]) -> Option<f64> {
-    if image.len() != reference.len() || image.is_empty() {
+    relative_rmse_of_truth(image, reference, None)
+}
+
+/// [`relative_rmse`] with the reference's own noise taken out: with `variance` the variance
+/// of each reference pixel mean (per channel), `E[(x − ref)²] = (x − truth)² + var(ref)`, so
+/// `√max(0, mean (x − ref)² − mean var(ref)) / mean(ref)` estimates the error against the
+/// truth the reference converges to (0 when the difference is within the reference's
+/// noise). Without `variance`, [`relative_rmse`]. `None` as there, or for a `variance` of
+/// another length.
+pub fn relative_rmse_of_truth(
+    image: &[[f32; 3]],
+    reference: &[[f32; 3]],
+    variance: Option<&[[f32; 3]]>,
+) -> Option<f64> {
+    if image.len() != reference.len()
+        || image.is_empty()
+        || variance.is_some_and(|v| v.len() != reference.len())
+    {
         return None;
     }
     let (mut se, mut sum) = (0.0f64, 0.0f64);
@@ -66,13 +83,14 @@ pub fn relative_rmse(image: &[[f32; 3]], reference: &[[f32; 3]]) -> Option<f64> 
             sum += b[c] as f64;
         }
     }
+    let noise: f64 = variance.map_or(0.0, |v| v.iter().flatten().map(|&x| x as f64).sum());
     let n = 3.0 * image.len() as f64;
     let mean = sum / n;
-    (mean > 0.0).then(|| (se / n).sqrt() / mean)
+    (mean > 0.0).then(|| ((se - noise) / n).max(0.0).sqrt() / mean)
 }
 
 /// Mean over every pixel and channel.
-fn mean(image: &[[f32; 3]]) -> f64 {
+pub fn mean(image: &[[f32; 3]]) -> f64 {
     image.iter().flatten().map(|&v| v as f64).sum::<f64>() / (3 * image.len()).max(1) as f64
 }
 
@@ -137,12 +155,27 @@ pub fn render_window(
     let scene = desc.build(device)?;
     let camera = desc.camera.camera(width, height)?;
     let setup = start.elapsed().as_secs_f64();
-    let settings = RenderSettings {
+    let settings = bench_settings(&desc, width, height, method == Method::Reference, spp);
+    let (film, summary) = render(&scene, &camera, &settings)?;
+    Ok((film, setup, summary.seconds))
+}
+
+/// The settings the scene benchmarks render `desc` with at `width × height`: brute force
+/// at `spp` rays per pixel when `reference`, else the P-NDF at `spp` samples per pixel;
+/// the scene's pixel filter and integrator, every core, the progress bar, 16-pixel tiles.
+pub fn bench_settings(
+    desc: &SceneDesc,
+    width: usize,
+    height: usize,
+    reference: bool,
+    spp: u32,
+) -> RenderSettings {
+    RenderSettings {
         width,
         height,
-        spp: if method == Method::Reference { 1 } else { spp },
+        spp: if reference { 1 } else { spp },
         filter_sigma: desc.film.filter_sigma,
-        mode: if method == Method::Reference {
+        mode: if reference {
             Mode::Reference {
                 rays_per_pixel: spp,
             }
@@ -153,13 +186,32 @@ pub fn render_window(
         threads: 0,
         progress: true,
         tile_size: 16,
-    };
-    let (film, summary) = render(&scene, &camera, &settings)?;
-    Ok((film, setup, summary.seconds))
+    }
+}
+
+/// The smallest error [`relative_rmse_of_truth`] resolves against a reference with these
+/// per-pixel variances (per channel): twice the standard error of its estimate
+/// `mean (x − ref)² − mean var(ref)` when `x` is the truth, `√(Σ 2 var²) / n` for Gaussian
+/// noise, as a relative RMSE, `√(2 · that) / mean(ref)`. Below it an error is not told
+/// apart from the reference's noise. `None` as for [`relative_rmse_of_truth`].
+pub fn resolved_relative_rmse(reference: &[[f32; 3]], variance: &[[f32; 3]]) -> Option<f64> {
+    if reference.is_empty() || variance.len() != reference.len() {
+        return None;
+    }
+    let n = 3.0 * reference.len() as f64;
+    let se = variance
+        .iter()
+        .flatten()
+        .map(|&v| 2.0 * (v as f64).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        / n;
+    let m = mean(reference);
+    (m > 0.0).then(|| (2.0 * se).sqrt() / m)
 }
 
 /// The converged reference: read from `cache_dir` if there, else rendered with
-/// `reference_spp` rays per pixel and written there (EXR, plus a PNG to look at).
+/// `reference_spp` rays per pixel and written there (see [`cached_film`]).
 /// Returns the pixels and the seconds it took to render (0 when read from the cache).
 pub fn converged_reference(
     width: usize,
@@ -171,23 +223,66 @@ pub fn converged_reference(
     let path = cache_dir.join(format!(
         "scene-ref-demo-{width}x{height}-spp{reference_spp}.exr"
     ));
-    if let Ok(img) = read_image(&path) {
-        if img.width == width && img.height == height && img.channels >= 3 {
-            let px = img
-                .pixels
+    let (film, secs) = cached_film(&path, width, height, false, || {
+        eprintln!("rendering the converged reference ({reference_spp} rays/pixel) …");
+        let (film, _, secs) =
+            render_window(width, height, Method::Reference, reference_spp, device)?;
+        Ok((film, secs))
+    })?;
+    Ok((film.rgb, secs))
+}
+
+/// The `width × height` film cached at `path` (an EXR of the pixel means, a PNG of them to
+/// look at, and `NAME-variance.exr` of the variances of the means), read from there when
+/// present (with its variances only if `variance` asks: otherwise they read as 0), else
+/// made by `render` (which returns the film and its render seconds) and written there.
+/// Returns the film and the seconds `render` took (0 when read from the cache).
+pub fn cached_film(
+    path: &Path,
+    width: usize,
+    height: usize,
+    variance: bool,
+    render: impl FnOnce() -> Result<(Film, f64), String>,
+) -> Result<(Film, f64), String> {
+    let variance_path = path.with_file_name(format!(
+        "{}-variance.exr",
+        path.file_stem().and_then(|s| s.to_str()).unwrap_or("film")
+    ));
+    let read = |p: &Path| {
+        let img = read_image(p).ok()?;
+        (img.width == width && img.height == height && img.channels >= 3).then(|| {
+            img.pixels
                 .chunks_exact(img.channels)
                 .map(|p| [p[0], p[1], p[2]])
-                .collect();
-            return Ok((px, 0.0));
+                .collect::<Vec<_>>()
+        })
+    };
+    if let Some(rgb) = read(path) {
+        let mean_variance = if variance {
+            read(&variance_path)
+        } else {
+            Some(vec![[0.0; 3]; rgb.len()])
+        };
+        if let Some(mean_variance) = mean_variance {
+            let film = Film {
+                width,
+                height,
+                rgb,
+                mean_variance,
+            };
+            return Ok((film, 0.0));
         }
     }
-    eprintln!("rendering the converged reference ({reference_spp} rays/pixel) …");
-    let (film, _, secs) = render_window(width, height, Method::Reference, reference_spp, device)?;
-    std::fs::create_dir_all(cache_dir).map_err(|e| format!("{}: {e}", cache_dir.display()))?;
+    let (film, secs) = render()?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
     let rgb = film.interleaved();
-    write_exr_rgb(&path, width, height, &rgb).map_err(|e| e.to_string())?;
+    let var: Vec<f32> = film.mean_variance.iter().flatten().copied().collect();
+    write_exr_rgb(&variance_path, width, height, &var).map_err(|e| e.to_string())?;
+    write_exr_rgb(path, width, height, &rgb).map_err(|e| e.to_string())?;
     write_png_srgb(&path.with_extension("png"), width, height, &rgb).map_err(|e| e.to_string())?;
-    Ok((film.rgb, secs))
+    Ok((film, secs))
 }
 
 /// Runs every measurement: brute force at `brute_spp`, then each `(method, spp)` P-NDF
@@ -484,7 +579,7 @@ pub const DEMO_SCENE: &str = "demo";
 
 /// A scene file (or, for [`DEMO_SCENE`], the built-in demo) loaded with `method` and built,
 /// with the seconds that took.
-fn setup(
+pub fn setup(
     path: &Path,
     method: Method,
     device: &Device,
@@ -509,17 +604,7 @@ fn render_at(
     size: FilmSize,
 ) -> Result<(Film, RenderSummary), String> {
     let camera = desc.camera.camera(size.width, size.height)?;
-    let settings = RenderSettings {
-        width: size.width,
-        height: size.height,
-        spp: desc.film.spp,
-        filter_sigma: desc.film.filter_sigma,
-        mode: Mode::Pndf,
-        integrator: desc.integrator,
-        threads: 0,
-        progress: true,
-        tile_size: 16,
-    };
+    let settings = bench_settings(desc, size.width, size.height, false, desc.film.spp);
     render(scene, &camera, &settings)
 }
 

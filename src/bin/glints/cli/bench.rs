@@ -1,6 +1,8 @@
 //! `glints bench`: P-NDF queries/s, error and memory per method, the stability and peers'
-//! tables, or scene-level render time and error; the measurements are [`crate::bench`]'s.
+//! tables, scene-level render time and error, or image-space error against the per-ray
+//! reference; the measurements are [`crate::bench`]'s.
 
+use crate::bench::image::{image_csv, image_table, run_image_bench, DEFAULT_REFERENCE_SPP};
 use crate::bench::scene::{
     default_methods, parse_sizes, run_scene_bench, scene_bench_csv, scene_bench_table, FilmSize,
     DEFAULT_SIZES,
@@ -46,6 +48,17 @@ pub struct BenchArgs {
     /// `exact` is always rendered as the reference.
     #[arg(long, value_name = "M,...", value_delimiter = ',', requires = "scene")]
     pub methods: Vec<Method>,
+    /// Image space instead: render this scene file (at its own film size) by the per-ray
+    /// brute force at `--reference-spp` rays per pixel (cached in `--cache`), then by
+    /// `exact` and `auto` at 1 spp with the half vector turning across each pixel's
+    /// footprint and held constant, and by `auto` at 4, 16 and 64 spp; print each one's
+    /// render time, relative RMSE at full resolution and of 8×8-pixel block means (the
+    /// reference's own noise taken out) and image mean over the reference's.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "stability", "peers", "scene"])]
+    pub image: Option<PathBuf>,
+    /// `--image` rays per pixel of the converged reference (default 16384, at most 65536).
+    #[arg(long, value_name = "N", requires = "image")]
+    pub reference_spp: Option<u32>,
     /// Cache directory of the converged reference.
     #[arg(long, default_value = "target/glints-cache")]
     pub cache: PathBuf,
@@ -53,6 +66,15 @@ pub struct BenchArgs {
 
 /// Runs `glints bench`.
 pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
+    if let Some(path) = &args.image {
+        let spp = args.reference_spp.unwrap_or(DEFAULT_REFERENCE_SPP);
+        let bench = run_image_bench(path, spp, &args.cache)?;
+        print!("{}", image_table(&bench));
+        if let Some(p) = &args.csv {
+            glints::io::write_text(p, &image_csv(&[bench])).map_err(|e| e.to_string())?;
+        }
+        return Ok(());
+    }
     if let Some(path) = &args.scene {
         let sizes = if args.sizes.is_empty() {
             parse_sizes(DEFAULT_SIZES)?

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// `glints gen-normalmap --kind K --size N -o map.exr`
 #[derive(Args, Debug, Clone)]
 pub struct GenNormalMapArgs {
-    /// scratches, brushed, bumps, flakes or rough.
+    /// scratches, brushed, bumps, flakes, rough or hammered.
     #[arg(long)]
     pub kind: String,
     /// Width and height in texels.
