@@ -292,10 +292,10 @@ static GlintsMaterial *materials(GlintsNormalMap *map) {
     BAD_DESC(method, 3, "method");
     BAD_DESC(method, 0xDEADBEEF, "method");
     BAD_DESC(sigma_r, NAN, "sigma_r");
-    BAD_DESC(sigma_r, 0.0, "sigma_r");
+    BAD_DESC(sigma_r, -1e-300, "sigma_r");
     BAD_DESC(sigma_r, 1.0, "sigma_r");
     BAD_DESC(sigma_r, -INFINITY, "sigma_r");
-    BAD_DESC(sigma_r, 0.5 * GLINTS_MIN_ROUGHNESS, "sigma_r");
+    BAD_DESC(sigma_r, INFINITY, "sigma_r");
     BAD_DESC(subdivision, 0, "subdivision");
     BAD_DESC(subdivision, 9, "subdivision");
     BAD_DESC(kappa_p, INFINITY, "kappa_p");
