@@ -392,7 +392,8 @@ fn half_vector_outside_disk() {
     for s in [DVec2::new(f64::NAN, 0.0), DVec2::new(f64::INFINITY, 0.0)] {
         assert_eq!(ev.eval(&q(fp, 0.05, s)), 0.0);
     }
-    for sr in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+    // Invalid roughness answers 0 (σr = 0 is valid: tests/ndf_zero_roughness.rs).
+    for sr in [-1.0, -1e-300, f64::NAN, f64::INFINITY] {
         assert_eq!(ev.eval(&q(fp, sr, DVec2::ZERO)), 0.0);
     }
     // Near the rim of the disk: a map of normals at radius 0.999.

@@ -15,6 +15,7 @@
 
 use crate::ndf::footprint::{Footprint, PrincipalAxes};
 use crate::ndf::kernel::periodisation::Periodisation;
+use crate::ndf::map::index::ReachBox;
 use glam::{DMat2, DVec2};
 
 /// How `footprint`'s periodisation on a `w × h` wrap map simplifies at exponent `l` and
@@ -65,6 +66,9 @@ pub(crate) struct TargetModel {
     /// Per axis, how far (disk units) an original-space normal may lie from `s` and still
     /// come within `κr σr` of it after the map: `κr σr · Σⱼ |T⁻¹ₖⱼ| + Σⱼ |Gₖⱼ| halfⱼ`.
     reach: DVec2,
+    /// The same at the footprint's centre, `κr σr · Σⱼ |T⁻¹ₖⱼ|` (the positions' term
+    /// follows where a normal is: [`TargetModel::reach_box`]).
+    reach_at_centre: DVec2,
     /// `H = 0`: nothing changes (bit for bit the constant target).
     constant: bool,
 }
@@ -88,6 +92,7 @@ impl TargetModel {
                 t: DMat2::IDENTITY,
                 scale: 1.0,
                 reach: DVec2::splat(box_half),
+                reach_at_centre: DVec2::splat(box_half),
                 constant: true,
             };
         }
@@ -122,15 +127,17 @@ impl TargetModel {
             }
             r
         };
-        let reach = DVec2::new(
-            row(t_inv, 0, DVec2::splat(box_half)) + row(g, 0, half),
-            row(t_inv, 1, DVec2::splat(box_half)) + row(g, 1, half),
+        let reach_at_centre = DVec2::new(
+            row(t_inv, 0, DVec2::splat(box_half)),
+            row(t_inv, 1, DVec2::splat(box_half)),
         );
+        let reach = reach_at_centre + DVec2::new(row(g, 0, half), row(g, 1, half));
         TargetModel {
             g,
             t,
             scale: t.determinant().abs(),
             reach,
+            reach_at_centre,
             constant: false,
         }
     }
@@ -154,13 +161,33 @@ impl TargetModel {
         self.reach
     }
 
+    /// The original-space normals that can reach the evaluation points whose boxes span
+    /// `[s_lo, s_hi]`, per position: at a normal's position `x` the box
+    /// `[s_lo, s_hi] ± reach` at the centre `c`, shifted by `G (x − c)` (a box of positions
+    /// far from the centre reaches normals the centre's box does not, and none of those the
+    /// centre's needs elsewhere).
+    pub(crate) fn reach_box(&self, s_lo: DVec2, s_hi: DVec2, c: DVec2) -> ReachBox {
+        let r = self.reach_at_centre;
+        ReachBox {
+            lo: s_lo - r,
+            hi: s_hi + r,
+            g: self.g,
+            origin: c,
+        }
+    }
+
     /// The vertex values `T (n − G y)` the integral sees.
     #[inline]
     pub(crate) fn normals(&self, y: [DVec2; 3], n: [DVec2; 3]) -> [DVec2; 3] {
         if self.constant {
             return n;
         }
-        [0, 1, 2].map(|i| self.t * (n[i] - self.g * y[i]))
+        // Written out: an array `map` here ran as a closure call per vertex.
+        [
+            self.t * (n[0] - self.g * y[0]),
+            self.t * (n[1] - self.g * y[1]),
+            self.t * (n[2] - self.g * y[2]),
+        ]
     }
 
     /// One vertex value `T (n − G y)`.

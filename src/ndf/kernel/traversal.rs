@@ -4,7 +4,7 @@
 //! normal-box tests. Every triangle method visits triangles through [`TriangleWalk`].
 
 use crate::ndf::kernel::region::FootprintRegion;
-use crate::ndf::map::index::{NormalIndex, TexelBoxTest};
+use crate::ndf::map::index::{NormalIndex, ReachBox, TexelBoxTest};
 use crate::ndf::mesh::{CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use glam::DVec2;
@@ -156,7 +156,8 @@ impl TriangleWalk {
 
     /// Visits every kept triangle: `f(y, n)` with texel positions `y` (plus `shift`) and
     /// vertex values `n`. `valid` selects valid (true) or ⊥ (false) triangles; ⊥ triangles
-    /// get zero values.
+    /// get zero values. With `s_box`, a valid triangle is kept where its normals meet the
+    /// box `s_box` gives over the cell.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn for_each_triangle(
         &self,
@@ -165,7 +166,7 @@ impl TriangleWalk {
         cj: i64,
         shift: DVec2,
         region: Option<&FootprintRegion>,
-        s_box: Option<(DVec2, DVec2)>,
+        s_box: Option<&ReachBox>,
         valid: bool,
         f: impl FnMut([DVec2; 3], [DVec2; 3]),
     ) {
@@ -185,7 +186,7 @@ impl TriangleWalk {
         cj: i64,
         shift: DVec2,
         region: Option<&FootprintRegion>,
-        s_box: Option<(DVec2, DVec2)>,
+        s_box: Option<&ReachBox>,
         valid: bool,
         mut f: impl FnMut([DVec2; 3], [DVec2; 3]),
     ) {
@@ -198,6 +199,7 @@ impl TriangleWalk {
         let (x0, x1) = self.cell_extent(0, ci, blo.x - shift.x, bhi.x - shift.x);
         let (y0, y1) = self.cell_extent(1, cj, blo.y - shift.y, bhi.y - shift.y);
         let (hx, hy) = ((x1 - x0) / k as f64, (y1 - y0) / k as f64);
+        let s_box = s_box.map(|r| r.over(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift));
         // A cell inside the region has every sub-cell inside: no test per sub-cell.
         let region =
             region.filter(|r| !r.contains(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift));
@@ -248,17 +250,18 @@ impl TriangleWalk {
     }
 
     /// Calls `f(ci, cj)` for the cells that may hold triangles meeting `region` and the
-    /// normal box `union`: through the index, or (`indexed` false) every cell of the region.
+    /// normal boxes of `reach`: through the index, or (`indexed` false) every cell of the
+    /// region.
     pub(crate) fn cells(
         &self,
         indexed: bool,
         shift: DVec2,
         region: &FootprintRegion,
-        union: (DVec2, DVec2),
+        reach: &ReachBox,
         f: impl FnMut(i64, i64),
     ) {
         if indexed {
-            self.index.visit(shift, region, union.0, union.1, f);
+            self.index.visit(shift, region, reach, f);
         } else {
             self.index.visit_all(shift, region, f);
         }

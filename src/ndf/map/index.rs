@@ -8,7 +8,8 @@
 //! (rounded outwards). The cells are sorted by the Morton code of their box centre, so
 //! cells with similar normals are neighbours, and an implicit binary tree over runs of
 //! [`LEAF`] of them holds the union of their boxes: a query walks the tiles that meet the
-//! footprint and, in each, descends only where a box meets `[s_lo, s_hi]`. The cost of a
+//! footprint and, in each, descends only where a box meets `[s_lo, s_hi]` (with a target that
+//! turns across the footprint, that box as it stands over the tile: [`ReachBox`]). The cost of a
 //! query thus follows the cells whose normals can reach `s` (plus one box test per tile in
 //! the footprint), not the footprint's area: a rough map, whose tiles each cover much of
 //! the disk, prunes inside every tile, where a position-first quadtree prunes nothing above
@@ -30,7 +31,7 @@
 use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::mesh::{BlockVertices, CellVertices, MeshView};
 use crate::ndf::normal_map::{Addressing, NormalMap};
-use glam::DVec2;
+use glam::{DMat2, DVec2};
 use rayon::prelude::*;
 use std::sync::{Arc, OnceLock};
 
@@ -67,6 +68,57 @@ impl std::ops::Deref for TileRef<'_> {
             TileRef::Kept(t) => t,
             TileRef::Transient(t) => t,
         }
+    }
+}
+
+/// The normal box a query can reach from a box of positions: `[lo, hi]` shifted by the
+/// range of `G (x − origin)` over the positions `x` (texels) — where the target turns across
+/// the footprint by `G` (disk units per texel), a normal at `x` is compared with the target
+/// there. `G = 0` is the same box everywhere (a constant target).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachBox {
+    /// Lower corner at `origin` (disk units).
+    pub lo: DVec2,
+    /// Upper corner at `origin` (disk units).
+    pub hi: DVec2,
+    /// `G`, disk units per texel.
+    pub g: DMat2,
+    /// Where the box is `[lo, hi]` (texels).
+    pub origin: DVec2,
+}
+
+impl ReachBox {
+    /// The box `[lo, hi]` at every position.
+    pub fn constant(lo: DVec2, hi: DVec2) -> Self {
+        ReachBox {
+            lo,
+            hi,
+            g: DMat2::ZERO,
+            origin: DVec2::ZERO,
+        }
+    }
+
+    /// The union of the boxes at every position in `[p_lo, p_hi]` (texels; infinite corners
+    /// allowed: the box then extends without bound wherever `G` is not 0).
+    #[inline]
+    pub fn over(&self, p_lo: DVec2, p_hi: DVec2) -> (DVec2, DVec2) {
+        if self.g == DMat2::ZERO {
+            return (self.lo, self.hi);
+        }
+        let (a, b) = (p_lo - self.origin, p_hi - self.origin);
+        let (mut lo, mut hi) = (self.lo, self.hi);
+        for k in 0..2 {
+            for j in 0..2 {
+                let e = self.g.col(j)[k];
+                // A zero entry leaves the box alone even along an unbounded axis (no 0 · ∞).
+                if e != 0.0 {
+                    let (u, v) = (e * a[j], e * b[j]);
+                    lo[k] += u.min(v);
+                    hi[k] += u.max(v);
+                }
+            }
+        }
+        (lo, hi)
     }
 }
 
@@ -340,18 +392,17 @@ impl NormalIndex {
     }
 
     /// Calls `visit(ci, cj)` (absolute cell indices, before the periodic `shift`) for every
-    /// cell that holds a valid vertex, whose normal box meets `[s_lo, s_hi]` and whose texel
-    /// box, shifted by `shift`, meets `footprint`. Allocation-free once the tiles it touches
-    /// are built.
+    /// cell that holds a valid vertex, whose texel box, shifted by `shift`, meets `footprint`
+    /// and whose normal box meets what `reach` gives over its tile (shifted positions).
+    /// Allocation-free once the tiles it touches are built.
     pub fn visit(
         &self,
         shift: DVec2,
         footprint: &impl TexelBoxTest,
-        s_lo: DVec2,
-        s_hi: DVec2,
+        reach: &ReachBox,
         mut visit: impl FnMut(i64, i64),
     ) {
-        if !(s_lo.is_finite() && s_hi.is_finite()) {
+        if !(reach.lo.is_finite() && reach.hi.is_finite()) {
             return;
         }
         let (blo, bhi) = footprint.bounding_box();
@@ -369,6 +420,8 @@ impl NormalIndex {
                 if !footprint.meets(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift) {
                     continue;
                 }
+                let (s_lo, s_hi) =
+                    reach.over(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift);
                 let tile = self.tile(tx, ty);
                 let Some(q) = tile.quantise_query(s_lo, s_hi) else {
                     continue;
@@ -582,6 +635,50 @@ mod tests {
     use super::*;
     use crate::ndf::procedural::{generate, SurfaceKind};
 
+    /// A reach box over a box of positions holds the box at every position in it (sampled on
+    /// a grid, corners included) and no more than their union; an unbounded axis with a zero
+    /// gradient column leaves the box finite.
+    #[test]
+    fn reach_box_is_the_union_over_its_positions() {
+        let g = DMat2::from_cols(DVec2::new(2e-3, -1e-3), DVec2::new(5e-4, 3e-3));
+        let r = ReachBox {
+            lo: DVec2::new(-0.01, 0.02),
+            hi: DVec2::new(0.01, 0.05),
+            g,
+            origin: DVec2::new(10.0, 20.0),
+        };
+        let (p_lo, p_hi) = (DVec2::new(4.0, 25.0), DVec2::new(12.0, 29.0));
+        let (lo, hi) = r.over(p_lo, p_hi);
+        let (mut ulo, mut uhi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for i in 0..=8 {
+            for j in 0..=8 {
+                let p = p_lo + (p_hi - p_lo) * DVec2::new(i as f64, j as f64) / 8.0;
+                let d = g * (p - r.origin);
+                let (a, b) = (r.lo + d, r.hi + d);
+                assert!(
+                    a.cmpge(lo - 1e-15).all() && b.cmple(hi + 1e-15).all(),
+                    "{p}"
+                );
+                (ulo, uhi) = (ulo.min(a), uhi.max(b));
+            }
+        }
+        assert!((lo - ulo).abs().max_element() < 1e-15 && (hi - uhi).abs().max_element() < 1e-15);
+        assert_eq!(
+            ReachBox::constant(r.lo, r.hi).over(p_lo, p_hi),
+            (r.lo, r.hi)
+        );
+        let along_x = ReachBox {
+            g: DMat2::from_cols(DVec2::ZERO, DVec2::new(1e-3, 2e-3)),
+            ..r
+        };
+        let (lo, hi) = along_x.over(
+            DVec2::new(f64::NEG_INFINITY, 25.0),
+            DVec2::new(f64::INFINITY, 29.0),
+        );
+        assert!(lo.is_finite() && hi.is_finite(), "{lo} {hi}");
+        assert!((lo.y - (r.lo.y + 2e-3 * 5.0)).abs() < 1e-15, "{lo}");
+    }
+
     /// An axis box as a footprint test.
     struct BoxTest(DVec2, DVec2);
 
@@ -632,10 +729,15 @@ mod tests {
                 let test = BoxTest(c - DVec2::splat(half), c + DVec2::splat(half));
                 let (slo, shi) = (s - DVec2::splat(r), s + DVec2::splat(r));
                 let mut seen = vec![0u8; cells[0] * cells[1]];
-                index.visit(DVec2::ZERO, &test, slo, shi, |ci, cj| {
-                    let c = (cj - origin[1]) as usize * cells[0] + (ci - origin[0]) as usize;
-                    seen[c] += 1;
-                });
+                index.visit(
+                    DVec2::ZERO,
+                    &test,
+                    &ReachBox::constant(slo, shi),
+                    |ci, cj| {
+                        let c = (cj - origin[1]) as usize * cells[0] + (ci - origin[0]) as usize;
+                        seen[c] += 1;
+                    },
+                );
                 for (c, b) in boxes.iter().enumerate() {
                     let (i, j) = (c % cells[0], c / cells[0]);
                     let (x0, x1) = index.grid.axis_extent(0, i, i + 1);

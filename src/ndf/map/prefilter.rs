@@ -55,7 +55,7 @@
 //! that needs something not built is answered by the triangle methods.
 
 use crate::ndf::map::budget::MemoryBudget;
-use crate::ndf::map::index::{CellGrid, NormalIndex, TexelBoxTest};
+use crate::ndf::map::index::{CellGrid, NormalIndex, ReachBox, TexelBoxTest};
 use crate::ndf::mesh::CellVertices;
 use crate::ndf::normal_map::Addressing;
 use glam::DVec2;
@@ -526,7 +526,9 @@ impl PrefilteredPyramid {
             DVec2::new(set.bounds[2], set.bounds[3]),
         );
         self.index
-            .visit(DVec2::ZERO, &rect, lo, hi, |ci, cj| cells.push([ci, cj]));
+            .visit(DVec2::ZERO, &rect, &ReachBox::constant(lo, hi), |ci, cj| {
+                cells.push([ci, cj])
+            });
         let pieces = self.build_pass(index, Route::Blocks(&set), cells);
         let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
         let before = state.bytes();

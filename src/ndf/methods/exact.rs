@@ -326,13 +326,12 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
             sr,
             kappa_r,
         );
-        // Per point: the box its triangles' (mapped) normals must meet, and the union of the
-        // original-space boxes that can reach it (what the index prunes with).
+        // Per point: the box its triangles' (mapped) normals must meet; the span of the
+        // points, whose reach per position is what the index and the cells prune with.
         let mut boxes = [(DVec2::ZERO, DVec2::ZERO); GROUP_MAX];
         let mut mapped = [DVec2::ZERO; GROUP_MAX];
         let mut live = [false; GROUP_MAX];
-        let mut union = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        let reach = target.reach();
+        let mut span = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
         for (i, s) in points.iter().enumerate() {
             if !s.is_finite() {
                 continue;
@@ -344,9 +343,13 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
                 ms + DVec2::splat(kappa_r * sr),
             );
             live[i] = true;
-            union = (union.0.min(*s - reach), union.1.max(*s + reach));
+            span = (span.0.min(*s), span.1.max(*s));
         }
         if !live.iter().any(|&l| l) {
+            return;
+        }
+        let reach = target.reach_box(span.0, span.1, c);
+        if !(reach.lo.is_finite() && reach.hi.is_finite()) {
             return;
         }
         let m = points.len();
@@ -404,14 +407,14 @@ impl<K: TriangleMass> TriangleEvaluator<K> {
         let mut visit = |out: &mut [f64], copies: Copies, g: &Gaussian2, uniform: Option<usize>| {
             let clipped = (periodic != Periodisation::Uniform).then_some(&region);
             for shift in copies.shifts() {
-                walk.cells(indexed, shift, &region, union, |ci, cj| {
+                walk.cells(indexed, shift, &region, &reach, |ci, cj| {
                     walk.for_each_triangle(
                         &mut cv,
                         ci,
                         cj,
                         shift,
                         clipped,
-                        Some(union),
+                        Some(&reach),
                         true,
                         |y, n| {
                             let mut o = c;

@@ -351,6 +351,8 @@ impl LodEvaluator {
         );
         let reach = target.reach();
         let s_box = (query.s - reach, query.s + reach);
+        // Per cell, the normals that can reach `s` from its positions.
+        let cell_box = target.reach_box(query.s, query.s, footprint.center());
         let s = target.point(query.s);
         let mapped_box = (
             s - DVec2::splat(config.kappa_r * sr),
@@ -464,7 +466,7 @@ impl LodEvaluator {
                         cj,
                         shift,
                         region.as_ref(),
-                        Some(s_box),
+                        Some(&cell_box),
                         true,
                         |y, n| add += weighting.triangle(&target, mapped_box, y, n, s, sr2),
                     );

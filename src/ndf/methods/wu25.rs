@@ -50,6 +50,7 @@ use crate::ndf::kernel::region::FootprintRegion;
 use crate::ndf::kernel::triangle::{manifold_density, triangle_integral, Gaussian2};
 use crate::ndf::kernel::{OwensT, PndfConfig};
 use crate::ndf::map::fits::{build_fits, fits_memory_bytes, InvalidThreshold, NodeFit};
+use crate::ndf::map::index::ReachBox;
 use crate::ndf::mesh::{CellVertices, SubdivisionError};
 use crate::ndf::normal_map::NormalMap;
 use crate::ndf::smooth::SmoothEvaluator;
@@ -201,7 +202,7 @@ impl Wu25Evaluator {
                         cj,
                         shift,
                         Some(&region),
-                        Some((m, m)),
+                        Some(&ReachBox::constant(m, m)),
                         true,
                         |y, n| {
                             sum.set(sum.get() + manifold_density(y, n, m, c, p));
