@@ -121,17 +121,18 @@ fn pndf_render_matches_brute_force_reference() {
     eprintln!(
         "mean P-NDF {mean_pndf:.5} reference {mean_ref:.5} (± {se_mean:.5}), rms z {rms_z:.2}, {outliers} of {n} pixels beyond 4σ"
     );
-    // Tolerances: image means within 4 standard errors + 1%; per-pixel rms z < 2.5 and at
-    // most 8% of pixels beyond 4σ. Measured with `exact`: means 0.5003 vs 0.5011 ± 0.0023,
-    // rms z 1.78, 3.5% beyond 4σ (the P-NDF holds wo, wi and the frame fixed over the
-    // footprint; the reference does not, hence rms z above 1).
+    // Tolerances: image means within 4 standard errors + 1%; per-pixel rms z < 1.5 and at
+    // most 2% of pixels beyond 4σ. Measured with `exact` (the half vector turning across
+    // each footprint, as the reference's rays see it): means 0.5009 vs 0.5011 ± 0.0023,
+    // rms z 0.93, 2 of 768 pixels beyond 4σ; with the half vector held constant over the
+    // footprint it was rms z 1.78 and 3.5% beyond 4σ.
     assert!(
         (mean_pndf - mean_ref).abs() < 4.0 * se_mean + 0.01 * mean_ref,
         "image means differ: {mean_pndf} vs {mean_ref} ± {se_mean}"
     );
-    assert!(rms_z < 2.5, "per-pixel rms z {rms_z}");
+    assert!(rms_z < 1.5, "per-pixel rms z {rms_z}");
     assert!(
-        outliers <= n * 8 / 100,
+        outliers <= n * 2 / 100,
         "{outliers} of {n} pixels beyond 4σ"
     );
 
