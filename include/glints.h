@@ -1494,6 +1494,23 @@ GlintsError glints_normal_map_new_procedural(uint32_t kind,
                                              struct GlintsNormalMap **out_map);
 
 /**
+ * Creates a compact copy of `map`: the same size, addressing and ⊥ texels, each valid
+ * texel stored in 4 bytes (per 16 × 16 block an affine 16-bit code of each component,
+ * decoded within half the block's step, (max − min)/65534, plus 1e-7) instead of the
+ * lossless storage every map is made with (its `f32` components, 8 bytes per texel where
+ * a block has more than 16 distinct values). The scene file's `precision = "compact"`.
+ * `exact` is then exact over the decoded values, no longer over the map's: measured
+ * within 2e-3 of the footprint's peak `D` on the benchmark maps at `sigma_r` ≥ 1e-3
+ * (docs/PERFORMANCE.md); at `sigma_r` = 0 any quantisation moves `D`. `map` is unchanged;
+ * a host that wants only the compact map releases it.
+ *
+ * `map`: borrowed. `out_map`: borrowed, written with a new handle (reference count 1)
+ * that the caller owns and frees with `glints_normal_map_release`; untouched on failure.
+ */
+GlintsError glints_normal_map_new_compact(const struct GlintsNormalMap *map,
+                                          struct GlintsNormalMap **out_map);
+
+/**
  * Writes the map's size, invalid-texel count and addressing to `out_info`.
  *
  * `map`: borrowed. `out_info`: borrowed, written.

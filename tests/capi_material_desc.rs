@@ -851,3 +851,45 @@ fn procedural_maps_are_the_scene_files() {
         glints_normal_map_release(b);
     }
 }
+
+/// `glints_normal_map_new_compact`: the scene file's `precision = "compact"` for any map
+/// handle: the same size, addressing and ⊥ texels, each texel within half its block's step of
+/// the lossless map's, and the original untouched; null arguments refused.
+#[test]
+fn compact_copies_are_the_scene_files_compact_maps() {
+    let map = procedural_map(GlintsSurfaceKind::Bumps, 40, 9);
+    let mut compact = null_mut();
+    // SAFETY: a live handle and a valid out-pointer.
+    ok(unsafe { glints_normal_map_new_compact(map, &mut compact) });
+    let want = procedural::generate_with_precision(
+        SurfaceKind::Bumps,
+        40,
+        40,
+        9,
+        glints::ndf::Precision::Compact,
+    );
+    let (exact, got) = (rust_map(map), rust_map(compact));
+    assert_eq!(exact.precision(), glints::ndf::Precision::Exact);
+    assert_eq!(got.precision(), glints::ndf::Precision::Compact);
+    assert!(got.texels().eq(want.texels()));
+    assert!(
+        got.texels().ne(exact.texels()),
+        "quantisation has no teeth here"
+    );
+    let mut info = GlintsNormalMapInfo::default();
+    // SAFETY: live handles, valid out-pointers; then releasing the references.
+    unsafe {
+        ok(glints_normal_map_get_info(compact, &mut info));
+        assert_eq!((info.width, info.height), (40, 40));
+        assert_eq!(
+            glints_normal_map_new_compact(std::ptr::null(), &mut compact),
+            GlintsError::GLINTS_ERROR_NULL_ARGUMENT
+        );
+        assert_eq!(
+            glints_normal_map_new_compact(map, null_mut()),
+            GlintsError::GLINTS_ERROR_NULL_ARGUMENT
+        );
+        glints_normal_map_release(compact);
+        glints_normal_map_release(map);
+    }
+}

@@ -5,6 +5,7 @@ use glam::DVec2;
 use glints::ndf::procedural::{generate_normals, SurfaceKind};
 use glints::ndf::{
     Addressing, ExactEvaluator, Footprint, NormalMap, PndfConfig, PndfEvaluator, PndfQuery,
+    Precision,
 };
 use std::path::Path;
 use std::process::Command;
@@ -87,6 +88,83 @@ fn exact_image_matches_the_evaluator_and_its_layout() {
     assert!(
         stdout.contains(&format!("{integral:.6}")),
         "printed integral {stdout} vs {integral:.6}"
+    );
+}
+
+/// `--precision compact` evaluates over the compact map (4 bytes per texel); the default
+/// `exact` over the file's `f32` values; an unknown value is refused.
+#[test]
+fn precision_flag_chooses_the_map_storage() {
+    let dir = tempfile::tempdir().unwrap();
+    let map_path = dir.path().join("bumps.exr");
+    let normals = generate_normals(SurfaceKind::Bumps, 32, 24, 3);
+    write_map(&map_path, &normals, 32, 24);
+    let exact = Arc::new(NormalMap::from_normals(32, 24, &normals, Addressing::Wrap).unwrap());
+    let compact = Arc::new(exact.with_precision(Precision::Compact));
+    let footprint = Footprint::rotated(DVec2::new(10.5, 7.25), 3.0, 1.0, 30.0).unwrap();
+    let mut images = Vec::new();
+    for precision in ["exact", "compact"] {
+        let out = dir.path().join(format!("{precision}.exr"));
+        let o = glints(&[
+            "ndf",
+            map_path.to_str().unwrap(),
+            "--center",
+            "10.5,7.25",
+            "--sigma",
+            "3,1,30",
+            "--roughness",
+            "0.002",
+            "--window",
+            "0.05,-0.02,0.4",
+            "--res",
+            "8",
+            "--precision",
+            precision,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        images.push(read_y(&out).1);
+    }
+    let step = 0.8 / 8.0;
+    for (map, values) in [(exact, &images[0]), (compact, &images[1])] {
+        let ev = ExactEvaluator::new(map, PndfConfig::default()).unwrap();
+        for (k, got) in values.iter().enumerate() {
+            let (col, row) = (k % 8, k / 8);
+            let s = DVec2::new(
+                0.05 - 0.4 + (col as f64 + 0.5) * step,
+                -0.02 + 0.4 - (row as f64 + 0.5) * step,
+            );
+            let want = ev.eval(&PndfQuery {
+                footprint,
+                sigma_r: 0.002,
+                s,
+            });
+            assert!((f64::from(*got) - want).abs() <= 1e-6 * want.abs() + 1e-9);
+        }
+    }
+    assert_ne!(
+        images[0], images[1],
+        "the two storages answer alike (no teeth)"
+    );
+    let o = glints(&[
+        "ndf",
+        map_path.to_str().unwrap(),
+        "--center",
+        "1,1",
+        "--sigma",
+        "1,1",
+        "--roughness",
+        "0.01",
+        "--precision",
+        "half",
+        "-o",
+        dir.path().join("x.exr").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--precision: unknown precision 'half'"),
+        "{err}"
     );
 }
 

@@ -52,6 +52,7 @@ fn load(path: &Path, encoding: Encoding, flip_y: bool) -> glints::ndf::NormalMap
         encoding,
         flip_y,
         addressing: Addressing::Wrap,
+        precision: Default::default(),
     };
     load_normal_map(path, &options).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -525,3 +525,51 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
     );
     assert!(desc.setup.0.iter().all(|(_, s)| s.is_finite() && *s >= 0.0));
 }
+
+#[test]
+fn precision_key_chooses_how_the_map_is_stored() {
+    // `precision = "compact"` stores the map in 4 bytes per texel, a separate map from the
+    // same source's lossless one (the default, also `precision = "exact"`); other values are
+    // refused with the names taken.
+    let text = GOOD.replace(
+        "[materials.floor]",
+        r#"[materials.plate2]
+type = "glint"
+metal = "gold"
+procedural = { kind = "scratches", size = 32, seed = 2 }
+precision = "compact"
+
+[materials.plate3]
+type = "glint"
+metal = "gold"
+procedural = { kind = "scratches", size = 32, seed = 2 }
+precision = "exact"
+
+[materials.floor]"#,
+    );
+    let desc = parse(&text, Path::new(".")).unwrap();
+    let maps: Vec<_> = desc
+        .materials
+        .iter()
+        .filter_map(|m| match m {
+            Material::Glint(g) => Some(g.map.clone()),
+            _ => None,
+        })
+        .collect();
+    use glints::ndf::Precision;
+    let precisions: Vec<_> = maps.iter().map(|m| m.precision()).collect();
+    assert_eq!(
+        precisions,
+        [Precision::Exact, Precision::Compact, Precision::Exact]
+    );
+    assert!(std::sync::Arc::ptr_eq(&maps[0], &maps[2]));
+    assert!(maps[1].memory_bytes() < maps[0].memory_bytes() * 3 / 5);
+    let e = err_edit(
+        "procedural = { kind = \"scratches\", size = 32, seed = 2 }",
+        "procedural = { kind = \"scratches\", size = 32, seed = 2 }\nprecision = \"half\"",
+    );
+    assert!(
+        e.contains("unknown precision 'half' (exact, compact)"),
+        "{e}"
+    );
+}

@@ -6,7 +6,7 @@ use super::handle::{self, borrow, check_out, slice, write_out};
 use crate::io::{self, IoError, NormalMapOptions};
 use crate::limits::check_procedural_size;
 use crate::ndf::procedural::{self, SurfaceKind};
-use crate::ndf::{decode_normal, Addressing, NormalMap, Texel};
+use crate::ndf::{decode_normal, Addressing, NormalMap, Precision, Texel};
 use std::ffi::{c_char, c_void, CStr, OsStr};
 use std::os::unix::ffi::OsStrExt;
 use std::path::Path;
@@ -344,6 +344,34 @@ pub unsafe extern "C" fn glints_normal_map_new_procedural(
     })
 }
 
+/// Creates a compact copy of `map`: the same size, addressing and ⊥ texels, each valid
+/// texel stored in 4 bytes (per 16 × 16 block an affine 16-bit code of each component,
+/// decoded within half the block's step, (max − min)/65534, plus 1e-7) instead of the
+/// lossless storage every map is made with (its `f32` components, 8 bytes per texel where
+/// a block has more than 16 distinct values). The scene file's `precision = "compact"`.
+/// `exact` is then exact over the decoded values, no longer over the map's: measured
+/// within 2e-3 of the footprint's peak `D` on the benchmark maps at `sigma_r` ≥ 1e-3
+/// (docs/PERFORMANCE.md); at `sigma_r` = 0 any quantisation moves `D`. `map` is unchanged;
+/// a host that wants only the compact map releases it.
+///
+/// `map`: borrowed. `out_map`: borrowed, written with a new handle (reference count 1)
+/// that the caller owns and frees with `glints_normal_map_release`; untouched on failure.
+#[no_mangle]
+pub unsafe extern "C" fn glints_normal_map_new_compact(
+    map: *const GlintsNormalMap,
+    out_map: *mut *mut GlintsNormalMap,
+) -> GlintsError {
+    guard("glints_normal_map_new_compact", || {
+        check_out(out_map, "out_map")?;
+        // SAFETY: `map` is null or a live handle (handle module invariant).
+        let m = &unsafe { borrow(map, "map") }?.map;
+        let compact = m.with_precision(Precision::Compact);
+        // SAFETY: checked non-null above.
+        unsafe { publish(compact, out_map) };
+        Ok(())
+    })
+}
+
 /// Writes the map's size, invalid-texel count and addressing to `out_info`.
 ///
 /// `map`: borrowed. `out_info`: borrowed, written.
@@ -456,6 +484,7 @@ unsafe fn load_options(desc: *const GlintsNormalMapDesc) -> Result<NormalMapOpti
         },
         flip_y: d.flip_y,
         addressing: d.addressing,
+        precision: Precision::Exact,
     })
 }
 

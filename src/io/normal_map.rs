@@ -9,8 +9,8 @@ use std::path::Path;
 use super::oiio::{read_image_from, read_image_rows, ImageSource, MAX_IMAGE_VALUES};
 use super::IoError;
 use crate::ndf::height::normals_from_height;
-use crate::ndf::normal_map::{decode_normal, CompactBuilder};
-use crate::ndf::{Addressing, NormalMap, NormalMapError};
+use crate::ndf::normal_map::{decode_normal, MapBuilder};
+use crate::ndf::{Addressing, NormalMap, NormalMapError, Precision};
 
 /// How stored channel values become normal components.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -25,13 +25,16 @@ pub enum Encoding {
     Signed,
 }
 
-/// Options for [`load_normal_map`]; the default is `Auto`, no flip, wrap addressing.
+/// Options for [`load_normal_map`]; the default is `Auto`, no flip, wrap addressing,
+/// lossless storage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NormalMapOptions {
     pub encoding: Encoding,
     /// Negate `ny` after decoding (for DirectX-convention maps).
     pub flip_y: bool,
     pub addressing: Addressing,
+    /// How the map stores its texels.
+    pub precision: Precision,
 }
 
 fn map_error(path: &Path, e: NormalMapError) -> IoError {
@@ -66,8 +69,8 @@ pub fn load_normal_map_from(
     options: &NormalMapOptions,
 ) -> Result<NormalMap, IoError> {
     let path = &source.label();
-    // Rows stream from the file into the compact storage: no full-image float copy.
-    let mut builder: Option<CompactBuilder> = None;
+    // Rows stream from the file into the map's storage: no full-image float copy.
+    let mut builder: Option<MapBuilder> = None;
     let mut texels = Vec::new();
     let info = read_image_rows(source, MAX_IMAGE_VALUES, |info, _, rows| {
         let colour = colour_channels(info.channels, info.alpha_channel);
@@ -96,7 +99,7 @@ pub fn load_normal_map_from(
             decode_normal([x, y, z])
         }));
         builder
-            .get_or_insert_with(|| CompactBuilder::new(info.width, info.height))
+            .get_or_insert_with(|| MapBuilder::new(info.width, info.height, options.precision))
             .push_rows(&texels);
         Ok(())
     })?;

@@ -33,7 +33,7 @@ pub use kernel::{OwensT, PndfConfig, TriangleMass, MAX_KAPPA, MAX_PERIODS, MAX_R
 pub use lod::{LodEvaluator, DEFAULT_LOD_THRESHOLD};
 pub use mesh::MeshView;
 pub use method::{Method, MethodOptions};
-pub use normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Texel};
+pub use normal_map::{decode_normal, Addressing, NormalMap, NormalMapError, Precision, Texel};
 pub use prefiltered::PrefilteredEvaluator;
 pub use reference::{ReferenceEvaluator, ReferenceWindow};
 pub use wu25::Wu25Evaluator;

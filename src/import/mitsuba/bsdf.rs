@@ -332,6 +332,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             encoding: Encoding::Unorm,
             flip_y: false,
             addressing: Addressing::Wrap,
+            precision: Default::default(),
         };
         let map = match self.maps.get(&path) {
             Some(map) => map.clone(),

@@ -4,15 +4,18 @@
 //! its value sits at the texel centre `(i + 0.5, j + 0.5)`. A texel holds either a valid
 //! normal, stored as its projection `s = (nx, ny) / |n|` on the unit disk, or ⊥ (invalid).
 //!
-//! **Storage.** By default a map is *compact*: 4 bytes per texel. Per block of
-//! [`BLOCK`]` × `[`BLOCK`] texels the range of each component is kept (`lo`, and
+//! **Storage** ([`Precision`]), per block of [`BLOCK`]` × `[`BLOCK`] texels. By default a
+//! map is *lossless* ([`Precision::Exact`]): every texel reads back the `f32` pair it was
+//! given, bit for bit, so `exact` answers as over the `f32` values at every `σr`, 0
+//! included. A block whose texels take at most [`PALETTE`] distinct values (⊥ one of them)
+//! keeps those once and a 4-bit index per texel (no index for a constant block); any other
+//! block keeps its pairs, 8 bytes per texel. A *compact* map ([`Precision::Compact`]) takes
+//! 4 bytes per texel: per block the range of each component is kept (`lo`, and
 //! `step = (hi − lo)/65534`), and each texel stores both components as 16-bit codes in it
 //! (`s = lo + code · step`; one reserved pair is ⊥). A decoded component is within
-//! `step/2 + 1e-7` of the value given, so the error follows the block's own spread: 0 in a
-//! flat block, `1.2e-5` where a block's normals span 1.6 of the disk; against intrinsic
-//! roughness `σr ≥ 1e-4` it moves `D` by a small fraction of its peak (measured in
-//! `docs/PERFORMANCE.md`, tested in `tests/ndf_compact_map.rs`). A *full-precision* map
-//! ([`NormalMap::from_texels_full`]) keeps the `f32` components (8 bytes per texel).
+//! `step/2 + 1e-7` of the value given: 0 in a flat block, `1.2e-5` where a block's normals
+//! span 1.6 of the disk; what that does to `D` is measured in `docs/PERFORMANCE.md` and
+//! tested in `tests/ndf_compact_map.rs`.
 //!
 //! **Derived structures.** Structures that methods derive from a map (the position–normal
 //! index, pyramids) are built once per map and shared by every evaluator over the same
@@ -88,28 +91,141 @@ pub fn decode_normal(n: [f32; 3]) -> Texel {
     Texel::Valid([(s * scale) as f32, (t * scale) as f32])
 }
 
-/// Texels per side of a compact map's quantisation block.
+/// Texels per side of a map's storage block.
 pub const BLOCK: usize = 16;
+
+/// How a map stores its texels (the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Precision {
+    /// Lossless (the default): every texel's `f32` pair as given, bit for bit. A block whose
+    /// texels take at most [`PALETTE`] distinct values stores them once with 4-bit indices
+    /// (one value: no indices); any other block stores its pairs (8 bytes per texel).
+    #[default]
+    Exact,
+    /// 4 bytes per texel: per block an affine 16-bit code per component, each decoded
+    /// component within `step/2 + 1e-7` of the value given (`step` = the block's range of
+    /// that component / 65534).
+    Compact,
+}
+
+impl Precision {
+    /// The scene file's name of each precision.
+    pub const NAMES: [(&'static str, Precision); 2] =
+        [("exact", Precision::Exact), ("compact", Precision::Compact)];
+}
+
+impl fmt::Display for Precision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = Self::NAMES
+            .iter()
+            .find(|(_, p)| p == self)
+            .map_or("", |e| e.0);
+        f.write_str(name)
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == s)
+            .map(|e| e.1)
+            .ok_or_else(|| format!("unknown precision '{s}' (exact, compact)"))
+    }
+}
+
+/// The most distinct values (⊥ counting as one) a lossless block stores as a palette.
+pub const PALETTE: usize = 16;
 
 /// The largest 16-bit code of a valid component; `INVALID_CODE` marks ⊥.
 const MAX_CODE: u32 = 65534;
 const INVALID_CODE: u32 = u32::MAX;
 
+/// How one block of a lossless map holds its texels.
+#[derive(Clone, Copy, Debug)]
+enum ExactKind {
+    /// Its texels' pairs, row-major within the block.
+    Raw,
+    /// One value for every texel.
+    Constant,
+    /// A palette of at most [`PALETTE`] values and a 4-bit index per texel (row-major
+    /// within the block, two per byte, the first in the low nibble) from this offset.
+    Palette(usize),
+}
+
+/// One block of a lossless map: where its values start, and how they are laid out.
+#[derive(Clone, Copy, Debug)]
+struct ExactBlock {
+    values: usize,
+    kind: ExactKind,
+}
+
+/// The texels of a compact map, or of a band of one.
+#[derive(Clone, Default)]
+struct CompactTexels {
+    /// Per block `[lo_s, lo_t, step_s, step_t]`.
+    blocks: Vec<[f32; 4]>,
+    /// Per texel, row-major: the `s` code in the low 16 bits, `t` in the high 16;
+    /// `INVALID_CODE` for ⊥.
+    codes: Vec<u32>,
+}
+
+/// The texels of a lossless map, or of a band of one.
+#[derive(Clone, Default)]
+struct ExactTexels {
+    /// Per block, row-major over blocks.
+    blocks: Vec<ExactBlock>,
+    /// The blocks' pairs and palettes; ⊥ as NaN.
+    values: Vec<[f32; 2]>,
+    /// The palette blocks' 4-bit indices.
+    indices: Vec<u8>,
+}
+
 /// How the texels are held.
 #[derive(Clone)]
 enum Storage {
-    /// 16-bit codes per component in per-block ranges (see the module docs).
-    Compact {
-        /// Blocks per row.
-        blocks_w: usize,
-        /// Per block `[lo_s, lo_t, step_s, step_t]`.
-        blocks: Vec<[f32; 4]>,
-        /// Per texel: the `s` code in the low 16 bits, `t` in the high 16; `INVALID_CODE`
-        /// for ⊥.
-        codes: Vec<u32>,
-    },
-    /// The `f32` components; ⊥ as NaN.
-    Full(Vec<[f32; 2]>),
+    Compact(CompactTexels),
+    Exact(ExactTexels),
+}
+
+impl Storage {
+    fn empty(precision: Precision) -> Self {
+        match precision {
+            Precision::Exact => Storage::Exact(ExactTexels::default()),
+            Precision::Compact => Storage::Compact(CompactTexels::default()),
+        }
+    }
+
+    fn same_kind(&self, other: &Storage) -> bool {
+        matches!(
+            (self, other),
+            (Storage::Compact(_), Storage::Compact(_)) | (Storage::Exact(_), Storage::Exact(_))
+        )
+    }
+
+    /// Appends the blocks of a band encoded on its own.
+    fn append(&mut self, band: Storage) {
+        match (self, band) {
+            (Storage::Compact(a), Storage::Compact(b)) => {
+                a.blocks.extend_from_slice(&b.blocks);
+                a.codes.extend_from_slice(&b.codes);
+            }
+            (Storage::Exact(a), Storage::Exact(b)) => {
+                let (v0, i0) = (a.values.len(), a.indices.len());
+                a.blocks.extend(b.blocks.iter().map(|blk| ExactBlock {
+                    values: blk.values + v0,
+                    kind: match blk.kind {
+                        ExactKind::Palette(i) => ExactKind::Palette(i + i0),
+                        k => k,
+                    },
+                }));
+                a.values.extend_from_slice(&b.values);
+                a.indices.extend_from_slice(&b.indices);
+            }
+            _ => unreachable!("bands of one map share its precision"),
+        }
+    }
 }
 
 /// The structures derived from one map, each held weakly (it lives while an evaluator holds
@@ -128,6 +244,7 @@ type DerivedEntry = (TypeId, u64, Weak<dyn Any + Send + Sync>);
 pub struct NormalMap {
     width: usize,
     height: usize,
+    blocks_w: usize,
     storage: Storage,
     addressing: Addressing,
     invalid: usize,
@@ -140,6 +257,7 @@ impl Clone for NormalMap {
         NormalMap {
             width: self.width,
             height: self.height,
+            blocks_w: self.blocks_w,
             storage: self.storage.clone(),
             addressing: self.addressing,
             invalid: self.invalid,
@@ -153,7 +271,7 @@ impl fmt::Debug for NormalMap {
         f.debug_struct("NormalMap")
             .field("width", &self.width)
             .field("height", &self.height)
-            .field("compact", &matches!(self.storage, Storage::Compact { .. }))
+            .field("precision", &self.precision())
             .field("addressing", &self.addressing)
             .field("invalid", &self.invalid)
             .finish()
@@ -213,6 +331,46 @@ fn quantise_block(texels: &[Texel], codes: &mut [u32]) -> [f32; 4] {
     block
 }
 
+/// The stored pair of a texel: its components, or NaN for ⊥.
+#[inline]
+fn pair_of(t: Texel) -> [f32; 2] {
+    match t {
+        Texel::Valid(v) => v,
+        Texel::Invalid => [f32::NAN; 2],
+    }
+}
+
+/// One block's lossless code (its texels row-major within it): its kind (a palette's
+/// indices at offset 0), values and indices.
+fn pack_block(texels: &[Texel]) -> (ExactKind, Vec<[f32; 2]>, Vec<u8>) {
+    let bits = |v: [f32; 2]| (v[0].to_bits(), v[1].to_bits());
+    let mut palette: Vec<[f32; 2]> = Vec::with_capacity(PALETTE);
+    let mut indices = vec![0u8; texels.len().div_ceil(2)];
+    for (k, &t) in texels.iter().enumerate() {
+        let v = pair_of(t);
+        let index = match palette.iter().position(|&p| bits(p) == bits(v)) {
+            Some(index) => index,
+            None if palette.len() < PALETTE => {
+                palette.push(v);
+                palette.len() - 1
+            }
+            None => {
+                return (
+                    ExactKind::Raw,
+                    texels.iter().map(|&t| pair_of(t)).collect(),
+                    Vec::new(),
+                )
+            }
+        };
+        indices[k / 2] |= (index as u8) << (4 * (k & 1));
+    }
+    if palette.len() == 1 {
+        (ExactKind::Constant, palette, Vec::new())
+    } else {
+        (ExactKind::Palette(0), palette, indices)
+    }
+}
+
 /// The largest disk radius of a stored component pair (as `decode_normal` keeps it).
 const MAX_DISK_RADIUS: f64 = 1.0 - 1e-6;
 
@@ -225,54 +383,36 @@ fn decode(block: &[f32; 4], q: [u32; 2]) -> [f32; 2] {
 }
 
 impl NormalMap {
-    /// Builds a compact map from already decoded texels, row-major from the top row (blocks
-    /// quantised in parallel).
+    /// Builds a lossless map ([`Precision::Exact`]) from already decoded texels, row-major
+    /// from the top row.
     pub fn from_texels(
         width: usize,
         height: usize,
         texels: Vec<Texel>,
         addressing: Addressing,
     ) -> Result<Self, NormalMapError> {
+        Self::from_texels_with(width, height, &texels, addressing, Precision::Exact)
+    }
+
+    /// Builds a map of `precision` from decoded texels, row-major from the top row (blocks
+    /// encoded in parallel).
+    pub fn from_texels_with(
+        width: usize,
+        height: usize,
+        texels: &[Texel],
+        addressing: Addressing,
+        precision: Precision,
+    ) -> Result<Self, NormalMapError> {
         check_size(width, height, texels.len())?;
-        let mut builder = CompactBuilder::new(width, height);
+        let mut builder = MapBuilder::new(width, height, precision);
         for rows in texels.chunks(BLOCK * width) {
             builder.push_rows(rows);
         }
         Ok(builder.finish(addressing))
     }
 
-    /// Builds a full-precision map (8 bytes per texel, the `f32` components as given) from
-    /// decoded texels, row-major from the top row.
-    pub fn from_texels_full(
-        width: usize,
-        height: usize,
-        texels: Vec<Texel>,
-        addressing: Addressing,
-    ) -> Result<Self, NormalMapError> {
-        check_size(width, height, texels.len())?;
-        let invalid = texels
-            .iter()
-            .filter(|t| matches!(t, Texel::Invalid))
-            .count();
-        let values = texels
-            .into_iter()
-            .map(|t| match t {
-                Texel::Valid(v) => v,
-                Texel::Invalid => [f32::NAN; 2],
-            })
-            .collect();
-        Ok(NormalMap {
-            width,
-            height,
-            storage: Storage::Full(values),
-            addressing,
-            invalid,
-            derived: Derived::default(),
-        })
-    }
-
-    /// Builds a compact map from raw 3-D normals (decoded with [`decode_normal`]), row-major
-    /// from the top row.
+    /// Builds a lossless map from raw 3-D normals (decoded with [`decode_normal`]),
+    /// row-major from the top row.
     pub fn from_normals(
         width: usize,
         height: usize,
@@ -280,7 +420,7 @@ impl NormalMap {
         addressing: Addressing,
     ) -> Result<Self, NormalMapError> {
         check_size(width, height, normals.len())?;
-        let mut builder = CompactBuilder::new(width, height);
+        let mut builder = MapBuilder::new(width, height, Precision::Exact);
         for rows in normals.chunks(BLOCK * width) {
             let texels: Vec<Texel> = rows.iter().map(|&n| decode_normal(n)).collect();
             builder.push_rows(&texels);
@@ -288,7 +428,7 @@ impl NormalMap {
         Ok(builder.finish(addressing))
     }
 
-    /// Builds a compact map from a function of the texel index `(i, j)` returning a 3-D
+    /// Builds a lossless map from a function of the texel index `(i, j)` returning a 3-D
     /// normal.
     pub fn from_fn(
         width: usize,
@@ -297,7 +437,7 @@ impl NormalMap {
         mut f: impl FnMut(usize, usize) -> [f32; 3],
     ) -> Result<Self, NormalMapError> {
         check_size(width, height, width * height)?;
-        let mut builder = CompactBuilder::new(width, height);
+        let mut builder = MapBuilder::new(width, height, Precision::Exact);
         let mut rows = Vec::with_capacity(BLOCK * width);
         for j0 in (0..height).step_by(BLOCK) {
             rows.clear();
@@ -311,16 +451,38 @@ impl NormalMap {
         Ok(builder.finish(addressing))
     }
 
-    /// Whether the map is compact (4 bytes per texel) rather than full precision.
-    pub fn is_compact(&self) -> bool {
-        matches!(self.storage, Storage::Compact { .. })
+    /// The same texels stored at `precision` (a new map, with no derived structures; from a
+    /// compact map, its decoded values), re-encoded a band at a time.
+    pub fn with_precision(&self, precision: Precision) -> NormalMap {
+        let mut builder = MapBuilder::new(self.width, self.height, precision);
+        let mut rows = Vec::with_capacity(BLOCK * self.width);
+        for j0 in (0..self.height).step_by(BLOCK) {
+            rows.clear();
+            for j in j0..(j0 + BLOCK).min(self.height) {
+                rows.extend((0..self.width).map(|i| self.texel_at(i, j)));
+            }
+            builder.push_rows(&rows);
+        }
+        builder.finish(self.addressing)
+    }
+
+    /// How the texels are stored.
+    pub fn precision(&self) -> Precision {
+        match self.storage {
+            Storage::Compact(_) => Precision::Compact,
+            Storage::Exact(_) => Precision::Exact,
+        }
     }
 
     /// Heap bytes of the texels.
     pub fn memory_bytes(&self) -> usize {
         match &self.storage {
-            Storage::Compact { blocks, codes, .. } => blocks.len() * 16 + codes.len() * 4,
-            Storage::Full(v) => v.len() * 8,
+            Storage::Compact(c) => c.blocks.len() * 16 + c.codes.len() * 4,
+            Storage::Exact(e) => {
+                e.blocks.len() * std::mem::size_of::<ExactBlock>()
+                    + e.values.len() * 8
+                    + e.indices.len()
+            }
         }
     }
 
@@ -456,42 +618,47 @@ impl NormalMap {
     /// The texel at in-map column `i` and row `j` (from [`Self::column`], [`Self::row`]).
     #[inline]
     pub fn texel_at(&self, i: usize, j: usize) -> Texel {
-        match &self.storage {
-            Storage::Compact {
-                blocks_w,
-                blocks,
-                codes,
-            } => {
-                let c = codes[j * self.width + i];
-                if c == INVALID_CODE {
+        let (bi, bj) = (i / BLOCK, j / BLOCK);
+        let v = match &self.storage {
+            Storage::Compact(c) => {
+                let code = c.codes[j * self.width + i];
+                if code == INVALID_CODE {
                     return Texel::Invalid;
                 }
-                let block = &blocks[(j / BLOCK) * blocks_w + i / BLOCK];
-                Texel::Valid(decode(block, [c & 0xFFFF, c >> 16]))
+                let block = &c.blocks[bj * self.blocks_w + bi];
+                decode(block, [code & 0xFFFF, code >> 16])
             }
-            Storage::Full(v) => {
-                let t = v[j * self.width + i];
-                if t[0].is_nan() {
-                    Texel::Invalid
-                } else {
-                    Texel::Valid(t)
+            Storage::Exact(e) => {
+                let block = e.blocks[bj * self.blocks_w + bi];
+                let w = (self.width - bi * BLOCK).min(BLOCK);
+                let k = (j - bj * BLOCK) * w + (i - bi * BLOCK);
+                match block.kind {
+                    ExactKind::Raw => e.values[block.values + k],
+                    ExactKind::Constant => e.values[block.values],
+                    ExactKind::Palette(at) => {
+                        let index = (e.indices[at + k / 2] >> (4 * (k & 1))) & 0xF;
+                        e.values[block.values + usize::from(index)]
+                    }
                 }
             }
+        };
+        if v[0].is_nan() {
+            Texel::Invalid
+        } else {
+            Texel::Valid(v)
         }
     }
 
     /// The quantisation step `[step_s, step_t]` of the compact block holding texel
-    /// `(i, j)` (in-map indices); zero for a full-precision map. A decoded component is
-    /// within half of it (plus `f32` rounding) of the value given.
+    /// `(i, j)` (in-map indices); zero for a lossless map. A decoded component is within
+    /// half of it (plus `f32` rounding) of the value given.
     pub fn quantisation_step(&self, i: usize, j: usize) -> [f32; 2] {
         match &self.storage {
-            Storage::Compact {
-                blocks_w, blocks, ..
-            } => {
-                let b = &blocks[(j / BLOCK) * blocks_w + i / BLOCK];
+            Storage::Compact(c) => {
+                let b = &c.blocks[(j / BLOCK) * self.blocks_w + i / BLOCK];
                 [b[2], b[3]]
             }
-            Storage::Full(_) => [0.0; 2],
+            Storage::Exact(_) => [0.0; 2],
         }
     }
 
@@ -523,22 +690,20 @@ fn check_size(width: usize, height: usize, got: usize) -> Result<(), NormalMapEr
     Ok(())
 }
 
-/// Quantises block `b` of a band of `rows ≤ BLOCK` rows (`band` row-major, `width` wide):
-/// its codes, row-major within the block, go to `codes`; returns the block's range.
-fn encode_block(
+/// The texels of block `b` of a band of `rows ≤ BLOCK` rows (`band` row-major, `width`
+/// wide), row-major within the block, into `out`; returns how many.
+fn gather_block(
     band: &[Texel],
     width: usize,
     rows: usize,
     b: usize,
-    codes: &mut [u32],
-) -> [f32; 4] {
+    out: &mut [Texel; BLOCK * BLOCK],
+) -> usize {
     let (i0, i1) = (b * BLOCK, ((b + 1) * BLOCK).min(width));
-    let mut texels = [Texel::Invalid; BLOCK * BLOCK];
-    let n = rows * (i1 - i0);
-    for (dst, r) in texels.chunks_mut(i1 - i0).zip(0..rows) {
+    for (dst, r) in out.chunks_mut(i1 - i0).zip(0..rows) {
         dst.copy_from_slice(&band[r * width + i0..r * width + i1]);
     }
-    quantise_block(&texels[..n], &mut codes[..n])
+    rows * (i1 - i0)
 }
 
 /// Copies block `b`'s codes (row-major within the block) into a band's row-major codes.
@@ -550,69 +715,106 @@ fn scatter_block(band: &mut [u32], width: usize, rows: usize, b: usize, codes: &
     }
 }
 
-/// Rows of texels quantised into the compact code on the calling thread, so that bands can
-/// be encoded in parallel and appended in order ([`CompactBuilder::push_encoded`]).
+/// Encodes one band of `rows ≤ BLOCK` whole rows (blocks in parallel).
+fn encode_band(band: &[Texel], width: usize, precision: Precision) -> Storage {
+    use rayon::prelude::*;
+    let rows = band.len() / width;
+    let blocks = 0..width.div_ceil(BLOCK);
+    match precision {
+        Precision::Compact => {
+            let per_block: Vec<([f32; 4], Vec<u32>)> = blocks
+                .into_par_iter()
+                .map(|b| {
+                    let mut texels = [Texel::Invalid; BLOCK * BLOCK];
+                    let n = gather_block(band, width, rows, b, &mut texels);
+                    let mut codes = vec![0u32; n];
+                    (quantise_block(&texels[..n], &mut codes), codes)
+                })
+                .collect();
+            let mut out = CompactTexels {
+                blocks: Vec::with_capacity(per_block.len()),
+                codes: vec![0u32; band.len()],
+            };
+            for (b, (block, codes)) in per_block.into_iter().enumerate() {
+                out.blocks.push(block);
+                scatter_block(&mut out.codes, width, rows, b, &codes);
+            }
+            Storage::Compact(out)
+        }
+        Precision::Exact => {
+            let per_block: Vec<(ExactKind, Vec<[f32; 2]>, Vec<u8>)> = blocks
+                .into_par_iter()
+                .map(|b| {
+                    let mut texels = [Texel::Invalid; BLOCK * BLOCK];
+                    let n = gather_block(band, width, rows, b, &mut texels);
+                    pack_block(&texels[..n])
+                })
+                .collect();
+            let mut out = ExactTexels::default();
+            for (kind, values, indices) in per_block {
+                out.blocks.push(ExactBlock {
+                    values: out.values.len(),
+                    kind: match kind {
+                        ExactKind::Palette(_) => ExactKind::Palette(out.indices.len()),
+                        k => k,
+                    },
+                });
+                out.values.extend_from_slice(&values);
+                out.indices.extend_from_slice(&indices);
+            }
+            Storage::Exact(out)
+        }
+    }
+}
+
+/// Rows of texels encoded on the calling thread, so that bands can be encoded in parallel
+/// and appended in order ([`MapBuilder::push_encoded`]).
 pub struct EncodedRows {
     width: usize,
-    blocks: Vec<[f32; 4]>,
-    codes: Vec<u32>,
+    storage: Storage,
     invalid: usize,
 }
 
 impl EncodedRows {
-    /// Encodes whole rows (`texels.len()` a multiple of `width`, `width ≥ 1`), a band of
-    /// [`BLOCK`] rows at a time.
-    pub fn encode(width: usize, texels: &[Texel]) -> Self {
+    /// Encodes whole rows (`texels.len()` a multiple of `width`, `width ≥ 1`) at
+    /// `precision`, a band of [`BLOCK`] rows at a time.
+    pub fn encode(width: usize, texels: &[Texel], precision: Precision) -> Self {
         let invalid = texels
             .iter()
             .filter(|t| matches!(t, Texel::Invalid))
             .count();
-        let blocks_w = width.div_ceil(BLOCK);
-        let mut blocks = Vec::with_capacity(blocks_w * (texels.len() / width).div_ceil(BLOCK));
-        let mut codes = vec![0u32; texels.len()];
-        let mut block_codes = [0u32; BLOCK * BLOCK];
-        for (band, out) in texels
-            .chunks(BLOCK * width)
-            .zip(codes.chunks_mut(BLOCK * width))
-        {
-            let rows = band.len() / width;
-            for b in 0..blocks_w {
-                blocks.push(encode_block(band, width, rows, b, &mut block_codes));
-                scatter_block(out, width, rows, b, &block_codes);
-            }
+        let mut storage = Storage::empty(precision);
+        for band in texels.chunks(BLOCK * width) {
+            storage.append(encode_band(band, width, precision));
         }
         EncodedRows {
             width,
-            blocks,
-            codes,
+            storage,
             invalid,
         }
     }
 }
 
-/// Builds a compact map from rows of decoded texels, a band of [`BLOCK`] rows at a time (a
-/// loader never holds more than one band of decoded texels).
-pub struct CompactBuilder {
+/// Builds a map from rows of decoded texels, a band of [`BLOCK`] rows at a time (a loader
+/// never holds more than one band of decoded texels).
+pub struct MapBuilder {
     width: usize,
     height: usize,
-    blocks_w: usize,
-    blocks: Vec<[f32; 4]>,
-    codes: Vec<u32>,
+    precision: Precision,
+    storage: Storage,
     invalid: usize,
-    /// Rows received but not yet quantised (less than a band).
+    /// Rows received but not yet encoded (less than a band).
     pending: Vec<Texel>,
 }
 
-impl CompactBuilder {
-    /// A builder for a `width × height` map (both ≥ 1).
-    pub fn new(width: usize, height: usize) -> Self {
-        let blocks_w = width.div_ceil(BLOCK);
-        CompactBuilder {
+impl MapBuilder {
+    /// A builder for a `width × height` map (both ≥ 1) stored at `precision`.
+    pub fn new(width: usize, height: usize, precision: Precision) -> Self {
+        MapBuilder {
             width,
             height,
-            blocks_w,
-            blocks: Vec::with_capacity(blocks_w * height.div_ceil(BLOCK)),
-            codes: Vec::with_capacity(width * height),
+            precision,
+            storage: Storage::empty(precision),
             invalid: 0,
             pending: Vec::with_capacity(BLOCK * width),
         }
@@ -632,60 +834,39 @@ impl CompactBuilder {
         }
     }
 
-    /// Appends rows already quantised by [`EncodedRows::encode`]: whole bands of [`BLOCK`]
-    /// rows, except the map's last band; no rows may be pending from [`Self::push_rows`].
+    /// Appends rows already encoded by [`EncodedRows::encode`] at this builder's precision:
+    /// whole bands of [`BLOCK`] rows, except the map's last band; no rows may be pending
+    /// from [`Self::push_rows`].
     pub fn push_encoded(&mut self, rows: EncodedRows) {
         assert!(
-            self.pending.is_empty() && rows.width == self.width,
-            "encoded rows follow whole bands of the same width"
+            self.pending.is_empty()
+                && rows.width == self.width
+                && Storage::empty(self.precision).same_kind(&rows.storage),
+            "encoded rows follow whole bands of the same width and precision"
         );
         self.invalid += rows.invalid;
-        self.blocks.extend_from_slice(&rows.blocks);
-        self.codes.extend_from_slice(&rows.codes);
+        self.storage.append(rows.storage);
     }
 
-    /// Quantises the pending band (whole blocks of its rows; blocks in parallel).
+    /// Encodes the pending band.
     fn flush(&mut self) {
-        use rayon::prelude::*;
-        let rows = self.pending.len() / self.width;
-        if rows == 0 {
+        if self.pending.is_empty() {
             return;
         }
-        self.invalid += self
-            .pending
-            .iter()
-            .filter(|t| matches!(t, Texel::Invalid))
-            .count();
-        let (w, bw) = (self.width, self.blocks_w);
-        let pending = &self.pending;
-        let per_block: Vec<([f32; 4], Vec<u32>)> = (0..bw)
-            .into_par_iter()
-            .map(|b| {
-                let mut codes = vec![0u32; rows * (((b + 1) * BLOCK).min(w) - b * BLOCK)];
-                (encode_block(pending, w, rows, b, &mut codes), codes)
-            })
-            .collect();
-        let start = self.codes.len();
-        self.codes.resize(start + rows * w, 0);
-        for (b, (block, codes)) in per_block.into_iter().enumerate() {
-            self.blocks.push(block);
-            scatter_block(&mut self.codes[start..], w, rows, b, &codes);
-        }
+        let rows = EncodedRows::encode(self.width, &self.pending, self.precision);
+        self.invalid += rows.invalid;
+        self.storage.append(rows.storage);
         self.pending.clear();
     }
 
     /// The map (every row must have been pushed).
     pub fn finish(mut self, addressing: Addressing) -> NormalMap {
         self.flush();
-        debug_assert_eq!(self.codes.len(), self.width * self.height);
         NormalMap {
             width: self.width,
             height: self.height,
-            storage: Storage::Compact {
-                blocks_w: self.blocks_w,
-                blocks: self.blocks,
-                codes: self.codes,
-            },
+            blocks_w: self.width.div_ceil(BLOCK),
+            storage: self.storage,
             addressing,
             invalid: self.invalid,
             derived: Derived::default(),

@@ -4,7 +4,7 @@
 //! arithmetic).
 
 use crate::ndf::normal_map::{
-    decode_normal, Addressing, CompactBuilder, EncodedRows, NormalMap, Texel,
+    decode_normal, Addressing, EncodedRows, MapBuilder, NormalMap, Precision, Texel,
 };
 use crate::ndf::rng::Pcg32;
 use rayon::prelude::*;
@@ -96,18 +96,30 @@ pub fn generate_normals(
     normals
 }
 
-/// A generated map as a [`NormalMap`] with wrap addressing, streamed band by band into the
-/// compact storage (no full-map buffer of slopes or normals); bands are decoded and
-/// quantised on the threads that compute them.
+/// A generated map as a lossless [`NormalMap`] with wrap addressing
+/// ([`generate_with_precision`] at [`Precision::Exact`]).
 pub fn generate(kind: SurfaceKind, width: usize, height: usize, seed: u64) -> NormalMap {
+    generate_with_precision(kind, width, height, seed, Precision::Exact)
+}
+
+/// A generated map stored at `precision`, with wrap addressing, streamed band by band into
+/// the storage (no full-map buffer of slopes or normals); bands are decoded and encoded on
+/// the threads that compute them.
+pub fn generate_with_precision(
+    kind: SurfaceKind,
+    width: usize,
+    height: usize,
+    seed: u64,
+    precision: Precision,
+) -> NormalMap {
     let (width, height) = (width.max(1), height.max(1));
     let generator = Generator::new(kind, width, height, seed);
-    let mut builder = CompactBuilder::new(width, height);
+    let mut builder = MapBuilder::new(width, height, precision);
     generator.for_each_band(
         BAND_ROWS,
         |_, band| {
             let texels: Vec<Texel> = band.into_iter().map(decode_normal).collect();
-            EncodedRows::encode(width, &texels)
+            EncodedRows::encode(width, &texels, precision)
         },
         |_, rows| builder.push_encoded(rows),
     );

@@ -13,7 +13,7 @@ use crate::limits::{
     MIN_TOLERANCE,
 };
 use crate::ndf::procedural::{self, SurfaceKind};
-use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
+use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig, Precision};
 use crate::scene::{reference_render, SetupTimes};
 use crate::text::{num, nums};
 use glam::DVec2;
@@ -32,9 +32,11 @@ pub(super) enum MaterialFile {
         normal_map: Option<String>,
         procedural: Option<ProceduralFile>,
         #[serde(default = "default_encoding")]
-        encoding: String,
+        encoding: Box<str>,
         #[serde(default)]
         flip_y: bool,
+        /// `"exact"` (the default, lossless) or `"compact"`: how the map stores its texels.
+        precision: Option<Box<str>>,
         #[serde(default = "default_tiling")]
         tiling: Vec2OrScalar,
         /// Rows `[a, b, c]`, `[d, e, f]` of the affine map of `(u, 1 − v)`, before `tiling`.
@@ -50,7 +52,7 @@ pub(super) enum MaterialFile {
         prefilter: bool,
         /// `"turning"` (the default) or `"constant"`: how a pixel's half vector is taken
         /// across its footprint.
-        half_vector: Option<String>,
+        half_vector: Option<Box<str>>,
         #[serde(default = "default_subdivision")]
         subdivision: u32,
         #[serde(default = "default_true")]
@@ -90,7 +92,7 @@ pub(super) struct ProceduralFile {
     seed: u64,
 }
 
-fn default_encoding() -> String {
+fn default_encoding() -> Box<str> {
     "auto".into()
 }
 fn default_tiling() -> Vec2OrScalar {
@@ -176,7 +178,7 @@ fn count_texels(
 ) -> Result<(), String> {
     // Every map is counted before any is generated or loaded: procedural ones by their size,
     // files by their image header; a source several materials share (as the map cache keys
-    // it: kind, size and seed; file, encoding and flip) counts once.
+    // it: kind, size, seed and precision; file, encoding, flip and precision) counts once.
     let mut texels = 0usize;
     let mut generated = std::collections::HashSet::new();
     let mut loaded = std::collections::HashSet::new();
@@ -185,15 +187,25 @@ fn count_texels(
             MaterialFile::Glint {
                 procedural: Some(p),
                 normal_map: None,
+                precision,
                 ..
-            } if generated.insert((&p.kind, p.size, p.seed)) => p.size.saturating_mul(p.size),
+            } if generated.insert((&p.kind, p.size, p.seed, precision_key(precision))) => {
+                p.size.saturating_mul(p.size)
+            }
             MaterialFile::Glint {
                 normal_map: Some(file),
                 procedural: None,
                 encoding,
                 flip_y,
+                precision,
                 ..
-            } if loaded.insert((src.base.join(file), encoding, *flip_y)) => {
+            } if loaded.insert((
+                src.base.join(file),
+                encoding,
+                *flip_y,
+                precision_key(precision),
+            )) =>
+            {
                 let (w, h, _) = image_size(&src.base.join(file))
                     .map_err(|e| src.at(m.span(), format!("material '{name}': normal_map: {e}")))?;
                 w.saturating_mul(h)
@@ -213,6 +225,11 @@ fn count_texels(
     Ok(())
 }
 
+/// A material's `precision` as the map cache keys it (absent is `"exact"`).
+fn precision_key(precision: &Option<Box<str>>) -> &str {
+    precision.as_deref().unwrap_or("exact")
+}
+
 /// The normal maps a scene's materials have loaded or generated, by source: materials on
 /// the same source share one map (and so what their methods derive from it).
 #[derive(Default)]
@@ -225,8 +242,8 @@ struct MapCache {
 /// Where a material's normal map comes from.
 #[derive(Clone, Debug, PartialEq)]
 enum MapSource {
-    File(std::path::PathBuf, Encoding, bool),
-    Procedural(SurfaceKind, usize, u64),
+    File(std::path::PathBuf, Encoding, bool, Precision),
+    Procedural(SurfaceKind, usize, u64, Precision),
 }
 
 impl MapCache {
@@ -242,7 +259,7 @@ impl MapCache {
         let map = Arc::new(make()?);
         let what = match &source {
             MapSource::File(path, ..) => format!("map {} (loaded)", path.display()),
-            MapSource::Procedural(kind, size, _) => {
+            MapSource::Procedural(kind, size, ..) => {
                 format!("map {kind} {size}² (generated)")
             }
         };
@@ -292,6 +309,7 @@ fn build_material(
             procedural,
             encoding,
             flip_y,
+            precision,
             tiling,
             uv_transform,
             sigma_r,
@@ -311,15 +329,19 @@ fn build_material(
                     num(*sigma_r)
                 ));
             }
+            let precision: Precision = match precision {
+                Some(p) => p.parse()?,
+                None => Precision::Exact,
+            };
             let map = match (normal_map, procedural) {
                 (Some(p), None) => {
                     let encoding = parse_encoding(encoding)?;
                     let path = src.base.join(p);
+                    let source = MapSource::File(path.clone(), encoding, *flip_y, precision);
                     match src.depth {
-                        Depth::Build => maps
-                            .get(MapSource::File(path.clone(), encoding, *flip_y), || {
-                                load_map_file(&path, encoding, *flip_y)
-                            })?,
+                        Depth::Build => maps.get(source, || {
+                            load_map_file(&path, encoding, *flip_y, precision)
+                        })?,
                         Depth::Validate => Arc::new(stand_in_map()),
                     }
                 }
@@ -327,10 +349,14 @@ fn build_material(
                     let kind: SurfaceKind = p.kind.parse()?;
                     check_procedural_size(p.size)?;
                     match src.depth {
-                        Depth::Build => maps
-                            .get(MapSource::Procedural(kind, p.size, p.seed), || {
-                                Ok(procedural::generate(kind, p.size, p.size, p.seed))
-                            })?,
+                        Depth::Build => maps.get(
+                            MapSource::Procedural(kind, p.size, p.seed, precision),
+                            || {
+                                Ok(procedural::generate_with_precision(
+                                    kind, p.size, p.size, p.seed, precision,
+                                ))
+                            },
+                        )?,
                         Depth::Validate => Arc::new(stand_in_map()),
                     }
                 }
@@ -435,12 +461,18 @@ fn parse_encoding(encoding: &str) -> Result<Encoding, String> {
     }
 }
 
-/// Loads a normal-map image file with the scene's `encoding` and `flip_y`.
-fn load_map_file(path: &Path, encoding: Encoding, flip_y: bool) -> Result<NormalMap, String> {
+/// Loads a normal-map image file with the scene's `encoding`, `flip_y` and `precision`.
+fn load_map_file(
+    path: &Path,
+    encoding: Encoding,
+    flip_y: bool,
+    precision: Precision,
+) -> Result<NormalMap, String> {
     let options = NormalMapOptions {
         encoding,
         flip_y,
         addressing: Addressing::Wrap,
+        precision,
     };
     load_normal_map(path, &options).map_err(|e| format!("normal_map: {e}"))
 }

@@ -116,7 +116,7 @@ impl Workload {
 
     fn key(&self, kind: SurfaceKind, size: usize) -> String {
         format!(
-            "{kind}-{size}-f{}-s{}-{}-r{}-{}-n{}-seed{}-p{}{}v2",
+            "{kind}-{size}-f{}-s{}-{}-r{}-{}-n{}-seed{}-p{}{}v3",
             self.footprints,
             self.sigma_range.0,
             self.sigma_range.1,

@@ -5,7 +5,7 @@ use glam::DVec2;
 use glints::io::{load_normal_map, output, Encoding, NormalMapOptions};
 use glints::ndf::method::{self, Method, MethodOptions};
 use glints::ndf::{
-    Addressing, Footprint, PndfConfig, PndfQuery, ReferenceEvaluator, ReferenceWindow,
+    Addressing, Footprint, PndfConfig, PndfQuery, Precision, ReferenceEvaluator, ReferenceWindow,
 };
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -63,6 +63,10 @@ pub struct NdfArgs {
     /// Clamp addressing instead of wrap.
     #[arg(long)]
     pub clamp: bool,
+    /// How the map stores its texels: exact (lossless, the default) or compact (4 bytes per
+    /// texel, within half a per-block quantisation step).
+    #[arg(long, default_value = "exact")]
+    pub precision: String,
     /// Output: single-channel (`Y`) float32 EXR.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -133,6 +137,10 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         "signed" => Encoding::Signed,
         e => return Err(format!("--encoding: '{e}' is not auto, unorm or signed")),
     };
+    let precision: Precision = args
+        .precision
+        .parse()
+        .map_err(|e| format!("--precision: {e}"))?;
     let min = glints::limits::MIN_SIGMA_R;
     if !(min..1.0).contains(&args.roughness) {
         return Err(format!(
@@ -171,6 +179,7 @@ pub fn compute(args: &NdfArgs) -> Result<NdfImage, String> {
         } else {
             Addressing::Wrap
         },
+        precision,
     };
     let map = Arc::new(load_normal_map(&args.map, &options).map_err(|e| e.to_string())?);
     let n = args.res;
