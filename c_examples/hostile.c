@@ -271,6 +271,16 @@ static void versions(GlintsNormalMap *map, const GlintsMaterialDesc *d) {
     OK(glints_normal_map_new_procedural(GLINTS_SURFACE_KIND_HAMMERED, 1, UINT64_MAX, &p));
     OK(glints_normal_map_get_info(p, &info));
     TRUE(info.width == 1 && info.height == 1 && info.addressing == GLINTS_ADDRESSING_WRAP);
+
+    /* A compact copy of a map. */
+    GlintsNormalMap *c = NULL;
+    EXPECT(glints_normal_map_new_compact(NULL, &c), NUL, "map");
+    EXPECT(glints_normal_map_new_compact(p, NULL), NUL, "out_map");
+    TRUE(c == NULL);
+    OK(glints_normal_map_new_compact(p, &c));
+    OK(glints_normal_map_get_info(c, &info));
+    TRUE(info.width == 1 && info.height == 1 && info.addressing == GLINTS_ADDRESSING_WRAP);
+    glints_normal_map_release(c);
     glints_normal_map_release(p);
 }
 
@@ -292,10 +302,9 @@ static GlintsMaterial *materials(GlintsNormalMap *map) {
     BAD_DESC(method, 3, "method");
     BAD_DESC(method, 0xDEADBEEF, "method");
     BAD_DESC(sigma_r, NAN, "sigma_r");
-    BAD_DESC(sigma_r, 0.0, "sigma_r");
+    BAD_DESC(sigma_r, -1e-300, "sigma_r"); /* [0, 1): 0 is the normal field's own density */
     BAD_DESC(sigma_r, 1.0, "sigma_r");
     BAD_DESC(sigma_r, -INFINITY, "sigma_r");
-    BAD_DESC(sigma_r, 0.5 * GLINTS_MIN_ROUGHNESS, "sigma_r");
     BAD_DESC(subdivision, 0, "subdivision");
     BAD_DESC(subdivision, 9, "subdivision");
     BAD_DESC(kappa_p, INFINITY, "kappa_p");

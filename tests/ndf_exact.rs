@@ -392,7 +392,11 @@ fn half_vector_outside_disk() {
     for s in [DVec2::new(f64::NAN, 0.0), DVec2::new(f64::INFINITY, 0.0)] {
         assert_eq!(ev.eval(&q(fp, 0.05, s)), 0.0);
     }
-    for sr in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+    // σr = 0 is the normal field's own density (finite; the scratches' flat base puts
+    // normals at exactly s = 0 now that maps keep their f32 values); invalid σr give 0.
+    let d0 = ev.eval(&q(fp, 0.0, DVec2::ZERO));
+    assert!(d0.is_finite() && d0 >= 0.0, "{d0}");
+    for sr in [-1.0, f64::NAN, f64::INFINITY] {
         assert_eq!(ev.eval(&q(fp, sr, DVec2::ZERO)), 0.0);
     }
     // Near the rim of the disk: a map of normals at radius 0.999.
