@@ -21,7 +21,7 @@
 //!
 //! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
 //! tree: about 50 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
-//! in parallel. About 7.5 bytes per cell once built (31.5 MB for a 2048² map).
+//! in parallel. About 6.5 bytes per cell once built (27.3 MB for a 2048² map).
 //!
 //! **Budget.** The tiles every index in the process keeps are bounded by
 //! [`set_index_memory_budget`] (default: unbounded). A tile built while the budget is spent
@@ -155,9 +155,11 @@ struct Tile {
     cells: Box<[u8]>,
     /// Quantised normal box of each of `cells`.
     boxes: Box<[QBox]>,
-    /// Implicit complete binary tree in heap order (root 0, children `2i + 1`, `2i + 2`)
-    /// whose leaves, padded to a power of two, are runs of [`LEAF`] consecutive `cells`;
-    /// each node holds the union of its cells' boxes.
+    /// The inner nodes of an implicit complete binary tree in heap order (root 0, children
+    /// `2i + 1`, `2i + 2`) whose leaves, padded to a power of two, are runs of [`LEAF`]
+    /// consecutive `cells`; each holds the union of its cells' boxes. A leaf keeps no box of
+    /// its own (its cells' boxes are tested directly: a quarter less memory per cell than
+    /// a box per leaf); a tile of at most [`LEAF`] cells has no inner node.
     nodes: Box<[QBox]>,
 }
 
@@ -217,23 +219,21 @@ impl Tile {
         if n == 0 {
             return;
         }
-        let first_leaf = self.nodes.len() / 2;
+        let first_leaf = self.nodes.len();
         let mut stack = [0u16; 32];
         let mut len = 1;
         while len > 0 {
             len -= 1;
             let node = stack[len] as usize;
-            if !meets(&self.nodes[node]) {
-                continue;
-            }
             if node >= first_leaf {
+                // Padding leaves past the last cell have an empty range.
                 let start = (node - first_leaf) * LEAF;
                 for c in start..(start + LEAF).min(n) {
                     if meets(&self.boxes[c]) {
                         f(self.cells[c] as usize);
                     }
                 }
-            } else {
+            } else if meets(&self.nodes[node]) {
                 stack[len] = (2 * node + 2) as u16;
                 stack[len + 1] = (2 * node + 1) as u16;
                 len += 2;
@@ -601,6 +601,7 @@ impl NormalIndex {
         for node in (0..leaves - 1).rev() {
             nodes[node] = union(nodes[2 * node + 1], nodes[2 * node + 2]);
         }
+        nodes.truncate(leaves - 1);
         tile.cells = cells.iter().map(|c| c.1).collect();
         tile.boxes = cells.iter().map(|c| c.2).collect();
         tile.nodes = nodes.into_boxed_slice();
