@@ -12,7 +12,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// The shape of an analytic normal distribution.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Distribution {
     /// Gaussian slopes: `D = exp(−tan²θ/α²) / (π α² cos⁴θ)`.
     Beckmann,
@@ -124,39 +124,8 @@ impl Microfacet {
     /// safeguarded Newton steps (Jakob 2014's formulation, at most 64 steps, `|Δx̃| < 1e-12`),
     /// the orthogonal slope `ỹ = erf⁻¹(2u₂ − 1)`. `wo.z > 0` required.
     pub fn sample_visible(&self, wo: DVec3, u1: f64, u2: f64) -> DVec3 {
-        let a = self.alpha;
-        let v = DVec3::new(a * wo.x, a * wo.y, wo.z).normalize();
-        match self.distribution {
-            Distribution::Ggx => {
-                let len2 = v.x * v.x + v.y * v.y;
-                let t1 = if len2 > 0.0 {
-                    DVec3::new(-v.y, v.x, 0.0) / len2.sqrt()
-                } else {
-                    DVec3::X
-                };
-                let t2 = v.cross(t1);
-                let r = u1.sqrt();
-                let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
-                let p1 = r * cos;
-                let s = 0.5 * (1.0 + v.z);
-                let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin;
-                let n = t1 * p1 + t2 * p2 + v * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
-                DVec3::new(a * n.x, a * n.y, n.z.max(0.0)).normalize()
-            }
-            Distribution::Beckmann => {
-                let sin_t = (v.x * v.x + v.y * v.y).sqrt();
-                let (cos_p, sin_p) = if sin_t > 0.0 {
-                    (v.x / sin_t, v.y / sin_t)
-                } else {
-                    (1.0, 0.0)
-                };
-                let x = beckmann_visible_slope(sin_t / v.z, u1);
-                let y = erf_inv(2.0 * u2 - 1.0);
-                // Slopes p with m ∝ (−p, 1): rotate to the view's azimuth, unstretch.
-                let (px, py) = (a * (cos_p * x - sin_p * y), a * (sin_p * x + cos_p * y));
-                DVec3::new(-px, -py, 1.0).normalize()
-            }
-        }
+        let view = VisibleNormals::new(self, wo);
+        view.normal(view.along(u1), view.across(u2))
     }
 
     /// The density of [`Microfacet::sample_visible`] per solid angle of `m`:
@@ -166,6 +135,107 @@ impl Microfacet {
             return 0.0;
         }
         self.g1(wo, m) * wo.dot(m).max(0.0) * self.d(m) / wo.z
+    }
+}
+
+/// [`Microfacet::sample_visible`] for one view `wo`, split into what depends on the view
+/// only ([`Self::new`]), on `u₁` only ([`Self::along`]), on `u₂` only ([`Self::across`]) and
+/// their combination ([`Self::normal`]): a quadrature over a grid of uniforms computes each
+/// part once per row or column of the grid, with the same arithmetic as one sample at a time
+/// (the same normals, bit for bit).
+pub(crate) struct VisibleNormals {
+    alpha: f64,
+    view: ViewFrame,
+}
+
+/// What [`VisibleNormals`] keeps of the view.
+enum ViewFrame {
+    /// The stretched view `v` and the frame `t1`, `t2` around it.
+    Ggx { v: DVec3, t1: DVec3, t2: DVec3 },
+    /// `tanθ` of the stretched view and its azimuth's cosine and sine.
+    Beckmann { tan_t: f64, cos_p: f64, sin_p: f64 },
+}
+
+impl VisibleNormals {
+    /// The sampler of `mf`'s visible normals seen from `wo` (`wo.z > 0`).
+    #[inline]
+    pub(crate) fn new(mf: &Microfacet, wo: DVec3) -> VisibleNormals {
+        let a = mf.alpha;
+        let v = DVec3::new(a * wo.x, a * wo.y, wo.z).normalize();
+        let view = match mf.distribution {
+            Distribution::Ggx => {
+                let len2 = v.x * v.x + v.y * v.y;
+                let t1 = if len2 > 0.0 {
+                    DVec3::new(-v.y, v.x, 0.0) / len2.sqrt()
+                } else {
+                    DVec3::X
+                };
+                ViewFrame::Ggx {
+                    v,
+                    t1,
+                    t2: v.cross(t1),
+                }
+            }
+            Distribution::Beckmann => {
+                let sin_t = (v.x * v.x + v.y * v.y).sqrt();
+                let (cos_p, sin_p) = if sin_t > 0.0 {
+                    (v.x / sin_t, v.y / sin_t)
+                } else {
+                    (1.0, 0.0)
+                };
+                ViewFrame::Beckmann {
+                    tan_t: sin_t / v.z,
+                    cos_p,
+                    sin_p,
+                }
+            }
+        };
+        VisibleNormals { alpha: a, view }
+    }
+
+    /// The part of a sample drawn from `u1`: GGX the disk radius `√u₁`, Beckmann the slope
+    /// `x̃` along the view.
+    #[inline]
+    pub(crate) fn along(&self, u1: f64) -> f64 {
+        match self.view {
+            ViewFrame::Ggx { .. } => u1.sqrt(),
+            ViewFrame::Beckmann { tan_t, .. } => beckmann_visible_slope(tan_t, u1),
+        }
+    }
+
+    /// The part drawn from `u2`: GGX the sine and cosine of the disk angle `2πu₂`, Beckmann
+    /// the slope `ỹ` across the view (and 0).
+    #[inline]
+    pub(crate) fn across(&self, u2: f64) -> [f64; 2] {
+        match self.view {
+            ViewFrame::Ggx { .. } => {
+                let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
+                [sin, cos]
+            }
+            ViewFrame::Beckmann { .. } => [erf_inv(2.0 * u2 - 1.0), 0.0],
+        }
+    }
+
+    /// The unit microfacet normal of the parts [`Self::along`] and [`Self::across`] drew.
+    #[inline]
+    pub(crate) fn normal(&self, along: f64, across: [f64; 2]) -> DVec3 {
+        let a = self.alpha;
+        match self.view {
+            ViewFrame::Ggx { v, t1, t2 } => {
+                let (r, [sin, cos]) = (along, across);
+                let p1 = r * cos;
+                let s = 0.5 * (1.0 + v.z);
+                let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin;
+                let n = t1 * p1 + t2 * p2 + v * (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt();
+                DVec3::new(a * n.x, a * n.y, n.z.max(0.0)).normalize()
+            }
+            ViewFrame::Beckmann { cos_p, sin_p, .. } => {
+                let (x, y) = (along, across[0]);
+                // Slopes p with m ∝ (−p, 1): rotate to the view's azimuth, unstretch.
+                let (px, py) = (a * (cos_p * x - sin_p * y), a * (sin_p * x + cos_p * y));
+                DVec3::new(-px, -py, 1.0).normalize()
+            }
+        }
     }
 }
 

@@ -6,6 +6,7 @@ pub mod material;
 pub mod microfacet;
 pub mod plastic;
 pub mod sample;
+pub mod table_cache;
 pub mod turning;
 
 pub use fresnel::{
@@ -16,7 +17,7 @@ pub use material::{
     ReflectedLobe, SmoothConductor, UvTransform,
 };
 pub use microfacet::{Distribution, LightSpread, Microfacet};
-pub use plastic::{Coating, Plastic};
+pub use plastic::{Coating, CoatingTables, Plastic};
 pub use sample::{
     BsdfSample, FilmProjection, HostUniforms, Lobe, LobeSample, UniformSource, ALBEDO_POINTS,
     BRDF_SAMPLE_DIMENSIONS, MIN_LOBE_PROBABILITY,

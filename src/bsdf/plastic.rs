@@ -18,15 +18,22 @@
 //! `F_int` the mean over the same cosines of `2μ` times the visible-normal average of
 //! `G1(wr, m) F(wo·m, 1/η)` over the reflected `wr` — Gauss–Legendre in the sampler's two
 //! uniforms, 32 × 32 points for `η > 1`, 128 × 128 for `η < 1`, as Mitsuba's
-//! `eval_transmittance` and `eval_reflectance` do.
+//! `eval_transmittance` and `eval_reflectance` do. These tables ([`CoatingTables`]) depend on
+//! `η` and the interface only: they are computed once per distinct `(η, distribution, α)`
+//! in the process ([`CoatingTables::shared`]), their 64 cosines in parallel.
 //!
 //! Directions are in the local shading frame (`z` the normal), `wo` to the viewer, `wi` to
 //! the light; values per steradian, RGB.
 
 use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
-use super::microfacet::{brdf_denominator, half_vector, LightSpread, Microfacet};
+use super::microfacet::{
+    brdf_denominator, half_vector, Distribution, LightSpread, Microfacet, VisibleNormals,
+};
+use super::table_cache::TableCache;
 use glam::DVec3;
+use rayon::prelude::*;
 use std::f64::consts::PI;
+use std::sync::{Arc, LazyLock};
 
 /// Cosines at which a rough coating's transmittance is tabulated (Mitsuba's
 /// `MI_ROUGH_TRANSMITTANCE_RES`).
@@ -37,10 +44,74 @@ pub const TRANSMITTANCE_POINTS: usize = 64;
 pub enum Coating {
     /// A smooth interface: `t(μ) = 1 − F(μ)`.
     Smooth,
-    /// A rough interface: `t(μ)` at the cosines `k / (TRANSMITTANCE_POINTS − 1)`.
-    Rough {
-        transmittance: Box<[f64; TRANSMITTANCE_POINTS]>,
-    },
+    /// A rough interface: its tables, shared by every plastic of the same index and
+    /// interface.
+    Rough { tables: Arc<CoatingTables> },
+}
+
+/// A rough coating's tables (see the module documentation), which depend on its relative
+/// index `η` and its interface's distribution and `α` only.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoatingTables {
+    /// `t(μ)` at the cosines `k / (TRANSMITTANCE_POINTS − 1)` (the first `1e-6`).
+    pub transmittance: [f64; TRANSMITTANCE_POINTS],
+    /// `F_int`, the coating's cosine-weighted reflectance of light from inside.
+    pub internal_reflectance: f64,
+}
+
+/// The exact parameters a rough coating's tables are computed from: `η`, the distribution
+/// and `α` (floats by their bit patterns).
+type CoatingKey = (u64, Distribution, u64);
+
+/// Every rough coating's tables the process has computed.
+static COATING_TABLES: LazyLock<TableCache<CoatingKey, CoatingTables>> =
+    LazyLock::new(TableCache::default);
+
+/// How many rough coatings' tables the process has computed (each distinct parameter set
+/// once, see [`CoatingTables::shared`]).
+pub fn coating_table_builds() -> usize {
+    COATING_TABLES.builds()
+}
+
+impl CoatingTables {
+    /// Computes the tables of a coating of index `eta` (positive, not 1) with the rough
+    /// interface `microfacet`, without the cache: the cosines in parallel, each by the same
+    /// arithmetic whatever the thread, and `F_int` summed in the cosines' order, so the
+    /// tables do not depend on the threads.
+    pub fn compute(eta: f64, microfacet: &Microfacet) -> CoatingTables {
+        let per_cosine: Vec<(f64, f64)> = (0..TRANSMITTANCE_POINTS)
+            .into_par_iter()
+            .map(|k| {
+                let mu = table_cosine(k);
+                let wo = DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                (
+                    coating_average(microfacet, wo, eta, Interaction::Transmit),
+                    coating_average(microfacet, wo, 1.0 / eta, Interaction::Reflect),
+                )
+            })
+            .collect();
+        let mut transmittance = [0.0; TRANSMITTANCE_POINTS];
+        let mut internal = 0.0;
+        for (k, (t, r)) in per_cosine.into_iter().enumerate() {
+            transmittance[k] = t;
+            internal += r * table_cosine(k);
+        }
+        CoatingTables {
+            transmittance,
+            internal_reflectance: 2.0 * internal / TRANSMITTANCE_POINTS as f64,
+        }
+    }
+
+    /// The tables of `(eta, microfacet)`, computed by [`Self::compute`] on the first request
+    /// for these exact parameters in the process and shared from then on.
+    pub fn shared(eta: f64, microfacet: &Microfacet) -> Arc<CoatingTables> {
+        let key = (
+            eta.to_bits(),
+            microfacet.distribution,
+            microfacet.alpha.to_bits(),
+        );
+        COATING_TABLES.get_or_build(&key, || CoatingTables::compute(eta, microfacet))
+    }
 }
 
 /// A diffuse base under a dielectric coating (see the module documentation).
@@ -86,7 +157,8 @@ impl Plastic {
     }
 
     /// Mitsuba's `roughplastic`: a coating of index `eta` with the rough interface
-    /// `microfacet` (tables as in the module documentation). Errors name a bad `eta`.
+    /// `microfacet` (tables as in the module documentation, shared with every plastic of
+    /// the same `eta` and interface: [`CoatingTables::shared`]). Errors name a bad `eta`.
     pub fn rough(
         eta: f64,
         microfacet: Microfacet,
@@ -94,21 +166,15 @@ impl Plastic {
         nonlinear: bool,
     ) -> Result<Plastic, String> {
         check_eta(eta)?;
-        let mut transmittance = Box::new([0.0; TRANSMITTANCE_POINTS]);
-        let mut internal = 0.0;
-        for (k, t) in transmittance.iter_mut().enumerate() {
-            let mu = table_cosine(k);
-            let wo = DVec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-            *t = coating_average(&microfacet, wo, eta, Interaction::Transmit);
-            internal += coating_average(&microfacet, wo, 1.0 / eta, Interaction::Reflect) * mu;
-        }
-        let coating = Coating::Rough { transmittance };
+        let tables = CoatingTables::shared(eta, &microfacet);
+        let internal_reflectance = tables.internal_reflectance;
+        let coating = Coating::Rough { tables };
         Ok(Plastic {
             eta,
             microfacet,
             diffuse_reflectance,
             nonlinear,
-            internal_reflectance: 2.0 * internal / TRANSMITTANCE_POINTS as f64,
+            internal_reflectance,
             hemispherical_transmittance: hemispherical(&coating, eta),
             coating,
         })
@@ -214,11 +280,12 @@ fn transmittance(coating: &Coating, eta: f64, mu: f64) -> f64 {
     let mu = mu.clamp(0.0, 1.0);
     match coating {
         Coating::Smooth => 1.0 - fresnel_dielectric(mu, eta),
-        Coating::Rough { transmittance } => {
+        Coating::Rough { tables } => {
+            let t = &tables.transmittance;
             let x = mu * (TRANSMITTANCE_POINTS - 1) as f64;
             let k = (x as usize).min(TRANSMITTANCE_POINTS - 2);
             let w = x - k as f64;
-            (1.0 - w) * transmittance[k] + w * transmittance[k + 1]
+            (1.0 - w) * t[k] + w * t[k + 1]
         }
     }
 }
@@ -251,32 +318,61 @@ enum Interaction {
 
 /// The visible-normal average, seen from `wo`, of the energy a microfacet of index `eta`
 /// reflects or transmits and that is not masked on the way out, by Gauss–Legendre in the
-/// sampler's uniforms (32² points for `eta > 1`, else 128²).
+/// sampler's uniforms (32² points for `eta > 1`, else 128²). The sampler's parts that depend
+/// on one uniform are computed once per node of the rule ([`VisibleNormals`]): the same
+/// normals as [`Microfacet::sample_visible`] at each point, bit for bit.
 fn coating_average(mf: &Microfacet, wo: DVec3, eta: f64, way: Interaction) -> f64 {
-    let rule = gauss_legendre(if eta > 1.0 { 32 } else { 128 });
+    let rule = rule_for(eta);
+    let view = VisibleNormals::new(mf, wo);
+    let across: Vec<[f64; 2]> = rule
+        .iter()
+        .map(|&(x2, _)| view.across(0.5 * x2 + 0.5))
+        .collect();
     let mut sum = 0.0;
-    for &(x1, w1) in &rule {
-        for &(x2, w2) in &rule {
-            let m = mf.sample_visible(wo, 0.5 * x1 + 0.5, 0.5 * x2 + 0.5);
-            let c = wo.dot(m);
-            let f = fresnel_dielectric(c, eta);
-            let (out, energy) = match way {
-                Interaction::Reflect => (m * (2.0 * c) - wo, f),
-                Interaction::Transmit => match refract(wo, m, eta) {
-                    Some(wt) => (wt, 1.0 - f),
-                    None => continue,
-                },
-            };
-            let escapes = match way {
-                Interaction::Reflect => out.z > 0.0,
-                Interaction::Transmit => out.z < 0.0,
-            };
-            if escapes {
-                sum += 0.25 * w1 * w2 * energy * masking(mf, out, m);
+    for &(x1, w1) in rule {
+        let along = view.along(0.5 * x1 + 0.5);
+        for (&(_, w2), &u2) in rule.iter().zip(&across) {
+            if let Some((energy, masked)) = facet_share(mf, wo, view.normal(along, u2), eta, way) {
+                sum += 0.25 * w1 * w2 * energy * masked;
             }
         }
     }
     sum
+}
+
+/// The Gauss–Legendre rule [`coating_average`] uses for index `eta`: 32 points for
+/// `eta > 1`, else 128 (each computed once in the process).
+fn rule_for(eta: f64) -> &'static [(f64, f64)] {
+    static RULE_32: LazyLock<Vec<(f64, f64)>> = LazyLock::new(|| gauss_legendre(32));
+    static RULE_128: LazyLock<Vec<(f64, f64)>> = LazyLock::new(|| gauss_legendre(128));
+    if eta > 1.0 {
+        &RULE_32
+    } else {
+        &RULE_128
+    }
+}
+
+/// What the microfacet `m` seen from `wo` gives [`coating_average`]: the energy it reflects
+/// or transmits and the masking `G1` on the way out, when the light leaves on the side it
+/// should (`None` otherwise, and under total internal reflection for a transmission).
+fn facet_share(
+    mf: &Microfacet,
+    wo: DVec3,
+    m: DVec3,
+    eta: f64,
+    way: Interaction,
+) -> Option<(f64, f64)> {
+    let c = wo.dot(m);
+    let f = fresnel_dielectric(c, eta);
+    let (out, energy) = match way {
+        Interaction::Reflect => (m * (2.0 * c) - wo, f),
+        Interaction::Transmit => (refract(wo, m, eta)?, 1.0 - f),
+    };
+    let escapes = match way {
+        Interaction::Reflect => out.z > 0.0,
+        Interaction::Transmit => out.z < 0.0,
+    };
+    escapes.then(|| (energy, masking(mf, out, m)))
 }
 
 /// Smith's `G1(v, m)` for `v` on either side of the surface: 0 unless `v` sees the front
@@ -332,7 +428,44 @@ fn legendre(n: usize, x: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bsdf::microfacet::Distribution;
+
+    /// [`coating_average`] one sample at a time, through [`Microfacet::sample_visible`].
+    fn coating_average_per_sample(mf: &Microfacet, wo: DVec3, eta: f64, way: Interaction) -> f64 {
+        let rule = gauss_legendre(if eta > 1.0 { 32 } else { 128 });
+        let mut sum = 0.0;
+        for &(x1, w1) in &rule {
+            for &(x2, w2) in &rule {
+                let m = mf.sample_visible(wo, 0.5 * x1 + 0.5, 0.5 * x2 + 0.5);
+                if let Some((energy, masked)) = facet_share(mf, wo, m, eta, way) {
+                    sum += 0.25 * w1 * w2 * energy * masked;
+                }
+            }
+        }
+        sum
+    }
+
+    /// The quadrature with the sampler's parts computed once per node is the one sample at
+    /// a time, bit for bit, for both distributions, both ways and both rules.
+    #[test]
+    fn factored_quadrature_is_the_per_sample_one() {
+        for distribution in [Distribution::Beckmann, Distribution::Ggx] {
+            let mf = Microfacet {
+                distribution,
+                alpha: 0.27,
+            };
+            for mu in [1e-6, 0.3, 0.9, 1.0] {
+                let wo = DVec3::new((1.0f64 - mu * mu).sqrt(), 0.0, mu);
+                for (eta, way) in [
+                    (1.5, Interaction::Transmit),
+                    (1.0 / 1.5, Interaction::Reflect),
+                ] {
+                    let fast = coating_average(&mf, wo, eta, way);
+                    let plain = coating_average_per_sample(&mf, wo, eta, way);
+                    assert_eq!(fast.to_bits(), plain.to_bits(), "{distribution} μ {mu}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn gauss_legendre_integrates_polynomials_exactly() {
