@@ -186,6 +186,29 @@ fn cli_prints_the_table_and_writes_the_csv() {
     ] {
         assert!(stdout.contains(row), "{row} missing in\n{stdout}");
     }
+    // The setup by stage, one row per method, the stages adding up to the total; the
+    // scene's meshes are built in, so no mesh file and no rate.
+    assert!(
+        stdout.contains(
+            "| method | scene file s | OpenImageIO s | meshes s | maps s | materials s | \
+             environment s | lights s | Embree s | total s | mesh files | mesh MB/s |"
+        ),
+        "{stdout}"
+    );
+    for method in ["smooth", "exact"] {
+        let row = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("| {method} | ")) && l.ends_with("| 0 (0 B) | – |"))
+            .unwrap_or_else(|| panic!("no setup row of {method} in\n{stdout}"));
+        let cells: Vec<f64> = row
+            .split('|')
+            .filter_map(|c| c.trim().parse().ok())
+            .collect();
+        assert_eq!(cells.len(), 8 + 1, "{row}");
+        let (stages, total) = (cells[..8].iter().sum::<f64>(), cells[8]);
+        assert!((stages - total).abs() <= 0.005, "{row}");
+        assert!(total > 0.0, "{row}");
+    }
     let text = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(

@@ -4,6 +4,7 @@
 use glam::{DMat2, DVec2};
 use glints::bsdf::Material;
 use glints::scene::file::{load, parse};
+use glints::scene::StageKind;
 use std::path::Path;
 
 const GOOD: &str = r#"
@@ -512,7 +513,13 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
     assert!(!std::sync::Arc::ptr_eq(&maps[0], &maps[2]));
     // The setup stages: each map made once (two sources), then each glint material's
     // evaluators, in the order they were built.
-    let stages: Vec<&str> = desc.setup.0.iter().map(|(what, _)| what.as_str()).collect();
+    let stages: Vec<&str> = desc
+        .setup
+        .0
+        .iter()
+        .filter(|s| matches!(s.kind, StageKind::Map | StageKind::Material))
+        .map(|s| s.what.as_str())
+        .collect();
     assert_eq!(
         stages,
         [
@@ -523,5 +530,9 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
             "material 'plate3' (auto)",
         ]
     );
-    assert!(desc.setup.0.iter().all(|(_, s)| s.is_finite() && *s >= 0.0));
+    assert!(desc
+        .setup
+        .0
+        .iter()
+        .all(|s| s.seconds.is_finite() && s.seconds >= 0.0));
 }

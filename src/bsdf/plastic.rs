@@ -105,13 +105,25 @@ impl CoatingTables {
     /// The tables of `(eta, microfacet)`, computed by [`Self::compute`] on the first request
     /// for these exact parameters in the process and shared from then on.
     pub fn shared(eta: f64, microfacet: &Microfacet) -> Arc<CoatingTables> {
-        let key = (
-            eta.to_bits(),
-            microfacet.distribution,
-            microfacet.alpha.to_bits(),
-        );
-        COATING_TABLES.get_or_build(&key, || CoatingTables::compute(eta, microfacet))
+        COATING_TABLES.get_or_build(&coating_key(eta, microfacet), || {
+            CoatingTables::compute(eta, microfacet)
+        })
     }
+
+    /// Whether the process already holds the tables of `(eta, microfacet)` (so
+    /// [`Self::shared`] will not compute them).
+    pub fn cached(eta: f64, microfacet: &Microfacet) -> bool {
+        COATING_TABLES.contains(&coating_key(eta, microfacet))
+    }
+}
+
+/// The cache key of a coating's tables.
+fn coating_key(eta: f64, microfacet: &Microfacet) -> CoatingKey {
+    (
+        eta.to_bits(),
+        microfacet.distribution,
+        microfacet.alpha.to_bits(),
+    )
 }
 
 /// A diffuse base under a dielectric coating (see the module documentation).

@@ -39,6 +39,11 @@ impl<K: Eq + Hash + Clone, V> TableCache<K, V> {
         self.lock().entry(key.clone()).or_insert(built).clone()
     }
 
+    /// Whether the cache holds the table of `key`.
+    pub fn contains(&self, key: &K) -> bool {
+        self.lock().contains_key(key)
+    }
+
     /// How many tables this cache has built.
     pub fn builds(&self) -> usize {
         self.builds.load(Ordering::Relaxed)
@@ -71,6 +76,7 @@ mod tests {
         let a = cache.get_or_build(&1, || vec![1.0, 2.0]);
         let b = cache.get_or_build(&1, || unreachable!("built twice"));
         assert!(Arc::ptr_eq(&a, &b));
+        assert!(cache.contains(&1) && !cache.contains(&2));
         let c = cache.get_or_build(&2, || vec![3.0]);
         assert_eq!(*c, [3.0]);
         assert_eq!((cache.builds(), cache.len()), (2, 2));

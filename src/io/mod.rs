@@ -31,8 +31,8 @@ pub use normal_map::{
     Encoding, NormalMapOptions,
 };
 pub use oiio::{
-    image_size, image_size_of, oiio_version, read_image, read_image_from, read_image_limited,
-    write_image, Image, ImageSource, ImageView, PixelFormat, MAX_IMAGE_VALUES,
+    image_size, image_size_of, load_oiio, oiio_loaded, oiio_version, read_image, read_image_from,
+    read_image_limited, write_image, Image, ImageSource, ImageView, PixelFormat, MAX_IMAGE_VALUES,
 };
 pub use output::{
     stage_exr_luminance, stage_exr_rgb, stage_exr_rgb_window, stage_png_false_color,

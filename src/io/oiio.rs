@@ -97,13 +97,26 @@ struct Shim {
 /// The shim object's bytes: the crate carries it so that no file has to be installed.
 static SHIM_OBJECT: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/libglints_oiio_shim.so"));
 
+/// The shim once loaded (or why it could not be).
+static SHIM: OnceLock<Result<Shim, String>> = OnceLock::new();
+
 /// The loaded shim (loading OpenImageIO and its libraries on the first call), or why it
 /// could not be loaded.
 fn shim() -> Result<&'static Shim, String> {
-    static SHIM: OnceLock<Result<Shim, String>> = OnceLock::new();
     SHIM.get_or_init(load_shim)
         .as_ref()
         .map_err(|e| format!("cannot load the OpenImageIO image loader: {e}"))
+}
+
+/// Loads OpenImageIO and its libraries now if they are not yet (the first image read or
+/// written would); or why they cannot be loaded.
+pub fn load_oiio() -> Result<(), String> {
+    shim().map(|_| ())
+}
+
+/// Whether OpenImageIO is loaded (or failed to load) in this process.
+pub fn oiio_loaded() -> bool {
+    SHIM.get().is_some()
 }
 
 /// `dlopen`s the embedded shim from an anonymous memory file (or, where `memfd_create` is

@@ -6,7 +6,7 @@
 //! under a pixel at 800×600, so the footprints stay small (σ ≈ 0.5–1.5 texels).
 
 use super::meshes;
-use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes};
+use super::{CameraSpec, FilmSpec, Integrator, Object, SceneDesc, SetupTimes, StageKind};
 use crate::bsdf::{GlintConductor, Material, Metal, UvTransform};
 use crate::lights::{Environment, EnvironmentMap, Light, Sky};
 use crate::ndf::procedural::{generate, SurfaceKind};
@@ -131,7 +131,11 @@ pub fn demo_sky_scene(width: usize, height: usize) -> Result<SceneDesc, String> 
             irradiance: DVec3::new(3.0, 2.8, 2.5),
             angular_radius: 0.27f64.to_radians(),
         },
-        Light::Environment(Arc::new(Environment::Map(EnvironmentMap::sky(&sky)?))),
+        Light::Environment(Arc::new(Environment::Map(desc.setup.time(
+            StageKind::Environment,
+            "sky: tabulated, sampling distribution and peaks",
+            || EnvironmentMap::sky(&sky),
+        )?))),
     ];
     desc.film.spp = DEMO_SKY_SPP;
     desc.integrator = Integrator::Path { max_depth: 3 };
@@ -229,9 +233,14 @@ fn demo_objects(width: usize, height: usize) -> Result<SceneDesc, String> {
         objects,
         materials,
         lights: Vec::new(),
-        setup: SetupTimes(vec![(
-            "demo maps and materials".into(),
-            start.elapsed().as_secs_f64(),
-        )]),
+        setup: {
+            let mut setup = SetupTimes::default();
+            setup.push(
+                StageKind::Material,
+                "demo maps and materials",
+                start.elapsed().as_secs_f64(),
+            );
+            setup
+        },
     })
 }

@@ -10,6 +10,7 @@ pub mod demo;
 pub mod file;
 pub mod integrator_choice;
 pub mod meshes;
+pub mod setup;
 /// The light sources, re-exported from [`crate::lights`] under their former path.
 pub use crate::lights as light;
 
@@ -20,6 +21,7 @@ use crate::trace::{Device, Scene as TraceScene, TriangleMesh};
 use camera::Camera;
 use glam::DVec3;
 pub use integrator_choice::Integrator;
+pub use setup::{SetupStage, SetupTimes, StageKind};
 
 /// Where the camera is and what it sees; the film size gives the aspect ratio.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,39 +77,6 @@ pub struct Object {
     pub material: usize,
 }
 
-/// Where a scene's setup went, stage by stage in order: `(what, wall-clock seconds)`, e.g.
-/// `("map scratches 2048² (generated)", 0.4)`, `("material 'plate' (auto)", 0.1)`. Structures
-/// built lazily on first touch (the normal index's tiles) are not here: they count in the
-/// render's time.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct SetupTimes(pub Vec<(String, f64)>);
-
-impl SetupTimes {
-    /// Records a stage.
-    pub fn push(&mut self, what: impl Into<String>, seconds: f64) {
-        self.0.push((what.into(), seconds));
-    }
-
-    /// The stages' total, seconds.
-    pub fn total(&self) -> f64 {
-        self.0.iter().map(|(_, s)| s).sum()
-    }
-}
-
-impl std::fmt::Display for SetupTimes {
-    /// `map … 0.41 s, material 'plate' (auto) 0.02 s` (`nothing` when empty).
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        if self.0.is_empty() {
-            return write!(f, "nothing");
-        }
-        for (k, (what, s)) in self.0.iter().enumerate() {
-            let sep = if k == 0 { "" } else { ", " };
-            write!(f, "{sep}{what} {s:.2} s")?;
-        }
-        Ok(())
-    }
-}
-
 /// A complete scene as plain data.
 #[derive(Clone)]
 pub struct SceneDesc {
@@ -118,7 +87,8 @@ pub struct SceneDesc {
     pub objects: Vec<Object>,
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
-    /// How long loading this description took, per stage (maps, materials' evaluators).
+    /// How long loading this description took, per stage (the scene file, meshes, maps,
+    /// materials' tables and evaluators, lights), adding up to the whole load.
     pub setup: SetupTimes,
 }
 

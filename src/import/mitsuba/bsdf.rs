@@ -3,8 +3,8 @@
 
 use super::{Importer, Props, Value, MIRROR_ALPHA};
 use crate::bsdf::{
-    Bitangent, ComplexIor, Distribution, GlintConductor, Material, Metal, Microfacet, Plastic,
-    SmoothConductor, UvTransform,
+    Bitangent, CoatingTables, ComplexIor, Distribution, GlintConductor, Material, Metal,
+    Microfacet, Plastic, SmoothConductor, UvTransform,
 };
 use crate::io::{image_size, load_normal_map, Encoding, NormalMapOptions};
 use crate::limits::{
@@ -12,6 +12,7 @@ use crate::limits::{
     MAX_SCENE_TEXELS, MIN_ROUGHNESS,
 };
 use crate::ndf::{Addressing, MethodOptions};
+use crate::scene::StageKind;
 use glam::{DMat2, DVec2, DVec3};
 use roxmltree::Node;
 use std::sync::Arc;
@@ -217,7 +218,19 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let nonlinear = props.bool(self, "nonlinear")?.unwrap_or(false);
         let plastic = if kind == "roughplastic" {
             let microfacet = self.roughness(node, props)?;
-            Plastic::rough(eta, microfacet, rho, nonlinear)
+            let start = std::time::Instant::now();
+            let how = if CoatingTables::cached(eta, &microfacet) {
+                "shared"
+            } else {
+                "computed"
+            };
+            let plastic = Plastic::rough(eta, microfacet, rho, nonlinear);
+            self.setup.push(
+                StageKind::Material,
+                format!("material {} (coating tables {how})", self.label(node)),
+                start.elapsed().as_secs_f64(),
+            );
+            plastic
         } else {
             let mirror = Microfacet {
                 distribution: Distribution::Beckmann,
@@ -315,6 +328,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         )?;
         self.finish(&tex)?;
         let path = self.base.join(&file);
+        self.setup.wait_for_image_library();
         let (w, h, _) = image_size(&path).map_err(|e| self.error(texture, &e.to_string()))?;
         if !self.maps.contains_key(&path) {
             // A file shared by several BSDFs is loaded (and counted) once.
@@ -342,6 +356,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                         .map_err(|e| self.error(texture, &e.to_string()))?,
                 );
                 self.setup.push(
+                    StageKind::Map,
                     format!("map {} (loaded)", path.display()),
                     start.elapsed().as_secs_f64(),
                 );
@@ -358,7 +373,8 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         let mut g = GlintConductor::new(ior, map, sigma_r, method, &MethodOptions::default())
             .map_err(|e| self.error(node, &e))?;
         self.setup.push(
-            format!("material {} ({method})", path.display()),
+            StageKind::Material,
+            format!("material {} ({method})", self.label(node)),
             start.elapsed().as_secs_f64(),
         );
         g.uv_transform = uv_transform;

@@ -4,9 +4,11 @@
 use super::{Importer, Props};
 use crate::lights::{Environment, EnvironmentMap, Light};
 use crate::limits::{radiance, within_coord_bound, MAX_COORD, MAX_ENV_SCALE, MAX_RADIANCE};
+use crate::scene::StageKind;
 use glam::{DMat3, DMat4, DVec3};
 use roxmltree::Node;
 use std::sync::Arc;
+use std::time::Instant;
 
 impl<'a, 'i> Importer<'a, 'i, '_> {
     pub(super) fn area_emitter(&mut self, node: Node<'a, 'i>) -> Result<DVec3, String> {
@@ -95,11 +97,25 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 {
                     return Err(self.error(node, "to_world must be a rotation"));
                 }
+                self.setup.wait_for_image_library();
+                let start = Instant::now();
                 let (w, h, pixels) = crate::io::load_environment_map(&self.base.join(&file))
                     .map_err(|e| self.error(node, &e.to_string()))?;
+                let what = format!("environment map {file} {w}×{h}");
+                self.setup.push(
+                    StageKind::Environment,
+                    format!("{what} (read)"),
+                    start.elapsed().as_secs_f64(),
+                );
+                let start = Instant::now();
                 let pixels = pixels.into_iter().map(|p| p.as_dvec3()).collect();
                 let map = EnvironmentMap::new(w, h, pixels, scale, r)
                     .map_err(|e| self.error(node, &e))?;
+                self.setup.push(
+                    StageKind::Environment,
+                    format!("{what}: sampling distribution and peaks"),
+                    start.elapsed().as_secs_f64(),
+                );
                 if map.max_radiance() > MAX_RADIANCE {
                     return Err(self.error(
                         node,

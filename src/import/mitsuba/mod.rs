@@ -31,7 +31,7 @@ use crate::lights::{Light, MeshEmitter};
 use crate::limits::{MAX_DEPTH, MAX_SCENE_BYTES, MAX_XML_NODES};
 use crate::ndf::NormalMap;
 use crate::scene::file::read_regular_file;
-use crate::scene::{Integrator, Object, SceneDesc, SetupTimes};
+use crate::scene::{Integrator, Object, SceneDesc, SetupTimes, StageKind};
 use glam::{DMat4, DVec3};
 use roxmltree::{Document, Node, NodeId};
 use std::cell::Cell;
@@ -53,14 +53,28 @@ pub const EQUAL_ENERGY_SRGB: DVec3 = DVec3::new(1.20479, 0.948291, 0.908916);
 
 /// Reads a Mitsuba XML scene file; errors start with `path:LINE:`.
 pub fn load(path: &Path, options: &LoadOptions) -> Result<Loaded, String> {
+    let start = std::time::Instant::now();
     let text = read_regular_file(path, MAX_SCENE_BYTES, "scene")?;
     let base = path.parent().unwrap_or(Path::new("."));
-    parse(&text, base, options).map_err(|e| format!("{}:{e}", path.display()))
+    let mut loaded = parse(&text, base, options).map_err(|e| format!("{}:{e}", path.display()))?;
+    loaded.scene.setup.close(SCENE_STAGE, start);
+    Ok(loaded)
 }
 
+/// The setup stage of reading, parsing and checking the XML (what the other stages leave).
+const SCENE_STAGE: &str = "scene file (XML)";
+
 /// Parses Mitsuba XML; relative file names resolve against `base`. Errors start with the
-/// line (`"12: <bsdf type=\"dielectric\">: ..."`).
+/// line (`"12: <bsdf type=\"dielectric\">: ..."`). The scene's setup stages add up to the
+/// parse.
 pub fn parse(text: &str, base: &Path, options: &LoadOptions) -> Result<Loaded, String> {
+    let start = std::time::Instant::now();
+    let mut loaded = parse_document(text, base, options)?;
+    loaded.scene.setup.close(SCENE_STAGE, start);
+    Ok(loaded)
+}
+
+fn parse_document(text: &str, base: &Path, options: &LoadOptions) -> Result<Loaded, String> {
     let parse_options = roxmltree::ParsingOptions {
         allow_dtd: false,
         nodes_limit: MAX_XML_NODES,
@@ -156,13 +170,32 @@ struct Importer<'a, 'i, 'o> {
     /// Normal maps loaded, by file: BSDFs on one file share one map (and what methods derive
     /// from it).
     maps: HashMap<PathBuf, Arc<NormalMap>>,
-    /// Seconds per map loaded and per glint material's evaluators.
+    /// Seconds per mesh, map, material with tables or evaluators, environment map and
+    /// emitting shape.
     setup: SetupTimes,
 }
 
 impl<'a, 'i> Importer<'a, 'i, '_> {
     fn line(&self, node: Node) -> u32 {
         self.doc.text_pos_at(node.range().start).row
+    }
+
+    /// `'ID'` for an element with an id (or inside a BSDF with one: a `twosided`
+    /// wrapper's), else `<tag type="..."> line N` (for setup stages).
+    fn label(&self, node: Node) -> String {
+        let id = node
+            .ancestors()
+            .take_while(|n| n == &node || n.tag_name().name() == "bsdf")
+            .find_map(|n| n.attribute("id"));
+        match id {
+            Some(id) => format!("'{id}'"),
+            None => format!(
+                "<{} type=\"{}\"> line {}",
+                node.tag_name().name(),
+                node.attribute("type").unwrap_or(""),
+                self.line(node)
+            ),
+        }
     }
 
     /// `"LINE: <tag type=\"..\" name=\"..\">: msg"`.
@@ -239,6 +272,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 "shape" => {
                     let shape = self.shape(node)?;
                     if let Some(le) = shape.emission {
+                        let start = std::time::Instant::now();
                         let triangles = shape
                             .mesh
                             .indices
@@ -248,6 +282,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                         let emitter = MeshEmitter::new(objects.len(), triangles, le)
                             .map_err(|e| self.error(node, &format!("area emitter: {e}")))?;
                         emitters.push(Light::Mesh(Arc::new(emitter)));
+                        self.setup.push(
+                            StageKind::Lights,
+                            format!("area emitter of {}", self.label(node)),
+                            start.elapsed().as_secs_f64(),
+                        );
                     }
                     objects.push(Object {
                         name: format!("<shape type=\"{kind}\"> line {}", self.line(node)),

@@ -5,6 +5,7 @@ use super::{Importer, DISK_SEGMENTS, SPHERE_SEGMENTS};
 use crate::bsdf::Material;
 use crate::limits::{within_coord_bound, MAX_COORD, MAX_SCENE_MESH_BYTES, MAX_SCENE_TRIANGLES};
 use crate::scene::meshes;
+use crate::scene::setup::{bytes_text, StageKind};
 use crate::trace::TriangleMesh;
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::Node;
@@ -51,7 +52,10 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
     }
 
     pub(super) fn shape(&mut self, node: Node<'a, 'i>) -> Result<Shape, String> {
+        let start = std::time::Instant::now();
         let props = self.props(node)?;
+        // The file read, with its size, for the setup stage.
+        let mut file_read = None;
         let kind = self.required(node, "type")?;
         let to_world = props.transform("to_world").unwrap_or(DMat4::IDENTITY);
         let flip_normals = props.bool(self, "flip_normals")?.unwrap_or(false);
@@ -71,6 +75,8 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                     .bool(self, "flip_tex_coords")?
                     .unwrap_or(kind == "obj");
                 let mut m = meshes::load_mesh_file(&path).map_err(|e| self.error(node, &e))?;
+                let bytes = meshes::mesh_file_size(&path).map_err(|e| self.error(node, &e))?;
+                file_read = Some((file, bytes));
                 if props.bool(self, "face_normals")?.unwrap_or(false) {
                     m.normals = None;
                 }
@@ -155,6 +161,21 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             &["silhouette_sampling_weight"],
             "it steers differentiable rendering only",
         )?;
+        let seconds = start.elapsed().as_secs_f64();
+        let triangles = m.indices.len();
+        match file_read {
+            Some((file, bytes)) => self.setup.push_read(
+                StageKind::Mesh,
+                format!("mesh {file} ({}, {triangles} triangles)", bytes_text(bytes)),
+                seconds,
+                bytes,
+            ),
+            None => self.setup.push(
+                StageKind::Mesh,
+                format!("mesh {kind} (built in, {triangles} triangles)"),
+                seconds,
+            ),
+        }
         let mut material = None;
         let mut emission = None;
         for (c, used) in &props.children {

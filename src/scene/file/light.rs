@@ -8,6 +8,7 @@ use crate::limits::{
     radiance, within_coord_bound, MAX_ANGULAR_RADIUS_DEG, MAX_COORD, MAX_ENV_ROTATION_DEG,
     MAX_ENV_SCALE, MAX_RADIANCE, SUN_RADIUS_DEG,
 };
+use crate::scene::{SetupTimes, StageKind};
 use crate::text::{num, nums};
 use glam::{DMat3, DVec3};
 use serde::Deserialize;
@@ -91,17 +92,19 @@ fn default_sun_radiance() -> Vec3OrScalar {
 
 /// Builds every light of `specs`, then appends `emitters` (the emitting objects' mesh
 /// lights); refuses a second environment light, an environment light beside a
-/// `[film] background` (`film_background`), and a scene with no light at all.
+/// `[film] background` (`film_background`), and a scene with no light at all. An
+/// environment map's reading and its sampling structures are stages of `setup`.
 pub(super) fn build_lights(
     specs: &[Spanned<LightFile>],
     film_background: bool,
     emitters: Vec<Light>,
     src: &Source,
+    setup: &mut SetupTimes,
 ) -> Result<Vec<Light>, String> {
     let mut lights = Vec::new();
     let mut environment = None;
     for (i, l) in specs.iter().enumerate() {
-        let light = build_light(l.get_ref(), src.base)
+        let light = build_light(l.get_ref(), src.base, setup)
             .map_err(|e| src.at(l.span(), format!("lights[{i}]: {e}")))?;
         if let Light::Environment(_) = light {
             if let Some(first) = environment.replace(i) {
@@ -132,7 +135,7 @@ pub(super) fn build_lights(
     Ok(lights)
 }
 
-fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
+fn build_light(l: &LightFile, base: &Path, setup: &mut SetupTimes) -> Result<Light, String> {
     let pos = |v: [f64; 3], what: &str| {
         let v = DVec3::from_array(v);
         if within_coord_bound(v) {
@@ -221,11 +224,22 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
             let to_world = DMat3::from_rotation_z(rotation.z.to_radians())
                 * DMat3::from_rotation_y(rotation.y.to_radians())
                 * DMat3::from_rotation_x(rotation.x.to_radians());
+            setup.wait_for_image_library();
+            let start = std::time::Instant::now();
             let (w, h, pixels) = crate::io::load_environment_map(&base.join(file))
                 .map_err(|e| format!("file: {e}"))?;
-            let pixels = pixels.into_iter().map(|p| p.as_dvec3()).collect();
-            let map = EnvironmentMap::new(w, h, pixels, *scale, to_world)
-                .map_err(|e| format!("file '{file}': {e}"))?;
+            let what = format!("environment map {file} {w}×{h}");
+            let seconds = start.elapsed().as_secs_f64();
+            setup.push(StageKind::Environment, format!("{what} (read)"), seconds);
+            let map = setup.time(
+                StageKind::Environment,
+                format!("{what}: sampling distribution and peaks"),
+                || {
+                    let pixels = pixels.into_iter().map(|p| p.as_dvec3()).collect();
+                    EnvironmentMap::new(w, h, pixels, *scale, to_world)
+                },
+            );
+            let map = map.map_err(|e| format!("file '{file}': {e}"))?;
             if map.max_radiance() > MAX_RADIANCE {
                 return Err(format!(
                     "file '{file}': radiance times scale exceeds {MAX_RADIANCE:e}"
@@ -261,7 +275,12 @@ fn build_light(l: &LightFile, base: &Path) -> Result<Light, String> {
                 sun_radius: sun_radius.to_radians(),
                 sun_radiance: radiance(sun_radiance.vec().to_array(), "sun_radiance")?,
             };
-            Light::Environment(Arc::new(Environment::Map(EnvironmentMap::sky(&sky)?)))
+            let map = setup.time(
+                StageKind::Environment,
+                "sky: tabulated, sampling distribution and peaks",
+                || EnvironmentMap::sky(&sky),
+            )?;
+            Light::Environment(Arc::new(Environment::Map(map)))
         }
         LightFile::Rectangle {
             center,

@@ -14,7 +14,7 @@ use crate::limits::{
 };
 use crate::ndf::procedural::{self, SurfaceKind};
 use crate::ndf::{Addressing, Method, MethodOptions, NormalMap, PndfConfig};
-use crate::scene::{reference_render, SetupTimes};
+use crate::scene::{reference_render, SetupTimes, StageKind};
 use crate::text::{num, nums};
 use glam::DVec2;
 use serde::Deserialize;
@@ -131,11 +131,11 @@ pub(super) fn build_materials(
     src: &Source,
     method: Option<Method>,
 ) -> Result<Materials, String> {
-    count_texels(specs, src)?;
+    let mut setup = SetupTimes::default();
+    count_texels(specs, src, &mut setup)?;
     let mut names = Vec::new();
     let mut materials = Vec::new();
     let mut maps = MapCache::default();
-    let mut setup = SetupTimes::default();
     for (name, m) in specs {
         let start = std::time::Instant::now();
         let made = maps.times.0.len();
@@ -143,12 +143,16 @@ pub(super) fn build_materials(
             .map_err(|e| src.at(m.span(), format!("material '{name}': {e}")))?;
         // The map this material made (if any) first, then the rest of its time.
         let mut own = start.elapsed().as_secs_f64();
-        for (what, s) in &maps.times.0[made..] {
-            own -= s;
-            setup.push(what.clone(), *s);
+        for stage in &maps.times.0[made..] {
+            own -= stage.seconds;
+            setup.0.push(stage.clone());
         }
         if let Material::Glint(g) = &material {
-            setup.push(format!("material '{name}' ({})", g.method), own.max(0.0));
+            setup.push(
+                StageKind::Material,
+                format!("material '{name}' ({})", g.method),
+                own.max(0.0),
+            );
         }
         names.push(name.clone());
         materials.push(material);
@@ -169,10 +173,12 @@ pub(super) fn build_materials(
     })
 }
 
-/// Counts every map before any is generated or loaded, against [`MAX_SCENE_TEXELS`].
+/// Counts every map before any is generated or loaded, against [`MAX_SCENE_TEXELS`] (the
+/// wait for the image library before the first header read is a stage of `setup`).
 fn count_texels(
     materials: &BTreeMap<String, Spanned<MaterialFile>>,
     src: &Source,
+    setup: &mut SetupTimes,
 ) -> Result<(), String> {
     // Every map is counted before any is generated or loaded: procedural ones by their size,
     // files by their image header; a source several materials share (as the map cache keys
@@ -194,6 +200,7 @@ fn count_texels(
                 flip_y,
                 ..
             } if loaded.insert((src.base.join(file), encoding, *flip_y)) => {
+                setup.wait_for_image_library();
                 let (w, h, _) = image_size(&src.base.join(file))
                     .map_err(|e| src.at(m.span(), format!("material '{name}': normal_map: {e}")))?;
                 w.saturating_mul(h)
@@ -246,7 +253,8 @@ impl MapCache {
                 format!("map {kind} {size}² (generated)")
             }
         };
-        self.times.push(what, start.elapsed().as_secs_f64());
+        self.times
+            .push(StageKind::Map, what, start.elapsed().as_secs_f64());
         self.maps.push((source, map.clone()));
         Ok(map)
     }

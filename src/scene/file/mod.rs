@@ -80,10 +80,17 @@ pub fn load_animated(
     path: &Path,
     method: Option<Method>,
 ) -> Result<(SceneDesc, Option<Animation>), String> {
+    let start = std::time::Instant::now();
     let text = read_regular_file(path, MAX_SCENE_BYTES, "scene")?;
     let base = path.parent().unwrap_or(Path::new("."));
-    parse_scene(&text, base, method, Depth::Build).map_err(|e| format!("{}:{e}", path.display()))
+    let (mut desc, animation) = parse_scene(&text, base, method, Depth::Build)
+        .map_err(|e| format!("{}:{e}", path.display()))?;
+    desc.setup.close(SCENE_STAGE, start);
+    Ok((desc, animation))
 }
+
+/// The setup stage of reading, parsing and checking the TOML (what the other stages leave).
+const SCENE_STAGE: &str = "scene file (TOML)";
 
 /// Parses scene text; relative asset paths are resolved against `base`. Errors start with
 /// the line number (`"12: ..."`) when one is known.
@@ -112,13 +119,15 @@ pub fn validate(text: &str, base: &Path) -> Result<(), String> {
     parse_scene(text, base, None, Depth::Validate).map(|_| ())
 }
 
-/// Parses scene text section by section, in the order their checks report errors.
+/// Parses scene text section by section, in the order their checks report errors; the
+/// scene's setup stages add up to the parse.
 fn parse_scene(
     text: &str,
     base: &Path,
     method: Option<Method>,
     depth: Depth,
 ) -> Result<(SceneDesc, Option<Animation>), String> {
+    let start = std::time::Instant::now();
     let spec: FileSpec = toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start));
         let msg = toml_message(&e, text);
@@ -133,8 +142,11 @@ fn parse_scene(
     let integrator = Integrator::from_name(&spec.integrator.kind, spec.integrator.max_depth)
         .map_err(|e| format!(" [integrator]: {e}"))?;
     let mut materials = material::build_materials(&spec.materials, &src, method)?;
-    let (objects, emitters) = object::build_objects(&spec.objects, &mut materials, &src)?;
-    let lights = light::build_lights(&spec.lights, spec.film.background.is_some(), emitters, &src)?;
+    let mut setup = std::mem::take(&mut materials.setup);
+    let (objects, emitters) =
+        object::build_objects(&spec.objects, &mut materials, &src, &mut setup)?;
+    let background = spec.film.background.is_some();
+    let lights = light::build_lights(&spec.lights, background, emitters, &src, &mut setup)?;
     let animation = match &spec.animation {
         Some(a) => Some(animation::parse_animation(
             a,
@@ -143,6 +155,7 @@ fn parse_scene(
         )?),
         None => None,
     };
+    setup.close(SCENE_STAGE, start);
     let desc = SceneDesc {
         camera,
         film,
@@ -150,7 +163,7 @@ fn parse_scene(
         objects,
         materials: materials.list,
         lights,
-        setup: materials.setup,
+        setup,
     };
     Ok((desc, animation))
 }

@@ -10,7 +10,8 @@ use crate::limits::{
     radiance, within_coord_bound, MAX_COORD, MAX_SCENE_MESH_BYTES, MAX_SCENE_TRIANGLES,
     MAX_SEGMENTS,
 };
-use crate::scene::{meshes, Object};
+use crate::scene::setup::bytes_text;
+use crate::scene::{meshes, Object, SetupTimes, StageKind};
 use crate::trace::TriangleMesh;
 use glam::DVec3;
 use serde::Deserialize;
@@ -53,11 +54,13 @@ const VALIDATE_SPHERE_SEGMENTS: u32 = 8;
 /// Builds every object of `specs` with its material from `materials` (an emitter without
 /// one gets a black diffuse material, appended), after sizing the mesh files against
 /// [`MAX_SCENE_MESH_BYTES`] and counting built-in meshes against [`MAX_SCENE_TRIANGLES`];
-/// returns the objects and the mesh lights of the emitting ones.
+/// returns the objects and the mesh lights of the emitting ones. Each object's mesh (read or
+/// built, transformed) and each emitter's distribution is a stage of `setup`.
 pub(super) fn build_objects(
     specs: &[Spanned<ObjectFile>],
     materials: &mut Materials,
     src: &Source,
+    setup: &mut SetupTimes,
 ) -> Result<(Vec<Object>, Vec<Light>), String> {
     let names = &materials.names;
     let materials = &mut materials.list;
@@ -69,6 +72,7 @@ pub(super) fn build_objects(
     let mut emitters = Vec::new();
     let mut black_material = None;
     for (i, o) in specs.iter().enumerate() {
+        let start = std::time::Instant::now();
         let (span, o) = (o.span(), o.get_ref());
         let name = format!("objects[{i}] ({})", o.mesh.get_ref());
         let lookup = |mat: &Spanned<String>| {
@@ -186,6 +190,8 @@ pub(super) fn build_objects(
             DVec3::from_array(o.rotate),
             scale,
         );
+        let triangles_here: usize = parts.iter().map(|p| p.1.indices.len()).sum();
+        let mut emitter_stages = SetupTimes::default();
         for (name, mut m, material) in parts {
             if matches!(materials[material], Material::Glint(_)) && m.uvs.is_none() {
                 return Err(src.at(
@@ -209,6 +215,7 @@ pub(super) fn build_objects(
                 ));
             }
             if let Some(radiance) = emission {
+                let start = std::time::Instant::now();
                 let triangles = m
                     .indices
                     .iter()
@@ -217,6 +224,11 @@ pub(super) fn build_objects(
                 let emitter = MeshEmitter::new(objects.len(), triangles, radiance)
                     .map_err(|e| src.at(span.clone(), format!("{name}: emission: {e}")))?;
                 emitters.push(Light::Mesh(Arc::new(emitter)));
+                emitter_stages.push(
+                    StageKind::Lights,
+                    format!("{name}: emitting triangles' distribution"),
+                    start.elapsed().as_secs_f64(),
+                );
             }
             objects.push(Object {
                 name,
@@ -224,6 +236,29 @@ pub(super) fn build_objects(
                 material,
             });
         }
+        let seconds = start.elapsed().as_secs_f64() - emitter_stages.total();
+        let file = o.mesh.get_ref();
+        match file.as_str() {
+            "plane" | "sphere" | "cube" => setup.push(
+                StageKind::Mesh,
+                format!("mesh {file} (built in, {triangles_here} triangles)"),
+                seconds,
+            ),
+            _ => {
+                let bytes = meshes::mesh_file_size(&src.base.join(file))
+                    .map_err(|e| src.at(o.mesh.span(), e))?;
+                setup.push_read(
+                    StageKind::Mesh,
+                    format!(
+                        "mesh {file} ({}, {triangles_here} triangles)",
+                        bytes_text(bytes)
+                    ),
+                    seconds,
+                    bytes,
+                );
+            }
+        }
+        setup.0.append(&mut emitter_stages.0);
     }
     if specs.is_empty() {
         return Err(" the scene has no [[objects]]".into());

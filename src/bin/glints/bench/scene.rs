@@ -8,7 +8,8 @@
 //! scene file loaded with the method: maps, evaluators; and the Embree build; once per
 //! method, shared by its sizes), render-call wall seconds, P-NDF queries and queries per
 //! second of render time, and [`MaskedError`] over the pixels whose primary hit
-//! ([`primary_materials`]) is a glint material.
+//! ([`primary_materials`]) is a glint material; the setup by stage kind per method
+//! ([`scene_setup_table`]). A `.xml` file is read as Mitsuba XML.
 //!
 //! **`glints chart --scene`** ([`measure`] and the equal-error helpers): the demo scene
 //! rendered by the brute-force reference at increasing rays per pixel and by the P-NDF
@@ -21,11 +22,13 @@
 //! evaluators, Embree build).
 
 use glints::bsdf::Material;
+use glints::import::{load_any, LoadOptions};
 use glints::io::{read_image, write_exr_rgb, write_png_srgb};
 use glints::ndf::Method;
 use glints::render::film::Film;
 use glints::render::renderer::{primary_materials, render, Mode, RenderSettings, RenderSummary};
-use glints::scene::{demo, file, RenderScene, SceneDesc};
+use glints::scene::setup::bytes_text;
+use glints::scene::{demo, RenderScene, SceneDesc, SetupTimes, StageKind};
 use glints::trace::Device;
 use std::fmt::{self, Write as _};
 use std::path::Path;
@@ -564,8 +567,10 @@ pub struct SceneBenchRow {
     pub size: FilmSize,
     pub method: Method,
     /// Seconds to load the scene file with `method` (maps, evaluators) and build Embree's
-    /// scene; the same for every size of a method.
+    /// scene; the same for every size of a method: `setup`'s total.
     pub setup_seconds: f64,
+    /// That setup's stages (the load's, then `Embree scene`).
+    pub setup: SetupTimes,
     /// The render call: wall seconds, rays and P-NDF queries.
     pub render: RenderSummary,
     /// Pixels whose primary hit is a glint material (the error's mask).
@@ -577,23 +582,40 @@ pub struct SceneBenchRow {
 /// The `--scene` name of the built-in demo (the scene `glints render` renders without a file).
 pub const DEMO_SCENE: &str = "demo";
 
-/// A scene file (or, for [`DEMO_SCENE`], the built-in demo) loaded with `method` and built,
-/// with the seconds that took.
+/// A scene file (TOML, or Mitsuba XML for a `.xml` name; for [`DEMO_SCENE`], the built-in
+/// demo) loaded with `method` and built, with the seconds that took; the Embree build is
+/// the last of the description's setup stages.
 pub fn setup(
     path: &Path,
     method: Method,
     device: &Device,
 ) -> Result<(SceneDesc, RenderScene, f64), String> {
-    let start = Instant::now();
-    let desc = if path == Path::new(DEMO_SCENE) && !path.exists() {
+    let mut desc = if path == Path::new(DEMO_SCENE) && !path.exists() {
         let mut d = demo::demo_scene(800, 600)?;
+        let start = Instant::now();
         d.set_method(method)?;
+        d.setup.push(
+            StageKind::Material,
+            format!("demo materials' evaluators ({method})"),
+            start.elapsed().as_secs_f64(),
+        );
         d
     } else {
-        file::load_with_method(path, Some(method))?
+        let options = LoadOptions {
+            method: Some(method),
+            ..LoadOptions::default()
+        };
+        load_any(path, &options)?.scene
     };
+    let start = Instant::now();
     let scene = desc.build(device)?;
-    Ok((desc, scene, start.elapsed().as_secs_f64()))
+    desc.setup.push(
+        StageKind::Embree,
+        "Embree scene",
+        start.elapsed().as_secs_f64(),
+    );
+    let seconds = desc.setup.total();
+    Ok((desc, scene, seconds))
 }
 
 /// Renders `desc`'s built `scene` at `size` (the file's spp and filter, the camera's field
@@ -636,6 +658,7 @@ pub fn run_scene_bench(
     }
     let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
     let (desc, scene, exact_setup) = setup(path, Method::Exact, &device)?;
+    let exact_stages = desc.setup.clone();
     if !desc
         .objects
         .iter()
@@ -684,12 +707,17 @@ pub fn run_scene_bench(
         for (k, &size) in sizes.iter().enumerate() {
             let (reference, reference_summary, mask) = &references[k];
             let rendered: (Film, RenderSummary);
-            let (image, summary, setup_seconds) = match &run {
-                None => (&reference.rgb, *reference_summary, exact_setup),
+            let (image, summary, setup_seconds, stages) = match &run {
+                None => (
+                    &reference.rgb,
+                    *reference_summary,
+                    exact_setup,
+                    &exact_stages,
+                ),
                 Some((desc, scene, secs)) => {
                     rendered = render_at(desc, scene, size)?;
                     eprintln!("{method} {size}: {}", rendered.1);
-                    (&rendered.0.rgb, rendered.1, *secs)
+                    (&rendered.0.rgb, rendered.1, *secs, &desc.setup)
                 }
             };
             let error = masked_error(image, &reference.rgb, mask)
@@ -698,6 +726,7 @@ pub fn run_scene_bench(
                 size,
                 method,
                 setup_seconds,
+                setup: stages.clone(),
                 render: summary,
                 glint_pixels: mask.iter().filter(|&&m| m).count(),
                 error,
@@ -727,6 +756,44 @@ pub fn scene_bench_table(rows: &[SceneBenchRow]) -> String {
             r.error.rel_l1,
             r.error.rel_rmse,
             r.error.mean_ratio
+        );
+    }
+    s
+}
+
+/// The setup of each method's rows (once per method, in the rows' order) as a Markdown
+/// table: seconds per stage kind ([`StageKind::ALL`]'s columns), the total, and the mesh
+/// files' bytes and their reading rate (MB/s of file size over the mesh stages that read a
+/// file; `–` without mesh files).
+pub fn scene_setup_table(rows: &[SceneBenchRow]) -> String {
+    let mut s = String::from("| method |");
+    for kind in StageKind::ALL {
+        let _ = write!(s, " {} s |", kind.name());
+    }
+    s += " total s | mesh files | mesh MB/s |\n|---|";
+    s += &"---|".repeat(StageKind::ALL.len() + 3);
+    s += "\n";
+    let mut seen = Vec::new();
+    for r in rows {
+        if seen.contains(&r.method) {
+            continue;
+        }
+        seen.push(r.method);
+        let _ = write!(s, "| {} |", r.method);
+        for kind in StageKind::ALL {
+            let _ = write!(s, " {:.3} |", r.setup.of(kind));
+        }
+        let (files, bytes, seconds) = r.setup.mesh_files();
+        let rate = if files > 0 && seconds > 0.0 {
+            format!("{:.0}", bytes as f64 / 1e6 / seconds)
+        } else {
+            "–".into()
+        };
+        let _ = writeln!(
+            s,
+            " {:.3} | {files} ({}) | {rate} |",
+            r.setup.total(),
+            bytes_text(bytes)
         );
     }
     s

@@ -4,8 +4,8 @@
 
 use crate::bench::image::{image_csv, image_table, run_image_bench, DEFAULT_REFERENCE_SPP};
 use crate::bench::scene::{
-    default_methods, parse_sizes, run_scene_bench, scene_bench_csv, scene_bench_table, FilmSize,
-    DEFAULT_SIZES,
+    default_methods, parse_sizes, run_scene_bench, scene_bench_csv, scene_bench_table,
+    scene_setup_table, FilmSize, DEFAULT_SIZES,
 };
 use crate::bench::workload::{
     build_cases, run, stability, stability_table, table, write_csv, Sweep, Workload,
@@ -93,6 +93,8 @@ pub fn run_bench(args: &BenchArgs) -> Result<(), String> {
             path.display()
         );
         print!("{}", scene_bench_table(&rows));
+        println!();
+        print!("{}", scene_setup_table(&rows));
         if let Some(p) = &args.csv {
             glints::io::write_text(p, &scene_bench_csv(&rows)).map_err(|e| e.to_string())?;
         }

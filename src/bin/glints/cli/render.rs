@@ -12,7 +12,7 @@ use glints::io::{
 use glints::ndf::Method;
 use glints::render::{render_window, Film, Mode, PixelWindow, RenderSettings, RenderSummary};
 use glints::scene::animation::Animation;
-use glints::scene::{demo, Integrator, RenderScene, SceneDesc};
+use glints::scene::{demo, Integrator, RenderScene, SceneDesc, StageKind};
 use glints::trace::Device;
 use std::path::{Path, PathBuf};
 
@@ -323,8 +323,14 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         progress: !args.quiet,
         tile_size: 16,
     };
-    let device = Device::shared().map_err(|e| format!("Embree: {e}"))?;
-    let setup = start.elapsed().as_secs_f64();
+    let mut setup = desc.setup.clone();
+    let device = setup
+        .time(StageKind::Embree, "Embree device", Device::shared)
+        .map_err(|e| format!("Embree: {e}"))?;
+    // The command line's overrides (a --method rebuilds the glint materials' evaluators)
+    // and checks are a stage of their own: the stages add up to the whole setup.
+    let rest = start.elapsed().as_secs_f64() - setup.total();
+    setup.push(StageKind::Scene, "overrides and checks", rest.max(0.0));
     let mut total = RenderSummary::default();
     for (i, frame) in frames.into_iter().enumerate() {
         let mut at_frame = desc.clone();
@@ -335,14 +341,14 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
             let camera = at_frame.camera.camera(width, height)?;
             render_window(scene, &camera, &settings, window, &|_| true).map_err(|e| e.to_string())
         };
-        let built = std::time::Instant::now();
-        let scene = at_frame.build(&device)?;
-        let embree = built.elapsed().as_secs_f64();
+        let mut frame_setup = setup.clone();
+        let scene = frame_setup.time(StageKind::Embree, "Embree scene", || {
+            at_frame.build(&device)
+        })?;
         if args.verbose && i == 0 {
-            for (what, seconds) in &desc.setup.0 {
-                eprintln!("glints: setup: {what} {seconds:.2} s");
+            for stage in &frame_setup.0 {
+                eprintln!("glints: setup: {} {:.2} s", stage.what, stage.seconds);
             }
-            eprintln!("glints: setup: Embree scene {embree:.2} s");
             for line in describe_lights(&scene) {
                 eprintln!("glints: {line}");
             }
@@ -363,10 +369,8 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
                 peak_memory_mb().map_or(String::new(), |mb| format!("; peak memory {mb:.0} MB"));
             let which = frame.map_or(String::new(), |k| format!("frame {k}: "));
             eprintln!(
-                "{which}scene setup {:.2} s ({}, Embree scene {embree:.2} s); render \
-                 {summary}{memory}",
-                setup + embree,
-                desc.setup
+                "{which}scene setup {:.2} s ({frame_setup}); render {summary}{memory}",
+                frame_setup.total(),
             );
         }
         add(&mut total, &summary);
