@@ -717,14 +717,19 @@ fn verbose_states_each_lights_estimator() {
     };
     let text = run(true);
     eprintln!("{text}");
-    // The setup stages come first: each map made, each glint material, Embree.
+    // The setup stages come first: the scene file, each map made, each glint material, the
+    // environment's sampling structures, Embree last.
     let setup: Vec<&str> = text
         .lines()
         .filter(|l| l.starts_with("glints: setup: "))
         .collect();
     assert!(
-        setup.len() >= 3
-            && setup[0].starts_with("glints: setup: map ")
+        setup.len() >= 5
+            && setup[0].starts_with("glints: setup: scene file (TOML) ")
+            && setup.iter().any(|l| l.starts_with("glints: setup: map "))
+            && setup
+                .iter()
+                .any(|l| l.starts_with("glints: setup: sky: tabulated, sampling distribution"))
             && setup
                 .iter()
                 .any(|l| l.starts_with("glints: setup: material "))
