@@ -1,5 +1,6 @@
 //! Reading and checking what C callers pass, shared by every object: directions, positions
-//! and RGB values, and the argument or field a failure's message names.
+//! and RGB values, the argument or field a failure's message names, and batches checked
+//! whole before any is answered.
 
 use super::error::{nums, Failure};
 use super::handle::borrow;
@@ -14,6 +15,24 @@ pub(super) fn within(argument: &str) -> impl Fn(Failure) -> Failure + '_ {
 /// Prefixes a failure's message (about a field) with the struct it is in, e.g. `desc->`.
 pub(super) fn member(prefix: &str) -> impl Fn(Failure) -> Failure + '_ {
     move |f| Failure::new(f.code, format!("{prefix}{}", f.message))
+}
+
+/// Answers a batch all or nothing: `check`s every query (the first failure is returned and
+/// no output written), then checks each again and `answer`s it into its output, in order.
+/// Checking twice keeps a batch allocation-free.
+pub(super) fn answer_batch<Q, C, O>(
+    queries: &[Q],
+    outputs: impl IntoIterator<Item = O>,
+    check: impl Fn(usize, &Q) -> Result<C, Failure>,
+    mut answer: impl FnMut(C, O),
+) -> Result<(), Failure> {
+    for (i, q) in queries.iter().enumerate() {
+        check(i, q)?;
+    }
+    for (i, (q, o)) in queries.iter().zip(outputs).enumerate() {
+        answer(check(i, q)?, o);
+    }
+    Ok(())
 }
 
 /// The direction `v` normalised; it must be finite and nonzero.

@@ -1,7 +1,7 @@
 //! Evaluating a material through a footprint: the P-NDF `D` (one, a batch, many points),
 //! the BRDF `f` (one, a batch) and the directional albedo.
 
-use super::super::arguments::{unit, within};
+use super::super::arguments::{answer_batch, unit, within};
 use super::super::error::{guard, Failure, GlintsError};
 use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
 use super::footprint::{batch_gradients, FootprintArgs, GlintsFootprint, Gradient};
@@ -236,14 +236,7 @@ unsafe fn eval_pndf_batch(
                 .map_err(|e| within(&format!("queries[{i}].half_vector"))(e))?,
         ))
     };
-    for (i, q) in queries.iter().enumerate() {
-        checked(i, q)?;
-    }
-    for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
-        let (fp, s) = checked(i, q)?;
-        *o = m.pndf(fp, s);
-    }
-    Ok(())
+    answer_batch(queries, out, checked, |(fp, s), o| *o = m.pndf(fp, s))
 }
 
 /// `out_values[i]` = `D` at the disk points `(points[2i], points[2i+1])` for one footprint:
@@ -486,14 +479,12 @@ unsafe fn eval_brdf_batch(
         let fp = FootprintArgs::of_batch(&q.footprint, gradients, i);
         Ok((m.batch_footprint(fp, i)?, directions(i, q)?))
     };
-    for (i, q) in queries.iter().enumerate() {
-        checked(i, q)?;
-    }
-    for (i, (q, o)) in queries.iter().zip(out.chunks_exact_mut(3)).enumerate() {
-        let (fp, (wi, wo)) = checked(i, q)?;
-        o.copy_from_slice(&m.brdf(fp, wi, wo).to_array());
-    }
-    Ok(())
+    answer_batch(
+        queries,
+        out.chunks_exact_mut(3),
+        checked,
+        |(fp, (wi, wo)), o| o.copy_from_slice(&m.brdf(fp, wi, wo).to_array()),
+    )
 }
 
 /// Query `i`'s unit `wi` and `wo`; messages name `queries[i].wi` or `.wo`.

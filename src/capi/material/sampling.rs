@@ -1,7 +1,7 @@
 //! Sampling a material's BRDF through a footprint from the host's uniforms (one, a batch,
 //! with or without the density) and the density of a direction.
 
-use super::super::arguments::{member, unit, unit_vector, within};
+use super::super::arguments::{answer_batch, member, unit, unit_vector, within};
 use super::super::error::{guard, num, Failure, GlintsError};
 use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
 use super::evaluation::{directions, GlintsBrdfQuery};
@@ -345,14 +345,9 @@ pub unsafe extern "C" fn glints_material_sample_brdf_batch(
                 uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
             ))
         };
-        for (i, q) in queries.iter().enumerate() {
-            checked(i, q)?;
-        }
-        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
-            let (fp, wo, u) = checked(i, q)?;
-            *o = m.sample(fp, wo, u);
-        }
-        Ok(())
+        answer_batch(queries, out, checked, |(fp, wo, u), o| {
+            *o = m.sample(fp, wo, u)
+        })
     })
 }
 
@@ -466,13 +461,8 @@ pub unsafe extern "C" fn glints_material_pdf_brdf_batch(
             let fp = FootprintArgs::of_batch(&q.footprint, Gradient::Constant, i);
             Ok((m.batch_footprint(fp, i)?, directions(i, q)?))
         };
-        for (i, q) in queries.iter().enumerate() {
-            checked(i, q)?;
-        }
-        for (i, (q, o)) in queries.iter().zip(out.iter_mut()).enumerate() {
-            let (fp, (wi, wo)) = checked(i, q)?;
-            *o = m.sample_pdf(fp, wi, wo);
-        }
-        Ok(())
+        answer_batch(queries, out, checked, |(fp, (wi, wo)), o| {
+            *o = m.sample_pdf(fp, wi, wo)
+        })
     })
 }
