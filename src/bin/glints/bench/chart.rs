@@ -9,6 +9,7 @@ use super::workload::{
     build_cases, footprint_timings, run, table, write_csv, Row, Sweep, Workload,
 };
 use glints::ndf::Method;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
@@ -85,6 +86,41 @@ fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Res
     drawn
 }
 
+/// Every chart's frame on `area`: the caption `title` in `caption_size` points, a 15-pixel
+/// margin, `x_label_area` pixels under the plot for the x axis and 80 left of it for the y.
+fn chart_frame<'a, 'b, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &'b str,
+    caption_size: u32,
+    x_label_area: u32,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .caption(title, ("sans-serif", caption_size))
+        .margin(15)
+        .x_label_area_size(x_label_area)
+        .y_label_area_size(80);
+    builder
+}
+
+/// One curve of a line chart: `points` joined in `color`, with its entry in the legend.
+fn draw_line<DB: DrawingBackend, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    points: Vec<(f64, f64)>,
+    label: &str,
+    color: RGBColor,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    chart
+        .draw_series(LineSeries::new(points, color.stroke_width(2)))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    Ok(())
+}
+
 /// A log–log line chart of `curves`, written to `path` (PNG, through a temporary file).
 pub fn log_log_chart(
     path: &Path,
@@ -99,11 +135,7 @@ pub fn log_log_chart(
         let root = BitMapBackend::new(tmp, (1000, 700)).into_drawing_area();
         let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
         root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 26))
-            .margin(15)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
+        let mut chart = chart_frame(&root, title, 26, 50)
             .build_cartesian_2d(
                 (x0 / 2.0..x1 * 2.0).log_scale(),
                 (y0 / 3.0..y1 * 3.0).log_scale(),
@@ -126,13 +158,7 @@ pub fn log_log_chart(
                 .cloned()
                 .filter(|p| p.0 > 0.0 && p.1 > 0.0)
                 .collect();
-            chart
-                .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
-                .map_err(err)?
-                .label(c.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+            draw_line(&mut chart, p.clone(), &c.label, color).map_err(err)?;
             chart
                 .draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))
                 .map_err(err)?;
@@ -449,11 +475,7 @@ pub fn lin_log_chart(
         let root = BitMapBackend::new(tmp, (1000, 600)).into_drawing_area();
         let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
         root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
+        let mut chart = chart_frame(&root, title, 24, 50)
             .build_cartesian_2d(x0..x1, (y0 / 2.0..y1 * 2.0).log_scale())
             .map_err(err)?;
         chart
@@ -468,13 +490,7 @@ pub fn lin_log_chart(
         for (i, c) in curves.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let p: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| p.1 > 0.0).collect();
-            chart
-                .draw_series(LineSeries::new(p, color.stroke_width(2)))
-                .map_err(err)?
-                .label(c.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+            draw_line(&mut chart, p, &c.label, color).map_err(err)?;
         }
         chart
             .configure_series_labels()
@@ -587,11 +603,7 @@ pub fn half_vector_chart(
         let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
         root.fill(&WHITE).map_err(err)?;
         let (plot, legend) = root.split_horizontally(840);
-        let mut chart = ChartBuilder::on(&plot)
-            .caption(title, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(60)
-            .y_label_area_size(80)
+        let mut chart = chart_frame(&plot, title, 22, 60)
             .build_cartesian_2d(-0.5..n - 0.5, (y0..y1).log_scale())
             .map_err(err)?;
         chart
