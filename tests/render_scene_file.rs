@@ -3,9 +3,11 @@
 
 use glam::{DMat2, DVec2};
 use glints::bsdf::Material;
+use glints::ndf::NormalMap;
 use glints::scene::file::{load, parse};
-use glints::scene::StageKind;
+use glints::scene::{SceneDesc, StageKind};
 use std::path::Path;
+use std::sync::Arc;
 
 const GOOD: &str = r#"
 [camera]
@@ -499,14 +501,7 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
 [materials.floor]"#,
     );
     let desc = parse(&text, Path::new(".")).unwrap();
-    let maps: Vec<_> = desc
-        .materials
-        .iter()
-        .filter_map(|m| match m {
-            Material::Glint(g) => Some(g.map.clone()),
-            _ => None,
-        })
-        .collect();
+    let maps = glint_maps(&desc);
     assert_eq!(maps.len(), 3);
     // BTreeMap order: plate, plate2, plate3.
     assert!(std::sync::Arc::ptr_eq(&maps[0], &maps[1]));
@@ -537,6 +532,17 @@ procedural = { kind = "scratches", size = 32, seed = 3 }
         .all(|s| s.seconds.is_finite() && s.seconds >= 0.0));
 }
 
+/// The normal maps of `desc`'s glint materials, in the materials' order.
+fn glint_maps(desc: &SceneDesc) -> Vec<Arc<NormalMap>> {
+    desc.materials
+        .iter()
+        .filter_map(|m| match m {
+            Material::Glint(g) => Some(g.map.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
 #[test]
 fn precision_key_chooses_how_the_map_is_stored() {
     // `precision = "compact"` stores the map in 4 bytes per texel, a separate map from the
@@ -559,14 +565,7 @@ precision = "exact"
 [materials.floor]"#,
     );
     let desc = parse(&text, Path::new(".")).unwrap();
-    let maps: Vec<_> = desc
-        .materials
-        .iter()
-        .filter_map(|m| match m {
-            Material::Glint(g) => Some(g.map.clone()),
-            _ => None,
-        })
-        .collect();
+    let maps = glint_maps(&desc);
     use glints::ndf::Precision;
     let precisions: Vec<_> = maps.iter().map(|m| m.precision()).collect();
     assert_eq!(
