@@ -18,6 +18,23 @@ fn glints(args: &[&str]) -> std::process::Output {
         .expect("run glints")
 }
 
+/// `glints ndf` on `map` over the footprint the 32×24 bumps map is checked at (centre
+/// (10.5, 7.25), σ 3 × 1 turned 30°) in the window (0.05, −0.02) ± 0.4, with `flags`.
+fn ndf_over_the_bumps_footprint(map: &Path, flags: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "ndf",
+        map.to_str().unwrap(),
+        "--center",
+        "10.5,7.25",
+        "--sigma",
+        "3,1,30",
+        "--window",
+        "0.05,-0.02,0.4",
+    ];
+    args.extend_from_slice(flags);
+    glints(&args)
+}
+
 /// Writes a signed float EXR normal map.
 fn write_map(path: &Path, normals: &[[f32; 3]], w: usize, h: usize) {
     let rgb: Vec<f32> = normals.iter().flatten().copied().collect();
@@ -38,22 +55,17 @@ fn exact_image_matches_the_evaluator_and_its_layout() {
     let normals = generate_normals(SurfaceKind::Bumps, 32, 24, 3);
     write_map(&map_path, &normals, 32, 24);
     let out = dir.path().join("d.exr");
-    let o = glints(&[
-        "ndf",
-        map_path.to_str().unwrap(),
-        "--center",
-        "10.5,7.25",
-        "--sigma",
-        "3,1,30",
-        "--roughness",
-        "0.02",
-        "--window",
-        "0.05,-0.02,0.4",
-        "--res",
-        "24",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = ndf_over_the_bumps_footprint(
+        &map_path,
+        &[
+            "--roughness",
+            "0.02",
+            "--res",
+            "24",
+            "-o",
+            out.to_str().unwrap(),
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     let (n, values) = read_y(&out);
@@ -105,24 +117,19 @@ fn precision_flag_chooses_the_map_storage() {
     let mut images = Vec::new();
     for precision in ["exact", "compact"] {
         let out = dir.path().join(format!("{precision}.exr"));
-        let o = glints(&[
-            "ndf",
-            map_path.to_str().unwrap(),
-            "--center",
-            "10.5,7.25",
-            "--sigma",
-            "3,1,30",
-            "--roughness",
-            "0.002",
-            "--window",
-            "0.05,-0.02,0.4",
-            "--res",
-            "8",
-            "--precision",
-            precision,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = ndf_over_the_bumps_footprint(
+            &map_path,
+            &[
+                "--roughness",
+                "0.002",
+                "--res",
+                "8",
+                "--precision",
+                precision,
+                "-o",
+                out.to_str().unwrap(),
+            ],
+        );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         images.push(read_y(&out).1);
     }
