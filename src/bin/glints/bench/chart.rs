@@ -86,6 +86,26 @@ fn write_png(path: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Res
     drawn
 }
 
+/// A failure drawing on a chart's bitmap.
+type ChartError = DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
+/// Draws a chart of `size` pixels on white with `draw` and writes it to `path` as
+/// [`write_png`] does; a drawing failure is reported as `chart {title}: …`.
+fn write_chart(
+    path: &Path,
+    title: &str,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), ChartError>,
+) -> Result<(), String> {
+    write_png(path, |tmp| {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
+        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
+        root.fill(&WHITE).map_err(err)?;
+        draw(&root).map_err(err)?;
+        root.present().map_err(err)
+    })
+}
+
 /// Every chart's frame on `area`: the caption `title` in `caption_size` points, a 15-pixel
 /// margin, `x_label_area` pixels under the plot for the x axis and 80 left of it for the y.
 fn chart_frame<'a, 'b, DB: DrawingBackend>(
@@ -121,6 +141,21 @@ where
     Ok(())
 }
 
+/// A line chart's legend at `position`: a white box, 80 % opaque, a black border and
+/// 18-point labels.
+fn draw_legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 18))
+        .draw()
+}
+
 /// A log–log line chart of `curves`, written to `path` (PNG, through a temporary file).
 pub fn log_log_chart(
     path: &Path,
@@ -131,16 +166,11 @@ pub fn log_log_chart(
 ) -> Result<(), String> {
     load_font()?;
     let (x0, x1, y0, y1) = bounds(title, curves, |p| p.0 > 0.0 && p.1 > 0.0)?;
-    write_png(path, |tmp| {
-        let root = BitMapBackend::new(tmp, (1000, 700)).into_drawing_area();
-        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = chart_frame(&root, title, 26, 50)
-            .build_cartesian_2d(
-                (x0 / 2.0..x1 * 2.0).log_scale(),
-                (y0 / 3.0..y1 * 3.0).log_scale(),
-            )
-            .map_err(err)?;
+    write_chart(path, title, (1000, 700), |root| {
+        let mut chart = chart_frame(root, title, 26, 50).build_cartesian_2d(
+            (x0 / 2.0..x1 * 2.0).log_scale(),
+            (y0 / 3.0..y1 * 3.0).log_scale(),
+        )?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -148,8 +178,7 @@ pub fn log_log_chart(
             .label_style(("sans-serif", 16))
             .x_label_formatter(&|v| format!("{v:.0e}"))
             .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()
-            .map_err(err)?;
+            .draw()?;
         for (i, c) in curves.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let p: Vec<(f64, f64)> = c
@@ -158,19 +187,11 @@ pub fn log_log_chart(
                 .cloned()
                 .filter(|p| p.0 > 0.0 && p.1 > 0.0)
                 .collect();
-            draw_line(&mut chart, p.clone(), &c.label, color).map_err(err)?;
-            chart
-                .draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))
-                .map_err(err)?;
+            draw_line(&mut chart, p.clone(), &c.label, color)?;
+            chart.draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 18))
-            .draw()
-            .map_err(err)?;
-        root.present().map_err(err)
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        Ok(())
     })
 }
 
@@ -471,13 +492,9 @@ pub fn lin_log_chart(
 ) -> Result<(), String> {
     load_font()?;
     let (x0, x1, y0, y1) = bounds(title, curves, |p| p.1 > 0.0)?;
-    write_png(path, |tmp| {
-        let root = BitMapBackend::new(tmp, (1000, 600)).into_drawing_area();
-        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = chart_frame(&root, title, 24, 50)
-            .build_cartesian_2d(x0..x1, (y0 / 2.0..y1 * 2.0).log_scale())
-            .map_err(err)?;
+    write_chart(path, title, (1000, 600), |root| {
+        let mut chart = chart_frame(root, title, 24, 50)
+            .build_cartesian_2d(x0..x1, (y0 / 2.0..y1 * 2.0).log_scale())?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -485,22 +502,14 @@ pub fn lin_log_chart(
             .label_style(("sans-serif", 16))
             .max_light_lines(1)
             .y_label_formatter(&|v| format!("{v:.0e}"))
-            .draw()
-            .map_err(err)?;
+            .draw()?;
         for (i, c) in curves.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let p: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| p.1 > 0.0).collect();
-            draw_line(&mut chart, p, &c.label, color).map_err(err)?;
+            draw_line(&mut chart, p, &c.label, color)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerMiddle)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 18))
-            .draw()
-            .map_err(err)?;
-        root.present().map_err(err)
+        draw_legend(&mut chart, SeriesLabelPosition::LowerMiddle)?;
+        Ok(())
     })
 }
 
@@ -598,14 +607,10 @@ pub fn half_vector_chart(
     }
     let (y0, y1) = (lo / 2.5, hi * 2.5);
     let n = bars.len() as f64;
-    write_png(path, |tmp| {
-        let root = BitMapBackend::new(tmp, (1150, 650)).into_drawing_area();
-        let err = |e: DrawingAreaErrorKind<_>| format!("chart {title}: {e}");
-        root.fill(&WHITE).map_err(err)?;
+    write_chart(path, title, (1150, 650), |root| {
         let (plot, legend) = root.split_horizontally(840);
         let mut chart = chart_frame(&plot, title, 22, 60)
-            .build_cartesian_2d(-0.5..n - 0.5, (y0..y1).log_scale())
-            .map_err(err)?;
+            .build_cartesian_2d(-0.5..n - 0.5, (y0..y1).log_scale())?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -614,8 +619,7 @@ pub fn half_vector_chart(
             .y_desc(y_label)
             .label_style(("sans-serif", 16))
             .y_label_formatter(&|v| axis_percent(*v))
-            .draw()
-            .map_err(err)?;
+            .draw()?;
         let label_style = TextStyle::from(("sans-serif", 13).into_font())
             .pos(Pos::new(HPos::Center, VPos::Bottom));
         let width = 0.17;
@@ -640,40 +644,32 @@ pub fn half_vector_chart(
                         plot.draw(&Polygon::new(
                             vec![(px - 7, py + 5), (px + 7, py + 5), (px, py + 17)],
                             color.filled(),
-                        ))
-                        .map_err(err)?;
+                        ))?;
                         plot.draw(&Text::new(
                             resolved(value, limit),
                             (px, py + 20),
                             TextStyle::from(("sans-serif", 13).into_font())
                                 .pos(Pos::new(HPos::Center, VPos::Top)),
-                        ))
-                        .map_err(err)?;
+                        ))?;
                         continue;
                     }
-                    chart
-                        .draw_series(std::iter::once(Rectangle::new(
-                            [(left, y0), (right, value)],
-                            shade(color).filled(),
-                        )))
-                        .map_err(err)?;
-                    chart
-                        .draw_series(std::iter::once(Text::new(
-                            percent(value),
-                            (centre, value * 1.08),
-                            label_style.clone(),
-                        )))
-                        .map_err(err)?;
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [(left, y0), (right, value)],
+                        shade(color).filled(),
+                    )))?;
+                    chart.draw_series(std::iter::once(Text::new(
+                        percent(value),
+                        (centre, value * 1.08),
+                        label_style.clone(),
+                    )))?;
                 }
                 let (a, z) = (x + offsets[0] - 0.02, x + offsets[1] + width + 0.02);
-                chart
-                    .draw_series(DashedLineSeries::new(
-                        [(a, b.resolution[scale]), (z, b.resolution[scale])],
-                        6,
-                        4,
-                        BLACK.stroke_width(2),
-                    ))
-                    .map_err(err)?;
+                chart.draw_series(DashedLineSeries::new(
+                    [(a, b.resolution[scale]), (z, b.resolution[scale])],
+                    6,
+                    4,
+                    BLACK.stroke_width(2),
+                ))?;
             }
             let (px, py) = chart.backend_coord(&(x, y0));
             for (line, (text, size)) in [(b.label.as_str(), 18), ("per pixel | 8×8 blocks", 14)]
@@ -685,8 +681,7 @@ pub fn half_vector_chart(
                     (px, py + 8 + 22 * line as i32),
                     TextStyle::from(("sans-serif", size).into_font())
                         .pos(Pos::new(HPos::Center, VPos::Top)),
-                ))
-                .map_err(err)?;
+                ))?;
             }
         }
         let entries: [(&str, ShapeStyle); 5] = [
@@ -703,43 +698,29 @@ pub fn half_vector_chart(
         for (k, (label, style)) in entries.into_iter().enumerate() {
             let y = 90 + 34 * k as i32;
             if k == 4 {
-                legend
-                    .draw(&PathElement::new(vec![(10, y + 9), (20, y + 9)], style))
-                    .map_err(err)?;
-                legend
-                    .draw(&PathElement::new(vec![(26, y + 9), (36, y + 9)], style))
-                    .map_err(err)?;
+                legend.draw(&PathElement::new(vec![(10, y + 9), (20, y + 9)], style))?;
+                legend.draw(&PathElement::new(vec![(26, y + 9), (36, y + 9)], style))?;
             } else {
-                legend
-                    .draw(&Rectangle::new([(10, y), (36, y + 18)], style))
-                    .map_err(err)?;
+                legend.draw(&Rectangle::new([(10, y), (36, y + 18)], style))?;
             }
-            legend
-                .draw(&Text::new(label.to_string(), (46, y), text.clone()))
-                .map_err(err)?;
+            legend.draw(&Text::new(label.to_string(), (46, y), text.clone()))?;
         }
         let y = 90 + 34 * 5;
-        legend
-            .draw(&Polygon::new(
-                vec![(16, y + 3), (30, y + 3), (23, y + 15)],
-                BLACK.filled(),
-            ))
-            .map_err(err)?;
-        legend
-            .draw(&Text::new(
-                "below it: not resolved".to_string(),
-                (46, y),
-                text.clone(),
-            ))
-            .map_err(err)?;
-        legend
-            .draw(&Text::new(
-                format!("{BLOCK}×{BLOCK} blocks: errors of the block means"),
-                (10, y + 44),
-                TextStyle::from(("sans-serif", 14).into_font()),
-            ))
-            .map_err(err)?;
-        root.present().map_err(err)
+        legend.draw(&Polygon::new(
+            vec![(16, y + 3), (30, y + 3), (23, y + 15)],
+            BLACK.filled(),
+        ))?;
+        legend.draw(&Text::new(
+            "below it: not resolved".to_string(),
+            (46, y),
+            text.clone(),
+        ))?;
+        legend.draw(&Text::new(
+            format!("{BLOCK}×{BLOCK} blocks: errors of the block means"),
+            (10, y + 44),
+            TextStyle::from(("sans-serif", 14).into_font()),
+        ))?;
+        Ok(())
     })
 }
 
