@@ -49,16 +49,6 @@ impl<K: Eq + Hash + Clone, V> TableCache<K, V> {
         self.builds.load(Ordering::Relaxed)
     }
 
-    /// How many tables it holds.
-    pub fn len(&self) -> usize {
-        self.lock().len()
-    }
-
-    /// Whether it holds no table.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// The map, also after a panic elsewhere (a table is inserted whole or not at all).
     fn lock(&self) -> MutexGuard<'_, HashMap<K, Arc<V>>> {
         self.tables.lock().unwrap_or_else(|e| e.into_inner())
@@ -72,13 +62,14 @@ mod tests {
     #[test]
     fn each_key_is_built_once_and_shared() {
         let cache: TableCache<u64, Vec<f64>> = TableCache::default();
-        assert!(cache.is_empty());
+        assert!(!cache.contains(&1));
         let a = cache.get_or_build(&1, || vec![1.0, 2.0]);
         let b = cache.get_or_build(&1, || unreachable!("built twice"));
         assert!(Arc::ptr_eq(&a, &b));
         assert!(cache.contains(&1) && !cache.contains(&2));
         let c = cache.get_or_build(&2, || vec![3.0]);
         assert_eq!(*c, [3.0]);
-        assert_eq!((cache.builds(), cache.len()), (2, 2));
+        assert!(cache.contains(&2));
+        assert_eq!(cache.builds(), 2);
     }
 }
