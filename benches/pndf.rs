@@ -25,8 +25,9 @@
 //! `sparse` and `auto`, default 2048), `PNDF_BENCH_QUERIES` (queries per σ of `dense` and
 //! `sparse` at σ ≤ 4, default 20000; a tenth at 16, a hundredth at 64),
 //! `PNDF_BENCH_FOOTPRINTS` (footprints of `auto` at σ = 1 and 4, default 250; a tenth at 16,
-//! a hundredth at 64 and 256, at least 3), `PNDF_BENCH_AUTO_KIND` and
+//! a hundredth beyond, at least 3), `PNDF_BENCH_AUTO_KIND` and
 //! `PNDF_BENCH_AUTO_SIGMA_R` (the map and σr of `auto`, default scratches and 0.005),
+//! `PNDF_BENCH_AUTO_SIGMAS` (the footprints of `auto`, texels, default `1,4,16,64,256`),
 //! `PNDF_BENCH_DUMP` (a file to write every `dense`
 //! answer to, one `σ index D` line per query with `D` in full precision, to compare builds).
 
@@ -320,7 +321,24 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
     glints::ndf::prefilter::set_prefilter_memory_budget(usize::MAX);
     println!("| σ (texels) | method | queries | queries/s (1 core) | µs/query | queries/CPU-s | err mean | err max | queries within 1 % | within 2 % |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    for (sigma, div) in [(1.0, 1), (4.0, 1), (16.0, 10), (64.0, 100), (256.0, 100)] {
+    let sigmas: String = env("PNDF_BENCH_AUTO_SIGMAS", "1,4,16,64,256".to_string());
+    let sigmas: Vec<f64> = sigmas
+        .split(',')
+        .map(|v| {
+            v.trim()
+                .parse()
+                .expect("PNDF_BENCH_AUTO_SIGMAS: texels, comma-separated")
+        })
+        .collect();
+    for sigma in sigmas {
+        // Fewer footprints the wider they are: all at σ ≤ 4, a tenth at 16, a hundredth beyond.
+        let div = if sigma <= 4.0 {
+            1
+        } else if sigma <= 16.0 {
+            10
+        } else {
+            100
+        };
         let mut rng = Pcg32::new(7, sigma as u64);
         let n = (footprints / div).max(3);
         let groups: Vec<Vec<PndfQuery>> = (0..n)
