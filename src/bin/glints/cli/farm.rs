@@ -97,24 +97,37 @@ pub fn parse_frames(s: &str) -> Result<FrameRange, String> {
 /// by the zero-padded frame number, else the number inserted before the extension
 /// (`shot.exr` → `shot.0007.exr`).
 pub fn frame_path(path: &Path, frame: u32) -> PathBuf {
+    PathBuf::from(frame_pieces(path).join(&format!("{frame:04}")))
+}
+
+/// `path`, or frame `frame`'s file of the sequence it names.
+pub fn output_path(path: &Path, frame: Option<u32>) -> PathBuf {
+    frame.map_or_else(|| path.to_path_buf(), |k| frame_path(path, k))
+}
+
+/// The text of [`frame_path`]'s names around the frame number: frame `k`'s path is these
+/// pieces joined by `k` zero-padded to four digits (`out/shot.exr` → `["out/shot.", ".exr"]`).
+pub fn frame_pieces(path: &Path) -> Vec<String> {
     let name = path
         .file_name()
         .map_or(String::new(), |n| n.to_string_lossy().into_owned());
-    let number = format!("{frame:04}");
-    let named = if name.contains("%04d") {
-        name.replace("%04d", &number)
+    let mut pieces: Vec<String> = if name.contains("%04d") {
+        name.split("%04d").map(str::to_owned).collect()
     } else {
         match path.extension() {
             Some(ext) => {
                 let stem = path
                     .file_stem()
                     .map_or(String::new(), |s| s.to_string_lossy().into_owned());
-                format!("{stem}.{number}.{}", ext.to_string_lossy())
+                vec![format!("{stem}."), format!(".{}", ext.to_string_lossy())]
             }
-            None => format!("{name}.{number}"),
+            None => vec![format!("{name}."), String::new()],
         }
     };
-    path.with_file_name(named)
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        pieces[0] = dir.join(&pieces[0]).to_string_lossy().into_owned();
+    }
+    pieces
 }
 
 #[cfg(test)]
@@ -145,6 +158,9 @@ mod tests {
             frame_path(Path::new("f.%04d.png"), 12),
             Path::new("f.0012.png")
         );
+        assert_eq!(frame_path(Path::new("d/%04d"), 3), Path::new("d/0003"));
+        assert_eq!(frame_path(Path::new("shot"), 3), Path::new("shot.0003"));
+        assert_eq!(frame_pieces(Path::new("/o/a.b.exr")), ["/o/a.b.", ".exr"]);
         assert_eq!(
             parse_frames("3..5").unwrap(),
             FrameRange { start: 3, end: 5 }

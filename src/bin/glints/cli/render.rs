@@ -1,7 +1,7 @@
 //! `glints render`: loads a scene, applies the command-line overrides, renders (the whole
 //! film, a crop or a tile; one frame or a sequence) and writes the EXR and PNG.
 
-use super::farm::{check_crop, frame_path, parse_crop, parse_frames, tile_band, FrameRange};
+use super::farm::{check_crop, output_path, parse_crop, parse_frames, tile_band, FrameRange};
 use clap::Args;
 use glints::import::{load_any, LoadOptions};
 use glints::integrators::estimator::describe_lights;
@@ -14,7 +14,7 @@ use glints::render::{render_window, Film, Mode, PixelWindow, RenderSettings, Ren
 use glints::scene::animation::Animation;
 use glints::scene::{demo, Integrator, RenderScene, SceneDesc, StageKind};
 use glints::trace::Device;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `glints render [SCENE] ...`
 #[derive(Args, Debug, Clone)]
@@ -217,7 +217,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     // the render (and after the EXR was replaced).
     let first = args.frames.map(|f| f.start);
     for p in [&args.output, &png] {
-        check_writable(&named(p, first)).map_err(|e| e.to_string())?;
+        check_writable(&output_path(p, first)).map_err(|e| e.to_string())?;
     }
     if let Some(mb) = args.index_memory {
         if !(mb.is_finite() && mb >= 0.0) {
@@ -228,76 +228,15 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         glints::ndf::map::index::set_index_memory_budget((mb * 1e6).min(usize::MAX as f64) as usize);
     }
     let start = std::time::Instant::now();
-    let (mut desc, animation): (SceneDesc, Option<Animation>) = match &args.scene {
-        // Glint materials are built once, with the overriding method if one is given.
-        Some(path) => {
-            let options = LoadOptions {
-                method: args.method,
-                defines: args.defines.clone(),
-                strict: args.strict,
-            };
-            let loaded = load_any(path, &options)?;
-            for w in &loaded.warnings {
-                eprintln!("glints: warning: {w}");
-            }
-            (loaded.scene, loaded.animation)
-        }
-        None => match args.demo.as_str() {
-            "studio" => (demo::demo_studio_scene(800, 600)?, None),
-            "lamps" => (demo::demo_scene(800, 600)?, None),
-            "sky" => (demo::demo_sky_scene(800, 600)?, None),
-            other => {
-                return Err(format!(
-                    "--demo: unknown demo \"{other}\" (expected \"studio\", \"lamps\" or \"sky\")"
-                ))
-            }
-        },
-    };
-    if let Some(t) = args.tolerance {
-        desc.set_tolerance(t)?;
-    }
-    if args.constant_half_vector {
-        desc.set_half_vector_turns(false);
-    }
-    if let Some(t) = args.lod_threshold {
-        desc.set_lod_threshold(t)?;
-    }
-    if let Some(m) = args.method {
-        desc.set_method(m)?;
-    }
-    if args.integrator.is_some() || args.max_depth.is_some() {
-        let name = args.integrator.as_deref().unwrap_or("path");
-        let depth = args.max_depth.or(match desc.integrator {
-            Integrator::Path { max_depth } if name == "path" => Some(max_depth),
-            _ => None,
-        });
-        desc.integrator =
-            Integrator::from_name(name, depth).map_err(|e| format!("--integrator: {e}"))?;
-    }
-    let frames: Vec<Option<u32>> = match (args.frames, &animation) {
-        (None, None) => vec![None],
-        // A scene with an animation and no --frames: its frame 0.
-        (None, Some(_)) => vec![Some(0)],
-        (Some(f), Some(a)) if f.end <= a.frames => (f.start..f.end).map(Some).collect(),
-        (Some(f), Some(a)) => {
-            return Err(format!(
-                "--frames {}..{} goes past the scene's {} frames (0..{})",
-                f.start, f.end, a.frames, a.frames
-            ))
-        }
-        (Some(_), None) => {
-            return Err("--frames needs a scene file with an [animation] table".into())
-        }
-    };
-    let reference = desc.is_reference_render()?;
-    let width = args.width.unwrap_or(desc.film.width);
-    let height = args.height.unwrap_or(desc.film.height);
-    let spp = args.spp.unwrap_or(if reference {
-        REFERENCE_SPP
-    } else {
-        desc.film.spp
-    });
-    glints::limits::check_film(width, height, spp)?;
+    let PreparedScene {
+        desc,
+        animation,
+        width,
+        height,
+        spp,
+        reference,
+    } = prepare_scene(args)?;
+    let frames = frame_list(args.frames, animation.as_ref())?;
     let window = match (args.crop, args.tiles, args.tile_index) {
         (Some(crop), _, _) => {
             check_crop(crop, width, height)?;
@@ -362,7 +301,7 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
         }
         // A scene's animation without --frames renders frame 0 to the names as given.
         let number = frame.filter(|_| args.frames.is_some());
-        let outputs = (named(&args.output, number), named(&png, number));
+        let outputs = (output_path(&args.output, number), output_path(&png, number));
         write_images(&film, window, (width, height), &outputs, args)?;
         if !args.quiet {
             let memory =
@@ -391,9 +330,108 @@ pub fn run_render(args: &RenderArgs) -> Result<RenderSummary, String> {
     Ok(total)
 }
 
-/// `path`, or frame `frame`'s file of the sequence it names.
-fn named(path: &Path, frame: Option<u32>) -> PathBuf {
-    frame.map_or_else(|| path.to_path_buf(), |k| frame_path(path, k))
+/// A scene as `glints render` renders it: loaded (or the demo built), the command line's
+/// overrides applied and the film checked.
+pub struct PreparedScene {
+    pub desc: SceneDesc,
+    pub animation: Option<Animation>,
+    pub width: usize,
+    pub height: usize,
+    /// Samples per pixel, or sub-pixel rays per pixel of a reference render.
+    pub spp: u32,
+    /// Whether this is the brute-force reference render (`--method reference`).
+    pub reference: bool,
+}
+
+/// Loads the scene `args` names (or builds the demo) and applies and checks its overrides:
+/// every error `glints render` can give before it renders.
+pub fn prepare_scene(args: &RenderArgs) -> Result<PreparedScene, String> {
+    let (mut desc, animation): (SceneDesc, Option<Animation>) = match &args.scene {
+        // Glint materials are built once, with the overriding method if one is given.
+        Some(path) => {
+            let options = LoadOptions {
+                method: args.method,
+                defines: args.defines.clone(),
+                strict: args.strict,
+            };
+            let loaded = load_any(path, &options)?;
+            for w in &loaded.warnings {
+                eprintln!("glints: warning: {w}");
+            }
+            (loaded.scene, loaded.animation)
+        }
+        None => match args.demo.as_str() {
+            "studio" => (demo::demo_studio_scene(800, 600)?, None),
+            "lamps" => (demo::demo_scene(800, 600)?, None),
+            "sky" => (demo::demo_sky_scene(800, 600)?, None),
+            other => {
+                return Err(format!(
+                    "--demo: unknown demo \"{other}\" (expected \"studio\", \"lamps\" or \"sky\")"
+                ))
+            }
+        },
+    };
+    if let Some(t) = args.tolerance {
+        desc.set_tolerance(t)?;
+    }
+    if args.constant_half_vector {
+        desc.set_half_vector_turns(false);
+    }
+    if let Some(t) = args.lod_threshold {
+        desc.set_lod_threshold(t)?;
+    }
+    if let Some(m) = args.method {
+        desc.set_method(m)?;
+    }
+    if args.integrator.is_some() || args.max_depth.is_some() {
+        let name = args.integrator.as_deref().unwrap_or("path");
+        let depth = args.max_depth.or(match desc.integrator {
+            Integrator::Path { max_depth } if name == "path" => Some(max_depth),
+            _ => None,
+        });
+        desc.integrator =
+            Integrator::from_name(name, depth).map_err(|e| format!("--integrator: {e}"))?;
+    }
+    let reference = desc.is_reference_render()?;
+    let width = args.width.unwrap_or(desc.film.width);
+    let height = args.height.unwrap_or(desc.film.height);
+    let spp = args.spp.unwrap_or(if reference {
+        REFERENCE_SPP
+    } else {
+        desc.film.spp
+    });
+    glints::limits::check_film(width, height, spp)?;
+    Ok(PreparedScene {
+        desc,
+        animation,
+        width,
+        height,
+        spp,
+        reference,
+    })
+}
+
+/// The frames `--frames` renders of a scene with `animation`: `None` for a still scene,
+/// frame 0 of an animated one without `--frames`.
+pub fn frame_list(
+    frames: Option<FrameRange>,
+    animation: Option<&Animation>,
+) -> Result<Vec<Option<u32>>, String> {
+    Ok(match (frames, animation) {
+        (None, None) => vec![None],
+        // A scene with an animation and no --frames: its frame 0.
+        (None, Some(_)) => vec![Some(0)],
+        (Some(f), Some(a)) if f.end <= a.frames => (f.start..f.end).map(Some).collect(),
+        (Some(f), Some(a)) => {
+            return Err(format!(
+                "--frames {}..{} goes past the scene's {} frames (0..{})",
+                f.start, f.end, a.frames, a.frames
+            ))
+        }
+        (Some(_), None) => {
+            return Err("--frames needs a scene file with an [animation] table".into())
+        }
+    })
 }
 
 /// `b`'s counts and time added to `a`'s.
@@ -433,7 +471,7 @@ fn write_images(
 
 /// The process's peak resident memory in MB (`VmHWM` of `/proc/self/status`; `None` where
 /// that is not available).
-fn peak_memory_mb() -> Option<f64> {
+pub fn peak_memory_mb() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
