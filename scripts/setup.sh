@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Installs what a fresh Debian 12/13 machine needs to build and test glints.
 # Idempotent and quick when everything is present. Run as root (or with sudo available).
+# slurm-wlm and munge are for the tests of `glints farm slurm` (tests/farm_slurm.rs), which
+# start a one-node cluster of their own; nothing here starts or configures a Slurm service.
 set -euo pipefail
-pkgs=(libembree-dev libopenimageio-dev libclang-dev clang pkg-config make g++ cmake fonts-dejavu-core)
+pkgs=(libembree-dev libopenimageio-dev libclang-dev clang pkg-config make g++ cmake fonts-dejavu-core
+  slurm-wlm munge)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -18,6 +18,7 @@ use cli::flicker::{run_flicker_command, FlickerArgs};
 use cli::gen_normalmap::{run_gen_normalmap, GenNormalMapArgs};
 use cli::ndf::NdfArgs;
 use cli::render::{run_render, RenderArgs};
+use cli::slurm::{run_slurm, SlurmArgs};
 use cli::stitch::{run_stitch, StitchArgs};
 use std::process::ExitCode;
 
@@ -40,6 +41,9 @@ enum Command {
     Render(RenderArgs),
     /// Assemble crops and tiles (EXR data windows) into the whole image.
     Stitch(StitchArgs),
+    /// Submit a render to a farm manager as jobs of tiles and frames, stitched when done.
+    #[command(subcommand)]
+    Farm(FarmCommand),
     /// Write a procedural normal map (EXR).
     GenNormalmap(GenNormalMapArgs),
     /// Evaluate one P-NDF over a window of the disk and write it as an EXR.
@@ -54,6 +58,14 @@ enum Command {
     /// Temporal stability of an animated scene: error and flicker per frame of P-NDF methods
     /// and brute force against a converged brute-force sequence.
     Flicker(FlickerArgs),
+}
+
+/// The farm managers `glints farm` submits to.
+#[derive(Subcommand)]
+enum FarmCommand {
+    /// A Slurm job array of tiles and/or frames (each task one `glints render`) and a job
+    /// stitching the tiles once they all succeeded; a re-run submits only missing parts.
+    Slurm(SlurmArgs),
 }
 
 fn info() -> Result<(), String> {
@@ -78,6 +90,7 @@ fn main() -> ExitCode {
         None | Some(Command::Info) => info(),
         Some(Command::Render(args)) => run_render(&args).map(|_| ()),
         Some(Command::Stitch(args)) => run_stitch(&args),
+        Some(Command::Farm(FarmCommand::Slurm(args))) => run_slurm(&args),
         Some(Command::GenNormalmap(args)) => run_gen_normalmap(&args),
         Some(Command::Ndf(args)) => cli::ndf::run(&args),
         Some(Command::Bench(args)) => run_bench(&args),

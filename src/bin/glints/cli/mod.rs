@@ -8,4 +8,5 @@ pub mod flicker;
 pub mod gen_normalmap;
 pub mod ndf;
 pub mod render;
+pub mod slurm;
 pub mod stitch;
