@@ -77,6 +77,65 @@ light = 0
 light_position = [2.0, 3.0, 2.0]
 "#;
 
+/// The commands of docs/render-farm.md's Slurm section, run by the tests below as shown.
+const STILL: &[&str] = &[
+    "farm",
+    "slurm",
+    "s.toml",
+    "--tiles",
+    "4",
+    "--threads",
+    "1",
+    "-o",
+    "still.exr",
+];
+const FRAMES: &[&str] = &[
+    "farm",
+    "slurm",
+    "shot.toml",
+    "--frames",
+    "0..3",
+    "--threads",
+    "1",
+    "--sbatch-option=--time=10",
+    "-o",
+    "seq/shot.exr",
+    "--wait",
+];
+const TILED_FRAMES: &[&str] = &[
+    "farm",
+    "slurm",
+    "shot.toml",
+    "--frames",
+    "1..=2",
+    "--tiles",
+    "2",
+    "--threads",
+    "1",
+    "--memory",
+    "256",
+    "-o",
+    "shot.exr",
+    "--",
+    "-v",
+];
+const DRY_RUN: &[&str] = &[
+    "farm",
+    "slurm",
+    "shot.toml",
+    "--frames",
+    "1..3",
+    "--tiles",
+    "3",
+    "--sbatch-option=--partition=render",
+    "-o",
+    "shot.exr",
+    "--dry-run",
+    "--",
+    "--spp",
+    "4",
+];
+
 /// Longest any one command may take before the test gives up on a hung cluster.
 const HANG_GUARD: Duration = Duration::from_secs(180);
 
@@ -461,20 +520,7 @@ fn four_tiles_and_three_frames_on_slurm_equal_the_single_machine_render() {
     let cluster = Cluster::start();
     let up = start.elapsed();
     let submit = Instant::now();
-    let o = cluster.glints(
-        d,
-        &[
-            "farm",
-            "slurm",
-            "s.toml",
-            "--tiles",
-            "4",
-            "--threads",
-            "1",
-            "-o",
-            "still.exr",
-        ],
-    );
+    let o = cluster.glints(d, STILL);
     let submitted = submit.elapsed();
     let out = ok(&o, "submit 4 tiles");
     let (render, stitch) = (job_id(&out, "render"), job_id(&out, "stitch"));
@@ -508,22 +554,7 @@ fn four_tiles_and_three_frames_on_slurm_equal_the_single_machine_render() {
     // --frames` writes them; an sbatch option for every job.
     let cluster = Cluster::start();
     std::fs::create_dir(d.join("seq")).unwrap();
-    let o = cluster.glints(
-        d,
-        &[
-            "farm",
-            "slurm",
-            "shot.toml",
-            "--frames",
-            "0..3",
-            "--threads",
-            "1",
-            "--sbatch-option=--time=10",
-            "-o",
-            "seq/shot.exr",
-            "--wait",
-        ],
-    );
+    let o = cluster.glints(d, FRAMES);
     let out = ok(&o, "submit 3 frames");
     assert!(!out.contains("stitch job"), "frames need no stitch: {out}");
     let render = job_id(&out, "render");
@@ -567,23 +598,8 @@ fn a_cancelled_task_is_resubmitted_alone_and_the_frames_come_out_unchanged() {
         &["shot.toml", "-q", "--frames", "1..=2", "-o", "single.exr"],
     );
     let cluster = Cluster::start();
-    let farm_slurm = [
-        "farm",
-        "slurm",
-        "shot.toml",
-        "--frames",
-        "1..=2",
-        "--tiles",
-        "2",
-        "--threads",
-        "1",
-        "--memory",
-        "256",
-        "-o",
-        "shot.exr",
-    ];
     // `-v`: the task prints its setup just before it starts rendering.
-    let o = cluster.glints(d, &[&farm_slurm[..], &["--", "-v"]].concat());
+    let o = cluster.glints(d, TILED_FRAMES);
     let out = ok(&o, "submit");
     let (render, stitch) = (job_id(&out, "render"), job_id(&out, "stitch"));
     // Task 1 is tile 1 of frame 1: cancelled once it is rendering.
@@ -623,7 +639,15 @@ fn a_cancelled_task_is_resubmitted_alone_and_the_frames_come_out_unchanged() {
     );
     assert!(!d.join("shot.0001.exr").exists() && !d.join("shot.0002.exr").exists());
 
-    let o = cluster.glints(d, &[&farm_slurm[..], &["--wait", "--", "-v"]].concat());
+    // The same command, waiting this time.
+    let dashes = TILED_FRAMES.iter().position(|w| *w == "--").unwrap();
+    let rerun = [
+        &TILED_FRAMES[..dashes],
+        &["--wait"],
+        &TILED_FRAMES[dashes..],
+    ]
+    .concat();
+    let o = cluster.glints(d, &rerun);
     let out = ok(&o, "re-run");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -752,30 +776,7 @@ fn dry_runs_print_the_jobs_and_bad_input_is_refused() {
         assert!(!o.status.success(), "{args:?} succeeded");
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
-    // Another path to the binary, as the nodes may install it.
-    let node_glints = d.join("node-glints");
-    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_glints"), &node_glints).unwrap();
-    let o = glints(
-        &[
-            "farm",
-            "slurm",
-            "shot.toml",
-            "--frames",
-            "1..3",
-            "--tiles",
-            "3",
-            "--glints",
-            node_glints.to_str().unwrap(),
-            "--sbatch-option=--partition=render",
-            "-o",
-            "shot.exr",
-            "--dry-run",
-            "--",
-            "--spp",
-            "4",
-        ],
-        None,
-    );
+    let o = glints(DRY_RUN, None);
     let out = ok(&o, "dry run");
     let farm = d.canonicalize().unwrap().join("shot.slurm");
     let f = farm.display();
@@ -791,7 +792,7 @@ fn dry_runs_print_the_jobs_and_bad_input_is_refused() {
         format!("#SBATCH --output={f}/logs/render-%A_%a.log"),
         format!("#SBATCH --output={f}/logs/stitch-%A_%a.log"),
         "frame=$((1 + SLURM_ARRAY_TASK_ID / 3))".into(),
-        format!("exec '{}' render", node_glints.display()),
+        format!("exec '{}' render", env!("CARGO_BIN_EXE_glints")),
         "'--spp' '4' --frames \"$frame\" --tiles 3 --tile-index \"$tile\"".into(),
     ] {
         assert!(out.contains(&want), "no {want:?} in\n{out}");
@@ -799,7 +800,8 @@ fn dry_runs_print_the_jobs_and_bad_input_is_refused() {
     assert!(!farm.exists(), "a dry run writes nothing");
 
     // The scripts run as they are printed: bash executes them with Slurm's variables
-    // set, here with a stand-in glints that records its arguments.
+    // set, here with a stand-in for the nodes' glints (`--glints`) that records its
+    // arguments.
     let fake = d.join("fake-glints");
     std::fs::write(&fake, "#!/bin/sh\necho \"$@\" >> \"$0.calls\"\n").unwrap();
     use std::os::unix::fs::PermissionsExt;
@@ -910,4 +912,24 @@ fn dry_runs_print_the_jobs_and_bad_input_is_refused() {
         "no/dir/o.exr",
     ]);
     assert!(e.contains("does not exist"), "{e}");
+}
+
+#[test]
+fn the_docs_slurm_section_shows_the_commands_tested_here() {
+    let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/render-farm.md"))
+        .unwrap();
+    let section = doc.split_once("## On Slurm").expect("a Slurm section").1;
+    let block = section
+        .split_once("```sh\n")
+        .unwrap()
+        .1
+        .split_once("```")
+        .unwrap()
+        .0;
+    let shown: Vec<Vec<&str>> = block
+        .lines()
+        .map(|l| l.split_once("  #").map_or(l, |(c, _)| c))
+        .map(|l| l.split_whitespace().skip(1).collect())
+        .collect();
+    assert_eq!(shown, [STILL, FRAMES, TILED_FRAMES, DRY_RUN]);
 }

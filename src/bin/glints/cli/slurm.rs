@@ -633,6 +633,9 @@ pub fn run_slurm(args: &SlurmArgs) -> Result<(), String> {
 
     // Before writing anything: Slurm's commands are there.
     slurm("sbatch", &["--version".into()])?;
+    if args.wait {
+        slurm("squeue", &["--version".into()])?;
+    }
     for dir in [farm.dir.join("parts"), farm.logs()] {
         std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
