@@ -182,10 +182,29 @@ fn glints(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-fn help(sub: &str) -> String {
-    let out = glints(&[sub, "--help"]);
-    assert!(out.status.success(), "glints {sub} --help failed");
+fn help(sub: &[&str]) -> String {
+    let out = glints(&[sub, &["--help"]].concat());
+    assert!(out.status.success(), "glints {sub:?} --help failed");
     String::from_utf8(out.stdout).unwrap()
+}
+
+/// The subcommand an invocation names (`farm slurm` for `glints farm slurm …`) and its
+/// `--help`: words are taken while the help lists them as commands.
+fn subcommand_help(args: &[String]) -> (Vec<&str>, String) {
+    let mut path = vec![args[0].as_str()];
+    let mut text = help(&path);
+    while let Some(next) = args.get(path.len()) {
+        let listed = text.split_once("Commands:").is_some_and(|(_, cmds)| {
+            cmds.lines()
+                .any(|l| l.split_whitespace().next() == Some(next))
+        });
+        if !listed {
+            break;
+        }
+        path.push(next);
+        text = help(&path);
+    }
+    (path, text)
 }
 
 /// Checks one invocation; returns a description of what is wrong, if anything.
@@ -203,7 +222,9 @@ fn check_invocation(args: &[String]) -> Result<(), String> {
     }
     if !is_synopsis(args) {
         let mut a: Vec<&str> = args.iter().map(String::as_str).collect();
-        a.push("--help");
+        // Before a `--`, after which every word goes to the command as it is.
+        let end = a.iter().position(|w| *w == "--").unwrap_or(a.len());
+        a.insert(end, "--help");
         let out = glints(&a);
         return if out.status.success() {
             Ok(())
@@ -211,9 +232,12 @@ fn check_invocation(args: &[String]) -> Result<(), String> {
             Err(String::from_utf8_lossy(&out.stderr).into_owned())
         };
     }
-    let text = help(sub);
+    let (path, text) = subcommand_help(args);
+    let sub = path.join(" ");
     let flags: Vec<String> = args
         .iter()
+        // Words after `--` are the flags of the command it runs.
+        .take_while(|a| *a != "--" && *a != "[--")
         .flat_map(|a| a.split(['[', ']', '|']))
         .filter(|t| t.starts_with('-') && t.len() > 1)
         .map(|t| t.split('=').next().unwrap().to_string())
@@ -237,7 +261,7 @@ fn check_invocation(args: &[String]) -> Result<(), String> {
         );
         if flag.starts_with("--") && value.contains('|') && !value.starts_with('-') {
             for alt in value.split('|') {
-                let out = glints(&[sub, flag, alt, "--help"]);
+                let out = glints(&[&path[..], &[flag, alt, "--help"]].concat());
                 if !out.status.success() {
                     return Err(format!("`glints {sub} {flag} {alt}` does not parse"));
                 }
@@ -313,6 +337,10 @@ fn the_checker_catches_stale_lines() {
     assert!(check_invocation(&inv("glints render [--widht W]")).is_err());
     assert!(check_invocation(&inv("glints render [--tonemap clamp|sepia]")).is_err());
     assert!(check_invocation(&inv("cargo run --release -- render --spp 2")).is_ok());
+    assert!(check_invocation(&inv("glints farm slurm s.toml --tiles 2 -- --spp 4")).is_ok());
+    assert!(check_invocation(&inv("glints farm slurm s.toml --tilez 2")).is_err());
+    assert!(check_invocation(&inv("glints farm slurm SCENE [--tiles N] [-- FLAGS]")).is_ok());
+    assert!(check_invocation(&inv("glints farm slurm SCENE [--tilez N]")).is_err());
     assert!(check_paths("glints bench --scene scenes/no-such.toml").is_err());
     assert!(check_paths("glints bench --scene scenes/seed-plate.toml").is_ok());
     assert_eq!(
