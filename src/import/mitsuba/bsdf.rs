@@ -11,7 +11,7 @@ use crate::limits::{
     check_uv_transform, reflectance, rgb_in, MAX_IOR, MAX_PLUGIN_DEPTH, MAX_ROUGHNESS,
     MAX_SCENE_TEXELS, MIN_ROUGHNESS,
 };
-use crate::ndf::{Addressing, MethodOptions};
+use crate::ndf::{Addressing, Method, MethodOptions};
 use crate::scene::StageKind;
 use glam::{DMat2, DVec2, DVec3};
 use roxmltree::Node;
@@ -77,12 +77,13 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             }
             "plastic" | "roughplastic" => self.plastic(node, &props, &kind)?,
             "normalmap" => self.normal_mapped(node, &props, depth)?,
+            "glints" => self.glints_plugin(node, &props)?,
             other => {
                 return Err(self.error(
                     node,
                     &format!(
                         "BSDF '{other}' is not supported (diffuse, conductor, roughconductor, \
-                         plastic, roughplastic, twosided, normalmap)"
+                         plastic, roughplastic, twosided, normalmap, glints)"
                     ),
                 ))
             }
@@ -98,6 +99,25 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         props: &Props,
         kind: &str,
     ) -> Result<(ComplexIor, Microfacet), String> {
+        let ior = self.conductor_ior(node, props)?;
+        if let Some(s) = props.color(self, "specular_reflectance")? {
+            if s != DVec3::ONE {
+                return Err(self.error(node, "specular_reflectance other than 1 is not supported"));
+            }
+        }
+        let microfacet = if kind == "roughconductor" {
+            self.roughness(node, props)?
+        } else {
+            Microfacet {
+                distribution: Distribution::Beckmann,
+                alpha: MIRROR_ALPHA,
+            }
+        };
+        Ok((ior, microfacet))
+    }
+
+    /// A conductor's `material` preset or `eta` and `k` (default `none`, a perfect mirror).
+    fn conductor_ior(&mut self, node: Node, props: &Props) -> Result<ComplexIor, String> {
         let preset = props.string(self, "material")?;
         let eta = props.color(self, "eta")?;
         let k = props.color(self, "k")?;
@@ -118,20 +138,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             },
             _ => return Err(self.error(node, "give either material or both eta and k")),
         };
-        if let Some(s) = props.color(self, "specular_reflectance")? {
-            if s != DVec3::ONE {
-                return Err(self.error(node, "specular_reflectance other than 1 is not supported"));
-            }
-        }
-        let microfacet = if kind == "roughconductor" {
-            self.roughness(node, props)?
-        } else {
-            Microfacet {
-                distribution: Distribution::Beckmann,
-                alpha: MIRROR_ALPHA,
-            }
-        };
-        Ok((ior, microfacet))
+        Ok(ior)
     }
 
     /// A rough BSDF's `distribution` and `alpha` (or equal `alpha_u`, `alpha_v`).
@@ -327,7 +334,67 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
              moves Mitsuba's mean by under 0.1 %",
         )?;
         self.finish(&tex)?;
-        let path = self.base.join(&file);
+        let sigma_r = (microfacet.alpha / 2f64.sqrt()).max(MIN_ROUGHNESS);
+        let method = self
+            .options
+            .method
+            .unwrap_or(GlintConductor::DEFAULT_METHOD);
+        let g = self.glint_conductor(node, texture, &file, ior, sigma_r, method, uv_transform)?;
+        Ok(Material::Glint(g))
+    }
+
+    /// `<bsdf type="glints">` (the Mitsuba plugin of python/glints/mitsuba.py): a glint
+    /// conductor over the `normalmap` file, `sigma_r` (or `alpha`/√2), `material` or `eta`
+    /// and `k`, `tiling` and `method` as the plugin reads them, the half vector held constant
+    /// over the footprint as the plugin's batch queries do (docs/mitsuba-plugin.md).
+    fn glints_plugin(
+        &mut self,
+        node: Node<'a, 'i>,
+        props: &Props<'a, 'i>,
+    ) -> Result<Material, String> {
+        let file = props
+            .string(self, "normalmap")?
+            .ok_or_else(|| self.error(node, "needs <string name=\"normalmap\">"))?;
+        let sigma_r = match (props.float(self, "alpha")?, props.float(self, "sigma_r")?) {
+            (Some(_), Some(_)) => return Err(self.error(node, "give either alpha or sigma_r")),
+            (Some(a), None) if !(a > 0.0 && a <= MAX_ROUGHNESS) => {
+                return Err(self.error(
+                    node,
+                    &format!("alpha must be in (0, {MAX_ROUGHNESS}], got {a}"),
+                ))
+            }
+            (Some(a), None) => a / 2f64.sqrt(),
+            (None, Some(s)) => s,
+            (None, None) => GLINTS_PLUGIN_SIGMA_R,
+        };
+        let ior = self.conductor_ior(node, props)?;
+        let tiling = props.float(self, "tiling")?.unwrap_or(1.0);
+        let uv_transform = UvTransform::tiling(DVec2::splat(tiling));
+        check_uv_transform(&uv_transform).map_err(|e| self.error(node, &format!("tiling: {e}")))?;
+        let method = match props.string(self, "method")? {
+            Some(m) => m.parse().map_err(|e: String| self.error(node, &e))?,
+            None => GlintConductor::DEFAULT_METHOD,
+        };
+        let method = self.options.method.unwrap_or(method);
+        let mut g = self.glint_conductor(node, node, &file, ior, sigma_r, method, uv_transform)?;
+        g.half_vector_turns = false;
+        Ok(Material::Glint(g))
+    }
+
+    /// A glint conductor over the map `file` (read as Mitsuba does: `n = 2·rgb − 1`, `+t` =
+    /// `n × ∂p/∂u`), loaded once per path; errors about the file point at `texture`.
+    #[allow(clippy::too_many_arguments)]
+    fn glint_conductor(
+        &mut self,
+        node: Node,
+        texture: Node,
+        file: &str,
+        ior: ComplexIor,
+        sigma_r: f64,
+        method: Method,
+        uv_transform: UvTransform,
+    ) -> Result<GlintConductor, String> {
+        let path = self.base.join(file);
         self.setup.wait_for_image_library();
         let (w, h, _) = image_size(&path).map_err(|e| self.error(texture, &e.to_string()))?;
         if !self.maps.contains_key(&path) {
@@ -365,11 +432,6 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 map
             }
         };
-        let sigma_r = (microfacet.alpha / 2f64.sqrt()).max(MIN_ROUGHNESS);
-        let method = self
-            .options
-            .method
-            .unwrap_or(GlintConductor::DEFAULT_METHOD);
         let start = std::time::Instant::now();
         let mut g = GlintConductor::new(ior, map, sigma_r, method, &MethodOptions::default())
             .map_err(|e| self.error(node, &e))?;
@@ -380,7 +442,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         );
         g.uv_transform = uv_transform;
         g.bitangent = Bitangent::NormalCrossTangent;
-        Ok(Material::Glint(g))
+        Ok(g)
     }
 
     /// A `twosided` wrapper's BSDF, or `node` itself.
@@ -402,6 +464,10 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         self.unwrap_twosided(inner, depth + 1)
     }
 }
+
+/// The `glints` plugin's intrinsic roughness without `alpha` or `sigma_r` (the C API's
+/// default).
+const GLINTS_PLUGIN_SIGMA_R: f64 = 0.01;
 
 /// Mitsuba's conductor `material` names we have IORs for; `none` is Mitsuba's default, a
 /// perfect mirror (`η = 0, k = 1`: `F = 1` at every angle).

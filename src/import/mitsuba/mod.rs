@@ -316,7 +316,14 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             used.set(true);
         }
         self.finish(&props)?;
-        let (camera, film) = sensor.ok_or_else(|| self.error(root, "the scene has no <sensor>"))?;
+        let (camera, mut film) =
+            sensor.ok_or_else(|| self.error(root, "the scene has no <sensor>"))?;
+        // glints_path gives every camera sample its pixel's whole Gaussian footprint (the
+        // film's filter, a box there, only averages equal footprints): that is the filter.
+        if let Some((_, Some(footprint_sigma))) = integrator {
+            film.filter_sigma = footprint_sigma;
+        }
+        let integrator = integrator.map(|(i, _)| i);
         if objects.is_empty() {
             return Err(self.error(root, "the scene has no <shape>"));
         }
@@ -343,9 +350,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         })
     }
 
-    fn integrator(&mut self, node: Node<'a, 'i>) -> Result<Integrator, String> {
+    /// The integrator, and for `glints_path` its `footprint_sigma` (pixels).
+    fn integrator(&mut self, node: Node<'a, 'i>) -> Result<(Integrator, Option<f64>), String> {
         let props = self.props(node)?;
         let kind = self.required(node, "type")?;
+        let mut footprint_sigma = None;
         let integrator = match kind.as_str() {
             "direct" => {
                 for n in ["emitter_samples", "bsdf_samples", "shading_samples"] {
@@ -364,9 +373,20 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 }
                 Integrator::Direct
             }
-            // Without participating media (refused) the volumetric path tracers are `path`.
-            "path" | "volpath" | "volpathmis" => {
+            // Without participating media (refused) the volumetric path tracers are `path`, and
+            // so is the glints Mitsuba plugin's `glints_path` (`path` with camera footprints).
+            "path" | "volpath" | "volpathmis" | "glints_path" => {
                 let depth = props.int(self, "max_depth")?.unwrap_or(-1);
+                if kind == "glints_path" {
+                    let sigma = props.float(self, "footprint_sigma")?.unwrap_or(0.5);
+                    if !(sigma > 0.0 && sigma <= 1000.0) {
+                        return Err(self.error(
+                            node,
+                            &format!("footprint_sigma must be in (0, 1000] pixels, got {sigma}"),
+                        ));
+                    }
+                    footprint_sigma = Some(sigma);
+                }
                 self.warn_ignored(
                     &props,
                     &["rr_depth"],
@@ -391,8 +411,8 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 return Err(self.error(
                     node,
                     &format!(
-                        "integrator '{other}' is not supported (direct, path; volpath and \
-                         volpathmis as path)"
+                        "integrator '{other}' is not supported (direct, path; volpath, \
+                         volpathmis and glints_path as path)"
                     ),
                 ))
             }
@@ -410,7 +430,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             "glints renders every sample of the sampler in one pass, in its own tiles",
         )?;
         self.finish(&props)?;
-        Ok(integrator)
+        Ok((integrator, footprint_sigma))
     }
 }
 
