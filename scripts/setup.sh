@@ -2,7 +2,8 @@
 # Installs what a fresh Debian 12/13 machine needs to build and test glints.
 # Idempotent and quick when everything is present. Run as root (or with sudo available).
 set -euo pipefail
-pkgs=(libembree-dev libopenimageio-dev libclang-dev clang pkg-config make g++ cmake fonts-dejavu-core)
+pkgs=(libembree-dev libopenimageio-dev libclang-dev clang pkg-config make g++ cmake fonts-dejavu-core
+      python3-venv libllvm19)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
