@@ -17,6 +17,7 @@ const REQUIREMENTS: &[&str] = &[
     "numpy",
     "pytest",
     "setuptools",
+    "wheel",
 ];
 
 /// `<target>/release/deps`, which holds the `libglints.so` this run built.
