@@ -5,7 +5,7 @@
 # start a one-node cluster of their own; nothing here starts or configures a Slurm service.
 set -euo pipefail
 pkgs=(libembree-dev libopenimageio-dev libclang-dev clang pkg-config make g++ cmake fonts-dejavu-core
-  slurm-wlm munge)
+  slurm-wlm munge python3-venv libllvm19)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
