@@ -341,7 +341,11 @@ fn cli_benches_the_built_in_demo() {
 
 #[test]
 fn charts_never_replace_a_non_regular_file_or_leave_a_temporary() {
-    use crate::bench::chart::{log_log_chart, Curve};
+    use crate::bench::chart::{log_log_chart, Curve, LogAxis, Unit};
+    let axis = LogAxis {
+        desc: "x",
+        unit: Unit::Count,
+    };
     let dir = tempfile::tempdir().unwrap();
     let curves = [Curve {
         label: "a".into(),
@@ -353,12 +357,12 @@ fn charts_never_replace_a_non_regular_file_or_leave_a_temporary() {
         .status()
         .unwrap()
         .success());
-    let e = log_log_chart(&fifo, "t", "x", "y", &curves).unwrap_err();
+    let e = log_log_chart(&fifo, "t", axis, axis, &curves, &[]).unwrap_err();
     assert!(e.contains("not a regular file"), "{e}");
-    let e = log_log_chart(&dir.path().join("no/c.png"), "t", "x", "y", &curves).unwrap_err();
+    let e = log_log_chart(&dir.path().join("no/c.png"), "t", axis, axis, &curves, &[]).unwrap_err();
     assert!(e.contains("does not exist"), "{e}");
     let good = dir.path().join("good.png");
-    log_log_chart(&good, "t", "x", "y", &curves).unwrap();
+    log_log_chart(&good, "t", axis, axis, &curves, &[]).unwrap();
     let mut names: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

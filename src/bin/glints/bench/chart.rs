@@ -6,13 +6,15 @@
 use super::image::{image_csv, image_table, percent, resolved, run_image_bench, ImageBench, BLOCK};
 use super::scene::{equal_error, equal_error_table, measure, scene_table, time_at_spp};
 use super::workload::{
-    build_cases, footprint_timings, run, table, write_csv, Row, Sweep, Workload,
+    build_cases, footprint_timings, run, smooth_beyond, table, write_csv, FootprintSweep,
+    FootprintTiming, Row, Sweep, Workload,
 };
 use glints::ndf::Method;
+use plotters::coord::combinators::{BindKeyPoints, WithKeyPoints};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
-use plotters::style::{register_font, FontStyle};
+use plotters::style::{register_font, FontDesc, FontStyle};
 use std::path::{Path, PathBuf};
 
 /// Where the chart font is read from (Debian package `fonts-dejavu-core`).
@@ -106,92 +108,286 @@ fn write_chart(
     })
 }
 
-/// Every chart's frame on `area`: the caption `title` in `caption_size` points, a 15-pixel
-/// margin, `x_label_area` pixels under the plot for the x axis and 80 left of it for the y.
-fn chart_frame<'a, 'b, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    title: &'b str,
-    caption_size: u32,
-    x_label_area: u32,
-) -> ChartBuilder<'a, 'b, DB> {
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .caption(title, ("sans-serif", caption_size))
-        .margin(15)
-        .x_label_area_size(x_label_area)
-        .y_label_area_size(80);
-    builder
+/// What a logarithmic axis measures, which decides how its ticks read: only decades are
+/// labelled, as a person writes them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// A count or a size: 0.001, 0.01, 0.1, 1, 10, 100, 1 k, 10 k, 100 k, 1 M … 100 M;
+    /// `1e-4`, `1e9` beyond.
+    Count,
+    /// Seconds: 1 ns … 100 ns, 1 µs … 100 µs, 1 ms … 100 ms, 1 s, 10 s, 100 s, 1000 s;
+    /// `1e-10 s`, `1e4 s` beyond.
+    Seconds,
+    /// A fraction (a relative error) in percent: 0.001 %, 0.01 %, 0.1 %, 1 %, 10 %, 100 %,
+    /// 1000 %, 10 000 %, 100 000 %; `1e-4 %`, `1e6 %` beyond.
+    Percent,
 }
 
-/// One curve of a line chart: `points` joined in `color`, with its entry in the legend.
-fn draw_line<DB: DrawingBackend, X, Y>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
-    points: Vec<(f64, f64)>,
-    label: &str,
+/// A logarithmic axis: its description and its unit.
+#[derive(Clone, Copy, Debug)]
+pub struct LogAxis<'a> {
+    /// The axis title.
+    pub desc: &'a str,
+    /// How its ticks read.
+    pub unit: Unit,
+}
+
+/// Most labelled ticks on one axis: at least 60 pixels each on the shortest axis drawn
+/// (450 pixels of y), wider than the widest label (`10 000 %`, about 70 pixels, is on the
+/// x axis only where it has 90 pixels a label).
+pub const MAX_LABELS: usize = 8;
+
+/// `10^k` written with digit groups of three (`10 000`), for `k ≥ 0`.
+fn grouped_power(k: i32) -> String {
+    let digits = format!("1{}", "0".repeat(k as usize));
+    if digits.len() <= 4 {
+        return digits;
+    }
+    let head = digits.len() % 3;
+    let mut out = digits[..head].to_string();
+    for (n, chunk) in digits.as_bytes()[head..].chunks(3).enumerate() {
+        if n > 0 || head > 0 {
+            out.push(' ');
+        }
+        out.push_str(std::str::from_utf8(chunk).expect("ascii"));
+    }
+    out
+}
+
+/// `10^k` below 1 as a decimal (`0.01` for `k = -2`).
+fn decimal_power(k: i32) -> String {
+    format!("0.{}1", "0".repeat((-k - 1) as usize))
+}
+
+/// The label of the decade tick `10^k` on an axis of `unit` (see [`Unit`]).
+pub fn decade_label(k: i32, unit: Unit) -> String {
+    match unit {
+        Unit::Count => match k {
+            -3..=-1 => decimal_power(k),
+            0..=2 => grouped_power(k),
+            3..=8 => format!(
+                "{} {}",
+                grouped_power(k % 3),
+                ["k", "M"][(k / 3 - 1) as usize]
+            ),
+            _ => format!("1e{k}"),
+        },
+        Unit::Seconds => match k {
+            -9..=-1 => format!(
+                "{} {}",
+                grouped_power(k.rem_euclid(3)),
+                ["ns", "µs", "ms"][((k + 9) / 3) as usize]
+            ),
+            0..=3 => format!("{} s", grouped_power(k)),
+            _ => format!("1e{k} s"),
+        },
+        Unit::Percent => match k + 2 {
+            p @ -3..=-1 => format!("{} %", decimal_power(p)),
+            p @ 0..=5 => format!("{} %", grouped_power(p)),
+            p => format!("1e{p} %"),
+        },
+    }
+}
+
+/// The label of a tick at `v`: the decade nearest it ([`decade_label`]); the axes label
+/// only decades.
+pub fn tick_label(v: f64, unit: Unit) -> String {
+    decade_label(v.log10().round() as i32, unit)
+}
+
+/// The ticks of a logarithmic axis ([`log_ticks`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogTicks {
+    /// The axis range.
+    pub range: (f64, f64),
+    /// Decades with a label: every decade in the range, or every 2nd, 3rd … (multiples
+    /// of the step, so `1, 100, 10 k`) when there are more than the labels allowed.
+    pub labelled: Vec<f64>,
+    /// Unlabelled minor ticks (light grid lines): 2…9 × each decade when every decade is
+    /// labelled, else the decades between the labelled ones.
+    pub minor: Vec<f64>,
+}
+
+/// Ticks of a log axis over the data `lo..=hi` (both > 0), widened by the factor `pad`
+/// each way: at most `max_labels` labelled decades, and at least two decades in the
+/// range (it is widened to the nearest decade on the side that needs the smaller stretch,
+/// or on both).
+pub fn log_ticks(lo: f64, hi: f64, pad: f64, max_labels: usize) -> LogTicks {
+    const EPS: f64 = 1e-9;
+    let (mut a, mut b) = (lo / pad, hi * pad);
+    let first = |a: f64| (a.log10() - EPS).ceil() as i32;
+    let last = |b: f64| (b.log10() + EPS).floor() as i32;
+    let inside = last(b) - first(a) + 1;
+    if inside < 2 {
+        let below = 10f64.powi((a.log10() + EPS).floor() as i32);
+        let above = 10f64.powi((b.log10() - EPS).ceil() as i32);
+        if inside == 1 && (a / below) < (above / b) {
+            a = below;
+        } else if inside == 1 {
+            b = above;
+        } else {
+            (a, b) = (below, above);
+        }
+    }
+    let (k0, k1) = (first(a), last(b));
+    let n = (k1 - k0 + 1) as usize;
+    let step = n.div_ceil(max_labels.max(1)).max(1) as i32;
+    let mut labelled = Vec::new();
+    let mut minor = Vec::new();
+    for k in k0 - 1..=k1 {
+        let decade = 10f64.powi(k);
+        if k >= k0 {
+            if k.rem_euclid(step) == 0 {
+                labelled.push(decade);
+            } else {
+                minor.push(decade);
+            }
+        }
+        if step == 1 {
+            minor.extend(
+                (2..=9)
+                    .map(|m| f64::from(m) * decade)
+                    .filter(|&v| v >= a && v <= b),
+            );
+        }
+    }
+    LogTicks {
+        range: (a, b),
+        labelled,
+        minor,
+    }
+}
+
+/// A log axis's coordinate over `ticks`: its range, its labelled decades as the bold
+/// ticks, its minor ticks as light grid lines.
+fn log_coord(ticks: &LogTicks) -> WithKeyPoints<LogCoord<f64>> {
+    let coord: LogCoord<f64> = (ticks.range.0..ticks.range.1).log_scale().into();
+    coord
+        .with_key_points(ticks.labelled.clone())
+        .with_light_points(ticks.minor.clone())
+}
+
+/// Plot width (axes and their labels included) of the line charts; the legend column is
+/// added to the right of it.
+const PLOT_WIDTH: u32 = 900;
+/// Legend labels, points.
+const LEGEND_FONT: u32 = 17;
+/// Legend notes (lines under the entries), points.
+const NOTE_FONT: u32 = 14;
+
+/// One line of a chart's legend: its label, colour, and whether the points are marked.
+struct Entry<'a> {
+    label: &'a str,
     color: RGBColor,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
-where
-    X: Ranged<ValueType = f64>,
-    Y: Ranged<ValueType = f64>,
-{
-    chart
-        .draw_series(LineSeries::new(points, color.stroke_width(2)))?
-        .label(label)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    marker: bool,
+}
+
+/// `text`'s width in `size`-point sans-serif (an estimate of 0.6 em a character when the
+/// font cannot lay it out).
+fn text_width(text: &str, size: u32) -> u32 {
+    FontDesc::from(("sans-serif", f64::from(size)))
+        .box_size(text)
+        .map_or(text.chars().count() as u32 * size * 3 / 5, |(w, _)| w)
+}
+
+/// The legend column's width: its widest entry (with its 30-pixel swatch) or note, and
+/// 15-pixel margins.
+fn legend_width(entries: &[Entry<'_>], notes: &[String]) -> u32 {
+    let entries = entries
+        .iter()
+        .map(|e| 40 + text_width(e.label, LEGEND_FONT));
+    let notes = notes.iter().map(|n| text_width(n, NOTE_FONT));
+    entries.chain(notes).max().unwrap_or(0) + 30
+}
+
+/// The legend as a column in `area`, right of the plot and so never over its data: from
+/// pixel `top`, one line per entry (its colour as a line, with a point where the chart
+/// marks them), then the notes in smaller type.
+fn draw_legend_column<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: i32,
+    entries: &[Entry<'_>],
+    notes: &[String],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let text = TextStyle::from(("sans-serif", LEGEND_FONT).into_font())
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    let mut y = top;
+    for e in entries {
+        area.draw(&PathElement::new(
+            vec![(10, y), (40, y)],
+            e.color.stroke_width(2),
+        ))?;
+        if e.marker {
+            area.draw(&Circle::new((25, y), 4, e.color.filled()))?;
+        }
+        area.draw(&Text::new(e.label.to_string(), (50, y), text.clone()))?;
+        y += 28;
+    }
+    let note = TextStyle::from(("sans-serif", NOTE_FONT).into_font())
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    y += 14;
+    for n in notes {
+        area.draw(&Text::new(n.clone(), (10, y), note.clone()))?;
+        y += 21;
+    }
     Ok(())
 }
 
-/// A line chart's legend at `position`: a white box, 80 % opaque, a black border and
-/// 18-point labels.
-fn draw_legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
-    position: SeriesLabelPosition,
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 18))
-        .draw()
+/// The colour of the `i`-th curve.
+fn color(i: usize) -> RGBColor {
+    COLORS[i % COLORS.len()]
 }
 
-/// A log–log line chart of `curves`, written to `path` (PNG, through a temporary file).
+/// A log–log line chart of `curves` with points marked, written to `path` (PNG, through a
+/// temporary file): decade ticks labelled as [`Unit`] writes them, the legend (and then
+/// `notes`, one line each) in a column right of the plot.
 pub fn log_log_chart(
     path: &Path,
     title: &str,
-    x_label: &str,
-    y_label: &str,
+    x: LogAxis<'_>,
+    y: LogAxis<'_>,
     curves: &[Curve],
+    notes: &[String],
 ) -> Result<(), String> {
     load_font()?;
-    let (x0, x1, y0, y1) = bounds(title, curves, |p| p.0 > 0.0 && p.1 > 0.0)?;
-    write_chart(path, title, (1000, 700), |root| {
-        let mut chart = chart_frame(root, title, 26, 50).build_cartesian_2d(
-            (x0 / 2.0..x1 * 2.0).log_scale(),
-            (y0 / 3.0..y1 * 3.0).log_scale(),
-        )?;
+    let positive = |p: &(f64, f64)| p.0 > 0.0 && p.1 > 0.0;
+    let (x0, x1, y0, y1) = bounds(title, curves, positive)?;
+    let (xt, yt) = (
+        log_ticks(x0, x1, 1.5, MAX_LABELS),
+        log_ticks(y0, y1, 1.5, MAX_LABELS),
+    );
+    let entries: Vec<Entry<'_>> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Entry {
+            label: &c.label,
+            color: color(i),
+            marker: true,
+        })
+        .collect();
+    let width = PLOT_WIDTH + legend_width(&entries, notes);
+    write_chart(path, title, (width, 700), |root| {
+        let body = root.titled(title, ("sans-serif", 26))?;
+        let (plot, legend) = body.split_horizontally(PLOT_WIDTH);
+        let mut chart = ChartBuilder::on(&plot)
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(100)
+            .build_cartesian_2d(log_coord(&xt), log_coord(&yt))?;
         chart
             .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
+            .x_desc(x.desc)
+            .y_desc(y.desc)
             .label_style(("sans-serif", 16))
-            .x_label_formatter(&|v| format!("{v:.0e}"))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .x_label_formatter(&|v| tick_label(*v, x.unit))
+            .y_label_formatter(&|v| tick_label(*v, y.unit))
             .draw()?;
         for (i, c) in curves.iter().enumerate() {
-            let color = COLORS[i % COLORS.len()];
-            let p: Vec<(f64, f64)> = c
-                .points
-                .iter()
-                .cloned()
-                .filter(|p| p.0 > 0.0 && p.1 > 0.0)
-                .collect();
-            draw_line(&mut chart, p.clone(), &c.label, color)?;
-            chart.draw_series(p.into_iter().map(|q| Circle::new(q, 4, color.filled())))?;
+            let p: Vec<(f64, f64)> = c.points.iter().copied().filter(positive).collect();
+            chart.draw_series(LineSeries::new(p.clone(), color(i).stroke_width(2)))?;
+            chart.draw_series(p.into_iter().map(|q| Circle::new(q, 4, color(i).filled())))?;
         }
-        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
-        Ok(())
+        draw_legend_column(&legend, 40, &entries, notes)
     })
 }
 
@@ -295,61 +491,202 @@ pub fn run_pndf_charts(
     log_log_chart(
         &out.join("speed-accuracy.png"),
         "P-NDF: error against time per query",
-        "seconds per query (1 thread)",
-        "mean of max|ΔD| / max D",
+        SECONDS_PER_QUERY,
+        LogAxis {
+            desc: "mean of max|ΔD| / max D",
+            unit: Unit::Percent,
+        },
         &speed_accuracy_curves(&rows),
+        &[],
     )?;
     // Large footprints, where the prefiltered pyramid serves queries.
     let large = build_cases(&Workload::large(), cache)?;
     let large_rows = run(&large, Sweep::Large)?;
     print!("{}", table(&large_rows));
     if let Some(p) = csv {
-        write_csv(&large_rows, &p.with_file_name(large_csv_name(p)))?;
+        write_csv(&large_rows, &p.with_file_name(csv_name_beside(p, "large")))?;
     }
     log_log_chart(
         &out.join("speed-accuracy-large.png"),
         "P-NDF at footprints of 16–64 texels: error against time per query",
-        "seconds per query (1 thread)",
-        "mean of max|ΔD| / max D (against exact)",
+        SECONDS_PER_QUERY,
+        LogAxis {
+            desc: "mean of max|ΔD| / max D (against exact)",
+            unit: Unit::Percent,
+        },
         &speed_accuracy_curves(&large_rows),
+        &[],
     )?;
-    let size = if quick { 128 } else { 512 };
-    let sigmas: &[f64] = if quick {
-        &[0.5, 1.0, 2.0, 4.0, 8.0]
-    } else {
-        &[0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0]
+    footprint_chart(quick, out, csv)
+}
+
+/// The cost-against-footprint chart: [`footprint_timings`] over σ = 1, 2, 4 … 1024 texels
+/// (`quick`: 0.5 s per method and size, else 2 s), its table printed (and written as CSV
+/// beside `csv`), `time-vs-footprint.png` in `out`.
+fn footprint_chart(quick: bool, out: &Path, csv: Option<&Path>) -> Result<(), String> {
+    let sweep = FootprintSweep {
+        size: FOOTPRINT_MAP,
+        sigmas: (0..=10).map(|i| f64::from(1u32 << i)).collect(),
+        max_queries: 2000,
+        min_queries: 3,
+        seconds_per_point: if quick { 0.5 } else { 2.0 },
+        stop_above: FOOTPRINT_STOP,
     };
-    let timings = footprint_timings(size, sigmas, if quick { 200 } else { 50 })?;
-    let curves: Vec<Curve> = ["exact", "yan14", "lod", "smooth", "auto", "yan16", "wu25"]
-        .iter()
-        .map(|m| Curve {
-            label: m.to_string(),
-            points: timings
-                .iter()
-                .filter(|t| t.0 == *m)
-                .map(|t| (t.1, t.2))
-                .collect(),
-        })
-        .collect();
-    for c in &curves {
-        println!("{}: {:?}", c.label, c.points);
+    let timings = footprint_timings(&sweep)?;
+    print!("{}", footprint_table(&timings));
+    if let Some(p) = csv {
+        let path = p.with_file_name(csv_name_beside(p, "footprint"));
+        glints::io::write_text(&path, &footprint_csv(&timings)).map_err(|e| e.to_string())?;
     }
+    let (curves, notes) = footprint_curves(&timings, &sweep);
     log_log_chart(
         &out.join("time-vs-footprint.png"),
-        &format!("Time per query against footprint size (scratches {size}², σr = 0.005)"),
-        "footprint σ (texels)",
-        "seconds per query (1 thread)",
+        &format!(
+            "Time per query against footprint size (scratches {}², σr = 0.005)",
+            sweep.size
+        ),
+        LogAxis {
+            desc: "footprint σ (texels)",
+            unit: Unit::Count,
+        },
+        SECONDS_PER_QUERY,
         &curves,
+        &notes,
     )
 }
 
-/// The large-footprint table's CSV name beside `csv`: `NAME-large.csv`.
-fn large_csv_name(csv: &Path) -> String {
+/// The time axis of the P-NDF charts.
+const SECONDS_PER_QUERY: LogAxis<'static> = LogAxis {
+    desc: "seconds per query (1 thread)",
+    unit: Unit::Seconds,
+};
+
+/// Side of the cost-against-footprint chart's map (wrap addressing): footprints up to
+/// σ = 128 texels lie within one period (±3σ), larger ones span it. Its whole prefiltered
+/// pyramid fits the default 512 MiB budget; 2048²'s does not (at σ = 256 the budget is
+/// spent and the pyramid's footprints go to `exact`).
+const FOOTPRINT_MAP: usize = 1024;
+/// The cost-against-footprint chart times a method at no larger footprint once a query
+/// took more than this (seconds): the next, twice as wide, would take up to 4× as long.
+const FOOTPRINT_STOP: f64 = 0.5;
+
+/// The methods of the cost-against-footprint chart, in legend order, with their labels.
+const FOOTPRINT_METHODS: [(&str, &str); 9] = [
+    ("exact", "exact"),
+    ("yan14", "yan14"),
+    ("lod", "lod"),
+    ("auto", "auto (exact within 1 %, or smooth)"),
+    ("auto+prefilter", "auto, prefilter = true"),
+    ("prefiltered", "prefiltered (pyramid from σ = 16)"),
+    ("yan16", "yan16"),
+    ("wu25", "wu25"),
+    ("smooth", "smooth"),
+];
+
+/// The cost-against-footprint chart's curves (per method, seconds per query against σ)
+/// and its notes: the map and setup, and where a slow method stopped.
+fn footprint_curves(
+    timings: &[FootprintTiming],
+    sweep: &FootprintSweep,
+) -> (Vec<Curve>, Vec<String>) {
+    let curves: Vec<Curve> = FOOTPRINT_METHODS
+        .iter()
+        .map(|(m, label)| Curve {
+            label: label.to_string(),
+            points: timings
+                .iter()
+                .filter(|t| t.method == *m)
+                .map(|t| (t.sigma, t.secs_per_query))
+                .collect(),
+        })
+        .filter(|c| !c.points.is_empty())
+        .collect();
+    let largest = sweep.sigmas.last().copied().unwrap_or(0.0);
+    let mut stops: Vec<(f64, Vec<&str>)> = Vec::new();
+    let mut capped = Vec::new();
+    for (m, _) in FOOTPRINT_METHODS {
+        let last = timings
+            .iter()
+            .filter(|t| t.method == m)
+            .map(|t| t.sigma)
+            .fold(0.0, f64::max);
+        if let Some(cap) = smooth_beyond(m).filter(|&cap| cap < largest) {
+            capped.push(format!("{m} past σ = {}", cap.round()));
+        } else if last > 0.0 && last < largest {
+            match stops.iter_mut().find(|(s, _)| *s == last) {
+                Some((_, names)) => names.push(m),
+                None => stops.push((last, vec![m])),
+            }
+        }
+    }
+    stops.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut notes = vec![
+        format!(
+            "{}² wrap map: σ ≥ {} spans its period",
+            sweep.size,
+            sweep.size / 4
+        ),
+        "index and pyramid built before timing".to_string(),
+    ];
+    if !capped.is_empty() {
+        notes.push("smooth answers (the papers' 3σ caps), not drawn:".to_string());
+        notes.push(format!("  {}", capped.join(", ")));
+    }
+    if !stops.is_empty() {
+        notes.push(format!(
+            "not timed past a point over {} ms a query:",
+            sweep.stop_above * 1e3
+        ));
+        for (sigma, names) in stops {
+            notes.push(format!("  {} after σ = {sigma}", names.join(", ")));
+        }
+    }
+    (curves, notes)
+}
+
+/// The cost-against-footprint timings as a Markdown table: seconds per query, one row per
+/// method, one column per σ (`-` where not timed).
+fn footprint_table(timings: &[FootprintTiming]) -> String {
+    let mut sigmas: Vec<f64> = timings.iter().map(|t| t.sigma).collect();
+    sigmas.sort_by(f64::total_cmp);
+    sigmas.dedup();
+    let mut s = String::from("| method |");
+    for sigma in &sigmas {
+        s.push_str(&format!(" σ = {sigma} |"));
+    }
+    s.push_str(&format!("\n|---|{}\n", "---|".repeat(sigmas.len())));
+    for (m, _) in FOOTPRINT_METHODS {
+        s.push_str(&format!("| {m} |"));
+        for sigma in &sigmas {
+            match timings.iter().find(|t| t.method == m && t.sigma == *sigma) {
+                Some(t) => s.push_str(&format!(" {:.2e} |", t.secs_per_query)),
+                None => s.push_str(" - |"),
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The cost-against-footprint timings as CSV: `method,sigma,secs_per_query,queries`.
+fn footprint_csv(timings: &[FootprintTiming]) -> String {
+    let mut s = String::from("method,sigma,secs_per_query,queries\n");
+    for t in timings {
+        s.push_str(&format!(
+            "{},{},{:.4e},{}\n",
+            t.method, t.sigma, t.secs_per_query, t.queries
+        ));
+    }
+    s
+}
+
+/// A CSV's name beside `csv` for the rows of `what`: `NAME-what.csv`.
+fn csv_name_beside(csv: &Path, what: &str) -> String {
     let stem = csv
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("speed-accuracy");
-    format!("{stem}-large.csv")
+    format!("{stem}-{what}.csv")
 }
 
 /// Brute-force rays per pixel of the chart.
@@ -475,14 +812,23 @@ pub fn run_scene_chart(
     log_log_chart(
         &out.join("speed-accuracy-scene.png"),
         &format!("Demo window {width}×{height}: error against render time"),
-        "render seconds (2 threads)",
-        &format!("relative RMSE vs brute force at {reference_spp} rays/px"),
+        LogAxis {
+            desc: "render time (2 threads)",
+            unit: Unit::Seconds,
+        },
+        LogAxis {
+            desc: &format!("relative RMSE vs brute force at {reference_spp} rays/px"),
+            unit: Unit::Percent,
+        },
         &curves,
+        &[],
     )
 }
 
-/// A line chart with a linear x axis (e.g. frame numbers) and a logarithmic y axis, written
-/// to `path` (PNG, through a temporary file); points with `y ≤ 0` are left out.
+/// A line chart with a linear x axis (e.g. frame numbers) and a logarithmic y axis of a
+/// fraction (ticks in percent, [`Unit::Percent`]), written to `path` (PNG, through a
+/// temporary file), the legend in a column right of the plot; points with `y ≤ 0` are left
+/// out.
 pub fn lin_log_chart(
     path: &Path,
     title: &str,
@@ -492,24 +838,45 @@ pub fn lin_log_chart(
 ) -> Result<(), String> {
     load_font()?;
     let (x0, x1, y0, y1) = bounds(title, curves, |p| p.1 > 0.0)?;
-    write_chart(path, title, (1000, 600), |root| {
-        let mut chart = chart_frame(root, title, 24, 50)
-            .build_cartesian_2d(x0..x1, (y0 / 2.0..y1 * 2.0).log_scale())?;
+    let yt = log_ticks(y0, y1, 1.5, MAX_LABELS);
+    let entries: Vec<Entry<'_>> = curves
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Entry {
+            label: &c.label,
+            color: color(i),
+            marker: false,
+        })
+        .collect();
+    let width = PLOT_WIDTH + legend_width(&entries, &[]);
+    write_chart(path, title, (width, 600), |root| {
+        let body = root.titled(title, ("sans-serif", 24))?;
+        let (plot, legend) = body.split_horizontally(PLOT_WIDTH);
+        let mut chart = ChartBuilder::on(&plot)
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(100)
+            .build_cartesian_2d(x0..x1, log_coord(&yt))?;
         chart
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
             .label_style(("sans-serif", 16))
             .max_light_lines(1)
-            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .x_label_formatter(&|v| {
+                if v.fract() == 0.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v}")
+                }
+            })
+            .y_label_formatter(&|v| tick_label(*v, Unit::Percent))
             .draw()?;
         for (i, c) in curves.iter().enumerate() {
-            let color = COLORS[i % COLORS.len()];
             let p: Vec<(f64, f64)> = c.points.iter().copied().filter(|p| p.1 > 0.0).collect();
-            draw_line(&mut chart, p, &c.label, color)?;
+            chart.draw_series(LineSeries::new(p, color(i).stroke_width(2)))?;
         }
-        draw_legend(&mut chart, SeriesLabelPosition::LowerMiddle)?;
-        Ok(())
+        draw_legend_column(&legend, 40, &entries, &[])
     })
 }
 
@@ -541,18 +908,6 @@ impl HalfVectorBars {
             turning: row(true)?,
             resolution: [bench.resolution, bench.resolution_blocks],
         })
-    }
-}
-
-/// A percentage for a log axis's tick: whole from 1 %, else with the decimals it needs.
-fn axis_percent(v: f64) -> String {
-    let p = 100.0 * v;
-    if p >= 0.995 {
-        format!("{p:.0} %")
-    } else if p >= 0.0995 {
-        format!("{p:.1} %")
-    } else {
-        format!("{p:.2} %")
     }
 }
 
@@ -605,12 +960,17 @@ pub fn half_vector_chart(
     if bars.is_empty() || hi <= 0.0 {
         return Err(format!("chart {title}: nothing to plot"));
     }
-    let (y0, y1) = (lo / 2.5, hi * 2.5);
+    let yt = log_ticks(lo, hi, 2.5, MAX_LABELS);
+    let y0 = yt.range.0;
     let n = bars.len() as f64;
     write_chart(path, title, (1150, 650), |root| {
         let (plot, legend) = root.split_horizontally(840);
-        let mut chart = chart_frame(&plot, title, 22, 60)
-            .build_cartesian_2d(-0.5..n - 0.5, (y0..y1).log_scale())?;
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(60)
+            .y_label_area_size(80)
+            .build_cartesian_2d(-0.5..n - 0.5, log_coord(&yt))?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -618,7 +978,7 @@ pub fn half_vector_chart(
             .x_label_formatter(&|_| String::new())
             .y_desc(y_label)
             .label_style(("sans-serif", 16))
-            .y_label_formatter(&|v| axis_percent(*v))
+            .y_label_formatter(&|v| tick_label(*v, Unit::Percent))
             .draw()?;
         let label_style = TextStyle::from(("sans-serif", 13).into_font())
             .pos(Pos::new(HPos::Center, VPos::Bottom));
@@ -770,7 +1130,10 @@ pub fn run_image_chart(
 
 #[cfg(test)]
 mod tests {
-    use super::{axis_percent, curve_label, scene_labels};
+    use super::{
+        curve_label, decade_label, footprint_curves, log_ticks, scene_labels, tick_label,
+        FootprintSweep, FootprintTiming, Unit, MAX_LABELS,
+    };
     use std::path::PathBuf;
 
     #[test]
@@ -781,9 +1144,6 @@ mod tests {
         assert_eq!(scene_labels(&paths[..1]), ["half-vector-glinty"]);
         let unrelated = ["a-x.toml", "b-x.toml"].map(PathBuf::from);
         assert_eq!(scene_labels(&unrelated), ["a-x", "b-x"]);
-        assert_eq!(axis_percent(0.1), "10 %");
-        assert_eq!(axis_percent(0.005), "0.5 %");
-        assert_eq!(axis_percent(0.0002), "0.02 %");
     }
 
     #[test]
@@ -798,6 +1158,147 @@ mod tests {
         assert_eq!(
             curve_label("wu25", &["σr=0", "G_r 5×5"]),
             "wu25 (σr = 0; G_r 5×5)"
+        );
+    }
+
+    #[test]
+    fn decade_ticks_read_as_people_write_them() {
+        let cases: [(f64, Unit, &str); 22] = [
+            (1.0, Unit::Count, "1"),
+            (10.0, Unit::Count, "10"),
+            (100.0, Unit::Count, "100"),
+            (1000.0, Unit::Count, "1 k"),
+            (1e4, Unit::Count, "10 k"),
+            (1e6, Unit::Count, "1 M"),
+            (1e9, Unit::Count, "1e9"),
+            (0.01, Unit::Count, "0.01"),
+            (1e-4, Unit::Count, "1e-4"),
+            (1e-9, Unit::Seconds, "1 ns"),
+            (1e-6, Unit::Seconds, "1 µs"),
+            (1e-5, Unit::Seconds, "10 µs"),
+            (1e-4, Unit::Seconds, "100 µs"),
+            (0.01, Unit::Seconds, "10 ms"),
+            (1.0, Unit::Seconds, "1 s"),
+            (1000.0, Unit::Seconds, "1000 s"),
+            (1e4, Unit::Seconds, "1e4 s"),
+            (1e-3, Unit::Percent, "0.1 %"),
+            (0.01, Unit::Percent, "1 %"),
+            (1.0, Unit::Percent, "100 %"),
+            (100.0, Unit::Percent, "10 000 %"),
+            (1e-6, Unit::Percent, "1e-4 %"),
+        ];
+        for (v, unit, want) in cases {
+            assert_eq!(tick_label(v, unit), want, "{v} {unit:?}");
+        }
+        // Decades computed in floating point land on their labels.
+        assert_eq!(
+            tick_label(10f64.powi(-5) * (1.0 + 1e-12), Unit::Seconds),
+            "10 µs"
+        );
+        assert_eq!(tick_label(0.1 * 0.1 * 0.1, Unit::Seconds), "1 ms");
+        assert_eq!(decade_label(-1, Unit::Seconds), "100 ms");
+        assert_eq!(decade_label(-3, Unit::Percent), "0.1 %");
+        assert_eq!(decade_label(5, Unit::Count), "100 k");
+    }
+
+    #[test]
+    fn log_ticks_label_only_decades() {
+        let t = log_ticks(1.0, 1024.0, 1.5, MAX_LABELS);
+        assert_eq!(t.labelled, [1.0, 10.0, 100.0, 1000.0]);
+        let labels: Vec<String> = t
+            .labelled
+            .iter()
+            .map(|&v| tick_label(v, Unit::Count))
+            .collect();
+        assert_eq!(labels, ["1", "10", "100", "1 k"]);
+        assert!((t.range.0 - 1.0 / 1.5).abs() < 1e-12 && (t.range.1 - 1536.0).abs() < 1e-9);
+        // Minor ticks at 2…9 × each decade, none of them a decade, all inside the range.
+        let has = |v: f64| t.minor.iter().any(|m| (m / v - 1.0).abs() < 1e-12);
+        assert!(has(0.7) && has(2.0) && has(900.0));
+        assert!(!has(2000.0) && !has(0.6));
+        assert!(!t.minor.iter().any(|m| t.labelled.contains(m)));
+        assert!(t.minor.iter().all(|&m| m >= t.range.0 && m <= t.range.1));
+    }
+
+    #[test]
+    fn log_ticks_keep_two_decades_and_at_most_max_labels() {
+        // Within one decade: widened to the decades on both sides.
+        let t = log_ticks(3.0, 5.0, 1.5, MAX_LABELS);
+        assert_eq!(
+            (t.range, t.labelled.clone()),
+            ((1.0, 10.0), vec![1.0, 10.0])
+        );
+        // One decade inside: widened on the side needing the smaller stretch (2.5 → 1).
+        let t = log_ticks(3.0, 30.0, 1.2, MAX_LABELS);
+        assert_eq!(t.labelled, [1.0, 10.0]);
+        assert!((t.range.1 - 36.0).abs() < 1e-9);
+        // Thirteen decades: every second one labelled, the others minor, no 2…9 ticks.
+        let t = log_ticks(1e-9, 1e3, 1.0, MAX_LABELS);
+        let k: Vec<i32> = t
+            .labelled
+            .iter()
+            .map(|v| v.log10().round() as i32)
+            .collect();
+        assert_eq!(k, [-8, -6, -4, -2, 0, 2]);
+        assert_eq!(t.minor.len(), 7);
+        // Any range: at least two and at most MAX_LABELS labels, all distinct.
+        for (lo, hi) in [
+            (1e-7, 1e-6),
+            (0.002, 5.0),
+            (1e-12, 1e12),
+            (7.0, 7.0),
+            (0.5, 73.0),
+        ] {
+            let t = log_ticks(lo, hi, 1.5, MAX_LABELS);
+            let n = t.labelled.len();
+            assert!((2..=MAX_LABELS).contains(&n), "{lo}..{hi}: {n} labels");
+            let mut labels: Vec<String> = t
+                .labelled
+                .iter()
+                .map(|&v| tick_label(v, Unit::Seconds))
+                .collect();
+            labels.dedup();
+            assert_eq!(labels.len(), n, "{lo}..{hi}");
+        }
+    }
+
+    #[test]
+    fn footprint_notes_name_where_slow_methods_stopped() {
+        let sweep = FootprintSweep {
+            size: 2048,
+            sigmas: vec![1.0, 2.0, 4.0],
+            max_queries: 1,
+            min_queries: 1,
+            seconds_per_point: 0.0,
+            stop_above: 0.5,
+        };
+        let t = |method, sigma| FootprintTiming {
+            method,
+            sigma,
+            secs_per_query: 1.0,
+            queries: 1,
+        };
+        let timings = [
+            t("exact", 1.0),
+            t("exact", 2.0),
+            t("yan14", 1.0),
+            t("yan14", 2.0),
+            t("lod", 1.0),
+            t("smooth", 1.0),
+            t("smooth", 2.0),
+            t("smooth", 4.0),
+        ];
+        let (curves, notes) = footprint_curves(&timings, &sweep);
+        let labels: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
+        assert_eq!(labels, ["exact", "yan14", "lod", "smooth"]);
+        assert_eq!(curves[0].points, [(1.0, 1.0), (2.0, 1.0)]);
+        assert_eq!(
+            notes[2..],
+            [
+                "not timed past a point over 500 ms a query:",
+                "  lod after σ = 1",
+                "  exact, yan14 after σ = 2"
+            ]
         );
     }
 }

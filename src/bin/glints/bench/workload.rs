@@ -881,24 +881,90 @@ pub fn stability_table(rows: &[StabilityRow]) -> String {
     s
 }
 
-/// Seconds per query per method against footprint size on one map (`scratches`), for
-/// isotropic footprints of standard deviation `sigmas` at `σr = 0.005`: `(method, σ, s)`.
-pub fn footprint_timings(
-    size: usize,
-    sigmas: &[f64],
-    queries: usize,
-) -> Result<Vec<(&'static str, f64, f64)>, String> {
+/// The cost-against-footprint sweep of [`footprint_timings`]: isotropic footprints of
+/// standard deviation `sigmas` on one `size`² map (`scratches`, seed 1, wrap addressing),
+/// `σr = 0.005`, every method of the registry but `reference`, plus `auto+prefilter`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FootprintSweep {
+    /// Map side, texels.
+    pub size: usize,
+    /// Footprint standard deviations, texels, ascending; every size queries the same
+    /// centres and half-vector offsets.
+    pub sigmas: Vec<f64>,
+    /// Queries drawn per footprint size (centre uniform on the map, half vector near the
+    /// footprint's mean normal); a method runs them in order until `seconds_per_point`.
+    pub max_queries: usize,
+    /// Each method times at least this many queries per footprint size.
+    pub min_queries: usize,
+    /// Wall time after which a method stops taking queries at one footprint size.
+    pub seconds_per_point: f64,
+    /// A method is not timed at larger footprints once one of its points took more than
+    /// this per query (the next size, 2× wider, costs up to 4× as much).
+    pub stop_above: f64,
+}
+
+/// One point of [`footprint_timings`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct FootprintTiming {
+    /// Method name (`auto+prefilter`: `auto` with `prefilter = true`).
+    pub method: &'static str,
+    /// Footprint standard deviation, texels.
+    pub sigma: f64,
+    /// Mean seconds per query on one thread.
+    pub secs_per_query: f64,
+    /// Queries timed.
+    pub queries: usize,
+}
+
+/// The footprint σ (texels, isotropic) above which `method` answers with `smooth`: the
+/// peers' caps on `3σ` (Yan et al. 2016: 128 texels, Wu et al. 2025: 384); `None` for the
+/// others.
+pub fn smooth_beyond(method: &str) -> Option<f64> {
+    match method {
+        "yan16" => Some(glints::ndf::yan16::MAX_THREE_SIGMA / 3.0),
+        "wu25" => Some(glints::ndf::wu25::MAX_THREE_SIGMA / 3.0),
+        _ => None,
+    }
+}
+
+/// Seconds per query per method against footprint size ([`FootprintSweep`]). The
+/// position–normal index is built whole first. At each size a method first runs the
+/// queries untimed until `seconds_per_point` (ten times that for `prefiltered` and
+/// `auto+prefilter`, which build the parts of the pyramid the queries read), then the
+/// same queries timed: what is timed is the query, not what it builds. `yan16` and `wu25`
+/// are not timed beyond [`smooth_beyond`].
+pub fn footprint_timings(sweep: &FootprintSweep) -> Result<Vec<FootprintTiming>, String> {
+    let size = sweep.size;
+    let start = Instant::now();
     let map = Arc::new(generate(SurfaceKind::Scratches, size, size, 1));
-    let methods = registry_methods(&map)?;
+    let mut methods = registry_methods(&map)?;
+    let options = MethodOptions {
+        prefilter: true,
+        ..MethodOptions::default()
+    };
+    methods.push((
+        "auto+prefilter",
+        method::build(Method::Auto, map.clone(), &options)?,
+    ));
+    ExactEvaluator::new(map.clone(), PndfConfig::default())
+        .map_err(|e| e.to_string())?
+        .index()
+        .build_all();
+    eprintln!(
+        "footprint sweep: scratches {size}², evaluators and index built in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
     let smooth = SmoothEvaluator::new(map.clone());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .map_err(|e| e.to_string())?;
+    let mut stopped: Vec<&str> = Vec::new();
     let mut out = Vec::new();
-    for &sigma in sigmas {
-        let mut rng = Pcg32::new(5, sigma.to_bits());
-        let qs: Vec<PndfQuery> = (0..queries)
+    for &sigma in &sweep.sigmas {
+        // The same centres and half-vector offsets at every size.
+        let mut rng = Pcg32::new(5, 1);
+        let qs: Vec<PndfQuery> = (0..sweep.max_queries)
             .map(|_| {
                 let c = DVec2::new(rng.next_f64(), rng.next_f64()) * size as f64;
                 let footprint = Footprint::isotropic(c, sigma).expect("footprint");
@@ -912,12 +978,52 @@ pub fn footprint_timings(
             })
             .collect();
         for (name, e) in &methods {
-            let t = Instant::now();
-            let sum: f64 = pool.install(|| qs.iter().map(|q| e.eval(q)).sum());
-            let secs = t.elapsed().as_secs_f64() / queries as f64;
-            std::hint::black_box(sum);
-            out.push((*name, sigma, secs));
+            if stopped.contains(name) || smooth_beyond(name).is_some_and(|cap| sigma > cap) {
+                continue;
+            }
+            let builds = matches!(*name, "prefiltered" | "auto+prefilter");
+            let budget = sweep.seconds_per_point * if builds { 10.0 } else { 1.0 };
+            let warm = Instant::now();
+            let (_, queries) = pool.install(|| timed_queries(e.as_ref(), &qs, budget, sweep));
+            let warm = warm.elapsed().as_secs_f64();
+            let (secs, _) =
+                pool.install(|| timed_queries(e.as_ref(), &qs[..queries], f64::INFINITY, sweep));
+            eprintln!(
+                "  {name} σ = {sigma}: {secs:.3e} s per query ({queries} queries; untimed pass {warm:.1} s)"
+            );
+            out.push(FootprintTiming {
+                method: name,
+                sigma,
+                secs_per_query: secs,
+                queries,
+            });
+            if secs > sweep.stop_above {
+                stopped.push(name);
+            }
         }
     }
     Ok(out)
+}
+
+/// `e` on `qs` in order until `budget` seconds have passed (at least `sweep.min_queries`
+/// of them): mean seconds per query and the queries run. The clock is read after each of
+/// the first 8 queries, then after every 8th.
+fn timed_queries(
+    e: &dyn PndfEvaluator,
+    qs: &[PndfQuery],
+    budget: f64,
+    sweep: &FootprintSweep,
+) -> (f64, usize) {
+    let t = Instant::now();
+    let mut sum = 0.0;
+    let mut n = 0;
+    for q in qs {
+        sum += e.eval(q);
+        n += 1;
+        if (n <= 8 || n % 8 == 0) && n >= sweep.min_queries && t.elapsed().as_secs_f64() >= budget {
+            break;
+        }
+    }
+    std::hint::black_box(sum);
+    (t.elapsed().as_secs_f64() / n as f64, n)
 }
