@@ -3,77 +3,15 @@
 //! crops, tiles and frames bit-identical to the whole render. Also the PNG previews'
 //! `--exposure` and `--tonemap` (the EXR unchanged by them).
 
+mod farm_support;
+
+use farm_support::{plate_scene, PLATE_ANIMATION};
 use glints::io::{read_exr_rgb_window, Tonemap};
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// A scratched glint plate and a diffuse sphere, a point and a sphere light.
-const SCENE: &str = r#"
-[camera]
-position = [0.0, 1.2, 3.0]
-look_at = [0.0, 0.2, 0.0]
-fov = 40
-
-[film]
-width = 20
-height = 14
-spp = SPP
-
-[materials.plate]
-type = "glint"
-metal = "silver"
-procedural = { kind = "scratches", size = 64, seed = 3 }
-tiling = 3
-sigma_r = 0.01
-
-[materials.ball]
-type = "diffuse"
-albedo = 0.6
-
-[[objects]]
-mesh = "plane"
-material = "plate"
-scale = 2
-
-[[objects]]
-mesh = "sphere"
-material = "ball"
-translate = [0.0, 0.5, 0.0]
-scale = 0.5
-
-[[lights]]
-type = "point"
-position = [-2.0, 3.0, 2.0]
-intensity = 20
-
-[[lights]]
-type = "sphere"
-center = [1.0, 2.0, -2.0]
-radius = 0.05
-intensity = 30
-"#;
-
-const ANIMATION: &str = r#"
-[animation]
-frames = 5
-
-[[animation.keys]]
-frame = 0
-camera_position = [0.0, 1.2, 3.0]
-camera_look_at = [0.0, 0.2, 0.0]
-light = 0
-light_position = [-2.0, 3.0, 2.0]
-
-[[animation.keys]]
-frame = 4
-camera_position = [1.0, 1.5, 2.5]
-camera_look_at = [0.0, 0.3, 0.0]
-light = 0
-light_position = [2.0, 3.0, 2.0]
-"#;
-
 fn write_scene(dir: &Path, spp: u32, extra: &str) {
-    let text = SCENE.replace("SPP", &spp.to_string()) + extra;
+    let text = plate_scene(20, 14, spp) + extra;
     std::fs::write(dir.join("s.toml"), text).unwrap();
 }
 
@@ -306,7 +244,7 @@ fn bad_crops_and_tiles_are_refused_naming_the_flag() {
 fn frames_are_deterministic_and_follow_the_keys() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    write_scene(d, 2, ANIMATION);
+    write_scene(d, 2, PLATE_ANIMATION);
     std::fs::create_dir(d.join("seq")).unwrap();
     ok(
         d,
@@ -356,7 +294,7 @@ fn frames_are_deterministic_and_follow_the_keys() {
     assert_ne!(frame2, frame0);
     assert_ne!(bits(&d.join("seq/shot.0004.exr")).2, frame2);
     // A crop of a frame is that frame's pixels.
-    write_scene(d, 2, ANIMATION);
+    write_scene(d, 2, PLATE_ANIMATION);
     ok(
         d,
         &[
@@ -429,7 +367,7 @@ fn bad_animation_tables_are_refused_with_their_line() {
         ("[animation]\nframes = 3\nspeed = 2\n", "speed"),
     ];
     for (extra, want) in cases {
-        let text = SCENE.replace("SPP", "1") + extra;
+        let text = plate_scene(20, 14, 1) + extra;
         let err = glints::scene::file::parse(&text, dir.path()).err().unwrap();
         assert!(err.contains(want), "{extra}: {err}");
         assert!(

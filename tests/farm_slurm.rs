@@ -7,75 +7,15 @@
 //! equal the single-machine render byte for byte; a cancelled task and a failing task are
 //! resubmitted alone by re-running the command.
 
+mod farm_support;
+
+use farm_support::{plate_scene, PLATE_ANIMATION};
 use std::io::Read;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
-
-/// A scratched glint plate and a diffuse sphere; `SPP` samples per pixel.
-const SCENE: &str = r#"
-[camera]
-position = [0.0, 1.2, 3.0]
-look_at = [0.0, 0.2, 0.0]
-fov = 40
-
-[film]
-width = 32
-height = 24
-spp = SPP
-
-[materials.plate]
-type = "glint"
-metal = "silver"
-procedural = { kind = "scratches", size = 64, seed = 3 }
-tiling = 3
-sigma_r = 0.01
-
-[materials.ball]
-type = "diffuse"
-albedo = 0.6
-
-[[objects]]
-mesh = "plane"
-material = "plate"
-scale = 2
-
-[[objects]]
-mesh = "sphere"
-material = "ball"
-translate = [0.0, 0.5, 0.0]
-scale = 0.5
-
-[[lights]]
-type = "point"
-position = [-2.0, 3.0, 2.0]
-intensity = 20
-
-[[lights]]
-type = "sphere"
-center = [1.0, 2.0, -2.0]
-radius = 0.05
-intensity = 30
-"#;
-
-const ANIMATION: &str = r#"
-[animation]
-frames = 5
-
-[[animation.keys]]
-frame = 0
-camera_position = [0.0, 1.2, 3.0]
-light = 0
-light_position = [-2.0, 3.0, 2.0]
-
-[[animation.keys]]
-frame = 4
-camera_position = [1.0, 1.5, 2.5]
-light = 0
-light_position = [2.0, 3.0, 2.0]
-"#;
 
 /// The commands of docs/render-farm.md's Slurm section, run by the tests below as shown.
 const STILL: &[&str] = &[
@@ -143,7 +83,7 @@ const HANG_GUARD: Duration = Duration::from_secs(180);
 static SERIAL: Mutex<()> = Mutex::new(());
 
 fn write_scene(dir: &Path, name: &str, spp: u32, extra: &str) {
-    let text = SCENE.replace("SPP", &spp.to_string()) + extra;
+    let text = plate_scene(32, 24, spp) + extra;
     std::fs::write(dir.join(name), text).unwrap();
 }
 
@@ -501,7 +441,7 @@ fn four_tiles_and_three_frames_on_slurm_equal_the_single_machine_render() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "s.toml", 2, "");
-    write_scene(d, "shot.toml", 2, ANIMATION);
+    write_scene(d, "shot.toml", 2, PLATE_ANIMATION);
     single_machine(d, &["s.toml", "-q", "-o", "single.exr"]);
     std::fs::create_dir(d.join("single")).unwrap();
     single_machine(
@@ -592,7 +532,7 @@ fn a_cancelled_task_is_resubmitted_alone_and_the_frames_come_out_unchanged() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // Enough samples that tile 1 (the plate) renders for seconds on one thread.
-    write_scene(d, "shot.toml", 128, ANIMATION);
+    write_scene(d, "shot.toml", 128, PLATE_ANIMATION);
     single_machine(
         d,
         &["shot.toml", "-q", "--frames", "1..=2", "-o", "single.exr"],
@@ -762,7 +702,7 @@ fn dry_runs_print_the_jobs_and_bad_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     write_scene(d, "s.toml", 2, "");
-    write_scene(d, "shot.toml", 2, ANIMATION);
+    write_scene(d, "shot.toml", 2, PLATE_ANIMATION);
     let glints = |args: &[&str], path: Option<&str>| {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_glints"));
         cmd.current_dir(d).args(args);
