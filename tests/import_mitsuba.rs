@@ -1490,3 +1490,36 @@ fn scenes_as_people_write_them_render_by_default() {
     let (_, _, px) = render_desc(&l.scene);
     assert!(px.iter().all(|p| p.iter().all(|c| c.is_finite())));
 }
+
+/// `glints_path` gives every camera sample its pixel's footprint (`footprint_sigma`, 0.5 px
+/// by default) in place of the film's filter, so the box filter its scenes use is no
+/// approximation to warn about, nor one `--strict` refuses; under `path` the same box is
+/// warned about, and refused by `--strict`.
+#[test]
+fn glints_path_takes_its_footprint_for_the_filter() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba/glints-plane-point.xml");
+    let loaded = load_any(&path, &opts(&[], true)).unwrap();
+    assert!(
+        loaded.warnings.iter().all(|w| !w.contains("rfilter")),
+        "{:?}",
+        loaded.warnings
+    );
+    assert_eq!(loaded.scene.film.filter_sigma, 0.5);
+    let loaded = load_any(&path, &opts(&["integrator=path"], false)).unwrap();
+    assert!(
+        loaded
+            .warnings
+            .iter()
+            .any(|w| w.contains("rfilter 'box' is approximated by a Gaussian")),
+        "{:?}",
+        loaded.warnings
+    );
+    assert!((loaded.scene.film.filter_sigma - 12f64.recip().sqrt()).abs() < 1e-6);
+    let Err(err) = load_any(&path, &opts(&["integrator=path"], true)) else {
+        panic!("--strict took the box filter under path");
+    };
+    assert!(
+        err.contains("rfilter 'box'") && err.contains("--strict"),
+        "{err}"
+    );
+}

@@ -92,6 +92,7 @@ fn parse_document(text: &str, base: &Path, options: &LoadOptions) -> Result<Load
         options,
         base,
         warnings: Vec::new(),
+        filter_warning: None,
         triangles: 0,
         texels: 0,
         material_of: HashMap::new(),
@@ -162,6 +163,9 @@ struct Importer<'a, 'i, 'o> {
     options: &'o LoadOptions,
     base: &'o Path,
     warnings: Vec<String>,
+    /// The warning that the film's `rfilter` is approximated by a Gaussian, given once the
+    /// integrator is known (`glints_path` replaces the filter by its footprint).
+    filter_warning: Option<String>,
     triangles: usize,
     texels: usize,
     /// Material index per BSDF element already built (shared through `<ref>`).
@@ -213,6 +217,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
     /// converges to: a warning, or with `strict` an error.
     fn warn(&mut self, node: Node, msg: &str) -> Result<(), String> {
         let m = self.error(node, msg);
+        self.warn_with(m)
+    }
+
+    /// [`Self::warn`] with its message already located (`line: <element>: …`).
+    fn warn_with(&mut self, m: String) -> Result<(), String> {
         if self.options.strict {
             Err(format!("{m} (refused by --strict; a warning without it)"))
         } else {
@@ -320,8 +329,11 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             sensor.ok_or_else(|| self.error(root, "the scene has no <sensor>"))?;
         // glints_path gives every camera sample its pixel's whole Gaussian footprint (the
         // film's filter, a box there, only averages equal footprints): that is the filter.
+        let filter_warning = self.filter_warning.take();
         if let Some((_, Some(footprint_sigma))) = integrator {
             film.filter_sigma = footprint_sigma;
+        } else if let Some(m) = filter_warning {
+            self.warn_with(m)?;
         }
         let integrator = integrator.map(|(i, _)| i);
         if objects.is_empty() {

@@ -284,13 +284,14 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
             return Err(self.error(node, &format!("stddev must be in (0, 1e3], got {sigma}")));
         }
         if kind != "gaussian" {
-            self.warn(
+            // Given once the integrator is known: glints_path replaces the filter.
+            self.filter_warning = Some(self.error(
                 node,
                 &format!(
                     "rfilter '{kind}' is approximated by a Gaussian of the same variance, σ = \
                      {sigma:.4} px (edges differ slightly)"
                 ),
-            )?;
+            ));
         }
         self.finish(&props)?;
         Ok(sigma)
