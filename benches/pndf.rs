@@ -10,7 +10,8 @@
 //!   the pyramid built first, timed and measured apart, no memory budget) and `auto` with
 //!   `prefilter = true` (the same pyramid) against `exact` on the scratched map at σ = 1, 4, 16, 64, 256
 //!   (exact's footprint cut-off lowered where its κ = 5 region would exceed the work cap,
-//!   so the reference is never narrowed): footprints with 8 half vectors each, error per
+//!   so the reference is never narrowed; below κp = 3.5, σ = 1024 on 2048², no errors are given):
+//!   footprints with 8 half vectors each, error per
 //!   footprint `max |ΔD| / max D` over its 8 points (mean and max over footprints, and the
 //!   share of queries within 1 % and 2 %).
 //! - `overlaps`: what binning the interpolant's normals exactly would cost: per triangle
@@ -362,9 +363,14 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
         // exceeds exact's work cap and would be narrowed, so κp is lowered until it fits.
         let cap = glints::ndf::MAX_REGION_TEXELS.max((size * size) as f64);
         let kappa_p = (cap / (4.0 * sigma * sigma)).sqrt().min(5.0) * 0.999;
+        // Below κp = 3.5 the region misses over 0.2 % of the footprint's mass: no reference.
+        let sound = kappa_p >= 3.5;
         let fitted;
         let reference_exact = if kappa_p < 5.0 * 0.999 {
             println!("| {sigma} | exact: κp = {kappa_p:.2}, so its region fits the work cap | | | | | | | | |");
+            if !sound {
+                println!("| {sigma} | no sound reference at κp = {kappa_p:.2}: errors not given | | | | | | | | |");
+            }
             let config = PndfConfig {
                 kappa_p,
                 ..PndfConfig::default()
@@ -421,16 +427,23 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
                 .collect();
             let within = |tol: f64| per_query.iter().flatten().filter(|&&e| e <= tol).count();
             let q = (n * 8) as f64;
+            let accuracy = if sound {
+                format!(
+                    "{:.2e} | {:.2e} | {:.1} % | {:.1} %",
+                    errs.iter().sum::<f64>() / errs.len() as f64,
+                    errs.iter().cloned().fold(0.0, f64::max),
+                    100.0 * within(0.01) as f64 / q,
+                    100.0 * within(0.02) as f64 / q
+                )
+            } else {
+                "- | - | - | -".to_string()
+            };
             println!(
-                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {:.2e} | {:.2e} | {:.1} % | {:.1} % |",
+                "| {sigma} | {name} | {} | {:.0} | {:.1} | {} | {accuracy} |",
                 n * 8,
                 q / secs,
                 secs * 1e6 / q,
                 cpu.map_or("-".to_string(), |c| format!("{:.0}", q / c)),
-                errs.iter().sum::<f64>() / errs.len() as f64,
-                errs.iter().cloned().fold(0.0, f64::max),
-                100.0 * within(0.01) as f64 / q,
-                100.0 * within(0.02) as f64 / q
             );
         }
     }
