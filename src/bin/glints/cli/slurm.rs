@@ -131,7 +131,7 @@ impl Farm {
     }
 
     fn frame_count(&self) -> usize {
-        self.frames.map_or(1, |f| (f.end - f.start) as usize)
+        frame_count(self.frames)
     }
 
     fn task_count(&self) -> usize {
@@ -323,6 +323,11 @@ impl Farm {
         };
         Some(log_excerpt(&log))
     }
+}
+
+/// Frames a render has: those of `frames`, or the one still image.
+fn frame_count(frames: Option<FrameRange>) -> usize {
+    frames.map_or(1, |f| (f.end - f.start) as usize)
 }
 
 /// `OUT.slurm` beside the output `OUT.exr` (`f.%04d.exr` → `f.slurm`): the scripts, parts and
@@ -518,8 +523,10 @@ fn plan(args: &SlurmArgs) -> Result<Farm, String> {
     if let Some(n) = args.tiles {
         tile_band(n, 0, prepared.width, prepared.height)?;
     }
-    let farm_frames = args.frames.map_or(1, |f| (f.end - f.start) as usize);
-    let tasks = args.tiles.unwrap_or(1).saturating_mul(farm_frames);
+    let tasks = args
+        .tiles
+        .unwrap_or(1)
+        .saturating_mul(frame_count(args.frames));
     if tasks > MAX_TASKS {
         return Err(format!(
             "--tiles × --frames makes {tasks} tasks; at most {MAX_TASKS} per submission"
