@@ -78,6 +78,51 @@ fn lossless_maps_keep_every_f32_pair_bit_for_bit() {
     assert!(m.memory_bytes() < 40 * 20);
 }
 
+/// `block_texels`, the whole-map passes' block decoder, reads what `texel_at` reads, in every
+/// kind of block (raw, palette, constant, with ⊥) of both precisions, partial edge blocks
+/// included.
+#[test]
+fn block_texels_read_what_texel_at_reads() {
+    let (w, h) = (53, 37);
+    let mut texels = f32_texels(SurfaceKind::Bumps, w, h);
+    for (k, t) in texels.iter_mut().enumerate() {
+        let (i, j) = (k % w, k / w);
+        if (16..32).contains(&i) && j < 16 {
+            // A palette block: four values and ⊥.
+            *t = [
+                Texel::Valid([0.1, 0.2]),
+                Texel::Invalid,
+                Texel::Valid([-0.3, 0.0]),
+            ][k % 3];
+        } else if i < 16 && (16..32).contains(&j) {
+            *t = Texel::Valid([0.25, -0.5]);
+        }
+    }
+    texels[7] = Texel::Invalid;
+    for precision in [Precision::Exact, Precision::Compact] {
+        let map = NormalMap::from_texels_with(w, h, &texels, Addressing::Wrap, precision).unwrap();
+        let (bw, bh) = map.blocks();
+        assert_eq!((bw, bh), (4, 3));
+        let mut out = [Texel::Invalid; 256];
+        for bj in 0..bh {
+            for bi in 0..bw {
+                let (cw, ch) = map.block_texels(bi, bj, &mut out);
+                assert_eq!((cw, ch), ((w - 16 * bi).min(16), (h - 16 * bj).min(16)));
+                for r in 0..ch {
+                    for c in 0..cw {
+                        let want = map.texel_at(16 * bi + c, 16 * bj + r);
+                        assert_eq!(
+                            bits(out[16 * r + c]),
+                            bits(want),
+                            "{precision} {bi} {bj} {c} {r}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn compact_texels_are_within_half_a_step_and_four_bytes_each() {
     for kind in SurfaceKind::ALL {

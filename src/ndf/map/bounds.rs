@@ -2,7 +2,7 @@
 //! pyramid whose finest stored level has nodes of 16 texels per side, read by `auto` to bound
 //! the normals a footprint can see.
 
-use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
+use crate::ndf::normal_map::{Addressing, NormalMap, Texel, BLOCK};
 use std::sync::Arc;
 
 /// Min–max bounds of a box of texels: `[lo_s, lo_t, hi_s, hi_t]` over its valid texels (empty:
@@ -35,6 +35,7 @@ impl Bounds {
 
 /// The finest stored level of [`NormalBounds`]: nodes of `2^4 = 16` texels per side.
 const FIRST_BOUNDS_LEVEL: usize = 4;
+const _: () = assert!(1 << FIRST_BOUNDS_LEVEL == BLOCK);
 
 /// Ranges at most this many texels per side are bounded by reading their texels.
 const SCAN_SPAN: i64 = 16;
@@ -71,19 +72,18 @@ impl NormalBounds {
     /// Builds the pyramid of `map` (rows of the finest stored level in parallel).
     pub fn new(map: Arc<NormalMap>) -> Self {
         use rayon::prelude::*;
-        let (w, h) = (map.width(), map.height());
-        let node = 1usize << FIRST_BOUNDS_LEVEL;
-        let (nw, nh) = (w.div_ceil(node), h.div_ceil(node));
+        // A node of the finest stored level is one storage block of the map.
+        let (nw, nh) = map.blocks();
         let mut base = vec![Bounds::EMPTY; nw * nh];
         base.par_chunks_mut(nw).enumerate().for_each(|(nj, row)| {
+            let mut texels = [Texel::Invalid; BLOCK * BLOCK];
             for (ni, out) in row.iter_mut().enumerate() {
-                let mut b = Bounds::EMPTY;
-                for j in nj * node..((nj + 1) * node).min(h) {
-                    for i in ni * node..((ni + 1) * node).min(w) {
-                        b = b.merge(Bounds::of(map.texel_at(i, j)));
-                    }
-                }
-                *out = b;
+                let (bw, bh) = map.block_texels(ni, nj, &mut texels);
+                *out = texels
+                    .chunks(BLOCK)
+                    .take(bh)
+                    .flat_map(|r| &r[..bw])
+                    .fold(Bounds::EMPTY, |b, &t| b.merge(Bounds::of(t)));
             }
         });
         let mut levels = vec![(nw, nh, base)];

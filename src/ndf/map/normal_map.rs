@@ -204,6 +204,38 @@ impl Storage {
         )
     }
 
+    /// Empty storage with room for a `width × height` map's blocks and, at most, all its
+    /// texels, so that appending bands never moves what is stored (address space only: the
+    /// pages are touched as bands are appended). Where the room cannot be had, bands are
+    /// appended all the same, moving the storage as it grows.
+    fn reserved(precision: Precision, width: usize, height: usize) -> Self {
+        let mut storage = Storage::empty(precision);
+        let (texels, blocks) = (
+            width.saturating_mul(height),
+            width.div_ceil(BLOCK).saturating_mul(height.div_ceil(BLOCK)),
+        );
+        match &mut storage {
+            Storage::Compact(c) => {
+                let _ = c.blocks.try_reserve_exact(blocks);
+                let _ = c.codes.try_reserve_exact(texels);
+            }
+            Storage::Exact(e) => {
+                let _ = e.blocks.try_reserve_exact(blocks);
+                let _ = e.values.try_reserve(texels);
+                let _ = e.indices.try_reserve(texels.div_ceil(2));
+            }
+        }
+        storage
+    }
+
+    /// Releases the room [`Self::reserved`] kept and no band used.
+    fn shrink(&mut self) {
+        if let Storage::Exact(e) = self {
+            e.values.shrink_to_fit();
+            e.indices.shrink_to_fit();
+        }
+    }
+
     /// Appends the blocks of a band encoded on its own.
     fn append(&mut self, band: Storage) {
         match (self, band) {
@@ -492,19 +524,28 @@ impl NormalMap {
     pub fn mean_squared_slope(&self) -> f64 {
         *self.derived.mean_squared_slope.get_or_init(|| {
             use rayon::prelude::*;
-            let rows = BLOCK.max(1);
-            // Per band in parallel, summed in band order (the same bits on any thread count).
-            let bands: Vec<(f64, usize)> = (0..self.height.div_ceil(rows))
+            // Per band of a block's rows in parallel (decoded a block at a time), summed
+            // row-major within a band and in band order (the same bits on any thread count).
+            let bands: Vec<(f64, usize)> = (0..self.height.div_ceil(BLOCK))
                 .into_par_iter()
-                .map(|band| {
+                .map(|bj| {
+                    let mut rows = vec![Texel::Invalid; BLOCK * self.width];
+                    let mut block = [Texel::Invalid; BLOCK * BLOCK];
+                    let mut h = 0;
+                    for bi in 0..self.blocks_w {
+                        let (bw, bh) = self.block_texels(bi, bj, &mut block);
+                        for r in 0..bh {
+                            rows[r * self.width + bi * BLOCK..][..bw]
+                                .copy_from_slice(&block[r * BLOCK..][..bw]);
+                        }
+                        h = bh;
+                    }
                     let (mut sum, mut n) = (0.0f64, 0usize);
-                    for j in band * rows..((band + 1) * rows).min(self.height) {
-                        for i in 0..self.width {
-                            if let Texel::Valid([s, t]) = self.texel_at(i, j) {
-                                let r2 = (s as f64).powi(2) + (t as f64).powi(2);
-                                sum += r2 / (1.0 - r2).max(1e-12);
-                                n += 1;
-                            }
+                    for t in &rows[..h * self.width] {
+                        if let Texel::Valid([s, t]) = *t {
+                            let r2 = (s as f64).powi(2) + (t as f64).powi(2);
+                            sum += r2 / (1.0 - r2).max(1e-12);
+                            n += 1;
                         }
                     }
                     (sum, n)
@@ -647,6 +688,72 @@ impl NormalMap {
         } else {
             Texel::Valid(v)
         }
+    }
+
+    /// Storage blocks per row and per column (`⌈size / BLOCK⌉`).
+    pub fn blocks(&self) -> (usize, usize) {
+        (self.blocks_w, self.height.div_ceil(BLOCK))
+    }
+
+    /// The texels of storage block `(bi, bj)` (texels `[bi·BLOCK, (bi+1)·BLOCK) × [bj·BLOCK,
+    /// (bj+1)·BLOCK)` clipped to the map), row-major into `out` with a row stride of
+    /// [`BLOCK`]: returns the block's width and height. The same texels as
+    /// [`Self::texel_at`], decoded a block at a time (for passes over the whole map).
+    pub fn block_texels(
+        &self,
+        bi: usize,
+        bj: usize,
+        out: &mut [Texel; BLOCK * BLOCK],
+    ) -> (usize, usize) {
+        let (x0, y0) = (bi * BLOCK, bj * BLOCK);
+        assert!(x0 < self.width && y0 < self.height, "block out of the map");
+        let (w, h) = ((self.width - x0).min(BLOCK), (self.height - y0).min(BLOCK));
+        let texel = |v: [f32; 2]| {
+            if v[0].is_nan() {
+                Texel::Invalid
+            } else {
+                Texel::Valid(v)
+            }
+        };
+        let index = bj * self.blocks_w + bi;
+        match &self.storage {
+            Storage::Compact(c) => {
+                let block = &c.blocks[index];
+                for r in 0..h {
+                    let codes = &c.codes[(y0 + r) * self.width + x0..][..w];
+                    for (o, &code) in out[r * BLOCK..][..w].iter_mut().zip(codes) {
+                        *o = if code == INVALID_CODE {
+                            Texel::Invalid
+                        } else {
+                            Texel::Valid(decode(block, [code & 0xFFFF, code >> 16]))
+                        };
+                    }
+                }
+            }
+            Storage::Exact(e) => {
+                let block = e.blocks[index];
+                for r in 0..h {
+                    let row = &mut out[r * BLOCK..][..w];
+                    match block.kind {
+                        ExactKind::Raw => {
+                            let values = &e.values[block.values + r * w..][..w];
+                            for (o, &v) in row.iter_mut().zip(values) {
+                                *o = texel(v);
+                            }
+                        }
+                        ExactKind::Constant => row.fill(texel(e.values[block.values])),
+                        ExactKind::Palette(at) => {
+                            for (c, o) in row.iter_mut().enumerate() {
+                                let k = r * w + c;
+                                let i = (e.indices[at + k / 2] >> (4 * (k & 1))) & 0xF;
+                                *o = texel(e.values[block.values + usize::from(i)]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        (w, h)
     }
 
     /// The quantisation step `[step_s, step_t]` of the compact block holding texel
@@ -814,7 +921,7 @@ impl MapBuilder {
             width,
             height,
             precision,
-            storage: Storage::empty(precision),
+            storage: Storage::reserved(precision, width, height),
             invalid: 0,
             pending: Vec::with_capacity(BLOCK * width),
         }
@@ -862,6 +969,7 @@ impl MapBuilder {
     /// The map (every row must have been pushed).
     pub fn finish(mut self, addressing: Addressing) -> NormalMap {
         self.flush();
+        self.storage.shrink();
         NormalMap {
             width: self.width,
             height: self.height,

@@ -92,7 +92,11 @@ pub fn generate_normals(
 ) -> Vec<[f32; 3]> {
     let generator = Generator::new(kind, width, height, seed);
     let mut normals = Vec::with_capacity(width * height);
-    generator.for_each_band(BAND_ROWS, |_, band| band, |_, band| normals.extend(band));
+    generator.for_each_band(
+        BAND_ROWS,
+        |_, slopes| slopes.iter().map(|&g| slope_normal(g)).collect::<Vec<_>>(),
+        |_, band| normals.extend(band),
+    );
     normals
 }
 
@@ -117,8 +121,11 @@ pub fn generate_with_precision(
     let mut builder = MapBuilder::new(width, height, precision);
     generator.for_each_band(
         BAND_ROWS,
-        |_, band| {
-            let texels: Vec<Texel> = band.into_iter().map(decode_normal).collect();
+        |_, slopes| {
+            let texels: Vec<Texel> = slopes
+                .iter()
+                .map(|&g| decode_normal(slope_normal(g)))
+                .collect();
             EncodedRows::encode(width, &texels, precision)
         },
         |_, rows| builder.push_encoded(rows),
@@ -126,8 +133,17 @@ pub fn generate_with_precision(
     builder.finish(Addressing::Wrap)
 }
 
-/// Rows per band the generators produce at a time (a multiple of the compact map's block).
-const BAND_ROWS: usize = 64;
+/// Rows per band the generators produce at a time: a multiple of the map's storage block,
+/// and few enough that a band's slopes stay in a core's cache at 4096 texels a row (the
+/// scratches write them out of order).
+const BAND_ROWS: usize = 16;
+
+/// The unit normal `(−gx, −gy, 1) / |·|` of a height field with slope `(gx, gy)`.
+#[inline]
+fn slope_normal([gx, gy]: [f64; 2]) -> [f32; 3] {
+    let len = (gx * gx + gy * gy + 1.0).sqrt();
+    [(-gx / len) as f32, (-gy / len) as f32, (1.0 / len) as f32]
+}
 
 /// What a kind's map is made of, drawn from the seed once; any band of rows is then
 /// computed from it alone, each texel by the same arithmetic whatever the band.
@@ -137,6 +153,8 @@ struct Generator {
     waves: Vec<Wave>,
     scratches: Vec<Scratch>,
     flakes: Option<Flakes>,
+    /// The row transform of the waves, for a power-of-two width.
+    fft: Option<Fft>,
 }
 
 impl Generator {
@@ -149,6 +167,7 @@ impl Generator {
             waves: Vec::new(),
             scratches: Vec::new(),
             flakes: None,
+            fft: None,
         };
         match kind {
             SurfaceKind::Bumps => {
@@ -175,16 +194,19 @@ impl Generator {
                 g.waves = log_uniform_waves(&mut rng, 256, w, h, (32.0, 256.0), 0.06);
             }
         }
+        if !g.waves.is_empty() && width.is_power_of_two() {
+            g.fft = Some(Fft::new(width));
+        }
         g
     }
 
-    /// For consecutive bands of up to `rows` rows from the top: `make(first_row, normals)`
-    /// on the band's normals, a few bands at a time in parallel, then `consume(first_row,
-    /// made)` in order on the calling thread.
+    /// For consecutive bands of up to `rows` rows from the top: `make(first_row, slopes)`
+    /// on the band's slopes `(∂h/∂x, ∂h/∂y)` (row-major), a few bands at a time in
+    /// parallel, then `consume(first_row, made)` in order on the calling thread.
     fn for_each_band<T: Send>(
         &self,
         rows: usize,
-        make: impl Fn(usize, Vec<[f32; 3]>) -> T + Sync,
+        make: impl Fn(usize, &[[f64; 2]]) -> T + Sync,
         mut consume: impl FnMut(usize, T),
     ) {
         let rows = rows.max(1);
@@ -193,7 +215,10 @@ impl Generator {
         for group in starts.chunks(in_flight) {
             let bands: Vec<T> = group
                 .par_iter()
-                .map(|&j0| make(j0, self.band(j0, (j0 + rows).min(self.height))))
+                .map_init(Vec::new, |slopes, &j0| {
+                    self.band(j0, (j0 + rows).min(self.height), slopes);
+                    make(j0, slopes)
+                })
                 .collect();
             for (&j0, band) in group.iter().zip(bands) {
                 consume(j0, band);
@@ -201,23 +226,17 @@ impl Generator {
         }
     }
 
-    /// The normals of rows `j0..j1`.
-    fn band(&self, j0: usize, j1: usize) -> Vec<[f32; 3]> {
-        let mut slopes = vec![[0.0f64; 2]; (j1 - j0) * self.width];
-        add_waves(&mut slopes, self.width, j0, &self.waves);
+    /// The slopes of rows `j0..j1` into `slopes` (its old contents dropped, its memory kept).
+    fn band(&self, j0: usize, j1: usize, slopes: &mut Vec<[f64; 2]>) {
+        slopes.clear();
+        slopes.resize((j1 - j0) * self.width, [0.0; 2]);
+        add_waves(slopes, self.width, j0, &self.waves, self.fft.as_ref());
         for scratch in &self.scratches {
-            scratch.add(&mut slopes, self.width, self.height, j0, j1);
+            scratch.add(slopes, self.width, self.height, j0, j1);
         }
         if let Some(flakes) = &self.flakes {
-            flakes.fill(&mut slopes, self.width, j0);
+            flakes.fill(slopes, self.width, j0);
         }
-        slopes
-            .into_iter()
-            .map(|[gx, gy]| {
-                let len = (gx * gx + gy * gy + 1.0).sqrt();
-                [(-gx / len) as f32, (-gy / len) as f32, (1.0 / len) as f32]
-            })
-            .collect()
     }
 }
 
@@ -279,14 +298,14 @@ fn cosine_waves(
 /// Adds the slopes of `waves` to the rows from `j0` of a row-major map `width` texels wide
 /// (`slopes` holds those rows): by rows of inverse
 /// FFTs when the width is a power of two ([`add_waves_spectral`]), else wave by wave.
-fn add_waves(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave]) {
+/// `fft` is the generator's transform of the width, when it is a power of two.
+fn add_waves(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave], fft: Option<&Fft>) {
     if waves.is_empty() {
         return;
     }
-    if width.is_power_of_two() {
-        add_waves_spectral(slopes, width, j0, waves);
-    } else {
-        add_waves_direct(slopes, width, j0, waves);
+    match fft {
+        Some(fft) => add_waves_spectral(slopes, width, j0, waves, fft),
+        None => add_waves_direct(slopes, width, j0, waves),
     }
 }
 
@@ -339,9 +358,8 @@ fn log_uniform_waves(
 /// the real and imaginary parts of one inverse FFT along x of the waves' spectrum at that
 /// row, `O(W log W + waves)` per row instead of `O(W · waves)`. Agrees with the direct sum to
 /// rounding.
-fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave]) {
+fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &[Wave], fft: &Fft) {
     let w = width as f64;
-    let fft = Fft::new(width);
     let mut spectrum = vec![(0.0f64, 0.0f64); width];
     slopes.chunks_mut(width).enumerate().for_each(|(j, row)| {
         let y = (j0 + j) as f64 + 0.5;
@@ -378,48 +396,60 @@ fn add_waves_spectral(slopes: &mut [[f64; 2]], width: usize, j0: usize, waves: &
 
 /// An iterative radix-2 FFT of one power-of-two length.
 struct Fft {
-    n: usize,
-    /// `e^{2πi k/n}` for `k < n/2`.
+    /// Where each position's value moves before the butterflies (bit reversal), as the
+    /// pairs `(i, r)` with `i < r` to swap.
+    swaps: Vec<(u32, u32)>,
+    /// The butterflies' twiddles, stage by stage: for the stage joining halves of `m`
+    /// values (`m = 1, 2, 4, …, n/2`), `e^{2πi k/(2m)}` for `k < m`, as `e^{2πi (k·n/2m)/n}`.
     twiddles: Vec<(f64, f64)>,
 }
 
 impl Fft {
     fn new(n: usize) -> Self {
-        let twiddles = (0..n / 2)
-            .map(|k| {
-                let (s, c) = (TAU * k as f64 / n as f64).sin_cos();
-                (c, s)
-            })
-            .collect();
-        Fft { n, twiddles }
+        let bits = n.trailing_zeros();
+        let swaps = if n > 1 {
+            (0..n)
+                .map(|i| (i, i.reverse_bits() >> (usize::BITS - bits)))
+                .filter(|&(i, r)| r > i)
+                .map(|(i, r)| (i as u32, r as u32))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let root = |k: usize| {
+            let (s, c) = (TAU * k as f64 / n as f64).sin_cos();
+            (c, s)
+        };
+        let mut twiddles = Vec::with_capacity(n);
+        let mut m = 1;
+        while m < n {
+            let step = n / (2 * m);
+            twiddles.extend((0..m).map(|k| root(k * step)));
+            m *= 2;
+        }
+        Fft { swaps, twiddles }
     }
 
-    /// `x[i] ← Σ_k x[k] e^{+2πi k i/n}` (no 1/n).
+    /// `x[i] ← Σ_k x[k] e^{+2πi k i/n}` (no 1/n; `x.len() = n`).
     fn inverse_unscaled(&self, x: &mut [(f64, f64)]) {
-        let n = self.n;
-        let bits = n.trailing_zeros();
-        if n > 1 {
-            for i in 0..n {
-                let r = i.reverse_bits() >> (usize::BITS - bits);
-                if r > i {
-                    x.swap(i, r);
-                }
-            }
+        for &(i, r) in &self.swaps {
+            x.swap(i as usize, r as usize);
         }
-        let mut len = 2;
-        while len <= n {
-            let step = n / len;
-            for start in (0..n).step_by(len) {
-                for k in 0..len / 2 {
-                    let (wr, wi) = self.twiddles[k * step];
-                    let (ar, ai) = x[start + k];
-                    let (br, bi) = x[start + k + len / 2];
+        let mut m = 1;
+        let mut twiddles = &self.twiddles[..];
+        while m < x.len() {
+            let (stage, rest) = twiddles.split_at(m);
+            twiddles = rest;
+            for pair in x.chunks_exact_mut(2 * m) {
+                let (a, b) = pair.split_at_mut(m);
+                for ((a, b), &(wr, wi)) in a.iter_mut().zip(b.iter_mut()).zip(stage) {
+                    let ((ar, ai), (br, bi)) = (*a, *b);
                     let (tr, ti) = (br * wr - bi * wi, br * wi + bi * wr);
-                    x[start + k] = (ar + tr, ai + ti);
-                    x[start + k + len / 2] = (ar - tr, ai - ti);
+                    *a = (ar + tr, ai + ti);
+                    *b = (ar - tr, ai - ti);
                 }
             }
-            len *= 2;
+            m *= 2;
         }
     }
 }
@@ -492,8 +522,12 @@ impl Scratch {
                 };
                 let first = ((a + cx - 0.5).floor() as i64 - 1).max(x0);
                 let last = ((b + cx - 0.5).ceil() as i64 + 1).min(x1);
-                let row = (jy.rem_euclid(h) as usize - j0) * width;
+                let row = &mut slopes[(jy.rem_euclid(h) as usize - j0) * width..][..width];
+                // The in-map column of `ix`, stepped along with it (no division per texel).
+                let mut column = first.rem_euclid(width as i64) as usize;
                 for ix in first..=last {
+                    let col = column;
+                    column = if column + 1 == width { 0 } else { column + 1 };
                     let px = ix as f64 + 0.5 - cx;
                     let along = px * dx + py * dy;
                     let across = -px * dy + py * dx;
@@ -509,7 +543,7 @@ impl Scratch {
                         * (1.0 - side * side).max(0.0).sqrt()
                         * 2.0
                         * side.abs().sqrt();
-                    let s = &mut slopes[row + ix.rem_euclid(width as i64) as usize];
+                    let s = &mut row[col];
                     s[0] += slope * -dy;
                     s[1] += slope * dx;
                 }
@@ -622,14 +656,17 @@ impl Flakes {
                         }
                     }
                 }
-                let mut best = (f64::INFINITY, 0.0, 0.0);
-                for &(px, py, tx, ty) in &candidates {
+                // The first nearest candidate (kept as an index, so the choice needs no
+                // branch).
+                let (mut nearest, mut best) = (0, f64::INFINITY);
+                for (k, &(px, py, _, _)) in candidates.iter().enumerate() {
                     let d = (px - x).powi(2) + (py - y).powi(2);
-                    if d < best.0 {
-                        best = (d, tx, ty);
+                    if d < best {
+                        (nearest, best) = (k, d);
                     }
                 }
-                *out = [best.1, best.2];
+                let (_, _, tx, ty) = candidates[nearest];
+                *out = [tx, ty];
             }
         }
     }
@@ -669,7 +706,7 @@ mod tests {
             let waves = log_uniform_waves(&mut rng, 40, w as f64, h as f64, (4.0, 32.0), 0.4);
             let (mut direct, mut spectral) = (vec![[0.0; 2]; w * h], vec![[0.0; 2]; w * h]);
             add_waves_direct(&mut direct, w, 0, &waves);
-            add_waves_spectral(&mut spectral, w, 0, &waves);
+            add_waves_spectral(&mut spectral, w, 0, &waves, &Fft::new(w));
             for (a, b) in direct.iter().zip(&spectral) {
                 assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
             }
@@ -703,7 +740,7 @@ mod tests {
                 let mut streamed = Vec::new();
                 g.for_each_band(
                     rows,
-                    |_, band| band,
+                    |_, slopes| slopes.iter().map(|&s| slope_normal(s)).collect::<Vec<_>>(),
                     |j0, band| {
                         assert_eq!(j0 * w, streamed.len());
                         streamed.extend(band);

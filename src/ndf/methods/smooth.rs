@@ -17,7 +17,7 @@
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::footprint::PrincipalAxes;
-use crate::ndf::normal_map::{Addressing, NormalMap, Texel};
+use crate::ndf::normal_map::{Addressing, NormalMap, Texel, BLOCK};
 use glam::{DMat2, DVec2};
 use std::sync::Arc;
 
@@ -30,6 +30,7 @@ type Moments = [f64; 6];
 
 /// The first pyramid level that is stored; the ones below are computed from the texels.
 const FIRST_STORED: usize = 2;
+const _: () = assert!(BLOCK % (1 << FIRST_STORED) == 0);
 
 /// The `smooth` evaluator over one normal map.
 #[derive(Clone, Debug)]
@@ -112,7 +113,11 @@ impl Pyramid {
             sizes,
             stored: Vec::new(),
         };
-        for level in FIRST_STORED..p.sizes.len() {
+        if p.sizes.len() > FIRST_STORED {
+            let first = p.first_stored(map);
+            p.stored.push(first);
+        }
+        for level in FIRST_STORED + 1..p.sizes.len() {
             let (w, h) = p.sizes[level];
             let mut texels = vec![[0.0f32; 6]; w * h];
             // Below, `p` only reads levels already built.
@@ -126,6 +131,49 @@ impl Pyramid {
             p.stored.push(texels);
         }
         p
+    }
+
+    /// Level [`FIRST_STORED`], computed from the map's texels a storage block at a time: the
+    /// same values as [`Self::fetch`] gives from level 1 (the same sums in the same order),
+    /// which still computes the moment texels that cross the map's edge.
+    fn first_stored(&self, map: &NormalMap) -> Vec<[f32; 6]> {
+        use rayon::prelude::*;
+        const PER_BLOCK: usize = BLOCK >> FIRST_STORED;
+        let (w, h) = self.sizes[FIRST_STORED];
+        let mut level = vec![[0.0f32; 6]; w * h];
+        level
+            .par_chunks_mut(w * PER_BLOCK)
+            .enumerate()
+            .for_each(|(bj, rows)| {
+                let mut texels = [Texel::Invalid; BLOCK * BLOCK];
+                for bi in 0..map.blocks().0 {
+                    let (bw, bh) = map.block_texels(bi, bj, &mut texels);
+                    let moments = |x: usize, y: usize| texel_moments(texels[y * BLOCK + x]);
+                    for (r, row) in rows.chunks_mut(w).enumerate() {
+                        for c in 0..PER_BLOCK {
+                            let (i, j) = (bi * PER_BLOCK + c, bj * PER_BLOCK + r);
+                            if i >= w {
+                                break;
+                            }
+                            let (x, y) = (4 * c, 4 * r);
+                            row[i] = if x + 3 < bw && y + 3 < bh {
+                                average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                                    let (x, y) = (x + 2 * di, y + 2 * dj);
+                                    average(
+                                        [(0, 0), (1, 0), (0, 1), (1, 1)]
+                                            .map(|(ei, ej)| moments(x + ei, y + ej)),
+                                    )
+                                }))
+                            } else {
+                                average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                                    self.fetch(map, 1, (2 * i + di) as i64, (2 * j + dj) as i64)
+                                }))
+                            };
+                        }
+                    }
+                }
+            });
+        level
     }
 
     /// The moment texel `(i, j)` (wrapped or clamped) of `level` of `map`'s pyramid.
@@ -394,5 +442,40 @@ mod tests {
             DMat2::from_diagonal(DVec2::splat(1e3)),
         );
         assert!((w - 0.75).abs() < 1e-6, "{w}");
+    }
+
+    /// The block-at-a-time first stored level equals the texel-at-a-time one bit for bit,
+    /// on sizes whose edge blocks are partial and cross the 4-texel boxes, under both
+    /// addressings.
+    #[test]
+    fn first_stored_level_equals_the_texel_by_texel_one() {
+        for (w, h) in [(53, 37), (64, 48), (6, 3), (18, 33)] {
+            for addressing in [Addressing::Wrap, Addressing::Clamp] {
+                let map = NormalMap::from_fn(w, h, addressing, |i, j| {
+                    if (i * 7 + j * 3) % 11 == 0 {
+                        [f32::NAN, 0.0, 1.0]
+                    } else {
+                        let (x, y) = (i as f32 * 0.37, j as f32 * 0.21);
+                        [0.3 * x.sin(), 0.2 * (x + y).cos(), 1.0]
+                    }
+                })
+                .unwrap();
+                let p = Pyramid::build(&map);
+                let (lw, lh) = p.sizes[FIRST_STORED];
+                for j in 0..lh {
+                    for i in 0..lw {
+                        let want = average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                            p.fetch(&map, 1, (2 * i + di) as i64, (2 * j + dj) as i64)
+                        }));
+                        let got = p.stored[0][j * lw + i];
+                        assert_eq!(
+                            got.map(f32::to_bits),
+                            want.map(f32::to_bits),
+                            "{w}×{h} {addressing:?} ({i}, {j})"
+                        );
+                    }
+                }
+            }
+        }
     }
 }
