@@ -1,6 +1,7 @@
 //! OpenImageIO is loaded on first use: a render that reads and writes no image through it
-//! never maps its libraries (about 0.6 s of start-up), one that reads a normal-map file
-//! does. Checked from the dynamic loader's own log (`LD_DEBUG=libs`) of the CLI process.
+//! never maps its libraries (about 0.4 s of start-up), one that reads a PNG normal map
+//! does, and one whose images are all common EXRs (read by the `exr` crate) does not.
+//! Checked from the dynamic loader's own log (`LD_DEBUG=libs`) of the CLI process.
 
 use std::path::Path;
 use std::process::Command;
@@ -74,5 +75,24 @@ fn openimageio_is_loaded_only_when_an_image_is_read() {
     assert!(
         from_file.contains("libOpenImageIO"),
         "reading a PNG normal map did not load OpenImageIO"
+    );
+    // The same map as a half-float RGB EXR (ZIP, scan lines), and a sky from an EXR too.
+    let tilt = [0.1f32, 0.0, 0.99];
+    exr::prelude::write_rgb_file(dir.path().join("tilt.exr"), 4, 4, |_, _| {
+        let [r, g, b] = tilt.map(exr::prelude::f16::from_f32);
+        (r, g, b)
+    })
+    .unwrap();
+    exr::prelude::write_rgb_file(dir.path().join("sky.exr"), 8, 4, |x, _| {
+        (x as f32 * 0.1, 0.5f32, 1.0f32)
+    })
+    .unwrap();
+    let exr_scene = SCENE.replace("MAP", "normal_map = \"tilt.exr\"")
+        + "[[lights]]\ntype = \"envmap\"\nfile = \"sky.exr\"\n";
+    let from_exr = render_logging_libraries(dir.path(), &exr_scene);
+    assert!(from_exr.contains("libembree"), "no loader log: {from_exr}");
+    assert!(
+        !from_exr.contains("libOpenImageIO"),
+        "reading EXR images loaded OpenImageIO"
     );
 }

@@ -3,9 +3,10 @@
 //! file's size, every rough plastic's coating tables (computed for each of the three
 //! parameter sets, shared by the other three plastics, and shared by all six on a second
 //! load), the glint material's map and evaluators and the environment map's read and
-//! sampling structures, and the image library's load before the first image, the stages
-//! adding up to the load. One test: the coating tables are
-//! cached per process, so this binary's first load is the only one that computes them.
+//! sampling structures, the stages adding up to the load (its images are EXRs, read without
+//! OpenImageIO). The coating tables are cached per process, so this binary's first load of
+//! it is the only one that computes them. A scene with a PNG map lists OpenImageIO's load
+//! as a stage of its own, before the map's.
 
 use glints::import::{load_any, LoadOptions};
 use glints::scene::{SetupTimes, StageKind};
@@ -41,11 +42,8 @@ fn still_life_lists_every_setup_stage() {
     assert_eq!(setup.0[0].kind, StageKind::Scene);
     assert_eq!(setup.0[0].what, "scene file (XML)");
     assert_eq!(whats(&setup, StageKind::Scene).len(), 1);
-    // The first image read loads OpenImageIO's libraries: a stage of its own.
-    assert_eq!(
-        whats(&setup, StageKind::ImageLibrary),
-        ["OpenImageIO libraries loaded"]
-    );
+    // Its images are EXRs the `exr` crate reads: OpenImageIO's libraries are not loaded.
+    assert!(whats(&setup, StageKind::ImageLibrary).is_empty());
 
     // Eleven meshes, each with its file's bytes.
     let meshes: Vec<_> = setup
@@ -108,4 +106,37 @@ fn still_life_lists_every_setup_stage() {
     assert!(plastics.clone().count() == 6 && plastics.clone().all(|w| w.ends_with("shared)")));
     // The image library, once loaded, is not waited for again.
     assert!(whats(&again, StageKind::ImageLibrary).is_empty());
+}
+
+#[test]
+fn a_png_map_loads_the_image_library_as_a_stage_of_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = std::fs::File::create(dir.path().join("tilt.png")).unwrap();
+    let mut png = png::Encoder::new(std::io::BufWriter::new(file), 4, 4);
+    png.set_color(png::ColorType::Rgb);
+    let mut writer = png.write_header().unwrap();
+    writer
+        .write_image_data(&[140u8, 128, 254].repeat(16))
+        .unwrap();
+    writer.finish().unwrap();
+    let scene = dir.path().join("scene.toml");
+    std::fs::write(
+        &scene,
+        "[camera]\nposition = [0.0, 1.5, 2.0]\nlook_at = [0.0, 0.0, 0.0]\nfov = 40\n\
+         [film]\nwidth = 4\nheight = 4\n\
+         [materials.plate]\ntype = \"glint\"\nmetal = \"aluminium\"\n\
+         normal_map = \"tilt.png\"\nsigma_r = 0.02\n\
+         [[objects]]\nmesh = \"plane\"\nmaterial = \"plate\"\n\
+         [[lights]]\ntype = \"point\"\nposition = [0.0, 2.0, -2.0]\nintensity = 30\n",
+    )
+    .unwrap();
+    let setup = load(&scene);
+    assert_eq!(
+        whats(&setup, StageKind::ImageLibrary),
+        ["OpenImageIO libraries loaded"]
+    );
+    let stages: Vec<_> = setup.0.iter().map(|s| s.kind).collect();
+    let library = stages.iter().position(|&k| k == StageKind::ImageLibrary);
+    let map = stages.iter().position(|&k| k == StageKind::Map);
+    assert!(library < map && map.is_some(), "{setup}");
 }

@@ -1,7 +1,9 @@
 //! Image input through OpenImageIO and image output (EXR, PNG).
 //!
 //! - [`oiio`]: the safe wrapper over the OpenImageIO shim (`oiio_shim.cpp`): read any image
-//!   OIIO reads as float pixels, write images (TIFF and friends).
+//!   OIIO reads as float pixels, write images (TIFF and friends). The common EXRs are read
+//!   by the `exr` crate instead (`exr_input`), with the same results, so that a scene of EXR
+//!   images never loads OpenImageIO.
 //! - [`environment_map`]: lat-long environment images as linear RGB.
 //! - [`normal_map`]: normal and height maps from image files, decoded as docs/design.md §2.2 states.
 //! - [`output`]: linear EXR (whole, or a data window inside a display window), sRGB PNG and
@@ -16,6 +18,7 @@ mod atomic;
 pub mod environment_map;
 mod error;
 mod exr_header;
+mod exr_input;
 pub mod exr_window;
 pub mod normal_map;
 pub mod oiio;
@@ -31,8 +34,9 @@ pub use normal_map::{
     Encoding, NormalMapOptions,
 };
 pub use oiio::{
-    image_size, image_size_of, load_oiio, oiio_loaded, oiio_version, read_image, read_image_from,
-    read_image_limited, write_image, Image, ImageSource, ImageView, PixelFormat, MAX_IMAGE_VALUES,
+    image_needs_oiio, image_size, image_size_of, load_oiio, oiio_loaded, oiio_version, read_image,
+    read_image_from, read_image_limited, write_image, Image, ImageSource, ImageView, PixelFormat,
+    MAX_IMAGE_VALUES,
 };
 pub use output::{
     stage_exr_luminance, stage_exr_rgb, stage_exr_rgb_window, stage_png_false_color,

@@ -20,7 +20,9 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use super::atomic::TempTarget;
+use super::exr_input::{ExrBytes, NativeExr};
 use super::IoError;
+use std::io::{Read, Seek};
 
 /// Opaque shim handle for an image opened for reading.
 #[repr(C)]
@@ -112,6 +114,16 @@ fn shim() -> Result<&'static Shim, String> {
 /// written would); or why they cannot be loaded.
 pub fn load_oiio() -> Result<(), String> {
     shim().map(|_| ())
+}
+
+/// Whether reading the image file at `path` goes through OpenImageIO: every format but the
+/// EXRs the `exr` crate decodes (`io::exr_input`). A file that cannot be read at all needs it
+/// neither (its read fails first).
+pub fn image_needs_oiio(path: &Path) -> bool {
+    matches!(
+        open_native_exr(ImageSource::File(path), MAX_IMAGE_VALUES),
+        Ok(None)
+    )
 }
 
 /// Whether OpenImageIO is loaded (or failed to load) in this process.
@@ -439,9 +451,22 @@ pub struct ImageInfo {
 pub fn read_image_rows(
     source: ImageSource<'_>,
     max_values: usize,
-    mut rows: impl FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
+    rows: impl FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
 ) -> Result<ImageInfo, IoError> {
     let max_values = max_values.min(MAX_IMAGE_VALUES);
+    match open_native_exr(source, max_values)? {
+        Some(exr) => exr.read_rows(&source.label(), READ_CHUNK_VALUES, rows),
+        None => read_image_rows_oiio(source, max_values, rows),
+    }
+}
+
+/// [`read_image_rows`] through OpenImageIO, whatever the format (`max_values` at most
+/// [`MAX_IMAGE_VALUES`]).
+pub(super) fn read_image_rows_oiio(
+    source: ImageSource<'_>,
+    max_values: usize,
+    mut rows: impl FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
+) -> Result<ImageInfo, IoError> {
     let path = &source.label();
     let not_readable = |message: String| IoError::NotReadable {
         path: path.to_path_buf(),
@@ -522,8 +547,92 @@ pub fn image_size(path: &Path) -> Result<(usize, usize, usize), IoError> {
 
 /// [`image_size`] of a file or of bytes in memory.
 pub fn image_size_of(source: ImageSource<'_>) -> Result<(usize, usize, usize), IoError> {
+    if let Some(exr) = open_native_exr(source, MAX_IMAGE_VALUES)? {
+        let info = exr.info();
+        return Ok((info.width, info.height, info.channels));
+    }
     let h = open_image(source, MAX_IMAGE_VALUES)?;
     Ok((h.width, h.height, h.channels))
+}
+
+/// The length of `path` if it is a regular file: a FIFO or device would block or stream
+/// forever inside a reader.
+fn regular_file_len(path: &Path) -> Result<u64, String> {
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err("no such file".into()),
+        Err(e) => Err(e.to_string()),
+        Ok(m) if m.is_dir() => Err("it is a directory".into()),
+        Ok(m) if !m.is_file() => Err("it is not a regular file".into()),
+        Ok(m) => Ok(m.len()),
+    }
+}
+
+/// The error for an image of `width × height × channels` values over `max_values`.
+fn too_many_values(
+    path: &Path,
+    (width, height, channels): (usize, usize, usize),
+    max_values: usize,
+) -> IoError {
+    IoError::Unsupported {
+        path: path.to_path_buf(),
+        message: if max_values == MAX_IMAGE_VALUES {
+            format!(
+                "{width}×{height}×{channels} values exceed the limit of {MAX_IMAGE_VALUES} \
+                 (2^28, e.g. 8192×8192 RGBA)"
+            )
+        } else {
+            format!("{width}×{height}×{channels} values exceed the limit of {max_values}")
+        },
+    }
+}
+
+/// `source` opened for the `exr` crate ([`NativeExr`]) if it is an EXR that reader decodes,
+/// after the checks OpenImageIO's path makes (a regular file, a sane header, at most
+/// `max_values` values); `None` for any other image (the in-memory format must be `exr`).
+pub(super) fn open_native_exr(
+    source: ImageSource<'_>,
+    max_values: usize,
+) -> Result<Option<NativeExr<'_>>, IoError> {
+    let path = &source.label();
+    let not_readable = |message: String| IoError::NotReadable {
+        path: path.to_path_buf(),
+        message,
+    };
+    let bytes = match source {
+        ImageSource::File(file) => {
+            let len = regular_file_len(file).map_err(not_readable)?;
+            let mut head = [0u8; 4];
+            let mut f = std::fs::File::open(file).map_err(|e| not_readable(e.to_string()))?;
+            if f.read_exact(&mut head).is_err() || !NativeExr::is_exr(&head) {
+                return Ok(None);
+            }
+            super::exr_header::check_file(file, len).map_err(not_readable)?;
+            f.rewind().map_err(|e| not_readable(e.to_string()))?;
+            ExrBytes::File(std::io::BufReader::with_capacity(1 << 16, f))
+        }
+        ImageSource::Memory { bytes, format } => {
+            let format = format.strip_prefix('.').unwrap_or(format);
+            if !format.eq_ignore_ascii_case("exr") || !NativeExr::is_exr(bytes) {
+                return Ok(None);
+            }
+            super::exr_header::check_bytes(bytes).map_err(not_readable)?;
+            ExrBytes::Memory(std::io::Cursor::new(bytes))
+        }
+    };
+    let Some(exr) = NativeExr::open(bytes) else {
+        return Ok(None);
+    };
+    let info = exr.info();
+    let size = (info.width, info.height, info.channels);
+    if info
+        .width
+        .checked_mul(info.height)
+        .and_then(|n| n.checked_mul(info.channels))
+        .map_or(true, |n| n > max_values)
+    {
+        return Err(too_many_values(path, size, max_values));
+    }
+    Ok(Some(exr))
 }
 
 /// An opened image and what its header says.
@@ -551,19 +660,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
     let shim: &'static Shim;
     let code = match source {
         ImageSource::File(file) => {
-            // A FIFO or device would block or stream forever inside OpenImageIO: regular
-            // files only.
-            match std::fs::metadata(file) {
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                    return Err(not_readable("no such file".into()))
-                }
-                Err(e) => return Err(not_readable(e.to_string())),
-                Ok(m) if m.is_dir() => return Err(not_readable("it is a directory".into())),
-                Ok(m) if !m.is_file() => {
-                    return Err(not_readable("it is not a regular file".into()))
-                }
-                Ok(m) => source_bytes = m.len(),
-            }
+            source_bytes = regular_file_len(file).map_err(not_readable)?;
             super::exr_header::check_file(file, source_bytes).map_err(not_readable)?;
             let cpath = c_path(file).map_err(not_readable)?;
             shim = self::shim().map_err(not_readable)?;
@@ -626,17 +723,7 @@ fn open_image(source: ImageSource<'_>, max_values: usize) -> Result<Header<'_>, 
     let len = width * height * channels;
     // Checked on the header, before any pixel memory is taken.
     if len > max_values {
-        return Err(IoError::Unsupported {
-            path: path.to_path_buf(),
-            message: if max_values == MAX_IMAGE_VALUES {
-                format!(
-                    "{width}×{height}×{channels} values exceed the limit of {MAX_IMAGE_VALUES} \
-                     (2^28, e.g. 8192×8192 RGBA)"
-                )
-            } else {
-                format!("{width}×{height}×{channels} values exceed the limit of {max_values}")
-            },
-        });
+        return Err(too_many_values(path, (width, height, channels), max_values));
     }
     // A PNG's pixels are deflate-compressed, which expands at most 1032×, and take at least
     // one bit per pixel plus a filter byte per row: a header claiming more than its file can

@@ -112,11 +112,12 @@ impl SetupTimes {
         out
     }
 
-    /// Before a scene's first image is read: loads OpenImageIO's libraries and records the
-    /// load as a stage, instead of leaving it inside the first image's. Nothing once they
-    /// are loaded (a load that failed is reported by the read itself).
-    pub fn wait_for_image_library(&mut self) {
-        if !crate::io::oiio_loaded() {
+    /// Before a scene reads the image file `path`: if the read goes through OpenImageIO,
+    /// loads its libraries and records the load as a stage, instead of leaving it inside the
+    /// first such image's. Nothing once they are loaded, or for an image read without them
+    /// (a load that failed is reported by the read itself).
+    pub fn wait_for_image_library(&mut self, path: &std::path::Path) {
+        if !crate::io::oiio_loaded() && crate::io::image_needs_oiio(path) {
             self.time(
                 StageKind::ImageLibrary,
                 "OpenImageIO libraries loaded",

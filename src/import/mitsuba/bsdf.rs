@@ -395,7 +395,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
         uv_transform: UvTransform,
     ) -> Result<GlintConductor, String> {
         let path = self.base.join(file);
-        self.setup.wait_for_image_library();
+        self.setup.wait_for_image_library(&path);
         let (w, h, _) = image_size(&path).map_err(|e| self.error(texture, &e.to_string()))?;
         if !self.maps.contains_key(&path) {
             // A file shared by several BSDFs is loaded (and counted) once.

@@ -97,7 +97,7 @@ impl<'a, 'i> Importer<'a, 'i, '_> {
                 {
                     return Err(self.error(node, "to_world must be a rotation"));
                 }
-                self.setup.wait_for_image_library();
+                self.setup.wait_for_image_library(&self.base.join(&file));
                 let start = Instant::now();
                 let (w, h, pixels) = crate::io::load_environment_map(&self.base.join(&file))
                     .map_err(|e| self.error(node, &e.to_string()))?;

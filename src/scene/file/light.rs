@@ -224,7 +224,7 @@ fn build_light(l: &LightFile, base: &Path, setup: &mut SetupTimes) -> Result<Lig
             let to_world = DMat3::from_rotation_z(rotation.z.to_radians())
                 * DMat3::from_rotation_y(rotation.y.to_radians())
                 * DMat3::from_rotation_x(rotation.x.to_radians());
-            setup.wait_for_image_library();
+            setup.wait_for_image_library(&base.join(file));
             let start = std::time::Instant::now();
             let (w, h, pixels) = crate::io::load_environment_map(&base.join(file))
                 .map_err(|e| format!("file: {e}"))?;

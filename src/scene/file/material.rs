@@ -212,7 +212,7 @@ fn count_texels(
                 precision_key(precision),
             )) =>
             {
-                setup.wait_for_image_library();
+                setup.wait_for_image_library(&src.base.join(file));
                 let (w, h, _) = image_size(&src.base.join(file))
                     .map_err(|e| src.at(m.span(), format!("material '{name}': normal_map: {e}")))?;
                 w.saturating_mul(h)
