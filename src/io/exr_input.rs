@@ -17,6 +17,7 @@ use exr::meta::attribute::{LevelMode, LineOrder, SampleType};
 use exr::meta::BlockDescription;
 use exr::prelude::f16;
 use std::io::{BufReader, Cursor, Read, Seek};
+use std::panic::AssertUnwindSafe;
 use std::path::Path;
 
 /// The bytes an EXR starts with.
@@ -76,7 +77,10 @@ impl<'a> NativeExr<'a> {
     /// Opens `bytes` if it is an EXR this module decodes (`None`: leave it to OpenImageIO,
     /// which also gives the errors of a header the `exr` crate cannot parse).
     pub(crate) fn open(bytes: ExrBytes<'a>) -> Option<Self> {
-        let reader = exr::block::read(bytes, false).ok()?;
+        // The decoder is the `exr` crate's: a panic on a corrupt header is one more header
+        // it cannot parse.
+        let read = std::panic::catch_unwind(AssertUnwindSafe(|| exr::block::read(bytes, false)));
+        let reader = read.ok()?.ok()?;
         let headers = &reader.meta_data().headers;
         let [header] = headers.as_slice() else {
             return None;
@@ -145,7 +149,8 @@ impl<'a> NativeExr<'a> {
             reader,
             info,
             place,
-            block_size: (block_size.x(), block_size.y()),
+            // A tile larger than the image holds it whole.
+            block_size: (block_size.x().min(width), block_size.y().min(height)),
         })
     }
 
@@ -157,11 +162,33 @@ impl<'a> NativeExr<'a> {
     /// Decodes the pixels, calling `rows(info, first_row, values)` for consecutive bands of
     /// about `band_values` values (whole scan-line blocks), as
     /// [`super::oiio::read_image_rows`] does.
+    /// A panic inside the decoder (a corrupt file it does not check) is an error naming the
+    /// file, like any other.
     pub(crate) fn read_rows(
         self,
         path: &Path,
         band_values: usize,
         mut rows: impl FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
+    ) -> Result<ImageInfo, IoError> {
+        std::panic::catch_unwind(AssertUnwindSafe(|| {
+            self.decode(path, band_values, &mut rows)
+        }))
+        .unwrap_or_else(|_| {
+            Err(IoError::NotReadable {
+                path: path.to_path_buf(),
+                message: "cannot read its pixels: the EXR decoder failed on them (the file \
+                              is corrupt)"
+                    .into(),
+            })
+        })
+    }
+
+    /// [`Self::read_rows`] without the panic guard.
+    fn decode(
+        self,
+        path: &Path,
+        band_values: usize,
+        rows: &mut dyn FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
     ) -> Result<ImageInfo, IoError> {
         let info = self.info;
         let not_readable = |message: String| IoError::NotReadable {
@@ -195,19 +222,24 @@ impl<'a> NativeExr<'a> {
                 && column < columns
                 && size.x() == block_w.min(width - x0)
                 && size.y() == block_h.min(info.height - y0);
-            let rows_here = size.y();
-            let band_of = ahead.entry(y0).or_insert_with(|| BandOfBlocks {
-                values: vec![0.0; rows_here * row_values],
-                arrived: vec![false; columns],
-                missing: columns,
-            });
-            if !fits || band_of.arrived[column] {
-                return Err(not_readable(format!(
+            let out_of_place = || {
+                not_readable(format!(
                     "a block of {}×{} pixels at ({x0}, {y0}) that is out of place: the file \
                      is corrupt",
                     size.x(),
                     size.y()
-                )));
+                ))
+            };
+            if !fits {
+                return Err(out_of_place());
+            }
+            let band_of = ahead.entry(y0).or_insert_with(|| BandOfBlocks {
+                values: vec![0.0; size.y() * row_values],
+                arrived: vec![false; columns],
+                missing: columns,
+            });
+            if band_of.arrived[column] {
+                return Err(out_of_place());
             }
             band_of.arrived[column] = true;
             band_of.missing -= 1;
