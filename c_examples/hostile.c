@@ -532,6 +532,21 @@ static void sampling(GlintsMaterial *m) {
     TRUE(pdfs[0] == -1.0);
     OK(glints_material_pdf_brdf_batch(m, pq, 1, pdfs));
     TRUE(isfinite(pdfs[0]) && pdfs[0] >= 0.0);
+
+    /* f and pdf together: the two batches' values, both outputs untouched on failure. */
+    double frgb[6] = {-1.0, -1.0, -1.0, -1.0, -1.0, -1.0}, fpdf[2] = {-1.0, -1.0};
+    OK(glints_material_eval_brdf_pdf_batch(m, NULL, 0, NULL, NULL));
+    EXPECT(glints_material_eval_brdf_pdf_batch(NULL, pq, 1, frgb, fpdf), NUL, "material");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, NULL, 1, frgb, fpdf), NUL, "queries");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, 1, NULL, fpdf), NUL, "out_rgb");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, 1, frgb, NULL), NUL, "out_pdfs");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, SIZE_MAX, frgb, fpdf), BAD, "count");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, SIZE_MAX / 8, frgb, fpdf), BAD, "");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, 2, frgb, frgb + 5), BAD, "overlap");
+    EXPECT(glints_material_eval_brdf_pdf_batch(m, pq, 2, frgb, fpdf), BAD, "queries[1].wi");
+    TRUE(frgb[0] == -1.0 && fpdf[0] == -1.0);
+    OK(glints_material_eval_brdf_pdf_batch(m, pq, 1, frgb, fpdf));
+    TRUE(fpdf[0] == pdfs[0] && isfinite(frgb[0]) && frgb[0] >= 0.0);
 }
 
 /* The turning half vector: the gradient helper and the _turning queries. */
@@ -665,6 +680,19 @@ static void turning(GlintsMaterial *m) {
     EXPECT(glints_material_eval_brdf_batch_turning(m, bq, gs, SIZE_MAX / 4, brgb), BAD, "");
     TRUE(brgb[0] == -1.0);
     OK(glints_material_eval_brdf_batch_turning(m, bq, gs, 1, brgb));
+    double bpdf[2] = {-1.0, -1.0}, brgb2[6] = {-1.0, -1.0, -1.0, -1.0, -1.0, -1.0};
+    OK(glints_material_eval_brdf_pdf_batch_turning(m, NULL, NULL, 0, NULL, NULL));
+    EXPECT(glints_material_eval_brdf_pdf_batch_turning(m, bq, NULL, 2, brgb2, bpdf), NUL,
+           "half_vector_gradients");
+    EXPECT(glints_material_eval_brdf_pdf_batch_turning(m, bq, gs, 2, brgb2, bpdf), BAD,
+           "half_vector_gradients[1]");
+    EXPECT(glints_material_eval_brdf_pdf_batch_turning(m, bq, gs, 1, brgb2, NULL), NUL,
+           "out_pdfs");
+    EXPECT(glints_material_eval_brdf_pdf_batch_turning(m, bq, gs, SIZE_MAX / 4, brgb2, bpdf),
+           BAD, "");
+    TRUE(brgb2[0] == -1.0 && bpdf[0] == -1.0);
+    OK(glints_material_eval_brdf_pdf_batch_turning(m, bq, gs, 1, brgb2, bpdf));
+    TRUE(brgb2[0] == brgb[0] && brgb2[1] == brgb[1] && brgb2[2] == brgb[2]);
 
     double u[GLINTS_BRDF_SAMPLE_DIMENSIONS] = {0.5, 0.5, 0.5, 0.5, 0.5};
     GlintsBrdfSample smp, nopdf;

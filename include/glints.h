@@ -1450,6 +1450,51 @@ GlintsError glints_material_pdf_brdf_batch(const struct GlintsMaterial *material
                                            double *out_pdfs);
 
 /**
+ * `out_rgb[3i..3i+3]` = `f` as `glints_material_eval_brdf_batch` gives it and
+ * `out_pdfs[i]` = the density as `glints_material_pdf_brdf_batch` gives it, for
+ * `queries[i]`, `i < count`, bit for bit, from one P-NDF query per query instead of one
+ * for each call: what next-event estimation with MIS needs of a light sample (`f` to shade
+ * it, the BRDF's density to weight it). Every query is validated before any is evaluated;
+ * on failure the message names the first bad index and neither output is touched.
+ * Allocation-free for the exact and smooth methods; runs on the calling thread and may run
+ * concurrently with other queries on the same material.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_rgb`: borrowed, `3·count` doubles; `out_pdfs`: borrowed, `count` doubles, not
+ * overlapping `out_rgb` (`GLINTS_ERROR_INVALID_ARGUMENT` naming both if it does); both
+ * written on success.
+ */
+GlintsError glints_material_eval_brdf_pdf_batch(const struct GlintsMaterial *material,
+                                                const struct GlintsBrdfQuery *queries,
+                                                size_t count,
+                                                double *out_rgb,
+                                                double *out_pdfs);
+
+/**
+ * As `glints_material_eval_brdf_pdf_batch`, with the half vector turning across query
+ * `i`'s footprint by `half_vector_gradients[4i..4i+4]` (as
+ * `glints_material_eval_brdf_batch_turning` takes them): `out_rgb[3i..3i+3]` =
+ * `glints_material_eval_brdf_batch_turning`'s `f` and `out_pdfs[i]` =
+ * `glints_material_pdf_brdf_turning`'s density with that gradient, bit for bit, from one
+ * P-NDF query per query (a zero gradient: `glints_material_eval_brdf_pdf_batch`'s values
+ * bit for bit). `f` and the pdf share the gradient: where BRDF samples are drawn with
+ * another gradient than a light sample's own, its MIS weight needs
+ * `glints_material_pdf_brdf_turning` at the sampling gradient instead. Validation, cost and
+ * concurrency as for `glints_material_eval_brdf_pdf_batch`.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+ * borrowed, `4·count` doubles (both may be null when `count` is 0). `out_rgb`: borrowed,
+ * `3·count` doubles; `out_pdfs`: borrowed, `count` doubles, not overlapping `out_rgb`; both
+ * written on success.
+ */
+GlintsError glints_material_eval_brdf_pdf_batch_turning(const struct GlintsMaterial *material,
+                                                        const struct GlintsBrdfQuery *queries,
+                                                        const double *half_vector_gradients,
+                                                        size_t count,
+                                                        double *out_rgb,
+                                                        double *out_pdfs);
+
+/**
  * Fills `out_desc` with the defaults: auto encoding, no flip, wrap addressing.
  *
  * `out_desc`: borrowed, written.

@@ -1,5 +1,5 @@
 //! The C API's turning half vector: the `_turning` queries (P-NDF single, points, batch;
-//! BRDF single, batch; BRDF sample with and without pdf; pdf) against the calls without a
+//! BRDF single, batch; BRDF and pdf batch; BRDF sample with and without pdf; pdf) against the calls without a
 //! gradient (bit for bit at a zero gradient) and against the Rust evaluator and conductor
 //! with `Footprint::with_half_vector_gradient` (texel and uv footprints);
 //! `glints_half_vector_gradient` against `PixelMotion::half_vector_gradient` and against
@@ -157,6 +157,8 @@ struct Answers {
     pndf_batch: Vec<f64>,
     brdf: Vec<f64>,
     brdf_batch: Vec<f64>,
+    /// `f` (3 doubles a query) then the pdfs of the combined BRDF and pdf batch.
+    brdf_pdf_batch: Vec<f64>,
     samples: Vec<f64>,
     samples_without_pdf: Vec<f64>,
     pdfs: Vec<f64>,
@@ -175,6 +177,7 @@ fn answers(m: *const GlintsMaterial, fp: &GlintsFootprint, gradient: Option<[f64
         pndf_batch: vec![f64::NAN; HALF_VECTORS.len()],
         brdf: vec![],
         brdf_batch: vec![f64::NAN; 3 * DIRECTIONS.len()],
+        brdf_pdf_batch: vec![f64::NAN; 4 * DIRECTIONS.len()],
         samples: vec![],
         samples_without_pdf: vec![],
         pdfs: vec![],
@@ -226,6 +229,12 @@ fn answers(m: *const GlintsMaterial, fp: &GlintsFootprint, gradient: Option<[f64
             None => glints_material_eval_brdf_batch(m, bq, nb, fb),
             Some(_) => glints_material_eval_brdf_batch_turning(m, bq, gs.as_ptr(), nb, fb),
         });
+        let (fc, pc) = a.brdf_pdf_batch.split_at_mut(3 * nb);
+        let (fc, pc) = (fc.as_mut_ptr(), pc.as_mut_ptr());
+        ok(match g {
+            None => glints_material_eval_brdf_pdf_batch(m, bq, nb, fc, pc),
+            Some(_) => glints_material_eval_brdf_pdf_batch_turning(m, bq, gs.as_ptr(), nb, fc, pc),
+        });
         let mut rng = Pcg32::new(11, 3);
         for k in 0..64 {
             let wo = [0.3, -0.2, [1.0, 0.3][k % 2]];
@@ -272,13 +281,14 @@ fn answers(m: *const GlintsMaterial, fp: &GlintsFootprint, gradient: Option<[f64
 }
 
 impl Answers {
-    fn fields(&self) -> [(&'static str, &[f64]); 8] {
+    fn fields(&self) -> [(&'static str, &[f64]); 9] {
         [
             ("eval_pndf", &self.pndf),
             ("eval_pndf_points", &self.points),
             ("eval_pndf_batch", &self.pndf_batch),
             ("eval_brdf", &self.brdf),
             ("eval_brdf_batch", &self.brdf_batch),
+            ("eval_brdf_pdf_batch", &self.brdf_pdf_batch),
             ("sample_brdf", &self.samples),
             ("sample_brdf_without_pdf", &self.samples_without_pdf),
             ("pdf_brdf", &self.pdfs),
@@ -409,6 +419,14 @@ fn turning_queries_are_the_rust_evaluators_with_the_gradient() {
                 for (a, b) in a.iter().zip(b) {
                     close(*a, *b, rel, &format!("{method:?} {space} {name}"));
                 }
+            }
+            for (a, b) in got.brdf_pdf_batch[..brdf.len()].iter().zip(&brdf) {
+                close(
+                    *a,
+                    *b,
+                    rel,
+                    &format!("{method:?} {space} eval_brdf_pdf_batch"),
+                );
             }
             // The points call groups points into shared traversals: equal to rounding.
             for (a, b) in got.points.iter().zip(&points) {
@@ -922,6 +940,15 @@ fn bad_gradients_are_named_and_leave_outputs_untouched() {
                 (e, f == [-1.0; 6])
             }),
         ),
+        (
+            "eval_brdf_pdf_batch_turning",
+            Box::new(|g| unsafe {
+                let (mut f, mut p) = ([-1.0; 6], [-1.0; 2]);
+                let (fo, po) = (f.as_mut_ptr(), p.as_mut_ptr());
+                let e = glints_material_eval_brdf_pdf_batch_turning(m, bq.as_ptr(), g, 2, fo, po);
+                (e, f == [-1.0; 6] && p == [-1.0; 2])
+            }),
+        ),
     ];
     let (good, _) = gradients();
     let nan = [0.0, f64::NAN, 0.0, 0.0];
@@ -987,6 +1014,14 @@ fn bad_gradients_are_named_and_leave_outputs_untouched() {
             null(),
             null(),
             0,
+            null_mut(),
+        ));
+        ok(glints_material_eval_brdf_pdf_batch_turning(
+            m,
+            null(),
+            null(),
+            0,
+            null_mut(),
             null_mut(),
         ));
         let e = glints_material_eval_pndf_batch_turning(

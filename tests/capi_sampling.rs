@@ -1,8 +1,10 @@
 //! The C API's BRDF sampling calls (`glints_material_sample_brdf[_batch]`,
 //! `glints_material_sample_brdf_without_pdf`, `glints_material_pdf_brdf[_batch]`,
 //! `glints_material_albedo`) against the Rust sampler
-//! they wrap, the albedo against the mean sample weight, every bad argument named; and
-//! `glints_scene_render`'s integrator choice under `glints_scene_add_constant_environment`.
+//! they wrap, the albedo against the mean sample weight, every bad argument named;
+//! `glints_material_eval_brdf_pdf_batch[_turning]` against the eval and pdf calls it
+//! combines (bit for bit, one P-NDF query instead of two); and `glints_scene_render`'s
+//! integrator choice under `glints_scene_add_constant_environment`.
 
 use glam::{DMat2, DVec2, DVec3};
 use glints::bsdf::{HostUniforms, Lobe, Material, NdfLookup, BRDF_SAMPLE_DIMENSIONS};
@@ -818,4 +820,646 @@ fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
         glints_material_release(bare);
         glints_material_release(counted);
     }
+}
+
+/// Doubles equal bit for bit (so -0.0 ≠ 0.0 and NaN = NaN).
+#[track_caller]
+fn same_bits(a: &[f64], b: &[f64], what: &str) {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(a), bits(b), "{what}: {a:?} vs {b:?}");
+}
+
+/// A `size`² procedural map of `kind` (seed 3).
+fn procedural(kind: GlintsSurfaceKind, size: u32) -> *mut GlintsNormalMap {
+    let mut map = null_mut();
+    // SAFETY: a valid out-pointer.
+    ok(unsafe { glints_normal_map_new_procedural(kind as u32, size, 3, &mut map) });
+    map
+}
+
+/// `f` and the pdf of `queries` from `glints_material_eval_brdf_pdf_batch` (with
+/// `gradients`: its `_turning` form).
+fn brdf_pdf_batch(
+    m: *const GlintsMaterial,
+    queries: &[GlintsBrdfQuery],
+    gradients: Option<&[f64]>,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = queries.len();
+    let (mut f, mut p) = (vec![f64::NAN; 3 * n], vec![f64::NAN; n]);
+    let (q, out_f, out_p) = (queries.as_ptr(), f.as_mut_ptr(), p.as_mut_ptr());
+    // SAFETY: live handle; `queries`, the gradients and the outputs hold `n` elements each.
+    ok(unsafe {
+        match gradients {
+            None => glints_material_eval_brdf_pdf_batch(m, q, n, out_f, out_p),
+            Some(g) => {
+                assert_eq!(g.len(), 4 * n);
+                glints_material_eval_brdf_pdf_batch_turning(m, q, g.as_ptr(), n, out_f, out_p)
+            }
+        }
+    });
+    (f, p)
+}
+
+/// `f` of `queries` from `glints_material_eval_brdf_batch` and their pdfs from
+/// `glints_material_pdf_brdf_batch`: the two calls the combined one replaces.
+fn brdf_and_pdf_batches(
+    m: *const GlintsMaterial,
+    queries: &[GlintsBrdfQuery],
+) -> (Vec<f64>, Vec<f64>) {
+    let n = queries.len();
+    let (mut f, mut p) = (vec![f64::NAN; 3 * n], vec![f64::NAN; n]);
+    // SAFETY: live handle; `queries` and the outputs hold `n` elements each.
+    unsafe {
+        ok(glints_material_eval_brdf_batch(
+            m,
+            queries.as_ptr(),
+            n,
+            f.as_mut_ptr(),
+        ));
+        ok(glints_material_pdf_brdf_batch(
+            m,
+            queries.as_ptr(),
+            n,
+            p.as_mut_ptr(),
+        ));
+    }
+    (f, p)
+}
+
+/// `v` reflected about the unit `h`.
+fn reflect(v: DVec3, h: DVec3) -> DVec3 {
+    2.0 * v.dot(h) * h - v
+}
+
+/// BRDF queries through `footprints` that reach every branch of `f` and the pdf: `wi` near
+/// the mirror direction of `wo` about a normal tilted by up to `tilt` (where `D` is large),
+/// anywhere above the surface, grazing (`z` down to 1e-9), below the surface (either
+/// direction or both), nearly opposite (`wo + wi` almost cancelling), and of extreme
+/// lengths (1e-200, 1e200).
+fn brdf_queries(
+    footprints: &[GlintsFootprint],
+    tilt: f64,
+    rng: &mut Pcg32,
+) -> Vec<GlintsBrdfQuery> {
+    let mut queries = Vec::new();
+    let mut push = |fp: &GlintsFootprint, wi: DVec3, wo: DVec3| {
+        queries.push(GlintsBrdfQuery {
+            footprint: *fp,
+            wi: wi.to_array(),
+            wo: wo.to_array(),
+        })
+    };
+    let hemisphere = |rng: &mut Pcg32, z_min: f64| {
+        let z = z_min + (1.0 - z_min) * rng.next_f64();
+        let phi = std::f64::consts::TAU * rng.next_f64();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        DVec3::new(r * phi.cos(), r * phi.sin(), z)
+    };
+    for fp in footprints {
+        for k in 0..32 {
+            // Views from the normal to 89.9°; a fifth of them grazing.
+            let wo = if k % 5 == 4 {
+                DVec3::new(1.0, 0.3, [1e-3, 1e-6, 1e-9][k % 3]).normalize()
+            } else {
+                hemisphere(rng, 0.0017)
+            };
+            let h = DVec3::new(
+                tilt * (2.0 * rng.next_f64() - 1.0),
+                tilt * (2.0 * rng.next_f64() - 1.0),
+                1.0,
+            )
+            .normalize();
+            let mirror = reflect(wo, h);
+            push(fp, mirror, wo);
+            push(fp, hemisphere(rng, 0.0), wo);
+            push(fp, DVec3::new(-0.8, 0.6, [1e-4, 1e-9, 0.0][k % 3]), wo);
+            push(
+                fp,
+                DVec3::new(mirror.x, mirror.y, -mirror.z.abs() - 1e-3),
+                wo,
+            );
+            push(fp, mirror, DVec3::new(wo.x, wo.y, -wo.z));
+            push(fp, -mirror, -wo);
+            let scale = [1e-200, 1e200][k % 2];
+            push(fp, mirror * scale, wo / scale);
+        }
+        // Nearly opposite directions just above the horizon.
+        for (a, b, t) in [
+            (1e-300, 1e-200, 1e-100),
+            (1e-12, 1e-9, 0.0),
+            (1e-17, 3e-16, 1e-16),
+        ] {
+            let (wi, wo) = (
+                DVec3::new(0.6, 0.8, a),
+                DVec3::new(-0.6 - 0.8 * t, -0.8 + 0.6 * t, b),
+            );
+            push(fp, wi, wo);
+            push(fp, wo, wi);
+        }
+    }
+    queries
+}
+
+/// The footprints of the equality tests (standard deviations): a fifth of a texel, about
+/// one, two to three (anisotropic), four, and one in uv (`tiling` 1: `size` texels per uv
+/// unit).
+fn footprints(size: f64) -> Vec<GlintsFootprint> {
+    let texels = |center: [f64; 2], cov: [f64; 3]| GlintsFootprint {
+        center,
+        cov,
+        space: GlintsSpace::Texels as u32,
+    };
+    vec![
+        texels([5.5, 9.25], [0.04, 0.01, 0.03]),
+        texels([17.0, 3.5], [1.0, 0.2, 0.8]),
+        texels([11.3, 20.7], [9.0, -2.5, 4.0]),
+        texels([size / 2.0, size / 2.0], [16.0, 0.0, 16.0]),
+        GlintsFootprint {
+            center: [0.31, 0.62],
+            cov: [
+                2.0 / (size * size),
+                0.5 / (size * size),
+                1.5 / (size * size),
+            ],
+            space: GlintsSpace::Uv as u32,
+        },
+    ]
+}
+
+/// `glints_material_eval_brdf_pdf_batch` answers exactly what `glints_material_eval_brdf_batch`
+/// and `glints_material_pdf_brdf_batch` answer for the same queries, bit for bit: over three
+/// procedural maps, every method but the reference, roughness from 0 to 0.3, with and
+/// without a Lambert base and shadowing, footprints from a fifth of a texel to four (in
+/// texels and in uv), and directions near the specular peak, anywhere, grazing,
+/// below the surface, nearly opposite and of extreme lengths. Not vacuous: many queries
+/// reflect a glint (`pdf` > 0 with `f` above the base's), and below the surface both are 0.
+#[test]
+fn eval_brdf_pdf_batch_is_the_eval_and_pdf_batches_bit_for_bit() {
+    let maps = [
+        (GlintsSurfaceKind::Scratches, 64),
+        (GlintsSurfaceKind::Flakes, 48),
+        (GlintsSurfaceKind::Bumps, 32),
+    ];
+    // (method, σr, base albedo, shadowing, metal)
+    let materials = [
+        (GlintsMethod::Auto, 0.05, 0.2, 1, GlintsMetal::Aluminium),
+        (GlintsMethod::Exact, 0.005, 0.0, 0, GlintsMetal::Gold),
+        (GlintsMethod::Exact, 0.0, 0.1, 1, GlintsMetal::Silver),
+        (GlintsMethod::Smooth, 0.02, 0.0, 1, GlintsMetal::Copper),
+        (GlintsMethod::Lod, 0.01, 0.1, 1, GlintsMetal::Chromium),
+        (GlintsMethod::Auto, 0.3, 0.0, 1, GlintsMetal::Iron),
+        (GlintsMethod::Yan14, 0.03, 0.0, 0, GlintsMetal::Silver),
+        (GlintsMethod::Yan16, 0.02, 0.05, 1, GlintsMetal::Aluminium),
+        (GlintsMethod::Wu25, 0.02, 0.0, 1, GlintsMetal::Gold),
+        (GlintsMethod::Prefiltered, 0.02, 0.1, 1, GlintsMetal::Copper),
+    ];
+    let mut rng = Pcg32::new(21, 8);
+    let (mut compared, mut glints, mut below) = (0usize, 0usize, 0usize);
+    for (kind, size) in maps {
+        let map = procedural(kind, size);
+        for (method, sigma_r, base, shadowing, metal) in materials {
+            let desc = GlintsMaterialDesc {
+                method: method as u32,
+                sigma_r,
+                base_albedo: [base; 3],
+                shadowing,
+                fresnel: GlintsFresnel {
+                    metal: metal as u32,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let mut m = null_mut();
+            // SAFETY: live map, valid desc and out-pointer.
+            ok(unsafe { glints_material_new(map, &desc, &mut m) });
+            let queries = brdf_queries(&footprints(size as f64), 0.3, &mut rng);
+            let what = format!("{kind:?} {method:?} σr {sigma_r} base {base}");
+            let (f, p) = brdf_pdf_batch(m, &queries, None);
+            let (want_f, want_p) = brdf_and_pdf_batches(m, &queries);
+            same_bits(&f, &want_f, &format!("{what}: f"));
+            same_bits(&p, &want_p, &format!("{what}: pdf"));
+            for (i, q) in queries.iter().enumerate() {
+                let f = &f[3 * i..3 * i + 3];
+                if q.wi[2] <= 0.0 || q.wo[2] <= 0.0 {
+                    assert!(p[i] == 0.0 && f == [0.0; 3], "{what}: {q:?} {f:?} {}", p[i]);
+                    below += 1;
+                } else if p[i] > 0.0 && f[0] > 1.5 * base / std::f64::consts::PI + 1e-3 {
+                    glints += 1;
+                }
+            }
+            compared += queries.len();
+            // SAFETY: the reference created above.
+            unsafe { glints_material_release(m) };
+        }
+        // SAFETY: the reference created above.
+        unsafe { glints_normal_map_release(map) };
+    }
+    assert!(compared > 20_000, "{compared}");
+    assert!(
+        glints > 3_000,
+        "{glints} of {compared} queries reflect a glint"
+    );
+    assert!(below > 10_000, "{below}");
+}
+
+/// The `_turning` form answers what `glints_material_eval_brdf_batch_turning` and
+/// `glints_material_pdf_brdf_turning` answer with each query's own gradient, bit for bit
+/// (zero, negative zero, small, large; texel and uv footprints; exact, auto and smooth), and
+/// with every gradient zero what the constant form answers. Not vacuous: the nonzero
+/// gradients change some answers.
+#[test]
+fn eval_brdf_pdf_batch_turning_is_the_turning_calls_bit_for_bit() {
+    let map = procedural(GlintsSurfaceKind::Scratches, 64);
+    let mut rng = Pcg32::new(5, 17);
+    let mut changed = 0usize;
+    for (method, base) in [
+        (GlintsMethod::Exact, 0.1),
+        (GlintsMethod::Auto, 0.0),
+        (GlintsMethod::Smooth, 0.2),
+    ] {
+        let desc = GlintsMaterialDesc {
+            method: method as u32,
+            sigma_r: 0.01,
+            base_albedo: [base; 3],
+            ..Default::default()
+        };
+        let mut m = null_mut();
+        // SAFETY: live map, valid desc and out-pointer.
+        ok(unsafe { glints_material_new(map, &desc, &mut m) });
+        let queries = brdf_queries(&footprints(64.0), 0.2, &mut rng);
+        let n = queries.len();
+        // Per query: zero, −0, a small and a large gradient (disk units per texel, or per
+        // uv unit for the uv footprint: 64 times as large).
+        let gradients: Vec<f64> = queries
+            .iter()
+            .enumerate()
+            .flat_map(|(i, q)| {
+                let per = if q.footprint.space == GlintsSpace::Uv as u32 {
+                    64.0
+                } else {
+                    1.0
+                };
+                let scale = [0.0, -0.0, 0.02, 0.5][i % 4] * per;
+                let g: [f64; 4] = std::array::from_fn(|_| scale * (2.0 * rng.next_f64() - 1.0));
+                if i % 4 == 1 {
+                    [-0.0; 4]
+                } else {
+                    g
+                }
+            })
+            .collect();
+        let (f, p) = brdf_pdf_batch(m, &queries, Some(&gradients));
+        let mut want_f = vec![f64::NAN; 3 * n];
+        let mut want_p = vec![f64::NAN; n];
+        // SAFETY: live handle, arrays of the documented lengths.
+        unsafe {
+            ok(glints_material_eval_brdf_batch_turning(
+                m,
+                queries.as_ptr(),
+                gradients.as_ptr(),
+                n,
+                want_f.as_mut_ptr(),
+            ));
+            for (i, q) in queries.iter().enumerate() {
+                ok(glints_material_pdf_brdf_turning(
+                    m,
+                    &q.footprint,
+                    gradients[4 * i..].as_ptr(),
+                    q.wi.as_ptr(),
+                    q.wo.as_ptr(),
+                    &mut want_p[i],
+                ));
+            }
+        }
+        same_bits(&f, &want_f, &format!("{method:?}: f"));
+        same_bits(&p, &want_p, &format!("{method:?}: pdf"));
+        // Every gradient zero: the constant form's answers.
+        let zeros = vec![0.0; 4 * n];
+        let (f0, p0) = brdf_pdf_batch(m, &queries, Some(&zeros));
+        let (fc, pc) = brdf_pdf_batch(m, &queries, None);
+        same_bits(&f0, &fc, &format!("{method:?}: f at a zero gradient"));
+        same_bits(&p0, &pc, &format!("{method:?}: pdf at a zero gradient"));
+        changed += (0..n).filter(|&i| p[i] != pc[i]).count();
+        // SAFETY: the reference created above.
+        unsafe { glints_material_release(m) };
+    }
+    assert!(changed > 300, "{changed} pdfs changed by the gradients");
+    // SAFETY: the reference created above.
+    unsafe { glints_normal_map_release(map) };
+}
+
+/// The combined call makes one P-NDF query per query above the surface (and none below),
+/// where `glints_material_eval_brdf_batch` and `glints_material_pdf_brdf_batch` make one
+/// each: an evaluator that counts its queries sees `n`, against `2n` for the two calls.
+#[test]
+fn eval_brdf_pdf_batch_makes_one_pndf_query_per_query() {
+    use std::sync::atomic::Ordering;
+    let (m, rust) = material(0.1);
+    let Material::Glint(mut conductor) = rust else {
+        panic!("a glint material")
+    };
+    let counting = std::sync::Arc::new(Counting {
+        inner: conductor.evaluator.clone(),
+        queries: 0.into(),
+    });
+    conductor.evaluator = counting.clone();
+    let counted = GlintsMaterial::new(conductor).unwrap().into_handle();
+    let queries = brdf_queries(&[FOOTPRINT], 0.2, &mut Pcg32::new(2, 2));
+    // Queries with a half vector above the surface (directions normalised as the C API
+    // does: nearly opposite ones whose sum underflows have none).
+    let unit = |v: [f64; 3]| {
+        let v = DVec3::from_array(v);
+        (v / v.abs().max_element()).normalize()
+    };
+    let above = queries
+        .iter()
+        .filter(|q| {
+            let (wi, wo) = (unit(q.wi), unit(q.wo));
+            wi.z > 0.0 && wo.z > 0.0 && (wi + wo).normalize_or_zero().z > 0.0
+        })
+        .count() as u64;
+    assert!(above > 100 && above < queries.len() as u64, "{above}");
+    let count = |call: &dyn Fn()| {
+        let before = counting.queries.load(Ordering::Relaxed);
+        call();
+        counting.queries.load(Ordering::Relaxed) - before
+    };
+    let zeros = vec![0.0; 4 * queries.len()];
+    assert_eq!(
+        count(&|| drop(brdf_pdf_batch(counted, &queries, None))),
+        above
+    );
+    assert_eq!(
+        count(&|| drop(brdf_pdf_batch(counted, &queries, Some(&zeros)))),
+        above
+    );
+    assert_eq!(
+        count(&|| drop(brdf_and_pdf_batches(counted, &queries))),
+        2 * above
+    );
+    // The counting material answers as the one it wraps.
+    same_bits(
+        &brdf_pdf_batch(counted, &queries, None).1,
+        &brdf_pdf_batch(m, &queries, None).1,
+        "counted pdf",
+    );
+    // SAFETY: releasing the references this test owns.
+    unsafe {
+        glints_material_release(m);
+        glints_material_release(counted);
+    }
+}
+
+/// `glints_material_eval_brdf_pdf_batch` as docs/c-api.md shows it: a host's light samples
+/// at one shading point in one call, each `f` and pdf what `glints_material_eval_brdf` and
+/// `glints_material_pdf_brdf` give that light (bit for bit), for the MIS weight.
+#[test]
+fn eval_brdf_pdf_batch_as_the_docs_show() {
+    let (mat, _) = material(0.1);
+    let fp = FOOTPRINT;
+    let wo = wo_at(35.0);
+    let mut rng = Pcg32::new(4, 4);
+    const N: usize = 16;
+    let lights: [[f64; 3]; N] = std::array::from_fn(|k| {
+        // About the mirror direction, and some below the surface.
+        let z = if k % 5 == 0 { -0.2 } else { 1.0 };
+        [
+            -wo[0] + 0.3 * (rng.next_f64() - 0.5),
+            -wo[1] + 0.3 * (rng.next_f64() - 0.5),
+            z,
+        ]
+    });
+    // The docs' lines: q[k] = {fp, wi of light k, wo}; f_n, pdf_n.
+    let q: [GlintsBrdfQuery; N] = std::array::from_fn(|k| GlintsBrdfQuery {
+        footprint: fp,
+        wi: lights[k],
+        wo,
+    });
+    let (mut f_n, mut pdf_n) = ([0.0; 3 * N], [0.0; N]);
+    // SAFETY: live handle, arrays of N queries, 3·N and N doubles.
+    ok(unsafe {
+        glints_material_eval_brdf_pdf_batch(
+            mat,
+            q.as_ptr(),
+            N,
+            f_n.as_mut_ptr(),
+            pdf_n.as_mut_ptr(),
+        )
+    });
+    let mut positive = 0;
+    for k in 0..N {
+        let mut f = [f64::NAN; 3];
+        let mut pdf_brdf = f64::NAN;
+        // SAFETY: live handle, valid pointers.
+        unsafe {
+            ok(glints_material_eval_brdf(
+                mat,
+                &fp,
+                lights[k].as_ptr(),
+                wo.as_ptr(),
+                f.as_mut_ptr(),
+            ));
+            ok(glints_material_pdf_brdf(
+                mat,
+                &fp,
+                lights[k].as_ptr(),
+                wo.as_ptr(),
+                &mut pdf_brdf,
+            ));
+        }
+        same_bits(&f_n[3 * k..3 * k + 3], &f, &format!("light {k}: f"));
+        same_bits(&[pdf_n[k]], &[pdf_brdf], &format!("light {k}: pdf"));
+        positive += usize::from(pdf_brdf > 0.0);
+    }
+    assert!(positive >= N / 2, "{positive} lights above the surface");
+    // SAFETY: releasing the reference this test owns.
+    unsafe { glints_material_release(mat) };
+}
+
+/// Every bad argument of the combined call (and its `_turning` form) is named, with the
+/// call's name first, and neither output is written: null handle, queries, outputs and
+/// gradients; a bad query or gradient (the first bad index named); counts that overflow;
+/// misaligned or overlapping outputs. No queries need no arrays; adjacent outputs are fine.
+#[test]
+fn bad_eval_brdf_pdf_batch_arguments_are_named_and_outputs_untouched() {
+    let (m, _) = material(0.1);
+    let invalid = GlintsError::GLINTS_ERROR_INVALID_ARGUMENT;
+    let null_arg = GlintsError::GLINTS_ERROR_NULL_ARGUMENT;
+    let good = GlintsBrdfQuery {
+        footprint: FOOTPRINT,
+        wi: [0.1, 0.0, 1.0],
+        wo: wo_at(30.0),
+    };
+    let mut queries = [good; 4];
+    let gradients = [0.01; 16];
+    // Outputs in one buffer: rgb at [0, 12), pdfs at [12, 16), sentinels everywhere.
+    let mut buffer: [f64; 17];
+    let untouched = |b: &[f64; 17]| b.iter().all(|x| *x == -1.0);
+    // SAFETY (every call): pointers null, misaligned, or valid for the lengths given.
+    let call = |queries: *const GlintsBrdfQuery,
+                g: Option<*const f64>,
+                count: usize,
+                rgb: *mut f64,
+                pdfs: *mut f64| unsafe {
+        match g {
+            None => glints_material_eval_brdf_pdf_batch(m, queries, count, rgb, pdfs),
+            Some(g) => glints_material_eval_brdf_pdf_batch_turning(m, queries, g, count, rgb, pdfs),
+        }
+    };
+    for turning in [None, Some(gradients.as_ptr())] {
+        buffer = [-1.0; 17];
+        let base = buffer.as_mut_ptr();
+        let name = if turning.is_some() {
+            "glints_material_eval_brdf_pdf_batch_turning: "
+        } else {
+            "glints_material_eval_brdf_pdf_batch: "
+        };
+        let fail = |code: GlintsError, want: GlintsError, needle: &str, buffer: &[f64; 17]| {
+            let msg = last_message();
+            assert_eq!(code, want, "{msg}");
+            assert!(
+                msg.starts_with(name),
+                "{msg:?} does not start with {name:?}"
+            );
+            assert!(msg.contains(needle), "{needle:?} not in {msg:?}");
+            assert!(
+                untouched(buffer),
+                "{needle}: an output was written on failure"
+            );
+        };
+        let (rgb, pdfs) = (base, base.wrapping_add(12));
+        let q = queries.as_ptr();
+        // SAFETY: as above.
+        let e = unsafe {
+            match turning {
+                None => glints_material_eval_brdf_pdf_batch(null(), q, 4, rgb, pdfs),
+                Some(g) => glints_material_eval_brdf_pdf_batch_turning(null(), q, g, 4, rgb, pdfs),
+            }
+        };
+        fail(e, null_arg, "`material` is null", &buffer);
+        fail(
+            call(null(), turning, 4, rgb, pdfs),
+            null_arg,
+            "`queries` is null",
+            &buffer,
+        );
+        fail(
+            call(q, turning, 4, null_mut(), pdfs),
+            null_arg,
+            "`out_rgb` is null",
+            &buffer,
+        );
+        fail(
+            call(q, turning, 4, rgb, null_mut()),
+            null_arg,
+            "`out_pdfs` is null",
+            &buffer,
+        );
+        if turning.is_some() {
+            fail(
+                call(q, Some(null()), 4, rgb, pdfs),
+                null_arg,
+                "`half_vector_gradients` is null",
+                &buffer,
+            );
+        }
+        fail(
+            call(q, turning, usize::MAX, rgb, pdfs),
+            invalid,
+            "count = ",
+            &buffer,
+        );
+        fail(
+            call(q, turning, usize::MAX / 8, rgb, pdfs),
+            invalid,
+            "overflow",
+            &buffer,
+        );
+        let misaligned = (base as *mut u8).wrapping_add(1).cast::<f64>();
+        // (The misaligned rgb spans bytes [1, 97): the pdfs move past it.)
+        let after = base.wrapping_add(13);
+        fail(
+            call(q, turning, 4, misaligned, after),
+            invalid,
+            "`out_rgb` is not aligned",
+            &buffer,
+        );
+        fail(
+            call(q, turning, 4, rgb, misaligned.wrapping_add(12)),
+            invalid,
+            "`out_pdfs` is not aligned",
+            &buffer,
+        );
+        // Overlapping outputs: the pdfs inside the rgb, over its end, the same array, and
+        // the rgb over the pdfs from below.
+        for (r, p) in [(0, 4), (0, 11), (0, 0), (4, 1)] {
+            fail(
+                call(q, turning, 4, base.wrapping_add(r), base.wrapping_add(p)),
+                invalid,
+                "`out_rgb` and `out_pdfs` overlap",
+                &buffer,
+            );
+        }
+        // Bad queries: the first bad index named, none evaluated.
+        queries[2].wo = [0.0; 3];
+        queries[3].wi = [f64::NAN, 0.0, 1.0];
+        let q = queries.as_ptr();
+        fail(
+            call(q, turning, 4, rgb, pdfs),
+            invalid,
+            "queries[2].wo",
+            &buffer,
+        );
+        queries[2] = good;
+        fail(
+            call(q, turning, 4, rgb, pdfs),
+            invalid,
+            "queries[3].wi",
+            &buffer,
+        );
+        queries[3] = good;
+        queries[1].footprint.cov = [1.0, 2.0, 1.0];
+        fail(
+            call(q, turning, 4, rgb, pdfs),
+            invalid,
+            "queries[1].footprint",
+            &buffer,
+        );
+        queries[1].footprint.space = 7;
+        fail(
+            call(q, turning, 4, rgb, pdfs),
+            invalid,
+            "queries[1].footprint: space = 7",
+            &buffer,
+        );
+        queries[1] = good;
+        if turning.is_some() {
+            let mut bad = gradients;
+            bad[9] = f64::INFINITY;
+            fail(
+                call(q, Some(bad.as_ptr()), 4, rgb, pdfs),
+                invalid,
+                "half_vector_gradients[2]",
+                &buffer,
+            );
+        }
+        // No queries: no arrays needed.
+        ok(call(
+            null(),
+            turning.map(|_| null()),
+            0,
+            null_mut(),
+            null_mut(),
+        ));
+        assert!(untouched(&buffer));
+        // Good queries into adjacent outputs (pdfs right after the rgb), every slot written
+        // and nothing past them.
+        ok(call(q, turning, 4, rgb, pdfs));
+        assert!(
+            buffer[..16].iter().all(|x| *x >= 0.0) && buffer[16] == -1.0,
+            "{buffer:?}"
+        );
+    }
+    // SAFETY: releasing the reference this test owns.
+    unsafe { glints_material_release(m) };
 }

@@ -136,6 +136,25 @@ pub(crate) unsafe fn slice_mut<'a, T>(
     Ok(unsafe { std::slice::from_raw_parts_mut(ptr, len) })
 }
 
+/// Fails with `GLINTS_ERROR_INVALID_ARGUMENT` when the output arrays `[a, a + a_len)` and
+/// `[b, b + b_len)` (elements of `T` and `U`) share a byte; null or empty arrays share none.
+/// Compares addresses only: call it before [`slice_mut`] makes either a Rust slice.
+pub(crate) fn check_disjoint<T, U>(
+    (a, a_len, a_name): (*mut T, usize, &str),
+    (b, b_len, b_name): (*mut U, usize, &str),
+) -> Result<(), Failure> {
+    let span = |p: usize, len: usize, size: usize| (p, p.saturating_add(len.saturating_mul(size)));
+    let (a0, a1) = span(a as usize, a_len, std::mem::size_of::<T>());
+    let (b0, b1) = span(b as usize, b_len, std::mem::size_of::<U>());
+    if a.is_null() || b.is_null() || a0 == a1 || b0 == b1 || a1 <= b0 || b1 <= a0 {
+        Ok(())
+    } else {
+        Err(Failure::invalid(format!(
+            "`{a_name}` and `{b_name}` overlap (they must be separate arrays)"
+        )))
+    }
+}
+
 /// Reads the caller's desc struct `T` at `ptr` (named `argument`) by the `struct_size` rule.
 /// Its first field, a `u32`, is the size of the struct the caller compiled against (set by
 /// the `_default` function `fill`). Equal to this library's `size_of::<T>()`: read as is.

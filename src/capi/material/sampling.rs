@@ -1,11 +1,12 @@
 //! Sampling a material's BRDF through a footprint from the host's uniforms (one, a batch,
-//! with or without the density) and the density of a direction.
+//! with or without the density), the density of a direction (one, a batch), and a batch
+//! of BRDF values with their densities from one P-NDF query each.
 
 use super::super::arguments::{answer_batch, member, unit, unit_vector, within};
 use super::super::error::{guard, num, Failure, GlintsError};
-use super::super::handle::{borrow, check_out, slice, slice_mut, write_out};
+use super::super::handle::{borrow, check_disjoint, check_out, slice, slice_mut, write_out};
 use super::evaluation::{directions, GlintsBrdfQuery};
-use super::footprint::{FootprintArgs, GlintsFootprint, Gradient};
+use super::footprint::{batch_gradients, FootprintArgs, GlintsFootprint, Gradient};
 use super::glints_material::GlintsMaterial;
 use crate::bsdf::{HostUniforms, Lobe, LobeSample, NdfLookup, BRDF_SAMPLE_DIMENSIONS};
 use crate::ndf::Footprint;
@@ -92,10 +93,7 @@ impl GlintsMaterial {
             .sample_lobe(wo, &lookup, None, &mut HostUniforms::new(u))
             .and_then(|s| {
                 let wi = unit_vector(s.wi)?;
-                let mut queries = 0;
-                let (f, pdf) = self
-                    .material
-                    .eval_and_pdf(wo, wi, Some(&lookup), &mut queries);
+                let (f, pdf) = self.brdf_and_pdf(footprint, wi, wo);
                 let weight = f * (wi.z / pdf);
                 (pdf > 0.0 && pdf.is_finite() && weight.is_finite())
                     .then_some(LobeSample { weight, ..s })
@@ -130,6 +128,17 @@ impl GlintsMaterial {
         let mut queries = 0;
         self.material
             .pdf(wo, wi, Some(&NdfLookup::Pndf(footprint)), &mut queries)
+    }
+
+    /// The BRDF `f(wo, wi)` (RGB, per steradian) and the sampling density of `wi` (per
+    /// steradian) for a validated footprint and unit directions, from one `D`: each equal bit
+    /// for bit to [`GlintsMaterial::brdf`] and [`GlintsMaterial::sample_pdf`], which take the
+    /// same `D` (the material's default light spread, no light point) and the same formulas;
+    /// `(0, 0)` unless both directions are above the surface.
+    fn brdf_and_pdf(&self, footprint: Footprint, wi: DVec3, wo: DVec3) -> (DVec3, f64) {
+        let mut queries = 0;
+        self.material
+            .eval_and_pdf(wo, wi, Some(&NdfLookup::Pndf(footprint)), &mut queries)
     }
 }
 
@@ -464,5 +473,109 @@ pub unsafe extern "C" fn glints_material_pdf_brdf_batch(
         answer_batch(queries, out, checked, |(fp, (wi, wo)), o| {
             *o = m.sample_pdf(fp, wi, wo)
         })
+    })
+}
+
+/// `out_rgb[3i..3i+3]` = `f` as `glints_material_eval_brdf_batch` gives it and
+/// `out_pdfs[i]` = the density as `glints_material_pdf_brdf_batch` gives it, for
+/// `queries[i]`, `i < count`, bit for bit, from one P-NDF query per query instead of one
+/// for each call: what next-event estimation with MIS needs of a light sample (`f` to shade
+/// it, the BRDF's density to weight it). Every query is validated before any is evaluated;
+/// on failure the message names the first bad index and neither output is touched.
+/// Allocation-free for the exact and smooth methods; runs on the calling thread and may run
+/// concurrently with other queries on the same material.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_rgb`: borrowed, `3·count` doubles; `out_pdfs`: borrowed, `count` doubles, not
+/// overlapping `out_rgb` (`GLINTS_ERROR_INVALID_ARGUMENT` naming both if it does); both
+/// written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_brdf_pdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    count: usize,
+    out_rgb: *mut f64,
+    out_pdfs: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_brdf_pdf_batch", || {
+        let gradients = Gradient::Constant;
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf_pdf_batch(material, queries, gradients, count, out_rgb, out_pdfs) }
+    })
+}
+
+/// As `glints_material_eval_brdf_pdf_batch`, with the half vector turning across query
+/// `i`'s footprint by `half_vector_gradients[4i..4i+4]` (as
+/// `glints_material_eval_brdf_batch_turning` takes them): `out_rgb[3i..3i+3]` =
+/// `glints_material_eval_brdf_batch_turning`'s `f` and `out_pdfs[i]` =
+/// `glints_material_pdf_brdf_turning`'s density with that gradient, bit for bit, from one
+/// P-NDF query per query (a zero gradient: `glints_material_eval_brdf_pdf_batch`'s values
+/// bit for bit). `f` and the pdf share the gradient: where BRDF samples are drawn with
+/// another gradient than a light sample's own, its MIS weight needs
+/// `glints_material_pdf_brdf_turning` at the sampling gradient instead. Validation, cost and
+/// concurrency as for `glints_material_eval_brdf_pdf_batch`.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements. `half_vector_gradients`:
+/// borrowed, `4·count` doubles (both may be null when `count` is 0). `out_rgb`: borrowed,
+/// `3·count` doubles; `out_pdfs`: borrowed, `count` doubles, not overlapping `out_rgb`; both
+/// written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_eval_brdf_pdf_batch_turning(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    half_vector_gradients: *const f64,
+    count: usize,
+    out_rgb: *mut f64,
+    out_pdfs: *mut f64,
+) -> GlintsError {
+    guard("glints_material_eval_brdf_pdf_batch_turning", || {
+        let gradients = Gradient::Turning(half_vector_gradients);
+        // SAFETY: the pointers as the contract above states.
+        unsafe { eval_brdf_pdf_batch(material, queries, gradients, count, out_rgb, out_pdfs) }
+    })
+}
+
+/// The body of `glints_material_eval_brdf_pdf_batch` and its `_turning` form.
+///
+/// # Safety
+/// Each pointer is null or valid for the call and its length: `queries` `count` elements,
+/// `gradients` `4·count` doubles, `out_rgb` `3·count` doubles, `out_pdfs` `count` doubles.
+unsafe fn eval_brdf_pdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfQuery,
+    gradients: Gradient<*const f64>,
+    count: usize,
+    out_rgb: *mut f64,
+    out_pdfs: *mut f64,
+) -> Result<(), Failure> {
+    let len = count
+        .checked_mul(3)
+        .ok_or_else(|| Failure::invalid(format!("count = {count} is too large")))?;
+    // SAFETY: each pointer is null or valid for the call and its length (contract).
+    let (m, queries, gradients) = unsafe {
+        (
+            borrow(material, "material")?,
+            slice(queries, count, "queries")?,
+            batch_gradients(gradients, count)?,
+        )
+    };
+    // After `queries`, whose extent bounds `count`: a huge count is named as an overflow.
+    check_disjoint((out_rgb, len, "out_rgb"), (out_pdfs, count, "out_pdfs"))?;
+    // SAFETY: as above; the two outputs do not overlap (checked).
+    let (rgb, pdfs) = unsafe {
+        (
+            slice_mut(out_rgb, len, "out_rgb")?,
+            slice_mut(out_pdfs, count, "out_pdfs")?,
+        )
+    };
+    let checked = |i: usize, q: &GlintsBrdfQuery| -> Result<_, Failure> {
+        let fp = FootprintArgs::of_batch(&q.footprint, gradients, i);
+        Ok((m.batch_footprint(fp, i)?, directions(i, q)?))
+    };
+    let outputs = rgb.chunks_exact_mut(3).zip(pdfs.iter_mut());
+    answer_batch(queries, outputs, checked, |(fp, (wi, wo)), (rgb, pdf)| {
+        let (f, p) = m.brdf_and_pdf(fp, wi, wo);
+        rgb.copy_from_slice(&f.to_array());
+        *pdf = p;
     })
 }
