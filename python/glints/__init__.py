@@ -71,21 +71,22 @@ _SPLIT = 256
 _pool = None
 
 
-def _batch(function, handle, queries, out):
-    """``function(handle, queries, count, out)`` over ``queries``, in contiguous chunks on
-    :data:`THREADS` threads when the batch is large."""
+def _batch(function, handle, queries, *outs):
+    """``function(handle, queries, count, *outs)`` over ``queries`` (each output's first axis
+    is the query's), in contiguous chunks on :data:`THREADS` threads when the batch is
+    large."""
     global _pool
     n = len(queries)
     chunks = min(THREADS, max(1, n // _SPLIT))
     if chunks == 1:
-        _check(function(handle, _ptr(queries), n, _ptr(out)))
+        _check(function(handle, _ptr(queries), n, *map(_ptr, outs)))
         return
     if _pool is None:
         _pool = ThreadPoolExecutor(THREADS, thread_name_prefix="glints")
     bounds = np.linspace(0, n, chunks + 1).astype(int)
     # Errors are per thread in the C library: each call reports its own.
     jobs = [_pool.submit(lambda a, b: (function(handle, _ptr(queries[a:b]), b - a,
-                                                _ptr(out[a:b])),
+                                                *(_ptr(o[a:b]) for o in outs)),
                                        _lib.glints_last_error_message()), a, b)
             for a, b in zip(bounds[:-1], bounds[1:])]
     for job in jobs:
@@ -265,6 +266,14 @@ class Material:
         out = np.empty(len(q))
         _batch(_lib.glints_material_pdf_brdf_batch, self._handle, q, out)
         return out.reshape(shape)
+
+    def brdf_pdf(self, wi, wo, center, cov, space="texels"):
+        """:meth:`brdf` and :meth:`pdf` of the same queries, ``(…, 3)`` and ``(…)``, equal
+        to theirs bit for bit, from one P-NDF query each instead of two."""
+        q, shape = self._queries(_capi.BRDF_QUERY, center, cov, space, wi=wi, wo=wo)
+        f, p = np.empty((len(q), 3)), np.empty(len(q))
+        _batch(_lib.glints_material_eval_brdf_pdf_batch, self._handle, q, f, p)
+        return f.reshape(shape + (3,)), p.reshape(shape)
 
     def sample(self, wo, u, center, cov, space="texels"):
         """Draws ``wi`` from the BRDF for ``wo``, from ``u`` (…, 5) uniforms in [0, 1)

@@ -167,14 +167,14 @@ class GlintsBSDF:
     # --- the BSDF interface -------------------------------------------------------------
     def _eval(self, si, wo, active, with_pdf):
         view, light, mask = self._lanes(si, wo, active)
-        f = self._split(lambda m, c, v, wi, wo: m.brdf(wi, wo, c, v), si, mask, (3,),
-                        wi=light, wo=view)
-        value = self._vec(mi.Color3f, f * light[:, 2:3])
         if not with_pdf:
-            return value
-        p = self._split(lambda m, c, v, wi, wo: m.pdf(wi, wo, c, v), si, mask, (), wi=light,
-                        wo=view)
-        return value, self._float(p)
+            f = self._split(lambda m, c, v, wi, wo: m.brdf(wi, wo, c, v), si, mask, (3,),
+                            wi=light, wo=view)
+            return self._vec(mi.Color3f, f * light[:, 2:3])
+        # f and the pdf from one P-NDF query per lane (Material.brdf_pdf).
+        fp = self._split(lambda m, c, v, wi, wo: np.column_stack(m.brdf_pdf(wi, wo, c, v)), si,
+                         mask, (4,), wi=light, wo=view)
+        return self._vec(mi.Color3f, fp[:, :3] * light[:, 2:3]), self._float(fp[:, 3])
 
     def eval(self, ctx, si, wo, active=True):
         if not ctx.is_enabled(mi.BSDFFlags.GlossyReflection):

@@ -53,6 +53,31 @@ def test_sample_pdf_equals_pdf_and_weight_is_f_cos_over_pdf():
     np.testing.assert_allclose(s.weight[v], f * s.wi[v, 2:3] / s.pdf[v, None], rtol=1e-9)
 
 
+def test_brdf_pdf_is_brdf_and_pdf_bit_for_bit():
+    """brdf_pdf answers brdf's f and pdf's density bit for bit, over directions near the
+    specular peak, anywhere and below the surface, in a batch split over threads and with
+    footprints broadcast; and a bad query is named as by the calls it replaces."""
+    mat = glints.Material(glints.NormalMap.procedural("scratches", 64, 1), sigma_r=0.02,
+                          metal="gold", base_albedo=0.1)
+    rng = np.random.default_rng(2)
+    n = 1500
+    wo = np.column_stack([rng.uniform(-0.5, 0.5, (n, 2)), np.ones(n)])
+    wi = np.column_stack([-wo[:, :2] + rng.uniform(-0.1, 0.1, (n, 2)), np.ones(n)])
+    wi[::7, 2] = -0.3
+    wi[1::7] = rng.normal(size=(len(wi[1::7]), 3))
+    c = rng.uniform(0, 64, (n, 2))
+    for cov in ([2.0, 0.3, 1.5], rng.uniform([0.5, -0.2, 0.5], [4.0, 0.2, 4.0], (n, 3))):
+        f, p = mat.brdf_pdf(wi, wo, c, cov)
+        assert f.shape == (n, 3) and p.shape == (n,)
+        np.testing.assert_array_equal(f.view(np.uint64), mat.brdf(wi, wo, c, cov).view(np.uint64))
+        np.testing.assert_array_equal(p.view(np.uint64), mat.pdf(wi, wo, c, cov).view(np.uint64))
+        assert (p > 0).sum() > n // 2 and (p[::7] == 0).all()
+        assert (f[:, 0] > 2 * 0.1 / math.pi).sum() > 50  # glints, not only the base
+    named = r"glints_material_eval_brdf_pdf_batch: queries\[1\]\.wo"
+    with pytest.raises(glints.GlintsError, match=named):
+        mat.brdf_pdf([0, 0, 1], [[0, 0, 1], [0, 0, 0]], [1.0, 1.0], [1.0, 0.0, 1.0])
+
+
 def test_eta_k_equal_the_preset_they_spell():
     """A custom IOR with a preset's values answers as the preset (gold's RGB η, κ are
     read back from the Fresnel term at normal incidence)."""

@@ -182,6 +182,69 @@ def test_bsdf_is_the_material_the_parameters_name(variant, xml, kwargs, tiling):
     assert abs(float(np.array(p2).ravel()[0]) - p) <= 1e-6 * p
 
 
+def _bits(x):
+    """A Mitsuba value's float32 bits, lanes last."""
+    return np.ascontiguousarray(np.array(x, dtype=np.float32)).view(np.uint32)
+
+
+@pytest.mark.parametrize("variant", ["scalar_rgb", "llvm_ad_rgb"])
+def test_eval_pdf_is_eval_and_pdf_bit_for_bit(variant):
+    """eval_pdf of <bsdf type="glints"> (one C call: f and the pdf from one P-NDF query per
+    lane) answers what eval and pdf answer, bit for bit: lanes near the specular peak and
+    anywhere, grazing, with the light or the viewer below the surface, without UV partials
+    (the smooth baseline) and inactive; in llvm_ad_rgb 3000 lanes in one call, split over
+    threads. Not vacuous: many lanes reflect a glint, and the zero lanes are zero in all."""
+    use(variant)
+    bsdf = mi.load_string(f'<bsdf version="3.0.0" type="glints"><string name="normalmap" '
+                          f'value="{MAP}"/><float name="alpha" value="0.05"/>'
+                          '<string name="material" value="Au"/></bsdf>')
+    rng = np.random.default_rng(7)
+    n = 40 if variant == "scalar_rgb" else 3000
+    view = np.column_stack([rng.uniform(-0.6, 0.6, (n, 2)), np.ones(n)])
+    view[::11] = [0.99, 0.0, 0.002]  # grazing
+    view /= np.linalg.norm(view, axis=1, keepdims=True)
+    h = np.column_stack([rng.uniform(-0.08, 0.08, (n, 2)), np.ones(n)])
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    light = 2 * (view * h).sum(axis=1, keepdims=True) * h - view  # mirror directions
+    light[1::5] = rng.normal(size=(len(light[1::5]), 3))          # anywhere, some below
+    light[2::9, 2] = -np.abs(light[2::9, 2]) - 1e-3                # light below
+    view[3::13, 2] = -view[3::13, 2]                               # viewer below
+    uv = rng.random((n, 2))
+    dx = np.column_stack([rng.uniform(0.5, 3.0, n) / 256, np.zeros(n)])
+    dy = np.column_stack([np.zeros(n), rng.uniform(0.5, 3.0, n) / 256])
+    dx[::4] = dy[::4] = 0.0                                        # no partials: baseline
+    active = rng.random(n) > 0.1
+    ctx = mi.BSDFContext()
+    if variant == "scalar_rgb":
+        lanes = []
+        for i in range(n):
+            si = mi.SurfaceInteraction3f()
+            si.wi, si.uv = mi.Vector3f(*map(float, view[i])), mi.Point2f(*map(float, uv[i]))
+            si.duv_dx, si.duv_dy = mi.Vector2f(*map(float, dx[i])), mi.Vector2f(*map(float, dy[i]))
+            wo, a = mi.Vector3f(*map(float, light[i])), bool(active[i])
+            v, p = bsdf.eval_pdf(ctx, si, wo, a)
+            lanes.append((_bits(v), _bits(p), _bits(bsdf.eval(ctx, si, wo, a)),
+                          _bits(bsdf.pdf(ctx, si, wo, a))))
+        value, pdf, want_value, want_pdf = (np.array(x) for x in zip(*lanes))
+    else:
+        si = dr.zeros(mi.SurfaceInteraction3f, n)
+        si.wi = mi.Vector3f(view.T.astype(np.float32))
+        si.uv = mi.Point2f(uv.T.astype(np.float32))
+        si.duv_dx = mi.Vector2f(dx.T.astype(np.float32))
+        si.duv_dy = mi.Vector2f(dy.T.astype(np.float32))
+        wo, a = mi.Vector3f(light.T.astype(np.float32)), mi.Bool(active)
+        v, p = bsdf.eval_pdf(ctx, si, wo, a)
+        value, pdf = _bits(v).T, _bits(p)
+        want_value, want_pdf = _bits(bsdf.eval(ctx, si, wo, a)).T, _bits(bsdf.pdf(ctx, si, wo, a))
+    np.testing.assert_array_equal(value, want_value)
+    np.testing.assert_array_equal(pdf, want_pdf)
+    f, p = value.view(np.float32).reshape(n, 3), pdf.view(np.float32).reshape(n)
+    assert (p > 0).sum() > n // 3, (p > 0).sum()
+    assert (f[:, 0] > 0.5).sum() > n // 20, np.sort(f[:, 0])[-10:]  # glints
+    zero = ~active | (light[:, 2] <= 0) | (view[:, 2] <= 0)
+    assert zero.any() and (p[zero] == 0).all() and (f[zero] == 0).all()
+
+
 @pytest.mark.parametrize("xml,message", [
     ("", 'needs <string name="normalmap"'),
     ('<string name="normalmap" value="missing.exr"/>', "GLINTS_ERROR_IO"),
