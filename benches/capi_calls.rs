@@ -171,7 +171,7 @@ fn main() {
             [h[0] / l, h[1] / l]
         })
         .collect();
-    let (mut d, mut out) = (0.0, [0.0f64; 3 * BATCH]);
+    let (mut d, mut out) = (0.0, [0.0f64; 4 * BATCH]);
     let mut samples = [GlintsBrdfSample::default(); BATCH];
     let chunk = |i: usize| (i / BATCH * BATCH).min(INPUTS - BATCH);
     // SAFETY (every call below): a live handle and pointers valid for the lengths given.
@@ -288,6 +288,20 @@ fn main() {
                     brdf_queries[c..].as_ptr(),
                     BATCH,
                     out.as_mut_ptr(),
+                ));
+            }),
+        ),
+        (
+            "glints_material_eval_brdf_pdf_batch (8)",
+            time(&counting, |i| unsafe {
+                let c = chunk(i);
+                let (rgb, pdfs) = out.split_at_mut(3 * BATCH);
+                check(glints_material_eval_brdf_pdf_batch(
+                    m,
+                    brdf_queries[c..].as_ptr(),
+                    BATCH,
+                    rgb.as_mut_ptr(),
+                    pdfs.as_mut_ptr(),
                 ));
             }),
         ),
