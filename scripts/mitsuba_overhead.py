@@ -2,7 +2,10 @@
 """Cost per BSDF call of the Mitsuba plugin against the direct C batch call on the same
 queries (docs/mitsuba-plugin.md): eval of N lanes of <bsdf type="glints"> in llvm_ad_rgb
 (inputs already evaluated) against glints_material_eval_brdf_batch over the same N queries,
-packed beforehand, split over the same threads.
+packed beforehand, split over the same threads; and eval_pdf against
+glints_material_eval_brdf_pdf_batch (f and the pdf from one P-NDF query per lane) and
+against the two batches it replaces (glints_material_eval_brdf_batch, then
+glints_material_pdf_brdf_batch). Times are the best of 5 calls each.
 
   target/mitsuba-venv/bin/python scripts/mitsuba_overhead.py [N]
 """
@@ -43,7 +46,7 @@ mat = glints.Material(glints.NormalMap.load(MAP, encoding="unorm"), sigma_r=0.02
 q, _ = mat._queries(_capi.BRDF_QUERY, uv * 256, np.column_stack(
     [dx[:, 0] ** 2 * 65536 + dy[:, 0] ** 2 * 65536, np.zeros(N), dy[:, 1] ** 2 * 65536
      + dx[:, 1] ** 2 * 65536]), "texels", wi=wo, wo=wi)
-out = np.empty((N, 3))
+out, pdfs = np.empty((N, 3)), np.empty(N)
 
 
 def best(f, reps=5):
@@ -55,7 +58,19 @@ def best(f, reps=5):
     return min(times)
 
 
+def batch(name, *outs):
+    glints._batch(getattr(glints._lib, name), mat._handle, q, *outs)
+
+
 plugin = best(lambda: dr.eval(bsdf.eval(ctx, si, light)))
-direct = best(lambda: glints._batch(glints._lib.glints_material_eval_brdf_batch, mat._handle, q, out))
+direct = best(lambda: batch("glints_material_eval_brdf_batch", out))
 print(f"{N} lanes, {glints.THREADS} threads: plugin eval {plugin * 1e9 / N:.0f} ns/lane, direct C "
       f"batch {direct * 1e9 / N:.0f} ns/lane, ratio {plugin / direct:.3f}")
+plugin = best(lambda: dr.eval(bsdf.eval_pdf(ctx, si, light)))
+combined = best(lambda: batch("glints_material_eval_brdf_pdf_batch", out, pdfs))
+two = best(lambda: (batch("glints_material_eval_brdf_batch", out),
+                    batch("glints_material_pdf_brdf_batch", pdfs)))
+print(f"{N} lanes, {glints.THREADS} threads: plugin eval_pdf {plugin * 1e9 / N:.0f} ns/lane, direct "
+      f"C eval_brdf_pdf_batch {combined * 1e9 / N:.0f} ns/lane, ratio {plugin / combined:.3f}; "
+      f"eval_brdf_batch + pdf_brdf_batch {two * 1e9 / N:.0f} ns/lane, {two / combined:.3f}x the "
+      f"combined call")
