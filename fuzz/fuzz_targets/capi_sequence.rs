@@ -2,7 +2,8 @@
 //! normal maps from buffers (any size up to 8×8, channel count, stride, desc) and procedural
 //! ones, materials (any method and desc numbers, version-1 and version-2 descs),
 //! retain/release, P-NDF and BRDF queries (single, batch, points; any footprint and
-//! direction), BRDF sampling, pdfs and albedos, scenes with
+//! direction), BRDF sampling, pdfs (alone, and with `f` in one batch, which must equal the
+//! two batches bit for bit) and albedos, scenes with
 //! materials, meshes, lights (a constant environment too) and camera, and tiny renders
 //! (either integrator). Descs sit in front of a zeroed 4096-byte tail, so any `struct_size`
 //! the library accepts describes harness memory. The harness keeps its own reference counts, so it never over-releases
@@ -543,7 +544,7 @@ fuzz_target!(|data: &[u8]| {
                     }
                 }
                 16 => {
-                    // Sample and pdf batches, and an overflowing count.
+                    // Sample, pdf and f-with-pdf batches, and an overflowing count.
                     let m = pick(&materials, &mut b);
                     let n = b.u8() as usize % 4;
                     let queries: Vec<GlintsBrdfSampleQuery> = (0..n)
@@ -573,8 +574,32 @@ fuzz_target!(|data: &[u8]| {
                         n,
                         pdfs.as_mut_ptr(),
                     );
-                    if checked(code, "pdf_brdf_batch") {
+                    let pdfs_ok = checked(code, "pdf_brdf_batch");
+                    if pdfs_ok {
                         assert!(all_finite_nonneg(&pdfs), "{pdfs:?}");
+                    }
+                    // f and the pdf together: the eval and pdf batches' answers, bit for bit.
+                    let (mut rgb, mut both) = (vec![-1.0; 3 * n], vec![-1.0; n]);
+                    let code = glints_material_eval_brdf_pdf_batch(
+                        m,
+                        pdf_queries.as_ptr(),
+                        n,
+                        rgb.as_mut_ptr(),
+                        both.as_mut_ptr(),
+                    );
+                    assert_eq!(checked(code, "eval_brdf_pdf_batch"), pdfs_ok);
+                    if pdfs_ok {
+                        let mut f = vec![-1.0; 3 * n];
+                        let code = glints_material_eval_brdf_batch(
+                            m,
+                            pdf_queries.as_ptr(),
+                            n,
+                            f.as_mut_ptr(),
+                        );
+                        assert!(checked(code, "eval_brdf_batch"));
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&rgb), bits(&f), "f: {rgb:?} vs {f:?}");
+                        assert_eq!(bits(&both), bits(&pdfs), "pdf: {both:?} vs {pdfs:?}");
                     }
                     let code = glints_material_sample_brdf_batch(
                         m,
