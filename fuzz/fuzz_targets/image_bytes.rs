@@ -17,7 +17,7 @@ use glints::io::{
     image_size, image_size_of, load_height_map_from, load_normal_map_from, read_image,
     read_image_from, Encoding, ImageSource, NormalMapOptions, MAX_IMAGE_VALUES,
 };
-use glints::ndf::Addressing;
+use glints::ndf::{Addressing, Precision};
 use libfuzzer_sys::fuzz_target;
 
 const EXTENSIONS: [&str; 8] = ["png", "exr", "ppm", "pfm", "tif", "hdr", "tga", "bmp"];
@@ -63,6 +63,7 @@ fuzz_target!(|data: &[u8]| {
                 encoding,
                 flip_y: pick & 0x80 != 0,
                 addressing: Addressing::Wrap,
+                precision: [Precision::Exact, Precision::Compact][pick as usize / 96 % 2],
             };
             if let Ok(map) = load_normal_map_from(memory, &options) {
                 assert_eq!((map.width(), map.height()), (image.width, image.height));
