@@ -58,6 +58,9 @@ pub(crate) struct NativeExr<'a> {
     block_size: (usize, usize),
 }
 
+/// What receives the decoded rows: `(info, first_row, values)`.
+type RowSink<'r> = dyn FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError> + 'r;
+
 /// The rows of one band of blocks (a scan-line block, or a row of tiles) while its blocks
 /// arrive.
 struct BandOfBlocks {
@@ -188,7 +191,7 @@ impl<'a> NativeExr<'a> {
         self,
         path: &Path,
         band_values: usize,
-        rows: &mut dyn FnMut(&ImageInfo, usize, &[f32]) -> Result<(), IoError>,
+        rows: &mut RowSink<'_>,
     ) -> Result<ImageInfo, IoError> {
         let info = self.info;
         let not_readable = |message: String| IoError::NotReadable {

@@ -202,28 +202,40 @@ impl Generator {
 
     /// For consecutive bands of up to `rows` rows from the top: `make(first_row, slopes)`
     /// on the band's slopes `(∂h/∂x, ∂h/∂y)` (row-major), a few bands at a time in
-    /// parallel, then `consume(first_row, made)` in order on the calling thread.
+    /// parallel, and `consume(first_row, made)` in band order, one group of bands while the
+    /// next is made.
     fn for_each_band<T: Send>(
         &self,
         rows: usize,
         make: impl Fn(usize, &[[f64; 2]]) -> T + Sync,
-        mut consume: impl FnMut(usize, T),
+        mut consume: impl FnMut(usize, T) + Send,
     ) {
         let rows = rows.max(1);
         let starts: Vec<usize> = (0..self.height).step_by(rows).collect();
         let in_flight = 4 * rayon::current_num_threads().max(1);
+        let mut made: Vec<(usize, T)> = Vec::new();
         for group in starts.chunks(in_flight) {
-            let bands: Vec<T> = group
-                .par_iter()
-                .map_init(Vec::new, |slopes, &j0| {
-                    self.band(j0, (j0 + rows).min(self.height), slopes);
-                    make(j0, slopes)
-                })
-                .collect();
-            for (&j0, band) in group.iter().zip(bands) {
-                consume(j0, band);
-            }
+            let previous = std::mem::take(&mut made);
+            let consume = &mut consume;
+            made = rayon::join(
+                move || {
+                    previous
+                        .into_iter()
+                        .for_each(|(j0, band)| consume(j0, band))
+                },
+                || {
+                    group
+                        .par_iter()
+                        .map_init(Vec::new, |slopes, &j0| {
+                            self.band(j0, (j0 + rows).min(self.height), slopes);
+                            (j0, make(j0, slopes))
+                        })
+                        .collect()
+                },
+            )
+            .1;
         }
+        made.into_iter().for_each(|(j0, band)| consume(j0, band));
     }
 
     /// The slopes of rows `j0..j1` into `slopes` (its old contents dropped, its memory kept).
