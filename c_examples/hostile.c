@@ -519,6 +519,19 @@ static void sampling(GlintsMaterial *m) {
     TRUE(out[0].valid == 7 && out[1].valid == 7);
     OK(glints_material_sample_brdf_batch(m, sq, 1, out));
     TRUE(out[0].valid <= 1);
+    GlintsBrdfSample bare[2];
+    memset(bare, 0, sizeof bare);
+    bare[0].valid = bare[1].valid = 7;
+    OK(glints_material_sample_brdf_without_pdf_batch(m, NULL, 0, NULL));
+    EXPECT(glints_material_sample_brdf_without_pdf_batch(NULL, sq, 1, bare), NUL, "material");
+    EXPECT(glints_material_sample_brdf_without_pdf_batch(m, NULL, 1, bare), NUL, "queries");
+    EXPECT(glints_material_sample_brdf_without_pdf_batch(m, sq, 1, NULL), NUL, "out_samples");
+    EXPECT(glints_material_sample_brdf_without_pdf_batch(m, sq, SIZE_MAX, bare), BAD, "");
+    EXPECT(glints_material_sample_brdf_without_pdf_batch(m, sq, 2, bare), BAD, "queries[1].u[2]");
+    TRUE(bare[0].valid == 7 && bare[1].valid == 7);
+    OK(glints_material_sample_brdf_without_pdf_batch(m, sq, 1, bare));
+    TRUE(bare[0].valid == out[0].valid && bare[0].pdf == 0.0);
+    TRUE(!bare[0].valid || (bare[0].wi[0] == out[0].wi[0] && bare[0].wi[2] == out[0].wi[2]));
 
     GlintsBrdfQuery pq[2] = {{fp, {0.1, 0.0, 1.0}, {0.3, 0.1, 1.0}},
                              {fp, {0.0, 0.0, 0.0}, {0.3, 0.1, 1.0}}};

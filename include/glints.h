@@ -1398,6 +1398,22 @@ GlintsError glints_material_sample_brdf_batch(const struct GlintsMaterial *mater
                                               struct GlintsBrdfSample *out_samples);
 
 /**
+ * `out_samples[i]` = `glints_material_sample_brdf_without_pdf` for `queries[i]`, `i <
+ * count`: the directions and lobes `glints_material_sample_brdf_batch` draws from the same
+ * queries, with the lobe's weight alone and `pdf` 0, and no P-NDF query at all (a drawn
+ * direction lies where `D` is large, which makes `D` there the costliest query of all).
+ * Validation, lost samples and concurrency as for `glints_material_sample_brdf_batch`;
+ * allocation-free.
+ *
+ * `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+ * 0). `out_samples`: borrowed, `count` elements, written on success.
+ */
+GlintsError glints_material_sample_brdf_without_pdf_batch(const struct GlintsMaterial *material,
+                                                          const struct GlintsBrdfSampleQuery *queries,
+                                                          size_t count,
+                                                          struct GlintsBrdfSample *out_samples);
+
+/**
  * The solid-angle density (per steradian of `wi`) with which `glints_material_sample_brdf`
  * draws `wi` for `wo` through `footprint`: `p·D(h) cos θh / (4 |wo·h|) + (1 − p) cos θi/π`
  * (`p` = 1 without a base), with `D` from the material's method (one P-NDF query; the

@@ -1,5 +1,5 @@
 //! The C API's BRDF sampling calls (`glints_material_sample_brdf[_batch]`,
-//! `glints_material_sample_brdf_without_pdf`, `glints_material_pdf_brdf[_batch]`,
+//! `glints_material_sample_brdf_without_pdf[_batch]`, `glints_material_pdf_brdf[_batch]`,
 //! `glints_material_albedo`) against the Rust sampler
 //! they wrap, the albedo against the mean sample weight, every bad argument named;
 //! `glints_material_eval_brdf_pdf_batch[_turning]` against the eval and pdf calls it
@@ -407,6 +407,44 @@ fn bad_sampling_arguments_are_named_and_outputs_untouched() {
             invalid,
             "queries",
         );
+        // The batch without pdf checks as the batch with it.
+        fail(
+            glints_material_sample_brdf_without_pdf_batch(m, queries.as_ptr(), 3, out.as_mut_ptr()),
+            invalid,
+            "queries[1].u[3]",
+        );
+        assert!(out.iter().all(|o| o.valid == 7), "written on failure");
+        fail(
+            glints_material_sample_brdf_without_pdf_batch(
+                null(),
+                queries.as_ptr(),
+                1,
+                out.as_mut_ptr(),
+            ),
+            null_arg,
+            "material",
+        );
+        fail(
+            glints_material_sample_brdf_without_pdf_batch(m, queries.as_ptr(), 1, null_mut()),
+            null_arg,
+            "out_samples",
+        );
+        ok(glints_material_sample_brdf_without_pdf_batch(
+            m,
+            null(),
+            0,
+            null_mut(),
+        ));
+        fail(
+            glints_material_sample_brdf_without_pdf_batch(
+                m,
+                queries.as_ptr(),
+                usize::MAX,
+                out.as_mut_ptr(),
+            ),
+            invalid,
+            "queries",
+        );
         let pq = GlintsBrdfQuery {
             footprint: FOOTPRINT,
             wi: wo,
@@ -754,6 +792,7 @@ fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
     };
     let mut rng = Pcg32::new(12, 5);
     let (mut drawn, mut lobes) = (0u64, [0usize; 2]);
+    let mut singles = Vec::new();
     for theta in [30.0, 80.0] {
         let wo = wo_at(theta);
         let wo_unit = DVec3::from_array(wo) / DVec3::from_array(wo).abs().max_element();
@@ -766,6 +805,12 @@ fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
                 before,
                 "a P-NDF query"
             );
+            let query = GlintsBrdfSampleQuery {
+                footprint: FOOTPRINT,
+                wo,
+                u,
+            };
+            singles.push((query, a));
             let b = sample(counted, wo, &u);
             let want = conductor.sample_lobe(
                 wo_unit.normalize(),
@@ -793,6 +838,37 @@ fn sampling_without_pdf_draws_the_same_directions_without_a_query() {
     assert!(lobes[0] > 100 && lobes[1] > 20, "{lobes:?}");
     let queries = counting.queries.load(Ordering::Relaxed);
     assert_eq!(queries, drawn, "one query per drawn direction");
+    // The batch is the single calls, bit for bit, and makes no query either; the batch with
+    // pdf draws the same directions and lobes.
+    let batch: Vec<GlintsBrdfSampleQuery> = singles.iter().map(|q| q.0).collect();
+    let blank = GlintsBrdfSample {
+        valid: 7,
+        ..Default::default()
+    };
+    let (mut out, mut with_pdf) = (vec![blank; batch.len()], vec![blank; batch.len()]);
+    // SAFETY: `batch` and both outputs hold `len` elements.
+    ok(unsafe {
+        glints_material_sample_brdf_without_pdf_batch(
+            counted,
+            batch.as_ptr(),
+            batch.len(),
+            out.as_mut_ptr(),
+        )
+    });
+    assert_eq!(
+        counting.queries.load(Ordering::Relaxed),
+        queries,
+        "a P-NDF query"
+    );
+    ok(unsafe {
+        glints_material_sample_brdf_batch(m, batch.as_ptr(), batch.len(), with_pdf.as_mut_ptr())
+    });
+    for ((single, got), b) in singles.iter().map(|q| q.1).zip(&out).zip(&with_pdf) {
+        assert_eq!(single, *got, "the batch differs from the single call");
+        if b.valid == 1 {
+            assert_eq!((got.wi, got.lobe), (b.wi, b.lobe));
+        }
+    }
     // The mean weight is the albedo.
     let (bare, _) = material(0.0);
     let wo = wo_at(40.0);

@@ -275,12 +275,17 @@ class Material:
         _batch(_lib.glints_material_eval_brdf_pdf_batch, self._handle, q, f, p)
         return f.reshape(shape + (3,)), p.reshape(shape)
 
-    def sample(self, wo, u, center, cov, space="texels"):
+    def sample(self, wo, u, center, cov, space="texels", pdf=True):
         """Draws ``wi`` from the BRDF for ``wo``, from ``u`` (…, 5) uniforms in [0, 1)
-        (:data:`BRDF_SAMPLE_DIMENSIONS`): a :class:`Samples` of arrays of shape ``(…)``."""
+        (:data:`BRDF_SAMPLE_DIMENSIONS`): a :class:`Samples` of arrays of shape ``(…)``.
+        With ``pdf=False`` the same directions and lobes without their density (``pdf`` 0,
+        the weight the lobe's alone) and no P-NDF query: far cheaper, for estimators that
+        do not weight BRDF samples against light samples."""
         q, shape = self._queries(_capi.SAMPLE_QUERY, center, cov, space, wo=wo, u=u)
         out = np.empty(len(q), _capi.BRDF_SAMPLE)
-        _batch(_lib.glints_material_sample_brdf_batch, self._handle, q, out)
+        call = (_lib.glints_material_sample_brdf_batch if pdf
+                else _lib.glints_material_sample_brdf_without_pdf_batch)
+        _batch(call, self._handle, q, out)
         return Samples(out["wi"].reshape(shape + (3,)), out["weight"].reshape(shape + (3,)),
                        out["pdf"].reshape(shape), out["lobe"].reshape(shape),
                        out["valid"].reshape(shape).astype(bool))

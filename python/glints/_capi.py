@@ -75,6 +75,7 @@ _SIGNATURES = {
     "glints_material_pdf_brdf_batch": (c_uint32, [_P, _P, c_size_t, _P]),
     "glints_material_eval_brdf_pdf_batch": (c_uint32, [_P, _P, c_size_t, _P, _P]),
     "glints_material_sample_brdf_batch": (c_uint32, [_P, _P, c_size_t, _P]),
+    "glints_material_sample_brdf_without_pdf_batch": (c_uint32, [_P, _P, c_size_t, _P]),
     "glints_material_albedo": (c_uint32, [_P, _P, _P, _P]),
     "glints_normal_map_desc_default": (c_uint32, [_P]),
     "glints_normal_map_new_from_buffer": (c_uint32, [_P, c_uint32, c_uint32, c_uint32, c_size_t,

@@ -53,6 +53,26 @@ def test_sample_pdf_equals_pdf_and_weight_is_f_cos_over_pdf():
     np.testing.assert_allclose(s.weight[v], f * s.wi[v, 2:3] / s.pdf[v, None], rtol=1e-9)
 
 
+def test_sample_without_pdf_draws_the_same_directions():
+    """sample(pdf=False) draws sample()'s directions and lobes from the same uniforms, in a
+    batch split over threads, with pdf 0; without a base its weight is the sample's with
+    pdf, f·cos θi/pdf (D cancels), to rounding."""
+    rng = np.random.default_rng(3)
+    u = rng.random((3000, glints.BRDF_SAMPLE_DIMENSIONS))
+    wo, c, cov = [0.2, -0.1, 1.0], [30.0, 12.0], [3.0, 0.5, 2.0]
+    scratches = glints.NormalMap.procedural("scratches", 64, 1)
+    for base in (0.1, None):
+        mat = glints.Material(scratches, sigma_r=0.02, metal="gold", base_albedo=base)
+        a, b = mat.sample(wo, u, c, cov, pdf=False), mat.sample(wo, u, c, cov)
+        v = b.valid
+        assert v.mean() > 0.95 and a.valid[v].all()
+        np.testing.assert_array_equal(a.wi[v], b.wi[v])
+        np.testing.assert_array_equal(a.lobe[v], b.lobe[v])
+        assert (a.pdf == 0).all() and (a.lobe[v] == 1).any() == (base is not None)
+        if base is None:
+            np.testing.assert_allclose(a.weight[v], b.weight[v], rtol=1e-6)
+
+
 def test_brdf_pdf_is_brdf_and_pdf_bit_for_bit():
     """brdf_pdf answers brdf's f and pdf's density bit for bit, over directions near the
     specular peak, anywhere and below the surface, in a batch split over threads and with

@@ -337,26 +337,64 @@ pub unsafe extern "C" fn glints_material_sample_brdf_batch(
     out_samples: *mut GlintsBrdfSample,
 ) -> GlintsError {
     guard("glints_material_sample_brdf_batch", || {
-        // SAFETY: each pointer is null or valid for the call and its length (contract).
-        let (m, queries, out) = unsafe {
-            (
-                borrow(material, "material")?,
-                slice(queries, count, "queries")?,
-                slice_mut(out_samples, count, "out_samples")?,
-            )
-        };
-        let checked = |i: usize, q: &GlintsBrdfSampleQuery| -> Result<_, Failure> {
-            let at = |field: &str| format!("queries[{i}].{field}");
-            let fp = FootprintArgs::of_batch(&q.footprint, Gradient::Constant, i);
-            Ok((
-                m.batch_footprint(fp, i)?,
-                unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
-                uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
-            ))
-        };
-        answer_batch(queries, out, checked, |(fp, wo, u), o| {
-            *o = m.sample(fp, wo, u)
-        })
+        // SAFETY: the pointers as the contract above states.
+        unsafe { sample_batch(material, queries, count, out_samples, SAMPLE) }
+    })
+}
+
+/// `out_samples[i]` = `glints_material_sample_brdf_without_pdf` for `queries[i]`, `i <
+/// count`: the directions and lobes `glints_material_sample_brdf_batch` draws from the same
+/// queries, with the lobe's weight alone and `pdf` 0, and no P-NDF query at all (a drawn
+/// direction lies where `D` is large, which makes `D` there the costliest query of all).
+/// Validation, lost samples and concurrency as for `glints_material_sample_brdf_batch`;
+/// allocation-free.
+///
+/// `material`: borrowed. `queries`: borrowed, `count` elements (may be null when `count` is
+/// 0). `out_samples`: borrowed, `count` elements, written on success.
+#[no_mangle]
+pub unsafe extern "C" fn glints_material_sample_brdf_without_pdf_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfSampleQuery,
+    count: usize,
+    out_samples: *mut GlintsBrdfSample,
+) -> GlintsError {
+    guard("glints_material_sample_brdf_without_pdf_batch", || {
+        // SAFETY: the pointers as the contract above states.
+        unsafe { sample_batch(material, queries, count, out_samples, NO_PDF) }
+    })
+}
+
+/// The body of the two sample batches: every query checked, then `draw` on each.
+///
+/// # Safety
+/// Each pointer is null or valid for the call and its length: `queries` and `out_samples`
+/// `count` elements.
+unsafe fn sample_batch(
+    material: *const GlintsMaterial,
+    queries: *const GlintsBrdfSampleQuery,
+    count: usize,
+    out_samples: *mut GlintsBrdfSample,
+    draw: Draw,
+) -> Result<(), Failure> {
+    // SAFETY: each pointer is null or valid for the call and its length (contract).
+    let (m, queries, out) = unsafe {
+        (
+            borrow(material, "material")?,
+            slice(queries, count, "queries")?,
+            slice_mut(out_samples, count, "out_samples")?,
+        )
+    };
+    let checked = |i: usize, q: &GlintsBrdfSampleQuery| -> Result<_, Failure> {
+        let at = |field: &str| format!("queries[{i}].{field}");
+        let fp = FootprintArgs::of_batch(&q.footprint, Gradient::Constant, i);
+        Ok((
+            m.batch_footprint(fp, i)?,
+            unit(&q.wo).map_err(|e| within(&at("wo"))(e))?,
+            uniforms(&q.u).map_err(|e| member(&at("u"))(e))?,
+        ))
+    };
+    answer_batch(queries, out, checked, |(fp, wo, u), o| {
+        *o = draw(m, fp, wo, u)
     })
 }
 
