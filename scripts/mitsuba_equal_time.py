@@ -27,7 +27,7 @@ QUICK = "--quick" in sys.argv
 SCENES = {
     # name: (reference spp normalmap, reference spp glints, glints ladder, normalmap ladder)
     "glints-plane-point": (4096, 16, [1, 4], [16, 64, 256, 1024]),
-    "glints-plane-envmap": (1024, 16, [1, 4], [16, 64, 256]),
+    "glints-plane-envmap": (1024, 1024, [1, 4, 16, 64], [16, 64, 256]),
 }
 
 

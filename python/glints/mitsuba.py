@@ -99,6 +99,8 @@ class GlintsBSDF:
         except GlintsError as e:
             raise ValueError(f"glints: {e}") from None
         self.path, self.sigma_r, self.method, self.tiling = path, sigma_r, method, tiling
+        # Set by glints_path while it renders (its estimator; `sample`, `eval_pdf`).
+        self._without_d = False
         flags = (mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
                  | mi.BSDFFlags.SpatiallyVarying)
         self.m_components = [flags]
@@ -172,8 +174,16 @@ class GlintsBSDF:
                             wi=light, wo=view)
             return self._vec(mi.Color3f, f * light[:, 2:3])
         # f and the pdf from one P-NDF query per lane (Material.brdf_pdf).
-        fp = self._split(lambda m, c, v, wi, wo: np.column_stack(m.brdf_pdf(wi, wo, c, v)), si,
-                         mask, (4,), wi=light, wo=view)
+        def f_and_pdf(m, c, v, wi, wo):
+            f, p = m.brdf_pdf(wi, wo, c, v)
+            if self._without_d and m is self.material:
+                # Under glints_path's estimator (see `sample`) the P-NDF lanes' BSDF samples
+                # take every non-delta emitter: an infinite density gives light samples of
+                # those emitters MIS weight 0, of delta emitters 1.
+                p = np.full_like(p, np.inf)
+            return np.column_stack([f, p])
+
+        fp = self._split(f_and_pdf, si, mask, (4,), wi=light, wo=view)
         return self._vec(mi.Color3f, fp[:, :3] * light[:, 2:3]), self._float(fp[:, 3])
 
     def eval(self, ctx, si, wo, active=True):
@@ -211,17 +221,25 @@ class GlintsBSDF:
         u = np.clip(u, 0.0, np.nextafter(1.0, 0.0))
 
         def draw(m, c, v, wo, u):
-            s = m.sample(wo, u, c, v)
-            return np.concatenate([s.wi, s.weight, s.pdf[:, None], s.valid[:, None]], axis=1)
+            # Under glints_path's estimator the P-NDF lanes draw without D: no P-NDF query,
+            # which would cost far more here than anywhere (D where the sample landed, where
+            # it is large); the sample then stands alone for the emitters it hits (flagged
+            # delta below, so the integrator weights it 1; its pdf is not used).
+            without_d = self._without_d and m is self.material
+            s = m.sample(wo, u, c, v, pdf=not without_d)
+            pdf = np.ones_like(s.pdf) if without_d else s.pdf
+            flag = np.full(len(pdf), float(without_d))
+            return np.column_stack([s.wi, s.weight, pdf, s.valid, flag])
 
-        out = self._split(draw, si, mask, (8,), wo=view, u=u)
+        out = self._split(draw, si, mask, (9,), wo=view, u=u)
         valid = out[:, 7] > 0
         bs = mi.BSDFSample3f() if _is_scalar() else dr.zeros(mi.BSDFSample3f, lanes)
         bs.wo = self._vec(mi.Vector3f, out[:, 0:3])
         bs.pdf = self._float(np.where(valid, out[:, 6], 0.0))
         bs.eta = 1.0
         glossy = int(mi.BSDFFlags.GlossyReflection)
-        types = np.where(valid, glossy, 0).astype(np.uint32)
+        alone = glossy | int(mi.BSDFFlags.DeltaReflection)
+        types = np.where(valid, np.where(out[:, 8] > 0, alone, glossy), 0).astype(np.uint32)
         bs.sampled_type = int(types[0]) if _is_scalar() else mi.UInt32(types)
         bs.sampled_component = 0 if _is_scalar() else mi.UInt32(np.zeros(lanes, np.uint32))
         return bs, self._vec(mi.Color3f, np.where(valid[:, None], out[:, 3:6], 0.0))
@@ -314,6 +332,21 @@ class GlintsPathIntegrator:
         return si.emitter(scene, active).eval(si, active)
 
     def sample(self, scene, sampler, ray_, medium=None, active=True):
+        """One camera sample's radiance. On the glints BSDFs' P-NDF lanes the estimator is
+        `glints render`'s (docs/sampling.md): BSDF samples drawn without `D` (no P-NDF
+        query) take every non-delta emitter they hit at full weight, light samples only the
+        delta emitters; elsewhere next-event estimation and BSDF sampling by MIS."""
+        glints = [b for b in (shape.bsdf() for shape in scene.shapes())
+                  if hasattr(b, "_without_d")]
+        for b in glints:
+            b._without_d = True
+        try:
+            return self._radiance(scene, sampler, ray_, active)
+        finally:
+            for b in glints:
+                b._without_d = False
+
+    def _radiance(self, scene, sampler, ray_, active):
         scalar = _is_scalar()
         max_depth = 0xFFFFFFFF if self.max_depth < 0 else self.max_depth
         ctx = mi.BSDFContext()
