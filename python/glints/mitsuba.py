@@ -14,6 +14,7 @@ BSDF reads ``duv_dx`` and ``duv_dy`` as the axes of the footprint's standard dev
 (covariance ``J Jᵀ``, ``J = [duv_dx, duv_dy]``).
 """
 import math
+import threading
 
 import drjit as dr
 import mitsuba as mi
@@ -99,8 +100,10 @@ class GlintsBSDF:
         except GlintsError as e:
             raise ValueError(f"glints: {e}") from None
         self.path, self.sigma_r, self.method, self.tiling = path, sigma_r, method, tiling
-        # Set by glints_path while it renders (its estimator; `sample`, `eval_pdf`).
-        self._without_d = False
+        # How many glints_path samples are running on this BSDF (its estimator while any
+        # is; `sample`, `eval_pdf`): a count, since Mitsuba's scalar variants run samples
+        # on several threads at once.
+        self._without_d = 0
         flags = (mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
                  | mi.BSDFFlags.SpatiallyVarying)
         self.m_components = [flags]
@@ -176,7 +179,7 @@ class GlintsBSDF:
         # f and the pdf from one P-NDF query per lane (Material.brdf_pdf).
         def f_and_pdf(m, c, v, wi, wo):
             f, p = m.brdf_pdf(wi, wo, c, v)
-            if self._without_d and m is self.material:
+            if self._without_d > 0 and m is self.material:
                 # Under glints_path's estimator (see `sample`) the P-NDF lanes' BSDF samples
                 # take every non-delta emitter: an infinite density gives light samples of
                 # those emitters MIS weight 0, of delta emitters 1.
@@ -225,7 +228,7 @@ class GlintsBSDF:
             # which would cost far more here than anywhere (D where the sample landed, where
             # it is large); the sample then stands alone for the emitters it hits (flagged
             # delta below, so the integrator weights it 1; its pdf is not used).
-            without_d = self._without_d and m is self.material
+            without_d = self._without_d > 0 and m is self.material
             s = m.sample(wo, u, c, v, pdf=not without_d)
             pdf = np.ones_like(s.pdf) if without_d else s.pdf
             flag = np.full(len(pdf), float(without_d))
@@ -255,6 +258,10 @@ class GlintsBSDF:
 def _not(mask):
     """Logical not of a mask, a Python bool in scalar variants."""
     return (not mask) if isinstance(mask, bool) else ~mask
+
+
+#: Guards the glints BSDFs' counts of running glints_path samples.
+_ESTIMATOR_LOCK = threading.Lock()
 
 
 def _mis(a, b):
@@ -338,13 +345,15 @@ class GlintsPathIntegrator:
         delta emitters; elsewhere next-event estimation and BSDF sampling by MIS."""
         glints = [b for b in (shape.bsdf() for shape in scene.shapes())
                   if hasattr(b, "_without_d")]
-        for b in glints:
-            b._without_d = True
+        with _ESTIMATOR_LOCK:
+            for b in glints:
+                b._without_d += 1
         try:
             return self._radiance(scene, sampler, ray_, active)
         finally:
-            for b in glints:
-                b._without_d = False
+            with _ESTIMATOR_LOCK:
+                for b in glints:
+                    b._without_d -= 1
 
     def _radiance(self, scene, sampler, ray_, active):
         scalar = _is_scalar()
