@@ -375,25 +375,36 @@ fn pair_of(t: Texel) -> [f32; 2] {
 /// One block's lossless code (its texels row-major within it): its kind (a palette's
 /// indices at offset 0), values and indices.
 fn pack_block(texels: &[Texel]) -> (ExactKind, Vec<[f32; 2]>, Vec<u8>) {
-    let bits = |v: [f32; 2]| (v[0].to_bits(), v[1].to_bits());
+    // A value's bits as one key: equal keys are equal bit patterns (NaN included).
+    let key = |v: [f32; 2]| u64::from(v[0].to_bits()) | (u64::from(v[1].to_bits()) << 32);
+    let mut keys = [0u64; PALETTE];
     let mut palette: Vec<[f32; 2]> = Vec::with_capacity(PALETTE);
     let mut indices = vec![0u8; texels.len().div_ceil(2)];
+    // The previous texel's index: neighbours along a row often share their value.
+    let mut last = usize::MAX;
     for (k, &t) in texels.iter().enumerate() {
         let v = pair_of(t);
-        let index = match palette.iter().position(|&p| bits(p) == bits(v)) {
-            Some(index) => index,
-            None if palette.len() < PALETTE => {
-                palette.push(v);
-                palette.len() - 1
-            }
-            None => {
-                return (
-                    ExactKind::Raw,
-                    texels.iter().map(|&t| pair_of(t)).collect(),
-                    Vec::new(),
-                )
+        let kv = key(v);
+        let index = if last != usize::MAX && keys[last] == kv {
+            last
+        } else {
+            match keys[..palette.len()].iter().position(|&p| p == kv) {
+                Some(index) => index,
+                None if palette.len() < PALETTE => {
+                    keys[palette.len()] = kv;
+                    palette.push(v);
+                    palette.len() - 1
+                }
+                None => {
+                    return (
+                        ExactKind::Raw,
+                        texels.iter().map(|&t| pair_of(t)).collect(),
+                        Vec::new(),
+                    )
+                }
             }
         };
+        last = index;
         indices[k / 2] |= (index as u8) << (4 * (k & 1));
     }
     if palette.len() == 1 {

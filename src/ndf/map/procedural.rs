@@ -122,9 +122,19 @@ pub fn generate_with_precision(
     generator.for_each_band(
         BAND_ROWS,
         |_, slopes| {
+            // Neighbours often share a slope (a flake's texels): its texel is reused when the
+            // bits are the same (so −0 and 0 stay apart).
+            let mut previous: Option<([u64; 2], Texel)> = None;
             let texels: Vec<Texel> = slopes
                 .iter()
-                .map(|&g| decode_normal(slope_normal(g)))
+                .map(|&g| match previous {
+                    Some((p, t)) if p == g.map(f64::to_bits) => t,
+                    _ => {
+                        let t = decode_normal(slope_normal(g));
+                        previous = Some((g.map(f64::to_bits), t));
+                        t
+                    }
+                })
                 .collect();
             EncodedRows::encode(width, &texels, precision)
         },
@@ -648,37 +658,42 @@ impl Flakes {
                 let syw = wrap(sy, gh);
                 (syw as usize * gw, (sy - syw) as f64 / gh as f64 * h)
             });
-            // The 3×3 candidate sites (position in the unwrapped neighbour cell, slope) are
-            // the same for every texel of a grid column: gathered once per column.
+            // The 3×3 candidate sites are the same for every texel of a grid column: gathered
+            // once per column as their unwrapped x, their squared distance in y from this
+            // row (the same arithmetic as the whole distance, summed in the same order) and
+            // their slopes.
             let mut column = i64::MIN;
-            let mut candidates = [(0.0, 0.0, 0.0, 0.0); 9];
+            let mut xs = [0.0f64; 9];
+            let mut dy2 = [0.0f64; 9];
+            let mut tilt = [[0.0f64; 2]; 9];
             for (i, out) in row.iter_mut().enumerate() {
                 let x = i as f64 + 0.5;
                 let gx = (x / cw) as i64;
                 if gx != column {
                     column = gx;
-                    let mut c = candidates.iter_mut();
+                    let mut k = 0;
                     for &(first, dy) in &rows {
                         for ox in -1..=1 {
                             let sx = gx + ox;
                             let sxw = wrap(sx, gw);
                             let site = self.sites[first + sxw as usize];
-                            let px = site.0 + (sx - sxw) as f64 / gw as f64 * w;
-                            *c.next().expect("nine candidates") = (px, site.1 + dy, site.2, site.3);
+                            xs[k] = site.0 + (sx - sxw) as f64 / gw as f64 * w;
+                            dy2[k] = (site.1 + dy - y).powi(2);
+                            tilt[k] = [site.2, site.3];
+                            k += 1;
                         }
                     }
                 }
                 // The first nearest candidate (kept as an index, so the choice needs no
                 // branch).
                 let (mut nearest, mut best) = (0, f64::INFINITY);
-                for (k, &(px, py, _, _)) in candidates.iter().enumerate() {
-                    let d = (px - x).powi(2) + (py - y).powi(2);
+                for k in 0..9 {
+                    let d = (xs[k] - x).powi(2) + dy2[k];
                     if d < best {
                         (nearest, best) = (k, d);
                     }
                 }
-                let (_, _, tx, ty) = candidates[nearest];
-                *out = [tx, ty];
+                *out = tilt[nearest];
             }
         }
     }
