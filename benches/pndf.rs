@@ -391,13 +391,16 @@ fn lod_and_auto(map: &Arc<NormalMap>, exact: &ExactEvaluator, size: usize, sr: f
             if name == "prefiltered" {
                 // Build what these queries reach of the pyramid first (timed apart).
                 let t = Instant::now();
+                let cpu0 = thread_cpu_seconds();
                 let before = prefiltered.pyramids().memory_bytes();
                 for q in groups.iter().flatten() {
                     ev.eval(q);
                 }
+                let cpu = thread_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
                 println!(
-                    "| {sigma} | prefiltered: pyramid built | {:.2} s | {:.1} MB | | | | | | |",
+                    "| {sigma} | prefiltered: pyramid built | {:.2} s ({} CPU-s) | {:.1} MB | | | | | | |",
                     t.elapsed().as_secs_f64(),
+                    cpu.map_or("?".to_string(), |c| format!("{c:.2}")),
                     (prefiltered.pyramids().memory_bytes() - before) as f64 / 1e6
                 );
             }

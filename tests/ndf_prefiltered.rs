@@ -195,6 +195,50 @@ fn auto_with_the_prefilter_is_within_tolerance_and_an_unchecked_pyramid_is_not()
     );
 }
 
+/// Footprints wider than a super-tile (32 texels) read coarse nodes, merged from their
+/// children's lobes: on a bumpy map at `σr = 0.05`, σ = 70 and 140 texels (levels 6 and 7)
+/// are within 0.1 % of exact's peak (exact at κ = 4, whose truncation is about 1e-4 of the
+/// peak), as the super-tile's own levels are at σ = 20.
+#[test]
+fn coarse_nodes_match_exact() {
+    let _g = lock();
+    set_prefilter_memory_budget(usize::MAX);
+    let map = Arc::new(generate(SurfaceKind::Bumps, 512, 512, 1));
+    let config = PndfConfig {
+        kappa_p: 4.0,
+        ..PndfConfig::default()
+    };
+    let exact = ExactEvaluator::new(map.clone(), config).unwrap();
+    let pf = PrefilteredEvaluator::new(map, PndfConfig::default(), 0.01).unwrap();
+    for (sigma, level, c) in [
+        (70.0, 6, DVec2::new(100.0, 130.0)),
+        (140.0, 7, DVec2::new(330.5, 400.25)),
+    ] {
+        let footprint = Footprint::isotropic(c, sigma).unwrap();
+        let qs: Vec<PndfQuery> = (0..3)
+            .map(|k| PndfQuery {
+                footprint,
+                sigma_r: 0.05,
+                s: exact
+                    .mesh()
+                    .normal_at(c + DVec2::new(0.35 * k as f64, -0.25 * k as f64) * sigma)
+                    .unwrap(),
+            })
+            .collect();
+        match pf.plan(&qs[0]) {
+            Some(Plan::Nodes { level: l, .. }) => assert_eq!(l, level, "σ {sigma}"),
+            other => panic!("σ {sigma}: {other:?}"),
+        }
+        let want: Vec<f64> = qs.par_iter().map(|q| exact.eval(q)).collect();
+        let peak = want.iter().cloned().fold(0.0, f64::max);
+        for (q, w) in qs.iter().zip(&want) {
+            let got = pf.eval(q);
+            assert!((got - w).abs() <= 1e-3 * peak, "σ {sigma}: {got} vs {w}");
+        }
+    }
+    assert_eq!(pf.fallback_queries(), 0);
+}
+
 /// A footprint uniform over a wrap map's period reads the whole period once.
 #[test]
 fn periodised_uniform_footprint_matches_exact() {

@@ -18,12 +18,15 @@
 //! normal moments below `(w/8)²`, a thousandth of `σr²` at the default bin width).
 //!
 //! **Layout.** Levels hold nodes of `2^l × 2^l` cells, `l` from [`FIRST_LEVEL`] to
-//! [`LAST_LEVEL`], grouped in super-tiles of [`SUPER`] cells (a node never straddles two).
-//! The cells are a wrap map's `W × H` from cell 0 (periodic) or a clamp map's `(W + 1)²`
-//! from cell −1 (the map and its half-texel border; clamp's stretched outer ring is not
-//! covered, so footprints reaching it are answered by the triangle methods). In a node the
-//! lobes are sorted by key and cut into groups of [`GROUP`] with the union of their supports,
-//! so a query prunes by normal inside a node.
+//! [`LAST_LEVEL`]. Up to 32 cells, nodes are grouped in super-tiles of [`SUPER`] cells (a
+//! node never straddles two), each built from its triangles; a coarser node is built from
+//! its four children, their lobes of equal key merged (raw moments add, from the children's
+//! stored lobes), so a query of any size reads about as many nodes and a build covers little
+//! more than the nodes it is asked for. The cells are a wrap map's `W × H` from cell 0
+//! (periodic) or a clamp map's `(W + 1)²` from cell −1 (the map and its half-texel border;
+//! clamp's stretched outer ring is not covered, so footprints reaching it are answered by
+//! the triangle methods). In a node the lobes are sorted by key and cut into groups of
+//! [`GROUP`] with the union of their supports, so a query prunes by normal inside a node.
 //!
 //! **Split triangles.** A triangle whose normals span more than `2w` is integrated as `m²`
 //! sub-triangles, `m = ⌈width / 2w⌉`, so every element is at most `2w` wide; a cell whose
@@ -48,8 +51,9 @@
 //! `256w`; the blocks a query lacks are built then in one pass over the cells the index finds
 //! for them (so a build follows the normals queries ask for, not the super-tile's area).
 //! Each pass computes its cells' vertices and triangles once at nodes of 4 cells and merges
-//! them up the levels. A pass costs about 3–10 µs per cell it visits on one core where the
-//! triangles are narrow against `w`, and up to ten times that where they span hundreds of
+//! them up to the super-tile; coarse nodes are built per normal block on first touch, after
+//! their children (the same blocks). A pass costs about 3–10 µs per cell it visits on one
+//! core where the triangles are narrow against `w`, and up to ten times that where they span hundreds of
 //! bins (the elements are then that many more). What every pyramid keeps is bounded by
 //! [`set_prefilter_memory_budget`] (default [`DEFAULT_PREFILTER_BUDGET`]); beyond it a query
 //! that needs something not built is answered by the triangle methods.
@@ -83,15 +87,19 @@ pub fn prefilter_memory_kept() -> usize {
     BUDGET.kept()
 }
 
-/// Cells per super-tile side (the largest node).
-pub const SUPER: usize = 128;
+/// Cells per super-tile side: the largest node built from triangles, and the unit a build
+/// pass covers.
+pub const SUPER: usize = 32;
+/// The level of a super-tile's node: `2^5 = 32` cells per side.
+const SUPER_LEVEL: u32 = 5;
 /// The finest level built: nodes of `2^2 = 4` cells per side.
 const BUILD_LEVEL: u32 = 2;
 /// The finest level kept: nodes of `2^4 = 16` cells per side (finer ones hold nearly a lobe
 /// per triangle and would cost more memory than the triangles save time).
 pub const FIRST_LEVEL: u32 = 4;
-/// The coarsest level: nodes of `2^7 = 128` cells (one super-tile).
-pub const LAST_LEVEL: u32 = 7;
+/// The coarsest level: nodes of `2^14 = 16384` cells. Levels above [`SUPER_LEVEL`] merge
+/// their four children's lobes.
+pub const LAST_LEVEL: u32 = 14;
 /// Lobes per pruning group inside a node.
 pub const GROUP: usize = 8;
 /// Class-0 bins per side of a normal block: a super-tile's lobes are built per block of
@@ -143,13 +151,19 @@ struct Level {
     lobes: Vec<Lobe>,
 }
 
-/// All kept levels of one piece of a super-tile: its wide lobes, or one normal block's.
+/// All kept levels of one piece of a super-tile or coarse node: its wide lobes, or one
+/// normal block's.
 #[derive(Debug)]
 struct Piece {
+    /// A super-tile's levels `FIRST_LEVEL..=SUPER_LEVEL`; a coarse node's own level alone.
     levels: Vec<Level>,
+    /// The keys of the lobes of its last level (one node), in their order: what a parent
+    /// merges by.
+    top_keys: Vec<u64>,
 }
 
-/// A super-tile's state: its wide lobes and the normal blocks built so far.
+/// A super-tile's (or a coarse node's) state: its wide lobes and the normal blocks built so
+/// far.
 #[derive(Debug, Default)]
 struct SuperState {
     /// The lobes of its triangles too wide to split narrow (built on first touch).
@@ -168,7 +182,8 @@ impl SuperState {
     }
 }
 
-/// One super-tile: its state, and a lock serialising its builds.
+/// One super-tile or coarse node: its state, and a lock serialising its builds (a coarse
+/// node's build takes its children's, never the other way round).
 #[derive(Debug, Default)]
 struct SuperSlot {
     state: RwLock<SuperState>,
@@ -213,14 +228,16 @@ const BLOCK_ENTRY_BYTES: usize = 16;
 
 impl Piece {
     fn bytes(&self) -> usize {
-        self.levels
-            .iter()
-            .map(|l| {
-                l.lobes.capacity() * std::mem::size_of::<Lobe>()
-                    + (l.groups.capacity() + l.node_box.capacity()) * 16
-                    + (l.lobe_start.capacity() + l.group_start.capacity()) * 4
-            })
-            .sum()
+        self.top_keys.capacity() * 8
+            + self
+                .levels
+                .iter()
+                .map(|l| {
+                    l.lobes.capacity() * std::mem::size_of::<Lobe>()
+                        + (l.groups.capacity() + l.node_box.capacity()) * 16
+                        + (l.lobe_start.capacity() + l.group_start.capacity()) * 4
+                })
+                .sum::<usize>()
     }
 }
 
@@ -256,6 +273,8 @@ pub struct PrefilteredPyramid {
     /// Super-tiles per row.
     supers_x: usize,
     supers: Vec<SuperSlot>,
+    /// Per level above [`SUPER_LEVEL`] (from the lowest), its nodes row-major.
+    coarse: Vec<Vec<SuperSlot>>,
 }
 
 /// Raw moments of a set of elements, relative to the super-tile origin.
@@ -291,6 +310,33 @@ impl Moments {
             self.support[2].max(o.support[2]),
             self.support[3].max(o.support[3]),
         ];
+    }
+
+    /// The raw moments of `lobe` (of key `key`), positions relative to `origin` (texels).
+    fn of_lobe(lobe: &Lobe, key: u64, origin: DVec2) -> Moments {
+        let m = f64::from(lobe.mass);
+        let mean = [
+            f64::from(lobe.pos[0]) - origin.x,
+            f64::from(lobe.pos[1]) - origin.y,
+            f64::from(lobe.normal[0]),
+            f64::from(lobe.normal[1]),
+        ];
+        let (p, n, x) = (lobe.pos_cov, lobe.normal_cov, lobe.cross);
+        // Covariances in `upper` order: xx xy xs xt yy ys yt ss st tt.
+        let cov = [p[0], p[1], x[0], x[2], p[2], x[1], x[3], n[0], n[1], n[2]];
+        let mut second = [0.0; 10];
+        for i in 0..4 {
+            for j in i..4 {
+                second[upper(i, j)] = m * (f64::from(cov[upper(i, j)]) + mean[i] * mean[j]);
+            }
+        }
+        Moments {
+            key,
+            mass: m,
+            first: mean.map(|v| m * v),
+            second,
+            support: lobe.support,
+        }
     }
 
     /// The lobe, positions moved by `offset` (the super-tile origin in texels).
@@ -379,14 +425,19 @@ impl PrefilteredPyramid {
         };
         let supers_x = cells[0].div_ceil(SUPER);
         let supers_y = cells[1].div_ceil(SUPER);
+        let slots = |n: usize| (0..n).map(|_| SuperSlot::default()).collect();
         PrefilteredPyramid {
             index,
             bin: bin.clamp(2f64.powi(-24), 1.0),
             origin,
             cells,
             supers_x,
-            supers: (0..supers_x * supers_y)
-                .map(|_| SuperSlot::default())
+            supers: slots(supers_x * supers_y),
+            coarse: (SUPER_LEVEL + 1..=LAST_LEVEL)
+                .map(|level| {
+                    let h = 1usize << level;
+                    slots(cells[0].div_ceil(h) * cells[1].div_ceil(h))
+                })
                 .collect(),
         }
     }
@@ -414,10 +465,11 @@ impl PrefilteredPyramid {
         (a, (a + DVec2::splat(h as f64)).min(hi))
     }
 
-    /// Bytes of the super-tiles' headers and blocks built so far.
+    /// Bytes of the super-tiles' and coarse nodes' lobes built so far.
     pub fn memory_bytes(&self) -> usize {
         self.supers
             .iter()
+            .chain(self.coarse.iter().flatten())
             .map(|s| s.state.read().unwrap_or_else(|e| e.into_inner()).bytes())
             .sum()
     }
@@ -430,9 +482,9 @@ impl PrefilteredPyramid {
     /// Calls `visit` with the lobes of node `(i, j)` at `level` (`FIRST_LEVEL..=LAST_LEVEL`,
     /// indices within [`Self::nodes`]) that may have a support meeting the normal box
     /// `[s_lo, s_hi]`: its wide lobes and those of every normal block within the split width
-    /// of the box, building the super-tile's wide lobes and the missing blocks (in one pass)
-    /// on first touch. `None` when something is missing and the process's budget
-    /// ([`set_prefilter_memory_budget`]) is spent.
+    /// of the box, building what is missing on first touch (a super-tile's wide lobes and
+    /// blocks in one pass; a coarse node's from its children's). `None` when something is
+    /// missing and the process's budget ([`set_prefilter_memory_budget`]) is spent.
     pub fn node_lobes(
         &self,
         level: u32,
@@ -442,15 +494,17 @@ impl PrefilteredPyramid {
         s_hi: DVec2,
         mut visit: impl FnMut(NodeLobes<'_>),
     ) -> Option<()> {
-        let per = SUPER >> level;
-        let index = (j / per) * self.supers_x + i / per;
-        let slot = &self.supers[index];
         let blocks = self.blocks_for(s_lo, s_hi);
-        let l = (level - FIRST_LEVEL) as usize;
-        let n = |width: usize| (j % per) * width + i % per;
+        let (slot, index) = self.slot(level, i, j);
+        // A super-tile holds its levels from the first kept one; a coarse node its own.
+        let (l, per) = if level <= SUPER_LEVEL {
+            ((level - FIRST_LEVEL) as usize, SUPER >> level)
+        } else {
+            (0, 1)
+        };
         let mut visit_node = |st: &Piece| {
             let lv = &st.levels[l];
-            let k = n(lv.width);
+            let k = (j % per) * lv.width + i % per;
             let (a, b) = (lv.lobe_start[k] as usize, lv.lobe_start[k + 1] as usize);
             if a < b {
                 let (ga, gb) = (lv.group_start[k] as usize, lv.group_start[k + 1] as usize);
@@ -477,9 +531,154 @@ impl PrefilteredPyramid {
             if attempt == 1 || !BUDGET.has_room() {
                 return None;
             }
-            self.build_missing(index, slot, &blocks);
+            self.build(level, i, j, index, slot, &blocks)?;
         }
         None
+    }
+
+    /// Builds what node `(i, j)` of `level` (in `slot`, super-tile `index` at or below
+    /// [`SUPER_LEVEL`]) lacks for `blocks`.
+    fn build(
+        &self,
+        level: u32,
+        i: usize,
+        j: usize,
+        index: usize,
+        slot: &SuperSlot,
+        blocks: &BlockRange,
+    ) -> Option<()> {
+        if level <= SUPER_LEVEL {
+            self.build_missing(index, slot, blocks);
+            Some(())
+        } else {
+            self.build_coarse(level, i, j, slot, blocks)
+        }
+    }
+
+    /// The slot holding node `(i, j)` of `level`: its super-tile's, or its own above
+    /// [`SUPER_LEVEL`]; and the super-tile's index.
+    fn slot(&self, level: u32, i: usize, j: usize) -> (&SuperSlot, usize) {
+        if level <= SUPER_LEVEL {
+            let per = SUPER >> level;
+            let index = (j / per) * self.supers_x + i / per;
+            (&self.supers[index], index)
+        } else {
+            let [nx, _] = self.nodes(level);
+            let index = j * nx + i;
+            (
+                &self.coarse[(level - SUPER_LEVEL - 1) as usize][index],
+                index,
+            )
+        }
+    }
+
+    /// The slot of node `(i, j)` of `level` with its wide lobes and every block of `blocks`
+    /// built (building them now if missing); `None` when something is missing and the
+    /// budget is spent. Kept parts are never dropped, so they stay built.
+    fn ensure(&self, level: u32, i: usize, j: usize, blocks: &BlockRange) -> Option<&SuperSlot> {
+        let (slot, index) = self.slot(level, i, j);
+        for attempt in 0..2 {
+            if slot
+                .state
+                .read()
+                .unwrap_or_else(|e| e.into_inner())
+                .has(blocks)
+            {
+                return Some(slot);
+            }
+            if attempt == 1 || !BUDGET.has_room() {
+                return None;
+            }
+            self.build(level, i, j, index, slot, blocks)?;
+        }
+        None
+    }
+
+    /// Builds what coarse node `(i, j)` of `level` lacks for `blocks`, by merging the lobes
+    /// of equal key of its (up to four) children at `level − 1`, themselves built first.
+    /// `None` when a child cannot be built within the budget.
+    fn build_coarse(
+        &self,
+        level: u32,
+        i: usize,
+        j: usize,
+        slot: &SuperSlot,
+        blocks: &BlockRange,
+    ) -> Option<()> {
+        let _build = slot.build.lock().unwrap_or_else(|e| e.into_inner());
+        let (has_wide, missing) = {
+            let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
+            let missing: Vec<[i32; 2]> = blocks
+                .iter()
+                .filter(|&b| !state.block_piece.contains_key(&block_key(b)))
+                .collect();
+            (state.wide.is_some(), missing)
+        };
+        if has_wide && missing.is_empty() {
+            return Some(());
+        }
+        let child = level - 1;
+        let [cx, cy] = self.nodes(child);
+        let mut children = Vec::with_capacity(4);
+        for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let (ci, cj) = (2 * i + di, 2 * j + dj);
+            if ci < cx && cj < cy {
+                children.push(self.ensure(child, ci, cj, blocks)?);
+            }
+        }
+        let states: Vec<_> = children
+            .iter()
+            .map(|c| c.state.read().unwrap_or_else(|e| e.into_inner()))
+            .collect();
+        let origin = self.node_box(level, i, j).0;
+        let mut acc = Accumulator::default();
+        // The merged piece of what `pick` selects in each child.
+        let mut merge = |pick: &dyn Fn(&SuperState) -> Option<&Piece>| {
+            for piece in states.iter().filter_map(|st| pick(st)) {
+                let top = piece.levels.last().expect("a piece has a level");
+                for (lobe, &key) in top.lobes.iter().zip(&piece.top_keys) {
+                    acc.add(&Moments::of_lobe(lobe, key, origin));
+                }
+            }
+            let merged = acc.take();
+            let mut level = LevelBuilder::new(1);
+            for m in &merged {
+                level.push(m, origin);
+            }
+            level.close_node();
+            Piece {
+                levels: vec![level.finish()],
+                top_keys: merged.iter().map(|m| m.key).collect(),
+            }
+        };
+        let wide = (!has_wide).then(|| merge(&|st| st.wide.as_ref()));
+        let pieces: Vec<([i32; 2], Piece)> = missing
+            .into_iter()
+            .map(|b| {
+                let piece = merge(&|st| match st.block_piece.get(&block_key(b)) {
+                    Some(&p) if p != EMPTY_BLOCK => Some(&st.pieces[p as usize]),
+                    _ => None,
+                });
+                (b, piece)
+            })
+            .collect();
+        drop(states);
+        let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
+        let before = state.bytes();
+        if let Some(wide) = wide {
+            state.wide = Some(wide);
+        }
+        for (b, piece) in pieces {
+            let p = if piece.top_keys.is_empty() {
+                EMPTY_BLOCK
+            } else {
+                state.pieces.push(piece);
+                state.pieces.len() as u32 - 1
+            };
+            state.block_piece.insert(block_key(b), p);
+        }
+        BUDGET.take(state.bytes() - before);
+        Some(())
     }
 
     /// The normal blocks whose lobes may meet the box `[s_lo, s_hi]`: a narrow lobe's mean
@@ -629,9 +828,15 @@ impl PrefilteredPyramid {
             Route::Wide => vec![None],
             Route::Blocks(set) => set.blocks.iter().map(|&b| Some(b)).collect(),
         };
-        let mut pieces: Vec<Piece> = keys.iter().map(|_| Piece { levels: Vec::new() }).collect();
+        let mut pieces: Vec<Piece> = keys
+            .iter()
+            .map(|_| Piece {
+                levels: Vec::new(),
+                top_keys: Vec::new(),
+            })
+            .collect();
         let (mut w, mut h) = (nw, nh);
-        for level in BUILD_LEVEL + 1..=LAST_LEVEL {
+        for level in BUILD_LEVEL + 1..=SUPER_LEVEL {
             let (pw, ph) = (w.div_ceil(2), h.div_ceil(2));
             let mut parents = Vec::with_capacity(pw * ph);
             for pj in 0..ph {
@@ -659,6 +864,9 @@ impl PrefilteredPyramid {
                             Route::Blocks(set) => set.position(block_of_key(m.key)),
                         };
                         out[p].push(m, offset);
+                        if level == SUPER_LEVEL {
+                            pieces[p].top_keys.push(m.key);
+                        }
                     }
                     out.iter_mut().for_each(LevelBuilder::close_node);
                 }
@@ -1284,4 +1492,81 @@ fn lattice_rows(n0: DVec2, e1: DVec2, e2: DVec2, lo: DVec2, hi: DVec2, m: usize)
 fn floor_i64(v: f64) -> i64 {
     let t = v as i64;
     t - i64::from((t as f64) > v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lobe read back into raw moments (as a coarse node merges its children's) gives the
+    /// same lobe, and two halves of a set of elements merged that way give the whole set's.
+    #[test]
+    fn stored_lobes_merge_like_their_moments() {
+        // Elements of one key: points of mass 1 at z = (x, y, s, t), relative to `a`.
+        let a = DVec2::new(64.5, 96.5);
+        let points: Vec<[f64; 4]> = (0..12)
+            .map(|k| {
+                let k = k as f64;
+                [
+                    3.0 + 1.7 * k,
+                    20.0 - 0.9 * k * k / 4.0,
+                    0.1 + 0.013 * k,
+                    -0.2 + 0.002 * k * k,
+                ]
+            })
+            .collect();
+        let moments = |pts: &[[f64; 4]], origin: DVec2| {
+            let mut m = Moments {
+                key: 7,
+                mass: 0.0,
+                first: [0.0; 4],
+                second: [0.0; 10],
+                support: EMPTY,
+            };
+            for p in pts {
+                let z = [p[0] + a.x - origin.x, p[1] + a.y - origin.y, p[2], p[3]];
+                m.mass += 1.0;
+                for i in 0..4 {
+                    m.first[i] += z[i];
+                    for j in i..4 {
+                        m.second[upper(i, j)] += z[i] * z[j];
+                    }
+                }
+                m.support = union(
+                    m.support,
+                    [p[2] as f32, p[3] as f32, p[2] as f32, p[3] as f32],
+                );
+            }
+            m
+        };
+        let close = |x: &Lobe, y: &Lobe| {
+            let fields = |l: &Lobe| {
+                let mut v = vec![l.mass, l.pos[0], l.pos[1]];
+                v.extend(l.pos_cov.iter().chain(&l.normal).chain(&l.normal_cov));
+                v.extend(l.cross.iter().chain(&l.support));
+                v
+            };
+            fields(x)
+                .iter()
+                .zip(fields(y))
+                .all(|(p, q)| (p - q).abs() <= 1e-5 * (1.0 + p.abs()))
+        };
+        let whole = moments(&points, a).lobe(a);
+        let origin = DVec2::new(32.5, 64.5);
+        let back = Moments::of_lobe(&whole, 7, origin);
+        assert_eq!(back.key, 7);
+        assert!(
+            close(&back.lobe(origin), &whole),
+            "{:?} vs {whole:?}",
+            back.lobe(origin)
+        );
+        let (left, right) = points.split_at(5);
+        let mut merged = Moments::of_lobe(&moments(left, a).lobe(a), 7, origin);
+        merged.merge(&Moments::of_lobe(&moments(right, a).lobe(a), 7, origin));
+        assert!(
+            close(&merged.lobe(origin), &whole),
+            "{:?} vs {whole:?}",
+            merged.lobe(origin)
+        );
+    }
 }
