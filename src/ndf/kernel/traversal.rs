@@ -11,14 +11,19 @@ use glam::DVec2;
 use std::ops::RangeInclusive;
 use std::sync::Arc;
 
-/// Lower and upper corners of the normal box of some vertex values.
+/// Lower and upper corners of the normal box of some vertex values. A NaN component is
+/// passed over, as `f64::min`/`f64::max` pass it over (a component NaN at every vertex
+/// gives an empty box where they give NaN: neither meets any box), with one comparison per
+/// bound instead of their NaN-aware sequence.
 #[inline]
 pub(crate) fn normal_box(n: &[DVec2]) -> (DVec2, DVec2) {
-    let mut lo = n[0];
-    let mut hi = n[0];
-    for v in &n[1..] {
-        lo = lo.min(*v);
-        hi = hi.max(*v);
+    let mut lo = DVec2::INFINITY;
+    let mut hi = DVec2::NEG_INFINITY;
+    for v in n {
+        lo.x = if v.x < lo.x { v.x } else { lo.x };
+        lo.y = if v.y < lo.y { v.y } else { lo.y };
+        hi.x = if v.x > hi.x { v.x } else { hi.x };
+        hi.y = if v.y > hi.y { v.y } else { hi.y };
     }
     (lo, hi)
 }

@@ -20,7 +20,7 @@
 //! the caller applies its exact per-triangle tests, so answers do not depend on the index.
 //!
 //! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
-//! tree: about 50 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
+//! tree: about 10 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
 //! in parallel. About 6.5 bytes per cell once built (27.3 MB for a 2048² map).
 //!
 //! **Budget.** The tiles every index in the process keeps are bounded by
@@ -198,11 +198,7 @@ impl Tile {
             return None;
         }
         let k = self.scale();
-        let q = |v: f64, a: usize, up: bool| {
-            let x = (v - b[a]) * k[a];
-            let x = if up { x.ceil() } else { x.floor() };
-            x.clamp(0.0, 255.0) as u8
-        };
+        let q = |v: f64, a: usize, up: bool| quantise((v - b[a]) * k[a], up);
         Some([
             q(lo.x, 0, true),
             q(lo.y, 1, true),
@@ -571,12 +567,11 @@ impl NormalIndex {
         };
         let rb = tile.bounds.map(f64::from);
         let k = tile.scale();
-        let q = |v: f64, a: usize, up: bool| {
-            let x = (v - rb[a]) * k[a];
-            let x = if up { x.ceil() } else { x.floor() };
-            x.clamp(0.0, 255.0) as u8
-        };
-        let mut cells: Vec<(u16, u8, QBox)> = found
+        let q = |v: f64, a: usize, up: bool| quantise((v - rb[a]) * k[a], up);
+        // Tree order: the Morton code of the box centre, ties in local order (`found` is in
+        // local order). One packed key per cell, `morton · 2⁴⁰ + local · 2³² + box`, sorts
+        // in that order with an unstable sort and carries the cell along.
+        let mut cells: Vec<u64> = found
             .iter()
             .map(|&(local, b)| {
                 let qb = [
@@ -589,21 +584,25 @@ impl NormalIndex {
                     ((qb[0] as u16 + qb[2] as u16) / 2) as u8,
                     ((qb[1] as u16 + qb[3] as u16) / 2) as u8,
                 ];
-                (morton(centre[0], centre[1]), local, qb)
+                (u64::from(morton(centre[0], centre[1])) << 40)
+                    | (u64::from(local) << 32)
+                    | u64::from(u32::from_le_bytes(qb))
             })
             .collect();
-        cells.sort_by_key(|c| c.0);
+        cells.sort_unstable();
+        let local_of = |key: u64| (key >> 32) as u8;
+        let box_of = |key: u64| (key as u32).to_le_bytes();
         let leaves = cells.len().div_ceil(LEAF).next_power_of_two();
         let mut nodes = vec![QEMPTY; 2 * leaves - 1];
         for (leaf, run) in cells.chunks(LEAF).enumerate() {
-            nodes[leaves - 1 + leaf] = run.iter().fold(QEMPTY, |acc, c| union(acc, c.2));
+            nodes[leaves - 1 + leaf] = run.iter().fold(QEMPTY, |acc, &c| union(acc, box_of(c)));
         }
         for node in (0..leaves - 1).rev() {
             nodes[node] = union(nodes[2 * node + 1], nodes[2 * node + 2]);
         }
         nodes.truncate(leaves - 1);
-        tile.cells = cells.iter().map(|c| c.1).collect();
-        tile.boxes = cells.iter().map(|c| c.2).collect();
+        tile.cells = cells.iter().map(|&c| local_of(c)).collect();
+        tile.boxes = cells.iter().map(|&c| box_of(c)).collect();
         tile.nodes = nodes.into_boxed_slice();
         tile
     }
@@ -618,6 +617,21 @@ fn union(a: QBox, b: QBox) -> QBox {
         a[2].max(b[2]),
         a[3].max(b[3]),
     ]
+}
+
+/// `x` rounded down (`up`: up) to an integer and clamped into `0..=255`, NaN to 0: what
+/// `x.floor()` (`x.ceil()`) then `.clamp(0.0, 255.0) as u8` give, without the library calls
+/// `floor` and `ceil` are on the baseline x86-64 target (the conversion truncates, which is
+/// the floor on `[0, 255]`).
+#[inline]
+fn quantise(x: f64, up: bool) -> u8 {
+    let c = x.clamp(0.0, 255.0);
+    let down = c as u8;
+    if up && f64::from(down) < c {
+        down + 1
+    } else {
+        down
+    }
 }
 
 /// The 16-bit Morton code of two 8-bit coordinates.
@@ -762,6 +776,35 @@ mod tests {
                 reported_total * 4 < in_box_total,
                 "{addressing:?}: {reported_total} of {in_box_total} cells reported"
             );
+        }
+    }
+
+    /// The quantisation without `floor`/`ceil` rounds as they do, at the ends, between
+    /// integers, on them and for non-finite values.
+    #[test]
+    fn quantise_rounds_as_floor_and_ceil() {
+        let reference = |x: f64, up: bool| {
+            let r = if up { x.ceil() } else { x.floor() };
+            r.clamp(0.0, 255.0) as u8
+        };
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1e-300,
+            1e-300,
+            254.999_999_999,
+            255.0,
+            255.000_001,
+            1e20,
+        ];
+        xs.extend((-40..=2600).map(|i| i as f64 * 0.1 + 1e-9 * (i % 3) as f64));
+        for x in xs {
+            for up in [false, true] {
+                assert_eq!(quantise(x, up), reference(x, up), "{x} up={up}");
+            }
         }
     }
 

@@ -35,12 +35,42 @@ pub fn catmull_rom_weights(u: f64) -> [f64; 4] {
 /// Clamps a disk point into radius [`MAX_DISK_RADIUS`].
 #[inline]
 pub fn clamp_to_disk(v: DVec2) -> DVec2 {
-    let r2 = v.length_squared();
-    if r2 > MAX_DISK_RADIUS * MAX_DISK_RADIUS {
-        v * (MAX_DISK_RADIUS / r2.sqrt())
+    if outside_disk(v) {
+        v * (MAX_DISK_RADIUS / v.length_squared().sqrt())
     } else {
         v
     }
+}
+
+/// Whether [`clamp_to_disk`] moves `v` (false for NaN).
+#[inline]
+fn outside_disk(v: DVec2) -> bool {
+    v.length_squared() > MAX_DISK_RADIUS * MAX_DISK_RADIUS
+}
+
+/// [`clamp_to_disk`] on every point of `row`, for rows of vertex values computed unclamped:
+/// the test per point is a comparison the compiler vectorises, the clamp itself (a square
+/// root and a division, which it would otherwise compute for every point and discard)
+/// runs only in the rare row that needs it. The same values as clamping each point as it
+/// is computed.
+#[inline]
+fn clamp_row_to_disk(row: &mut [DVec2]) {
+    if row.iter().fold(false, |any, &v| any | outside_disk(v)) {
+        for v in row {
+            *v = clamp_to_disk(*v);
+        }
+    }
+}
+
+/// Widens the normal box `b = [min s, min t, max s, max t]` to hold `v`. A NaN component
+/// leaves its bounds as they are, as `f64::min`/`f64::max` would with a non-NaN bound, in
+/// one comparison per bound instead of their NaN-aware sequence.
+#[inline]
+fn widen_box(b: &mut [f64; 4], v: DVec2) {
+    b[0] = if v.x < b[0] { v.x } else { b[0] };
+    b[1] = if v.y < b[1] { v.y } else { b[1] };
+    b[2] = if v.x > b[2] { v.x } else { b[2] };
+    b[3] = if v.y > b[3] { v.y } else { b[3] };
 }
 
 /// The vertex values of one cell, row-major: vertex `(a, b)` at index `b·(k+1) + a`.
@@ -62,12 +92,12 @@ impl CellVertices {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        for (n, _) in self.n[..count]
+        for (&n, _) in self.n[..count]
             .iter()
             .zip(&self.valid[..count])
             .filter(|(_, &valid)| valid)
         {
-            b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+            widen_box(&mut b, n);
         }
         b
     }
@@ -102,8 +132,8 @@ impl BlockVertices {
             f64::NEG_INFINITY,
         ];
         for r in lj * k..=lj * k + k {
-            for n in &self.n[r * vw + li * k..=r * vw + li * k + k] {
-                b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+            for &n in &self.n[r * vw + li * k..=r * vw + li * k + k] {
+                widen_box(&mut b, n);
             }
         }
         Some(b)
@@ -235,8 +265,9 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
                 .zip(rows[2].iter().zip(&rows[3]));
             let out_row = &mut out.n[b * stride..(b + 1) * stride];
             for (o, ((r0, r1), (r2, r3))) in out_row.iter_mut().zip(columns) {
-                *o = clamp_to_disk(*r0 * w[0] + *r1 * w[1] + *r2 * w[2] + *r3 * w[3]);
+                *o = *r0 * w[0] + *r1 * w[1] + *r2 * w[2] + *r3 * w[3];
             }
+            clamp_row_to_disk(out_row);
         }
         out.valid[..stride * stride].fill(true);
         true
@@ -308,9 +339,13 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
             let wb = &w[r - lj * k];
             let h = |m: usize| &rows[(lj + m) * vw..(lj + m + 1) * vw];
             let columns = h(0).iter().zip(h(1)).zip(h(2).iter().zip(h(3)));
-            out.n.extend(columns.map(|((r0, r1), (r2, r3))| {
-                clamp_to_disk(*r0 * wb[0] + *r1 * wb[1] + *r2 * wb[2] + *r3 * wb[3])
-            }));
+            let start = out.n.len();
+            out.n.extend(
+                columns.map(|((r0, r1), (r2, r3))| {
+                    *r0 * wb[0] + *r1 * wb[1] + *r2 * wb[2] + *r3 * wb[3]
+                }),
+            );
+            clamp_row_to_disk(&mut out.n[start..]);
         }
     }
 
