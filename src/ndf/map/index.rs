@@ -19,9 +19,13 @@
 //! whose texel box meets the footprint test is reported (quantisation only ever adds cells);
 //! the caller applies its exact per-triangle tests, so answers do not depend on the index.
 //!
-//! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
-//! tree: about 10 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
-//! in parallel. About 6.5 bytes per cell once built (27.3 MB for a 2048² map).
+//! **Lazy.** A tile is built on first touch by a query whose box can reach it (its cells'
+//! Catmull–Rom vertices, a sort and the tree: about 10 µs for 256 cells) and kept;
+//! [`NormalIndex::build_all`] builds every tile in parallel. Whether a query can reach a
+//! tile not built yet is decided by a bound of its vertices that its texels give (a tenth of
+//! the build, kept per tile): on a map of many small facets (flakes), most tiles a
+//! footprint covers are never built. About 6.5 bytes per cell once built (27.3 MB for a
+//! 2048² map), and 20 bytes per tile before.
 //!
 //! **Budget.** The tiles every index in the process keeps are bounded by
 //! [`set_index_memory_budget`] (default: unbounded). A tile built while the budget is spent
@@ -323,6 +327,8 @@ pub struct NormalIndex {
     /// Tiles per axis.
     tiles: [usize; 2],
     store: Vec<OnceLock<Tile>>,
+    /// Per tile, [`NormalIndex::vertex_bound`] once a query has needed it.
+    vertex_bounds: Vec<OnceLock<[f32; 4]>>,
 }
 
 impl NormalIndex {
@@ -335,6 +341,7 @@ impl NormalIndex {
             grid,
             tiles,
             store: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
+            vertex_bounds: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -343,6 +350,46 @@ impl NormalIndex {
         (0..self.store.len()).into_par_iter().for_each(|t| {
             self.tile(t % self.tiles[0], t / self.tiles[0]);
         });
+    }
+
+    /// Whether tile `(tx, ty)` may hold a cell whose normal box meets `[s_lo, s_hi]`: true
+    /// once it is kept (its own box then decides); before, false only where the box misses
+    /// the bound of its vertices its texels give ([`Self::vertex_bound`]), which holds the
+    /// tile's own box: so a query that cannot reach a tile does not build it, and visits
+    /// the same cells.
+    #[inline]
+    fn may_meet(&self, tx: usize, ty: usize, s_lo: DVec2, s_hi: DVec2) -> bool {
+        let t = ty * self.tiles[0] + tx;
+        if self.store[t].get().is_some() {
+            return true;
+        }
+        let b = self.vertex_bound(tx, ty).map(f64::from);
+        s_lo.x <= b[2] && s_hi.x >= b[0] && s_lo.y <= b[3] && s_hi.y >= b[1]
+    }
+
+    /// A box `[s_lo, t_lo, s_hi, t_hi]` holding tile `(tx, ty)`'s quantisation reference
+    /// [`Tile::bounds`] without building the tile: [`MeshView::block_vertex_bound`] of its
+    /// cells, widened by 2e-6 (the reference's own 1e-6, and more), rounded to `f32`
+    /// (monotone, so it still holds the reference's `f32` corners); computed on first use
+    /// and kept.
+    fn vertex_bound(&self, tx: usize, ty: usize) -> [f32; 4] {
+        *self.vertex_bounds[ty * self.tiles[0] + tx].get_or_init(|| {
+            let (i0, j0) = (tx * TILE, ty * TILE);
+            let nx = TILE.min(self.grid.cells[0] - i0);
+            let ny = TILE.min(self.grid.cells[1] - j0);
+            let b = self.mesh.block_vertex_bound(
+                self.grid.origin[0] + i0 as i64,
+                self.grid.origin[1] + j0 as i64,
+                nx,
+                ny,
+            );
+            [
+                (b[0] - 2e-6) as f32,
+                (b[1] - 2e-6) as f32,
+                (b[2] + 2e-6) as f32,
+                (b[3] + 2e-6) as f32,
+            ]
+        })
     }
 
     /// Tile `(tx, ty)`: the kept one, else built now and kept if the budget allows.
@@ -379,6 +426,7 @@ impl NormalIndex {
     /// Heap bytes of the tiles kept so far.
     pub fn memory_bytes(&self) -> usize {
         self.store.len() * std::mem::size_of::<OnceLock<Tile>>()
+            + self.vertex_bounds.len() * std::mem::size_of::<OnceLock<[f32; 4]>>()
             + self
                 .store
                 .iter()
@@ -418,6 +466,9 @@ impl NormalIndex {
                 }
                 let (s_lo, s_hi) =
                     reach.over(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift);
+                if !self.may_meet(tx, ty, s_lo, s_hi) {
+                    continue;
+                }
                 let tile = self.tile(tx, ty);
                 let Some(q) = tile.quantise_query(s_lo, s_hi) else {
                     continue;

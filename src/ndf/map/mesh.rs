@@ -20,6 +20,13 @@ pub const MAX_CELL_VERTICES: usize = (MAX_SUBDIV + 1) * (MAX_SUBDIV + 1);
 /// Largest disk radius of a vertex value.
 pub const MAX_DISK_RADIUS: f64 = 1.0 - 1e-6;
 
+/// How far a vertex value can lie outside the range of its cell's stencil texels, as a
+/// fraction of that range, per axis: the tensor weights `w_a[l] w_b[m]` sum to 1 and their
+/// negative ones to at least `1 − (P² + N²)`, with `P = 1 + u(1 − u)/2 ≤ 1.125` and
+/// `N = u(1 − u)/2 ≤ 0.125` the sums of the positive and of the negative one-dimensional
+/// weights' magnitudes at `u = ½`: `1.125² + 0.125² − 1 = 0.28125`.
+pub const CATMULL_ROM_OVERSHOOT: f64 = 0.28125;
+
 /// Uniform Catmull–Rom weights for the points at −1, 0, 1, 2 evaluated at `u ∈ [0, 1]`.
 #[inline]
 pub fn catmull_rom_weights(u: f64) -> [f64; 4] {
@@ -349,6 +356,53 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
         }
     }
 
+    /// A box `[min s, min t, max s, max t]` (disk units) holding every valid vertex value of
+    /// the `nx × ny` cells from `(ci0, cj0)`, found from the texels their stencils read
+    /// alone (a tenth of the work of [`Self::block_vertices`]): the valid texels' range
+    /// widened by [`CATMULL_ROM_OVERSHOOT`] of itself and by `1e-12` for rounding; empty
+    /// (`min > max`) when no texel is valid, and unbounded when the widened range reaches
+    /// beyond [`MAX_DISK_RADIUS`], where the clamp into the disk can move vertices outside it.
+    pub fn block_vertex_bound(&self, ci0: i64, cj0: i64, nx: usize, ny: usize) -> [f64; 4] {
+        let map = &self.map;
+        let mut range = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let cols: Vec<usize> = (0..nx + 3)
+            .map(|l| map.column(ci0 - 1 + l as i64))
+            .collect();
+        for m in 0..ny + 3 {
+            let j = map.row(cj0 - 1 + m as i64);
+            for &i in &cols {
+                if let Texel::Valid([s, t]) = map.texel_at(i, j) {
+                    widen_box(&mut range, DVec2::new(s as f64, t as f64));
+                }
+            }
+        }
+        if range[0] > range[2] {
+            return range;
+        }
+        let pad = |a: usize| CATMULL_ROM_OVERSHOOT * (range[a + 2] - range[a]) + 1e-12;
+        let (ps, pt) = (pad(0), pad(1));
+        let bound = [range[0] - ps, range[1] - pt, range[2] + ps, range[3] + pt];
+        let far = DVec2::new(
+            bound[0].abs().max(bound[2].abs()),
+            bound[1].abs().max(bound[3].abs()),
+        );
+        if far.length_squared() < MAX_DISK_RADIUS * MAX_DISK_RADIUS && far.is_finite() {
+            bound
+        } else {
+            [
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+            ]
+        }
+    }
+
     /// The field `n(x)` at texel-space point `x` (any point of the plane), or `None` for ⊥.
     pub fn normal_at(&self, x: DVec2) -> Option<DVec2> {
         if !x.is_finite() {
@@ -511,6 +565,68 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The texels' bound of a block holds every valid cell's vertex box, for blocks
+    /// crossing the map's edges under both addressings and ⊥ texels; it is empty for a
+    /// block of ⊥ texels and unbounded where the widened range leaves the disk.
+    #[test]
+    fn block_vertex_bound_holds_every_vertex() {
+        let mut texels: Vec<Texel> = generate(SurfaceKind::Flakes, 24, 20, 5).texels().collect();
+        texels[4 * 24 + 7] = Texel::Invalid;
+        for addressing in [Addressing::Wrap, Addressing::Clamp] {
+            let map = NormalMap::from_texels(24, 20, texels.clone(), addressing).unwrap();
+            for k in [1, 2, 4] {
+                let mesh = MeshView::new(&map, k).unwrap();
+                let mut cv = CellVertices::default();
+                let nv = (k as usize + 1).pow(2);
+                for (ci0, cj0, nx, ny) in [(-2, -2, 16, 14), (5, 3, 1, 1), (9, 7, 16, 16)] {
+                    let b = mesh.block_vertex_bound(ci0, cj0, nx, ny);
+                    assert!(b.iter().all(|v| v.is_finite()), "{b:?}");
+                    for lj in 0..ny as i64 {
+                        for li in 0..nx as i64 {
+                            if mesh.cell_vertices(ci0 + li, cj0 + lj, &mut cv) {
+                                let c = cv.normal_box(nv);
+                                assert!(
+                                    c[0] >= b[0] && c[1] >= b[1] && c[2] <= b[2] && c[3] <= b[3],
+                                    "{addressing:?} k={k} ({li}, {lj}): {c:?} outside {b:?}"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let none =
+            NormalMap::from_texels(4, 4, vec![Texel::Invalid; 16], Addressing::Wrap).unwrap();
+        let b = MeshView::new(&none, 4)
+            .unwrap()
+            .block_vertex_bound(0, 0, 4, 4);
+        assert!(b[0] > b[2] && b[1] > b[3], "{b:?}");
+        let edge = NormalMap::from_texels(
+            2,
+            2,
+            vec![
+                Texel::Valid([0.9, 0.0]),
+                Texel::Valid([-0.9, 0.0]),
+                Texel::Valid([0.0, 0.3]),
+                Texel::Valid([0.0, -0.3]),
+            ],
+            Addressing::Wrap,
+        )
+        .unwrap();
+        let b = MeshView::new(&edge, 4)
+            .unwrap()
+            .block_vertex_bound(0, 0, 2, 2);
+        assert_eq!(
+            b,
+            [
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY
+            ]
+        );
     }
 
     #[test]
