@@ -20,17 +20,17 @@
 //! the caller applies its exact per-triangle tests, so answers do not depend on the index.
 //!
 //! **Lazy.** A tile is built on first touch by a query whose box can reach it (its cells'
-//! Catmull–Rom vertices, a sort and the tree: about 10 µs for 256 cells) and kept;
+//! Catmull–Rom vertices, a sort and the tree: about 20 µs for 256 cells) and kept;
 //! [`NormalIndex::build_all`] builds every tile in parallel. Whether a query can reach a
-//! tile not built yet is decided by a bound of its vertices that its texels give (a tenth of
-//! the build, kept per tile): on a map of many small facets (flakes), most tiles a
-//! footprint covers are never built. About 6.5 bytes per cell once built (27.3 MB for a
-//! 2048² map), and 20 bytes per tile before.
+//! tile not built yet is decided by a bound of its vertices that its texels give (a small
+//! fraction of the build, kept per tile): on the 4096² flakes plane, about half the tiles
+//! the footprints cover are never built. About 6.5 bytes per cell once built (27.3 MB for
+//! a 2048² map), and 20 bytes per tile before.
 //!
 //! **Budget.** The tiles every index in the process keeps are bounded by
 //! [`set_index_memory_budget`] (default: unbounded). A tile built while the budget is spent
 //! is used for the query that built it and dropped, so queries there stay correct and pay
-//! the build again (about 50 µs per tile touched); kept tiles are never evicted.
+//! the build again (about 20 µs per tile touched); kept tiles are never evicted.
 
 use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::mesh::{BlockVertices, CellVertices, MeshView};

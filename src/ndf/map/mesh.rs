@@ -358,10 +358,11 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
 
     /// A box `[min s, min t, max s, max t]` (disk units) holding every valid vertex value of
     /// the `nx × ny` cells from `(ci0, cj0)`, found from the texels their stencils read
-    /// alone (a tenth of the work of [`Self::block_vertices`]): the valid texels' range
-    /// widened by [`CATMULL_ROM_OVERSHOOT`] of itself and by `1e-12` for rounding; empty
-    /// (`min > max`) when no texel is valid, and unbounded when the widened range reaches
-    /// beyond [`MAX_DISK_RADIUS`], where the clamp into the disk can move vertices outside it.
+    /// alone (a small fraction of the work of [`Self::block_vertices`]): the valid texels'
+    /// range widened by [`CATMULL_ROM_OVERSHOOT`] of itself and by `1e-12` for rounding;
+    /// empty (`min > max`) when no texel is valid, and unbounded when the widened range
+    /// reaches beyond [`MAX_DISK_RADIUS`], where the clamp into the disk can move vertices
+    /// outside it.
     pub fn block_vertex_bound(&self, ci0: i64, cj0: i64, nx: usize, ny: usize) -> [f64; 4] {
         let map = &self.map;
         let mut range = [
