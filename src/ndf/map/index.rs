@@ -19,14 +19,18 @@
 //! whose texel box meets the footprint test is reported (quantisation only ever adds cells);
 //! the caller applies its exact per-triangle tests, so answers do not depend on the index.
 //!
-//! **Lazy.** A tile is built on first touch (its cells' Catmull–Rom vertices, a sort and the
-//! tree: about 50 µs for 256 cells) and kept; [`NormalIndex::build_all`] builds every tile
-//! in parallel. About 6.5 bytes per cell once built (27.3 MB for a 2048² map).
+//! **Lazy.** A tile is built on first touch by a query whose box can reach it (its cells'
+//! Catmull–Rom vertices, a sort and the tree: about 20 µs for 256 cells) and kept;
+//! [`NormalIndex::build_all`] builds every tile in parallel. Whether a query can reach a
+//! tile not built yet is decided by a bound of its vertices that its texels give (a small
+//! fraction of the build, kept per tile): on the 4096² flakes plane, about half the tiles
+//! the footprints cover are never built. About 6.5 bytes per cell once built (27.3 MB for
+//! a 2048² map), and 20 bytes per tile before.
 //!
 //! **Budget.** The tiles every index in the process keeps are bounded by
 //! [`set_index_memory_budget`] (default: unbounded). A tile built while the budget is spent
 //! is used for the query that built it and dropped, so queries there stay correct and pay
-//! the build again (about 50 µs per tile touched); kept tiles are never evicted.
+//! the build again (about 20 µs per tile touched); kept tiles are never evicted.
 
 use crate::ndf::map::budget::MemoryBudget;
 use crate::ndf::mesh::{BlockVertices, CellVertices, MeshView};
@@ -198,11 +202,7 @@ impl Tile {
             return None;
         }
         let k = self.scale();
-        let q = |v: f64, a: usize, up: bool| {
-            let x = (v - b[a]) * k[a];
-            let x = if up { x.ceil() } else { x.floor() };
-            x.clamp(0.0, 255.0) as u8
-        };
+        let q = |v: f64, a: usize, up: bool| quantise((v - b[a]) * k[a], up);
         Some([
             q(lo.x, 0, true),
             q(lo.y, 1, true),
@@ -327,6 +327,8 @@ pub struct NormalIndex {
     /// Tiles per axis.
     tiles: [usize; 2],
     store: Vec<OnceLock<Tile>>,
+    /// Per tile, [`NormalIndex::vertex_bound`] once a query has needed it.
+    vertex_bounds: Vec<OnceLock<[f32; 4]>>,
 }
 
 impl NormalIndex {
@@ -339,6 +341,7 @@ impl NormalIndex {
             grid,
             tiles,
             store: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
+            vertex_bounds: (0..tiles[0] * tiles[1]).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -347,6 +350,46 @@ impl NormalIndex {
         (0..self.store.len()).into_par_iter().for_each(|t| {
             self.tile(t % self.tiles[0], t / self.tiles[0]);
         });
+    }
+
+    /// Whether tile `(tx, ty)` may hold a cell whose normal box meets `[s_lo, s_hi]`: true
+    /// once it is kept (its own box then decides); before, false only where the box misses
+    /// the bound of its vertices its texels give ([`Self::vertex_bound`]), which holds the
+    /// tile's own box: so a query that cannot reach a tile does not build it, and visits
+    /// the same cells.
+    #[inline]
+    fn may_meet(&self, tx: usize, ty: usize, s_lo: DVec2, s_hi: DVec2) -> bool {
+        let t = ty * self.tiles[0] + tx;
+        if self.store[t].get().is_some() {
+            return true;
+        }
+        let b = self.vertex_bound(tx, ty).map(f64::from);
+        s_lo.x <= b[2] && s_hi.x >= b[0] && s_lo.y <= b[3] && s_hi.y >= b[1]
+    }
+
+    /// A box `[s_lo, t_lo, s_hi, t_hi]` holding tile `(tx, ty)`'s quantisation reference
+    /// [`Tile::bounds`] without building the tile: [`MeshView::block_vertex_bound`] of its
+    /// cells, widened by 2e-6 (the reference's own 1e-6, and more), rounded to `f32`
+    /// (monotone, so it still holds the reference's `f32` corners); computed on first use
+    /// and kept.
+    fn vertex_bound(&self, tx: usize, ty: usize) -> [f32; 4] {
+        *self.vertex_bounds[ty * self.tiles[0] + tx].get_or_init(|| {
+            let (i0, j0) = (tx * TILE, ty * TILE);
+            let nx = TILE.min(self.grid.cells[0] - i0);
+            let ny = TILE.min(self.grid.cells[1] - j0);
+            let b = self.mesh.block_vertex_bound(
+                self.grid.origin[0] + i0 as i64,
+                self.grid.origin[1] + j0 as i64,
+                nx,
+                ny,
+            );
+            [
+                (b[0] - 2e-6) as f32,
+                (b[1] - 2e-6) as f32,
+                (b[2] + 2e-6) as f32,
+                (b[3] + 2e-6) as f32,
+            ]
+        })
     }
 
     /// Tile `(tx, ty)`: the kept one, else built now and kept if the budget allows.
@@ -383,6 +426,7 @@ impl NormalIndex {
     /// Heap bytes of the tiles kept so far.
     pub fn memory_bytes(&self) -> usize {
         self.store.len() * std::mem::size_of::<OnceLock<Tile>>()
+            + self.vertex_bounds.len() * std::mem::size_of::<OnceLock<[f32; 4]>>()
             + self
                 .store
                 .iter()
@@ -422,6 +466,9 @@ impl NormalIndex {
                 }
                 let (s_lo, s_hi) =
                     reach.over(DVec2::new(x0, y0) + shift, DVec2::new(x1, y1) + shift);
+                if !self.may_meet(tx, ty, s_lo, s_hi) {
+                    continue;
+                }
                 let tile = self.tile(tx, ty);
                 let Some(q) = tile.quantise_query(s_lo, s_hi) else {
                     continue;
@@ -571,12 +618,11 @@ impl NormalIndex {
         };
         let rb = tile.bounds.map(f64::from);
         let k = tile.scale();
-        let q = |v: f64, a: usize, up: bool| {
-            let x = (v - rb[a]) * k[a];
-            let x = if up { x.ceil() } else { x.floor() };
-            x.clamp(0.0, 255.0) as u8
-        };
-        let mut cells: Vec<(u16, u8, QBox)> = found
+        let q = |v: f64, a: usize, up: bool| quantise((v - rb[a]) * k[a], up);
+        // Tree order: the Morton code of the box centre, ties in local order (`found` is in
+        // local order). One packed key per cell, `morton · 2⁴⁰ + local · 2³² + box`, sorts
+        // in that order with an unstable sort and carries the cell along.
+        let mut cells: Vec<u64> = found
             .iter()
             .map(|&(local, b)| {
                 let qb = [
@@ -589,21 +635,25 @@ impl NormalIndex {
                     ((qb[0] as u16 + qb[2] as u16) / 2) as u8,
                     ((qb[1] as u16 + qb[3] as u16) / 2) as u8,
                 ];
-                (morton(centre[0], centre[1]), local, qb)
+                (u64::from(morton(centre[0], centre[1])) << 40)
+                    | (u64::from(local) << 32)
+                    | u64::from(u32::from_le_bytes(qb))
             })
             .collect();
-        cells.sort_by_key(|c| c.0);
+        cells.sort_unstable();
+        let local_of = |key: u64| (key >> 32) as u8;
+        let box_of = |key: u64| (key as u32).to_le_bytes();
         let leaves = cells.len().div_ceil(LEAF).next_power_of_two();
         let mut nodes = vec![QEMPTY; 2 * leaves - 1];
         for (leaf, run) in cells.chunks(LEAF).enumerate() {
-            nodes[leaves - 1 + leaf] = run.iter().fold(QEMPTY, |acc, c| union(acc, c.2));
+            nodes[leaves - 1 + leaf] = run.iter().fold(QEMPTY, |acc, &c| union(acc, box_of(c)));
         }
         for node in (0..leaves - 1).rev() {
             nodes[node] = union(nodes[2 * node + 1], nodes[2 * node + 2]);
         }
         nodes.truncate(leaves - 1);
-        tile.cells = cells.iter().map(|c| c.1).collect();
-        tile.boxes = cells.iter().map(|c| c.2).collect();
+        tile.cells = cells.iter().map(|&c| local_of(c)).collect();
+        tile.boxes = cells.iter().map(|&c| box_of(c)).collect();
         tile.nodes = nodes.into_boxed_slice();
         tile
     }
@@ -618,6 +668,21 @@ fn union(a: QBox, b: QBox) -> QBox {
         a[2].max(b[2]),
         a[3].max(b[3]),
     ]
+}
+
+/// `x` rounded down (`up`: up) to an integer and clamped into `0..=255`, NaN to 0: what
+/// `x.floor()` (`x.ceil()`) then `.clamp(0.0, 255.0) as u8` give, without the library calls
+/// `floor` and `ceil` are on the baseline x86-64 target (the conversion truncates, which is
+/// the floor on `[0, 255]`).
+#[inline]
+fn quantise(x: f64, up: bool) -> u8 {
+    let c = x.clamp(0.0, 255.0);
+    let down = c as u8;
+    if up && f64::from(down) < c {
+        down + 1
+    } else {
+        down
+    }
 }
 
 /// The 16-bit Morton code of two 8-bit coordinates.
@@ -762,6 +827,35 @@ mod tests {
                 reported_total * 4 < in_box_total,
                 "{addressing:?}: {reported_total} of {in_box_total} cells reported"
             );
+        }
+    }
+
+    /// The quantisation without `floor`/`ceil` rounds as they do, at the ends, between
+    /// integers, on them and for non-finite values.
+    #[test]
+    fn quantise_rounds_as_floor_and_ceil() {
+        let reference = |x: f64, up: bool| {
+            let r = if up { x.ceil() } else { x.floor() };
+            r.clamp(0.0, 255.0) as u8
+        };
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -1e-300,
+            1e-300,
+            254.999_999_999,
+            255.0,
+            255.000_001,
+            1e20,
+        ];
+        xs.extend((-40..=2600).map(|i| i as f64 * 0.1 + 1e-9 * (i % 3) as f64));
+        for x in xs {
+            for up in [false, true] {
+                assert_eq!(quantise(x, up), reference(x, up), "{x} up={up}");
+            }
         }
     }
 

@@ -20,6 +20,13 @@ pub const MAX_CELL_VERTICES: usize = (MAX_SUBDIV + 1) * (MAX_SUBDIV + 1);
 /// Largest disk radius of a vertex value.
 pub const MAX_DISK_RADIUS: f64 = 1.0 - 1e-6;
 
+/// How far a vertex value can lie outside the range of its cell's stencil texels, as a
+/// fraction of that range, per axis: the tensor weights `w_a[l] w_b[m]` sum to 1 and their
+/// negative ones to at least `1 − (P² + N²)`, with `P = 1 + u(1 − u)/2 ≤ 1.125` and
+/// `N = u(1 − u)/2 ≤ 0.125` the sums of the positive and of the negative one-dimensional
+/// weights' magnitudes at `u = ½`: `1.125² + 0.125² − 1 = 0.28125`.
+pub const CATMULL_ROM_OVERSHOOT: f64 = 0.28125;
+
 /// Uniform Catmull–Rom weights for the points at −1, 0, 1, 2 evaluated at `u ∈ [0, 1]`.
 #[inline]
 pub fn catmull_rom_weights(u: f64) -> [f64; 4] {
@@ -35,12 +42,42 @@ pub fn catmull_rom_weights(u: f64) -> [f64; 4] {
 /// Clamps a disk point into radius [`MAX_DISK_RADIUS`].
 #[inline]
 pub fn clamp_to_disk(v: DVec2) -> DVec2 {
-    let r2 = v.length_squared();
-    if r2 > MAX_DISK_RADIUS * MAX_DISK_RADIUS {
-        v * (MAX_DISK_RADIUS / r2.sqrt())
+    if outside_disk(v) {
+        v * (MAX_DISK_RADIUS / v.length_squared().sqrt())
     } else {
         v
     }
+}
+
+/// Whether [`clamp_to_disk`] moves `v` (false for NaN).
+#[inline]
+fn outside_disk(v: DVec2) -> bool {
+    v.length_squared() > MAX_DISK_RADIUS * MAX_DISK_RADIUS
+}
+
+/// [`clamp_to_disk`] on every point of `row`, for rows of vertex values computed unclamped:
+/// the test per point is a comparison the compiler vectorises, the clamp itself (a square
+/// root and a division, which it would otherwise compute for every point and discard)
+/// runs only in the rare row that needs it. The same values as clamping each point as it
+/// is computed.
+#[inline]
+fn clamp_row_to_disk(row: &mut [DVec2]) {
+    if row.iter().fold(false, |any, &v| any | outside_disk(v)) {
+        for v in row {
+            *v = clamp_to_disk(*v);
+        }
+    }
+}
+
+/// Widens the normal box `b = [min s, min t, max s, max t]` to hold `v`. A NaN component
+/// leaves its bounds as they are, as `f64::min`/`f64::max` would with a non-NaN bound, in
+/// one comparison per bound instead of their NaN-aware sequence.
+#[inline]
+fn widen_box(b: &mut [f64; 4], v: DVec2) {
+    b[0] = if v.x < b[0] { v.x } else { b[0] };
+    b[1] = if v.y < b[1] { v.y } else { b[1] };
+    b[2] = if v.x > b[2] { v.x } else { b[2] };
+    b[3] = if v.y > b[3] { v.y } else { b[3] };
 }
 
 /// The vertex values of one cell, row-major: vertex `(a, b)` at index `b·(k+1) + a`.
@@ -62,12 +99,12 @@ impl CellVertices {
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        for (n, _) in self.n[..count]
+        for (&n, _) in self.n[..count]
             .iter()
             .zip(&self.valid[..count])
             .filter(|(_, &valid)| valid)
         {
-            b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+            widen_box(&mut b, n);
         }
         b
     }
@@ -102,8 +139,8 @@ impl BlockVertices {
             f64::NEG_INFINITY,
         ];
         for r in lj * k..=lj * k + k {
-            for n in &self.n[r * vw + li * k..=r * vw + li * k + k] {
-                b = [b[0].min(n.x), b[1].min(n.y), b[2].max(n.x), b[3].max(n.y)];
+            for &n in &self.n[r * vw + li * k..=r * vw + li * k + k] {
+                widen_box(&mut b, n);
             }
         }
         Some(b)
@@ -235,8 +272,9 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
                 .zip(rows[2].iter().zip(&rows[3]));
             let out_row = &mut out.n[b * stride..(b + 1) * stride];
             for (o, ((r0, r1), (r2, r3))) in out_row.iter_mut().zip(columns) {
-                *o = clamp_to_disk(*r0 * w[0] + *r1 * w[1] + *r2 * w[2] + *r3 * w[3]);
+                *o = *r0 * w[0] + *r1 * w[1] + *r2 * w[2] + *r3 * w[3];
             }
+            clamp_row_to_disk(out_row);
         }
         out.valid[..stride * stride].fill(true);
         true
@@ -308,9 +346,61 @@ impl<M: Deref<Target = NormalMap>> MeshView<M> {
             let wb = &w[r - lj * k];
             let h = |m: usize| &rows[(lj + m) * vw..(lj + m + 1) * vw];
             let columns = h(0).iter().zip(h(1)).zip(h(2).iter().zip(h(3)));
-            out.n.extend(columns.map(|((r0, r1), (r2, r3))| {
-                clamp_to_disk(*r0 * wb[0] + *r1 * wb[1] + *r2 * wb[2] + *r3 * wb[3])
-            }));
+            let start = out.n.len();
+            out.n.extend(
+                columns.map(|((r0, r1), (r2, r3))| {
+                    *r0 * wb[0] + *r1 * wb[1] + *r2 * wb[2] + *r3 * wb[3]
+                }),
+            );
+            clamp_row_to_disk(&mut out.n[start..]);
+        }
+    }
+
+    /// A box `[min s, min t, max s, max t]` (disk units) holding every valid vertex value of
+    /// the `nx × ny` cells from `(ci0, cj0)`, found from the texels their stencils read
+    /// alone (a small fraction of the work of [`Self::block_vertices`]): the valid texels'
+    /// range widened by [`CATMULL_ROM_OVERSHOOT`] of itself and by `1e-12` for rounding;
+    /// empty (`min > max`) when no texel is valid, and unbounded when the widened range
+    /// reaches beyond [`MAX_DISK_RADIUS`], where the clamp into the disk can move vertices
+    /// outside it.
+    pub fn block_vertex_bound(&self, ci0: i64, cj0: i64, nx: usize, ny: usize) -> [f64; 4] {
+        let map = &self.map;
+        let mut range = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let cols: Vec<usize> = (0..nx + 3)
+            .map(|l| map.column(ci0 - 1 + l as i64))
+            .collect();
+        for m in 0..ny + 3 {
+            let j = map.row(cj0 - 1 + m as i64);
+            for &i in &cols {
+                if let Texel::Valid([s, t]) = map.texel_at(i, j) {
+                    widen_box(&mut range, DVec2::new(s as f64, t as f64));
+                }
+            }
+        }
+        if range[0] > range[2] {
+            return range;
+        }
+        let pad = |a: usize| CATMULL_ROM_OVERSHOOT * (range[a + 2] - range[a]) + 1e-12;
+        let (ps, pt) = (pad(0), pad(1));
+        let bound = [range[0] - ps, range[1] - pt, range[2] + ps, range[3] + pt];
+        let far = DVec2::new(
+            bound[0].abs().max(bound[2].abs()),
+            bound[1].abs().max(bound[3].abs()),
+        );
+        if far.length_squared() < MAX_DISK_RADIUS * MAX_DISK_RADIUS && far.is_finite() {
+            bound
+        } else {
+            [
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY,
+            ]
         }
     }
 
@@ -476,6 +566,68 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The texels' bound of a block holds every valid cell's vertex box, for blocks
+    /// crossing the map's edges under both addressings and ⊥ texels; it is empty for a
+    /// block of ⊥ texels and unbounded where the widened range leaves the disk.
+    #[test]
+    fn block_vertex_bound_holds_every_vertex() {
+        let mut texels: Vec<Texel> = generate(SurfaceKind::Flakes, 24, 20, 5).texels().collect();
+        texels[4 * 24 + 7] = Texel::Invalid;
+        for addressing in [Addressing::Wrap, Addressing::Clamp] {
+            let map = NormalMap::from_texels(24, 20, texels.clone(), addressing).unwrap();
+            for k in [1, 2, 4] {
+                let mesh = MeshView::new(&map, k).unwrap();
+                let mut cv = CellVertices::default();
+                let nv = (k as usize + 1).pow(2);
+                for (ci0, cj0, nx, ny) in [(-2, -2, 16, 14), (5, 3, 1, 1), (9, 7, 16, 16)] {
+                    let b = mesh.block_vertex_bound(ci0, cj0, nx, ny);
+                    assert!(b.iter().all(|v| v.is_finite()), "{b:?}");
+                    for lj in 0..ny as i64 {
+                        for li in 0..nx as i64 {
+                            if mesh.cell_vertices(ci0 + li, cj0 + lj, &mut cv) {
+                                let c = cv.normal_box(nv);
+                                assert!(
+                                    c[0] >= b[0] && c[1] >= b[1] && c[2] <= b[2] && c[3] <= b[3],
+                                    "{addressing:?} k={k} ({li}, {lj}): {c:?} outside {b:?}"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let none =
+            NormalMap::from_texels(4, 4, vec![Texel::Invalid; 16], Addressing::Wrap).unwrap();
+        let b = MeshView::new(&none, 4)
+            .unwrap()
+            .block_vertex_bound(0, 0, 4, 4);
+        assert!(b[0] > b[2] && b[1] > b[3], "{b:?}");
+        let edge = NormalMap::from_texels(
+            2,
+            2,
+            vec![
+                Texel::Valid([0.9, 0.0]),
+                Texel::Valid([-0.9, 0.0]),
+                Texel::Valid([0.0, 0.3]),
+                Texel::Valid([0.0, -0.3]),
+            ],
+            Addressing::Wrap,
+        )
+        .unwrap();
+        let b = MeshView::new(&edge, 4)
+            .unwrap()
+            .block_vertex_bound(0, 0, 2, 2);
+        assert_eq!(
+            b,
+            [
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::INFINITY
+            ]
+        );
     }
 
     #[test]
