@@ -41,10 +41,10 @@
 //! normal spread.
 //!
 //! Bounds of the interpolated field: a vertex of the Catmull–Rom interpolant is an affine
-//! combination of its 4×4 texel stencil whose positive weights sum to at most 1.28, so it
-//! lies within `[lo − 0.28 w, hi + 0.28 w]` (`w = hi − lo`) of the stencil's texel range; the
-//! clamp into the disk is non-expansive. The texel ranges come from a min–max pyramid
-//! ([`NormalBounds`]).
+//! combination of its 4×4 texel stencil whose positive weights sum to at most 1.28125, so it
+//! lies within `[lo − 0.28125 w, hi + 0.28125 w]` (`w = hi − lo`) of the stencil's texel
+//! range ([`CATMULL_ROM_OVERSHOOT`]); the clamp into the disk is non-expansive. The texel
+//! ranges come from a min–max pyramid ([`NormalBounds`]).
 
 use crate::ndf::evaluator::{PndfEvaluator, PndfQuery};
 use crate::ndf::exact::ExactEvaluator;
@@ -53,7 +53,7 @@ use crate::ndf::kernel::periodisation::{uniform_exponent, Periodisation};
 use crate::ndf::kernel::target::periodisation_of;
 use crate::ndf::kernel::PndfConfig;
 use crate::ndf::map::bounds::NormalBounds;
-use crate::ndf::mesh::SubdivisionError;
+use crate::ndf::mesh::{SubdivisionError, CATMULL_ROM_OVERSHOOT};
 use crate::ndf::normal_map::{Addressing, NormalMap};
 use crate::ndf::prefiltered::PrefilteredEvaluator;
 use crate::ndf::smooth::SmoothEvaluator;
@@ -76,9 +76,6 @@ const REGION_KAPPA: f64 = 3.5;
 /// Footprint mass outside the axis box `c ± κ√diag Σ` at `κ = 3.5`: at most `4 Q(3.5)`.
 const REGION_TAIL: f64 = 9.4e-4;
 
-/// Catmull–Rom overshoot: a vertex value exceeds its stencil's range by at most this fraction
-/// of the range on each side (positive weights of the 4×4 tensor stencil sum to ≤ 1.28).
-const CATMULL_ROM_OVERSHOOT: f64 = 0.28;
 
 /// Catmull–Rom stencil: a point whose nearest texel centre below is `i` depends on texels
 /// `i − 1 ..= i + 2`.
