@@ -606,14 +606,11 @@ impl PrefilteredPyramid {
         blocks: &BlockRange,
     ) -> Option<()> {
         let _build = slot.build.lock().unwrap_or_else(|e| e.into_inner());
-        let (has_wide, missing) = {
-            let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
-            let missing: Vec<[i32; 2]> = blocks
-                .iter()
-                .filter(|&b| !state.block_piece.contains_key(&block_key(b)))
-                .collect();
-            (state.wide.is_some(), missing)
-        };
+        let (has_wide, missing) = slot
+            .state
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .missing(blocks);
         if has_wide && missing.is_empty() {
             return Some(());
         }
@@ -698,14 +695,11 @@ impl PrefilteredPyramid {
     /// missing block of the range in one pass over its cells.
     fn build_missing(&self, index: usize, slot: &SuperSlot, blocks: &BlockRange) {
         let _build = slot.build.lock().unwrap_or_else(|e| e.into_inner());
-        let (has_header, missing) = {
-            let state = slot.state.read().unwrap_or_else(|e| e.into_inner());
-            let missing: Vec<[i32; 2]> = blocks
-                .iter()
-                .filter(|&b| !state.block_piece.contains_key(&block_key(b)))
-                .collect();
-            (state.wide.is_some(), missing)
-        };
+        let (has_header, missing) = slot
+            .state
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .missing(blocks);
         if !has_header {
             let wide = self.build_wide(index);
             let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
@@ -1320,6 +1314,15 @@ impl BlockRange {
 }
 
 impl SuperState {
+    /// Whether its wide lobes are built, and the blocks of `range` not built yet.
+    fn missing(&self, range: &BlockRange) -> (bool, Vec<[i32; 2]>) {
+        let missing = range
+            .iter()
+            .filter(|&b| !self.block_piece.contains_key(&block_key(b)))
+            .collect();
+        (self.wide.is_some(), missing)
+    }
+
     /// Whether the wide lobes and every block of `range` are built.
     fn has(&self, range: &BlockRange) -> bool {
         self.wide.is_some()

@@ -76,7 +76,6 @@ const REGION_KAPPA: f64 = 3.5;
 /// Footprint mass outside the axis box `c ± κ√diag Σ` at `κ = 3.5`: at most `4 Q(3.5)`.
 const REGION_TAIL: f64 = 9.4e-4;
 
-
 /// Catmull–Rom stencil: a point whose nearest texel centre below is `i` depends on texels
 /// `i − 1 ..= i + 2`.
 const STENCIL_REACH: i64 = 2;
