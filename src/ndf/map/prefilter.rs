@@ -665,15 +665,7 @@ impl PrefilteredPyramid {
         if let Some(wide) = wide {
             state.wide = Some(wide);
         }
-        for (b, piece) in pieces {
-            let p = if piece.top_keys.is_empty() {
-                EMPTY_BLOCK
-            } else {
-                state.pieces.push(piece);
-                state.pieces.len() as u32 - 1
-            };
-            state.block_piece.insert(block_key(b), p);
-        }
+        state.insert_blocks(pieces);
         BUDGET.take(state.bytes() - before);
         Some(())
     }
@@ -725,15 +717,7 @@ impl PrefilteredPyramid {
         let pieces = self.build_pass(index, Route::Blocks(&set), cells);
         let mut state = slot.state.write().unwrap_or_else(|e| e.into_inner());
         let before = state.bytes();
-        for (b, piece) in missing.into_iter().zip(pieces) {
-            let p = if piece.levels.iter().all(|l| l.lobes.is_empty()) {
-                EMPTY_BLOCK
-            } else {
-                state.pieces.push(piece);
-                state.pieces.len() as u32 - 1
-            };
-            state.block_piece.insert(block_key(b), p);
-        }
+        state.insert_blocks(missing.into_iter().zip(pieces));
         BUDGET.take(state.bytes() - before);
     }
 
@@ -1321,6 +1305,19 @@ impl SuperState {
             .filter(|&b| !self.block_piece.contains_key(&block_key(b)))
             .collect();
         (self.wide.is_some(), missing)
+    }
+
+    /// Records each block's piece (a block without lobes as [`EMPTY_BLOCK`]).
+    fn insert_blocks(&mut self, pieces: impl IntoIterator<Item = ([i32; 2], Piece)>) {
+        for (b, piece) in pieces {
+            let p = if piece.levels.iter().all(|l| l.lobes.is_empty()) {
+                EMPTY_BLOCK
+            } else {
+                self.pieces.push(piece);
+                self.pieces.len() as u32 - 1
+            };
+            self.block_piece.insert(block_key(b), p);
+        }
     }
 
     /// Whether the wide lobes and every block of `range` are built.
