@@ -372,6 +372,16 @@ fn pair_of(t: Texel) -> [f32; 2] {
     }
 }
 
+/// The texel a lossless block stores as `v` (the inverse of [`pair_of`]).
+#[inline]
+fn texel_of(v: [f32; 2]) -> Texel {
+    if v[0].is_nan() {
+        Texel::Invalid
+    } else {
+        Texel::Valid(v)
+    }
+}
+
 /// One block's lossless code (its texels row-major within it): its kind (a palette's
 /// indices at offset 0), values and indices.
 fn pack_block(texels: &[Texel]) -> (ExactKind, Vec<[f32; 2]>, Vec<u8>) {
@@ -694,11 +704,7 @@ impl NormalMap {
                 }
             }
         };
-        if v[0].is_nan() {
-            Texel::Invalid
-        } else {
-            Texel::Valid(v)
-        }
+        texel_of(v)
     }
 
     /// Storage blocks per row and per column (`⌈size / BLOCK⌉`).
@@ -719,13 +725,6 @@ impl NormalMap {
         let (x0, y0) = (bi * BLOCK, bj * BLOCK);
         assert!(x0 < self.width && y0 < self.height, "block out of the map");
         let (w, h) = ((self.width - x0).min(BLOCK), (self.height - y0).min(BLOCK));
-        let texel = |v: [f32; 2]| {
-            if v[0].is_nan() {
-                Texel::Invalid
-            } else {
-                Texel::Valid(v)
-            }
-        };
         let index = bj * self.blocks_w + bi;
         match &self.storage {
             Storage::Compact(c) => {
@@ -749,15 +748,15 @@ impl NormalMap {
                         ExactKind::Raw => {
                             let values = &e.values[block.values + r * w..][..w];
                             for (o, &v) in row.iter_mut().zip(values) {
-                                *o = texel(v);
+                                *o = texel_of(v);
                             }
                         }
-                        ExactKind::Constant => row.fill(texel(e.values[block.values])),
+                        ExactKind::Constant => row.fill(texel_of(e.values[block.values])),
                         ExactKind::Palette(at) => {
                             for (c, o) in row.iter_mut().enumerate() {
                                 let k = r * w + c;
                                 let i = (e.indices[at + k / 2] >> (4 * (k & 1))) & 0xF;
-                                *o = texel(e.values[block.values + usize::from(i)]);
+                                *o = texel_of(e.values[block.values + usize::from(i)]);
                             }
                         }
                     }

@@ -71,6 +71,13 @@ fn average(m: [[f32; 6]; 4]) -> [f32; 6] {
     acc
 }
 
+/// The box average of the four moment texels `child(di, dj)`, `di, dj ∈ {0, 1}`, in the
+/// pyramid's fixed order.
+#[inline]
+fn box_average(child: impl Fn(usize, usize) -> [f32; 6]) -> [f32; 6] {
+    average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| child(di, dj)))
+}
+
 /// `(i, j)` wrapped or clamped into a `w × h` level.
 #[inline]
 fn address(i: i64, j: i64, (w, h): (usize, usize), addressing: Addressing) -> (usize, usize) {
@@ -123,9 +130,9 @@ impl Pyramid {
             // Below, `p` only reads levels already built.
             texels.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
                 for (i, out) in row.iter_mut().enumerate() {
-                    *out = average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                    *out = box_average(|di, dj| {
                         p.fetch(map, level - 1, (2 * i + di) as i64, (2 * j + dj) as i64)
-                    }));
+                    });
                 }
             });
             p.stored.push(texels);
@@ -157,17 +164,14 @@ impl Pyramid {
                             }
                             let (x, y) = (4 * c, 4 * r);
                             row[i] = if x + 3 < bw && y + 3 < bh {
-                                average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                                box_average(|di, dj| {
                                     let (x, y) = (x + 2 * di, y + 2 * dj);
-                                    average(
-                                        [(0, 0), (1, 0), (0, 1), (1, 1)]
-                                            .map(|(ei, ej)| moments(x + ei, y + ej)),
-                                    )
-                                }))
+                                    box_average(|ei, ej| moments(x + ei, y + ej))
+                                })
                             } else {
-                                average([(0, 0), (1, 0), (0, 1), (1, 1)].map(|(di, dj)| {
+                                box_average(|di, dj| {
                                     self.fetch(map, 1, (2 * i + di) as i64, (2 * j + dj) as i64)
-                                }))
+                                })
                             };
                         }
                     }
@@ -182,10 +186,7 @@ impl Pyramid {
         let (i, j) = address(i, j, self.sizes[level], map.addressing());
         match level {
             0 => texel_moments(map.texel_at(i, j)),
-            1 => average(
-                [(0, 0), (1, 0), (0, 1), (1, 1)]
-                    .map(|(di, dj)| self.fetch(map, 0, (2 * i + di) as i64, (2 * j + dj) as i64)),
-            ),
+            1 => box_average(|di, dj| self.fetch(map, 0, (2 * i + di) as i64, (2 * j + dj) as i64)),
             _ => self.stored[level - FIRST_STORED][j * self.sizes[level].0 + i],
         }
     }
